@@ -1,0 +1,244 @@
+//! Broad phase: sweep-and-prune with a Verlet margin, run only when a body has moved past its
+//! sweep length, as InsertionSortCollider does (spec 1.3, 1.4).
+//!
+//! Physics only needs that no pair within reach is missed (spec 1.5). The exact append order is
+//! kept as well because it fixes the order of each body's force sum, which is what bit-for-bit
+//! agreement on multi-contact bodies needs.
+
+use crate::interactions::Interactions;
+use crate::math::Vec3;
+use crate::scene::Bodies;
+
+#[derive(Clone, Copy, Debug)]
+struct Bound {
+    coord: f64,
+    body: u32,
+    is_min: bool,
+}
+
+#[derive(Clone, Debug)]
+pub struct Collider {
+    /// YADE's `verletDist`: negative means that factor of the smallest radius.
+    pub verlet_dist_setting: f64,
+    pub target_interval: f64,
+    pub min_sweep_dist_factor: f64,
+    verlet_dist: f64,
+    sweep: Vec<f64>,
+    ref_pos: Vec<Vec3>,
+    last_update_iter: Vec<u64>,
+    updated_once: Vec<bool>,
+    box_min: Vec<Vec3>,
+    box_max: Vec<Vec3>,
+    bounds: [Vec<Bound>; 3],
+    bodies_at_last_run: Option<usize>,
+    /// Set at the end of a step by the integrator when some body left its sweep margin.
+    pub run_requested: bool,
+    /// How many times the collider has run (for tests and diagnostics).
+    pub runs: u64,
+}
+
+impl Default for Collider {
+    fn default() -> Self {
+        Collider::new(-0.5)
+    }
+}
+
+impl Collider {
+    pub fn new(verlet_dist_setting: f64) -> Self {
+        Collider {
+            verlet_dist_setting,
+            target_interval: 100.0,
+            min_sweep_dist_factor: 0.1,
+            verlet_dist: 0.0,
+            sweep: Vec::new(),
+            ref_pos: Vec::new(),
+            last_update_iter: Vec::new(),
+            updated_once: Vec::new(),
+            box_min: Vec::new(),
+            box_max: Vec::new(),
+            bounds: [Vec::new(), Vec::new(), Vec::new()],
+            bodies_at_last_run: None,
+            run_requested: false,
+            runs: 0,
+        }
+    }
+
+    pub fn must_run(&self, n_bodies: usize) -> bool {
+        self.run_requested || self.bodies_at_last_run != Some(n_bodies) || self.verlet_dist == 0.0
+    }
+
+    /// The end-of-step test of NewtonIntegrator for one body.
+    #[inline]
+    pub fn note_motion(&mut self, body: usize, pos: Vec3) {
+        if let (Some(r), Some(s)) = (self.ref_pos.get(body), self.sweep.get(body)) {
+            let dist = (pos - *r).max_abs();
+            if dist != 0.0 && dist >= *s {
+                self.run_requested = true;
+            }
+        }
+    }
+
+    fn update_boxes(&mut self, bodies: &Bodies, aabb_enlarge_factor: f64, iter: u64) {
+        let n = bodies.len();
+        self.sweep.resize(n, 0.0);
+        self.ref_pos.resize(n, Vec3::ZERO);
+        self.last_update_iter.resize(n, 0);
+        self.updated_once.resize(n, false);
+        self.box_min.resize(n, Vec3::ZERO);
+        self.box_max.resize(n, Vec3::ZERO);
+        for b in 0..n {
+            let pos = bodies.pos[b];
+            let vd = self.verlet_dist;
+            self.sweep[b] = if vd <= 0.0 {
+                0.0
+            } else if !self.updated_once[b] {
+                vd
+            } else {
+                let dist = (pos - self.ref_pos[b]).max_abs();
+                if dist == 0.0 {
+                    0.0
+                } else {
+                    let steps = (iter - self.last_update_iter[b]).max(1) as f64;
+                    let l = f64::max(0.9 * self.sweep[b], dist * self.target_interval / steps);
+                    f64::max(self.min_sweep_dist_factor * vd, l.min(vd))
+                }
+            };
+            self.updated_once[b] = true;
+            self.ref_pos[b] = pos;
+            self.last_update_iter[b] = iter;
+            let r = bodies.radius[b];
+            let half = if aabb_enlarge_factor > 0.0 {
+                aabb_enlarge_factor * r
+            } else {
+                r
+            } + self.sweep[b];
+            self.box_min[b] = Vec3::new(pos.x - half, pos.y - half, pos.z - half);
+            self.box_max[b] = Vec3::new(pos.x + half, pos.y + half, pos.z + half);
+        }
+    }
+
+    fn overlap(&self, a: usize, b: usize) -> bool {
+        (0..3).all(|ax| {
+            !(self.box_max[a].get(ax) < self.box_min[b].get(ax)
+                || self.box_max[b].get(ax) < self.box_min[a].get(ax))
+        })
+    }
+
+    fn handle_inversion(&self, a: u32, b: u32, ix: &mut Interactions) {
+        if a != b && self.overlap(a as usize, b as usize) && ix.find(a, b).is_none() {
+            ix.push_potential(a, b);
+        }
+    }
+
+    fn bound_coord(&self, bd: &Bound, axis: usize) -> f64 {
+        let b = bd.body as usize;
+        if bd.is_min {
+            self.box_min[b].get(axis)
+        } else {
+            self.box_max[b].get(axis)
+        }
+    }
+
+    /// Runs the collider at the start of step `iter`.
+    pub fn run(
+        &mut self,
+        bodies: &Bodies,
+        ix: &mut Interactions,
+        aabb_enlarge_factor: f64,
+        iter: u64,
+    ) {
+        let n = bodies.len();
+        let full = self.bodies_at_last_run != Some(n);
+        if full {
+            let rmin = bodies.radius.iter().copied().fold(f64::INFINITY, f64::min);
+            self.verlet_dist = if self.verlet_dist_setting < 0.0 {
+                -self.verlet_dist_setting * rmin
+            } else {
+                self.verlet_dist_setting
+            };
+            self.updated_once.clear();
+        }
+        self.update_boxes(bodies, aabb_enlarge_factor, iter);
+        // Erase potential pairs whose boxes separated; re-examine the slot after each swap.
+        let mut k = 0;
+        while k < ix.len() {
+            if !ix.real[k] && !self.overlap(ix.id1[k] as usize, ix.id2[k] as usize) {
+                ix.swap_remove(k);
+            } else {
+                k += 1;
+            }
+        }
+        if full {
+            self.full_sort_and_sweep(ix);
+        } else {
+            for axis in 0..3 {
+                self.insertion_sort(axis, ix);
+            }
+        }
+        self.bodies_at_last_run = Some(n);
+        self.run_requested = false;
+        self.runs += 1;
+    }
+
+    fn full_sort_and_sweep(&mut self, ix: &mut Interactions) {
+        let n = self.box_min.len() as u32;
+        for axis in 0..3 {
+            let mut v: Vec<Bound> = (0..n)
+                .flat_map(|b| {
+                    [
+                        Bound {
+                            coord: 0.0,
+                            body: b,
+                            is_min: true,
+                        },
+                        Bound {
+                            coord: 0.0,
+                            body: b,
+                            is_min: false,
+                        },
+                    ]
+                })
+                .collect();
+            for bd in v.iter_mut() {
+                bd.coord = self.bound_coord(bd, axis);
+            }
+            v.sort_by(|a, b| a.coord.total_cmp(&b.coord));
+            self.bounds[axis] = v;
+        }
+        let v = std::mem::take(&mut self.bounds[0]);
+        for i in 0..v.len() {
+            if !v[i].is_min {
+                continue;
+            }
+            let mut j = i + 1;
+            while j < v.len() && v[j].body != v[i].body {
+                if v[j].is_min {
+                    self.handle_inversion(v[i].body, v[j].body, ix);
+                }
+                j += 1;
+            }
+        }
+        self.bounds[0] = v;
+    }
+
+    fn insertion_sort(&mut self, axis: usize, ix: &mut Interactions) {
+        let mut v = std::mem::take(&mut self.bounds[axis]);
+        for i in 0..v.len() {
+            let c = self.bound_coord(&v[i], axis);
+            v[i].coord = c;
+        }
+        for i in 1..v.len() {
+            let vi = v[i];
+            let mut j = i;
+            while j > 0 && v[j - 1].coord > vi.coord {
+                v[j] = v[j - 1];
+                if vi.is_min && !v[j - 1].is_min {
+                    self.handle_inversion(vi.body, v[j - 1].body, ix);
+                }
+                j -= 1;
+            }
+            v[j] = vi;
+        }
+        self.bounds[axis] = v;
+    }
+}

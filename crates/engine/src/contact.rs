@@ -1,0 +1,271 @@
+//! One interaction's pass through the loop: sphere–sphere geometry with incremental shear
+//! (Ig2_Sphere_Sphere_ScGeom6D, spec 2), the pair physics and its cohesion
+//! (Ip2_CohFrictMat_CohFrictMat_CohFrictPhys, spec 3) and the cohesive-frictional law with the
+//! optional moment law (Law2_ScGeom6D_CohFrictPhys_CohesionMoment, spec 4).
+
+use crate::interactions::Interactions;
+use crate::material::{CohFrictMaterial, PairCohesion, PairStiffness};
+use crate::math::{Quat, Vec3};
+use crate::scene::{Bodies, LawSettings};
+
+/// The start-of-step state of the two bodies of one pair.
+#[derive(Clone, Copy)]
+pub struct PairState {
+    pub x1: Vec3,
+    pub x2: Vec3,
+    pub v1: Vec3,
+    pub v2: Vec3,
+    pub w1: Vec3,
+    pub w2: Vec3,
+    pub q1: Quat,
+    pub q2: Quat,
+    pub r1: f64,
+    pub r2: f64,
+}
+
+impl PairState {
+    pub fn gather(b: &Bodies, i1: usize, i2: usize) -> Self {
+        PairState {
+            x1: b.pos[i1],
+            x2: b.pos[i2],
+            v1: b.vel[i1],
+            v2: b.vel[i2],
+            w1: b.ang_vel[i1],
+            w2: b.ang_vel[i2],
+            q1: b.ori[i1],
+            q2: b.ori[i2],
+            r1: b.radius[i1],
+            r2: b.radius[i2],
+        }
+    }
+}
+
+/// The distance test made for pairs that are not real yet (spec 1.2); equality passes.
+#[inline]
+pub fn within_detection(p: &PairState, detection_factor: f64) -> bool {
+    let reach = detection_factor * (p.r1 + p.r2);
+    reach * reach - (p.x2 - p.x1).squared_norm() >= 0.0
+}
+
+/// Rotates a stored tangential vector to the new contact plane: two small-angle steps (spec 2.2).
+#[inline]
+pub fn rotate_to_new_plane(s: Vec3, ortho: Vec3, twist_axis: Vec3) -> Vec3 {
+    let s = s - s.cross(ortho);
+    s - s.cross(twist_axis)
+}
+
+/// Updates the ScGeom6D fields of slot k. `track_rotations`: compute twist and bending.
+pub fn update_geometry(
+    ix: &mut Interactions,
+    k: usize,
+    p: &PairState,
+    dt: f64,
+    is_new: bool,
+    track_rotations: bool,
+) {
+    let d = p.x2 - p.x1;
+    let l = d.norm();
+    let n = d / l;
+    let un = (p.r1 + p.r2) - l;
+    ix.contact_point[k] = p.x1 + (p.r1 - 0.5 * un) * n;
+    if is_new {
+        ix.ortho_axis[k] = Vec3::ZERO;
+        ix.twist_axis[k] = Vec3::ZERO;
+    } else {
+        let n_old = ix.normal[k];
+        ix.ortho_axis[k] = n_old.cross(n);
+        ix.twist_axis[k] = ((dt * 0.5) * n_old.dot(p.w1 + p.w2)) * n_old;
+    }
+    ix.normal[k] = n;
+    ix.un[k] = un;
+
+    // Shear increment with avoidGranularRatcheting (spec 2.3).
+    let alpha = (p.r1 + p.r2) / (p.r1 + p.r2 - un);
+    let mut vrel = ((p.v2 - p.v1) * alpha + p.w2.cross((-p.r2) * n)) - p.w1.cross(p.r1 * n);
+    vrel = vrel - n.dot(vrel) * n;
+    ix.shear_inc[k] = vrel * dt;
+
+    if is_new {
+        reset_rotation_reference(ix, k, p);
+    } else if track_rotations {
+        let delta =
+            ((p.q1 * ix.init_ori1[k].conj()) * (ix.init_ori2[k] * p.q2.conj())).normalized();
+        let (theta, u) = delta.to_angle_axis();
+        let twist = theta * u.dot(n);
+        ix.twist[k] = twist;
+        ix.bending[k] = theta * u - twist * n;
+    }
+}
+
+fn reset_rotation_reference(ix: &mut Interactions, k: usize, p: &PairState) {
+    ix.init_ori1[k] = p.q1;
+    ix.init_ori2[k] = p.q2;
+    ix.twist[k] = 0.0;
+    ix.bending[k] = Vec3::ZERO;
+}
+
+/// Creates the physics of a contact whose geometry succeeded for the first time.
+pub fn create_physics(
+    ix: &mut Interactions,
+    k: usize,
+    ma: &CohFrictMaterial,
+    mb: &CohFrictMaterial,
+    p: &PairState,
+    iter: u64,
+) {
+    let s = PairStiffness::combine(ma, p.r1, mb, p.r2);
+    ix.kn[k] = s.kn;
+    ix.ks[k] = s.ks;
+    ix.kr[k] = s.kr;
+    ix.ktw[k] = s.ktw;
+    ix.tan_friction[k] = s.tan_friction;
+    ix.max_roll_pl[k] = s.max_roll_pl;
+    ix.max_twist_pl[k] = s.max_twist_pl;
+    ix.moment_rotation_law[k] = s.moment_rotation_law;
+    ix.normal_adhesion[k] = 0.0;
+    ix.shear_adhesion[k] = 0.0;
+    ix.fragile[k] = true;
+    ix.cohesion_broken[k] = true;
+    ix.init_cohesion[k] = false;
+    ix.cohesion_disables_friction[k] = false;
+    ix.unp[k] = 0.0;
+    ix.unp_max[k] = 0.0;
+    ix.normal_force[k] = Vec3::ZERO;
+    ix.shear_force[k] = Vec3::ZERO;
+    ix.moment_twist[k] = Vec3::ZERO;
+    ix.moment_bending[k] = Vec3::ZERO;
+    ix.real[k] = true;
+    ix.iter_made_real[k] = iter;
+}
+
+/// Makes slot k cohesive (spec 3.2). Stiffness, shear force, `unp` and overlap are kept.
+pub fn assign_cohesion(
+    ix: &mut Interactions,
+    k: usize,
+    ma: &CohFrictMaterial,
+    mb: &CohFrictMaterial,
+    p: &PairState,
+) {
+    let c = PairCohesion::combine(ma, p.r1, mb, p.r2);
+    ix.cohesion_broken[k] = false;
+    ix.normal_adhesion[k] = c.normal_adhesion;
+    ix.shear_adhesion[k] = c.shear_adhesion;
+    ix.fragile[k] = c.fragile;
+    reset_rotation_reference(ix, k, p);
+}
+
+/// Why a bond stopped being a bond, for the event log.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LawOutcome {
+    Keep,
+    /// The law erased the interaction (tension failure, or a non-cohesive contact opened).
+    Erase,
+}
+
+/// Applies the contact law to slot k and adds its forces and torques to the two bodies.
+pub fn apply_law(
+    ix: &mut Interactions,
+    k: usize,
+    p: &PairState,
+    dt: f64,
+    iter: u64,
+    law: &LawSettings,
+    bodies: &mut Bodies,
+) -> LawOutcome {
+    if ix.iter_made_real[k] == iter {
+        ix.shear_force[k] = Vec3::ZERO;
+    }
+    let un = ix.un[k];
+    let n = ix.normal[k];
+    let kn = ix.kn[k];
+    let mut fn_ = kn * (un - ix.unp[k]);
+    let normal_adhesion = ix.normal_adhesion[k];
+    if -fn_ > normal_adhesion {
+        if ix.fragile[k] {
+            return LawOutcome::Erase;
+        }
+        fn_ = -normal_adhesion;
+        ix.unp[k] = un + normal_adhesion / kn;
+        if ix.unp_max[k] >= 0.0 && -ix.unp[k] > ix.unp_max[k] {
+            return LawOutcome::Erase;
+        }
+    }
+    let mut normal_force = fn_ * n;
+
+    let ortho = ix.ortho_axis[k];
+    let twist_axis = ix.twist_axis[k];
+    let mut s = rotate_to_new_plane(ix.shear_force[k], ortho, twist_axis);
+    s = s - ix.ks[k] * ix.shear_inc[k];
+    let fs = s.norm();
+    let tan = ix.tan_friction[k];
+    let mut max_fs = ix.shear_adhesion[k];
+    if !ix.cohesion_disables_friction[k] || max_fs == 0.0 {
+        max_fs = max_fs + fn_ * tan;
+    }
+    max_fs = f64::max(0.0, max_fs);
+    if fs > max_fs {
+        if ix.fragile[k] && !ix.cohesion_broken[k] {
+            ix.cohesion_broken[k] = true;
+            ix.normal_adhesion[k] = 0.0;
+            ix.shear_adhesion[k] = 0.0;
+            max_fs = f64::max(0.0, fn_ * tan);
+        }
+        s = s * (max_fs / fs);
+        if fn_ < 0.0 {
+            normal_force = Vec3::ZERO;
+        }
+    }
+    ix.shear_force[k] = s;
+    ix.normal_force[k] = normal_force;
+
+    let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
+    let cp = ix.contact_point[k];
+    let f = (-normal_force) - s;
+    bodies.force[i1] += f;
+    bodies.torque[i1] += (cp - p.x1).cross(f);
+    bodies.force[i2] += -f;
+    bodies.torque[i2] += -(cp - p.x2).cross(f);
+
+    if ix.moment_rotation_law[k] && (!ix.cohesion_broken[k] || law.always_use_moment_law) {
+        let m = moment(ix, k, p, dt, law.use_incremental_form);
+        bodies.torque[i1] += -m;
+        bodies.torque[i2] += m;
+    }
+    LawOutcome::Keep
+}
+
+/// The moment law (spec 4.5): stores and returns `moment_twist + moment_bending`.
+fn moment(ix: &mut Interactions, k: usize, p: &PairState, dt: f64, incremental: bool) -> Vec3 {
+    let n = ix.normal[k];
+    let (mut mt, mut mb);
+    if incremental {
+        let (ortho, ta) = (ix.ortho_axis[k], ix.twist_axis[k]);
+        let wr = p.w2 - p.w1;
+        let wn = n.dot(wr);
+        mb = rotate_to_new_plane(ix.moment_bending[k], ortho, ta) - ix.kr[k] * ((wr - wn * n) * dt);
+        mt = rotate_to_new_plane(ix.moment_twist[k], ortho, ta) - ix.ktw[k] * ((wn * n) * dt);
+    } else {
+        mt = (ix.twist[k] * ix.ktw[k]) * n;
+        mb = ix.bending[k] * ix.kr[k];
+    }
+    let fn_norm = ix.normal_force[k].norm();
+    let roll = ix.max_roll_pl[k];
+    if roll >= 0.0 {
+        let cap = roll * fn_norm;
+        let nb = mb.norm();
+        if nb > cap {
+            mb = mb * (cap / nb);
+        }
+    }
+    let tw = ix.max_twist_pl[k];
+    if tw >= 0.0 {
+        let cap = tw * fn_norm;
+        let nt = mt.norm();
+        if nt > cap {
+            mt = mt * (cap / nt);
+        }
+    }
+    ix.moment_twist[k] = mt;
+    ix.moment_bending[k] = mb;
+    mt + mb
+}

@@ -1,0 +1,20 @@
+//! dempar's discrete-element engine: rigid spheres bonded by YADE 2023.02a's cohesive-frictional
+//! contact law, implemented from `shared/spec/yade-cohfrict.md` so that a scene run here and in
+//! YADE gives the same numbers, bit for bit on small scenes.
+//!
+//! The engine has no I/O; the driver crate reads cases and writes results.
+
+pub mod collide;
+pub mod contact;
+pub mod integrate;
+pub mod interactions;
+pub mod material;
+pub mod math;
+pub mod scene;
+pub mod simulation;
+pub mod stability;
+
+pub use material::CohFrictMaterial;
+pub use math::{Quat, Vec3};
+pub use scene::{BlockedDofs, BondSettings, ExternalLoad, LawSettings, SphereSpec};
+pub use simulation::{BondBreak, BreakMode, Simulation};

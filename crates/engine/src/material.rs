@@ -1,0 +1,207 @@
+//! CohFrictMat-equivalent material and the pair parameters Ip2_CohFrictMat_CohFrictMat_CohFrictPhys
+//! derives from two of them (spec section 3.1).
+
+/// A sphere material with YADE's CohFrictMat meaning of each field.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CohFrictMaterial {
+    pub young: f64,
+    /// Used directly as the ratio ks/kn (spec 3.1): not a Poisson ratio.
+    pub poisson: f64,
+    /// Radians.
+    pub friction_angle: f64,
+    pub density: f64,
+    /// Pa; multiplied by min(R)^2 to give the normal adhesion force.
+    pub normal_cohesion: f64,
+    pub shear_cohesion: f64,
+    pub is_cohesive: bool,
+    pub fragile: bool,
+    pub moment_rotation_law: bool,
+    pub alpha_kr: f64,
+    pub alpha_ktw: f64,
+    pub eta_roll: f64,
+    pub eta_twist: f64,
+}
+
+impl Default for CohFrictMaterial {
+    /// YADE's defaults, including the cohesion of -1 that is *not* "no cohesion" (spec trap 2).
+    fn default() -> Self {
+        CohFrictMaterial {
+            young: 1e9,
+            poisson: 0.25,
+            friction_angle: 0.5,
+            density: 1000.0,
+            normal_cohesion: -1.0,
+            shear_cohesion: -1.0,
+            is_cohesive: true,
+            fragile: true,
+            moment_rotation_law: false,
+            alpha_kr: 2.0,
+            alpha_ktw: 2.0,
+            eta_roll: -1.0,
+            eta_twist: -1.0,
+        }
+    }
+}
+
+/// Parameters fixed when a contact's physics is created; never updated afterwards.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairStiffness {
+    pub kn: f64,
+    pub ks: f64,
+    pub kr: f64,
+    pub ktw: f64,
+    pub tan_friction: f64,
+    pub max_roll_pl: f64,
+    pub max_twist_pl: f64,
+    pub moment_rotation_law: bool,
+}
+
+fn harmonic_or_zero(a: f64, b: f64) -> f64 {
+    if a != 0.0 && b != 0.0 {
+        2.0 * a * b / (a + b)
+    } else {
+        0.0
+    }
+}
+
+impl PairStiffness {
+    /// `ra`, `rb`: radii of body 1 and body 2. Evaluation order as YADE's (left to right).
+    pub fn combine(a: &CohFrictMaterial, ra: f64, b: &CohFrictMaterial, rb: f64) -> Self {
+        let (ea, eb) = (a.young, b.young);
+        let kn = 2.0 * ea * ra * eb * rb / (ea * ra + eb * rb);
+        let (nua, nub) = (a.poisson, b.poisson);
+        let ks = if nua != 0.0 && nub != 0.0 {
+            2.0 * ea * ra * nua * eb * rb * nub / (ea * ra * nua + eb * rb * nub)
+        } else {
+            0.0
+        };
+        let akr = harmonic_or_zero(a.alpha_kr, b.alpha_kr);
+        let aktw = harmonic_or_zero(a.alpha_ktw, b.alpha_ktw);
+        PairStiffness {
+            kn,
+            ks,
+            kr: ra * rb * ks * akr,
+            ktw: ra * rb * ks * aktw,
+            tan_friction: a.friction_angle.min(b.friction_angle).tan(),
+            max_roll_pl: (a.eta_roll * ra).min(b.eta_roll * rb),
+            max_twist_pl: (a.eta_twist * ra).min(b.eta_twist * rb),
+            moment_rotation_law: a.moment_rotation_law && b.moment_rotation_law,
+        }
+    }
+}
+
+/// What making a contact cohesive sets (spec 3.2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairCohesion {
+    pub normal_adhesion: f64,
+    pub shear_adhesion: f64,
+    pub fragile: bool,
+}
+
+impl PairCohesion {
+    pub fn combine(a: &CohFrictMaterial, ra: f64, b: &CohFrictMaterial, rb: f64) -> Self {
+        let rmin = rb.min(ra);
+        let r2 = rmin * rmin;
+        PairCohesion {
+            normal_adhesion: a.normal_cohesion.min(b.normal_cohesion) * r2,
+            shear_adhesion: a.shear_cohesion.min(b.shear_cohesion) * r2,
+            fragile: a.fragile || b.fragile,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p01_materials() -> (CohFrictMaterial, CohFrictMaterial) {
+        let m1 = CohFrictMaterial {
+            young: 3e7,
+            poisson: 0.3,
+            friction_angle: 30f64.to_radians(),
+            density: 2600.0,
+            normal_cohesion: 1e5,
+            shear_cohesion: 2e5,
+            alpha_kr: 2.0,
+            alpha_ktw: 1.0,
+            eta_roll: 0.1,
+            eta_twist: 0.2,
+            moment_rotation_law: true,
+            fragile: true,
+            is_cohesive: true,
+        };
+        let m2 = CohFrictMaterial {
+            young: 5e7,
+            poisson: 0.2,
+            friction_angle: 20f64.to_radians(),
+            density: 2000.0,
+            normal_cohesion: 3e5,
+            shear_cohesion: 1e5,
+            alpha_kr: 4.0,
+            alpha_ktw: 3.0,
+            eta_roll: 0.3,
+            eta_twist: 0.05,
+            moment_rotation_law: true,
+            fragile: false,
+            is_cohesive: true,
+        };
+        (m1, m2)
+    }
+
+    #[test]
+    fn spec_p01_b_pair_parameters() {
+        let (m1, m2) = p01_materials();
+        let k = PairStiffness::combine(&m1, 0.01, &m2, 0.015);
+        assert_eq!(k.kn, 428571.4285714286);
+        assert_eq!(k.ks, 112500.0);
+        assert_eq!(k.kr, 45.0);
+        assert_eq!(k.ktw, 25.3125);
+        assert_eq!(k.tan_friction, 0.36397023426620234);
+        assert_eq!(k.max_roll_pl, 0.001);
+        assert_eq!(k.max_twist_pl, 0.00075);
+        assert!(k.moment_rotation_law);
+        let c = PairCohesion::combine(&m1, 0.01, &m2, 0.015);
+        assert_eq!(c.normal_adhesion, 10.0);
+        assert_eq!(c.shear_adhesion, 10.0);
+        assert!(c.fragile);
+    }
+
+    #[test]
+    fn spec_p01_f_defaults_give_negative_adhesion() {
+        let (mut m1, mut m2) = p01_materials();
+        for m in [&mut m1, &mut m2] {
+            m.normal_cohesion = -1.0;
+            m.shear_cohesion = -1.0;
+            m.alpha_kr = 2.0;
+            m.alpha_ktw = 2.0;
+            m.eta_roll = -1.0;
+            m.eta_twist = -1.0;
+        }
+        let k = PairStiffness::combine(&m1, 0.01, &m2, 0.015);
+        assert_eq!(k.kr, 33.75);
+        assert_eq!(k.ktw, 33.75);
+        assert_eq!(k.max_roll_pl, -0.015);
+        let c = PairCohesion::combine(&m1, 0.01, &m2, 0.015);
+        assert_eq!(c.normal_adhesion, -0.0001);
+        assert_eq!(c.shear_adhesion, -0.0001);
+    }
+
+    #[test]
+    fn spec_p01_g_zero_poisson_zeroes_shear_and_moment_stiffness() {
+        let (m1, mut m2) = p01_materials();
+        m2.poisson = 0.0;
+        m2.alpha_kr = 0.0;
+        let k = PairStiffness::combine(&m1, 0.01, &m2, 0.015);
+        assert_eq!((k.ks, k.kr, k.ktw), (0.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn spec_p01_e_fragile_is_or_of_materials() {
+        let (mut m1, mut m2) = p01_materials();
+        m1.fragile = false;
+        m2.fragile = false;
+        m1.moment_rotation_law = false;
+        assert!(!PairCohesion::combine(&m1, 0.01, &m2, 0.015).fragile);
+        assert!(!PairStiffness::combine(&m1, 0.01, &m2, 0.015).moment_rotation_law);
+    }
+}

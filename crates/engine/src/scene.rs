@@ -1,0 +1,174 @@
+//! Bodies as structure of arrays, and the scene-wide settings of one simulation.
+
+use crate::material::CohFrictMaterial;
+use crate::math::{Quat, Vec3};
+use std::f64::consts::PI;
+
+/// Blocked degrees of freedom as a bit set: `x y z` translations, `X Y Z` rotations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BlockedDofs(pub u8);
+
+impl BlockedDofs {
+    pub const NONE: BlockedDofs = BlockedDofs(0);
+    pub const ALL: BlockedDofs = BlockedDofs(0b11_1111);
+
+    /// Parses YADE's letters (`"xyzXYZ"`, `"zXY"`, ...). Returns the offending character on error.
+    pub fn parse(s: &str) -> Result<Self, char> {
+        let mut bits = 0u8;
+        for c in s.chars() {
+            bits |= match c {
+                'x' => 1,
+                'y' => 2,
+                'z' => 4,
+                'X' => 8,
+                'Y' => 16,
+                'Z' => 32,
+                other => return Err(other),
+            };
+        }
+        Ok(BlockedDofs(bits))
+    }
+
+    #[inline]
+    pub fn translation(self, axis: usize) -> bool {
+        self.0 & (1 << axis) != 0
+    }
+
+    #[inline]
+    pub fn rotation(self, axis: usize) -> bool {
+        self.0 & (8 << axis) != 0
+    }
+
+    pub fn is_all(self) -> bool {
+        self == Self::ALL
+    }
+}
+
+/// Mass and inertia as `utils.sphere` computes them in Python (spec 5.2). `powf` calls the same C
+/// `pow` as Python's `**`.
+pub fn sphere_mass_inertia(radius: f64, density: f64) -> (f64, f64) {
+    let volume = (4.0 / 3.0) * PI * radius.powf(3.0);
+    let mass = volume * density;
+    let inertia = ((2.0 / 5.0) * volume * radius.powf(2.0)) * density;
+    (mass, inertia)
+}
+
+/// Every body is a sphere; each field is one array indexed by body id.
+#[derive(Clone, Debug, Default)]
+pub struct Bodies {
+    pub pos: Vec<Vec3>,
+    pub vel: Vec<Vec3>,
+    pub ang_vel: Vec<Vec3>,
+    pub ori: Vec<Quat>,
+    pub force: Vec<Vec3>,
+    pub torque: Vec<Vec3>,
+    pub radius: Vec<f64>,
+    pub mass: Vec<f64>,
+    /// Diagonal of the inertia tensor (equal components for a sphere).
+    pub inertia: Vec<f64>,
+    pub material: Vec<usize>,
+    pub blocked: Vec<BlockedDofs>,
+}
+
+/// What one body is made of when the scene is built.
+#[derive(Clone, Debug)]
+pub struct SphereSpec {
+    pub pos: Vec3,
+    pub radius: f64,
+    pub material: usize,
+    pub blocked: BlockedDofs,
+    pub vel: Vec3,
+    pub ang_vel: Vec3,
+}
+
+impl Bodies {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    pub fn push(&mut self, s: &SphereSpec, materials: &[CohFrictMaterial]) -> usize {
+        let (mass, inertia) = sphere_mass_inertia(s.radius, materials[s.material].density);
+        self.pos.push(s.pos);
+        self.vel.push(s.vel);
+        self.ang_vel.push(s.ang_vel);
+        self.ori.push(Quat::IDENTITY);
+        self.force.push(Vec3::ZERO);
+        self.torque.push(Vec3::ZERO);
+        self.radius.push(s.radius);
+        self.mass.push(mass);
+        self.inertia.push(inertia);
+        self.material.push(s.material);
+        self.blocked.push(s.blocked);
+        self.pos.len() - 1
+    }
+}
+
+/// A constant force and torque added to one body every step after the contacts (YADE's
+/// ForceEngine / TorqueEngine, one per body, in list order).
+#[derive(Clone, Copy, Debug)]
+pub struct ExternalLoad {
+    pub body: usize,
+    pub force: Vec3,
+    pub torque: Vec3,
+}
+
+/// Options of the contact law and of the geometry functor, named after YADE's attributes.
+#[derive(Clone, Copy, Debug)]
+pub struct LawSettings {
+    pub always_use_moment_law: bool,
+    pub use_incremental_form: bool,
+    /// Ip2.setCohesionOnNewContacts.
+    pub cohesion_on_new_contacts: bool,
+}
+
+impl Default for LawSettings {
+    fn default() -> Self {
+        LawSettings {
+            always_use_moment_law: false,
+            use_incremental_form: false,
+            cohesion_on_new_contacts: false,
+        }
+    }
+}
+
+/// Per-bond options that YADE can only set on a physics after it exists.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BondSettings {
+    pub unp_max: f64,
+    pub cohesion_disables_friction: bool,
+}
+
+impl Default for BondSettings {
+    fn default() -> Self {
+        // unpMax defaults to 0 (spec trap 3).
+        BondSettings {
+            unp_max: 0.0,
+            cohesion_disables_friction: false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spec_p05_mass_and_inertia() {
+        let (m, i) = sphere_mass_inertia(0.01, 2600.0);
+        assert_eq!(m, 0.010890854532444618);
+        assert_eq!(i, 4.356341812977847e-07);
+    }
+
+    #[test]
+    fn blocked_dofs_letters() {
+        let b = BlockedDofs::parse("zXY").unwrap();
+        assert!(b.translation(2) && b.rotation(0) && b.rotation(1));
+        assert!(!b.translation(0) && !b.rotation(2));
+        assert!(BlockedDofs::parse("xyzXYZ").unwrap().is_all());
+        assert_eq!(BlockedDofs::parse("xq"), Err('q'));
+    }
+}

@@ -1,1 +1,10 @@
+//! dempar's driver: case files, the YADE bridge, our engine's runner, and the comparison.
 
+pub mod case;
+pub mod error;
+pub mod fsutil;
+pub mod parity;
+pub mod run;
+pub mod trace;
+pub mod validate;
+pub mod yade;

@@ -1,1 +1,132 @@
-fn main() {}
+//! `dempar`: run DEM cases in dempar's engine and in YADE 2023.02a, and compare them.
+
+use clap::{Parser, Subcommand};
+use dempar::error::DemparError;
+use dempar::validate::{self, YadeMode};
+use dempar::yade::YadeConfig;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+#[derive(Parser)]
+#[command(
+    name = "dempar",
+    version,
+    about = "Cross-validate a DEM engine against YADE 2023.02a"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(clap::Args, Clone)]
+struct YadeArgs {
+    /// Seconds YADE may run for one case before it is killed.
+    #[arg(long, default_value_t = 600.0)]
+    yade_timeout: f64,
+    /// Directory holding parity.py.tmpl (default: the template built into dempar).
+    #[arg(long)]
+    yade_scripts: Option<PathBuf>,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run each case in both engines and compare them step by step; writes DIR/verdict.json.
+    Validate {
+        /// Case files, or directories of *.json case files.
+        #[arg(required = true)]
+        cases: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, value_enum, default_value_t = YadeMode::Auto)]
+        yade: YadeMode,
+        /// Print the verdict as JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        yade_args: YadeArgs,
+    },
+    /// Run one case in one engine and write its trace to DIR.
+    Run {
+        case: PathBuf,
+        #[arg(long, value_enum)]
+        engine: Engine,
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        yade_args: YadeArgs,
+    },
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Engine {
+    Rust,
+    Yade,
+}
+
+fn yade_config(a: &YadeArgs) -> Result<YadeConfig, DemparError> {
+    if !(a.yade_timeout.is_finite() && a.yade_timeout > 0.0) {
+        return Err(DemparError::Input(format!(
+            "--yade-timeout = {}: expected a positive number of seconds",
+            a.yade_timeout
+        )));
+    }
+    Ok(YadeConfig::from_env(
+        Duration::from_secs_f64(a.yade_timeout),
+        a.yade_scripts.clone(),
+    ))
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Cmd::Validate {
+            cases,
+            out,
+            yade,
+            json,
+            yade_args,
+        } => yade_config(&yade_args).and_then(|cfg| {
+            let (verdict, engine_failed) = validate::validate(&cases, &out, yade, &cfg)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&verdict).unwrap());
+            } else {
+                validate::print_table(&verdict);
+                println!("verdict: {}", out.join("verdict.json").display());
+            }
+            Ok(if engine_failed {
+                3
+            } else if verdict.pass {
+                0
+            } else {
+                1
+            })
+        }),
+        Cmd::Run {
+            case,
+            engine,
+            out,
+            yade_args,
+        } => yade_config(&yade_args).and_then(|cfg| {
+            let c = dempar::case::load(&case)?;
+            dempar::fsutil::create_dir_all(out.parent().unwrap_or(std::path::Path::new(".")))?;
+            match engine {
+                Engine::Rust => {
+                    let stage = dempar::fsutil::StagedDir::begin(&out)?;
+                    dempar::run::run_rust(&c, &stage.staging)?;
+                    stage.commit()?;
+                }
+                Engine::Yade => validate::run_yade(&cfg, &c, &out)?,
+            }
+            println!("{}", out.display());
+            Ok(0)
+        }),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code as u8),
+        Err(e) => {
+            eprintln!("dempar: error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}

@@ -77,6 +77,20 @@ impl Vec3 {
         )
     }
 
+    /// Eigen's `stableNorm()` of a quaternion's vector part: scaled by the largest component
+    /// (multiplying by its reciprocal) before squaring. Eigen sums these squares as a
+    /// dynamic-size vectorised reduction, `(y0^2 + y1^2) + y2^2`, not in the fixed-size order
+    /// of [`Vec3::dot`]; both orders were tried against YADE 2023.02a and only this one matches.
+    pub fn stable_norm(self) -> f64 {
+        let m = self.max_abs();
+        if m == 0.0 || m.is_nan() {
+            return m;
+        }
+        let inv = 1.0 / m;
+        let y = self * inv;
+        m * ((y.x * y.x + y.y * y.y) + y.z * y.z).sqrt()
+    }
+
     /// Largest absolute component.
     #[inline]
     pub fn max_abs(self) -> f64 {
@@ -198,10 +212,16 @@ impl Quat {
         Quat::new(half.cos(), s * axis.x, s * axis.y, s * axis.z)
     }
 
-    /// Angle in `[0, pi]` and unit axis; `(0, x)` for the identity.
+    /// Angle in `[0, pi]` and unit axis; `(0, x)` for the identity. As Eigen's AngleAxis, the
+    /// norm of the vector part falls back to the stable norm below machine epsilon: bending
+    /// angles of ~1e-22 rad occur in bonded specimens at rest, and there the two norms differ
+    /// by an ulp (found on the 45-sphere lattice at step 2, interaction (24,25), bending.y).
     pub fn to_angle_axis(self) -> (f64, Vec3) {
         let v = Vec3::new(self.x, self.y, self.z);
-        let s = v.norm();
+        let mut s = v.norm();
+        if s < f64::EPSILON {
+            s = v.stable_norm();
+        }
         if s != 0.0 {
             let theta = 2.0 * s.atan2(self.w.abs());
             let axis = if self.w < 0.0 { (-v) / s } else { v / s };

@@ -1,0 +1,714 @@
+//! The case file: JSON, unknown fields rejected, every value checked with an error that names the
+//! file, the field and the value. A validated case is resolved once into [`ResolvedCase`], which
+//! both engines read: ours through [`build_simulation`], YADE's as the JSON its script loads.
+
+use crate::error::DemparError;
+use dempar_engine::{
+    BlockedDofs, BondSettings, CohFrictMaterial, ExternalLoad, LawSettings, Simulation, SphereSpec,
+    Vec3,
+};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+fn default_true() -> bool {
+    true
+}
+fn default_damping() -> f64 {
+    0.2
+}
+fn default_interval() -> u64 {
+    1
+}
+fn default_minus_one() -> f64 {
+    -1.0
+}
+fn default_two() -> f64 {
+    2.0
+}
+fn default_verlet() -> f64 {
+    -0.5
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseFile {
+    /// Defaults to the file name without `.json`.
+    pub name: Option<String>,
+    #[serde(default)]
+    pub description: String,
+    pub materials: Vec<MaterialEntry>,
+    pub spheres: Vec<SphereEntry>,
+    #[serde(default)]
+    pub gravity: [f64; 3],
+    pub time_step: TimeStep,
+    #[serde(default = "default_damping")]
+    pub damping: f64,
+    pub steps: u64,
+    #[serde(default = "default_interval")]
+    pub output_interval: u64,
+    #[serde(default)]
+    pub bonds: Bonds,
+    #[serde(default)]
+    pub bond_settings: BondSettingsEntry,
+    #[serde(default)]
+    pub law: LawEntry,
+    /// InsertionSortCollider.verletDist (negative: that factor of the smallest radius).
+    #[serde(default = "default_verlet")]
+    pub verlet_dist: f64,
+    #[serde(default)]
+    pub compare: CompareEntry,
+}
+
+/// CohFrictMat; defaults are YADE's, including cohesions of -1 (spec trap 2).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialEntry {
+    pub name: String,
+    pub young: f64,
+    /// The ratio ks/kn, as YADE uses it.
+    pub poisson: f64,
+    pub friction_angle_deg: f64,
+    pub density: f64,
+    #[serde(default = "default_minus_one")]
+    pub normal_cohesion: f64,
+    #[serde(default = "default_minus_one")]
+    pub shear_cohesion: f64,
+    #[serde(default = "default_true")]
+    pub is_cohesive: bool,
+    #[serde(default = "default_true")]
+    pub fragile: bool,
+    #[serde(default)]
+    pub moment_rotation_law: bool,
+    #[serde(default = "default_two")]
+    pub alpha_kr: f64,
+    #[serde(default = "default_two")]
+    pub alpha_ktw: f64,
+    #[serde(default = "default_minus_one")]
+    pub eta_roll: f64,
+    #[serde(default = "default_minus_one")]
+    pub eta_twist: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphereEntry {
+    pub pos: [f64; 3],
+    pub radius: f64,
+    pub material: String,
+    /// YADE's blockedDOFs letters, e.g. "xyzXYZ" (moved only by its prescribed velocity) or "zXY".
+    #[serde(default)]
+    pub blocked: String,
+    #[serde(default)]
+    pub velocity: [f64; 3],
+    #[serde(default)]
+    pub angular_velocity: [f64; 3],
+    /// Constant external force and torque (ForceEngine / TorqueEngine).
+    #[serde(default)]
+    pub force: [f64; 3],
+    #[serde(default)]
+    pub torque: [f64; 3],
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum TimeStep {
+    /// Seconds.
+    Absolute(f64),
+    /// A factor of PWaveTimeStep().
+    PWaveFactor(f64),
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, tag = "method", rename_all = "snake_case")]
+pub enum Bonds {
+    /// No bonding step; contacts are frictional unless `law.cohesion_on_new_contacts`.
+    #[default]
+    None,
+    /// Ig2.interactionDetectionFactor = Bo1.aabbEnlargeFactor = factor and setCohesionNow for
+    /// step 0; both factors back to 1 afterwards (spec 1.6).
+    DetectionFactor { factor: f64 },
+    /// `createInteraction(a, b)` before step 0, at any distance, each made cohesive.
+    /// `stress_free`: the bond's `unp` set to its initial overlap, so it starts unloaded.
+    Explicit {
+        pairs: Vec<[usize; 2]>,
+        #[serde(default)]
+        stress_free: bool,
+    },
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BondSettingsEntry {
+    /// unpMax: 0 (YADE's default) erases at the first tensile yield; negative means no limit.
+    #[serde(default)]
+    pub unp_max: f64,
+    #[serde(default)]
+    pub cohesion_disables_friction: bool,
+}
+
+impl Default for BondSettingsEntry {
+    fn default() -> Self {
+        BondSettingsEntry {
+            unp_max: 0.0,
+            cohesion_disables_friction: false,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LawEntry {
+    #[serde(default)]
+    pub always_use_moment_law: bool,
+    #[serde(default)]
+    pub use_incremental_form: bool,
+    #[serde(default)]
+    pub cohesion_on_new_contacts: bool,
+}
+
+/// How the two engines' traces are judged.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompareEntry {
+    /// Largest relative difference allowed in any traced quantity (0: bit for bit).
+    #[serde(default)]
+    pub trajectory_rel_tol: f64,
+    /// Whether the trajectory comparison decides the verdict (otherwise it is reported only).
+    #[serde(default = "default_true")]
+    pub require_trajectory: bool,
+    /// A boundary stress `-sum(f[axis] over bodies)/area` compared step by step.
+    pub boundary_stress: Option<BoundaryStressEntry>,
+}
+
+impl Default for CompareEntry {
+    fn default() -> Self {
+        CompareEntry {
+            trajectory_rel_tol: 0.0,
+            require_trajectory: true,
+            boundary_stress: None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundaryStressEntry {
+    pub bodies: Vec<usize>,
+    /// "x", "y" or "z".
+    pub axis: String,
+    pub area: f64,
+    pub rel_tol: f64,
+    /// Compare only up to (excluding) the first bond failure.
+    #[serde(default)]
+    pub until_first_break: bool,
+}
+
+/// A validated case with every reference resolved, as both engines read it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedCase {
+    pub name: String,
+    #[serde(skip)]
+    pub source: PathBuf,
+    #[serde(skip)]
+    pub compare: ResolvedCompare,
+    pub materials: Vec<ResolvedMaterial>,
+    pub spheres: Vec<ResolvedSphere>,
+    pub loads: Vec<ResolvedLoad>,
+    pub gravity: [f64; 3],
+    pub time_step: ResolvedTimeStep,
+    pub damping: f64,
+    pub steps: u64,
+    pub output_interval: u64,
+    pub bonds: ResolvedBonds,
+    pub bond_settings: BondSettingsEntry,
+    pub law: LawEntry,
+    pub verlet_dist: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedMaterial {
+    pub name: String,
+    pub young: f64,
+    pub poisson: f64,
+    /// Radians, converted once here so that both engines get the same double.
+    pub friction_angle: f64,
+    pub density: f64,
+    pub normal_cohesion: f64,
+    pub shear_cohesion: f64,
+    pub is_cohesive: bool,
+    pub fragile: bool,
+    pub moment_rotation_law: bool,
+    pub alpha_kr: f64,
+    pub alpha_ktw: f64,
+    pub eta_roll: f64,
+    pub eta_twist: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedSphere {
+    pub pos: [f64; 3],
+    pub radius: f64,
+    pub material: usize,
+    pub blocked: String,
+    pub velocity: [f64; 3],
+    pub angular_velocity: [f64; 3],
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedLoad {
+    pub body: usize,
+    pub force: [f64; 3],
+    pub torque: [f64; 3],
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ResolvedTimeStep {
+    /// "absolute" or "p_wave_factor".
+    pub kind: &'static str,
+    pub value: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedBonds {
+    /// "none", "detection_factor" or "explicit".
+    pub method: &'static str,
+    pub factor: f64,
+    pub pairs: Vec<[usize; 2]>,
+    pub stress_free: bool,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct ResolvedCompare {
+    pub trajectory_rel_tol: f64,
+    pub require_trajectory: bool,
+    pub boundary_stress: Option<BoundaryStress>,
+}
+
+#[derive(Debug, Clone)]
+pub struct BoundaryStress {
+    pub bodies: Vec<usize>,
+    pub axis: usize,
+    pub area: f64,
+    pub rel_tol: f64,
+    pub until_first_break: bool,
+}
+
+/// Collects validation errors as `file: field = value: expected ...`.
+struct Checker<'a> {
+    file: &'a Path,
+    errors: Vec<String>,
+}
+
+impl Checker<'_> {
+    fn fail(&mut self, field: &str, value: impl std::fmt::Display, expected: &str) {
+        self.errors.push(format!(
+            "{}: {} = {}: expected {}",
+            self.file.display(),
+            field,
+            value,
+            expected
+        ));
+    }
+    fn positive(&mut self, field: &str, v: f64) {
+        if !(v.is_finite() && v > 0.0) {
+            self.fail(field, v, "a positive finite number");
+        }
+    }
+    fn finite(&mut self, field: &str, v: f64) {
+        if !v.is_finite() {
+            self.fail(field, v, "a finite number");
+        }
+    }
+    fn finite3(&mut self, field: &str, v: [f64; 3]) {
+        if !v.iter().all(|x| x.is_finite()) {
+            self.fail(field, format!("{v:?}"), "three finite numbers");
+        }
+    }
+}
+
+/// Reads and validates a case file.
+pub fn load(path: &Path) -> Result<ResolvedCase, DemparError> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        DemparError::Input(format!("{}: cannot read case file: {e}", path.display()))
+    })?;
+    let mut de = serde_json::Deserializer::from_str(&text);
+    let file: CaseFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let field = e.path().to_string();
+        let inner = e.into_inner();
+        let at = if field == "." {
+            String::new()
+        } else {
+            format!(" at field `{field}`")
+        };
+        DemparError::Input(format!(
+            "{}: invalid case file{at}: {inner} (line {}, column {})",
+            path.display(),
+            inner.line(),
+            inner.column()
+        ))
+    })?;
+    resolve(file, path)
+}
+
+fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
+    let mut c = Checker {
+        file: path,
+        errors: Vec::new(),
+    };
+    let name = f.name.clone().unwrap_or_else(|| {
+        path.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "case".into())
+    });
+    if name.is_empty()
+        || !name
+            .chars()
+            .all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch))
+    {
+        c.fail(
+            "name",
+            format!("{name:?}"),
+            "a non-empty name of letters, digits, '-', '_' or '.'",
+        );
+    }
+    if f.materials.is_empty() {
+        c.fail("materials", "[]", "at least one material");
+    }
+    let mut mat_index = HashMap::new();
+    let mut materials = Vec::new();
+    for (i, m) in f.materials.iter().enumerate() {
+        let at = |field: &str| format!("materials[{i}].{field}");
+        if mat_index.insert(m.name.clone(), i).is_some() {
+            c.fail(
+                &at("name"),
+                format!("{:?}", m.name),
+                "a name not used by another material",
+            );
+        }
+        c.positive(&at("young"), m.young);
+        if !(m.poisson.is_finite() && m.poisson >= 0.0) {
+            c.fail(
+                &at("poisson"),
+                m.poisson,
+                "a finite number >= 0 (the ratio ks/kn)",
+            );
+        }
+        if !(m.friction_angle_deg.is_finite() && (0.0..90.0).contains(&m.friction_angle_deg)) {
+            c.fail(
+                &at("friction_angle_deg"),
+                m.friction_angle_deg,
+                "an angle in degrees in [0, 90)",
+            );
+        }
+        c.positive(&at("density"), m.density);
+        for (field, v) in [
+            ("normal_cohesion", m.normal_cohesion),
+            ("shear_cohesion", m.shear_cohesion),
+            ("alpha_kr", m.alpha_kr),
+            ("alpha_ktw", m.alpha_ktw),
+            ("eta_roll", m.eta_roll),
+            ("eta_twist", m.eta_twist),
+        ] {
+            c.finite(&at(field), v);
+        }
+        materials.push(ResolvedMaterial {
+            name: m.name.clone(),
+            young: m.young,
+            poisson: m.poisson,
+            friction_angle: m.friction_angle_deg.to_radians(),
+            density: m.density,
+            normal_cohesion: m.normal_cohesion,
+            shear_cohesion: m.shear_cohesion,
+            is_cohesive: m.is_cohesive,
+            fragile: m.fragile,
+            moment_rotation_law: m.moment_rotation_law,
+            alpha_kr: m.alpha_kr,
+            alpha_ktw: m.alpha_ktw,
+            eta_roll: m.eta_roll,
+            eta_twist: m.eta_twist,
+        });
+    }
+    if f.spheres.is_empty() {
+        c.fail("spheres", "[]", "at least one sphere");
+    }
+    let mut spheres = Vec::new();
+    let mut loads = Vec::new();
+    for (i, s) in f.spheres.iter().enumerate() {
+        let at = |field: &str| format!("spheres[{i}].{field}");
+        c.finite3(&at("pos"), s.pos);
+        c.positive(&at("radius"), s.radius);
+        c.finite3(&at("velocity"), s.velocity);
+        c.finite3(&at("angular_velocity"), s.angular_velocity);
+        c.finite3(&at("force"), s.force);
+        c.finite3(&at("torque"), s.torque);
+        let material = match mat_index.get(&s.material) {
+            Some(&m) => m,
+            None => {
+                c.fail(
+                    &at("material"),
+                    format!("{:?}", s.material),
+                    "the name of a material in `materials`",
+                );
+                0
+            }
+        };
+        if let Err(ch) = BlockedDofs::parse(&s.blocked) {
+            c.fail(
+                &at("blocked"),
+                format!("{:?}", s.blocked),
+                &format!("letters of \"xyzXYZ\" (found {ch:?})"),
+            );
+        }
+        if s.force != [0.0; 3] || s.torque != [0.0; 3] {
+            loads.push(ResolvedLoad {
+                body: i,
+                force: s.force,
+                torque: s.torque,
+            });
+        }
+        spheres.push(ResolvedSphere {
+            pos: s.pos,
+            radius: s.radius,
+            material,
+            blocked: s.blocked.clone(),
+            velocity: s.velocity,
+            angular_velocity: s.angular_velocity,
+        });
+    }
+    c.finite3("gravity", f.gravity);
+    let time_step = match f.time_step {
+        TimeStep::Absolute(v) => {
+            c.positive("time_step.absolute", v);
+            ResolvedTimeStep {
+                kind: "absolute",
+                value: v,
+            }
+        }
+        TimeStep::PWaveFactor(v) => {
+            c.positive("time_step.p_wave_factor", v);
+            ResolvedTimeStep {
+                kind: "p_wave_factor",
+                value: v,
+            }
+        }
+    };
+    if !(f.damping.is_finite() && (0.0..1.0).contains(&f.damping)) {
+        c.fail("damping", f.damping, "a number in [0, 1)");
+    }
+    if f.steps == 0 {
+        c.fail("steps", 0, "at least 1");
+    }
+    if f.output_interval == 0 {
+        c.fail("output_interval", 0, "at least 1");
+    }
+    let n = spheres.len();
+    let bonds = match f.bonds {
+        Bonds::None => ResolvedBonds {
+            method: "none",
+            factor: 1.0,
+            pairs: vec![],
+            stress_free: false,
+        },
+        Bonds::DetectionFactor { factor } => {
+            if !(factor.is_finite() && factor >= 1.0) {
+                c.fail(
+                    "bonds.factor",
+                    factor,
+                    "a finite interaction detection factor >= 1",
+                );
+            }
+            ResolvedBonds {
+                method: "detection_factor",
+                factor,
+                pairs: vec![],
+                stress_free: false,
+            }
+        }
+        Bonds::Explicit { pairs, stress_free } => {
+            for (k, [a, b]) in pairs.iter().copied().enumerate() {
+                if a >= n || b >= n || a == b {
+                    c.fail(
+                        &format!("bonds.pairs[{k}]"),
+                        format!("[{a}, {b}]"),
+                        &format!("two different sphere indices below {n}"),
+                    );
+                }
+            }
+            ResolvedBonds {
+                method: "explicit",
+                factor: 1.0,
+                pairs,
+                stress_free,
+            }
+        }
+    };
+    c.finite("bond_settings.unp_max", f.bond_settings.unp_max);
+    c.finite("verlet_dist", f.verlet_dist);
+    if !(f.compare.trajectory_rel_tol.is_finite() && f.compare.trajectory_rel_tol >= 0.0) {
+        c.fail(
+            "compare.trajectory_rel_tol",
+            f.compare.trajectory_rel_tol,
+            "a finite number >= 0",
+        );
+    }
+    let boundary_stress = f.compare.boundary_stress.as_ref().map(|b| {
+        let axis = match b.axis.as_str() {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            other => {
+                c.fail(
+                    "compare.boundary_stress.axis",
+                    format!("{other:?}"),
+                    "\"x\", \"y\" or \"z\"",
+                );
+                0
+            }
+        };
+        c.positive("compare.boundary_stress.area", b.area);
+        if !(b.rel_tol.is_finite() && b.rel_tol >= 0.0) {
+            c.fail(
+                "compare.boundary_stress.rel_tol",
+                b.rel_tol,
+                "a finite number >= 0",
+            );
+        }
+        for (k, &id) in b.bodies.iter().enumerate() {
+            if id >= n {
+                c.fail(
+                    &format!("compare.boundary_stress.bodies[{k}]"),
+                    id,
+                    &format!("a sphere index below {n}"),
+                );
+            }
+        }
+        BoundaryStress {
+            bodies: b.bodies.clone(),
+            axis,
+            area: b.area,
+            rel_tol: b.rel_tol,
+            until_first_break: b.until_first_break,
+        }
+    });
+    if !c.errors.is_empty() {
+        return Err(DemparError::Input(c.errors.join("\n")));
+    }
+    Ok(ResolvedCase {
+        name,
+        source: path.to_path_buf(),
+        compare: ResolvedCompare {
+            trajectory_rel_tol: f.compare.trajectory_rel_tol,
+            require_trajectory: f.compare.require_trajectory,
+            boundary_stress,
+        },
+        materials,
+        spheres,
+        loads,
+        gravity: f.gravity,
+        time_step,
+        damping: f.damping,
+        steps: f.steps,
+        output_interval: f.output_interval,
+        bonds,
+        bond_settings: f.bond_settings,
+        law: f.law,
+        verlet_dist: f.verlet_dist,
+    })
+}
+
+/// Builds our engine's scene from a resolved case, exactly as the YADE script builds its own.
+/// Returns the simulation with its bonds created (explicit method) or armed (detection factor).
+pub fn build_simulation(case: &ResolvedCase) -> Simulation {
+    let materials: Vec<CohFrictMaterial> = case
+        .materials
+        .iter()
+        .map(|m| CohFrictMaterial {
+            young: m.young,
+            poisson: m.poisson,
+            friction_angle: m.friction_angle,
+            density: m.density,
+            normal_cohesion: m.normal_cohesion,
+            shear_cohesion: m.shear_cohesion,
+            is_cohesive: m.is_cohesive,
+            fragile: m.fragile,
+            moment_rotation_law: m.moment_rotation_law,
+            alpha_kr: m.alpha_kr,
+            alpha_ktw: m.alpha_ktw,
+            eta_roll: m.eta_roll,
+            eta_twist: m.eta_twist,
+        })
+        .collect();
+    let spheres: Vec<SphereSpec> = case
+        .spheres
+        .iter()
+        .map(|s| SphereSpec {
+            pos: Vec3::from_array(s.pos),
+            radius: s.radius,
+            material: s.material,
+            blocked: BlockedDofs::parse(&s.blocked).expect("validated"),
+            vel: Vec3::from_array(s.velocity),
+            ang_vel: Vec3::from_array(s.angular_velocity),
+        })
+        .collect();
+    let mut sim = Simulation::new(materials, &spheres);
+    sim.gravity = Vec3::from_array(case.gravity);
+    sim.damping = case.damping;
+    sim.collider = dempar_engine::collide::Collider::new(case.verlet_dist);
+    sim.law = LawSettings {
+        always_use_moment_law: case.law.always_use_moment_law,
+        use_incremental_form: case.law.use_incremental_form,
+        cohesion_on_new_contacts: case.law.cohesion_on_new_contacts,
+    };
+    sim.loads = case
+        .loads
+        .iter()
+        .map(|l| ExternalLoad {
+            body: l.body,
+            force: Vec3::from_array(l.force),
+            torque: Vec3::from_array(l.torque),
+        })
+        .collect();
+    sim.dt = match case.time_step.kind {
+        "absolute" => case.time_step.value,
+        _ => {
+            case.time_step.value
+                * dempar_engine::stability::p_wave_time_step(&sim.bodies, &sim.materials)
+        }
+    };
+    match case.bonds.method {
+        "explicit" => {
+            for &[a, b] in &case.bonds.pairs {
+                let k = sim.create_interaction(a, b);
+                sim.interactions.init_cohesion[k] = true;
+                if case.bonds.stress_free {
+                    sim.interactions.unp[k] = sim.interactions.un[k];
+                }
+            }
+            sim.apply_bond_settings(bond_settings(case));
+        }
+        "detection_factor" => {
+            sim.detection_factor = case.bonds.factor;
+            sim.aabb_enlarge_factor = case.bonds.factor;
+            sim.set_cohesion_now();
+        }
+        _ => {}
+    }
+    sim
+}
+
+pub fn bond_settings(case: &ResolvedCase) -> BondSettings {
+    BondSettings {
+        unp_max: case.bond_settings.unp_max,
+        cohesion_disables_friction: case.bond_settings.cohesion_disables_friction,
+    }
+}
+
+/// What a script does right after step 0 of a detection-factor bonding.
+pub fn after_first_step(case: &ResolvedCase, sim: &mut Simulation) {
+    if case.bonds.method == "detection_factor" {
+        sim.detection_factor = 1.0;
+        sim.aabb_enlarge_factor = 1.0;
+        sim.apply_bond_settings(bond_settings(case));
+    }
+}

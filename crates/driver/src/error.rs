@@ -1,0 +1,27 @@
+//! Errors a user can cause, each with its exit code (0 ok, 1 verdict failed, 2 bad input or
+//! usage, 3 an engine failed).
+
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum DemparError {
+    /// Bad input: a case file, a path, an option.
+    #[error("{0}")]
+    Input(String),
+    /// An engine (ours or YADE) failed, crashed, timed out or is missing.
+    #[error("{0}")]
+    Engine(String),
+    /// Results could not be written.
+    #[error("{0}")]
+    Output(String),
+}
+
+impl DemparError {
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            DemparError::Input(_) => 2,
+            DemparError::Engine(_) => 3,
+            DemparError::Output(_) => 3,
+        }
+    }
+}

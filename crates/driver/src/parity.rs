@@ -1,0 +1,303 @@
+//! Step-by-step comparison of two traces of one case: the largest relative difference of every
+//! traced quantity, the first step and quantity that differ, the first bond failure in each, and
+//! optionally a boundary stress.
+
+use crate::case::{BoundaryStress, ResolvedCompare};
+use crate::trace::{first_break_step, Trace, BODY_FIELDS, IX_FIELDS};
+use serde::Serialize;
+use std::collections::HashMap;
+
+/// `|a - b| / max(|a|, |b|)`, and 0 when the two are equal (so -0 and +0 agree).
+pub fn rel_diff(a: f64, b: f64) -> f64 {
+    if a == b {
+        0.0
+    } else if a.is_nan() || b.is_nan() {
+        f64::INFINITY
+    } else {
+        (a - b).abs() / a.abs().max(b.abs())
+    }
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct BreakSteps {
+    pub rust: Option<u64>,
+    pub yade: Option<u64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ParityMetrics {
+    /// Over body forces and torques, and interaction normal and shear forces and moments.
+    pub max_rel_force_diff: f64,
+    /// Over positions, velocities, angular velocities, orientations, and contact geometry.
+    pub max_rel_position_diff: f64,
+    pub first_divergent_step: Option<u64>,
+    /// What differed first, e.g. "step 12: body 1 vx: rust 0.1, yade 0.10000000000000002".
+    pub first_divergence: Option<String>,
+    pub first_break_step: BreakSteps,
+    pub steps_compared: usize,
+    /// Largest relative difference of the boundary stress (within its range), when asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub boundary_stress_max_rel_diff: Option<f64>,
+    /// Last step included in the boundary-stress comparison.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub boundary_stress_last_step: Option<u64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct CaseVerdict {
+    pub pass: bool,
+    pub metrics: ParityMetrics,
+    /// Why it failed, one line each.
+    pub failures: Vec<String>,
+}
+
+struct Tracker {
+    tol: f64,
+    max_force: f64,
+    max_pos: f64,
+    first: Option<(u64, String)>,
+}
+
+impl Tracker {
+    fn diverge(&mut self, step: u64, what: String) {
+        if self.first.is_none() {
+            self.first = Some((step, what));
+        }
+    }
+    fn check(&mut self, step: u64, force: bool, what: impl FnOnce() -> String, r: f64, y: f64) {
+        let d = rel_diff(r, y);
+        if force {
+            self.max_force = self.max_force.max(d);
+        } else {
+            self.max_pos = self.max_pos.max(d);
+        }
+        if d > self.tol && self.first.is_none() {
+            self.first = Some((step, format!("{}: rust {r:e}, yade {y:e}", what())));
+        }
+    }
+}
+
+/// The boundary stress `-sum(f[axis])/area` at every recorded step, summed in the listed order.
+pub fn boundary_stress(t: &Trace, b: &BoundaryStress) -> Vec<(u64, f64)> {
+    t.steps
+        .iter()
+        .map(|s| {
+            let mut sum = 0.0;
+            for &id in &b.bodies {
+                if let Some(row) = s.bodies.iter().find(|r| r.id as usize == id) {
+                    sum += row.v[13 + b.axis];
+                }
+            }
+            (s.step, -sum / b.area)
+        })
+        .collect()
+}
+
+pub fn compare(rust: &Trace, yade: &Trace, opts: &ResolvedCompare) -> CaseVerdict {
+    let mut tr = Tracker {
+        tol: opts.trajectory_rel_tol,
+        max_force: 0.0,
+        max_pos: 0.0,
+        first: None,
+    };
+    tr.check(
+        0,
+        false,
+        || "time step dt".into(),
+        rust.meta.dt,
+        yade.meta.dt,
+    );
+    for (name, a, b) in [
+        ("mass", &rust.meta.mass, &yade.meta.mass),
+        ("inertia", &rust.meta.inertia, &yade.meta.inertia),
+    ] {
+        if a.len() != b.len() {
+            tr.diverge(
+                0,
+                format!("{name}: {} bodies in rust, {} in yade", a.len(), b.len()),
+            );
+        }
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            tr.check(0, false, || format!("body {i} {name}"), *x, *y);
+        }
+    }
+    let yade_steps: HashMap<u64, usize> = yade
+        .steps
+        .iter()
+        .enumerate()
+        .map(|(k, s)| (s.step, k))
+        .collect();
+    let mut compared = 0;
+    for rs in &rust.steps {
+        let Some(&k) = yade_steps.get(&rs.step) else {
+            tr.diverge(rs.step, format!("step {} recorded by rust only", rs.step));
+            continue;
+        };
+        let ys = &yade.steps[k];
+        compared += 1;
+        let step = rs.step;
+        let ybodies: HashMap<u32, &crate::trace::BodyRow> =
+            ys.bodies.iter().map(|r| (r.id, r)).collect();
+        for rb in &rs.bodies {
+            let Some(yb) = ybodies.get(&rb.id) else {
+                tr.diverge(
+                    step,
+                    format!("step {step}: body {} missing from yade", rb.id),
+                );
+                continue;
+            };
+            for f in 0..19 {
+                tr.check(
+                    step,
+                    f >= 13,
+                    || format!("step {step}: body {} {}", rb.id, BODY_FIELDS[f]),
+                    rb.v[f],
+                    yb.v[f],
+                );
+            }
+        }
+        if rs.bodies.len() != ys.bodies.len() {
+            tr.diverge(
+                step,
+                format!(
+                    "step {step}: {} bodies in rust, {} in yade",
+                    rs.bodies.len(),
+                    ys.bodies.len()
+                ),
+            );
+        }
+        let yix: HashMap<(u32, u32), &crate::trace::IxRow> = ys
+            .interactions
+            .iter()
+            .map(|r| ((r.id1, r.id2), r))
+            .collect();
+        for ri in &rs.interactions {
+            let Some(yi) = yix.get(&(ri.id1, ri.id2)) else {
+                tr.diverge(
+                    step,
+                    format!(
+                        "step {step}: interaction ({},{}) real in rust only",
+                        ri.id1, ri.id2
+                    ),
+                );
+                tr.max_force = tr.max_force.max(1.0);
+                continue;
+            };
+            if ri.cohesive != yi.cohesive {
+                tr.diverge(
+                    step,
+                    format!(
+                        "step {step}: interaction ({},{}) cohesive: rust {}, yade {}",
+                        ri.id1, ri.id2, ri.cohesive, yi.cohesive
+                    ),
+                );
+            }
+            for f in 0..20 {
+                let force = (7..13).contains(&f) || f >= 14;
+                tr.check(
+                    step,
+                    force,
+                    || {
+                        format!(
+                            "step {step}: interaction ({},{}) {}",
+                            ri.id1, ri.id2, IX_FIELDS[f]
+                        )
+                    },
+                    ri.v[f],
+                    yi.v[f],
+                );
+            }
+        }
+        let rset: std::collections::HashSet<(u32, u32)> =
+            rs.interactions.iter().map(|r| (r.id1, r.id2)).collect();
+        for yi in &ys.interactions {
+            if !rset.contains(&(yi.id1, yi.id2)) {
+                tr.diverge(
+                    step,
+                    format!(
+                        "step {step}: interaction ({},{}) real in yade only",
+                        yi.id1, yi.id2
+                    ),
+                );
+                tr.max_force = tr.max_force.max(1.0);
+            }
+        }
+    }
+    if rust.steps.len() != yade.steps.len() {
+        tr.diverge(
+            0,
+            format!(
+                "{} steps recorded by rust, {} by yade",
+                rust.steps.len(),
+                yade.steps.len()
+            ),
+        );
+    }
+    let breaks = BreakSteps {
+        rust: first_break_step(rust),
+        yade: first_break_step(yade),
+    };
+
+    let mut failures = Vec::new();
+    let (mut bs_max, mut bs_last) = (None, None);
+    if let Some(b) = &opts.boundary_stress {
+        let limit = if b.until_first_break {
+            [breaks.rust, breaks.yade].into_iter().flatten().min()
+        } else {
+            None
+        };
+        let r = boundary_stress(rust, b);
+        let y: HashMap<u64, f64> = boundary_stress(yade, b).into_iter().collect();
+        let mut max = 0.0f64;
+        for (step, s) in r {
+            if limit.is_some_and(|l| step >= l) {
+                break;
+            }
+            if let Some(ys) = y.get(&step) {
+                let d = rel_diff(s, *ys);
+                max = max.max(d);
+                bs_last = Some(step);
+                if d > b.rel_tol {
+                    failures.push(format!(
+                        "step {step}: boundary stress rust {s:e}, yade {ys:e} (rel {d:e} > {:e})",
+                        b.rel_tol
+                    ));
+                    break;
+                }
+            }
+        }
+        bs_max = Some(max);
+    }
+    let first = tr.first.clone();
+    if opts.require_trajectory {
+        if let Some((_, what)) = &first {
+            failures.push(format!(
+                "trajectories differ beyond {:e}: first at {what}",
+                opts.trajectory_rel_tol
+            ));
+        }
+    }
+    if breaks.rust != breaks.yade {
+        failures.push(format!(
+            "first bond failure: rust at step {:?}, yade at step {:?}",
+            breaks.rust, breaks.yade
+        ));
+    }
+    if !rust.meta.complete || !yade.meta.complete {
+        failures.push("a run is incomplete".into());
+    }
+    CaseVerdict {
+        pass: failures.is_empty(),
+        metrics: ParityMetrics {
+            max_rel_force_diff: tr.max_force,
+            max_rel_position_diff: tr.max_pos,
+            first_divergent_step: first.as_ref().map(|f| f.0),
+            first_divergence: first.map(|f| f.1),
+            first_break_step: breaks,
+            steps_compared: compared,
+            boundary_stress_max_rel_diff: bs_max,
+            boundary_stress_last_step: bs_last,
+        },
+        failures,
+    }
+}

@@ -1,0 +1,225 @@
+//! The bridge to real YADE: find it, ask its version, render a script for a case from a template
+//! in `yade-scripts/`, run `yade -n -x` (one thread) with a timeout, and report failures with the
+//! tail of YADE's own output.
+
+use crate::case::ResolvedCase;
+use crate::error::DemparError;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// The parity template, built in so the binary works from any directory; `--yade-scripts DIR`
+/// (or `DEMPAR_YADE_SCRIPTS`) reads `DIR/parity.py.tmpl` instead.
+const PARITY_TEMPLATE: &str = include_str!("../../../yade-scripts/parity.py.tmpl");
+
+pub const INSTALL_HINT: &str =
+    "install YADE 2023.02a with `apt-get install yade` (Debian/Ubuntu), \
+or set DEMPAR_YADE to the yade executable";
+
+#[derive(Debug, Clone)]
+pub struct YadeConfig {
+    pub program: PathBuf,
+    pub scripts_dir: Option<PathBuf>,
+    pub timeout: Duration,
+}
+
+impl YadeConfig {
+    /// `DEMPAR_YADE` or `yade` on PATH; `DEMPAR_YADE_SCRIPTS` for the template directory.
+    pub fn from_env(timeout: Duration, scripts_dir: Option<PathBuf>) -> Self {
+        let program = std::env::var_os("DEMPAR_YADE")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from("yade"));
+        let scripts_dir =
+            scripts_dir.or_else(|| std::env::var_os("DEMPAR_YADE_SCRIPTS").map(PathBuf::from));
+        YadeConfig {
+            program,
+            scripts_dir,
+            timeout,
+        }
+    }
+
+    /// The executable's full path, or an error saying how to install YADE.
+    pub fn locate(&self) -> Result<PathBuf, DemparError> {
+        let p = &self.program;
+        if p.components().count() > 1 {
+            return if p.is_file() {
+                Ok(p.clone())
+            } else {
+                Err(DemparError::Engine(format!(
+                    "YADE not found at {} (DEMPAR_YADE): {INSTALL_HINT}",
+                    p.display()
+                )))
+            };
+        }
+        let path = std::env::var_os("PATH").unwrap_or_default();
+        std::env::split_paths(&path)
+            .map(|d| d.join(p))
+            .find(|c| c.is_file())
+            .ok_or_else(|| {
+                DemparError::Engine(format!(
+                    "YADE (`{}`) is not on PATH: {INSTALL_HINT}",
+                    p.display()
+                ))
+            })
+    }
+
+    /// Whether a YADE executable can be found at all.
+    pub fn available(&self) -> bool {
+        self.locate().is_ok()
+    }
+
+    /// `yade --version`, e.g. "2023.02a".
+    pub fn version(&self) -> Result<String, DemparError> {
+        let exe = self.locate()?;
+        let out = Command::new(&exe)
+            .arg("--version")
+            .stdin(Stdio::null())
+            .output()
+            .map_err(|e| {
+                DemparError::Engine(format!("cannot run {} --version: {e}", exe.display()))
+            })?;
+        let text = String::from_utf8_lossy(&out.stdout);
+        text.lines()
+            .find_map(|l| {
+                l.trim()
+                    .strip_prefix("Yade version:")
+                    .map(|v| v.trim().to_string())
+            })
+            .ok_or_else(|| {
+                DemparError::Engine(format!(
+                    "{} --version printed no 'Yade version:' line (got {:?}, stderr {:?})",
+                    exe.display(),
+                    text.trim(),
+                    String::from_utf8_lossy(&out.stderr).trim()
+                ))
+            })
+    }
+
+    fn template(&self) -> Result<String, DemparError> {
+        match &self.scripts_dir {
+            None => Ok(PARITY_TEMPLATE.to_string()),
+            Some(d) => {
+                let p = d.join("parity.py.tmpl");
+                std::fs::read_to_string(&p).map_err(|e| {
+                    DemparError::Input(format!("{}: cannot read YADE template: {e}", p.display()))
+                })
+            }
+        }
+    }
+
+    /// Writes `case.json` and `parity.py` into `dir`. Returns the script's path.
+    pub fn render(&self, case: &ResolvedCase, dir: &Path) -> Result<PathBuf, DemparError> {
+        let case_path = dir.join("case.json");
+        crate::fsutil::write_atomic(
+            &case_path,
+            serde_json::to_string_pretty(case).unwrap().as_bytes(),
+        )?;
+        // Paths relative to the script's directory (YADE runs there), so that the written
+        // directory can be moved and re-run with `cd DIR && yade -n -x parity.py`.
+        let script = self
+            .template()?
+            .replace("@CASE_JSON_PATH@", "'case.json'")
+            .replace("@OUT_DIR@", "'.'");
+        let script_path = dir.join("parity.py");
+        crate::fsutil::write_atomic(&script_path, script.as_bytes())?;
+        Ok(script_path)
+    }
+
+    /// Runs `yade -n -x script` in `dir`, with stdout and stderr to `yade.stdout`/`yade.stderr`.
+    pub fn run_script(&self, script: &Path, dir: &Path) -> Result<(), DemparError> {
+        let exe = self.locate()?;
+        let open = |name: &str| {
+            std::fs::File::create(dir.join(name)).map_err(|e| {
+                DemparError::Output(format!("{}: cannot create: {e}", dir.join(name).display()))
+            })
+        };
+        let script = std::fs::canonicalize(script).unwrap_or_else(|_| script.to_path_buf());
+        let mut cmd = Command::new(&exe);
+        cmd.arg("-n")
+            .arg("-x")
+            .arg(&script)
+            .current_dir(dir)
+            .stdin(Stdio::null());
+        cmd.stdout(open("yade.stdout")?)
+            .stderr(open("yade.stderr")?);
+        // One thread: the only reproducible setting (spec 5.5).
+        cmd.env("OMP_NUM_THREADS", "1");
+        #[cfg(unix)]
+        {
+            use std::os::unix::process::CommandExt;
+            cmd.process_group(0);
+        }
+        let mut child = cmd
+            .spawn()
+            .map_err(|e| DemparError::Engine(format!("cannot start {}: {e}", exe.display())))?;
+        let deadline = Instant::now() + self.timeout;
+        let status = loop {
+            match child.try_wait() {
+                Ok(Some(s)) => break s,
+                Ok(None) if Instant::now() >= deadline => {
+                    kill_group(child.id());
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    return Err(DemparError::Engine(format!(
+                        "YADE timed out after {:.0} s running {} and was killed{}",
+                        self.timeout.as_secs_f64(),
+                        script.display(),
+                        stderr_tail(dir)
+                    )));
+                }
+                Ok(None) => std::thread::sleep(Duration::from_millis(20)),
+                Err(e) => return Err(DemparError::Engine(format!("waiting for YADE: {e}"))),
+            }
+        };
+        if !status.success() {
+            return Err(DemparError::Engine(format!(
+                "YADE failed ({}) running {}{}",
+                describe(status),
+                script.display(),
+                stderr_tail(dir)
+            )));
+        }
+        Ok(())
+    }
+}
+
+fn describe(s: ExitStatus) -> String {
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::ExitStatusExt;
+        if let Some(sig) = s.signal() {
+            return format!("killed by signal {sig}");
+        }
+    }
+    format!("exit code {}", s.code().unwrap_or(-1))
+}
+
+fn kill_group(pid: u32) {
+    #[cfg(unix)]
+    {
+        let _ = Command::new("kill")
+            .arg("-KILL")
+            .arg(format!("-{pid}"))
+            .stderr(Stdio::null())
+            .status();
+    }
+}
+
+/// The last lines of YADE's stderr, for error messages.
+pub fn stderr_tail(dir: &Path) -> String {
+    let mut s = String::new();
+    if let Ok(mut f) = std::fs::File::open(dir.join("yade.stderr")) {
+        let _ = f.read_to_string(&mut s);
+    }
+    let lines: Vec<&str> = s.lines().filter(|l| !l.trim().is_empty()).collect();
+    if lines.is_empty() {
+        return String::new();
+    }
+    let tail = &lines[lines.len().saturating_sub(15)..];
+    format!(
+        "; last lines of YADE's stderr ({}):\n  {}",
+        dir.join("yade.stderr").display(),
+        tail.join("\n  ")
+    )
+}

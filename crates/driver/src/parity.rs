@@ -301,3 +301,97 @@ pub fn compare(rust: &Trace, yade: &Trace, opts: &ResolvedCompare) -> CaseVerdic
         failures,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trace::{BodyRow, IxRow, Meta, StepRecord};
+
+    fn trace(x: f64, cohesive_at_2: bool) -> Trace {
+        let meta = Meta {
+            engine: "t".into(),
+            engine_version: "0".into(),
+            threads: 1,
+            dt: 1e-5,
+            mass: vec![1.0, 1.0],
+            inertia: vec![1.0, 1.0],
+            steps: 2,
+            wall_s: 0.0,
+            complete: true,
+        };
+        let steps = (0..3)
+            .map(|s| StepRecord {
+                step: s,
+                bodies: vec![
+                    BodyRow {
+                        id: 0,
+                        v: [0.0; 19],
+                    },
+                    BodyRow {
+                        id: 1,
+                        v: [if s == 2 { x } else { 0.5 }; 19],
+                    },
+                ],
+                interactions: vec![IxRow {
+                    id1: 0,
+                    id2: 1,
+                    cohesive: s < 2 || cohesive_at_2,
+                    v: [1.0; 20],
+                }],
+            })
+            .collect();
+        Trace { meta, steps }
+    }
+
+    fn opts() -> ResolvedCompare {
+        ResolvedCompare {
+            trajectory_rel_tol: 0.0,
+            require_trajectory: true,
+            boundary_stress: None,
+        }
+    }
+
+    #[test]
+    fn identical_traces_pass_with_zero_differences() {
+        let v = compare(&trace(0.5, true), &trace(0.5, true), &opts());
+        assert!(v.pass, "{:?}", v.failures);
+        assert_eq!(v.metrics.max_rel_force_diff, 0.0);
+        assert_eq!(v.metrics.max_rel_position_diff, 0.0);
+        assert_eq!(v.metrics.first_divergent_step, None);
+    }
+
+    #[test]
+    fn one_ulp_is_found_with_its_step_and_quantity() {
+        let bumped = f64::from_bits(0.5f64.to_bits() + 1);
+        let v = compare(&trace(bumped, true), &trace(0.5, true), &opts());
+        assert!(!v.pass);
+        assert_eq!(v.metrics.first_divergent_step, Some(2));
+        assert!(v
+            .metrics
+            .first_divergence
+            .as_deref()
+            .unwrap()
+            .starts_with("step 2: body 1 x:"));
+        assert!(v.metrics.max_rel_position_diff > 0.0 && v.metrics.max_rel_force_diff > 0.0);
+    }
+
+    #[test]
+    fn a_different_break_step_fails() {
+        let v = compare(&trace(0.5, false), &trace(0.5, true), &opts());
+        assert_eq!(
+            v.metrics.first_break_step,
+            BreakSteps {
+                rust: Some(2),
+                yade: None
+            }
+        );
+        assert!(!v.pass);
+    }
+
+    #[test]
+    fn rel_diff_treats_signed_zeros_as_equal() {
+        assert_eq!(rel_diff(0.0, -0.0), 0.0);
+        assert_eq!(rel_diff(1.0, 2.0), 0.5);
+        assert_eq!(rel_diff(f64::NAN, 1.0), f64::INFINITY);
+    }
+}

@@ -324,3 +324,96 @@ pub fn first_break_step(t: &Trace) -> Option<u64> {
     }
     None
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dempar_engine::{BlockedDofs, CohFrictMaterial, SphereSpec, Vec3};
+
+    #[test]
+    fn written_floats_read_back_exactly() {
+        let m = CohFrictMaterial {
+            normal_cohesion: 1e6,
+            shear_cohesion: 1e6,
+            ..Default::default()
+        };
+        let s = |x: f64, v: f64| SphereSpec {
+            pos: Vec3::new(x, 1e-300, -0.1),
+            radius: 0.01,
+            material: 0,
+            blocked: BlockedDofs::NONE,
+            vel: Vec3::new(v, 1.0 / 3.0, f64::MIN_POSITIVE),
+            ang_vel: Vec3::new(0.1, -2.5e-17, 3.0),
+        };
+        let mut sim = Simulation::new(vec![m], &[s(0.0, 0.0), s(0.0199, 0.7)]);
+        sim.dt = 1e-6;
+        sim.set_cohesion_now();
+        let dir = tempfile::tempdir().unwrap();
+        let mut w = TraceWriter::create(dir.path()).unwrap();
+        sim.step();
+        w.record(&sim).unwrap();
+        let meta = Meta {
+            engine: "rust".into(),
+            engine_version: "x".into(),
+            threads: 1,
+            dt: sim.dt,
+            mass: sim.bodies.mass.clone(),
+            inertia: sim.bodies.inertia.clone(),
+            steps: 1,
+            wall_s: 0.0,
+            complete: true,
+        };
+        w.finish(&meta).unwrap();
+        let t = Trace::read(dir.path()).unwrap();
+        assert_eq!(t.steps.len(), 1);
+        let b1 = &t.steps[0].bodies[1];
+        assert_eq!(b1.v[0..3], sim.bodies.pos[1].to_array());
+        assert_eq!(b1.v[3..6], sim.bodies.vel[1].to_array());
+        assert_eq!(
+            b1.v[15..19][..],
+            [
+                sim.bodies.force[1].z,
+                sim.bodies.torque[1].x,
+                sim.bodies.torque[1].y,
+                sim.bodies.torque[1].z
+            ]
+        );
+        let ix = &t.steps[0].interactions[0];
+        assert!(ix.cohesive);
+        assert_eq!(ix.v[0], sim.interactions.un[0]);
+        assert_eq!(ix.v[10..13], sim.interactions.shear_force[0].to_array());
+        assert_eq!(t.meta.mass, sim.bodies.mass);
+    }
+
+    #[test]
+    fn malformed_trace_names_file_line_and_column() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("meta.json"),
+            r#"{"engine":"yade","engine_version":"2023.02a","threads":1,"dt":1e-5,"mass":[1],"inertia":[1],"steps":1,"wall_s":0,"complete":true}"#,
+        )
+        .unwrap();
+        let row = "0,0,1,2,3,4,5,6,7,8,9,1,0,0,0,0,0,0,0,0,0";
+        std::fs::write(
+            dir.path().join("bodies.csv"),
+            format!("{BODY_HEADER}\n{row}\n{}\n", row.replace(",7,", ",seven,")),
+        )
+        .unwrap();
+        std::fs::write(
+            dir.path().join("interactions.csv"),
+            format!("{IX_HEADER}\n"),
+        )
+        .unwrap();
+        let e = Trace::read(dir.path()).unwrap_err().to_string();
+        assert!(
+            e.contains("bodies.csv: line 3: column wx = \"seven\""),
+            "{e}"
+        );
+        std::fs::remove_file(dir.path().join("meta.json")).unwrap();
+        let e = Trace::read(dir.path()).unwrap_err().to_string();
+        assert!(
+            e.contains("meta.json") && e.contains("did not finish"),
+            "{e}"
+        );
+    }
+}

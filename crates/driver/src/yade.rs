@@ -145,11 +145,6 @@ impl YadeConfig {
             .stderr(open("yade.stderr")?);
         // One thread: the only reproducible setting (spec 5.5).
         cmd.env("OMP_NUM_THREADS", "1");
-        #[cfg(unix)]
-        {
-            use std::os::unix::process::CommandExt;
-            cmd.process_group(0);
-        }
         let mut child = cmd
             .spawn()
             .map_err(|e| DemparError::Engine(format!("cannot start {}: {e}", exe.display())))?;
@@ -158,7 +153,9 @@ impl YadeConfig {
             match child.try_wait() {
                 Ok(Some(s)) => break s,
                 Ok(None) if Instant::now() >= deadline => {
-                    kill_group(child.id());
+                    // Only the YADE process is signalled (it does not fork). No process-group
+                    // kill: procps-ng 4.0.2's `kill -KILL -PGID` killed every process of the
+                    // machine when tried here.
                     let _ = child.kill();
                     let _ = child.wait();
                     return Err(DemparError::Engine(format!(
@@ -193,17 +190,6 @@ fn describe(s: ExitStatus) -> String {
         }
     }
     format!("exit code {}", s.code().unwrap_or(-1))
-}
-
-fn kill_group(pid: u32) {
-    #[cfg(unix)]
-    {
-        let _ = Command::new("kill")
-            .arg("-KILL")
-            .arg(format!("-{pid}"))
-            .stderr(Stdio::null())
-            .status();
-    }
 }
 
 /// The last lines of YADE's stderr, for error messages.

@@ -1,0 +1,50 @@
+//! Shared by the integration tests: paths, and the rule for tests that need YADE — they run
+//! whenever YADE is installed, and fail instead of skipping when DEMPAR_REQUIRE_YADE=1 (CI).
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
+}
+
+pub fn yade_installed() -> bool {
+    let name = std::env::var_os("DEMPAR_YADE").unwrap_or_else(|| "yade".into());
+    let p = PathBuf::from(&name);
+    if p.components().count() > 1 {
+        return p.is_file();
+    }
+    std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())
+        .any(|d| d.join(&p).is_file())
+}
+
+/// True if YADE can be used; false (with a note) if not and it is not required.
+pub fn need_yade(test: &str) -> bool {
+    if yade_installed() {
+        return true;
+    }
+    if std::env::var("DEMPAR_REQUIRE_YADE").as_deref() == Ok("1") {
+        panic!("{test}: DEMPAR_REQUIRE_YADE=1 but YADE is not installed (apt-get install yade)");
+    }
+    eprintln!(
+        "{test}: SKIPPED, YADE is not installed (set DEMPAR_REQUIRE_YADE=1 to make this a failure)"
+    );
+    false
+}
+
+pub fn dempar() -> assert_cmd::Command {
+    assert_cmd::Command::cargo_bin("dempar").unwrap()
+}
+
+/// A copy of the parity template with one edit, in its own directory, for fault tests.
+pub fn edited_template(dir: &std::path::Path, from: &str, to: &str) -> PathBuf {
+    let t = std::fs::read_to_string(repo().join("yade-scripts/parity.py.tmpl")).unwrap();
+    assert!(t.contains(from), "template no longer contains {from:?}");
+    let d = dir.join("scripts");
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(d.join("parity.py.tmpl"), t.replacen(from, to, 1)).unwrap();
+    d
+}

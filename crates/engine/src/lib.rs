@@ -12,6 +12,7 @@ pub mod material;
 pub mod math;
 pub mod scene;
 pub mod simulation;
+pub mod specimen;
 pub mod stability;
 
 pub use material::CohFrictMaterial;

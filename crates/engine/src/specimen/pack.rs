@@ -1,0 +1,627 @@
+//! Random packing: sizes drawn from the grading until the sphere area (2D) or volume (3D)
+//! reaches the target, placed largest first by random sequential addition, then relaxed by
+//! pushing overlapping pairs apart. Above about 85% area coverage discs cannot all be separated,
+//! so overlaps remain; they are bonded stress-free later.
+
+use super::grading::{power_law, Grading};
+use super::rng::Rng;
+use super::shape::Shape;
+use crate::math::Vec3;
+use std::f64::consts::PI;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Phase {
+    Aggregate,
+    Matrix,
+    /// Aggregate carrying a one-layer interfacial transitional zone (the zone acts in its
+    /// contacts with the matrix).
+    Itz,
+}
+
+impl Phase {
+    pub const ALL: [Phase; 3] = [Phase::Aggregate, Phase::Matrix, Phase::Itz];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Aggregate => "aggregate",
+            Phase::Matrix => "matrix",
+            Phase::Itz => "itz",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Phase> {
+        Phase::ALL.into_iter().find(|p| p.name() == s)
+    }
+}
+
+/// Everything a specimen is a function of.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpecimenParams {
+    pub shape: Shape,
+    pub grading: Grading,
+    /// Share of the specimen area (volume) covered by aggregate, 0.75 in the paper.
+    pub aggregate_fraction: f64,
+    /// p: total sphere area (volume) over specimen area (volume), e.g. 0.90.
+    pub fill: f64,
+    pub seed: u64,
+    /// Spheres larger than this are aggregate (2 mm in the paper's two-phase runs, 1 mm in its
+    /// three-phase run).
+    pub phase_split: f64,
+    /// Aggregate diameters that carry an ITZ (5-12 mm in the paper's three-phase run).
+    pub itz_range: Option<(f64, f64)>,
+    pub relax_sweeps: usize,
+    /// Tries per sphere in the sequential addition.
+    pub placement_tries: usize,
+    /// Largest number of spheres allowed (a guard against gradings that would never finish).
+    pub max_spheres: usize,
+}
+
+impl SpecimenParams {
+    pub fn paper(shape: Shape, d_min: f64, fill: f64, seed: u64) -> Self {
+        SpecimenParams {
+            shape,
+            grading: Grading::paper(d_min),
+            aggregate_fraction: 0.75,
+            fill,
+            seed,
+            phase_split: 0.002,
+            itz_range: None,
+            relax_sweeps: 300,
+            placement_tries: 30,
+            max_spheres: 3_000_000,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Specimen {
+    pub pos: Vec<Vec3>,
+    pub radius: Vec<f64>,
+    pub phase: Vec<Phase>,
+}
+
+impl Specimen {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PackingStats {
+    pub spheres: usize,
+    pub aggregate: usize,
+    pub matrix: usize,
+    pub itz: usize,
+    /// Achieved p and aggregate share.
+    pub fill: f64,
+    pub aggregate_fraction: f64,
+    pub sweeps: usize,
+    /// Largest overlap over the smaller radius, after relaxation.
+    pub max_overlap_ratio: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum SpecimenError {
+    /// A parameter out of range: (field, message).
+    Invalid(&'static str, String),
+}
+
+impl std::fmt::Display for SpecimenError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SpecimenError::Invalid(field, msg) => write!(f, "{field}: {msg}"),
+        }
+    }
+}
+
+fn sphere_measure(r: f64, is_2d: bool) -> f64 {
+    if is_2d {
+        PI * r * r
+    } else {
+        (4.0 / 3.0) * PI * r * r * r
+    }
+}
+
+/// Expected number of spheres for a power-law fraction [a, b] covering `measure`.
+fn expected_count(a: f64, b: f64, q: f64, measure: f64, is_2d: bool) -> f64 {
+    let k = if is_2d { 2.0 } else { 3.0 };
+    let moment = |m: f64| {
+        if (m + 1.0).abs() < 1e-9 {
+            (b / a).ln()
+        } else {
+            (b.powf(m + 1.0) - a.powf(m + 1.0)) / (m + 1.0)
+        }
+    };
+    let mean = moment(k - q) / moment(-q);
+    let per_sphere = if is_2d {
+        PI / 4.0 * mean
+    } else {
+        PI / 6.0 * mean
+    };
+    measure / per_sphere
+}
+
+pub fn validate(p: &SpecimenParams) -> Result<(), SpecimenError> {
+    let g = &p.grading;
+    let bad = |f: &'static str, m: String| Err(SpecimenError::Invalid(f, m));
+    if !(g.d_min.is_finite() && g.d_min > 0.0) {
+        return bad(
+            "grading.d_min",
+            format!("{} m: expected a positive diameter", g.d_min),
+        );
+    }
+    if !(g.d_max.is_finite() && g.d_max >= g.d_min) {
+        return bad(
+            "grading.d_max",
+            format!("{} m is below d_min = {} m", g.d_max, g.d_min),
+        );
+    }
+    if !(p.fill.is_finite() && p.fill > 0.0 && p.fill <= 2.0) {
+        return bad("fill", format!("{}: expected p in (0, 200%]", p.fill));
+    }
+    if !(p.aggregate_fraction.is_finite() && (0.0..=1.0).contains(&p.aggregate_fraction)) {
+        return bad(
+            "aggregate_fraction",
+            format!("{}: expected a share in [0, 1]", p.aggregate_fraction),
+        );
+    }
+    let s = &p.shape;
+    let smallest = match s {
+        Shape::Prism {
+            width,
+            height,
+            depth,
+        } => {
+            if s.is_2d() {
+                width.min(*height)
+            } else {
+                width.min(*height).min(*depth)
+            }
+        }
+        Shape::DogBone {
+            neck,
+            height,
+            depth,
+            ..
+        } => {
+            if s.is_2d() {
+                neck.min(*height)
+            } else {
+                neck.min(*height).min(*depth)
+            }
+        }
+    };
+    if !(smallest.is_finite() && smallest > 0.0) {
+        return bad("shape", "expected positive dimensions".into());
+    }
+    if g.d_max > smallest {
+        return bad(
+            "grading.d_max",
+            format!(
+                "{} m does not fit in the shape, whose smallest dimension is {} m",
+                g.d_max, smallest
+            ),
+        );
+    }
+    let n = estimate_count(p);
+    if n > p.max_spheres as f64 {
+        return bad(
+            "grading.d_min",
+            format!(
+                "{} m would need about {:.0} spheres to fill the shape (limit {}): the grading cannot fill it",
+                g.d_min, n, p.max_spheres
+            ),
+        );
+    }
+    Ok(())
+}
+
+fn fractions(p: &SpecimenParams) -> ((f64, f64), (f64, f64), f64, f64) {
+    let g = &p.grading;
+    let split = g.d_split.clamp(g.d_min, g.d_max);
+    let agg_target = p.aggregate_fraction.min(p.fill);
+    let (agg_share, mat_share) = if split >= g.d_max {
+        (0.0, p.fill)
+    } else if split <= g.d_min {
+        (p.fill, 0.0)
+    } else {
+        (agg_target, p.fill - agg_target)
+    };
+    ((split, g.d_max), (g.d_min, split), agg_share, mat_share)
+}
+
+/// Expected sphere count of a specimen, from the grading alone.
+pub fn estimate_count(p: &SpecimenParams) -> f64 {
+    let is_2d = p.shape.is_2d();
+    let m = p.shape.measure();
+    let ((a0, a1), (m0, m1), sa, sm) = fractions(p);
+    let mut n = 0.0;
+    if sa > 0.0 {
+        n += expected_count(a0, a1, p.grading.q_aggregate, sa * m, is_2d);
+    }
+    if sm > 0.0 {
+        n += expected_count(m0, m1, p.grading.q_matrix, sm * m, is_2d);
+    }
+    n
+}
+
+/// A uniform grid of cells; each sphere is listed in every cell its box touches.
+struct Grid {
+    origin: Vec3,
+    cell: f64,
+    dims: [usize; 3],
+    cells: Vec<Vec<u32>>,
+}
+
+impl Grid {
+    fn new(shape: &Shape, cell: f64) -> Self {
+        let ext = [shape.width(), shape.height(), shape.depth()];
+        let dims = [0, 1, 2].map(|a| ((ext[a] / cell).ceil() as usize).max(1));
+        Grid {
+            origin: Vec3::ZERO,
+            cell,
+            dims,
+            cells: vec![Vec::new(); dims[0] * dims[1] * dims[2]],
+        }
+    }
+
+    fn range(&self, p: Vec3, r: f64) -> [(usize, usize); 3] {
+        [0, 1, 2].map(|a| {
+            let lo = ((p.get(a) - r - self.origin.get(a)) / self.cell)
+                .floor()
+                .max(0.0) as usize;
+            let hi = ((p.get(a) + r - self.origin.get(a)) / self.cell)
+                .floor()
+                .max(0.0) as usize;
+            (lo.min(self.dims[a] - 1), hi.min(self.dims[a] - 1))
+        })
+    }
+
+    fn insert(&mut self, id: u32, p: Vec3, r: f64) {
+        let [(x0, x1), (y0, y1), (z0, z1)] = self.range(p, r);
+        for z in z0..=z1 {
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    self.cells[(z * self.dims[1] + y) * self.dims[0] + x].push(id);
+                }
+            }
+        }
+    }
+
+    fn clear(&mut self) {
+        for c in self.cells.iter_mut() {
+            c.clear();
+        }
+    }
+
+    /// Calls `f(j)` once for every sphere listed near the box of (p, r).
+    fn for_each_near(&self, p: Vec3, r: f64, stamp: &mut [u32], mark: u32, mut f: impl FnMut(u32)) {
+        let [(x0, x1), (y0, y1), (z0, z1)] = self.range(p, r);
+        for z in z0..=z1 {
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    for &j in &self.cells[(z * self.dims[1] + y) * self.dims[0] + x] {
+                        if stamp[j as usize] != mark {
+                            stamp[j as usize] = mark;
+                            f(j);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn overlap(a: Vec3, ra: f64, b: Vec3, rb: f64) -> f64 {
+    let d = (b - a).norm();
+    ra + rb - d
+}
+
+/// Pushes overlapping pairs apart for up to `sweeps` sweeps (Jacobi: displacements from the
+/// positions at the start of each sweep, the lighter sphere moving more). Returns the sweeps done
+/// and the largest overlap over the smaller radius seen in the last one.
+fn relax(
+    pos: &mut [Vec3],
+    radii: &[f64],
+    shape: &Shape,
+    grid: &mut Grid,
+    stamp: &mut [u32],
+    sweeps: usize,
+) -> (usize, f64) {
+    let n = pos.len();
+    let mut disp = vec![Vec3::ZERO; n];
+    let mut max_ratio = 0.0;
+    for sweep in 0..sweeps {
+        grid.clear();
+        for i in 0..n {
+            grid.insert(i as u32, pos[i], radii[i]);
+        }
+        stamp.iter_mut().for_each(|s| *s = u32::MAX);
+        max_ratio = 0.0f64;
+        disp.iter_mut().for_each(|d| *d = Vec3::ZERO);
+        for i in 0..n {
+            let (pi, ri) = (pos[i], radii[i]);
+            grid.for_each_near(pi, ri, stamp, i as u32, |j| {
+                let j = j as usize;
+                if j <= i {
+                    return;
+                }
+                let d = pos[j] - pi;
+                let dist = d.norm();
+                let o = ri + radii[j] - dist;
+                if o <= 0.0 {
+                    return;
+                }
+                max_ratio = max_ratio.max(o / ri.min(radii[j]));
+                let nrm = if dist > 0.0 {
+                    d / dist
+                } else {
+                    Vec3::new(1.0, 0.0, 0.0)
+                };
+                // Weights by cross-section (r^2) in 2D and 3D alike: the lighter sphere moves more.
+                let (wi, wj) = (ri * ri, radii[j] * radii[j]);
+                // 0.6 damps the overshoot of simultaneous pushes.
+                let push = 0.6 * o / (wi + wj);
+                disp[i] -= (push * wj) * nrm;
+                disp[j] += (push * wi) * nrm;
+            });
+        }
+        if max_ratio < 1e-4 {
+            return (sweep + 1, max_ratio);
+        }
+        for i in 0..n {
+            pos[i] = shape.confine(pos[i] + disp[i], radii[i]);
+        }
+    }
+    (sweeps, max_ratio)
+}
+
+/// Builds a specimen. Same parameters, same specimen, bit for bit.
+pub fn generate(p: &SpecimenParams) -> Result<(Specimen, PackingStats), SpecimenError> {
+    validate(p)?;
+    let mut rng = Rng::new(p.seed);
+    let is_2d = p.shape.is_2d();
+    let total = p.shape.measure();
+    let ((a0, a1), (m0, m1), sa, sm) = fractions(p);
+    let mut radii = Vec::new();
+    let mut covered = 0.0;
+    while covered < sa * total {
+        let r = 0.5 * power_law(&mut rng, a0, a1, p.grading.q_aggregate);
+        covered += sphere_measure(r, is_2d);
+        radii.push(r);
+    }
+    let agg_covered = covered;
+    while covered < (sa + sm) * total {
+        let r = 0.5 * power_law(&mut rng, m0, m1, p.grading.q_matrix);
+        covered += sphere_measure(r, is_2d);
+        radii.push(r);
+    }
+    radii.sort_by(|a, b| b.total_cmp(a));
+    let n = radii.len();
+
+    // Cells about twice the median diameter: small spheres meet few others per cell.
+    let median = radii[n / 2];
+    let mut grid = Grid::new(&p.shape, (4.0 * median).max(p.grading.d_max / 16.0));
+    let mut stamp = vec![u32::MAX; n];
+    // Place at a reduced scale (half the target coverage), where sequential addition mostly
+    // finds free room, then grow.
+    let start_scale = if p.fill <= 0.5 {
+        1.0
+    } else if is_2d {
+        (0.5 / p.fill).sqrt()
+    } else {
+        (0.5 / p.fill).cbrt()
+    };
+    let mut pos: Vec<Vec3> = Vec::with_capacity(n);
+    for (i, &r0) in radii.iter().enumerate() {
+        let r = r0 * start_scale;
+        let mut best = (f64::INFINITY, Vec3::ZERO);
+        for t in 0..p.placement_tries {
+            let c = p.shape.sample(&mut rng, r);
+            let mut worst = 0.0f64;
+            let mark = (i * p.placement_tries + t) as u32 % (u32::MAX - 1);
+            grid.for_each_near(c, r, &mut stamp, mark, |j| {
+                let o = overlap(c, r, pos[j as usize], radii[j as usize]);
+                worst = worst.max(o);
+            });
+            if worst < best.0 {
+                best = (worst, c);
+            }
+            if worst <= 0.0 {
+                break;
+            }
+        }
+        pos.push(best.1);
+        grid.insert(i as u32, best.1, r);
+    }
+
+    // Grow all radii from the placed scale to full size, relaxing as they grow: the overlaps
+    // that remain above jamming end up spread over the whole packing instead of concentrated
+    // where the last spheres were squeezed in.
+    let growth_steps = p.relax_sweeps / 6;
+    let mut sweeps = 0;
+    let mut scaled = vec![0.0; n];
+    for k in 1..=growth_steps {
+        let s = start_scale + (1.0 - start_scale) * k as f64 / growth_steps as f64;
+        for i in 0..n {
+            scaled[i] = radii[i] * s;
+        }
+        relax(&mut pos, &scaled, &p.shape, &mut grid, &mut stamp, 3);
+        sweeps += 3;
+    }
+    let rest = p.relax_sweeps.saturating_sub(sweeps).max(1);
+    let (done, max_ratio) = relax(&mut pos, &radii, &p.shape, &mut grid, &mut stamp, rest);
+    sweeps += done;
+
+    let phase: Vec<Phase> = radii
+        .iter()
+        .map(|&r| {
+            let d = 2.0 * r;
+            if d > p.phase_split {
+                match p.itz_range {
+                    Some((lo, hi)) if d >= lo && d <= hi => Phase::Itz,
+                    _ => Phase::Aggregate,
+                }
+            } else {
+                Phase::Matrix
+            }
+        })
+        .collect();
+    let count = |ph: Phase| phase.iter().filter(|x| **x == ph).count();
+    let stats = PackingStats {
+        spheres: n,
+        aggregate: count(Phase::Aggregate),
+        matrix: count(Phase::Matrix),
+        itz: count(Phase::Itz),
+        fill: covered / total,
+        aggregate_fraction: agg_covered / total,
+        sweeps,
+        max_overlap_ratio: max_ratio,
+    };
+    Ok((
+        Specimen {
+            pos,
+            radius: radii,
+            phase,
+        },
+        stats,
+    ))
+}
+
+/// Every pair with centre distance at most `factor * (r1 + r2) + gap`, as (lower id, higher id),
+/// sorted. With `factor >= 1` and `gap >= 0` this includes every pair in contact.
+///
+/// The paper's cases use factor 1 and gap 0.12 mm: surfaces closer than a tenth of a millimetre
+/// are bonded. An absolute gap, unlike a factor of the radii, gives fine spheres relatively more
+/// reach, and this is what reproduces the paper's coordination numbers rising as d_min falls
+/// (4.51 to 5.25); 0.12 mm was fitted to them (all ten within 0.4).
+pub fn bond_pairs(s: &Specimen, shape: &Shape, factor: f64, gap: f64) -> Vec<(u32, u32)> {
+    let n = s.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let mut sorted = s.radius.clone();
+    sorted.sort_by(|a, b| a.total_cmp(b));
+    let median = sorted[n / 2];
+    let rmax = sorted[n - 1];
+    let mut grid = Grid::new(shape, (4.0 * median).max(rmax / 8.0));
+    for i in 0..n {
+        grid.insert(i as u32, s.pos[i], factor * s.radius[i] + 0.5 * gap);
+    }
+    let mut stamp = vec![u32::MAX; n];
+    let mut pairs = Vec::new();
+    for i in 0..n {
+        let (pi, ri) = (s.pos[i], s.radius[i]);
+        grid.for_each_near(pi, factor * ri + 0.5 * gap, &mut stamp, i as u32, |j| {
+            let j = j as usize;
+            if j > i {
+                let reach = factor * (ri + s.radius[j]) + gap;
+                if (s.pos[j] - pi).squared_norm() <= reach * reach {
+                    pairs.push((i as u32, j as u32));
+                }
+            }
+        });
+    }
+    pairs.sort_unstable();
+    pairs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small(fill: f64, seed: u64) -> SpecimenParams {
+        let mut p = SpecimenParams::paper(Shape::prism_2d(0.04, 0.04), 0.001, fill, seed);
+        p.grading.d_max = 0.006;
+        p
+    }
+
+    #[test]
+    fn same_seed_same_specimen_bit_for_bit() {
+        let (a, sa) = generate(&small(0.9, 5)).unwrap();
+        let (b, sb) = generate(&small(0.9, 5)).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(sa, sb);
+        let (c, _) = generate(&small(0.9, 6)).unwrap();
+        assert_ne!(a.pos, c.pos);
+    }
+
+    #[test]
+    fn fill_and_aggregate_share_are_reached_and_spheres_stay_inside() {
+        let p = small(0.95, 1);
+        let (s, st) = generate(&p).unwrap();
+        assert!(st.fill >= 0.95 && st.fill < 0.97, "{}", st.fill);
+        assert!(st.aggregate_fraction >= 0.75 && st.aggregate_fraction < 0.80);
+        for i in 0..s.len() {
+            assert!(
+                p.shape.contains(s.pos[i], s.radius[i]),
+                "sphere {i} outside"
+            );
+            assert_eq!(s.pos[i].z, 0.0);
+            assert_eq!(s.phase[i] == Phase::Aggregate, 2.0 * s.radius[i] > 0.002);
+        }
+        assert!(s.radius.windows(2).all(|w| w[0] >= w[1]), "largest first");
+    }
+
+    #[test]
+    fn loose_packing_relaxes_to_no_overlap() {
+        let (s, st) = generate(&small(0.5, 2)).unwrap();
+        assert!(st.max_overlap_ratio < 1e-4, "{}", st.max_overlap_ratio);
+        for (i, j) in bond_pairs(&s, &Shape::prism_2d(0.04, 0.04), 1.0, 0.0) {
+            let (i, j) = (i as usize, j as usize);
+            let o = overlap(s.pos[i], s.radius[i], s.pos[j], s.radius[j]);
+            assert!(o >= 0.0 && o <= 1e-4 * s.radius[i].min(s.radius[j]) * 1.01);
+        }
+    }
+
+    #[test]
+    fn bond_pairs_match_an_all_pairs_search() {
+        let p = small(1.0, 3);
+        let (s, _) = generate(&p).unwrap();
+        for (factor, gap) in [(1.0, 0.0), (1.05, 0.0), (1.0, 1.2e-4)] {
+            let fast = bond_pairs(&s, &p.shape, factor, gap);
+            let mut slow = Vec::new();
+            for i in 0..s.len() {
+                for j in i + 1..s.len() {
+                    let reach = factor * (s.radius[i] + s.radius[j]) + gap;
+                    if (s.pos[j] - s.pos[i]).squared_norm() <= reach * reach {
+                        slow.push((i as u32, j as u32));
+                    }
+                }
+            }
+            assert_eq!(fast, slow);
+        }
+    }
+
+    #[test]
+    fn bad_parameters_are_refused_with_the_field() {
+        let mut p = small(0.9, 1);
+        p.grading.d_min = 0.01;
+        assert!(matches!(
+            validate(&p),
+            Err(SpecimenError::Invalid("grading.d_max", _))
+        ));
+        let mut p = small(2.5, 1);
+        p.fill = 2.5;
+        assert!(matches!(
+            validate(&p),
+            Err(SpecimenError::Invalid("fill", _))
+        ));
+        let mut p = small(0.9, 1);
+        p.grading.d_max = 0.05;
+        assert!(matches!(
+            validate(&p),
+            Err(SpecimenError::Invalid("grading.d_max", _))
+        ));
+        let mut p = small(0.9, 1);
+        p.grading.d_min = 1e-6;
+        p.grading.d_split = 0.002;
+        assert!(
+            matches!(validate(&p), Err(SpecimenError::Invalid("grading.d_min", m)) if m.contains("cannot fill"))
+        );
+    }
+}

@@ -23,66 +23,42 @@ fn case_file(dir: &std::path::Path, text: &str) -> std::path::PathBuf {
 
 fn validate(case: &std::path::Path, out: &std::path::Path) -> assert_cmd::Command {
     let mut c = dempar();
-    c.arg("validate")
-        .arg(case)
-        .arg("--out")
-        .arg(out)
-        .arg("--yade")
-        .arg("live");
+    c.arg("validate").arg(case).arg("--out").arg(out).arg("--yade").arg("live");
     c
 }
 
 #[test]
 fn malformed_json_exits_2_with_line_and_column() {
     let d = tempfile::tempdir().unwrap();
-    let p = case_file(
-        d.path(),
-        &CASE.replace(r#""steps": 200,"#, r#""steps": 200,,"#),
-    );
-    validate(&p, &d.path().join("out")).assert().code(2).stderr(
-        predicate::str::contains("case.json").and(predicate::str::contains("line 7 column")),
-    );
+    let p = case_file(d.path(), &CASE.replace(r#""steps": 200,"#, r#""steps": 200,,"#));
+    validate(&p, &d.path().join("out"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("case.json").and(predicate::str::contains("line 7 column")));
 }
 
 #[test]
 fn unknown_field_exits_2_and_names_it() {
     let d = tempfile::tempdir().unwrap();
-    let p = case_file(
-        d.path(),
-        &CASE.replace(r#""steps": 200"#, r#""steps": 200, "dampng": 0.1"#),
-    );
-    validate(&p, &d.path().join("out"))
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains("unknown field `dampng`"));
+    let p = case_file(d.path(), &CASE.replace(r#""steps": 200"#, r#""steps": 200, "dampng": 0.1"#));
+    validate(&p, &d.path().join("out")).assert().code(2).stderr(predicate::str::contains("unknown field `dampng`"));
 }
 
 #[test]
 fn negative_radius_exits_2_and_names_the_field() {
     let d = tempfile::tempdir().unwrap();
-    let p = case_file(
-        d.path(),
-        &CASE.replacen(r#""radius": 0.01"#, r#""radius": -0.01"#, 1),
-    );
+    let p = case_file(d.path(), &CASE.replacen(r#""radius": 0.01"#, r#""radius": -0.01"#, 1));
     validate(&p, &d.path().join("out"))
         .assert()
         .code(2)
-        .stderr(predicate::str::contains(
-            "spheres[0].radius = -0.01: expected a positive finite number",
-        ));
+        .stderr(predicate::str::contains("spheres[0].radius = -0.01: expected a positive finite number"));
 }
 
 #[test]
 fn nan_radius_exits_2_and_names_the_field() {
     let d = tempfile::tempdir().unwrap();
-    let p = case_file(
-        d.path(),
-        &CASE.replacen(r#""radius": 0.01"#, r#""radius": NaN"#, 1),
-    );
-    validate(&p, &d.path().join("out"))
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains("spheres[0].radius"));
+    let p = case_file(d.path(), &CASE.replacen(r#""radius": 0.01"#, r#""radius": NaN"#, 1));
+    validate(&p, &d.path().join("out")).assert().code(2).stderr(predicate::str::contains("spheres[0].radius"));
 }
 
 #[test]
@@ -104,10 +80,7 @@ fn yade_not_on_path_exits_3_and_says_how_to_install() {
         .env_remove("DEMPAR_YADE")
         .assert()
         .code(3)
-        .stderr(
-            predicate::str::contains("not on PATH")
-                .and(predicate::str::contains("apt-get install yade")),
-        );
+        .stderr(predicate::str::contains("not on PATH").and(predicate::str::contains("apt-get install yade")));
 }
 
 #[test]
@@ -115,14 +88,7 @@ fn recorded_mode_is_refused_until_references_exist() {
     let d = tempfile::tempdir().unwrap();
     let p = case_file(d.path(), CASE);
     dempar()
-        .args([
-            "validate",
-            p.to_str().unwrap(),
-            "--out",
-            d.path().join("o").to_str().unwrap(),
-            "--yade",
-            "recorded",
-        ])
+        .args(["validate", p.to_str().unwrap(), "--out", d.path().join("o").to_str().unwrap(), "--yade", "recorded"])
         .assert()
         .code(2)
         .stderr(predicate::str::contains("recorded"));
@@ -135,11 +101,8 @@ fn yade_script_error_exits_3_with_the_tail_of_its_stderr() {
     }
     let d = tempfile::tempdir().unwrap();
     let p = case_file(d.path(), CASE);
-    let scripts = edited_template(
-        d.path(),
-        "ts = case['time_step']",
-        "raise RuntimeError('deliberate failure')\nts = 0",
-    );
+    let scripts =
+        edited_template(d.path(), "ts = case['time_step']", "raise RuntimeError('deliberate failure')\nts = 0");
     validate(&p, &d.path().join("out"))
         .arg("--yade-scripts")
         .arg(&scripts)
@@ -156,19 +119,10 @@ fn yade_past_its_timeout_is_killed_and_exits_3() {
     }
     let d = tempfile::tempdir().unwrap();
     let p = case_file(d.path(), CASE);
-    let scripts = edited_template(
-        d.path(),
-        "ts = case['time_step']",
-        "time.sleep(60)\nts = case['time_step']",
-    );
+    let scripts = edited_template(d.path(), "ts = case['time_step']", "time.sleep(60)\nts = case['time_step']");
     let t0 = std::time::Instant::now();
     validate(&p, &d.path().join("out"))
-        .args([
-            "--yade-scripts",
-            scripts.to_str().unwrap(),
-            "--yade-timeout",
-            "3",
-        ])
+        .args(["--yade-scripts", scripts.to_str().unwrap(), "--yade-timeout", "3"])
         .assert()
         .code(3)
         .stdout(predicate::str::contains("YADE timed out after 3 s"));
@@ -185,26 +139,16 @@ fn yade_killed_by_a_signal_exits_3_and_keeps_earlier_results() {
     let out = d.path().join("out");
     validate(&p, &out).assert().code(0);
     let kept = std::fs::read_to_string(out.join("case/yade/meta.json")).unwrap();
-    let scripts = edited_template(
-        d.path(),
-        "    O.step()\n",
-        "    O.step()\n    if k == 50: os.kill(os.getpid(), 9)\n",
-    );
+    let scripts =
+        edited_template(d.path(), "    O.step()\n", "    O.step()\n    if k == 50: os.kill(os.getpid(), 9)\n");
     validate(&p, &out)
         .arg("--yade-scripts")
         .arg(&scripts)
         .assert()
         .code(3)
         .stdout(predicate::str::contains("killed by signal 9"));
-    assert_eq!(
-        std::fs::read_to_string(out.join("case/yade/meta.json")).unwrap(),
-        kept,
-        "earlier results were lost"
-    );
-    assert!(
-        out.join("case/yade.partial/yade.stderr").exists(),
-        "the failed run is kept aside for inspection"
-    );
+    assert_eq!(std::fs::read_to_string(out.join("case/yade/meta.json")).unwrap(), kept, "earlier results were lost");
+    assert!(out.join("case/yade.partial/yade.stderr").exists(), "the failed run is kept aside for inspection");
 }
 
 #[test]
@@ -216,18 +160,9 @@ fn a_real_divergence_fails_the_verdict_and_names_the_first_step() {
     let d = tempfile::tempdir().unwrap();
     let text = CASE.replace(r#""blocked": "xyzXYZ", "velocity""#, r#""velocity""#);
     let p = case_file(d.path(), &text);
-    let scripts = edited_template(
-        d.path(),
-        "damping=case['damping']",
-        "damping=case['damping'] * (1 + 1e-15)",
-    );
+    let scripts = edited_template(d.path(), "damping=case['damping']", "damping=case['damping'] * (1 + 1e-15)");
     let out = d.path().join("out");
-    validate(&p, &out)
-        .arg("--yade-scripts")
-        .arg(&scripts)
-        .arg("--json")
-        .assert()
-        .code(1);
+    validate(&p, &out).arg("--yade-scripts").arg(&scripts).arg("--json").assert().code(1);
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("verdict.json")).unwrap()).unwrap();
     assert_eq!(v["pass"], false);

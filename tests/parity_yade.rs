@@ -1,5 +1,8 @@
-//! The walking skeleton's acceptance test: every unit case and the 45-sphere lattice, in our
-//! engine and in live YADE 2023.02a, agree bit for bit at every step.
+//! The walking skeleton's acceptance test: every unit case, the 45-sphere lattice and the small
+//! generated specimens (2D, 3D, three phases with the pair table), in our engine and in live
+//! YADE 2023.02a, agree bit for bit at every step. For the specimens that also means the same
+//! bond list in both (each engine checks its interaction set after the bonding step and fails
+//! otherwise), and that both stand still: zero kinetic energy, no bond lost, for 1000 steps.
 
 mod common;
 use common::*;
@@ -17,6 +20,7 @@ fn unit_and_multibody_cases_agree_bit_for_bit_with_live_yade() {
             "validate",
             "fixtures/cases/unit",
             "fixtures/cases/multibody",
+            "fixtures/cases/specimen",
             "--yade",
             "live",
             "--json",
@@ -25,16 +29,14 @@ fn unit_and_multibody_cases_agree_bit_for_bit_with_live_yade() {
         .arg(out.path())
         .assert();
     let stdout = String::from_utf8_lossy(&assert.get_output().stdout).to_string();
-    let v: serde_json::Value =
-        serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{e}: {stdout}"));
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{e}: {stdout}"));
     let on_disk: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.path().join("verdict.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("verdict.json")).unwrap()).unwrap();
     assert_eq!(v, on_disk);
     assert_eq!(v["yade"]["version"], "2023.02a");
     assert_eq!(v["yade"]["mode"], "live");
     let cases = v["cases"].as_array().unwrap();
-    assert!(cases.len() >= 9, "{} cases", cases.len());
+    assert!(cases.len() >= 13, "{} cases", cases.len());
     for c in cases {
         let m = &c["metrics"];
         assert_eq!(c["pass"], true, "{}: {}", c["name"], c);
@@ -46,6 +48,35 @@ fn unit_and_multibody_cases_agree_bit_for_bit_with_live_yade() {
     assert_eq!(lattice["metrics"]["first_break_step"]["yade"], 164);
     assert_eq!(lattice["metrics"]["first_break_step"]["rust"], 164);
     assert_eq!(lattice["metrics"]["boundary_stress_max_rel_diff"], 0.0);
+    for name in ["standstill-2d", "standstill-3d", "standstill-2d-itz"] {
+        let c = cases.iter().find(|c| c["name"] == name).unwrap();
+        assert!(c["metrics"]["first_break_step"]["yade"].is_null(), "{name}: a bond broke");
+        for engine in ["rust", "yade"] {
+            let (ke, bonds) = standstill(&out.path().join(name).join(engine));
+            assert_eq!(ke, 0.0, "{name} {engine}: kinetic energy");
+            assert!(bonds > 500, "{name} {engine}: {bonds} bonds");
+        }
+    }
     assert_eq!(v["pass"], true);
     assert.code(0);
+}
+
+/// Largest kinetic energy over the recorded steps, and the bonds intact at the last one.
+fn standstill(dir: &std::path::Path) -> (f64, usize) {
+    let t = dempar::trace::Trace::read(dir).unwrap();
+    let mut max_ke = 0.0f64;
+    for s in &t.steps {
+        let ke: f64 = s
+            .bodies
+            .iter()
+            .map(|b| {
+                let (m, i) = (t.meta.mass[b.id as usize], t.meta.inertia[b.id as usize]);
+                let sq = |k: usize| b.v[k] * b.v[k] + b.v[k + 1] * b.v[k + 1] + b.v[k + 2] * b.v[k + 2];
+                0.5 * m * sq(3) + 0.5 * i * sq(6)
+            })
+            .sum();
+        max_ke = max_ke.max(ke);
+    }
+    let last = t.steps.last().unwrap();
+    (max_ke, last.interactions.iter().filter(|r| r.cohesive).count())
 }

@@ -5,10 +5,7 @@
 use std::path::PathBuf;
 
 pub fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
 }
 
 pub fn yade_installed() -> bool {
@@ -17,8 +14,7 @@ pub fn yade_installed() -> bool {
     if p.components().count() > 1 {
         return p.is_file();
     }
-    std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())
-        .any(|d| d.join(&p).is_file())
+    std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default()).any(|d| d.join(&p).is_file())
 }
 
 /// True if YADE can be used; false (with a note) if not and it is not required.
@@ -29,9 +25,7 @@ pub fn need_yade(test: &str) -> bool {
     if std::env::var("DEMPAR_REQUIRE_YADE").as_deref() == Ok("1") {
         panic!("{test}: DEMPAR_REQUIRE_YADE=1 but YADE is not installed (apt-get install yade)");
     }
-    eprintln!(
-        "{test}: SKIPPED, YADE is not installed (set DEMPAR_REQUIRE_YADE=1 to make this a failure)"
-    );
+    eprintln!("{test}: SKIPPED, YADE is not installed (set DEMPAR_REQUIRE_YADE=1 to make this a failure)");
     false
 }
 

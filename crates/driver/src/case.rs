@@ -4,8 +4,7 @@
 
 use crate::error::DemparError;
 use dempar_engine::{
-    BlockedDofs, BondSettings, CohFrictMaterial, ExternalLoad, LawSettings, Simulation, SphereSpec,
-    Vec3,
+    BlockedDofs, BondSettings, CohFrictMaterial, ExternalLoad, LawSettings, Simulation, SphereSpec, Vec3,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -38,7 +37,14 @@ pub struct CaseFile {
     #[serde(default)]
     pub description: String,
     pub materials: Vec<MaterialEntry>,
+    /// An explicit sphere list, or else `specimen`.
+    #[serde(default)]
     pub spheres: Vec<SphereEntry>,
+    /// A generated or imported specimen, bonded by its own bond list (stress-free).
+    pub specimen: Option<crate::specimen::SpecimenEntry>,
+    /// Per-phase-pair bond parameters, set on each initial bond (YADE's averaging of two
+    /// materials cannot express them).
+    pub pair_table: Option<Vec<PairEntry>>,
     #[serde(default)]
     pub gravity: [f64; 3],
     pub time_step: TimeStep,
@@ -58,6 +64,16 @@ pub struct CaseFile {
     pub verlet_dist: f64,
     #[serde(default)]
     pub compare: CompareEntry,
+    /// What the paper reports for this specimen, for the specimen table.
+    pub reference: Option<Reference>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Reference {
+    pub source: String,
+    pub spheres: Option<u64>,
+    pub coordination: Option<f64>,
 }
 
 /// CohFrictMat; defaults are YADE's, including cohesions of -1 (spec trap 2).
@@ -134,7 +150,25 @@ pub enum Bonds {
         pairs: Vec<[usize; 2]>,
         #[serde(default)]
         stress_free: bool,
+        /// After the bonding step, the real interactions must be exactly these pairs.
+        #[serde(default)]
+        check_set: bool,
     },
+}
+
+/// Bond parameters of one pair of phases (the paper's E_c, nu_c, friction angle, C and T).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairEntry {
+    /// Two phase names ("aggregate", "matrix", "itz") or "*" for any.
+    pub phases: [String; 2],
+    pub young: f64,
+    pub poisson: f64,
+    pub friction_angle_deg: f64,
+    /// C: shear adhesion = C * min(r)^2.
+    pub cohesion: f64,
+    /// T: normal adhesion = T * min(r)^2.
+    pub tension: f64,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize, Serialize)]
@@ -149,10 +183,7 @@ pub struct BondSettingsEntry {
 
 impl Default for BondSettingsEntry {
     fn default() -> Self {
-        BondSettingsEntry {
-            unp_max: 0.0,
-            cohesion_disables_friction: false,
-        }
+        BondSettingsEntry { unp_max: 0.0, cohesion_disables_friction: false }
     }
 }
 
@@ -183,11 +214,7 @@ pub struct CompareEntry {
 
 impl Default for CompareEntry {
     fn default() -> Self {
-        CompareEntry {
-            trajectory_rel_tol: 0.0,
-            require_trajectory: true,
-            boundary_stress: None,
-        }
+        CompareEntry { trajectory_rel_tol: 0.0, require_trajectory: true, boundary_stress: None }
     }
 }
 
@@ -212,6 +239,13 @@ pub struct ResolvedCase {
     pub source: PathBuf,
     #[serde(skip)]
     pub compare: ResolvedCompare,
+    /// The specimen, when the case has one (for `dempar specimen`).
+    #[serde(skip)]
+    pub specimen: Option<crate::specimen::BuiltSpecimen>,
+    #[serde(skip)]
+    pub specimen_entry: Option<crate::specimen::SpecimenEntry>,
+    #[serde(skip)]
+    pub reference: Option<Reference>,
     pub materials: Vec<ResolvedMaterial>,
     pub spheres: Vec<ResolvedSphere>,
     pub loads: Vec<ResolvedLoad>,
@@ -276,6 +310,20 @@ pub struct ResolvedBonds {
     pub factor: f64,
     pub pairs: Vec<[usize; 2]>,
     pub stress_free: bool,
+    pub check_set: bool,
+    /// Per-bond physics from the pair table, one per pair (empty: from the materials).
+    pub overrides: Vec<BondOverride>,
+}
+
+/// The physics of one initial bond, computed once here for both engines.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct BondOverride {
+    pub kn: f64,
+    pub ks: f64,
+    pub tan_friction: f64,
+    pub normal_adhesion: f64,
+    pub shear_adhesion: f64,
+    pub fragile: bool,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -302,13 +350,7 @@ struct Checker<'a> {
 
 impl Checker<'_> {
     fn fail(&mut self, field: &str, value: impl std::fmt::Display, expected: &str) {
-        self.errors.push(format!(
-            "{}: {} = {}: expected {}",
-            self.file.display(),
-            field,
-            value,
-            expected
-        ));
+        self.errors.push(format!("{}: {} = {}: expected {}", self.file.display(), field, value, expected));
     }
     fn positive(&mut self, field: &str, v: f64) {
         if !(v.is_finite() && v > 0.0) {
@@ -329,47 +371,26 @@ impl Checker<'_> {
 
 /// Reads and validates a case file.
 pub fn load(path: &Path) -> Result<ResolvedCase, DemparError> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        DemparError::Input(format!("{}: cannot read case file: {e}", path.display()))
-    })?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| DemparError::Input(format!("{}: cannot read case file: {e}", path.display())))?;
     let mut de = serde_json::Deserializer::from_str(&text);
     let file: CaseFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         // serde_json's message already ends with "at line L column C".
         let field = e.path().to_string();
-        let at = if field == "." || field.contains('?') {
-            String::new()
-        } else {
-            format!(" at field `{field}`")
-        };
-        DemparError::Input(format!(
-            "{}: invalid case file{at}: {}",
-            path.display(),
-            e.into_inner()
-        ))
+        let at = if field == "." || field.contains('?') { String::new() } else { format!(" at field `{field}`") };
+        DemparError::Input(format!("{}: invalid case file{at}: {}", path.display(), e.into_inner()))
     })?;
     resolve(file, path)
 }
 
 fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
-    let mut c = Checker {
-        file: path,
-        errors: Vec::new(),
-    };
-    let name = f.name.clone().unwrap_or_else(|| {
-        path.file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "case".into())
-    });
-    if name.is_empty()
-        || !name
-            .chars()
-            .all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch))
-    {
-        c.fail(
-            "name",
-            format!("{name:?}"),
-            "a non-empty name of letters, digits, '-', '_' or '.'",
-        );
+    let mut c = Checker { file: path, errors: Vec::new() };
+    let name = f
+        .name
+        .clone()
+        .unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into()));
+    if name.is_empty() || !name.chars().all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch)) {
+        c.fail("name", format!("{name:?}"), "a non-empty name of letters, digits, '-', '_' or '.'");
     }
     if f.materials.is_empty() {
         c.fail("materials", "[]", "at least one material");
@@ -379,26 +400,14 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
     for (i, m) in f.materials.iter().enumerate() {
         let at = |field: &str| format!("materials[{i}].{field}");
         if mat_index.insert(m.name.clone(), i).is_some() {
-            c.fail(
-                &at("name"),
-                format!("{:?}", m.name),
-                "a name not used by another material",
-            );
+            c.fail(&at("name"), format!("{:?}", m.name), "a name not used by another material");
         }
         c.positive(&at("young"), m.young);
         if !(m.poisson.is_finite() && m.poisson >= 0.0) {
-            c.fail(
-                &at("poisson"),
-                m.poisson,
-                "a finite number >= 0 (the ratio ks/kn)",
-            );
+            c.fail(&at("poisson"), m.poisson, "a finite number >= 0 (the ratio ks/kn)");
         }
         if !(m.friction_angle_deg.is_finite() && (0.0..90.0).contains(&m.friction_angle_deg)) {
-            c.fail(
-                &at("friction_angle_deg"),
-                m.friction_angle_deg,
-                "an angle in degrees in [0, 90)",
-            );
+            c.fail(&at("friction_angle_deg"), m.friction_angle_deg, "an angle in degrees in [0, 90)");
         }
         c.positive(&at("density"), m.density);
         for (field, v) in [
@@ -428,11 +437,66 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
             eta_twist: m.eta_twist,
         });
     }
-    if f.spheres.is_empty() {
-        c.fail("spheres", "[]", "at least one sphere");
-    }
+    let built = match &f.specimen {
+        Some(sp) => {
+            if !f.spheres.is_empty() {
+                c.fail("spheres", "[...]", "no explicit spheres when `specimen` is given");
+            }
+            Some(crate::specimen::build(sp, path)?)
+        }
+        None => {
+            if f.spheres.is_empty() {
+                c.fail("spheres", "[]", "at least one sphere (or a `specimen`)");
+            }
+            None
+        }
+    };
     let mut spheres = Vec::new();
     let mut loads = Vec::new();
+    if let (Some(b), Some(sp)) = (&built, &f.specimen) {
+        let blocked = sp.blocked.clone().unwrap_or_else(|| if b.is_2d { "zXY".into() } else { String::new() });
+        if let Err(ch) = BlockedDofs::parse(&blocked) {
+            c.fail("specimen.blocked", format!("{blocked:?}"), &format!("letters of \"xyzXYZ\" (found {ch:?})"));
+        }
+        for (name, m) in &sp.phase_materials {
+            if dempar_engine::specimen::Phase::parse(name).is_none() {
+                c.fail(
+                    &format!("specimen.phase_materials.{name}"),
+                    format!("{m:?}"),
+                    "a phase: aggregate, matrix or itz",
+                );
+            } else if !mat_index.contains_key(m) {
+                c.fail(
+                    &format!("specimen.phase_materials.{name}"),
+                    format!("{m:?}"),
+                    "the name of a material in `materials`",
+                );
+            }
+        }
+        let s = &b.specimen;
+        for i in 0..s.len() {
+            let phase = s.phase[i].name();
+            let material = match sp.phase_materials.get(phase).and_then(|m| mat_index.get(m)) {
+                Some(&m) => m,
+                None => {
+                    c.fail(
+                        "specimen.phase_materials",
+                        format!("(no {phase:?})"),
+                        &format!("a material for phase {phase:?}, which sphere {i} has"),
+                    );
+                    break;
+                }
+            };
+            spheres.push(ResolvedSphere {
+                pos: s.pos[i].to_array(),
+                radius: s.radius[i],
+                material,
+                blocked: blocked.clone(),
+                velocity: [0.0; 3],
+                angular_velocity: [0.0; 3],
+            });
+        }
+    }
     for (i, s) in f.spheres.iter().enumerate() {
         let at = |field: &str| format!("spheres[{i}].{field}");
         c.finite3(&at("pos"), s.pos);
@@ -444,27 +508,15 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
         let material = match mat_index.get(&s.material) {
             Some(&m) => m,
             None => {
-                c.fail(
-                    &at("material"),
-                    format!("{:?}", s.material),
-                    "the name of a material in `materials`",
-                );
+                c.fail(&at("material"), format!("{:?}", s.material), "the name of a material in `materials`");
                 0
             }
         };
         if let Err(ch) = BlockedDofs::parse(&s.blocked) {
-            c.fail(
-                &at("blocked"),
-                format!("{:?}", s.blocked),
-                &format!("letters of \"xyzXYZ\" (found {ch:?})"),
-            );
+            c.fail(&at("blocked"), format!("{:?}", s.blocked), &format!("letters of \"xyzXYZ\" (found {ch:?})"));
         }
         if s.force != [0.0; 3] || s.torque != [0.0; 3] {
-            loads.push(ResolvedLoad {
-                body: i,
-                force: s.force,
-                torque: s.torque,
-            });
+            loads.push(ResolvedLoad { body: i, force: s.force, torque: s.torque });
         }
         spheres.push(ResolvedSphere {
             pos: s.pos,
@@ -479,17 +531,11 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
     let time_step = match f.time_step {
         TimeStep::Absolute(v) => {
             c.positive("time_step.absolute", v);
-            ResolvedTimeStep {
-                kind: "absolute",
-                value: v,
-            }
+            ResolvedTimeStep { kind: "absolute", value: v }
         }
         TimeStep::PWaveFactor(v) => {
             c.positive("time_step.p_wave_factor", v);
-            ResolvedTimeStep {
-                kind: "p_wave_factor",
-                value: v,
-            }
+            ResolvedTimeStep { kind: "p_wave_factor", value: v }
         }
     };
     if !(f.damping.is_finite() && (0.0..1.0).contains(&f.damping)) {
@@ -502,29 +548,23 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
         c.fail("output_interval", 0, "at least 1");
     }
     let n = spheres.len();
-    let bonds = match f.bonds {
-        Bonds::None => ResolvedBonds {
-            method: "none",
-            factor: 1.0,
-            pairs: vec![],
-            stress_free: false,
-        },
+    let none = |method, factor| ResolvedBonds {
+        method,
+        factor,
+        pairs: vec![],
+        stress_free: false,
+        check_set: false,
+        overrides: vec![],
+    };
+    let mut bonds = match f.bonds.clone() {
+        Bonds::None => none("none", 1.0),
         Bonds::DetectionFactor { factor } => {
             if !(factor.is_finite() && factor >= 1.0) {
-                c.fail(
-                    "bonds.factor",
-                    factor,
-                    "a finite interaction detection factor >= 1",
-                );
+                c.fail("bonds.factor", factor, "a finite interaction detection factor >= 1");
             }
-            ResolvedBonds {
-                method: "detection_factor",
-                factor,
-                pairs: vec![],
-                stress_free: false,
-            }
+            none("detection_factor", factor)
         }
-        Bonds::Explicit { pairs, stress_free } => {
+        Bonds::Explicit { pairs, stress_free, check_set } => {
             for (k, [a, b]) in pairs.iter().copied().enumerate() {
                 if a >= n || b >= n || a == b {
                     c.fail(
@@ -534,22 +574,34 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
                     );
                 }
             }
-            ResolvedBonds {
-                method: "explicit",
-                factor: 1.0,
-                pairs,
-                stress_free,
-            }
+            ResolvedBonds { method: "explicit", factor: 1.0, pairs, stress_free, check_set, overrides: vec![] }
         }
     };
+    if let Some(b) = &built {
+        if f.bonds.is_some_specified() {
+            c.fail("bonds", "{...}", "no `bonds` when `specimen` is given: a specimen is bonded by its own list");
+        }
+        // A specimen is bonded by its list, stress-free, and the list must be the whole set.
+        bonds = ResolvedBonds {
+            method: "explicit",
+            factor: 1.0,
+            pairs: b.bonds.iter().map(|&(i, j)| [i as usize, j as usize]).collect(),
+            stress_free: true,
+            check_set: true,
+            overrides: vec![],
+        };
+        if let Some(table) = &f.pair_table {
+            if let Some(o) = pair_overrides(table, b, &materials, &spheres, &mut c) {
+                bonds.overrides = o;
+            }
+        }
+    } else if f.pair_table.is_some() {
+        c.fail("pair_table", "[...]", "a `specimen` (the table is looked up by phase)");
+    }
     c.finite("bond_settings.unp_max", f.bond_settings.unp_max);
     c.finite("verlet_dist", f.verlet_dist);
     if !(f.compare.trajectory_rel_tol.is_finite() && f.compare.trajectory_rel_tol >= 0.0) {
-        c.fail(
-            "compare.trajectory_rel_tol",
-            f.compare.trajectory_rel_tol,
-            "a finite number >= 0",
-        );
+        c.fail("compare.trajectory_rel_tol", f.compare.trajectory_rel_tol, "a finite number >= 0");
     }
     let boundary_stress = f.compare.boundary_stress.as_ref().map(|b| {
         let axis = match b.axis.as_str() {
@@ -557,29 +609,17 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
             "y" => 1,
             "z" => 2,
             other => {
-                c.fail(
-                    "compare.boundary_stress.axis",
-                    format!("{other:?}"),
-                    "\"x\", \"y\" or \"z\"",
-                );
+                c.fail("compare.boundary_stress.axis", format!("{other:?}"), "\"x\", \"y\" or \"z\"");
                 0
             }
         };
         c.positive("compare.boundary_stress.area", b.area);
         if !(b.rel_tol.is_finite() && b.rel_tol >= 0.0) {
-            c.fail(
-                "compare.boundary_stress.rel_tol",
-                b.rel_tol,
-                "a finite number >= 0",
-            );
+            c.fail("compare.boundary_stress.rel_tol", b.rel_tol, "a finite number >= 0");
         }
         for (k, &id) in b.bodies.iter().enumerate() {
             if id >= n {
-                c.fail(
-                    &format!("compare.boundary_stress.bodies[{k}]"),
-                    id,
-                    &format!("a sphere index below {n}"),
-                );
+                c.fail(&format!("compare.boundary_stress.bodies[{k}]"), id, &format!("a sphere index below {n}"));
             }
         }
         BoundaryStress {
@@ -613,7 +653,116 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
         bond_settings: f.bond_settings,
         law: f.law,
         verlet_dist: f.verlet_dist,
+        specimen: built,
+        specimen_entry: f.specimen.clone(),
+        reference: f.reference.clone(),
     })
+}
+
+impl Bonds {
+    fn is_some_specified(&self) -> bool {
+        !matches!(self, Bonds::None)
+    }
+}
+
+/// The pair table's physics for each initial bond: kn = E 2 Ra Rb / (Ra + Rb) (the paper's
+/// eq. 3), ks = nu kn, adhesions T min(R)^2 and C min(R)^2. `None` after reporting a problem.
+fn pair_overrides(
+    table: &[PairEntry],
+    b: &crate::specimen::BuiltSpecimen,
+    materials: &[ResolvedMaterial],
+    spheres: &[ResolvedSphere],
+    c: &mut Checker,
+) -> Option<Vec<BondOverride>> {
+    use dempar_engine::specimen::Phase;
+    let mut ok = true;
+    for (k, e) in table.iter().enumerate() {
+        for (j, ph) in e.phases.iter().enumerate() {
+            if ph != "*" && Phase::parse(ph).is_none() {
+                c.fail(
+                    &format!("pair_table[{k}].phases[{j}]"),
+                    format!("{ph:?}"),
+                    "a phase: aggregate, matrix, itz, or *",
+                );
+                ok = false;
+            }
+        }
+        c.positive(&format!("pair_table[{k}].young"), e.young);
+        c.finite(&format!("pair_table[{k}].poisson"), e.poisson);
+        c.finite(&format!("pair_table[{k}].cohesion"), e.cohesion);
+        c.finite(&format!("pair_table[{k}].tension"), e.tension);
+        if !(e.friction_angle_deg.is_finite() && (0.0..90.0).contains(&e.friction_angle_deg)) {
+            c.fail(
+                &format!("pair_table[{k}].friction_angle_deg"),
+                e.friction_angle_deg,
+                "an angle in degrees in [0, 90)",
+            );
+        }
+    }
+    if !ok || spheres.len() != b.specimen.len() {
+        return None;
+    }
+    let matches = |e: &PairEntry, a: &str, bb: &str| {
+        let m = |x: &str, y: &str| x == "*" || x == y;
+        (m(&e.phases[0], a) && m(&e.phases[1], bb)) || (m(&e.phases[0], bb) && m(&e.phases[1], a))
+    };
+    let s = &b.specimen;
+    let mut out = Vec::with_capacity(b.bonds.len());
+    for &(i, j) in &b.bonds {
+        let (i, j) = (i as usize, j as usize);
+        let (pa, pb) = (s.phase[i].name(), s.phase[j].name());
+        let Some(e) = table.iter().find(|e| matches(e, pa, pb)) else {
+            c.fail(
+                "pair_table",
+                format!("(no entry for {pa}-{pb})"),
+                &format!("an entry for the phases {pa} and {pb}, bonded at spheres {i} and {j}"),
+            );
+            return None;
+        };
+        let (ra, rb) = (s.radius[i], s.radius[j]);
+        let kn = e.young * (2.0 * ra * rb / (ra + rb));
+        let rmin = ra.min(rb);
+        out.push(BondOverride {
+            kn,
+            ks: e.poisson * kn,
+            tan_friction: e.friction_angle_deg.to_radians().tan(),
+            normal_adhesion: e.tension * rmin * rmin,
+            shear_adhesion: e.cohesion * rmin * rmin,
+            fragile: materials[spheres[i].material].fragile || materials[spheres[j].material].fragile,
+        });
+    }
+    Some(out)
+}
+
+/// After the bonding step: the real interactions must be exactly the bond list. Returns the
+/// first differing pair, described.
+pub fn check_bond_set(case: &ResolvedCase, sim: &Simulation) -> Result<(), String> {
+    if !case.bonds.check_set {
+        return Ok(());
+    }
+    let ix = &sim.interactions;
+    let mut real: Vec<(u32, u32)> = (0..ix.len()).filter(|&k| ix.real[k]).map(|k| (ix.id1[k], ix.id2[k])).collect();
+    real.sort_unstable();
+    let mut listed: Vec<(u32, u32)> =
+        case.bonds.pairs.iter().map(|&[a, b]| (a.min(b) as u32, a.max(b) as u32)).collect();
+    listed.sort_unstable();
+    let (mut i, mut j) = (0, 0);
+    while i < real.len() || j < listed.len() {
+        match (real.get(i), listed.get(j)) {
+            (Some(r), Some(l)) if r == l => {
+                i += 1;
+                j += 1;
+            }
+            (Some(r), l) if l.is_none() || r < l.unwrap() => {
+                return Err(format!("pair ({}, {}) is in contact but not in the bond list", r.0, r.1));
+            }
+            (_, Some(l)) => {
+                return Err(format!("pair ({}, {}) is in the bond list but not bonded (broken at once?)", l.0, l.1))
+            }
+            _ => unreachable!(),
+        }
+    }
+    Ok(())
 }
 
 /// Builds our engine's scene from a resolved case, exactly as the YADE script builds its own.
@@ -662,26 +811,31 @@ pub fn build_simulation(case: &ResolvedCase) -> Simulation {
     sim.loads = case
         .loads
         .iter()
-        .map(|l| ExternalLoad {
-            body: l.body,
-            force: Vec3::from_array(l.force),
-            torque: Vec3::from_array(l.torque),
-        })
+        .map(|l| ExternalLoad { body: l.body, force: Vec3::from_array(l.force), torque: Vec3::from_array(l.torque) })
         .collect();
     sim.dt = match case.time_step.kind {
         "absolute" => case.time_step.value,
-        _ => {
-            case.time_step.value
-                * dempar_engine::stability::p_wave_time_step(&sim.bodies, &sim.materials)
-        }
+        _ => case.time_step.value * dempar_engine::stability::p_wave_time_step(&sim.bodies, &sim.materials),
     };
     match case.bonds.method {
         "explicit" => {
-            for &[a, b] in &case.bonds.pairs {
+            for (n, &[a, b]) in case.bonds.pairs.iter().enumerate() {
                 let k = sim.create_interaction(a, b);
-                sim.interactions.init_cohesion[k] = true;
+                let ix = &mut sim.interactions;
+                match case.bonds.overrides.get(n) {
+                    Some(o) => {
+                        ix.kn[k] = o.kn;
+                        ix.ks[k] = o.ks;
+                        ix.tan_friction[k] = o.tan_friction;
+                        ix.normal_adhesion[k] = o.normal_adhesion;
+                        ix.shear_adhesion[k] = o.shear_adhesion;
+                        ix.fragile[k] = o.fragile;
+                        ix.cohesion_broken[k] = false;
+                    }
+                    None => ix.init_cohesion[k] = true,
+                }
                 if case.bonds.stress_free {
-                    sim.interactions.unp[k] = sim.interactions.un[k];
+                    ix.unp[k] = ix.un[k];
                 }
             }
             sim.apply_bond_settings(bond_settings(case));
@@ -741,94 +895,52 @@ mod tests {
         let c = load_str(GOOD).unwrap();
         assert_eq!(c.name, "c");
         assert_eq!(c.damping, 0.2);
-        assert_eq!(
-            c.materials[0].normal_cohesion, -1.0,
-            "YADE's default cohesion is -1"
-        );
+        assert_eq!(c.materials[0].normal_cohesion, -1.0, "YADE's default cohesion is -1");
         assert_eq!(c.materials[0].friction_angle, 30f64.to_radians());
         assert_eq!(c.bond_settings.unp_max, 0.0);
         assert_eq!(c.bonds.method, "none");
         let sim = build_simulation(&c);
-        assert_eq!(
-            sim.dt,
-            0.5 * dempar_engine::stability::p_wave_time_step(&sim.bodies, &sim.materials)
-        );
+        assert_eq!(sim.dt, 0.5 * dempar_engine::stability::p_wave_time_step(&sim.bodies, &sim.materials));
     }
 
     #[test]
     fn each_bad_value_names_file_field_and_value() {
         let cases = [
             (
-                with(
-                    r#""radius": 0.01, "material": "m", "b"#,
-                    r#""radius": -0.01, "material": "m", "b"#,
-                ),
+                with(r#""radius": 0.01, "material": "m", "b"#, r#""radius": -0.01, "material": "m", "b"#),
                 "spheres[0].radius = -0.01",
             ),
-            (
-                with(r#""young": 1e8"#, r#""young": 0"#),
-                "materials[0].young = 0",
-            ),
-            (
-                with(r#""poisson": 0.25"#, r#""poisson": -1"#),
-                "materials[0].poisson = -1",
-            ),
+            (with(r#""young": 1e8"#, r#""young": 0"#), "materials[0].young = 0"),
+            (with(r#""poisson": 0.25"#, r#""poisson": -1"#), "materials[0].poisson = -1"),
             (
                 with(r#""friction_angle_deg": 30"#, r#""friction_angle_deg": 95"#),
                 "materials[0].friction_angle_deg = 95",
             ),
-            (
-                with(r#""material": "m", "b"#, r#""material": "rock", "b"#),
-                "spheres[0].material = \"rock\"",
-            ),
-            (
-                with(r#""blocked": "xyzXYZ""#, r#""blocked": "xq""#),
-                "spheres[0].blocked = \"xq\"",
-            ),
-            (
-                with(r#""p_wave_factor": 0.5"#, r#""p_wave_factor": -0.5"#),
-                "time_step.p_wave_factor = -0.5",
-            ),
+            (with(r#""material": "m", "b"#, r#""material": "rock", "b"#), "spheres[0].material = \"rock\""),
+            (with(r#""blocked": "xyzXYZ""#, r#""blocked": "xq""#), "spheres[0].blocked = \"xq\""),
+            (with(r#""p_wave_factor": 0.5"#, r#""p_wave_factor": -0.5"#), "time_step.p_wave_factor = -0.5"),
             (with(r#""steps": 10"#, r#""steps": 0"#), "steps = 0"),
+            (with(r#""steps": 10"#, r#""steps": 10, "damping": 1.5"#), "damping = 1.5"),
             (
-                with(r#""steps": 10"#, r#""steps": 10, "damping": 1.5"#),
-                "damping = 1.5",
-            ),
-            (
-                with(
-                    r#""steps": 10"#,
-                    r#""steps": 10, "bonds": {"method": "explicit", "pairs": [[0, 5]]}"#,
-                ),
+                with(r#""steps": 10"#, r#""steps": 10, "bonds": {"method": "explicit", "pairs": [[0, 5]]}"#),
                 "bonds.pairs[0] = [0, 5]",
             ),
             (
-                with(
-                    r#""steps": 10"#,
-                    r#""steps": 10, "bonds": {"method": "detection_factor", "factor": 0.5}"#,
-                ),
+                with(r#""steps": 10"#, r#""steps": 10, "bonds": {"method": "detection_factor", "factor": 0.5}"#),
                 "bonds.factor = 0.5",
             ),
         ];
         for (text, expected) in cases {
             let e = load_str(&text).unwrap_err();
-            assert!(
-                e.contains("c.json: ") && e.contains(expected),
-                "expected {expected:?} in {e:?}"
-            );
+            assert!(e.contains("c.json: ") && e.contains(expected), "expected {expected:?} in {e:?}");
         }
     }
 
     #[test]
     fn syntax_errors_give_field_line_and_column() {
-        let e = load_str(&with(
-            r#""radius": 0.01, "material": "m", "b"#,
-            r#""radius": NaN, "material": "m", "b"#,
-        ))
-        .unwrap_err();
-        assert!(
-            e.contains("spheres[0].radius") && e.contains("line 3 column"),
-            "{e}"
-        );
+        let e = load_str(&with(r#""radius": 0.01, "material": "m", "b"#, r#""radius": NaN, "material": "m", "b"#))
+            .unwrap_err();
+        assert!(e.contains("spheres[0].radius") && e.contains("line 3 column"), "{e}");
         let e = load_str(&with(r#""steps": 10"#, r#""steps": 10, "stpes": 3"#)).unwrap_err();
         assert!(e.contains("unknown field `stpes`"), "{e}");
         let e = load_str("{\"materials\": [").unwrap_err();
@@ -849,16 +961,10 @@ mod tests {
         sim.step();
         assert!(!sim.interactions.real[0]);
 
-        let text = text.replace(
-            r#""density": 2600"#,
-            r#""density": 2600, "normal_cohesion": 1e6"#,
-        );
+        let text = text.replace(r#""density": 2600"#, r#""density": 2600, "normal_cohesion": 1e6"#);
         let mut sim = build_simulation(&load_str(&text).unwrap());
         sim.step();
-        assert!(
-            sim.interactions.is_bond(0),
-            "a stress-free bond across a gap holds"
-        );
+        assert!(sim.interactions.is_bond(0), "a stress-free bond across a gap holds");
         assert_eq!(sim.interactions.normal_force[0], dempar_engine::Vec3::ZERO);
     }
 }

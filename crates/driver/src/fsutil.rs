@@ -8,9 +8,7 @@ use std::path::{Path, PathBuf};
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DemparError> {
     let tmp = path.with_extension(format!(
         "{}tmp",
-        path.extension()
-            .map(|e| format!("{}.", e.to_string_lossy()))
-            .unwrap_or_default()
+        path.extension().map(|e| format!("{}.", e.to_string_lossy())).unwrap_or_default()
     ));
     std::fs::write(&tmp, bytes)
         .and_then(|_| std::fs::rename(&tmp, path))
@@ -18,9 +16,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DemparError> {
 }
 
 pub fn create_dir_all(path: &Path) -> Result<(), DemparError> {
-    std::fs::create_dir_all(path).map_err(|e| {
-        DemparError::Output(format!("{}: cannot create directory: {e}", path.display()))
-    })
+    std::fs::create_dir_all(path)
+        .map_err(|e| DemparError::Output(format!("{}: cannot create directory: {e}", path.display())))
 }
 
 /// A results directory under construction at `<final>.partial`; `commit` swaps it in whole.
@@ -32,28 +29,19 @@ pub struct StagedDir {
 
 impl StagedDir {
     pub fn begin(target: &Path) -> Result<Self, DemparError> {
-        let mut name = target
-            .file_name()
-            .map(|n| n.to_os_string())
-            .unwrap_or_default();
+        let mut name = target.file_name().map(|n| n.to_os_string()).unwrap_or_default();
         name.push(".partial");
         let staging = target.with_file_name(name);
         if staging.exists() {
-            std::fs::remove_dir_all(&staging).map_err(|e| {
-                DemparError::Output(format!("{}: cannot clear: {e}", staging.display()))
-            })?;
+            std::fs::remove_dir_all(&staging)
+                .map_err(|e| DemparError::Output(format!("{}: cannot clear: {e}", staging.display())))?;
         }
         create_dir_all(&staging)?;
-        Ok(StagedDir {
-            staging,
-            target: target.to_path_buf(),
-        })
+        Ok(StagedDir { staging, target: target.to_path_buf() })
     }
 
     pub fn commit(self) -> Result<PathBuf, DemparError> {
-        let err = |p: &Path, e: std::io::Error| {
-            DemparError::Output(format!("{}: cannot replace: {e}", p.display()))
-        };
+        let err = |p: &Path, e: std::io::Error| DemparError::Output(format!("{}: cannot replace: {e}", p.display()));
         if self.target.exists() {
             let mut old = self.target.file_name().unwrap_or_default().to_os_string();
             old.push(".old");

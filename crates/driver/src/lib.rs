@@ -5,6 +5,8 @@ pub mod error;
 pub mod fsutil;
 pub mod parity;
 pub mod run;
+pub mod specimen;
+pub mod table;
 pub mod trace;
 pub mod validate;
 pub mod yade;

@@ -9,11 +9,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 #[derive(Parser)]
-#[command(
-    name = "dempar",
-    version,
-    about = "Cross-validate a DEM engine against YADE 2023.02a"
-)]
+#[command(name = "dempar", version, about = "Cross-validate a DEM engine against YADE 2023.02a")]
 struct Cli {
     #[command(subcommand)]
     command: Cmd,
@@ -46,6 +42,23 @@ enum Cmd {
         #[command(flatten)]
         yade_args: YadeArgs,
     },
+    /// Build a case's specimen and write specimen.csv (+ .json sidecar), bonds.csv and
+    /// specimen.txt (YADE's `x y z r`) to DIR.
+    Specimen {
+        case: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Build the specimen of each case and print sphere counts and coordination numbers beside
+    /// the paper's; writes OUT/specimen-table.json.
+    SpecimenTable {
+        #[arg(required = true)]
+        cases: Vec<PathBuf>,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Run one case in one engine and write its trace to DIR.
     Run {
         case: PathBuf,
@@ -71,22 +84,13 @@ fn yade_config(a: &YadeArgs) -> Result<YadeConfig, DemparError> {
             a.yade_timeout
         )));
     }
-    Ok(YadeConfig::from_env(
-        Duration::from_secs_f64(a.yade_timeout),
-        a.yade_scripts.clone(),
-    ))
+    Ok(YadeConfig::from_env(Duration::from_secs_f64(a.yade_timeout), a.yade_scripts.clone()))
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Cmd::Validate {
-            cases,
-            out,
-            yade,
-            json,
-            yade_args,
-        } => yade_config(&yade_args).and_then(|cfg| {
+        Cmd::Validate { cases, out, yade, json, yade_args } => yade_config(&yade_args).and_then(|cfg| {
             let (verdict, engine_failed) = validate::validate(&cases, &out, yade, &cfg)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&verdict).unwrap());
@@ -102,12 +106,31 @@ fn main() -> ExitCode {
                 1
             })
         }),
-        Cmd::Run {
-            case,
-            engine,
-            out,
-            yade_args,
-        } => yade_config(&yade_args).and_then(|cfg| {
+        Cmd::Specimen { case, out } => dempar::table::write_specimen(&case, &out).map(|b| {
+            println!(
+                "{}: {} spheres, {} bonds (coordination {:.2}), built in {:.2} s",
+                out.display(),
+                b.specimen.len(),
+                b.bonds.len(),
+                dempar::specimen::coordination(&b),
+                b.seconds
+            );
+            0
+        }),
+        Cmd::SpecimenTable { cases, out, json } => dempar::table::specimen_table(&cases).and_then(|t| {
+            let text = serde_json::to_string_pretty(&t).unwrap();
+            if let Some(o) = &out {
+                dempar::fsutil::create_dir_all(o)?;
+                dempar::fsutil::write_atomic(&o.join("specimen-table.json"), text.as_bytes())?;
+            }
+            if json {
+                println!("{text}");
+            } else {
+                dempar::table::print_table(&t);
+            }
+            Ok(0)
+        }),
+        Cmd::Run { case, engine, out, yade_args } => yade_config(&yade_args).and_then(|cfg| {
             let c = dempar::case::load(&case)?;
             dempar::fsutil::create_dir_all(out.parent().unwrap_or(std::path::Path::new(".")))?;
             match engine {

@@ -94,39 +94,19 @@ pub fn boundary_stress(t: &Trace, b: &BoundaryStress) -> Vec<(u64, f64)> {
 }
 
 pub fn compare(rust: &Trace, yade: &Trace, opts: &ResolvedCompare) -> CaseVerdict {
-    let mut tr = Tracker {
-        tol: opts.trajectory_rel_tol,
-        max_force: 0.0,
-        max_pos: 0.0,
-        first: None,
-    };
-    tr.check(
-        0,
-        false,
-        || "time step dt".into(),
-        rust.meta.dt,
-        yade.meta.dt,
-    );
-    for (name, a, b) in [
-        ("mass", &rust.meta.mass, &yade.meta.mass),
-        ("inertia", &rust.meta.inertia, &yade.meta.inertia),
-    ] {
+    let mut tr = Tracker { tol: opts.trajectory_rel_tol, max_force: 0.0, max_pos: 0.0, first: None };
+    tr.check(0, false, || "time step dt".into(), rust.meta.dt, yade.meta.dt);
+    for (name, a, b) in
+        [("mass", &rust.meta.mass, &yade.meta.mass), ("inertia", &rust.meta.inertia, &yade.meta.inertia)]
+    {
         if a.len() != b.len() {
-            tr.diverge(
-                0,
-                format!("{name}: {} bodies in rust, {} in yade", a.len(), b.len()),
-            );
+            tr.diverge(0, format!("{name}: {} bodies in rust, {} in yade", a.len(), b.len()));
         }
         for (i, (x, y)) in a.iter().zip(b).enumerate() {
             tr.check(0, false, || format!("body {i} {name}"), *x, *y);
         }
     }
-    let yade_steps: HashMap<u64, usize> = yade
-        .steps
-        .iter()
-        .enumerate()
-        .map(|(k, s)| (s.step, k))
-        .collect();
+    let yade_steps: HashMap<u64, usize> = yade.steps.iter().enumerate().map(|(k, s)| (s.step, k)).collect();
     let mut compared = 0;
     for rs in &rust.steps {
         let Some(&k) = yade_steps.get(&rs.step) else {
@@ -136,50 +116,24 @@ pub fn compare(rust: &Trace, yade: &Trace, opts: &ResolvedCompare) -> CaseVerdic
         let ys = &yade.steps[k];
         compared += 1;
         let step = rs.step;
-        let ybodies: HashMap<u32, &crate::trace::BodyRow> =
-            ys.bodies.iter().map(|r| (r.id, r)).collect();
+        let ybodies: HashMap<u32, &crate::trace::BodyRow> = ys.bodies.iter().map(|r| (r.id, r)).collect();
         for rb in &rs.bodies {
             let Some(yb) = ybodies.get(&rb.id) else {
-                tr.diverge(
-                    step,
-                    format!("step {step}: body {} missing from yade", rb.id),
-                );
+                tr.diverge(step, format!("step {step}: body {} missing from yade", rb.id));
                 continue;
             };
             for f in 0..19 {
-                tr.check(
-                    step,
-                    f >= 13,
-                    || format!("step {step}: body {} {}", rb.id, BODY_FIELDS[f]),
-                    rb.v[f],
-                    yb.v[f],
-                );
+                tr.check(step, f >= 13, || format!("step {step}: body {} {}", rb.id, BODY_FIELDS[f]), rb.v[f], yb.v[f]);
             }
         }
         if rs.bodies.len() != ys.bodies.len() {
-            tr.diverge(
-                step,
-                format!(
-                    "step {step}: {} bodies in rust, {} in yade",
-                    rs.bodies.len(),
-                    ys.bodies.len()
-                ),
-            );
+            tr.diverge(step, format!("step {step}: {} bodies in rust, {} in yade", rs.bodies.len(), ys.bodies.len()));
         }
-        let yix: HashMap<(u32, u32), &crate::trace::IxRow> = ys
-            .interactions
-            .iter()
-            .map(|r| ((r.id1, r.id2), r))
-            .collect();
+        let yix: HashMap<(u32, u32), &crate::trace::IxRow> =
+            ys.interactions.iter().map(|r| ((r.id1, r.id2), r)).collect();
         for ri in &rs.interactions {
             let Some(yi) = yix.get(&(ri.id1, ri.id2)) else {
-                tr.diverge(
-                    step,
-                    format!(
-                        "step {step}: interaction ({},{}) real in rust only",
-                        ri.id1, ri.id2
-                    ),
-                );
+                tr.diverge(step, format!("step {step}: interaction ({},{}) real in rust only", ri.id1, ri.id2));
                 tr.max_force = tr.max_force.max(1.0);
                 continue;
             };
@@ -197,55 +151,29 @@ pub fn compare(rust: &Trace, yade: &Trace, opts: &ResolvedCompare) -> CaseVerdic
                 tr.check(
                     step,
                     force,
-                    || {
-                        format!(
-                            "step {step}: interaction ({},{}) {}",
-                            ri.id1, ri.id2, IX_FIELDS[f]
-                        )
-                    },
+                    || format!("step {step}: interaction ({},{}) {}", ri.id1, ri.id2, IX_FIELDS[f]),
                     ri.v[f],
                     yi.v[f],
                 );
             }
         }
-        let rset: std::collections::HashSet<(u32, u32)> =
-            rs.interactions.iter().map(|r| (r.id1, r.id2)).collect();
+        let rset: std::collections::HashSet<(u32, u32)> = rs.interactions.iter().map(|r| (r.id1, r.id2)).collect();
         for yi in &ys.interactions {
             if !rset.contains(&(yi.id1, yi.id2)) {
-                tr.diverge(
-                    step,
-                    format!(
-                        "step {step}: interaction ({},{}) real in yade only",
-                        yi.id1, yi.id2
-                    ),
-                );
+                tr.diverge(step, format!("step {step}: interaction ({},{}) real in yade only", yi.id1, yi.id2));
                 tr.max_force = tr.max_force.max(1.0);
             }
         }
     }
     if rust.steps.len() != yade.steps.len() {
-        tr.diverge(
-            0,
-            format!(
-                "{} steps recorded by rust, {} by yade",
-                rust.steps.len(),
-                yade.steps.len()
-            ),
-        );
+        tr.diverge(0, format!("{} steps recorded by rust, {} by yade", rust.steps.len(), yade.steps.len()));
     }
-    let breaks = BreakSteps {
-        rust: first_break_step(rust),
-        yade: first_break_step(yade),
-    };
+    let breaks = BreakSteps { rust: first_break_step(rust), yade: first_break_step(yade) };
 
     let mut failures = Vec::new();
     let (mut bs_max, mut bs_last) = (None, None);
     if let Some(b) = &opts.boundary_stress {
-        let limit = if b.until_first_break {
-            [breaks.rust, breaks.yade].into_iter().flatten().min()
-        } else {
-            None
-        };
+        let limit = if b.until_first_break { [breaks.rust, breaks.yade].into_iter().flatten().min() } else { None };
         let r = boundary_stress(rust, b);
         let y: HashMap<u64, f64> = boundary_stress(yade, b).into_iter().collect();
         let mut max = 0.0f64;
@@ -271,17 +199,11 @@ pub fn compare(rust: &Trace, yade: &Trace, opts: &ResolvedCompare) -> CaseVerdic
     let first = tr.first.clone();
     if opts.require_trajectory {
         if let Some((_, what)) = &first {
-            failures.push(format!(
-                "trajectories differ beyond {:e}: first at {what}",
-                opts.trajectory_rel_tol
-            ));
+            failures.push(format!("trajectories differ beyond {:e}: first at {what}", opts.trajectory_rel_tol));
         }
     }
     if breaks.rust != breaks.yade {
-        failures.push(format!(
-            "first bond failure: rust at step {:?}, yade at step {:?}",
-            breaks.rust, breaks.yade
-        ));
+        failures.push(format!("first bond failure: rust at step {:?}, yade at step {:?}", breaks.rust, breaks.yade));
     }
     if !rust.meta.complete || !yade.meta.complete {
         failures.push("a run is incomplete".into());
@@ -322,33 +244,15 @@ mod tests {
         let steps = (0..3)
             .map(|s| StepRecord {
                 step: s,
-                bodies: vec![
-                    BodyRow {
-                        id: 0,
-                        v: [0.0; 19],
-                    },
-                    BodyRow {
-                        id: 1,
-                        v: [if s == 2 { x } else { 0.5 }; 19],
-                    },
-                ],
-                interactions: vec![IxRow {
-                    id1: 0,
-                    id2: 1,
-                    cohesive: s < 2 || cohesive_at_2,
-                    v: [1.0; 20],
-                }],
+                bodies: vec![BodyRow { id: 0, v: [0.0; 19] }, BodyRow { id: 1, v: [if s == 2 { x } else { 0.5 }; 19] }],
+                interactions: vec![IxRow { id1: 0, id2: 1, cohesive: s < 2 || cohesive_at_2, v: [1.0; 20] }],
             })
             .collect();
         Trace { meta, steps }
     }
 
     fn opts() -> ResolvedCompare {
-        ResolvedCompare {
-            trajectory_rel_tol: 0.0,
-            require_trajectory: true,
-            boundary_stress: None,
-        }
+        ResolvedCompare { trajectory_rel_tol: 0.0, require_trajectory: true, boundary_stress: None }
     }
 
     #[test]
@@ -366,25 +270,14 @@ mod tests {
         let v = compare(&trace(bumped, true), &trace(0.5, true), &opts());
         assert!(!v.pass);
         assert_eq!(v.metrics.first_divergent_step, Some(2));
-        assert!(v
-            .metrics
-            .first_divergence
-            .as_deref()
-            .unwrap()
-            .starts_with("step 2: body 1 x:"));
+        assert!(v.metrics.first_divergence.as_deref().unwrap().starts_with("step 2: body 1 x:"));
         assert!(v.metrics.max_rel_position_diff > 0.0 && v.metrics.max_rel_force_diff > 0.0);
     }
 
     #[test]
     fn a_different_break_step_fails() {
         let v = compare(&trace(0.5, false), &trace(0.5, true), &opts());
-        assert_eq!(
-            v.metrics.first_break_step,
-            BreakSteps {
-                rust: Some(2),
-                yade: None
-            }
-        );
+        assert_eq!(v.metrics.first_break_step, BreakSteps { rust: Some(2), yade: None });
         assert!(!v.pass);
     }
 

@@ -14,14 +14,12 @@ pub const IX_HEADER: &str =
     "step,id1,id2,un,nx,ny,nz,cpx,cpy,cpz,fnx,fny,fnz,fsx,fsy,fsz,cohesive,unp,mtx,mty,mtz,mbx,mby,mbz";
 
 /// Column names of the 19 floats of a body row, after `step,id`.
-pub const BODY_FIELDS: [&str; 19] = [
-    "x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz", "qw", "qx", "qy", "qz", "fx", "fy", "fz",
-    "tx", "ty", "tz",
-];
+pub const BODY_FIELDS: [&str; 19] =
+    ["x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz", "qw", "qx", "qy", "qz", "fx", "fy", "fz", "tx", "ty", "tz"];
 /// Column names of the 20 floats of an interaction row, after `step,id1,id2` (`cohesive` apart).
 pub const IX_FIELDS: [&str; 20] = [
-    "un", "nx", "ny", "nz", "cpx", "cpy", "cpz", "fnx", "fny", "fnz", "fsx", "fsy", "fsz", "unp",
-    "mtx", "mty", "mtz", "mbx", "mby", "mbz",
+    "un", "nx", "ny", "nz", "cpx", "cpy", "cpz", "fnx", "fny", "fnz", "fsx", "fsy", "fsz", "unp", "mtx", "mty", "mtz",
+    "mbx", "mby", "mbz",
 ];
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -96,23 +94,11 @@ impl TraceWriter {
         let step = sim.iter;
         let mut line = String::with_capacity(512);
         for i in 0..b.len() {
-            let (p, v, w, q, f, t) = (
-                b.pos[i],
-                b.vel[i],
-                b.ang_vel[i],
-                b.ori[i],
-                b.force[i],
-                b.torque[i],
-            );
-            let vals = [
-                p.x, p.y, p.z, v.x, v.y, v.z, w.x, w.y, w.z, q.w, q.x, q.y, q.z, f.x, f.y, f.z,
-                t.x, t.y, t.z,
-            ];
+            let (p, v, w, q, f, t) = (b.pos[i], b.vel[i], b.ang_vel[i], b.ori[i], b.force[i], b.torque[i]);
+            let vals = [p.x, p.y, p.z, v.x, v.y, v.z, w.x, w.y, w.z, q.w, q.x, q.y, q.z, f.x, f.y, f.z, t.x, t.y, t.z];
             line.clear();
             push_row(&mut line, &[step, i as u64], &vals);
-            self.bodies
-                .write_all(line.as_bytes())
-                .map_err(|e| out_err(&self.dir.join("bodies.csv"), e))?;
+            self.bodies.write_all(line.as_bytes()).map_err(|e| out_err(&self.dir.join("bodies.csv"), e))?;
         }
         let ix = &sim.interactions;
         for k in 0..ix.len() {
@@ -131,10 +117,7 @@ impl TraceWriter {
             push_row(
                 &mut line,
                 &[step, ix.id1[k] as u64, ix.id2[k] as u64],
-                &[
-                    ix.un[k], n.x, n.y, n.z, cp.x, cp.y, cp.z, fnv.x, fnv.y, fnv.z, fs.x, fs.y,
-                    fs.z,
-                ],
+                &[ix.un[k], n.x, n.y, n.z, cp.x, cp.y, cp.z, fnv.x, fnv.y, fnv.z, fs.x, fs.y, fs.z],
             );
             line.pop();
             line.push_str(if ix.cohesion_broken[k] { ",0" } else { ",1" });
@@ -142,24 +125,15 @@ impl TraceWriter {
                 line.push_str(&format!(",{x:e}"));
             }
             line.push('\n');
-            self.interactions
-                .write_all(line.as_bytes())
-                .map_err(|e| out_err(&self.dir.join("interactions.csv"), e))?;
+            self.interactions.write_all(line.as_bytes()).map_err(|e| out_err(&self.dir.join("interactions.csv"), e))?;
         }
         Ok(())
     }
 
     pub fn finish(mut self, meta: &Meta) -> Result<(), DemparError> {
-        self.bodies
-            .flush()
-            .map_err(|e| out_err(&self.dir.join("bodies.csv"), e))?;
-        self.interactions
-            .flush()
-            .map_err(|e| out_err(&self.dir.join("interactions.csv"), e))?;
-        crate::fsutil::write_atomic(
-            &self.dir.join("meta.json"),
-            serde_json::to_string_pretty(meta).unwrap().as_bytes(),
-        )
+        self.bodies.flush().map_err(|e| out_err(&self.dir.join("bodies.csv"), e))?;
+        self.interactions.flush().map_err(|e| out_err(&self.dir.join("interactions.csv"), e))?;
+        crate::fsutil::write_atomic(&self.dir.join("meta.json"), serde_json::to_string_pretty(meta).unwrap().as_bytes())
     }
 }
 
@@ -182,33 +156,17 @@ fn parse_err(path: &Path, line: u64, what: &str) -> DemparError {
 }
 
 fn reader(path: &Path, header: &str) -> Result<csv::Reader<File>, DemparError> {
-    let f = File::open(path)
-        .map_err(|e| DemparError::Engine(format!("{}: cannot read trace: {e}", path.display())))?;
+    let f = File::open(path).map_err(|e| DemparError::Engine(format!("{}: cannot read trace: {e}", path.display())))?;
     let mut r = csv::ReaderBuilder::new().has_headers(true).from_reader(f);
-    let got = r
-        .headers()
-        .map_err(|e| parse_err(path, 1, &e.to_string()))?
-        .iter()
-        .collect::<Vec<_>>()
-        .join(",");
+    let got = r.headers().map_err(|e| parse_err(path, 1, &e.to_string()))?.iter().collect::<Vec<_>>().join(",");
     if got != header {
-        return Err(parse_err(
-            path,
-            1,
-            &format!("header is {got:?}, expected {header:?}"),
-        ));
+        return Err(parse_err(path, 1, &format!("header is {got:?}, expected {header:?}")));
     }
     Ok(r)
 }
 
 fn num<T: std::str::FromStr>(path: &Path, line: u64, col: &str, s: &str) -> Result<T, DemparError> {
-    s.parse().map_err(|_| {
-        parse_err(
-            path,
-            line,
-            &format!("column {col} = {s:?}: expected a number"),
-        )
-    })
+    s.parse().map_err(|_| parse_err(path, line, &format!("column {col} = {s:?}: expected a number")))
 }
 
 impl Trace {
@@ -216,20 +174,14 @@ impl Trace {
     pub fn read(dir: &Path) -> Result<Trace, DemparError> {
         let meta_path = dir.join("meta.json");
         let meta_text = std::fs::read_to_string(&meta_path).map_err(|e| {
-            DemparError::Engine(format!(
-                "{}: missing or unreadable ({e}): the run did not finish",
-                meta_path.display()
-            ))
+            DemparError::Engine(format!("{}: missing or unreadable ({e}): the run did not finish", meta_path.display()))
         })?;
         let meta: Meta = serde_json::from_str(&meta_text)
             .map_err(|e| DemparError::Engine(format!("{}: malformed: {e}", meta_path.display())))?;
         let mut steps: Vec<StepRecord> = Vec::new();
         fn slot(steps: &mut Vec<StepRecord>, step: u64) -> &mut StepRecord {
             if steps.last().map(|s| s.step) != Some(step) {
-                steps.push(StepRecord {
-                    step,
-                    ..Default::default()
-                });
+                steps.push(StepRecord { step, ..Default::default() });
             }
             steps.last_mut().unwrap()
         }
@@ -238,11 +190,7 @@ impl Trace {
             let line = n as u64 + 2;
             let rec = rec.map_err(|e| parse_err(&bp, line, &e.to_string()))?;
             if rec.len() != 21 {
-                return Err(parse_err(
-                    &bp,
-                    line,
-                    &format!("{} columns, expected 21", rec.len()),
-                ));
+                return Err(parse_err(&bp, line, &format!("{} columns, expected 21", rec.len())));
             }
             let step: u64 = num(&bp, line, "step", &rec[0])?;
             let id: u32 = num(&bp, line, "id", &rec[1])?;
@@ -258,22 +206,14 @@ impl Trace {
             let line = n as u64 + 2;
             let rec = rec.map_err(|e| parse_err(&ip, line, &e.to_string()))?;
             if rec.len() != 24 {
-                return Err(parse_err(
-                    &ip,
-                    line,
-                    &format!("{} columns, expected 24", rec.len()),
-                ));
+                return Err(parse_err(&ip, line, &format!("{} columns, expected 24", rec.len())));
             }
             let step: u64 = num(&ip, line, "step", &rec[0])?;
             while k_step < steps.len() && steps[k_step].step < step {
                 k_step += 1;
             }
             if k_step >= steps.len() || steps[k_step].step != step {
-                return Err(parse_err(
-                    &ip,
-                    line,
-                    &format!("step {step} has no rows in bodies.csv"),
-                ));
+                return Err(parse_err(&ip, line, &format!("step {step} has no rows in bodies.csv")));
             }
             let id1: u32 = num(&ip, line, "id1", &rec[1])?;
             let id2: u32 = num(&ip, line, "id2", &rec[2])?;
@@ -284,23 +224,12 @@ impl Trace {
             let cohesive = match &rec[16] {
                 "1" => true,
                 "0" => false,
-                other => {
-                    return Err(parse_err(
-                        &ip,
-                        line,
-                        &format!("column cohesive = {other:?}: expected 0 or 1"),
-                    ))
-                }
+                other => return Err(parse_err(&ip, line, &format!("column cohesive = {other:?}: expected 0 or 1"))),
             };
             for k in 13..20 {
                 v[k] = num(&ip, line, IX_FIELDS[k], &rec[k + 4])?;
             }
-            steps[k_step].interactions.push(IxRow {
-                id1,
-                id2,
-                cohesive,
-                v,
-            });
+            steps[k_step].interactions.push(IxRow { id1, id2, cohesive, v });
         }
         Ok(Trace { meta, steps })
     }
@@ -311,12 +240,7 @@ impl Trace {
 pub fn first_break_step(t: &Trace) -> Option<u64> {
     let mut prev: Vec<(u32, u32)> = Vec::new();
     for (k, s) in t.steps.iter().enumerate() {
-        let now: Vec<(u32, u32)> = s
-            .interactions
-            .iter()
-            .filter(|r| r.cohesive)
-            .map(|r| (r.id1, r.id2))
-            .collect();
+        let now: Vec<(u32, u32)> = s.interactions.iter().filter(|r| r.cohesive).map(|r| (r.id1, r.id2)).collect();
         if k > 0 && prev.iter().any(|p| !now.contains(p)) {
             return Some(s.step);
         }
@@ -332,11 +256,7 @@ mod tests {
 
     #[test]
     fn written_floats_read_back_exactly() {
-        let m = CohFrictMaterial {
-            normal_cohesion: 1e6,
-            shear_cohesion: 1e6,
-            ..Default::default()
-        };
+        let m = CohFrictMaterial { normal_cohesion: 1e6, shear_cohesion: 1e6, ..Default::default() };
         let s = |x: f64, v: f64| SphereSpec {
             pos: Vec3::new(x, 1e-300, -0.1),
             radius: 0.01,
@@ -371,12 +291,7 @@ mod tests {
         assert_eq!(b1.v[3..6], sim.bodies.vel[1].to_array());
         assert_eq!(
             b1.v[15..19][..],
-            [
-                sim.bodies.force[1].z,
-                sim.bodies.torque[1].x,
-                sim.bodies.torque[1].y,
-                sim.bodies.torque[1].z
-            ]
+            [sim.bodies.force[1].z, sim.bodies.torque[1].x, sim.bodies.torque[1].y, sim.bodies.torque[1].z]
         );
         let ix = &t.steps[0].interactions[0];
         assert!(ix.cohesive);
@@ -399,21 +314,11 @@ mod tests {
             format!("{BODY_HEADER}\n{row}\n{}\n", row.replace(",7,", ",seven,")),
         )
         .unwrap();
-        std::fs::write(
-            dir.path().join("interactions.csv"),
-            format!("{IX_HEADER}\n"),
-        )
-        .unwrap();
+        std::fs::write(dir.path().join("interactions.csv"), format!("{IX_HEADER}\n")).unwrap();
         let e = Trace::read(dir.path()).unwrap_err().to_string();
-        assert!(
-            e.contains("bodies.csv: line 3: column wx = \"seven\""),
-            "{e}"
-        );
+        assert!(e.contains("bodies.csv: line 3: column wx = \"seven\""), "{e}");
         std::fs::remove_file(dir.path().join("meta.json")).unwrap();
         let e = Trace::read(dir.path()).unwrap_err().to_string();
-        assert!(
-            e.contains("meta.json") && e.contains("did not finish"),
-            "{e}"
-        );
+        assert!(e.contains("meta.json") && e.contains("did not finish"), "{e}");
     }
 }

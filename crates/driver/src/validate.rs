@@ -64,29 +64,20 @@ pub fn collect_cases(paths: &[PathBuf]) -> Result<Vec<PathBuf>, DemparError> {
                 .collect();
             v.sort();
             if v.is_empty() {
-                return Err(DemparError::Input(format!(
-                    "{}: no *.json case files in this directory",
-                    p.display()
-                )));
+                return Err(DemparError::Input(format!("{}: no *.json case files in this directory", p.display())));
             }
             out.extend(v);
         } else if p.is_file() {
             out.push(p.clone());
         } else {
-            return Err(DemparError::Input(format!(
-                "{}: no such case file or directory",
-                p.display()
-            )));
+            return Err(DemparError::Input(format!("{}: no such case file or directory", p.display())));
         }
     }
     Ok(out)
 }
 
 /// Runs one engine into `<dir>` atomically: the directory appears whole or not at all.
-fn staged<T>(
-    dir: &Path,
-    f: impl FnOnce(&Path) -> Result<T, DemparError>,
-) -> Result<T, DemparError> {
+fn staged<T>(dir: &Path, f: impl FnOnce(&Path) -> Result<T, DemparError>) -> Result<T, DemparError> {
     let stage = StagedDir::begin(dir)?;
     let v = f(&stage.staging)?;
     stage.commit()?;
@@ -127,33 +118,21 @@ fn validate_case(cfg: &YadeConfig, case: &ResolvedCase, out: &Path) -> CaseRepor
     let (rust_res, yade_res) = std::thread::scope(|s| {
         let y = s.spawn(|| run_yade(cfg, case, &dir.join("yade")));
         let r = staged(&dir.join("rust"), |d| run::run_rust(case, d));
-        (
-            r,
-            y.join()
-                .unwrap_or_else(|_| Err(DemparError::Engine("YADE runner panicked".into()))),
-        )
+        (r, y.join().unwrap_or_else(|_| Err(DemparError::Engine("YADE runner panicked".into()))))
     });
     if let Err(e) = rust_res.and(yade_res) {
         report.error = Some(e.to_string());
         return report;
     }
-    let traces =
-        Trace::read(&dir.join("rust")).and_then(|r| Trace::read(&dir.join("yade")).map(|y| (r, y)));
+    let traces = Trace::read(&dir.join("rust")).and_then(|r| Trace::read(&dir.join("yade")).map(|y| (r, y)));
     match traces {
         Err(e) => report.error = Some(e.to_string()),
         Ok((r, y)) => {
-            let CaseVerdict {
-                pass,
-                metrics,
-                failures,
-            } = parity::compare(&r, &y, &case.compare);
+            let CaseVerdict { pass, metrics, failures } = parity::compare(&r, &y, &case.compare);
             report.pass = pass;
             report.metrics = Some(metrics);
             report.failures = failures;
-            report.wall_s = Some(WallTimes {
-                rust: r.meta.wall_s,
-                yade: y.meta.wall_s,
-            });
+            report.wall_s = Some(WallTimes { rust: r.meta.wall_s, yade: y.meta.wall_s });
         }
     }
     report
@@ -178,11 +157,7 @@ pub fn print_table(v: &Verdict) {
                 m.max_rel_force_diff,
                 m.max_rel_position_diff,
                 fmt_opt(m.first_divergent_step),
-                format!(
-                    "{}/{}",
-                    fmt_opt(m.first_break_step.rust),
-                    fmt_opt(m.first_break_step.yade)
-                ),
+                format!("{}/{}", fmt_opt(m.first_break_step.rust), fmt_opt(m.first_break_step.yade)),
             ),
             None => println!("{:<34} {:>5}", c.name, "ERROR"),
         }
@@ -193,14 +168,7 @@ pub fn print_table(v: &Verdict) {
             println!("    {}", e.replace('\n', "\n    "));
         }
     }
-    println!(
-        "{}",
-        if v.pass {
-            "all cases pass"
-        } else {
-            "SOME CASES FAIL"
-        }
-    );
+    println!("{}", if v.pass { "all cases pass" } else { "SOME CASES FAIL" });
 }
 
 /// Returns the verdict and whether an engine failed (exit 3) as opposed to a verdict (exit 1).
@@ -211,10 +179,7 @@ pub fn validate(
     cfg: &YadeConfig,
 ) -> Result<(Verdict, bool), DemparError> {
     let files = collect_cases(paths)?;
-    let cases = files
-        .iter()
-        .map(|f| case::load(f))
-        .collect::<Result<Vec<_>, _>>()?;
+    let cases = files.iter().map(|f| case::load(f)).collect::<Result<Vec<_>, _>>()?;
     let mut names = std::collections::HashSet::new();
     for c in &cases {
         if !names.insert(c.name.clone()) {
@@ -234,17 +199,8 @@ pub fn validate(
     fsutil::create_dir_all(out)?;
     let reports: Vec<CaseReport> = cases.iter().map(|c| validate_case(cfg, c, out)).collect();
     let engine_failed = reports.iter().any(|r| r.error.is_some());
-    let verdict = Verdict {
-        yade: YadeInfo {
-            version,
-            mode: "live",
-        },
-        pass: reports.iter().all(|r| r.pass),
-        cases: reports,
-    };
-    fsutil::write_atomic(
-        &out.join("verdict.json"),
-        serde_json::to_string_pretty(&verdict).unwrap().as_bytes(),
-    )?;
+    let verdict =
+        Verdict { yade: YadeInfo { version, mode: "live" }, pass: reports.iter().all(|r| r.pass), cases: reports };
+    fsutil::write_atomic(&out.join("verdict.json"), serde_json::to_string_pretty(&verdict).unwrap().as_bytes())?;
     Ok((verdict, engine_failed))
 }

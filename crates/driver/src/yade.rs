@@ -13,8 +13,7 @@ use std::time::{Duration, Instant};
 /// (or `DEMPAR_YADE_SCRIPTS`) reads `DIR/parity.py.tmpl` instead.
 const PARITY_TEMPLATE: &str = include_str!("../../../yade-scripts/parity.py.tmpl");
 
-pub const INSTALL_HINT: &str =
-    "install YADE 2023.02a with `apt-get install yade` (Debian/Ubuntu), \
+pub const INSTALL_HINT: &str = "install YADE 2023.02a with `apt-get install yade` (Debian/Ubuntu), \
 or set DEMPAR_YADE to the yade executable";
 
 #[derive(Debug, Clone)]
@@ -27,16 +26,9 @@ pub struct YadeConfig {
 impl YadeConfig {
     /// `DEMPAR_YADE` or `yade` on PATH; `DEMPAR_YADE_SCRIPTS` for the template directory.
     pub fn from_env(timeout: Duration, scripts_dir: Option<PathBuf>) -> Self {
-        let program = std::env::var_os("DEMPAR_YADE")
-            .map(PathBuf::from)
-            .unwrap_or_else(|| PathBuf::from("yade"));
-        let scripts_dir =
-            scripts_dir.or_else(|| std::env::var_os("DEMPAR_YADE_SCRIPTS").map(PathBuf::from));
-        YadeConfig {
-            program,
-            scripts_dir,
-            timeout,
-        }
+        let program = std::env::var_os("DEMPAR_YADE").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("yade"));
+        let scripts_dir = scripts_dir.or_else(|| std::env::var_os("DEMPAR_YADE_SCRIPTS").map(PathBuf::from));
+        YadeConfig { program, scripts_dir, timeout }
     }
 
     /// The executable's full path, or an error saying how to install YADE.
@@ -46,22 +38,14 @@ impl YadeConfig {
             return if p.is_file() {
                 Ok(p.clone())
             } else {
-                Err(DemparError::Engine(format!(
-                    "YADE not found at {} (DEMPAR_YADE): {INSTALL_HINT}",
-                    p.display()
-                )))
+                Err(DemparError::Engine(format!("YADE not found at {} (DEMPAR_YADE): {INSTALL_HINT}", p.display())))
             };
         }
         let path = std::env::var_os("PATH").unwrap_or_default();
         std::env::split_paths(&path)
             .map(|d| d.join(p))
             .find(|c| c.is_file())
-            .ok_or_else(|| {
-                DemparError::Engine(format!(
-                    "YADE (`{}`) is not on PATH: {INSTALL_HINT}",
-                    p.display()
-                ))
-            })
+            .ok_or_else(|| DemparError::Engine(format!("YADE (`{}`) is not on PATH: {INSTALL_HINT}", p.display())))
     }
 
     /// Whether a YADE executable can be found at all.
@@ -76,24 +60,18 @@ impl YadeConfig {
             .arg("--version")
             .stdin(Stdio::null())
             .output()
-            .map_err(|e| {
-                DemparError::Engine(format!("cannot run {} --version: {e}", exe.display()))
-            })?;
+            .map_err(|e| DemparError::Engine(format!("cannot run {} --version: {e}", exe.display())))?;
         let text = String::from_utf8_lossy(&out.stdout);
-        text.lines()
-            .find_map(|l| {
-                l.trim()
-                    .strip_prefix("Yade version:")
-                    .map(|v| v.trim().to_string())
-            })
-            .ok_or_else(|| {
+        text.lines().find_map(|l| l.trim().strip_prefix("Yade version:").map(|v| v.trim().to_string())).ok_or_else(
+            || {
                 DemparError::Engine(format!(
                     "{} --version printed no 'Yade version:' line (got {:?}, stderr {:?})",
                     exe.display(),
                     text.trim(),
                     String::from_utf8_lossy(&out.stderr).trim()
                 ))
-            })
+            },
+        )
     }
 
     fn template(&self) -> Result<String, DemparError> {
@@ -101,9 +79,8 @@ impl YadeConfig {
             None => Ok(PARITY_TEMPLATE.to_string()),
             Some(d) => {
                 let p = d.join("parity.py.tmpl");
-                std::fs::read_to_string(&p).map_err(|e| {
-                    DemparError::Input(format!("{}: cannot read YADE template: {e}", p.display()))
-                })
+                std::fs::read_to_string(&p)
+                    .map_err(|e| DemparError::Input(format!("{}: cannot read YADE template: {e}", p.display())))
             }
         }
     }
@@ -111,16 +88,10 @@ impl YadeConfig {
     /// Writes `case.json` and `parity.py` into `dir`. Returns the script's path.
     pub fn render(&self, case: &ResolvedCase, dir: &Path) -> Result<PathBuf, DemparError> {
         let case_path = dir.join("case.json");
-        crate::fsutil::write_atomic(
-            &case_path,
-            serde_json::to_string_pretty(case).unwrap().as_bytes(),
-        )?;
+        crate::fsutil::write_atomic(&case_path, serde_json::to_string_pretty(case).unwrap().as_bytes())?;
         // Paths relative to the script's directory (YADE runs there), so that the written
         // directory can be moved and re-run with `cd DIR && yade -n -x parity.py`.
-        let script = self
-            .template()?
-            .replace("@CASE_JSON_PATH@", "'case.json'")
-            .replace("@OUT_DIR@", "'.'");
+        let script = self.template()?.replace("@CASE_JSON_PATH@", "'case.json'").replace("@OUT_DIR@", "'.'");
         let script_path = dir.join("parity.py");
         crate::fsutil::write_atomic(&script_path, script.as_bytes())?;
         Ok(script_path)
@@ -130,24 +101,16 @@ impl YadeConfig {
     pub fn run_script(&self, script: &Path, dir: &Path) -> Result<(), DemparError> {
         let exe = self.locate()?;
         let open = |name: &str| {
-            std::fs::File::create(dir.join(name)).map_err(|e| {
-                DemparError::Output(format!("{}: cannot create: {e}", dir.join(name).display()))
-            })
+            std::fs::File::create(dir.join(name))
+                .map_err(|e| DemparError::Output(format!("{}: cannot create: {e}", dir.join(name).display())))
         };
         let script = std::fs::canonicalize(script).unwrap_or_else(|_| script.to_path_buf());
         let mut cmd = Command::new(&exe);
-        cmd.arg("-n")
-            .arg("-x")
-            .arg(&script)
-            .current_dir(dir)
-            .stdin(Stdio::null());
-        cmd.stdout(open("yade.stdout")?)
-            .stderr(open("yade.stderr")?);
+        cmd.arg("-n").arg("-x").arg(&script).current_dir(dir).stdin(Stdio::null());
+        cmd.stdout(open("yade.stdout")?).stderr(open("yade.stderr")?);
         // One thread: the only reproducible setting (spec 5.5).
         cmd.env("OMP_NUM_THREADS", "1");
-        let mut child = cmd
-            .spawn()
-            .map_err(|e| DemparError::Engine(format!("cannot start {}: {e}", exe.display())))?;
+        let mut child = cmd.spawn().map_err(|e| DemparError::Engine(format!("cannot start {}: {e}", exe.display())))?;
         let deadline = Instant::now() + self.timeout;
         let status = loop {
             match child.try_wait() {
@@ -203,9 +166,5 @@ pub fn stderr_tail(dir: &Path) -> String {
         return String::new();
     }
     let tail = &lines[lines.len().saturating_sub(15)..];
-    format!(
-        "; last lines of YADE's stderr ({}):\n  {}",
-        dir.join("yade.stderr").display(),
-        tail.join("\n  ")
-    )
+    format!("; last lines of YADE's stderr ({}):\n  {}", dir.join("yade.stderr").display(), tail.join("\n  "))
 }

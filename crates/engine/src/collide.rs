@@ -107,11 +107,7 @@ impl Collider {
             self.ref_pos[b] = pos;
             self.last_update_iter[b] = iter;
             let r = bodies.radius[b];
-            let half = if aabb_enlarge_factor > 0.0 {
-                aabb_enlarge_factor * r
-            } else {
-                r
-            } + self.sweep[b];
+            let half = if aabb_enlarge_factor > 0.0 { aabb_enlarge_factor * r } else { r } + self.sweep[b];
             self.box_min[b] = Vec3::new(pos.x - half, pos.y - half, pos.z - half);
             self.box_max[b] = Vec3::new(pos.x + half, pos.y + half, pos.z + half);
         }
@@ -119,8 +115,7 @@ impl Collider {
 
     fn overlap(&self, a: usize, b: usize) -> bool {
         (0..3).all(|ax| {
-            !(self.box_max[a].get(ax) < self.box_min[b].get(ax)
-                || self.box_max[b].get(ax) < self.box_min[a].get(ax))
+            !(self.box_max[a].get(ax) < self.box_min[b].get(ax) || self.box_max[b].get(ax) < self.box_min[a].get(ax))
         })
     }
 
@@ -140,13 +135,7 @@ impl Collider {
     }
 
     /// Runs the collider at the start of step `iter`.
-    pub fn run(
-        &mut self,
-        bodies: &Bodies,
-        ix: &mut Interactions,
-        aabb_enlarge_factor: f64,
-        iter: u64,
-    ) {
+    pub fn run(&mut self, bodies: &Bodies, ix: &mut Interactions, aabb_enlarge_factor: f64, iter: u64) {
         let n = bodies.len();
         let full = self.bodies_at_last_run != Some(n);
         if full {
@@ -185,18 +174,7 @@ impl Collider {
         for axis in 0..3 {
             let mut v: Vec<Bound> = (0..n)
                 .flat_map(|b| {
-                    [
-                        Bound {
-                            coord: 0.0,
-                            body: b,
-                            is_min: true,
-                        },
-                        Bound {
-                            coord: 0.0,
-                            body: b,
-                            is_min: false,
-                        },
-                    ]
+                    [Bound { coord: 0.0, body: b, is_min: true }, Bound { coord: 0.0, body: b, is_min: false }]
                 })
                 .collect();
             for bd in v.iter_mut() {

@@ -55,14 +55,7 @@ pub fn rotate_to_new_plane(s: Vec3, ortho: Vec3, twist_axis: Vec3) -> Vec3 {
 }
 
 /// Updates the ScGeom6D fields of slot k. `track_rotations`: compute twist and bending.
-pub fn update_geometry(
-    ix: &mut Interactions,
-    k: usize,
-    p: &PairState,
-    dt: f64,
-    is_new: bool,
-    track_rotations: bool,
-) {
+pub fn update_geometry(ix: &mut Interactions, k: usize, p: &PairState, dt: f64, is_new: bool, track_rotations: bool) {
     let d = p.x2 - p.x1;
     let l = d.norm();
     let n = d / l;
@@ -88,8 +81,7 @@ pub fn update_geometry(
     if is_new {
         reset_rotation_reference(ix, k, p);
     } else if track_rotations {
-        let delta =
-            ((p.q1 * ix.init_ori1[k].conj()) * (ix.init_ori2[k] * p.q2.conj())).normalized();
+        let delta = ((p.q1 * ix.init_ori1[k].conj()) * (ix.init_ori2[k] * p.q2.conj())).normalized();
         let (theta, u) = delta.to_angle_axis();
         let twist = theta * u.dot(n);
         ix.twist[k] = twist;
@@ -139,13 +131,7 @@ pub fn create_physics(
 }
 
 /// Makes slot k cohesive (spec 3.2). Stiffness, shear force, `unp` and overlap are kept.
-pub fn assign_cohesion(
-    ix: &mut Interactions,
-    k: usize,
-    ma: &CohFrictMaterial,
-    mb: &CohFrictMaterial,
-    p: &PairState,
-) {
+pub fn assign_cohesion(ix: &mut Interactions, k: usize, ma: &CohFrictMaterial, mb: &CohFrictMaterial, p: &PairState) {
     let c = PairCohesion::combine(ma, p.r1, mb, p.r2);
     ix.cohesion_broken[k] = false;
     ix.normal_adhesion[k] = c.normal_adhesion;

@@ -12,13 +12,7 @@ fn damped(a: f64, v: f64, dt: f64, c: f64) -> f64 {
 }
 
 /// Moves every body one step and tells the collider which bodies left their sweep margin.
-pub fn leapfrog(
-    bodies: &mut Bodies,
-    dt: f64,
-    gravity: Vec3,
-    damping: f64,
-    collider: &mut Collider,
-) {
+pub fn leapfrog(bodies: &mut Bodies, dt: f64, gravity: Vec3, damping: f64, collider: &mut Collider) {
     for b in 0..bodies.len() {
         let blocked = bodies.blocked[b];
         if !blocked.is_all() {
@@ -27,11 +21,7 @@ pub fn leapfrog(
             let mut v = bodies.vel[b];
             let mut acc = Vec3::ZERO;
             for i in 0..3 {
-                let a = if blocked.translation(i) {
-                    0.0
-                } else {
-                    f.get(i) / m + gravity.get(i)
-                };
+                let a = if blocked.translation(i) { 0.0 } else { f.get(i) / m + gravity.get(i) };
                 acc.set(i, damped(a, v.get(i), dt, damping));
             }
             v = v + dt * acc;
@@ -39,11 +29,7 @@ pub fn leapfrog(
             let mut w = bodies.ang_vel[b];
             let mut ang = Vec3::ZERO;
             for i in 0..3 {
-                let a = if blocked.rotation(i) {
-                    0.0
-                } else {
-                    t.get(i) / inertia
-                };
+                let a = if blocked.rotation(i) { 0.0 } else { t.get(i) / inertia };
                 ang.set(i, damped(a, w.get(i), dt, damping));
             }
             w = w + dt * ang;

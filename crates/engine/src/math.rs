@@ -12,11 +12,7 @@ pub struct Vec3 {
 }
 
 impl Vec3 {
-    pub const ZERO: Vec3 = Vec3 {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-    };
+    pub const ZERO: Vec3 = Vec3 { x: 0.0, y: 0.0, z: 0.0 };
 
     pub const fn new(x: f64, y: f64, z: f64) -> Self {
         Vec3 { x, y, z }
@@ -70,11 +66,7 @@ impl Vec3 {
 
     #[inline]
     pub fn cross(self, o: Vec3) -> Vec3 {
-        Vec3::new(
-            self.y * o.z - self.z * o.y,
-            self.z * o.x - self.x * o.z,
-            self.x * o.y - self.y * o.x,
-        )
+        Vec3::new(self.y * o.z - self.z * o.y, self.z * o.x - self.x * o.z, self.x * o.y - self.y * o.x)
     }
 
     /// Eigen's `stableNorm()` of a quaternion's vector part: scaled by the largest component
@@ -180,12 +172,7 @@ impl Default for Quat {
 }
 
 impl Quat {
-    pub const IDENTITY: Quat = Quat {
-        w: 1.0,
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-    };
+    pub const IDENTITY: Quat = Quat { w: 1.0, x: 0.0, y: 0.0, z: 0.0 };
 
     pub const fn new(w: f64, x: f64, y: f64, z: f64) -> Self {
         Quat { w, x, y, z }
@@ -246,6 +233,15 @@ impl Mul for Quat {
     }
 }
 
+/// C's `pow`, as Python's `**` calls it. The exponent is hidden from the optimizer, which would
+/// otherwise turn `powf(x, 2.0)` into `x * x`: glibc's pow(x, 2) is not always the correctly
+/// rounded square (for r = 0.001153130379927686 it is one ulp above r*r, which changed a
+/// sphere's inertia against YADE's).
+#[inline]
+pub fn c_pow(x: f64, y: f64) -> f64 {
+    x.powf(std::hint::black_box(y))
+}
+
 /// -1, 0 or +1, with `sign(0) = 0`.
 #[inline]
 pub fn sign(x: f64) -> f64 {
@@ -281,10 +277,14 @@ mod tests {
         let (t2, u2) = neg.to_angle_axis();
         assert!((t2 - 0.3).abs() < 1e-15);
         assert_eq!(u2, u);
-        assert_eq!(
-            Quat::IDENTITY.to_angle_axis(),
-            (0.0, Vec3::new(1.0, 0.0, 0.0))
-        );
+        assert_eq!(Quat::IDENTITY.to_angle_axis(), (0.0, Vec3::new(1.0, 0.0, 0.0)));
+    }
+
+    #[test]
+    fn c_pow_is_the_c_library_pow() {
+        let r = 0.001153130379927686f64;
+        assert_eq!(c_pow(r, 2.0), 1.3297096731121694e-06, "Python's r**2");
+        assert_eq!(r * r, 1.3297096731121692e-06);
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Bodies as structure of arrays, and the scene-wide settings of one simulation.
 
 use crate::material::CohFrictMaterial;
-use crate::math::{Quat, Vec3};
+use crate::math::{c_pow, Quat, Vec3};
 use std::f64::consts::PI;
 
 /// Blocked degrees of freedom as a bit set: `x y z` translations, `X Y Z` rotations.
@@ -44,12 +44,12 @@ impl BlockedDofs {
     }
 }
 
-/// Mass and inertia as `utils.sphere` computes them in Python (spec 5.2). `powf` calls the same C
-/// `pow` as Python's `**`.
+/// Mass and inertia as `utils.sphere` computes them in Python (spec 5.2), with the same C `pow`
+/// as Python's `**`.
 pub fn sphere_mass_inertia(radius: f64, density: f64) -> (f64, f64) {
-    let volume = (4.0 / 3.0) * PI * radius.powf(3.0);
+    let volume = (4.0 / 3.0) * PI * c_pow(radius, 3.0);
     let mass = volume * density;
-    let inertia = ((2.0 / 5.0) * volume * radius.powf(2.0)) * density;
+    let inertia = ((2.0 / 5.0) * volume * c_pow(radius, 2.0)) * density;
     (mass, inertia)
 }
 
@@ -127,11 +127,7 @@ pub struct LawSettings {
 
 impl Default for LawSettings {
     fn default() -> Self {
-        LawSettings {
-            always_use_moment_law: false,
-            use_incremental_form: false,
-            cohesion_on_new_contacts: false,
-        }
+        LawSettings { always_use_moment_law: false, use_incremental_form: false, cohesion_on_new_contacts: false }
     }
 }
 
@@ -145,10 +141,7 @@ pub struct BondSettings {
 impl Default for BondSettings {
     fn default() -> Self {
         // unpMax defaults to 0 (spec trap 3).
-        BondSettings {
-            unp_max: 0.0,
-            cohesion_disables_friction: false,
-        }
+        BondSettings { unp_max: 0.0, cohesion_disables_friction: false }
     }
 }
 

@@ -116,8 +116,7 @@ impl Simulation {
     }
 
     fn both_cohesive(&self, i1: usize, i2: usize) -> bool {
-        self.materials[self.bodies.material[i1]].is_cohesive
-            && self.materials[self.bodies.material[i2]].is_cohesive
+        self.materials[self.bodies.material[i1]].is_cohesive && self.materials[self.bodies.material[i2]].is_cohesive
     }
 
     /// YADE's `createInteraction(a, b)`: geometry and physics made now, at any distance, appended
@@ -127,19 +126,9 @@ impl Simulation {
             Some(k) => k,
             None => self.interactions.push_potential(a as u32, b as u32),
         };
-        let (i1, i2) = (
-            self.interactions.id1[k] as usize,
-            self.interactions.id2[k] as usize,
-        );
+        let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
         let p = PairState::gather(&self.bodies, i1, i2);
-        contact::update_geometry(
-            &mut self.interactions,
-            k,
-            &p,
-            self.dt,
-            true,
-            self.track_rotations,
-        );
+        contact::update_geometry(&mut self.interactions, k, &p, self.dt, true, self.track_rotations);
         self.physics_functor(k, i1, i2, &p, false);
         k
     }
@@ -158,10 +147,7 @@ impl Simulation {
     fn physics_functor(&mut self, k: usize, i1: usize, i2: usize, p: &PairState, was_real: bool) {
         let cohesion_now = self.cohesion_now_active();
         let cohesive = self.both_cohesive(i1, i2);
-        let (ma, mb) = (
-            &self.materials[self.bodies.material[i1]],
-            &self.materials[self.bodies.material[i2]],
-        );
+        let (ma, mb) = (&self.materials[self.bodies.material[i1]], &self.materials[self.bodies.material[i2]]);
         let ix = &mut self.interactions;
         if !was_real {
             contact::create_physics(ix, k, ma, mb, p, self.iter);
@@ -182,53 +168,31 @@ impl Simulation {
             *t = Vec3::ZERO;
         }
         if self.collider.must_run(self.bodies.len()) {
-            self.collider.run(
-                &self.bodies,
-                &mut self.interactions,
-                self.aabb_enlarge_factor,
-                self.iter,
-            );
+            self.collider.run(&self.bodies, &mut self.interactions, self.aabb_enlarge_factor, self.iter);
         }
         self.interaction_loop();
         for l in &self.loads {
             self.bodies.force[l.body] += l.force;
             self.bodies.torque[l.body] += l.torque;
         }
-        integrate::leapfrog(
-            &mut self.bodies,
-            self.dt,
-            self.gravity,
-            self.damping,
-            &mut self.collider,
-        );
+        integrate::leapfrog(&mut self.bodies, self.dt, self.gravity, self.damping, &mut self.collider);
         self.iter += 1;
     }
 
     fn interaction_loop(&mut self) {
         for k in 0..self.interactions.len() {
-            let (i1, i2) = (
-                self.interactions.id1[k] as usize,
-                self.interactions.id2[k] as usize,
-            );
+            let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
             let p = PairState::gather(&self.bodies, i1, i2);
             let was_real = self.interactions.real[k];
             if !was_real && !contact::within_detection(&p, self.detection_factor) {
                 continue;
             }
-            let rotations =
-                was_real && self.track_rotations && self.interactions.moment_rotation_law[k];
+            let rotations = was_real && self.track_rotations && self.interactions.moment_rotation_law[k];
             contact::update_geometry(&mut self.interactions, k, &p, self.dt, !was_real, rotations);
             self.physics_functor(k, i1, i2, &p, was_real);
             let was_bond = self.interactions.is_bond(k);
-            let outcome = contact::apply_law(
-                &mut self.interactions,
-                k,
-                &p,
-                self.dt,
-                self.iter,
-                &self.law,
-                &mut self.bodies,
-            );
+            let outcome =
+                contact::apply_law(&mut self.interactions, k, &p, self.dt, self.iter, &self.law, &mut self.bodies);
             let ix = &self.interactions;
             let mode = match outcome {
                 LawOutcome::Erase if was_bond => Some(BreakMode::Tension),
@@ -253,8 +217,6 @@ impl Simulation {
 
     /// Bonds that are real and cohesive now.
     pub fn bonds_intact(&self) -> usize {
-        (0..self.interactions.len())
-            .filter(|&k| self.interactions.is_bond(k))
-            .count()
+        (0..self.interactions.len()).filter(|&k| self.interactions.is_bond(k)).count()
     }
 }

@@ -10,7 +10,7 @@ pub fn p_wave_time_step(bodies: &Bodies, materials: &[CohFrictMaterial]) -> f64 
     let mut dt = f64::INFINITY;
     for b in 0..bodies.len() {
         let r = bodies.radius[b];
-        let density = bodies.mass[b] / ((4.0 / 3.0) * PI * r.powf(3.0));
+        let density = bodies.mass[b] / ((4.0 / 3.0) * PI * crate::math::c_pow(r, 3.0));
         dt = dt.min(r / (materials[bodies.material[b]].young / density).sqrt());
     }
     if dt.is_finite() {
@@ -27,11 +27,7 @@ mod tests {
     use crate::scene::{BlockedDofs, SphereSpec};
 
     fn one(r: f64, young: f64, density: f64) -> (Bodies, Vec<CohFrictMaterial>) {
-        let mats = vec![CohFrictMaterial {
-            young,
-            density,
-            ..Default::default()
-        }];
+        let mats = vec![CohFrictMaterial { young, density, ..Default::default() }];
         let mut b = Bodies::default();
         b.push(
             &SphereSpec {

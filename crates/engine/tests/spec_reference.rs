@@ -30,10 +30,7 @@ fn sphere(pos: [f64; 3], r: f64, material: usize, blocked: &str, vel: [f64; 3]) 
 fn bonded_pair(m: CohFrictMaterial, x1: f64, v1: [f64; 3], dt: f64) -> Simulation {
     let mut sim = Simulation::new(
         vec![m],
-        &[
-            sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]),
-            sphere([x1, 0.0, 0.0], 0.01, 0, "xyzXYZ", v1),
-        ],
+        &[sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]), sphere([x1, 0.0, 0.0], 0.01, 0, "xyzXYZ", v1)],
     );
     sim.dt = dt;
     sim.set_cohesion_now();
@@ -50,29 +47,11 @@ fn p02_tension_of_a_fragile_bond() {
     let mut fn_x = Vec::new();
     for _ in 0..11 {
         sim.step();
-        fn_x.push((
-            sim.interactions.un[0],
-            sim.interactions.normal_force[0].x,
-            sim.bodies.force[0].x,
-        ));
+        fn_x.push((sim.interactions.un[0], sim.interactions.normal_force[0].x, sim.bodies.force[0].x));
     }
     assert_eq!(fn_x[0], (0.0, 0.0, 0.0));
-    assert_eq!(
-        fn_x[1],
-        (
-            -9.999999999999593e-06,
-            -9.999999999999593,
-            9.999999999999593
-        )
-    );
-    assert_eq!(
-        fn_x[10],
-        (
-            -9.999999999999593e-05,
-            -99.99999999999592,
-            99.99999999999592
-        )
-    );
+    assert_eq!(fn_x[1], (-9.999999999999593e-06, -9.999999999999593, 9.999999999999593));
+    assert_eq!(fn_x[10], (-9.999999999999593e-05, -99.99999999999592, 99.99999999999592));
     assert!(sim.interactions.real[0]);
     sim.step();
     assert!(!sim.interactions.real[0], "erased in step 12");
@@ -99,10 +78,7 @@ fn p02_non_fragile_plastic_tension_and_unloading() {
     m.fragile = false;
     let mut sim = bonded_pair(m, 0.02, [0.1, 0.0, 0.0], 1e-4);
     sim.step();
-    sim.apply_bond_settings(BondSettings {
-        unp_max: -1.0,
-        cohesion_disables_friction: false,
-    });
+    sim.apply_bond_settings(BondSettings { unp_max: -1.0, cohesion_disables_friction: false });
     for _ in 1..12 {
         sim.step();
     }
@@ -131,10 +107,7 @@ fn p02_non_fragile_with_positive_unp_max() {
     m.fragile = false;
     let mut sim = bonded_pair(m, 0.02, [0.1, 0.0, 0.0], 1e-4);
     sim.step();
-    sim.apply_bond_settings(BondSettings {
-        unp_max: 2.5e-5,
-        cohesion_disables_friction: false,
-    });
+    sim.apply_bond_settings(BondSettings { unp_max: 2.5e-5, cohesion_disables_friction: false });
     for _ in 1..13 {
         sim.step();
     }
@@ -150,13 +123,7 @@ fn p02_non_cohesive_pair_opens() {
         vec![m],
         &[
             sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]),
-            sphere(
-                [0.02 - 2.5e-5, 0.0, 0.0],
-                0.01,
-                0,
-                "xyzXYZ",
-                [0.1, 0.0, 0.0],
-            ),
+            sphere([0.02 - 2.5e-5, 0.0, 0.0], 0.01, 0, "xyzXYZ", [0.1, 0.0, 0.0]),
         ],
     );
     sim.dt = 1e-4;
@@ -165,10 +132,7 @@ fn p02_non_cohesive_pair_opens() {
         sim.step();
         fns.push(sim.interactions.normal_force[0].x);
     }
-    assert_eq!(
-        fns,
-        vec![25.000000000000718, 15.000000000001123, 5.000000000001531]
-    );
+    assert_eq!(fns, vec![25.000000000000718, 15.000000000001123, 5.000000000001531]);
     sim.step();
     assert!(!sim.interactions.real[0]);
     assert!(sim.breaks.is_empty(), "never was a bond");
@@ -195,12 +159,7 @@ fn p03_shear_of_a_fragile_bond() {
     for _ in 0..16 {
         sim.step();
         let ix = &sim.interactions;
-        rows.push((
-            scalar_fn(ix),
-            ix.shear_force[0],
-            ix.cohesion_broken[0],
-            sim.bodies.torque[1],
-        ));
+        rows.push((scalar_fn(ix), ix.shear_force[0], ix.cohesion_broken[0], sim.bodies.torque[1]));
     }
     assert_eq!(sim.interactions.kn[0], 1e6);
     assert_eq!(sim.interactions.ks[0], 250000.0);
@@ -209,43 +168,25 @@ fn p03_shear_of_a_fragile_bond() {
     assert_eq!(rows[0].3, Vec3::new(0.0, 0.0, 0.02500000000000001));
     assert_eq!(rows[1].0, 9.997498749532431);
     assert_eq!(sim_fn_x_at_iter2(), 9.997497498594697);
-    assert_eq!(
-        rows[1].1,
-        Vec3::new(0.0025025012499993943, -5.0025003117179505, 0.0)
-    );
+    assert_eq!(rows[1].1, Vec3::new(0.0025025012499993943, -5.0025003117179505, 0.0));
     assert_eq!(rows[1].1.norm(), 5.002500937656154);
     assert_eq!(rows[1].3, Vec3::new(0.0, 0.0, 0.05000000312812716));
     assert_eq!(rows[9].0, 9.797399726035884);
-    assert_eq!(
-        rows[9].1,
-        Vec3::new(0.11261069631735973, -25.012088446857067, 0.0)
-    );
+    assert_eq!(rows[9].1, Vec3::new(0.11261069631735973, -25.012088446857067, 0.0));
     assert_eq!(rows[9].1.norm(), 25.012341946373713);
     assert!(!rows[9].2);
     assert_eq!(rows[9].3, Vec3::new(0.0, 0.0, 0.2500008915076707));
     assert_eq!(rows[10].0, 9.749876502294224);
-    assert_eq!(
-        rows[10].1,
-        Vec3::new(0.02815919478860827, -5.629023390406653, 0.0)
-    );
+    assert_eq!(rows[10].1, Vec3::new(0.02815919478860827, -5.629023390406653, 0.0));
     assert_eq!(rows[10].1.norm(), 5.629093823165177);
     assert!(rows[10].2, "cohesion lost in iter 11");
     assert_eq!(rows[10].3, Vec3::new(0.0, 0.0, 0.05626349674685393));
     assert_eq!(rows[15].0, 9.43722653111434);
-    assert_eq!(
-        rows[15].1,
-        Vec3::new(0.04088368011062532, -5.448431889809221, 0.0)
-    );
+    assert_eq!(rows[15].1, Vec3::new(0.04088368011062532, -5.448431889809221, 0.0));
     assert_eq!(rows[15].1.norm(), 5.4485852781423425);
-    assert!(
-        sim.interactions.real[0],
-        "a shear failure keeps the contact"
-    );
+    assert!(sim.interactions.real[0], "a shear failure keeps the contact");
     assert_eq!(sim.breaks.len(), 1);
-    assert_eq!(
-        (sim.breaks[0].mode, sim.breaks[0].step),
-        (BreakMode::Shear, 10)
-    );
+    assert_eq!((sim.breaks[0].mode, sim.breaks[0].step), (BreakMode::Shear, 10));
 }
 
 /// normalForce.x at iter 2 of the same scene, as YADE 2023.02a printed it.
@@ -264,10 +205,7 @@ fn p03_non_fragile_bond_stays_plastic_in_shear() {
     }
     let ix = &sim.interactions;
     assert_eq!(scalar_fn(ix), 9.749876502294224);
-    assert_eq!(
-        ix.shear_force[0],
-        Vec3::new(0.12820796168862297, -25.62877314494713, 0.0)
-    );
+    assert_eq!(ix.shear_force[0], Vec3::new(0.12820796168862297, -25.62877314494713, 0.0));
     assert_eq!(ix.shear_force[0].norm(), 25.629093823165178);
     assert!(!ix.cohesion_broken[0]);
     assert_eq!(sim.bodies.torque[1], Vec3::new(0.0, 0.0, 0.256165997981831));
@@ -289,10 +227,7 @@ fn p03_zero_shear_cohesion_loses_cohesion_at_iter_3() {
 fn p03_cohesion_disables_friction() {
     let mut sim = p03(true, 2e5);
     sim.step();
-    sim.apply_bond_settings(BondSettings {
-        unp_max: 0.0,
-        cohesion_disables_friction: true,
-    });
+    sim.apply_bond_settings(BondSettings { unp_max: 0.0, cohesion_disables_friction: true });
     for _ in 1..7 {
         sim.step();
     }
@@ -320,13 +255,7 @@ fn p04(eta_roll: f64, eta_twist: f64, incremental: bool) -> Simulation {
     };
     let mut s0 = sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.002, -0.001, 0.0]);
     s0.ang_vel = Vec3::new(1.0, -2.0, 3.0);
-    let mut s1 = sphere(
-        [0.0215, 0.001, -0.0005],
-        0.012,
-        0,
-        "xyzXYZ",
-        [0.01, 0.05, -0.03],
-    );
+    let mut s1 = sphere([0.0215, 0.001, -0.0005], 0.012, 0, "xyzXYZ", [0.01, 0.05, -0.03]);
     s1.ang_vel = Vec3::new(-2.0, 0.5, 1.0);
     let mut sim = Simulation::new(vec![m], &[s0, s1]);
     sim.dt = 1e-4;
@@ -345,97 +274,28 @@ fn p04_general_kinematics_with_moments() {
     assert_eq!(ix.kr[0], 78.54545454545455);
     assert_eq!(ix.ktw[0], 58.90909090909091);
     assert_eq!(ix.un[0], 0.0004709498583890144);
-    assert_eq!(
-        ix.normal[0],
-        Vec3::new(
-            0.9986506538179852,
-            0.046448867619441184,
-            -0.023224433809720592
-        )
-    );
-    assert_eq!(
-        ix.shear_inc[0],
-        Vec3::new(
-            -1.4807017119979563e-07,
-            9.97272720851929e-07,
-            -4.372471919887357e-06
-        )
-    );
-    assert_eq!(
-        ix.shear_force[0],
-        Vec3::new(0.04845932875629676, -0.326380163187904, 1.4309908101449533)
-    );
-    assert_eq!(
-        ix.normal_force[0],
-        Vec3::new(513.0702370861928, 23.863731957497343, -11.931865978748672)
-    );
-    assert_eq!(
-        sim.bodies.torque[0],
-        Vec3::new(
-            -0.0005750124560672046,
-            0.013965080692615373,
-            0.003204625774340941
-        )
-    );
-    assert_eq!(
-        sim.bodies.torque[1],
-        Vec3::new(
-            -0.0006927882724837974,
-            0.01682545138987923,
-            0.0038610070629551685
-        )
-    );
+    assert_eq!(ix.normal[0], Vec3::new(0.9986506538179852, 0.046448867619441184, -0.023224433809720592));
+    assert_eq!(ix.shear_inc[0], Vec3::new(-1.4807017119979563e-07, 9.97272720851929e-07, -4.372471919887357e-06));
+    assert_eq!(ix.shear_force[0], Vec3::new(0.04845932875629676, -0.326380163187904, 1.4309908101449533));
+    assert_eq!(ix.normal_force[0], Vec3::new(513.0702370861928, 23.863731957497343, -11.931865978748672));
+    assert_eq!(sim.bodies.torque[0], Vec3::new(-0.0005750124560672046, 0.013965080692615373, 0.003204625774340941));
+    assert_eq!(sim.bodies.torque[1], Vec3::new(-0.0006927882724837974, 0.01682545138987923, 0.0038610070629551685));
     for _ in 1..30 {
         sim.step();
     }
     let ix = &sim.interactions;
     assert_eq!(ix.un[0], 0.00043821942301607367);
     assert_eq!(ix.twist[0], 0.008156351918656927);
-    assert_eq!(
-        ix.bending[0],
-        Vec3::new(
-            0.0005728921951277353,
-            -0.0076547549982087845,
-            0.006036763256779194
-        )
-    );
-    assert_eq!(
-        ix.shear_force[0],
-        Vec3::new(1.6854291286181917, -9.697457957220362, 42.834678186669166)
-    );
-    assert_eq!(
-        ix.moment_twist[0],
-        Vec3::new(
-            0.47962354608624796,
-            0.02557983332182963,
-            -0.01308072319880997
-        )
-    );
-    assert_eq!(
-        ix.moment_bending[0],
-        Vec3::new(
-            0.044998077871851214,
-            -0.6012462107683991,
-            0.47416031398702035
-        )
-    );
-    assert_eq!(
-        sim.bodies.torque[0],
-        Vec3::new(-0.5443439675963411, 0.9943268054517503, -0.3655219098469188)
-    );
-    assert_eq!(
-        sim.bodies.torque[1],
-        Vec3::new(0.5008664483267519, -0.07139811300593257, 0.5761769410485053)
-    );
+    assert_eq!(ix.bending[0], Vec3::new(0.0005728921951277353, -0.0076547549982087845, 0.006036763256779194));
+    assert_eq!(ix.shear_force[0], Vec3::new(1.6854291286181917, -9.697457957220362, 42.834678186669166));
+    assert_eq!(ix.moment_twist[0], Vec3::new(0.47962354608624796, 0.02557983332182963, -0.01308072319880997));
+    assert_eq!(ix.moment_bending[0], Vec3::new(0.044998077871851214, -0.6012462107683991, 0.47416031398702035));
+    assert_eq!(sim.bodies.torque[0], Vec3::new(-0.5443439675963411, 0.9943268054517503, -0.3655219098469188));
+    assert_eq!(sim.bodies.torque[1], Vec3::new(0.5008664483267519, -0.07139811300593257, 0.5761769410485053));
     let q = sim.bodies.ori[0];
     assert_eq!(
         (q.w, q.x, q.y, q.z),
-        (
-            0.9999842500413438,
-            0.0014999921250124035,
-            -0.002999984250024807,
-            0.004499976375037211
-        )
+        (0.9999842500413438, 0.0014999921250124035, -0.002999984250024807, 0.004499976375037211)
     );
 }
 
@@ -448,22 +308,8 @@ fn p04_moment_plasticity() {
     let ix = &sim.interactions;
     assert_eq!(ix.max_roll_pl[0], 0.0005);
     assert_eq!(ix.max_twist_pl[0], 0.0002);
-    assert_eq!(
-        ix.moment_twist[0],
-        Vec3::new(
-            0.09544043243250289,
-            0.005090138659180324,
-            -0.0026029370092680937
-        )
-    );
-    assert_eq!(
-        ix.moment_bending[0],
-        Vec3::new(
-            0.014022528532942747,
-            -0.18736338405018044,
-            0.14776023435950708
-        )
-    );
+    assert_eq!(ix.moment_twist[0], Vec3::new(0.09544043243250289, 0.005090138659180324, -0.0026029370092680937));
+    assert_eq!(ix.moment_bending[0], Vec3::new(0.014022528532942747, -0.18736338405018044, 0.14776023435950708));
 }
 
 #[test]
@@ -473,39 +319,18 @@ fn p04_incremental_moment_form() {
         sim.step();
     }
     let ix = &sim.interactions;
-    assert_eq!(
-        ix.moment_twist[0],
-        Vec3::new(
-            0.497522301917166,
-            0.026534371328409807,
-            -0.013568973943075184
-        )
-    );
-    assert_eq!(
-        ix.moment_bending[0],
-        Vec3::new(
-            0.04647634697863358,
-            -0.6216378310880185,
-            0.48848572612872093
-        )
-    );
+    assert_eq!(ix.moment_twist[0], Vec3::new(0.497522301917166, 0.026534371328409807, -0.013568973943075184));
+    assert_eq!(ix.moment_bending[0], Vec3::new(0.04647634697863358, -0.6216378310880185, 0.48848572612872093));
 }
 
 fn p05(blocked: &str, v0: [f64; 3], w0: [f64; 3], force: [f64; 3], torque: [f64; 3]) -> Simulation {
-    let m = CohFrictMaterial {
-        density: 2600.0,
-        ..Default::default()
-    };
+    let m = CohFrictMaterial { density: 2600.0, ..Default::default() };
     let mut s = sphere([0.0; 3], 0.01, 0, blocked, v0);
     s.ang_vel = Vec3::from_array(w0);
     let mut sim = Simulation::new(vec![m], &[s]);
     sim.dt = 1e-5;
     sim.damping = 0.2;
-    sim.loads.push(ExternalLoad {
-        body: 0,
-        force: Vec3::from_array(force),
-        torque: Vec3::from_array(torque),
-    });
+    sim.loads.push(ExternalLoad { body: 0, force: Vec3::from_array(force), torque: Vec3::from_array(torque) });
     sim
 }
 
@@ -513,25 +338,13 @@ fn p05(blocked: &str, v0: [f64; 3], w0: [f64; 3], force: [f64; 3], torque: [f64;
 fn p05_newton_damping_cases() {
     let mut sim = p05("", [0.0; 3], [0.0; 3], [1.0, -2.0, 0.0], [1e-4, 0.0, -3e-4]);
     sim.step();
-    assert_eq!(
-        sim.bodies.vel[0],
-        Vec3::new(0.0007345612758087477, -0.0014691225516174954, 0.0)
-    );
-    assert_eq!(
-        sim.bodies.ang_vel[0],
-        Vec3::new(0.0018364031895218695, 0.0, -0.005509209568565607)
-    );
+    assert_eq!(sim.bodies.vel[0], Vec3::new(0.0007345612758087477, -0.0014691225516174954, 0.0));
+    assert_eq!(sim.bodies.ang_vel[0], Vec3::new(0.0018364031895218695, 0.0, -0.005509209568565607));
     for _ in 1..5 {
         sim.step();
     }
-    assert_eq!(
-        sim.bodies.vel[0],
-        Vec3::new(0.0036728063790437385, -0.007345612758087477, 0.0)
-    );
-    assert_eq!(
-        sim.bodies.ang_vel[0],
-        Vec3::new(0.009182015947609347, 0.0, -0.027546047842828034)
-    );
+    assert_eq!(sim.bodies.vel[0], Vec3::new(0.0036728063790437385, -0.007345612758087477, 0.0));
+    assert_eq!(sim.bodies.ang_vel[0], Vec3::new(0.009182015947609347, 0.0, -0.027546047842828034));
 
     // N2: load reversed before step 4.
     let mut sim = p05("", [0.0; 3], [0.0; 3], [1.0, -2.0, 0.0], [1e-4, 0.0, -3e-4]);
@@ -541,31 +354,15 @@ fn p05_newton_damping_cases() {
     sim.loads[0].force = Vec3::new(-1.0, 2.0, 0.0);
     sim.loads[0].torque = Vec3::new(-1e-4, 0.0, 3e-4);
     sim.step();
-    assert_eq!(
-        sim.bodies.vel[0],
-        Vec3::new(0.0011018419137131215, -0.002203683827426243, 0.0)
-    );
-    assert_eq!(
-        sim.bodies.ang_vel[0],
-        Vec3::new(0.0027546047842828053, 0.0, -0.008263814352848411)
-    );
+    assert_eq!(sim.bodies.vel[0], Vec3::new(0.0011018419137131215, -0.002203683827426243, 0.0));
+    assert_eq!(sim.bodies.ang_vel[0], Vec3::new(0.0027546047842828053, 0.0, -0.008263814352848411));
     sim.step();
     assert_eq!(sim.bodies.vel[0], Vec3::new(0.0, 0.0, 0.0));
-    assert_eq!(
-        sim.bodies.ang_vel[0],
-        Vec3::new(1.734723475976807e-18, 0.0, 0.0)
-    );
+    assert_eq!(sim.bodies.ang_vel[0], Vec3::new(1.734723475976807e-18, 0.0, 0.0));
 
     let mut sim = p05("", [-0.01, 0.01, 0.0], [0.0; 3], [1.0, -2.0, 0.5], [0.0; 3]);
     sim.step();
-    assert_eq!(
-        sim.bodies.vel[0],
-        Vec3::new(
-            -0.008898158086286878,
-            0.007796316172573757,
-            0.00036728063790437385
-        )
-    );
+    assert_eq!(sim.bodies.vel[0], Vec3::new(-0.008898158086286878, 0.007796316172573757, 0.00036728063790437385));
 }
 
 #[test]
@@ -573,27 +370,12 @@ fn p05_gravity_and_blocked_dofs() {
     let mut sim = p05("", [0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
     sim.gravity = Vec3::new(0.0, 0.0, -9.81);
     sim.step();
-    assert_eq!(
-        sim.bodies.vel[0],
-        Vec3::new(0.0, 0.0, -7.848000000000001e-05)
-    );
+    assert_eq!(sim.bodies.vel[0], Vec3::new(0.0, 0.0, -7.848000000000001e-05));
 
-    let mut sim = p05(
-        "zXY",
-        [0.0, 0.0, 0.5],
-        [1.0, 2.0, 3.0],
-        [1.0, -2.0, 3.0],
-        [1e-4, 2e-4, -3e-4],
-    );
+    let mut sim = p05("zXY", [0.0, 0.0, 0.5], [1.0, 2.0, 3.0], [1.0, -2.0, 3.0], [1e-4, 2e-4, -3e-4]);
     sim.step();
-    assert_eq!(
-        sim.bodies.vel[0],
-        Vec3::new(0.0007345612758087477, -0.0014691225516174954, 0.5)
-    );
-    assert_eq!(
-        sim.bodies.ang_vel[0],
-        Vec3::new(1.0, 2.0, 2.9917361856471514)
-    );
+    assert_eq!(sim.bodies.vel[0], Vec3::new(0.0007345612758087477, -0.0014691225516174954, 0.5));
+    assert_eq!(sim.bodies.ang_vel[0], Vec3::new(1.0, 2.0, 2.9917361856471514));
 }
 
 #[test]
@@ -604,12 +386,7 @@ fn p05_free_spin_orientation() {
     let q = sim.bodies.ori[0];
     assert_eq!(
         (q.w, q.x, q.y, q.z),
-        (
-            0.9999788750743775,
-            0.0014999894375223135,
-            -0.001999985916696418,
-            0.005999957750089254
-        )
+        (0.9999788750743775, 0.0014999894375223135, -0.001999985916696418, 0.005999957750089254)
     );
 }
 
@@ -621,10 +398,7 @@ fn p01_bonds_at_a_distance_start_in_tension() {
     m2.density = 2000.0;
     let mut sim = Simulation::new(
         vec![m1.clone(), m2.clone()],
-        &[
-            sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]),
-            sphere([0.026, 0.0, 0.0], 0.015, 1, "xyzXYZ", [0.0; 3]),
-        ],
+        &[sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]), sphere([0.026, 0.0, 0.0], 0.015, 1, "xyzXYZ", [0.0; 3])],
     );
     sim.dt = 1e-5;
     sim.detection_factor = 1.2;
@@ -642,10 +416,7 @@ fn p01_bonds_at_a_distance_start_in_tension() {
     m2.normal_cohesion = 3e5;
     let mut sim = Simulation::new(
         vec![m1, m2],
-        &[
-            sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]),
-            sphere([0.026, 0.0, 0.0], 0.015, 1, "xyzXYZ", [0.0; 3]),
-        ],
+        &[sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]), sphere([0.026, 0.0, 0.0], 0.015, 1, "xyzXYZ", [0.0; 3])],
     );
     sim.detection_factor = 1.2;
     sim.aabb_enlarge_factor = 1.2;

@@ -19,13 +19,7 @@ pub struct Grading {
 
 impl Grading {
     pub fn paper(d_min: f64) -> Self {
-        Grading {
-            d_min,
-            d_max: 0.012,
-            d_split: 0.002,
-            q_aggregate: 2.6,
-            q_matrix: 3.25,
-        }
+        Grading { d_min, d_max: 0.012, d_split: 0.002, q_aggregate: 2.6, q_matrix: 3.25 }
     }
 }
 
@@ -47,16 +41,11 @@ mod tests {
     #[test]
     fn power_law_stays_in_range_and_favours_small_sizes() {
         let mut rng = Rng::new(3);
-        let v: Vec<f64> = (0..20000)
-            .map(|_| power_law(&mut rng, 0.5, 2.0, 3.25))
-            .collect();
+        let v: Vec<f64> = (0..20000).map(|_| power_law(&mut rng, 0.5, 2.0, 3.25)).collect();
         assert!(v.iter().all(|d| (0.5..=2.0).contains(d)));
         let below_one = v.iter().filter(|d| **d < 1.0).count() as f64 / v.len() as f64;
         let e = -2.25f64;
         let expected = (0.5f64.powf(e) - 1.0) / (0.5f64.powf(e) - 2f64.powf(e));
-        assert!(
-            (below_one - expected).abs() < 0.01,
-            "{below_one} vs {expected}"
-        );
+        assert!((below_one - expected).abs() < 0.01, "{below_one} vs {expected}");
     }
 }

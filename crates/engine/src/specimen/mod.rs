@@ -7,8 +7,5 @@ pub mod rng;
 pub mod shape;
 
 pub use grading::Grading;
-pub use pack::{
-    bond_pairs, estimate_count, generate, PackingStats, Phase, Specimen, SpecimenError,
-    SpecimenParams,
-};
+pub use pack::{bond_pairs, estimate_count, generate, PackingStats, Phase, Specimen, SpecimenError, SpecimenParams};
 pub use shape::Shape;

@@ -137,11 +137,7 @@ fn expected_count(a: f64, b: f64, q: f64, measure: f64, is_2d: bool) -> f64 {
         }
     };
     let mean = moment(k - q) / moment(-q);
-    let per_sphere = if is_2d {
-        PI / 4.0 * mean
-    } else {
-        PI / 6.0 * mean
-    };
+    let per_sphere = if is_2d { PI / 4.0 * mean } else { PI / 6.0 * mean };
     measure / per_sphere
 }
 
@@ -149,45 +145,27 @@ pub fn validate(p: &SpecimenParams) -> Result<(), SpecimenError> {
     let g = &p.grading;
     let bad = |f: &'static str, m: String| Err(SpecimenError::Invalid(f, m));
     if !(g.d_min.is_finite() && g.d_min > 0.0) {
-        return bad(
-            "grading.d_min",
-            format!("{} m: expected a positive diameter", g.d_min),
-        );
+        return bad("grading.d_min", format!("{} m: expected a positive diameter", g.d_min));
     }
     if !(g.d_max.is_finite() && g.d_max >= g.d_min) {
-        return bad(
-            "grading.d_max",
-            format!("{} m is below d_min = {} m", g.d_max, g.d_min),
-        );
+        return bad("grading.d_max", format!("{} m is below d_min = {} m", g.d_max, g.d_min));
     }
     if !(p.fill.is_finite() && p.fill > 0.0 && p.fill <= 2.0) {
         return bad("fill", format!("{}: expected p in (0, 200%]", p.fill));
     }
     if !(p.aggregate_fraction.is_finite() && (0.0..=1.0).contains(&p.aggregate_fraction)) {
-        return bad(
-            "aggregate_fraction",
-            format!("{}: expected a share in [0, 1]", p.aggregate_fraction),
-        );
+        return bad("aggregate_fraction", format!("{}: expected a share in [0, 1]", p.aggregate_fraction));
     }
     let s = &p.shape;
     let smallest = match s {
-        Shape::Prism {
-            width,
-            height,
-            depth,
-        } => {
+        Shape::Prism { width, height, depth } => {
             if s.is_2d() {
                 width.min(*height)
             } else {
                 width.min(*height).min(*depth)
             }
         }
-        Shape::DogBone {
-            neck,
-            height,
-            depth,
-            ..
-        } => {
+        Shape::DogBone { neck, height, depth, .. } => {
             if s.is_2d() {
                 neck.min(*height)
             } else {
@@ -201,10 +179,7 @@ pub fn validate(p: &SpecimenParams) -> Result<(), SpecimenError> {
     if g.d_max > smallest {
         return bad(
             "grading.d_max",
-            format!(
-                "{} m does not fit in the shape, whose smallest dimension is {} m",
-                g.d_max, smallest
-            ),
+            format!("{} m does not fit in the shape, whose smallest dimension is {} m", g.d_max, smallest),
         );
     }
     let n = estimate_count(p);
@@ -261,22 +236,13 @@ impl Grid {
     fn new(shape: &Shape, cell: f64) -> Self {
         let ext = [shape.width(), shape.height(), shape.depth()];
         let dims = [0, 1, 2].map(|a| ((ext[a] / cell).ceil() as usize).max(1));
-        Grid {
-            origin: Vec3::ZERO,
-            cell,
-            dims,
-            cells: vec![Vec::new(); dims[0] * dims[1] * dims[2]],
-        }
+        Grid { origin: Vec3::ZERO, cell, dims, cells: vec![Vec::new(); dims[0] * dims[1] * dims[2]] }
     }
 
     fn range(&self, p: Vec3, r: f64) -> [(usize, usize); 3] {
         [0, 1, 2].map(|a| {
-            let lo = ((p.get(a) - r - self.origin.get(a)) / self.cell)
-                .floor()
-                .max(0.0) as usize;
-            let hi = ((p.get(a) + r - self.origin.get(a)) / self.cell)
-                .floor()
-                .max(0.0) as usize;
+            let lo = ((p.get(a) - r - self.origin.get(a)) / self.cell).floor().max(0.0) as usize;
+            let hi = ((p.get(a) + r - self.origin.get(a)) / self.cell).floor().max(0.0) as usize;
             (lo.min(self.dims[a] - 1), hi.min(self.dims[a] - 1))
         })
     }
@@ -357,11 +323,7 @@ fn relax(
                     return;
                 }
                 max_ratio = max_ratio.max(o / ri.min(radii[j]));
-                let nrm = if dist > 0.0 {
-                    d / dist
-                } else {
-                    Vec3::new(1.0, 0.0, 0.0)
-                };
+                let nrm = if dist > 0.0 { d / dist } else { Vec3::new(1.0, 0.0, 0.0) };
                 // Weights by cross-section (r^2) in 2D and 3D alike: the lighter sphere moves more.
                 let (wi, wj) = (ri * ri, radii[j] * radii[j]);
                 // 0.6 damps the overshoot of simultaneous pushes.
@@ -482,23 +444,16 @@ pub fn generate(p: &SpecimenParams) -> Result<(Specimen, PackingStats), Specimen
         sweeps,
         max_overlap_ratio: max_ratio,
     };
-    Ok((
-        Specimen {
-            pos,
-            radius: radii,
-            phase,
-        },
-        stats,
-    ))
+    Ok((Specimen { pos, radius: radii, phase }, stats))
 }
 
 /// Every pair with centre distance at most `factor * (r1 + r2) + gap`, as (lower id, higher id),
 /// sorted. With `factor >= 1` and `gap >= 0` this includes every pair in contact.
 ///
-/// The paper's cases use factor 1 and gap 0.12 mm: surfaces closer than a tenth of a millimetre
-/// are bonded. An absolute gap, unlike a factor of the radii, gives fine spheres relatively more
-/// reach, and this is what reproduces the paper's coordination numbers rising as d_min falls
-/// (4.51 to 5.25); 0.12 mm was fitted to them (all ten within 0.4).
+/// The paper's cases use factor 1 and gap 0.115 mm: surfaces closer than about a tenth of a
+/// millimetre are bonded. An absolute gap, unlike a factor of the radii, gives fine spheres
+/// relatively more reach, and this is what reproduces the paper's coordination numbers rising
+/// as d_min falls (4.51 to 5.25); 0.115 mm was fitted to them (all ten within 0.45).
 pub fn bond_pairs(s: &Specimen, shape: &Shape, factor: f64, gap: f64) -> Vec<(u32, u32)> {
     let n = s.len();
     if n == 0 {
@@ -557,10 +512,7 @@ mod tests {
         assert!(st.fill >= 0.95 && st.fill < 0.97, "{}", st.fill);
         assert!(st.aggregate_fraction >= 0.75 && st.aggregate_fraction < 0.80);
         for i in 0..s.len() {
-            assert!(
-                p.shape.contains(s.pos[i], s.radius[i]),
-                "sphere {i} outside"
-            );
+            assert!(p.shape.contains(s.pos[i], s.radius[i]), "sphere {i} outside");
             assert_eq!(s.pos[i].z, 0.0);
             assert_eq!(s.phase[i] == Phase::Aggregate, 2.0 * s.radius[i] > 0.002);
         }
@@ -601,27 +553,16 @@ mod tests {
     fn bad_parameters_are_refused_with_the_field() {
         let mut p = small(0.9, 1);
         p.grading.d_min = 0.01;
-        assert!(matches!(
-            validate(&p),
-            Err(SpecimenError::Invalid("grading.d_max", _))
-        ));
+        assert!(matches!(validate(&p), Err(SpecimenError::Invalid("grading.d_max", _))));
         let mut p = small(2.5, 1);
         p.fill = 2.5;
-        assert!(matches!(
-            validate(&p),
-            Err(SpecimenError::Invalid("fill", _))
-        ));
+        assert!(matches!(validate(&p), Err(SpecimenError::Invalid("fill", _))));
         let mut p = small(0.9, 1);
         p.grading.d_max = 0.05;
-        assert!(matches!(
-            validate(&p),
-            Err(SpecimenError::Invalid("grading.d_max", _))
-        ));
+        assert!(matches!(validate(&p), Err(SpecimenError::Invalid("grading.d_max", _))));
         let mut p = small(0.9, 1);
         p.grading.d_min = 1e-6;
         p.grading.d_split = 0.002;
-        assert!(
-            matches!(validate(&p), Err(SpecimenError::Invalid("grading.d_min", m)) if m.contains("cannot fill"))
-        );
+        assert!(matches!(validate(&p), Err(SpecimenError::Invalid("grading.d_min", m)) if m.contains("cannot fill")));
     }
 }

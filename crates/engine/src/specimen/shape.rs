@@ -14,33 +14,17 @@ pub enum Shape {
     /// A rectangle (2D) or box (3D) of width x height (x depth).
     Prism { width: f64, height: f64, depth: f64 },
     /// The dog-bone: `width` at the ends, `neck` at mid-height, neck arcs of `arc_radius`.
-    DogBone {
-        width: f64,
-        height: f64,
-        neck: f64,
-        arc_radius: f64,
-        depth: f64,
-    },
+    DogBone { width: f64, height: f64, neck: f64, arc_radius: f64, depth: f64 },
 }
 
 impl Shape {
     pub fn prism_2d(width: f64, height: f64) -> Self {
-        Shape::Prism {
-            width,
-            height,
-            depth: 0.0,
-        }
+        Shape::Prism { width, height, depth: 0.0 }
     }
 
     /// van Vliet & van Mier's dog-bone of end width `d`.
     pub fn dog_bone(d: f64, depth: f64) -> Self {
-        Shape::DogBone {
-            width: d,
-            height: 1.5 * d,
-            neck: 0.6 * d,
-            arc_radius: 0.725 * d,
-            depth,
-        }
+        Shape::DogBone { width: d, height: 1.5 * d, neck: 0.6 * d, arc_radius: 0.725 * d, depth }
     }
 
     pub fn width(&self) -> f64 {
@@ -70,12 +54,7 @@ impl Shape {
     /// dog-bone's neck; `None` for a prism.
     fn arcs(&self) -> Option<(f64, f64, f64)> {
         match *self {
-            Shape::DogBone {
-                width,
-                neck,
-                arc_radius: r,
-                ..
-            } => {
+            Shape::DogBone { width, neck, arc_radius: r, .. } => {
                 let cut = 0.5 * (width - neck);
                 let half_span = (r * r - (r - cut) * (r - cut)).sqrt();
                 Some((0.5 * neck + r, half_span, r))
@@ -125,11 +104,7 @@ impl Shape {
     pub fn confine(&self, p: Vec3, r: f64) -> Vec3 {
         let (w, h) = (self.width(), self.height());
         let mut q = Vec3::new(clamp(p.x, r, w - r), clamp(p.y, r, h - r), p.z);
-        q.z = if self.is_2d() {
-            0.0
-        } else {
-            clamp(p.z, r, self.depth() - r)
-        };
+        q.z = if self.is_2d() { 0.0 } else { clamp(p.z, r, self.depth() - r) };
         if let Some((offset, _, arc_r)) = self.arcs() {
             let cy = 0.5 * h;
             for side in [-1.0, 1.0] {
@@ -164,11 +139,7 @@ impl Shape {
             let p = Vec3::new(
                 rng.range(r, (w - r).max(r)),
                 rng.range(r, (h - r).max(r)),
-                if self.is_2d() {
-                    0.0
-                } else {
-                    rng.range(r, (d - r).max(r))
-                },
+                if self.is_2d() { 0.0 } else { rng.range(r, (d - r).max(r)) },
             );
             if self.contains(p, r) {
                 return p;
@@ -205,11 +176,7 @@ mod tests {
 
     #[test]
     fn confined_centres_keep_spheres_inside() {
-        let s = Shape::Prism {
-            width: 0.05,
-            height: 0.05,
-            depth: 0.05,
-        };
+        let s = Shape::Prism { width: 0.05, height: 0.05, depth: 0.05 };
         let q = s.confine(Vec3::new(-1.0, 0.02, 0.07), 0.003);
         assert_eq!(q, Vec3::new(0.003, 0.02, 0.047));
         let mut rng = Rng::new(1);

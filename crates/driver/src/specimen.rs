@@ -1,0 +1,443 @@
+//! The `specimen` section of a case: generate a specimen from a grading or read one (our CSV or
+//! YADE's `x y z r` text), map its phases to materials, list its initial bonds, and write it out
+//! (`specimen.csv` with a `specimen.json` sidecar, `bonds.csv`, `specimen.txt` for YADE).
+
+use crate::error::DemparError;
+use dempar_engine::specimen::{self, Grading, PackingStats, Phase, Shape, Specimen, SpecimenParams};
+use dempar_engine::Vec3;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_aggregate_fraction() -> f64 {
+    0.75
+}
+fn default_d_max() -> f64 {
+    0.012
+}
+fn default_d_split() -> f64 {
+    0.002
+}
+fn default_q_aggregate() -> f64 {
+    2.6
+}
+fn default_q_matrix() -> f64 {
+    3.25
+}
+/// 0.115 mm: fitted to the paper's coordination numbers (see `bond_pairs`).
+fn default_gap() -> f64 {
+    1.15e-4
+}
+fn default_factor() -> f64 {
+    1.0
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum ShapeEntry {
+    /// Width x height (m); with `depth` a 3D box, without it one layer (2D).
+    Prism { width: f64, height: f64, depth: Option<f64> },
+    /// van Vliet & van Mier's dog-bone of end width `width` (height 1.5 width, neck 0.6 width,
+    /// arcs of 0.725 width); with `depth` extruded in 3D.
+    DogBone { width: f64, depth: Option<f64> },
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ItzEntry {
+    /// Spheres larger than this (m) are aggregate, the rest matrix (1 mm in the paper).
+    pub phase_split: f64,
+    /// Aggregate diameters (m) that carry an ITZ (5-12 mm in the paper).
+    pub range: [f64; 2],
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GenerateEntry {
+    pub shape: ShapeEntry,
+    pub d_min: f64,
+    #[serde(default = "default_d_max")]
+    pub d_max: f64,
+    /// Split between matrix and aggregate, the paper's d50.
+    #[serde(default = "default_d_split")]
+    pub d_split: f64,
+    #[serde(default = "default_q_aggregate")]
+    pub q_aggregate: f64,
+    #[serde(default = "default_q_matrix")]
+    pub q_matrix: f64,
+    #[serde(default = "default_aggregate_fraction")]
+    pub aggregate_fraction: f64,
+    /// p as a fraction (0.9 for 90%).
+    pub fill: f64,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    pub itz: Option<ItzEntry>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BondRule {
+    #[serde(default = "default_factor")]
+    pub factor: f64,
+    /// Surfaces closer than this (m) are bonded.
+    #[serde(default = "default_gap")]
+    pub gap: f64,
+}
+
+impl Default for BondRule {
+    fn default() -> Self {
+        BondRule { factor: default_factor(), gap: default_gap() }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecimenEntry {
+    pub generate: Option<GenerateEntry>,
+    /// A specimen CSV (id,x,y,z,radius,phase), relative to the case file.
+    pub file: Option<PathBuf>,
+    /// A YADE sphere text file (`x y z r` per line), relative to the case file; phases by size
+    /// (`phase_split`).
+    pub yade_text: Option<PathBuf>,
+    /// For `yade_text`: spheres larger than this diameter (m) are aggregate.
+    #[serde(default = "default_d_split")]
+    pub phase_split: f64,
+    /// Material name for each phase present.
+    pub phase_materials: BTreeMap<String, String>,
+    #[serde(default)]
+    pub bonds: BondRule,
+    /// Blocked DOFs of every sphere; default "zXY" for a one-layer specimen, none in 3D.
+    pub blocked: Option<String>,
+}
+
+/// A specimen with what it came from.
+#[derive(Debug, Clone)]
+pub struct BuiltSpecimen {
+    pub specimen: Specimen,
+    pub bonds: Vec<(u32, u32)>,
+    pub is_2d: bool,
+    pub shape: Option<Shape>,
+    pub stats: Option<PackingStats>,
+    pub params: Option<GenerateEntry>,
+    pub seconds: f64,
+}
+
+fn input(path: &Path, msg: String) -> DemparError {
+    DemparError::Input(format!("{}: {msg}", path.display()))
+}
+
+pub fn to_shape(s: &ShapeEntry) -> Shape {
+    match *s {
+        ShapeEntry::Prism { width, height, depth } => Shape::Prism { width, height, depth: depth.unwrap_or(0.0) },
+        ShapeEntry::DogBone { width, depth } => Shape::dog_bone(width, depth.unwrap_or(0.0)),
+    }
+}
+
+pub fn to_params(g: &GenerateEntry) -> SpecimenParams {
+    let mut p = SpecimenParams::paper(to_shape(&g.shape), g.d_min, g.fill, g.seed);
+    p.grading = Grading {
+        d_min: g.d_min,
+        d_max: g.d_max,
+        d_split: g.d_split,
+        q_aggregate: g.q_aggregate,
+        q_matrix: g.q_matrix,
+    };
+    p.aggregate_fraction = g.aggregate_fraction;
+    if let Some(itz) = &g.itz {
+        p.phase_split = itz.phase_split;
+        p.itz_range = Some((itz.range[0], itz.range[1]));
+    } else {
+        p.phase_split = g.d_split;
+    }
+    p
+}
+
+/// Builds or reads the specimen of a case (`case_path` locates relative files).
+pub fn build(entry: &SpecimenEntry, case_path: &Path) -> Result<BuiltSpecimen, DemparError> {
+    let sources = [entry.generate.is_some(), entry.file.is_some(), entry.yade_text.is_some()];
+    if sources.iter().filter(|x| **x).count() != 1 {
+        return Err(input(case_path, "specimen: give exactly one of `generate`, `file` or `yade_text`".into()));
+    }
+    let rule = &entry.bonds;
+    if !(rule.factor.is_finite() && rule.factor >= 1.0) {
+        return Err(input(case_path, format!("specimen.bonds.factor = {}: expected a number >= 1", rule.factor)));
+    }
+    if !(rule.gap.is_finite() && rule.gap >= 0.0) {
+        return Err(input(case_path, format!("specimen.bonds.gap = {}: expected a gap >= 0 (m)", rule.gap)));
+    }
+    let t0 = Instant::now();
+    let base = case_path.parent().unwrap_or(Path::new("."));
+    let (spec, stats, shape) = if let Some(g) = &entry.generate {
+        if let Some(itz) = &g.itz {
+            if !(itz.range[0] <= itz.range[1]) {
+                return Err(input(
+                    case_path,
+                    format!("specimen.generate.itz.range = {:?}: expected [low, high]", itz.range),
+                ));
+            }
+        }
+        let p = to_params(g);
+        let (s, st) = specimen::generate(&p).map_err(|e| input(case_path, format!("specimen.generate.{e}")))?;
+        (s, Some(st), Some(p.shape))
+    } else if let Some(f) = &entry.file {
+        (read_csv(&base.join(f))?, None, None)
+    } else {
+        let f = entry.yade_text.as_ref().unwrap();
+        (read_yade_text(&base.join(f), entry.phase_split)?, None, None)
+    };
+    let is_2d = spec.pos.iter().all(|p| p.z == spec.pos.first().map(|q| q.z).unwrap_or(0.0));
+    let bond_shape = shape.clone().unwrap_or_else(|| bounding_shape(&spec));
+    let bonds = specimen::bond_pairs(&spec, &bond_shape, rule.factor, rule.gap);
+    Ok(BuiltSpecimen {
+        specimen: spec,
+        bonds,
+        is_2d,
+        shape,
+        stats,
+        params: entry.generate.clone(),
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// A box around an imported specimen, for the bond search grid.
+fn bounding_shape(s: &Specimen) -> Shape {
+    let mut hi = Vec3::new(0.0, 0.0, 0.0);
+    for (p, r) in s.pos.iter().zip(&s.radius) {
+        hi = Vec3::new(hi.x.max(p.x + r), hi.y.max(p.y + r), hi.z.max(p.z + r));
+    }
+    Shape::Prism { width: hi.x.max(1e-9), height: hi.y.max(1e-9), depth: hi.z.max(0.0) }
+}
+
+fn check_sphere(path: &Path, line: usize, p: Vec3, r: f64) -> Result<(), DemparError> {
+    if !p.is_finite() {
+        return Err(input(path, format!("line {line}: position {:?}: expected finite coordinates", p.to_array())));
+    }
+    if !(r.is_finite() && r > 0.0) {
+        return Err(input(path, format!("line {line}: radius = {r}: expected a positive finite number")));
+    }
+    if p.x < -r || p.y < -r || p.z < -r {
+        return Err(input(
+            path,
+            format!("line {line}: sphere at {:?} is below the origin: specimens lie in x, y, z >= 0", p.to_array()),
+        ));
+    }
+    Ok(())
+}
+
+pub const CSV_HEADER: &str = "id,x,y,z,radius,phase";
+
+/// Reads our specimen CSV: `id,x,y,z,radius,phase`, ids 0..n in order.
+pub fn read_csv(path: &Path) -> Result<Specimen, DemparError> {
+    let text = std::fs::read_to_string(path).map_err(|e| input(path, format!("cannot read specimen file: {e}")))?;
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h.trim() == CSV_HEADER => {}
+        other => {
+            return Err(input(
+                path,
+                format!("line 1: header {:?}, expected {CSV_HEADER:?}", other.map(|o| o.1).unwrap_or("")),
+            ))
+        }
+    }
+    let mut s = Specimen::default();
+    for (k, l) in lines {
+        let line = k + 1;
+        if l.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = l.split(',').map(str::trim).collect();
+        if f.len() != 6 {
+            return Err(input(path, format!("line {line}: {} fields, expected 6 ({CSV_HEADER})", f.len())));
+        }
+        let num = |i: usize, name: &str| -> Result<f64, DemparError> {
+            f[i].parse::<f64>().map_err(|_| input(path, format!("line {line}: {name} = {:?}: expected a number", f[i])))
+        };
+        let id: usize =
+            f[0].parse().map_err(|_| input(path, format!("line {line}: id = {:?}: expected an integer", f[0])))?;
+        if id != s.len() {
+            return Err(input(path, format!("line {line}: id = {id}: expected {} (ids in order from 0)", s.len())));
+        }
+        let p = Vec3::new(num(1, "x")?, num(2, "y")?, num(3, "z")?);
+        let r = num(4, "radius")?;
+        check_sphere(path, line, p, r)?;
+        let phase = Phase::parse(f[5]).ok_or_else(|| {
+            input(path, format!("line {line}: phase = {:?}: expected aggregate, matrix or itz", f[5]))
+        })?;
+        s.pos.push(p);
+        s.radius.push(r);
+        s.phase.push(phase);
+    }
+    if s.is_empty() {
+        return Err(input(path, "no spheres".into()));
+    }
+    Ok(s)
+}
+
+/// Reads YADE's plain text format (`ymport.text`): `x y z r` per line, `#` starts a comment.
+pub fn read_yade_text(path: &Path, phase_split: f64) -> Result<Specimen, DemparError> {
+    let text = std::fs::read_to_string(path).map_err(|e| input(path, format!("cannot read sphere file: {e}")))?;
+    let mut s = Specimen::default();
+    for (k, l) in text.lines().enumerate() {
+        let line = k + 1;
+        let body = l.split('#').next().unwrap_or("").trim();
+        if body.is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = body.split_whitespace().collect();
+        if f.len() != 4 {
+            return Err(input(path, format!("line {line}: {} values, expected 4 (x y z r)", f.len())));
+        }
+        let mut v = [0.0; 4];
+        for (i, name) in ["x", "y", "z", "r"].iter().enumerate() {
+            v[i] = f[i]
+                .parse()
+                .map_err(|_| input(path, format!("line {line}: {name} = {:?}: expected a number", f[i])))?;
+        }
+        let p = Vec3::new(v[0], v[1], v[2]);
+        check_sphere(path, line, p, v[3])?;
+        s.pos.push(p);
+        s.radius.push(v[3]);
+        s.phase.push(if 2.0 * v[3] > phase_split { Phase::Aggregate } else { Phase::Matrix });
+    }
+    if s.is_empty() {
+        return Err(input(path, "no spheres".into()));
+    }
+    Ok(s)
+}
+
+#[derive(Debug, Serialize)]
+pub struct Sidecar<'a> {
+    pub generator: &'static str,
+    pub params: &'a Option<GenerateEntry>,
+    pub bond_rule: &'a BondRule,
+    pub spheres: usize,
+    pub bonds: usize,
+    /// Mean number of initial bonds per sphere.
+    pub coordination: f64,
+    pub phases: BTreeMap<&'static str, usize>,
+    pub packing: Option<PackingStatsOut>,
+    pub seconds: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct PackingStatsOut {
+    pub fill: f64,
+    pub aggregate_fraction: f64,
+    pub relaxation_sweeps: usize,
+    pub max_overlap_over_radius: f64,
+}
+
+pub fn coordination(b: &BuiltSpecimen) -> f64 {
+    2.0 * b.bonds.len() as f64 / b.specimen.len().max(1) as f64
+}
+
+pub fn phase_counts(s: &Specimen) -> BTreeMap<&'static str, usize> {
+    let mut m = BTreeMap::new();
+    for p in &s.phase {
+        *m.entry(p.name()).or_insert(0) += 1;
+    }
+    m
+}
+
+/// Writes specimen.csv, specimen.json, bonds.csv and specimen.txt into `dir`.
+pub fn write(b: &BuiltSpecimen, rule: &BondRule, dir: &Path) -> Result<(), DemparError> {
+    let s = &b.specimen;
+    let mut csv = format!("{CSV_HEADER}\n");
+    let mut txt = String::from("#format x_y_z_r\n");
+    for i in 0..s.len() {
+        let (p, r) = (s.pos[i], s.radius[i]);
+        csv.push_str(&format!("{i},{},{},{},{},{}\n", p.x, p.y, p.z, r, s.phase[i].name()));
+        txt.push_str(&format!("{} {} {} {}\n", p.x, p.y, p.z, r));
+    }
+    let mut bonds = String::from("id1,id2\n");
+    for (a, c) in &b.bonds {
+        bonds.push_str(&format!("{a},{c}\n"));
+    }
+    let side = Sidecar {
+        generator: concat!("dempar ", env!("CARGO_PKG_VERSION")),
+        params: &b.params,
+        bond_rule: rule,
+        spheres: s.len(),
+        bonds: b.bonds.len(),
+        coordination: coordination(b),
+        phases: phase_counts(s),
+        packing: b.stats.as_ref().map(|st| PackingStatsOut {
+            fill: st.fill,
+            aggregate_fraction: st.aggregate_fraction,
+            relaxation_sweeps: st.sweeps,
+            max_overlap_over_radius: st.max_overlap_ratio,
+        }),
+        seconds: b.seconds,
+    };
+    crate::fsutil::write_atomic(&dir.join("specimen.csv"), csv.as_bytes())?;
+    crate::fsutil::write_atomic(&dir.join("bonds.csv"), bonds.as_bytes())?;
+    crate::fsutil::write_atomic(&dir.join("specimen.txt"), txt.as_bytes())?;
+    crate::fsutil::write_atomic(&dir.join("specimen.json"), serde_json::to_string_pretty(&side).unwrap().as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write_tmp(name: &str, text: &str) -> (tempfile::TempDir, PathBuf) {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        (d, p)
+    }
+
+    #[test]
+    fn csv_and_yade_text_round_trip_exactly() {
+        let entry = GenerateEntry {
+            shape: ShapeEntry::Prism { width: 0.02, height: 0.02, depth: None },
+            d_min: 0.001,
+            d_max: 0.004,
+            d_split: 0.002,
+            q_aggregate: 2.6,
+            q_matrix: 3.25,
+            aggregate_fraction: 0.75,
+            fill: 0.9,
+            seed: 4,
+            itz: None,
+        };
+        let (s, _) = specimen::generate(&to_params(&entry)).unwrap();
+        let b = BuiltSpecimen {
+            bonds: specimen::bond_pairs(&s, &to_shape(&entry.shape), 1.0, 1.2e-4),
+            specimen: s,
+            is_2d: true,
+            shape: None,
+            stats: None,
+            params: Some(entry),
+            seconds: 0.0,
+        };
+        let d = tempfile::tempdir().unwrap();
+        write(&b, &BondRule::default(), d.path()).unwrap();
+        let back = read_csv(&d.path().join("specimen.csv")).unwrap();
+        assert_eq!(back, b.specimen);
+        let t = read_yade_text(&d.path().join("specimen.txt"), 0.002).unwrap();
+        assert_eq!(t.pos, b.specimen.pos);
+        assert_eq!(t.radius, b.specimen.radius);
+        assert_eq!(t.phase, b.specimen.phase);
+    }
+
+    #[test]
+    fn malformed_sphere_files_name_the_line() {
+        let (_d, p) = write_tmp("s.txt", "# comment\n0.01 0.01 0 0.001\n0.02 0.01 zero 0.001\n");
+        let e = read_yade_text(&p, 0.002).unwrap_err().to_string();
+        assert!(e.contains("s.txt: line 3: z = \"zero\": expected a number"), "{e}");
+        let (_d, p) = write_tmp("s.txt", "0.01 0.01 0 -0.001\n");
+        assert!(read_yade_text(&p, 0.002).unwrap_err().to_string().contains("line 1: radius = -0.001"));
+        let (_d, p) = write_tmp("s.txt", "0.01 0.01 0\n");
+        assert!(read_yade_text(&p, 0.002).unwrap_err().to_string().contains("line 1: 3 values, expected 4"));
+        let (_d, p) = write_tmp("s.csv", "id,x,y,z,radius,phase\n0,0.01,0.01,0,0.001,cement\n");
+        assert!(read_csv(&p).unwrap_err().to_string().contains("line 2: phase = \"cement\""));
+        let (_d, p) = write_tmp("s.csv", "id,x,y,z,radius,phase\n0,0.01,NaN,0,0.001,matrix\n");
+        assert!(read_csv(&p).unwrap_err().to_string().contains("line 2: position"));
+        let (_d, p) = write_tmp("s.csv", "x,y\n");
+        assert!(read_csv(&p).unwrap_err().to_string().contains("line 1: header"));
+    }
+}

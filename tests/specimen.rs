@@ -1,0 +1,193 @@
+//! Specimens: the paper's table, determinism, the stress-free start, and bad input.
+
+mod common;
+use common::*;
+use predicates::prelude::*;
+
+fn json_of(out: &[u8]) -> serde_json::Value {
+    serde_json::from_slice(out).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(out)))
+}
+
+#[test]
+fn paper_table_counts_and_coordination_numbers() {
+    let out = tempfile::tempdir().unwrap();
+    let a = dempar()
+        .current_dir(repo())
+        .args(["specimen-table", "fixtures/cases/paper", "--json", "--out"])
+        .arg(out.path())
+        .assert()
+        .code(0);
+    let t = json_of(&a.get_output().stdout);
+    let rows = t["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 18);
+    assert!(out.path().join("specimen-table.json").is_file());
+    for r in rows {
+        let name = r["case"].as_str().unwrap();
+        let ratio = r["spheres_ratio"].as_f64().unwrap();
+        // The paper's tension d_min = 1 mm count (1071) is below its compression count (1356)
+        // in a 23% larger area; no grading reproduces both (README), so that row is exempt.
+        if name != "tension-2d-dmin1" {
+            assert!((0.7..=1.3).contains(&ratio), "{name}: {} spheres, ratio {ratio}", r["spheres"]);
+        }
+        if let Some(d) = r["coordination_diff"].as_f64() {
+            assert!(
+                d.abs() <= 0.5,
+                "{name}: coordination {} vs the paper's {}",
+                r["coordination"],
+                r["paper_coordination"]
+            );
+        }
+    }
+    let with_cn = rows.iter().filter(|r| r["paper_coordination"].is_number()).count();
+    assert_eq!(with_cn, 10);
+}
+
+#[test]
+fn same_seed_same_specimen_files() {
+    let d = tempfile::tempdir().unwrap();
+    let case = repo().join("fixtures/cases/paper/tension-2d-dmin1.json");
+    for k in ["a", "b"] {
+        dempar().arg("specimen").arg(&case).arg("--out").arg(d.path().join(k)).assert().code(0);
+    }
+    for f in ["specimen.csv", "bonds.csv", "specimen.txt"] {
+        let a = std::fs::read(d.path().join("a").join(f)).unwrap();
+        assert!(!a.is_empty());
+        assert_eq!(a, std::fs::read(d.path().join("b").join(f)).unwrap(), "{f} differs between two builds");
+    }
+    let side: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("a/specimen.json")).unwrap()).unwrap();
+    assert_eq!(side["params"]["seed"], 1);
+    assert!(side["coordination"].as_f64().unwrap() > 4.0);
+}
+
+#[test]
+fn a_yade_text_specimen_round_trips_through_a_case() {
+    let d = tempfile::tempdir().unwrap();
+    let case = repo().join("fixtures/cases/specimen/standstill-2d.json");
+    dempar().arg("specimen").arg(&case).arg("--out").arg(d.path().join("s")).assert().code(0);
+    let mut c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&case).unwrap()).unwrap();
+    c["specimen"] = serde_json::json!({"yade_text": "s/specimen.txt", "phase_materials": {"aggregate": "concrete", "matrix": "concrete"}});
+    let p = d.path().join("imported.json");
+    std::fs::write(&p, c.to_string()).unwrap();
+    dempar().arg("specimen").arg(&p).arg("--out").arg(d.path().join("t")).assert().code(0);
+    assert_eq!(
+        std::fs::read(d.path().join("s/bonds.csv")).unwrap(),
+        std::fs::read(d.path().join("t/bonds.csv")).unwrap(),
+        "the imported specimen gets the same bonds"
+    );
+}
+
+fn kinetic_energy(sim: &dempar_engine::Simulation) -> f64 {
+    let b = &sim.bodies;
+    (0..b.len())
+        .map(|i| 0.5 * b.mass[i] * b.vel[i].squared_norm() + 0.5 * b.inertia[i] * b.ang_vel[i].squared_norm())
+        .sum()
+}
+
+#[test]
+fn stress_free_bonding_stands_still_and_bonding_as_it_lies_does_not() {
+    let mut case = dempar::case::load(&repo().join("fixtures/cases/specimen/standstill-2d.json")).unwrap();
+    let mut sim = dempar::case::build_simulation(&case);
+    for _ in 0..1000 {
+        sim.step();
+    }
+    assert_eq!(kinetic_energy(&sim), 0.0);
+    assert!(sim.breaks.is_empty());
+    assert_eq!(sim.bonds_intact(), case.bonds.pairs.len());
+
+    // The same bonds made as the spheres lie (overlaps in compression, gaps in tension).
+    case.bonds.stress_free = false;
+    let mut sim = dempar::case::build_simulation(&case);
+    for _ in 0..200 {
+        sim.step();
+    }
+    assert!(kinetic_energy(&sim) > 1e-9, "KE {}", kinetic_energy(&sim));
+}
+
+fn bad_case(dir: &std::path::Path, edit: impl FnOnce(&mut serde_json::Value)) -> std::path::PathBuf {
+    let mut c: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("fixtures/cases/specimen/standstill-2d-itz.json")).unwrap(),
+    )
+    .unwrap();
+    edit(&mut c);
+    let p = dir.join("bad.json");
+    std::fs::write(&p, serde_json::to_string_pretty(&c).unwrap()).unwrap();
+    p
+}
+
+#[test]
+fn bad_specimen_input_exits_2_naming_the_field_or_line() {
+    let d = tempfile::tempdir().unwrap();
+    let cases: Vec<(Box<dyn FnOnce(&mut serde_json::Value)>, &str)> = vec![
+        (Box::new(|c| c["specimen"]["generate"]["d_min"] = 1e-6.into()), "grading.d_min"),
+        (Box::new(|c| c["specimen"]["generate"]["d_min"] = 0.005.into()), "below d_min"),
+        (Box::new(|c| c["specimen"]["generate"]["fill"] = 2.5.into()), "expected p in (0, 200%]"),
+        (Box::new(|c| c["specimen"]["generate"]["fill"] = 0.0.into()), "expected p in (0, 200%]"),
+        (Box::new(|c| c["specimen"]["generate"]["d_max"] = 0.05.into()), "does not fit in the shape"),
+        (Box::new(|c| c["pair_table"][0]["phases"][0] = "mortar".into()), "pair_table[0].phases[0] = \"mortar\""),
+        (Box::new(|c| c["specimen"]["phase_materials"]["itz"] = "steel".into()), "specimen.phase_materials.itz"),
+    ];
+    for (edit, expected) in cases {
+        let p = bad_case(d.path(), edit);
+        dempar()
+            .arg("specimen")
+            .arg(&p)
+            .arg("--out")
+            .arg(d.path().join("o"))
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(expected));
+    }
+    std::fs::write(d.path().join("s.txt"), "0.01 0.01 0 0.001\n0.02 0.01 0 one\n").unwrap();
+    let p = bad_case(d.path(), |c| {
+        c["specimen"] = serde_json::json!({"yade_text": "s.txt", "phase_materials": {"aggregate": "aggregate", "matrix": "matrix"}});
+        c.as_object_mut().unwrap().remove("pair_table");
+    });
+    dempar()
+        .arg("specimen")
+        .arg(&p)
+        .arg("--out")
+        .arg(d.path().join("o"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("s.txt: line 2: r = \"one\": expected a number"));
+}
+
+const CHAIN: &str = r#"{
+  "materials": [{"name": "m", "young": 1e8, "poisson": 0.25, "friction_angle_deg": 30, "density": 2600,
+                 "normal_cohesion": 1e6, "shear_cohesion": 1e6}],
+  "spheres": [{"pos": [0, 0, 0], "radius": 0.01, "material": "m", "blocked": "xyzXYZ"},
+              {"pos": [0.0199, 0, 0], "radius": 0.01, "material": "m"},
+              {"pos": [0.0398, 0, 0], "radius": 0.01, "material": "m"}],
+  "time_step": {"absolute": 1e-5},
+  "steps": 10,
+  "bonds": {"method": "explicit", "pairs": [[0, 1]], "stress_free": true, "check_set": true}
+}"#;
+
+#[test]
+fn a_bond_list_missing_a_contact_fails_loudly_in_our_engine() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("chain.json");
+    std::fs::write(&p, CHAIN).unwrap();
+    dempar()
+        .args(["run", p.to_str().unwrap(), "--engine", "rust", "--out", d.path().join("r").to_str().unwrap()])
+        .assert()
+        .code(3)
+        .stderr(predicate::str::contains("pair (1, 2) is in contact but not in the bond list"));
+}
+
+#[test]
+fn a_bond_list_missing_a_contact_fails_loudly_in_yade() {
+    if !need_yade("a_bond_list_missing_a_contact_fails_loudly_in_yade") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("chain.json");
+    std::fs::write(&p, CHAIN).unwrap();
+    dempar()
+        .args(["run", p.to_str().unwrap(), "--engine", "yade", "--out", d.path().join("y").to_str().unwrap()])
+        .assert()
+        .code(3)
+        .stderr(predicate::str::contains("exit code 3"))
+        .stderr(predicate::str::contains("pair (1, 2) is in contact but not in the bond list"));
+}

@@ -3,7 +3,7 @@ CARGO ?= cargo
 OUT ?= out
 DEMPAR := target/release/dempar
 
-.PHONY: build test validate yade clean
+.PHONY: build test validate yade specimen-table clean
 
 build:
 	$(CARGO) build --release
@@ -19,8 +19,12 @@ yade:
 
 ## Every unit case and the 45-sphere lattice, in our engine and in live YADE, compared step by step.
 validate: yade build
-	$(DEMPAR) validate fixtures/cases/unit fixtures/cases/multibody --yade live --out $(OUT)/validate
+	$(DEMPAR) validate fixtures/cases/unit fixtures/cases/multibody fixtures/cases/specimen --yade live --out $(OUT)/validate
 	@echo "results: $(OUT)/validate (verdict.json, one directory per case)"
+
+## The paper's specimens: sphere counts and coordination numbers beside the paper's.
+specimen-table: build
+	$(DEMPAR) specimen-table fixtures/cases/paper --out $(OUT)/specimen-table
 
 clean:
 	rm -rf $(OUT)

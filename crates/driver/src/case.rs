@@ -263,20 +263,10 @@ pub struct ResolvedCase {
 #[derive(Debug, Clone, Serialize)]
 pub struct ResolvedMaterial {
     pub name: String,
-    pub young: f64,
-    pub poisson: f64,
-    /// Radians, converted once here so that both engines get the same double.
-    pub friction_angle: f64,
-    pub density: f64,
-    pub normal_cohesion: f64,
-    pub shear_cohesion: f64,
-    pub is_cohesive: bool,
-    pub fragile: bool,
-    pub moment_rotation_law: bool,
-    pub alpha_kr: f64,
-    pub alpha_ktw: f64,
-    pub eta_roll: f64,
-    pub eta_twist: f64,
+    /// The friction angle in radians, converted once here so that both engines get the same
+    /// double.
+    #[serde(flatten)]
+    pub material: CohFrictMaterial,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -422,19 +412,21 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
         }
         materials.push(ResolvedMaterial {
             name: m.name.clone(),
-            young: m.young,
-            poisson: m.poisson,
-            friction_angle: m.friction_angle_deg.to_radians(),
-            density: m.density,
-            normal_cohesion: m.normal_cohesion,
-            shear_cohesion: m.shear_cohesion,
-            is_cohesive: m.is_cohesive,
-            fragile: m.fragile,
-            moment_rotation_law: m.moment_rotation_law,
-            alpha_kr: m.alpha_kr,
-            alpha_ktw: m.alpha_ktw,
-            eta_roll: m.eta_roll,
-            eta_twist: m.eta_twist,
+            material: CohFrictMaterial {
+                young: m.young,
+                poisson: m.poisson,
+                friction_angle: m.friction_angle_deg.to_radians(),
+                density: m.density,
+                normal_cohesion: m.normal_cohesion,
+                shear_cohesion: m.shear_cohesion,
+                is_cohesive: m.is_cohesive,
+                fragile: m.fragile,
+                moment_rotation_law: m.moment_rotation_law,
+                alpha_kr: m.alpha_kr,
+                alpha_ktw: m.alpha_ktw,
+                eta_roll: m.eta_roll,
+                eta_twist: m.eta_twist,
+            },
         });
     }
     let built = match &f.specimen {
@@ -728,7 +720,7 @@ fn pair_overrides(
             tan_friction: e.friction_angle_deg.to_radians().tan(),
             normal_adhesion: e.tension * rmin * rmin,
             shear_adhesion: e.cohesion * rmin * rmin,
-            fragile: materials[spheres[i].material].fragile || materials[spheres[j].material].fragile,
+            fragile: materials[spheres[i].material].material.fragile || materials[spheres[j].material].material.fragile,
         });
     }
     Some(out)
@@ -768,25 +760,7 @@ pub fn check_bond_set(case: &ResolvedCase, sim: &Simulation) -> Result<(), Strin
 /// Builds our engine's scene from a resolved case, exactly as the YADE script builds its own.
 /// Returns the simulation with its bonds created (explicit method) or armed (detection factor).
 pub fn build_simulation(case: &ResolvedCase) -> Simulation {
-    let materials: Vec<CohFrictMaterial> = case
-        .materials
-        .iter()
-        .map(|m| CohFrictMaterial {
-            young: m.young,
-            poisson: m.poisson,
-            friction_angle: m.friction_angle,
-            density: m.density,
-            normal_cohesion: m.normal_cohesion,
-            shear_cohesion: m.shear_cohesion,
-            is_cohesive: m.is_cohesive,
-            fragile: m.fragile,
-            moment_rotation_law: m.moment_rotation_law,
-            alpha_kr: m.alpha_kr,
-            alpha_ktw: m.alpha_ktw,
-            eta_roll: m.eta_roll,
-            eta_twist: m.eta_twist,
-        })
-        .collect();
+    let materials: Vec<CohFrictMaterial> = case.materials.iter().map(|m| m.material.clone()).collect();
     let spheres: Vec<SphereSpec> = case
         .spheres
         .iter()
@@ -895,8 +869,8 @@ mod tests {
         let c = load_str(GOOD).unwrap();
         assert_eq!(c.name, "c");
         assert_eq!(c.damping, 0.2);
-        assert_eq!(c.materials[0].normal_cohesion, -1.0, "YADE's default cohesion is -1");
-        assert_eq!(c.materials[0].friction_angle, 30f64.to_radians());
+        assert_eq!(c.materials[0].material.normal_cohesion, -1.0, "YADE's default cohesion is -1");
+        assert_eq!(c.materials[0].material.friction_angle, 30f64.to_radians());
         assert_eq!(c.bond_settings.unp_max, 0.0);
         assert_eq!(c.bonds.method, "none");
         let sim = build_simulation(&c);

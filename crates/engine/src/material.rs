@@ -3,6 +3,7 @@
 
 /// A sphere material with YADE's CohFrictMat meaning of each field.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct CohFrictMaterial {
     pub young: f64,
     /// Used directly as the ratio ks/kn (spec 3.1): not a Poisson ratio.

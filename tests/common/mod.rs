@@ -33,12 +33,20 @@ pub fn dempar() -> assert_cmd::Command {
     assert_cmd::Command::cargo_bin("dempar").unwrap()
 }
 
-/// A copy of the parity template with one edit, in its own directory, for fault tests.
+/// A copy of the YADE templates with one edit (in whichever template holds `from`), in its own
+/// directory, for fault tests.
 pub fn edited_template(dir: &std::path::Path, from: &str, to: &str) -> PathBuf {
-    let t = std::fs::read_to_string(repo().join("yade-scripts/parity.py.tmpl")).unwrap();
-    assert!(t.contains(from), "template no longer contains {from:?}");
     let d = dir.join("scripts");
     std::fs::create_dir_all(&d).unwrap();
-    std::fs::write(d.join("parity.py.tmpl"), t.replacen(from, to, 1)).unwrap();
+    let mut edited = false;
+    for name in ["scene.py.tmpl", "parity.py.tmpl", "loading.py.tmpl"] {
+        let mut t = std::fs::read_to_string(repo().join("yade-scripts").join(name)).unwrap();
+        if !edited && t.contains(from) {
+            t = t.replacen(from, to, 1);
+            edited = true;
+        }
+        std::fs::write(d.join(name), t).unwrap();
+    }
+    assert!(edited, "no template contains {from:?}");
     d
 }

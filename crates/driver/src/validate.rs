@@ -86,7 +86,7 @@ fn staged<T>(dir: &Path, f: impl FnOnce(&Path) -> Result<T, DemparError>) -> Res
 
 pub fn run_yade(cfg: &YadeConfig, case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
     staged(dir, |d| {
-        let script = cfg.render(case, d)?;
+        let script = cfg.render(case, d, crate::yade::Script::Parity)?;
         cfg.run_script(&script, d)?;
         let meta = d.join("meta.json");
         if !meta.is_file() {

@@ -9,9 +9,30 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-/// The parity template, built in so the binary works from any directory; `--yade-scripts DIR`
-/// (or `DEMPAR_YADE_SCRIPTS`) reads `DIR/parity.py.tmpl` instead.
+/// The templates, built in so the binary works from any directory; `--yade-scripts DIR` (or
+/// `DEMPAR_YADE_SCRIPTS`) reads them from DIR instead. A script is the scene template followed
+/// by one run template.
+const SCENE_TEMPLATE: &str = include_str!("../../../yade-scripts/scene.py.tmpl");
 const PARITY_TEMPLATE: &str = include_str!("../../../yade-scripts/parity.py.tmpl");
+const LOADING_TEMPLATE: &str = include_str!("../../../yade-scripts/loading.py.tmpl");
+
+/// Which run a generated script makes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Script {
+    /// The per-step trace of `dempar validate`.
+    Parity,
+    /// A uniaxial loading test (`dempar run` of a case with `loading`).
+    Loading,
+}
+
+impl Script {
+    fn name(self) -> &'static str {
+        match self {
+            Script::Parity => "parity",
+            Script::Loading => "loading",
+        }
+    }
+}
 
 pub const INSTALL_HINT: &str = "install YADE 2023.02a with `apt-get install yade` (Debian/Ubuntu), \
 or set DEMPAR_YADE to the yade executable";
@@ -74,25 +95,30 @@ impl YadeConfig {
         )
     }
 
-    fn template(&self) -> Result<String, DemparError> {
+    fn template(&self, file: &str, built_in: &str) -> Result<String, DemparError> {
         match &self.scripts_dir {
-            None => Ok(PARITY_TEMPLATE.to_string()),
+            None => Ok(built_in.to_string()),
             Some(d) => {
-                let p = d.join("parity.py.tmpl");
+                let p = d.join(file);
                 std::fs::read_to_string(&p)
                     .map_err(|e| DemparError::Input(format!("{}: cannot read YADE template: {e}", p.display())))
             }
         }
     }
 
-    /// Writes `case.json` and `parity.py` into `dir`. Returns the script's path.
-    pub fn render(&self, case: &ResolvedCase, dir: &Path) -> Result<PathBuf, DemparError> {
+    /// Writes `case.json` and the script into `dir`. Returns the script's path.
+    pub fn render(&self, case: &ResolvedCase, dir: &Path, kind: Script) -> Result<PathBuf, DemparError> {
         let case_path = dir.join("case.json");
         crate::fsutil::write_atomic(&case_path, serde_json::to_string_pretty(case).unwrap().as_bytes())?;
+        let part = match kind {
+            Script::Parity => self.template("parity.py.tmpl", PARITY_TEMPLATE)?,
+            Script::Loading => self.template("loading.py.tmpl", LOADING_TEMPLATE)?,
+        };
+        let scene = self.template("scene.py.tmpl", SCENE_TEMPLATE)?;
         // Paths relative to the script's directory (YADE runs there), so that the written
-        // directory can be moved and re-run with `cd DIR && yade -n -x parity.py`.
-        let script = self.template()?.replace("@CASE_JSON_PATH@", "'case.json'").replace("@OUT_DIR@", "'.'");
-        let script_path = dir.join("parity.py");
+        // directory can be moved and re-run with `cd DIR && yade -n -x <script>.py`.
+        let script = format!("{scene}\n{part}").replace("@CASE_JSON_PATH@", "'case.json'").replace("@OUT_DIR@", "'.'");
+        let script_path = dir.join(format!("{}.py", kind.name()));
         crate::fsutil::write_atomic(&script_path, script.as_bytes())?;
         Ok(script_path)
     }

@@ -66,6 +66,52 @@ pub struct CaseFile {
     pub compare: CompareEntry,
     /// What the paper reports for this specimen, for the specimen table.
     pub reference: Option<Reference>,
+    /// A uniaxial compression or tension test of the specimen.
+    pub loading: Option<LoadingEntry>,
+}
+
+fn default_post_peak() -> f64 {
+    0.5
+}
+fn default_record_interval() -> u64 {
+    10
+}
+
+/// Displacement control by boundary layers: the spheres within `layer` of the top and of the
+/// bottom are held in y and moved apart (tension) or together (compression) at equal and
+/// opposite speeds, free in x: smooth boundaries, no friction between them and the specimen.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadingEntry {
+    /// "compression" or "tension".
+    pub test: String,
+    /// Nominal strain rate (1/s): the two layers approach or separate at rate * height.
+    pub strain_rate: f64,
+    /// Thickness (m) of each boundary layer, measured from the specimen's top and bottom.
+    pub layer: f64,
+    /// For a one-layer specimen, the layer depth (m) in the loaded cross-section.
+    pub depth: Option<f64>,
+    #[serde(default = "default_post_peak")]
+    pub post_peak_fraction: f64,
+    pub max_strain: f64,
+    #[serde(default = "default_record_interval")]
+    pub record_interval: u64,
+}
+
+/// The loading test as both engines run it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedLoading {
+    pub test: &'static str,
+    pub top: Vec<usize>,
+    pub bottom: Vec<usize>,
+    /// Velocity (m/s, along y) of the top layer; the bottom one moves at minus this.
+    pub top_velocity: f64,
+    pub height: f64,
+    /// Loaded cross-section (m^2): the narrowest section width times the depth.
+    pub area: f64,
+    pub post_peak_fraction: f64,
+    pub max_strain: f64,
+    pub record_interval: u64,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -246,6 +292,8 @@ pub struct ResolvedCase {
     pub specimen_entry: Option<crate::specimen::SpecimenEntry>,
     #[serde(skip)]
     pub reference: Option<Reference>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loading: Option<ResolvedLoading>,
     pub materials: Vec<ResolvedMaterial>,
     pub spheres: Vec<ResolvedSphere>,
     pub loads: Vec<ResolvedLoad>,
@@ -622,6 +670,14 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
             until_first_break: b.until_first_break,
         }
     });
+    let loading = match (&f.loading, &built) {
+        (None, _) => None,
+        (Some(_), None) => {
+            c.fail("loading", "{...}", "a `specimen` to load");
+            None
+        }
+        (Some(l), Some(b)) => resolve_loading(l, b, &mut spheres, &mut c),
+    };
     if !c.errors.is_empty() {
         return Err(DemparError::Input(c.errors.join("\n")));
     }
@@ -648,6 +704,90 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
         specimen: built,
         specimen_entry: f.specimen.clone(),
         reference: f.reference.clone(),
+        loading,
+    })
+}
+
+/// Picks the boundary layers, blocks them in y and gives them their speeds.
+fn resolve_loading(
+    l: &LoadingEntry,
+    b: &crate::specimen::BuiltSpecimen,
+    spheres: &mut [ResolvedSphere],
+    c: &mut Checker,
+) -> Option<ResolvedLoading> {
+    let test = match l.test.as_str() {
+        "compression" => "compression",
+        "tension" => "tension",
+        other => {
+            c.fail("loading.test", format!("{other:?}"), "\"compression\" or \"tension\"");
+            return None;
+        }
+    };
+    c.positive("loading.strain_rate", l.strain_rate);
+    c.positive("loading.layer", l.layer);
+    c.positive("loading.max_strain", l.max_strain);
+    if !(l.post_peak_fraction.is_finite() && l.post_peak_fraction > 0.0 && l.post_peak_fraction < 1.0) {
+        c.fail("loading.post_peak_fraction", l.post_peak_fraction, "a fraction of the peak in (0, 1)");
+    }
+    if l.record_interval == 0 {
+        c.fail("loading.record_interval", 0, "at least 1");
+    }
+    let s = &b.specimen;
+    let (height, section, depth) = match &b.shape {
+        Some(shape) => {
+            let neck = match shape {
+                dempar_engine::specimen::Shape::DogBone { neck, .. } => *neck,
+                _ => shape.width(),
+            };
+            (shape.height(), neck, shape.depth())
+        }
+        None => {
+            let hi = (0..s.len()).map(|i| s.pos[i].y + s.radius[i]).fold(0.0, f64::max);
+            let wide = (0..s.len()).map(|i| s.pos[i].x + s.radius[i]).fold(0.0, f64::max);
+            let deep = if b.is_2d { 0.0 } else { (0..s.len()).map(|i| s.pos[i].z + s.radius[i]).fold(0.0, f64::max) };
+            (hi, wide, deep)
+        }
+    };
+    let depth = if b.is_2d {
+        match l.depth {
+            Some(d) => {
+                c.positive("loading.depth", d);
+                d
+            }
+            None => {
+                c.fail("loading.depth", "(missing)", "the layer depth (m) of a one-layer specimen, for the stress");
+                return None;
+            }
+        }
+    } else {
+        depth
+    };
+    let top: Vec<usize> = (0..s.len()).filter(|&i| s.pos[i].y + s.radius[i] >= height - l.layer).collect();
+    let bottom: Vec<usize> = (0..s.len()).filter(|&i| s.pos[i].y - s.radius[i] <= l.layer).collect();
+    if top.is_empty() || bottom.is_empty() || top.iter().any(|i| bottom.contains(i)) {
+        c.fail("loading.layer", l.layer, "a thickness that gives separate, non-empty top and bottom layers");
+        return None;
+    }
+    let speed = 0.5 * l.strain_rate * height;
+    let top_velocity = if test == "compression" { -speed } else { speed };
+    for (ids, v) in [(&top, top_velocity), (&bottom, -top_velocity)] {
+        for &i in ids {
+            if !spheres[i].blocked.contains('y') {
+                spheres[i].blocked.push('y');
+            }
+            spheres[i].velocity = [0.0, v, 0.0];
+        }
+    }
+    Some(ResolvedLoading {
+        test,
+        top,
+        bottom,
+        top_velocity,
+        height,
+        area: section * depth,
+        post_peak_fraction: l.post_peak_fraction,
+        max_strain: l.max_strain,
+        record_interval: l.record_interval,
     })
 }
 

@@ -3,6 +3,7 @@
 pub mod case;
 pub mod error;
 pub mod fsutil;
+pub mod loadtest;
 pub mod parity;
 pub mod run;
 pub mod specimen;

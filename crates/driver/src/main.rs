@@ -59,13 +59,17 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
-    /// Run one case in one engine and write its trace to DIR.
+    /// Run one case in one engine into DIR: its loading test (curve.csv, events.csv, snapshots/,
+    /// summary.json) when it has one, else its per-step trace.
     Run {
         case: PathBuf,
         #[arg(long, value_enum)]
         engine: Engine,
         #[arg(long)]
         out: PathBuf,
+        /// No progress lines.
+        #[arg(long)]
+        quiet: bool,
         #[command(flatten)]
         yade_args: YadeArgs,
     },
@@ -130,18 +134,42 @@ fn main() -> ExitCode {
             }
             Ok(0)
         }),
-        Cmd::Run { case, engine, out, yade_args } => yade_config(&yade_args).and_then(|cfg| {
+        Cmd::Run { case, engine, out, quiet, yade_args } => yade_config(&yade_args).and_then(|mut cfg| {
             let c = dempar::case::load(&case)?;
             dempar::fsutil::create_dir_all(out.parent().unwrap_or(std::path::Path::new(".")))?;
-            match engine {
-                Engine::Rust => {
-                    let stage = dempar::fsutil::StagedDir::begin(&out)?;
-                    dempar::run::run_rust(&c, &stage.staging)?;
-                    stage.commit()?;
+            cfg.progress = !quiet;
+            let stage = dempar::fsutil::StagedDir::begin(&out)?;
+            let d = &stage.staging;
+            match (engine, c.loading.is_some()) {
+                (Engine::Rust, true) => {
+                    dempar::loadtest::run_rust(&c, d, quiet)?;
                 }
-                Engine::Yade => validate::run_yade(&cfg, &c, &out)?,
+                (Engine::Rust, false) => {
+                    dempar::run::run_rust(&c, d)?;
+                }
+                (Engine::Yade, kind) => {
+                    let script = if kind { dempar::yade::Script::Loading } else { dempar::yade::Script::Parity };
+                    let script = cfg.render(&c, d, script)?;
+                    cfg.run_script(&script, d)?;
+                }
             }
-            println!("{}", out.display());
+            let summary = if c.loading.is_some() { Some(dempar::loadtest::summarize(d)?) } else { None };
+            stage.commit()?;
+            match summary {
+                Some(s) => println!(
+                    "{}: {} engine, {} steps in {:.1} s ({}), peak {:.4e} Pa at strain {:.4e}, final {:.4e} Pa, {} bonds broken",
+                    out.display(),
+                    s.meta.engine,
+                    s.meta.steps,
+                    s.meta.wall_s,
+                    s.meta.stop_reason,
+                    s.peak_stress,
+                    s.strain_at_peak,
+                    s.final_stress,
+                    s.bonds_broken
+                ),
+                None => println!("{}", out.display()),
+            }
             Ok(0)
         }),
     };

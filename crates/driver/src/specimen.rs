@@ -76,6 +76,13 @@ pub struct GenerateEntry {
     #[serde(default = "default_seed")]
     pub seed: u64,
     pub itz: Option<ItzEntry>,
+    /// Relaxation sweeps (more can remove all overlaps below jamming).
+    #[serde(default = "default_relax_sweeps")]
+    pub relax_sweeps: usize,
+}
+
+fn default_relax_sweeps() -> usize {
+    300
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -147,6 +154,7 @@ pub fn to_params(g: &GenerateEntry) -> SpecimenParams {
         q_matrix: g.q_matrix,
     };
     p.aggregate_fraction = g.aggregate_fraction;
+    p.relax_sweeps = g.relax_sweeps;
     if let Some(itz) = &g.itz {
         p.phase_split = itz.phase_split;
         p.itz_range = Some((itz.range[0], itz.range[1]));
@@ -403,6 +411,7 @@ mod tests {
             fill: 0.9,
             seed: 4,
             itz: None,
+            relax_sweeps: 300,
         };
         let (s, _) = specimen::generate(&to_params(&entry)).unwrap();
         let b = BuiltSpecimen {

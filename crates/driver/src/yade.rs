@@ -42,6 +42,8 @@ pub struct YadeConfig {
     pub program: PathBuf,
     pub scripts_dir: Option<PathBuf>,
     pub timeout: Duration,
+    /// Echo the script's `progress:` lines to stderr while it runs.
+    pub progress: bool,
 }
 
 impl YadeConfig {
@@ -49,7 +51,7 @@ impl YadeConfig {
     pub fn from_env(timeout: Duration, scripts_dir: Option<PathBuf>) -> Self {
         let program = std::env::var_os("DEMPAR_YADE").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("yade"));
         let scripts_dir = scripts_dir.or_else(|| std::env::var_os("DEMPAR_YADE_SCRIPTS").map(PathBuf::from));
-        YadeConfig { program, scripts_dir, timeout }
+        YadeConfig { program, scripts_dir, timeout, progress: false }
     }
 
     /// The executable's full path, or an error saying how to install YADE.
@@ -138,6 +140,7 @@ impl YadeConfig {
         cmd.env("OMP_NUM_THREADS", "1");
         let mut child = cmd.spawn().map_err(|e| DemparError::Engine(format!("cannot start {}: {e}", exe.display())))?;
         let deadline = Instant::now() + self.timeout;
+        let (mut last_echo, mut echoed) = (Instant::now(), String::new());
         let status = loop {
             match child.try_wait() {
                 Ok(Some(s)) => break s,
@@ -154,7 +157,18 @@ impl YadeConfig {
                         stderr_tail(dir)
                     )));
                 }
-                Ok(None) => std::thread::sleep(Duration::from_millis(20)),
+                Ok(None) => {
+                    if self.progress && last_echo.elapsed() > Duration::from_secs(2) {
+                        last_echo = Instant::now();
+                        if let Some(line) = last_progress_line(&dir.join("yade.stdout")) {
+                            if line != echoed {
+                                eprintln!("yade {line}");
+                                echoed = line;
+                            }
+                        }
+                    }
+                    std::thread::sleep(Duration::from_millis(20))
+                }
                 Err(e) => return Err(DemparError::Engine(format!("waiting for YADE: {e}"))),
             }
         };
@@ -179,6 +193,11 @@ fn describe(s: ExitStatus) -> String {
         }
     }
     format!("exit code {}", s.code().unwrap_or(-1))
+}
+
+fn last_progress_line(path: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(path).ok()?;
+    text.lines().rev().find(|l| l.starts_with("progress:")).map(str::to_string)
 }
 
 /// The last lines of YADE's stderr, for error messages.

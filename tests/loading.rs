@@ -1,0 +1,95 @@
+//! Uniaxial compression and tension of the small specimens: each run ends past the peak and
+//! writes the full output set; with live YADE, both engines write the same columns from the same
+//! specimen and bonds, and (as the engines agree bit for bit) the same numbers.
+
+mod common;
+use common::*;
+use std::path::Path;
+
+const FILES: [&str; 9] = [
+    "curve.csv",
+    "events.csv",
+    "meta.json",
+    "summary.json",
+    "snapshots/start/bodies.csv",
+    "snapshots/peak/bodies.csv",
+    "snapshots/post-peak/bodies.csv",
+    "snapshots/peak/contacts.csv",
+    "snapshots/post-peak/contacts.csv",
+];
+
+fn run(case: &str, engine: &str, out: &Path) -> serde_json::Value {
+    dempar()
+        .current_dir(repo())
+        .args(["run", &format!("fixtures/cases/small/{case}.json"), "--engine", engine, "--quiet", "--out"])
+        .arg(out)
+        .assert()
+        .code(0);
+    for f in FILES {
+        assert!(out.join(f).is_file(), "{engine} {case}: {f} missing");
+    }
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+fn check_past_peak(s: &serde_json::Value, what: &str) {
+    let (peak, last) = (s["peak_stress"].as_f64().unwrap(), s["final_stress"].as_f64().unwrap());
+    assert!(peak > 0.0 && last < 0.8 * peak, "{what}: peak {peak}, last {last}");
+    assert_eq!(s["stop_reason"], "post_peak", "{what}");
+    assert!(s["bonds_broken"].as_u64().unwrap() > 0, "{what}");
+    assert!(s["initial_modulus"].as_f64().unwrap() > 0.0, "{what}");
+}
+
+fn lines(p: &Path) -> Vec<String> {
+    std::fs::read_to_string(p).unwrap().lines().map(str::to_string).collect()
+}
+
+/// Same header; the same numbers, compared as doubles (the engines format them differently).
+fn same_table(a: &Path, b: &Path) {
+    let (la, lb) = (lines(a), lines(b));
+    assert_eq!(la[0], lb[0], "{}: columns differ", a.display());
+    assert_eq!(la.len(), lb.len(), "{}: row counts differ", a.display());
+    for (k, (ra, rb)) in la.iter().zip(&lb).enumerate().skip(1) {
+        for (x, y) in ra.split(',').zip(rb.split(',')) {
+            match (x.parse::<f64>(), y.parse::<f64>()) {
+                (Ok(u), Ok(v)) => assert_eq!(u, v, "{} line {}: {x} vs {y}", a.display(), k + 1),
+                _ => assert_eq!(x, y, "{} line {}", a.display(), k + 1),
+            }
+        }
+    }
+}
+
+#[test]
+fn small_compression_and_tension_end_past_the_peak_in_our_engine() {
+    let d = tempfile::tempdir().unwrap();
+    for case in ["compression-2d", "tension-2d"] {
+        let s = run(case, "rust", &d.path().join(case));
+        check_past_peak(&s, case);
+        // Quasi-static: the kinetic energy of the specimen stays below 5% of its elastic energy
+        // while it is loaded to the peak (the README's criterion).
+        assert!(s["max_kinetic_over_elastic_before_peak"].as_f64().unwrap() < 0.05, "{case}: not quasi-static: {s}");
+    }
+}
+
+#[test]
+fn small_compression_and_tension_match_live_yade() {
+    if !need_yade("small_compression_and_tension_match_live_yade") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    for case in ["compression-2d", "tension-2d"] {
+        let (r, y) = (d.path().join(case).join("rust"), d.path().join(case).join("yade"));
+        let (sr, sy) = (run(case, "rust", &r), run(case, "yade", &y));
+        check_past_peak(&sy, case);
+        assert_eq!(sy["engine_version"], "2023.02a");
+        // The same specimen and bonds: YADE checked its interactions against the list after the
+        // bonding step (it exits 3 otherwise) and bonded as many.
+        assert_eq!(sr["spheres"], sy["spheres"]);
+        assert_eq!(sr["bonds_initial"], sy["bonds_initial"]);
+        assert_eq!(lines(&y.join("case.json")).len() > 10, true);
+        for f in ["curve.csv", "events.csv", "snapshots/peak/contacts.csv", "snapshots/post-peak/bodies.csv"] {
+            same_table(&r.join(f), &y.join(f));
+        }
+        assert_eq!(sr["peak_stress"], sy["peak_stress"]);
+        assert_eq!(sr["steps"], sy["steps"]);
+    }
+}

@@ -3,7 +3,7 @@ CARGO ?= cargo
 OUT ?= out
 DEMPAR := target/release/dempar
 
-.PHONY: build test validate yade specimen-table clean
+.PHONY: build test validate yade specimen-table small clean
 
 build:
 	$(CARGO) build --release
@@ -25,6 +25,13 @@ validate: yade build
 ## The paper's specimens: sphere counts and coordination numbers beside the paper's.
 specimen-table: build
 	$(DEMPAR) specimen-table fixtures/cases/paper --out $(OUT)/specimen-table
+
+## The small loading tests in both engines (each past its peak in about a minute of YADE time).
+small: yade build
+	for c in compression-2d tension-2d compression-2d-itz; do \
+	  $(DEMPAR) run fixtures/cases/small/$$c.json --engine rust --out $(OUT)/small/$$c/rust && \
+	  $(DEMPAR) run fixtures/cases/small/$$c.json --engine yade --out $(OUT)/small/$$c/yade || exit 1; \
+	done
 
 clean:
 	rm -rf $(OUT)

@@ -61,7 +61,7 @@ fn same_table(a: &Path, b: &Path) {
 #[test]
 fn small_compression_and_tension_end_past_the_peak_in_our_engine() {
     let d = tempfile::tempdir().unwrap();
-    for case in ["compression-2d", "tension-2d"] {
+    for case in ["compression-2d", "tension-2d", "compression-2d-itz"] {
         let s = run(case, "rust", &d.path().join(case));
         check_past_peak(&s, case);
         // Quasi-static: the kinetic energy of the specimen stays below 5% of its elastic energy
@@ -76,7 +76,7 @@ fn small_compression_and_tension_match_live_yade() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    for case in ["compression-2d", "tension-2d"] {
+    for case in ["compression-2d", "tension-2d", "compression-2d-itz"] {
         let (r, y) = (d.path().join(case).join("rust"), d.path().join(case).join("yade"));
         let (sr, sy) = (run(case, "rust", &r), run(case, "yade", &y));
         check_past_peak(&sy, case);

@@ -84,17 +84,6 @@ fn yade_not_on_path_exits_3_and_says_how_to_install() {
 }
 
 #[test]
-fn recorded_mode_is_refused_until_references_exist() {
-    let d = tempfile::tempdir().unwrap();
-    let p = case_file(d.path(), CASE);
-    dempar()
-        .args(["validate", p.to_str().unwrap(), "--out", d.path().join("o").to_str().unwrap(), "--yade", "recorded"])
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains("recorded"));
-}
-
-#[test]
 fn yade_script_error_exits_3_with_the_tail_of_its_stderr() {
     if !need_yade("yade_script_error_exits_3_with_the_tail_of_its_stderr") {
         return;

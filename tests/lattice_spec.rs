@@ -1,12 +1,9 @@
 //! The 45-sphere lattice of spec 10.7 in our engine alone, against the values the spec measured
-//! from YADE 2023.02a (no YADE needed).
+//! from YADE 2023.02a (no YADE needed): every one of them exactly.
 //!
-//! Counts, stiffnesses, dt and the failure step are compared exactly. The forces are compared to
-//! 1e-10 relative: live YADE 2023.02a running our fixture (the positions of `lattice-45.txt`)
-//! gives our numbers bit for bit (tests/parity_yade.rs), e.g. sum f_z(top) = -165.67417282576747
-//! at iter 1, while the spec prints -165.67417282524704. Iter 1 forces come from the initial
-//! positions alone, and 3e-12 relative there is an ulp-level difference in un, so the spec's probe
-//! must have started from positions an ulp away from those it printed.
+//! These agreed only to 3e-11 until the case file's positions were parsed to the nearest double
+//! (serde_json's `float_roundtrip`): the default parser put some positions an ulp off, and
+//! since YADE read our resolved case, both engines agreed with each other but not with the spec.
 
 mod common;
 
@@ -27,9 +24,6 @@ fn lattice_45_matches_the_spec_reference_values() {
             let k = (0..ix.len()).find(|&k| ix.real[k]).unwrap();
             assert_eq!((ix.kn[k], ix.ks[k], ix.normal_adhesion[k]), (150000000.0, 37500000.0, 100.0));
         }
-        if sim.iter == 1 {
-            assert_eq!(fz_top(&sim), -165.67417282576747, "live YADE 2023.02a's value for this fixture");
-        }
         let expected_fz = match sim.iter {
             1 => Some(-165.67417282524704),
             2 => Some(-176.5472468053768),
@@ -39,8 +33,7 @@ fn lattice_45_matches_the_spec_reference_values() {
             _ => None,
         };
         if let Some(f) = expected_fz {
-            let d = dempar::parity::rel_diff(fz_top(&sim), f);
-            assert!(d < 1e-10, "sum f_z(top) at iter {}: {} vs spec {f} (rel {d:e})", sim.iter, fz_top(&sim));
+            assert_eq!(fz_top(&sim), f, "sum f_z(top) at iter {}", sim.iter);
         }
         let expected_stress = match sim.iter {
             51 => Some(242915.80295253472),
@@ -49,8 +42,7 @@ fn lattice_45_matches_the_spec_reference_values() {
             _ => None,
         };
         if let Some(s) = expected_stress {
-            let d = dempar::parity::rel_diff(-fz_top(&sim) / 0.0009, s);
-            assert!(d < 1e-10, "stress at iter {}: rel {d:e} from the spec's {s}", sim.iter);
+            assert_eq!(-fz_top(&sim) / 0.0009, s, "stress at iter {}", sim.iter);
         }
         if first_break.is_none() && !sim.breaks.is_empty() {
             first_break = Some(sim.iter);

@@ -256,11 +256,19 @@ pub struct CompareEntry {
     pub require_trajectory: bool,
     /// A boundary stress `-sum(f[axis] over bodies)/area` compared step by step.
     pub boundary_stress: Option<BoundaryStressEntry>,
+    /// Loading tests: tolerances that replace the defaults of `compare::default_tolerances`.
+    #[serde(default)]
+    pub tolerances: std::collections::BTreeMap<String, f64>,
 }
 
 impl Default for CompareEntry {
     fn default() -> Self {
-        CompareEntry { trajectory_rel_tol: 0.0, require_trajectory: true, boundary_stress: None }
+        CompareEntry {
+            trajectory_rel_tol: 0.0,
+            require_trajectory: true,
+            boundary_stress: None,
+            tolerances: Default::default(),
+        }
     }
 }
 
@@ -369,6 +377,7 @@ pub struct ResolvedCompare {
     pub trajectory_rel_tol: f64,
     pub require_trajectory: bool,
     pub boundary_stress: Option<BoundaryStress>,
+    pub tolerances: std::collections::BTreeMap<String, f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -670,6 +679,15 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
             until_first_break: b.until_first_break,
         }
     });
+    let known = crate::compare::default_tolerances();
+    for (k, v) in &f.compare.tolerances {
+        if !known.contains_key(k) {
+            let names: Vec<&str> = known.keys().map(String::as_str).collect();
+            c.fail(&format!("compare.tolerances.{k}"), v, &format!("one of the metrics: {}", names.join(", ")));
+        } else if !v.is_finite() {
+            c.fail(&format!("compare.tolerances.{k}"), v, "a finite number");
+        }
+    }
     let loading = match (&f.loading, &built) {
         (None, _) => None,
         (Some(_), None) => {
@@ -688,6 +706,7 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
             trajectory_rel_tol: f.compare.trajectory_rel_tol,
             require_trajectory: f.compare.require_trajectory,
             boundary_stress,
+            tolerances: f.compare.tolerances.clone(),
         },
         materials,
         spheres,

@@ -1,10 +1,12 @@
 //! dempar's driver: case files, the YADE bridge, our engine's runner, and the comparison.
 
 pub mod case;
+pub mod compare;
 pub mod error;
 pub mod fsutil;
 pub mod loadtest;
 pub mod parity;
+pub mod references;
 pub mod run;
 pub mod specimen;
 pub mod table;

@@ -17,6 +17,9 @@ struct Cli {
 
 #[derive(clap::Args, Clone)]
 struct YadeArgs {
+    /// Where recorded YADE references live (for --yade recorded|auto and refresh-references).
+    #[arg(long, default_value = "fixtures/reference")]
+    references: PathBuf,
     /// Seconds YADE may run for one case before it is killed.
     #[arg(long, default_value_t = 600.0)]
     yade_timeout: f64,
@@ -59,6 +62,14 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Re-run each case in live YADE and record its results as the reference (with YADE's
+    /// version and the case's hash); prints what changed.
+    RefreshReferences {
+        #[arg(required = true)]
+        cases: Vec<PathBuf>,
+        #[command(flatten)]
+        yade_args: YadeArgs,
+    },
     /// Run one case in one engine into DIR: its loading test (curve.csv, events.csv, snapshots/,
     /// summary.json) when it has one, else its per-step trace.
     Run {
@@ -95,7 +106,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Cmd::Validate { cases, out, yade, json, yade_args } => yade_config(&yade_args).and_then(|cfg| {
-            let (verdict, engine_failed) = validate::validate(&cases, &out, yade, &cfg)?;
+            let (verdict, engine_failed) = validate::validate(&cases, &out, yade, &cfg, &yade_args.references)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&verdict).unwrap());
             } else {
@@ -131,6 +142,38 @@ fn main() -> ExitCode {
                 println!("{text}");
             } else {
                 dempar::table::print_table(&t);
+            }
+            Ok(0)
+        }),
+        Cmd::RefreshReferences { cases, yade_args } => yade_config(&yade_args).and_then(|mut cfg| {
+            cfg.progress = true;
+            let version = cfg.version()?;
+            let files = validate::collect_cases(&cases)?;
+            let work = tempfile::tempdir().map_err(|e| DemparError::Output(format!("temporary directory: {e}")))?;
+            for f in files {
+                let c = dempar::case::load(&f)?;
+                let before = dempar::references::find(&c, &yade_args.references).ok();
+                let d = work.path().join(&c.name);
+                validate::run_yade(&cfg, &c, &d)?;
+                let old_summary = before.as_ref().and_then(|(dir, _)| std::fs::read_to_string(dir.join("summary.json")).ok());
+                let dir = dempar::references::record(&c, &d, &yade_args.references, &version)?;
+                let change = match (&before, old_summary) {
+                    (None, _) => "new (or was stale)".to_string(),
+                    (Some(_), Some(old)) => {
+                        let new = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_default();
+                        let peak = |t: &str| serde_json::from_str::<serde_json::Value>(t).ok().and_then(|v| v["peak_stress"].as_f64());
+                        match (peak(&old), peak(&new)) {
+                            (Some(a), Some(b)) if a == b => "unchanged".to_string(),
+                            (Some(a), Some(b)) => format!("peak stress {a:.6e} -> {b:.6e} Pa"),
+                            _ => "rewritten".to_string(),
+                        }
+                    }
+                    (Some((dir0, _)), None) => {
+                        let old = std::fs::read_to_string(dir0.join("trace-digests.json")).unwrap_or_default();
+                        if old.is_empty() { "rewritten".to_string() } else { "trace digests rewritten".to_string() }
+                    }
+                };
+                println!("{}: {} ({change})", c.name, dir.display());
             }
             Ok(0)
         }),

@@ -224,6 +224,60 @@ pub fn compare(rust: &Trace, yade: &Trace, opts: &ResolvedCompare) -> CaseVerdic
     }
 }
 
+/// Our trace against a recorded reference's per-step digests (see `references`): equal digests
+/// mean equal doubles. The size of a difference is not recorded, so a mismatch reports the step
+/// and leaves the relative differences unknown (NaN, null in JSON).
+pub fn compare_digests(rust: &Trace, rec: &crate::references::ParityReference) -> CaseVerdict {
+    let ours = crate::references::trace_digests(rust);
+    let mut first = None;
+    if rust.meta.dt != rec.meta.dt {
+        first = Some((0, format!("time step dt: rust {:e}, yade {:e}", rust.meta.dt, rec.meta.dt)));
+    } else if rust.meta.mass != rec.meta.mass || rust.meta.inertia != rec.meta.inertia {
+        first = Some((0, "masses or inertias differ from the recorded YADE run".to_string()));
+    }
+    if first.is_none() {
+        for (k, (step, d)) in rec.digests.iter().enumerate() {
+            match ours.get(k) {
+                Some((s, o)) if s == step && o == d => {}
+                Some((s, _)) if s == step => {
+                    first = Some((*step, format!("step {step}: trace differs from the recorded YADE digest (run --yade live to see the quantity)")));
+                    break;
+                }
+                _ => {
+                    first = Some((*step, format!("step {step}: recorded by yade, not at the same place in our trace")));
+                    break;
+                }
+            }
+        }
+        if first.is_none() && ours.len() != rec.digests.len() {
+            first = Some((0, format!("{} steps recorded by rust, {} by yade", ours.len(), rec.digests.len())));
+        }
+    }
+    let breaks = BreakSteps { rust: first_break_step(rust), yade: rec.first_break_step };
+    let mut failures = Vec::new();
+    if let Some((_, what)) = &first {
+        failures.push(format!("trajectories differ from the recorded YADE run: first at {what}"));
+    }
+    if breaks.rust != breaks.yade {
+        failures.push(format!("first bond failure: rust at step {:?}, yade at step {:?}", breaks.rust, breaks.yade));
+    }
+    let unknown = if first.is_some() { f64::NAN } else { 0.0 };
+    CaseVerdict {
+        pass: failures.is_empty(),
+        metrics: ParityMetrics {
+            max_rel_force_diff: unknown,
+            max_rel_position_diff: unknown,
+            first_divergent_step: first.as_ref().map(|f| f.0),
+            first_divergence: first.map(|f| f.1),
+            first_break_step: breaks,
+            steps_compared: rec.digests.len(),
+            boundary_stress_max_rel_diff: None,
+            boundary_stress_last_step: None,
+        },
+        failures,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -252,7 +306,12 @@ mod tests {
     }
 
     fn opts() -> ResolvedCompare {
-        ResolvedCompare { trajectory_rel_tol: 0.0, require_trajectory: true, boundary_stress: None }
+        ResolvedCompare {
+            trajectory_rel_tol: 0.0,
+            require_trajectory: true,
+            boundary_stress: None,
+            tolerances: Default::default(),
+        }
     }
 
     #[test]

@@ -301,6 +301,15 @@ mod tests {
     }
 
     #[test]
+    fn json_floats_parse_to_the_nearest_double() {
+        // Without serde_json's float_roundtrip feature this parses one ulp low (found on a
+        // specimen's inertia recorded from YADE's meta.json).
+        let text = "1.0861174432530209e-10";
+        let v: f64 = serde_json::from_str(text).unwrap();
+        assert_eq!(v, text.parse::<f64>().unwrap());
+    }
+
+    #[test]
     fn malformed_trace_names_file_line_and_column() {
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(

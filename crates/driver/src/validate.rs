@@ -4,7 +4,7 @@
 use crate::case::{self, ResolvedCase};
 use crate::error::DemparError;
 use crate::fsutil::{self, StagedDir};
-use crate::parity::{self, CaseVerdict};
+use crate::parity;
 use crate::run;
 use crate::trace::Trace;
 use crate::yade::YadeConfig;
@@ -35,8 +35,10 @@ pub struct CaseReport {
     pub name: String,
     pub source: String,
     pub pass: bool,
+    /// "parity" (a per-step trace) or "loading" (a loading test's curve and cracks).
+    pub kind: &'static str,
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub metrics: Option<parity::ParityMetrics>,
+    pub metrics: Option<serde_json::Value>,
     pub failures: Vec<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub wall_s: Option<WallTimes>,
@@ -84,9 +86,11 @@ fn staged<T>(dir: &Path, f: impl FnOnce(&Path) -> Result<T, DemparError>) -> Res
     Ok(v)
 }
 
+/// Runs YADE on a case into `dir` (atomically): its parity trace, or its loading test.
 pub fn run_yade(cfg: &YadeConfig, case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
     staged(dir, |d| {
-        let script = cfg.render(case, d, crate::yade::Script::Parity)?;
+        let kind = if case.loading.is_some() { crate::yade::Script::Loading } else { crate::yade::Script::Parity };
+        let script = cfg.render(case, d, kind)?;
         cfg.run_script(&script, d)?;
         let meta = d.join("meta.json");
         if !meta.is_file() {
@@ -96,44 +100,108 @@ pub fn run_yade(cfg: &YadeConfig, case: &ResolvedCase, dir: &Path) -> Result<(),
                 crate::yade::stderr_tail(d)
             )));
         }
+        if case.loading.is_some() {
+            crate::loadtest::summarize(d)?;
+        }
         Ok(())
     })
 }
 
-fn validate_case(cfg: &YadeConfig, case: &ResolvedCase, out: &Path) -> CaseReport {
+/// Runs our engine on a case into `dir` (atomically).
+pub fn run_ours(case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
+    staged(dir, |d| {
+        if case.loading.is_some() {
+            crate::loadtest::run_rust(case, d, true)?;
+            crate::loadtest::summarize(d)?;
+        } else {
+            run::run_rust(case, d)?;
+        }
+        Ok(())
+    })
+}
+
+/// Where YADE's side of a comparison comes from.
+#[derive(Debug, Clone)]
+pub enum YadeSource {
+    Live(YadeConfig),
+    Recorded(PathBuf),
+}
+
+fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> CaseReport {
     let dir = out.join(&case.name);
     let mut report = CaseReport {
         name: case.name.clone(),
         source: case.source.display().to_string(),
         pass: false,
+        kind: if case.loading.is_some() { "loading" } else { "parity" },
         metrics: None,
         failures: vec![],
         wall_s: None,
         error: None,
     };
-    if let Err(e) = fsutil::create_dir_all(&dir) {
-        report.error = Some(e.to_string());
-        return report;
-    }
-    let (rust_res, yade_res) = std::thread::scope(|s| {
-        let y = s.spawn(|| run_yade(cfg, case, &dir.join("yade")));
-        let r = staged(&dir.join("rust"), |d| run::run_rust(case, d));
-        (r, y.join().unwrap_or_else(|_| Err(DemparError::Engine("YADE runner panicked".into()))))
-    });
-    if let Err(e) = rust_res.and(yade_res) {
-        report.error = Some(e.to_string());
-        return report;
-    }
-    let traces = Trace::read(&dir.join("rust")).and_then(|r| Trace::read(&dir.join("yade")).map(|y| (r, y)));
-    match traces {
-        Err(e) => report.error = Some(e.to_string()),
-        Ok((r, y)) => {
-            let CaseVerdict { pass, metrics, failures } = parity::compare(&r, &y, &case.compare);
-            report.pass = pass;
-            report.metrics = Some(metrics);
-            report.failures = failures;
-            report.wall_s = Some(WallTimes { rust: r.meta.wall_s, yade: y.meta.wall_s });
+    let result = (|| -> Result<(), DemparError> {
+        fsutil::create_dir_all(&dir)?;
+        let yade_dir = match src {
+            YadeSource::Live(cfg) => {
+                let (r, y) = std::thread::scope(|s| {
+                    let y = s.spawn(|| run_yade(cfg, case, &dir.join("yade")));
+                    let r = run_ours(case, &dir.join("rust"));
+                    (r, y.join().unwrap_or_else(|_| Err(DemparError::Engine("YADE runner panicked".into()))))
+                });
+                r.and(y)?;
+                dir.join("yade")
+            }
+            YadeSource::Recorded(root) => {
+                let (ref_dir, _) = crate::references::find(case, root)?;
+                run_ours(case, &dir.join("rust"))?;
+                ref_dir
+            }
+        };
+        let rust_dir = dir.join("rust");
+        if let Some(lt) = &case.loading {
+            let v = crate::compare::compare(
+                &rust_dir,
+                &yade_dir,
+                lt.test == "tension",
+                lt.height,
+                &case.compare.tolerances,
+            )?;
+            let wall = |d: &Path| -> f64 {
+                std::fs::read_to_string(d.join("meta.json"))
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                    .and_then(|m| m["wall_s"].as_f64())
+                    .unwrap_or(0.0)
+            };
+            report.wall_s = Some(WallTimes { rust: wall(&rust_dir), yade: wall(&yade_dir) });
+            report.pass = v.pass;
+            report.failures = v.failures;
+            report.metrics = Some(serde_json::to_value(&v.metrics).unwrap());
+            return Ok(());
         }
+        let r = Trace::read(&rust_dir)?;
+        let verdict = match src {
+            YadeSource::Live(_) => {
+                let y = Trace::read(&yade_dir)?;
+                report.wall_s = Some(WallTimes { rust: r.meta.wall_s, yade: y.meta.wall_s });
+                parity::compare(&r, &y, &case.compare)
+            }
+            YadeSource::Recorded(_) => {
+                let text = std::fs::read_to_string(yade_dir.join("trace-digests.json"))
+                    .map_err(|e| DemparError::Input(format!("{}: {e}", yade_dir.display())))?;
+                let rec: crate::references::ParityReference = serde_json::from_str(&text)
+                    .map_err(|e| DemparError::Input(format!("{}: malformed: {e}", yade_dir.display())))?;
+                report.wall_s = Some(WallTimes { rust: r.meta.wall_s, yade: rec.meta.wall_s });
+                parity::compare_digests(&r, &rec)
+            }
+        };
+        report.pass = verdict.pass;
+        report.failures = verdict.failures;
+        report.metrics = Some(serde_json::to_value(&verdict.metrics).unwrap());
+        Ok(())
+    })();
+    if let Err(e) = result {
+        report.error = Some(e.to_string());
     }
     report
 }
@@ -144,23 +212,33 @@ fn fmt_opt(v: Option<u64>) -> String {
 
 pub fn print_table(v: &Verdict) {
     println!("YADE {} ({})", v.yade.version, v.yade.mode);
-    println!(
-        "{:<34} {:>5} {:>12} {:>12} {:>10} {:>13}",
-        "case", "pass", "max_rel_F", "max_rel_pos", "first_div", "break r/y"
-    );
+    println!("{:<34} {:>5} {:>8}  details", "case", "pass", "kind");
     for c in &v.cases {
-        match &c.metrics {
-            Some(m) => println!(
-                "{:<34} {:>5} {:>12.3e} {:>12.3e} {:>10} {:>13}",
-                c.name,
-                if c.pass { "ok" } else { "FAIL" },
-                m.max_rel_force_diff,
-                m.max_rel_position_diff,
-                fmt_opt(m.first_divergent_step),
-                format!("{}/{}", fmt_opt(m.first_break_step.rust), fmt_opt(m.first_break_step.yade)),
+        let status = if c.error.is_some() {
+            "ERROR"
+        } else if c.pass {
+            "ok"
+        } else {
+            "FAIL"
+        };
+        let detail = match (&c.metrics, c.kind) {
+            (Some(m), "parity") => format!(
+                "max_rel_F {:.3e}  max_rel_pos {:.3e}  first_div {}  break r/y {}/{}",
+                m["max_rel_force_diff"].as_f64().unwrap_or(f64::NAN),
+                m["max_rel_position_diff"].as_f64().unwrap_or(f64::NAN),
+                fmt_opt(m["first_divergent_step"].as_u64()),
+                fmt_opt(m["first_break_step"]["rust"].as_u64()),
+                fmt_opt(m["first_break_step"]["yade"].as_u64()),
             ),
-            None => println!("{:<34} {:>5}", c.name, "ERROR"),
-        }
+            (Some(m), _) => format!(
+                "peak_stress_rel_err {:.2e}  modulus_rel_err {:.2e}  crack_map_correlation {:.3}",
+                m["peak_stress_rel_err"]["value"].as_f64().unwrap_or(f64::NAN),
+                m["modulus_rel_err"]["value"].as_f64().unwrap_or(f64::NAN),
+                m["crack_map_correlation_min"]["value"].as_f64().unwrap_or(f64::NAN),
+            ),
+            (None, _) => String::new(),
+        };
+        println!("{:<34} {:>5} {:>8}  {detail}", c.name, status, c.kind);
         for f in &c.failures {
             println!("    {f}");
         }
@@ -177,6 +255,7 @@ pub fn validate(
     out: &Path,
     mode: YadeMode,
     cfg: &YadeConfig,
+    references: &Path,
 ) -> Result<(Verdict, bool), DemparError> {
     let files = collect_cases(paths)?;
     let cases = files.iter().map(|f| case::load(f)).collect::<Result<Vec<_>, _>>()?;
@@ -190,17 +269,25 @@ pub fn validate(
             )));
         }
     }
-    if mode == YadeMode::Recorded {
-        return Err(DemparError::Input(
-            "--yade recorded: recorded YADE references are not available yet (they come with the compare-and-report work); use --yade live".into(),
-        ));
-    }
-    let version = cfg.version()?;
+    let live = match mode {
+        YadeMode::Live => true,
+        YadeMode::Recorded => false,
+        YadeMode::Auto => cfg.available(),
+    };
+    let (src, version, mode_name) = if live {
+        (YadeSource::Live(cfg.clone()), cfg.version()?, "live")
+    } else {
+        let mut version = String::from("unknown");
+        for c in &cases {
+            version = crate::references::find(c, references)?.1.yade_version;
+        }
+        (YadeSource::Recorded(references.to_path_buf()), version, "recorded")
+    };
     fsutil::create_dir_all(out)?;
-    let reports: Vec<CaseReport> = cases.iter().map(|c| validate_case(cfg, c, out)).collect();
+    let reports: Vec<CaseReport> = cases.iter().map(|c| validate_case(&src, c, out)).collect();
     let engine_failed = reports.iter().any(|r| r.error.is_some());
     let verdict =
-        Verdict { yade: YadeInfo { version, mode: "live" }, pass: reports.iter().all(|r| r.pass), cases: reports };
+        Verdict { yade: YadeInfo { version, mode: mode_name }, pass: reports.iter().all(|r| r.pass), cases: reports };
     fsutil::write_atomic(&out.join("verdict.json"), serde_json::to_string_pretty(&verdict).unwrap().as_bytes())?;
     Ok((verdict, engine_failed))
 }

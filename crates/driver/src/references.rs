@@ -1,0 +1,150 @@
+//! Recorded YADE references (`fixtures/reference/<case>/`), so that a verdict can be reached with
+//! no YADE installed. Each is stamped with YADE's version and a hash of the resolved case (the
+//! exact JSON the YADE script reads: specimen, bonds and all), and a reference whose hash no
+//! longer matches its case is an error, never a silent comparison.
+//!
+//! Loading tests keep YADE's output files. Parity traces are large, so they keep one SHA-256 per
+//! recorded step of the trace rows (numbers re-formatted canonically): equal digests mean equal
+//! doubles, and the first differing digest is the first divergent step.
+
+use crate::case::ResolvedCase;
+use crate::error::DemparError;
+use crate::trace::Trace;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Stamp {
+    pub case: String,
+    pub yade_version: String,
+    pub case_sha256: String,
+    /// "loading" or "parity".
+    pub kind: String,
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+pub fn case_hash(case: &ResolvedCase) -> String {
+    hex(&Sha256::digest(serde_json::to_string(case).unwrap().as_bytes()))
+}
+
+/// Digest of each recorded step of a trace: (step, sha256 of its rows with numbers as `{:e}`).
+pub fn trace_digests(t: &Trace) -> Vec<(u64, String)> {
+    t.steps
+        .iter()
+        .map(|s| {
+            let mut h = Sha256::new();
+            for b in &s.bodies {
+                h.update(format!("b{}", b.id));
+                for x in &b.v {
+                    h.update(format!(",{x:e}"));
+                }
+            }
+            let mut ix: Vec<_> = s.interactions.iter().collect();
+            ix.sort_by_key(|r| (r.id1, r.id2));
+            for r in ix {
+                h.update(format!("i{},{},{}", r.id1, r.id2, r.cohesive));
+                for x in &r.v {
+                    h.update(format!(",{x:e}"));
+                }
+            }
+            (s.step, hex(&h.finalize()))
+        })
+        .collect()
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+pub struct ParityReference {
+    pub meta: crate::trace::Meta,
+    pub first_break_step: Option<u64>,
+    pub digests: Vec<(u64, String)>,
+}
+
+fn copy_tree(from: &Path, to: &Path, files: &[&str]) -> Result<(), DemparError> {
+    for f in files {
+        let (a, b) = (from.join(f), to.join(f));
+        if let Some(parent) = b.parent() {
+            crate::fsutil::create_dir_all(parent)?;
+        }
+        std::fs::copy(&a, &b).map_err(|e| DemparError::Output(format!("{} -> {}: {e}", a.display(), b.display())))?;
+    }
+    Ok(())
+}
+
+pub const LOADING_FILES: [&str; 11] = [
+    "curve.csv",
+    "events.csv",
+    "meta.json",
+    "summary.json",
+    "case.json",
+    "snapshots/start/bodies.csv",
+    "snapshots/start/contacts.csv",
+    "snapshots/peak/bodies.csv",
+    "snapshots/peak/contacts.csv",
+    "snapshots/post-peak/bodies.csv",
+    "snapshots/post-peak/contacts.csv",
+];
+
+/// Records YADE's run in `yade_dir` as the reference of `case` under `root`, atomically.
+pub fn record(case: &ResolvedCase, yade_dir: &Path, root: &Path, version: &str) -> Result<PathBuf, DemparError> {
+    crate::fsutil::create_dir_all(root)?;
+    let stage = crate::fsutil::StagedDir::begin(&root.join(&case.name))?;
+    let kind = if case.loading.is_some() {
+        copy_tree(yade_dir, &stage.staging, &LOADING_FILES)?;
+        "loading"
+    } else {
+        let t = Trace::read(yade_dir)?;
+        let r = ParityReference {
+            first_break_step: crate::trace::first_break_step(&t),
+            digests: trace_digests(&t),
+            meta: t.meta,
+        };
+        crate::fsutil::write_atomic(
+            &stage.staging.join("trace-digests.json"),
+            serde_json::to_string(&r).unwrap().as_bytes(),
+        )?;
+        "parity"
+    };
+    let stamp = Stamp {
+        case: case.name.clone(),
+        yade_version: version.into(),
+        case_sha256: case_hash(case),
+        kind: kind.into(),
+    };
+    crate::fsutil::write_atomic(
+        &stage.staging.join("stamp.json"),
+        serde_json::to_string_pretty(&stamp).unwrap().as_bytes(),
+    )?;
+    stage.commit()
+}
+
+/// The reference directory of `case`, after checking its stamp against the case.
+pub fn find(case: &ResolvedCase, root: &Path) -> Result<(PathBuf, Stamp), DemparError> {
+    let dir = root.join(&case.name);
+    let p = dir.join("stamp.json");
+    let text = std::fs::read_to_string(&p).map_err(|_| {
+        DemparError::Input(format!(
+            "{}: no recorded YADE reference for case {:?} ({} missing): run `dempar refresh-references` with YADE installed",
+            case.source.display(),
+            case.name,
+            p.display()
+        ))
+    })?;
+    let stamp: Stamp = serde_json::from_str(&text)
+        .map_err(|e| DemparError::Input(format!("{}: malformed stamp: {e}", p.display())))?;
+    let now = case_hash(case);
+    if stamp.case_sha256 != now {
+        return Err(DemparError::Input(format!(
+            "{}: the recorded YADE reference of case {:?} is stale: it was made for case hash {}, the case now hashes to {}; run `dempar refresh-references {}`",
+            p.display(),
+            case.name,
+            &stamp.case_sha256[..12],
+            &now[..12],
+            case.source.display()
+        )));
+    }
+    Ok((dir, stamp))
+}

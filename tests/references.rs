@@ -1,0 +1,112 @@
+//! Recorded YADE references: a verdict without YADE, stale references refused, and (with YADE)
+//! the recorded references still equal to a fresh YADE run.
+
+mod common;
+use common::*;
+use predicates::prelude::*;
+
+const ALL: [&str; 4] =
+    ["fixtures/cases/unit", "fixtures/cases/multibody", "fixtures/cases/specimen", "fixtures/cases/small"];
+
+/// A PATH with no yade on it.
+fn no_yade_path() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+#[test]
+fn recorded_mode_passes_every_ci_case_without_yade() {
+    let out = tempfile::tempdir().unwrap();
+    let empty = no_yade_path();
+    for mode in ["recorded", "auto"] {
+        let a = dempar()
+            .current_dir(repo())
+            .env("PATH", empty.path())
+            .env_remove("DEMPAR_YADE")
+            .arg("validate")
+            .args(ALL)
+            .args(["--yade", mode, "--json", "--out"])
+            .arg(out.path().join(mode))
+            .assert()
+            .code(0);
+        let v: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
+        assert_eq!(v["yade"]["mode"], "recorded", "{mode}");
+        assert_eq!(v["yade"]["version"], "2023.02a");
+        assert_eq!(v["pass"], true);
+        let cases = v["cases"].as_array().unwrap();
+        assert_eq!(cases.len(), 16);
+        for c in cases.iter().filter(|c| c["kind"] == "loading") {
+            for m in ["peak_stress_rel_err", "strain_at_peak_rel_err", "modulus_rel_err", "coordination_start_diff"] {
+                assert_eq!(c["metrics"][m]["value"], 0.0, "{}: {m}", c["name"]);
+            }
+            assert_eq!(c["metrics"]["crack_map_correlation_min"]["value"], 1.0);
+        }
+    }
+}
+
+#[test]
+fn a_stale_or_missing_reference_is_an_error() {
+    let d = tempfile::tempdir().unwrap();
+    let mut c: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("fixtures/cases/unit/b-bonded-tension-break.json")).unwrap(),
+    )
+    .unwrap();
+    c["steps"] = 1999.into();
+    let p = d.path().join("b-bonded-tension-break.json");
+    std::fs::write(&p, c.to_string()).unwrap();
+    let refs = repo().join("fixtures/reference");
+    dempar()
+        .args(["validate", p.to_str().unwrap(), "--yade", "recorded", "--references", refs.to_str().unwrap(), "--out"])
+        .arg(d.path().join("o"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("is stale").and(predicate::str::contains("refresh-references")));
+    let q = d.path().join("brand-new.json");
+    std::fs::write(&q, c.to_string()).unwrap();
+    dempar()
+        .args(["validate", q.to_str().unwrap(), "--yade", "recorded", "--references", refs.to_str().unwrap(), "--out"])
+        .arg(d.path().join("o"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("no recorded YADE reference"));
+}
+
+#[test]
+fn recorded_references_still_match_a_fresh_yade_run() {
+    if !need_yade("recorded_references_still_match_a_fresh_yade_run") {
+        return;
+    }
+    let fresh = tempfile::tempdir().unwrap();
+    dempar()
+        .current_dir(repo())
+        .arg("refresh-references")
+        .args(ALL)
+        .arg("--references")
+        .arg(fresh.path())
+        .assert()
+        .code(0);
+    let committed = repo().join("fixtures/reference");
+    let mut n = 0;
+    for e in std::fs::read_dir(fresh.path()).unwrap() {
+        let name = e.unwrap().file_name();
+        let (a, b) = (fresh.path().join(&name), committed.join(&name));
+        for f in ["stamp.json", "trace-digests.json", "curve.csv", "events.csv", "snapshots/post-peak/bodies.csv"] {
+            if a.join(f).exists() {
+                let mut x = std::fs::read_to_string(a.join(f)).unwrap();
+                let mut y = std::fs::read_to_string(b.join(f)).unwrap_or_default();
+                if f == "trace-digests.json" {
+                    // The wall time in the recorded meta differs run to run; the digests must not.
+                    let strip = |s: &str| {
+                        let mut v: serde_json::Value = serde_json::from_str(s).unwrap();
+                        v["meta"]["wall_s"] = 0.into();
+                        v.to_string()
+                    };
+                    x = strip(&x);
+                    y = strip(&y);
+                }
+                assert_eq!(x, y, "{}/{f}: the recorded reference no longer matches YADE", name.to_string_lossy());
+                n += 1;
+            }
+        }
+    }
+    assert!(n >= 16 * 2, "{n} files compared");
+}

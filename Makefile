@@ -3,7 +3,7 @@ CARGO ?= cargo
 OUT ?= out
 DEMPAR := target/release/dempar
 
-.PHONY: build test validate yade specimen-table small clean
+.PHONY: build test validate yade specimen-table small report-shot clean
 
 build:
 	$(CARGO) build --release
@@ -19,8 +19,8 @@ yade:
 
 ## Every unit case and the 45-sphere lattice, in our engine and in live YADE, compared step by step.
 validate: yade build
-	$(DEMPAR) validate fixtures/cases/unit fixtures/cases/multibody fixtures/cases/specimen --yade live --out $(OUT)/validate
-	@echo "results: $(OUT)/validate (verdict.json, one directory per case)"
+	$(DEMPAR) validate fixtures/cases/unit fixtures/cases/multibody fixtures/cases/specimen fixtures/cases/small --yade live --out $(OUT)/validate
+	@echo "results: $(OUT)/validate (verdict.json, report.html, one directory per case)"
 
 ## The paper's specimens: sphere counts and coordination numbers beside the paper's.
 specimen-table: build
@@ -32,6 +32,16 @@ small: yade build
 	  $(DEMPAR) run fixtures/cases/small/$$c.json --engine rust --out $(OUT)/small/$$c/rust && \
 	  $(DEMPAR) run fixtures/cases/small/$$c.json --engine yade --out $(OUT)/small/$$c/yade || exit 1; \
 	done
+
+## Render the recorded-mode report in headless Chromium and save a screenshot to look at.
+report-shot: build
+	$(DEMPAR) validate fixtures/cases/small fixtures/cases/unit --yade recorded --out $(OUT)/report
+	command -v chromium >/dev/null || apt-get install -y chromium
+	chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run \
+	  --disable-background-networking --disable-component-update --disable-sync \
+	  --user-data-dir=$$(mktemp -d) --window-size=1400,2400 \
+	  --screenshot=$(OUT)/report.png file://$$(pwd)/$(OUT)/report/report.html
+	@echo "screenshot: $(OUT)/report.png"
 
 clean:
 	rm -rf $(OUT)

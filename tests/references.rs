@@ -34,6 +34,12 @@ fn recorded_mode_passes_every_ci_case_without_yade() {
         assert_eq!(v["pass"], true);
         let cases = v["cases"].as_array().unwrap();
         assert_eq!(cases.len(), 16);
+        let html = std::fs::read_to_string(out.path().join(mode).join("report.html")).unwrap();
+        assert!(html.matches("<svg").count() >= 6 * 3, "report.html has {} plots", html.matches("<svg").count());
+        assert!(!html.contains("src=\"http") && !html.contains("href=\"http"), "the report loads nothing from the network");
+        for c in cases {
+            assert!(html.contains(&format!("id=\"{}\"", c["name"].as_str().unwrap())) || c["kind"] == "parity");
+        }
         for c in cases.iter().filter(|c| c["kind"] == "loading") {
             for m in ["peak_stress_rel_err", "strain_at_peak_rel_err", "modulus_rel_err", "coordination_start_diff"] {
                 assert_eq!(c["metrics"][m]["value"], 0.0, "{}: {m}", c["name"]);

@@ -7,6 +7,7 @@ pub mod fsutil;
 pub mod loadtest;
 pub mod parity;
 pub mod references;
+pub mod report;
 pub mod run;
 pub mod specimen;
 pub mod table;

@@ -112,6 +112,7 @@ fn main() -> ExitCode {
             } else {
                 validate::print_table(&verdict);
                 println!("verdict: {}", out.join("verdict.json").display());
+                println!("report: {}", out.join("report.html").display());
             }
             Ok(if engine_failed {
                 3

@@ -289,5 +289,10 @@ pub fn validate(
     let verdict =
         Verdict { yade: YadeInfo { version, mode: mode_name }, pass: reports.iter().all(|r| r.pass), cases: reports };
     fsutil::write_atomic(&out.join("verdict.json"), serde_json::to_string_pretty(&verdict).unwrap().as_bytes())?;
+    let yade_dir = |name: &str| match &src {
+        YadeSource::Live(_) => out.join(name).join("yade"),
+        YadeSource::Recorded(root) => root.join(name),
+    };
+    crate::report::write(out, &verdict, &yade_dir)?;
     Ok((verdict, engine_failed))
 }

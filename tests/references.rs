@@ -36,7 +36,10 @@ fn recorded_mode_passes_every_ci_case_without_yade() {
         assert_eq!(cases.len(), 16);
         let html = std::fs::read_to_string(out.path().join(mode).join("report.html")).unwrap();
         assert!(html.matches("<svg").count() >= 6 * 3, "report.html has {} plots", html.matches("<svg").count());
-        assert!(!html.contains("src=\"http") && !html.contains("href=\"http"), "the report loads nothing from the network");
+        assert!(
+            !html.contains("src=\"http") && !html.contains("href=\"http"),
+            "the report loads nothing from the network"
+        );
         for c in cases {
             assert!(html.contains(&format!("id=\"{}\"", c["name"].as_str().unwrap())) || c["kind"] == "parity");
         }
@@ -44,7 +47,7 @@ fn recorded_mode_passes_every_ci_case_without_yade() {
             for m in ["peak_stress_rel_err", "strain_at_peak_rel_err", "modulus_rel_err", "coordination_start_diff"] {
                 assert_eq!(c["metrics"][m]["value"], 0.0, "{}: {m}", c["name"]);
             }
-            assert_eq!(c["metrics"]["crack_map_correlation_min"]["value"], 1.0);
+            assert_eq!(c["metrics"]["crack_map_correlation"]["value"], 1.0);
         }
     }
 }

@@ -8,8 +8,10 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Default tolerances; `compare.tolerances` in a case file overrides any of them. Metrics whose
-/// name ends in `_min` must be at least their tolerance, the others at most.
+/// Metrics that must be at least their tolerance; every other one must be at most its tolerance.
+pub const AT_LEAST: [&str; 1] = ["crack_map_correlation"];
+
+/// Default tolerances; `compare.tolerances` in a case file overrides any of them.
 pub fn default_tolerances() -> BTreeMap<String, f64> {
     [
         // Before any bond breaks the two engines should agree to round-off.
@@ -26,7 +28,7 @@ pub fn default_tolerances() -> BTreeMap<String, f64> {
         ("coordination_end_diff", 0.3),
         ("bonds_broken_at_peak_rel_diff", 0.5),
         ("tension_share_diff", 0.2),
-        ("crack_map_correlation_min", 0.5),
+        ("crack_map_correlation", 0.5),
         ("orientation_histogram_distance", 0.3),
         ("main_crack_location_diff", 0.2),
     ]
@@ -262,7 +264,7 @@ pub fn compare(
         |e: &[Event]| if e.is_empty() { 0.0 } else { e.iter().filter(|x| x.tension).count() as f64 / e.len() as f64 };
     m.insert("tension_share_diff".into(), (share(&er) - share(&ey)).abs());
     let (dr, dy) = density_maps(&er, &ey, 8);
-    m.insert("crack_map_correlation_min".into(), if er.is_empty() && ey.is_empty() { 1.0 } else { pearson(&dr, &dy) });
+    m.insert("crack_map_correlation".into(), if er.is_empty() && ey.is_empty() { 1.0 } else { pearson(&dr, &dy) });
     let (hr, hy) = (orientation_histogram(&er, 18), orientation_histogram(&ey, 18));
     m.insert(
         "orientation_histogram_distance".into(),
@@ -281,7 +283,7 @@ pub fn compare(
     let mut failures = Vec::new();
     for (name, value) in m {
         let t = tol[&name];
-        let pass = if name.ends_with("_min") { value >= t } else { value <= t };
+        let pass = if AT_LEAST.contains(&name.as_str()) { value >= t } else { value <= t };
         if !pass {
             failures.push(format!("{name} = {value:.4e} (tolerance {t:e})"));
         }

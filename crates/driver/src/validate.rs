@@ -234,7 +234,7 @@ pub fn print_table(v: &Verdict) {
                 "peak_stress_rel_err {:.2e}  modulus_rel_err {:.2e}  crack_map_correlation {:.3}",
                 m["peak_stress_rel_err"]["value"].as_f64().unwrap_or(f64::NAN),
                 m["modulus_rel_err"]["value"].as_f64().unwrap_or(f64::NAN),
-                m["crack_map_correlation_min"]["value"].as_f64().unwrap_or(f64::NAN),
+                m["crack_map_correlation"]["value"].as_f64().unwrap_or(f64::NAN),
             ),
             (None, _) => String::new(),
         };

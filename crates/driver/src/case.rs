@@ -990,6 +990,18 @@ pub fn bond_settings(case: &ResolvedCase) -> BondSettings {
     }
 }
 
+/// Everything that follows the bonding step (step 0) in our engine, as in the YADE script:
+/// [`after_first_step`], then the check that the interactions are exactly the bond list.
+pub fn finish_bonding_step(case: &ResolvedCase, sim: &mut Simulation) -> Result<(), DemparError> {
+    after_first_step(case, sim);
+    check_bond_set(case, sim).map_err(|e| {
+        DemparError::Engine(format!(
+            "{}: our engine's interactions after the bonding step differ from the bond list: {e}",
+            case.name
+        ))
+    })
+}
+
 /// What a script does right after step 0 of a detection-factor bonding.
 pub fn after_first_step(case: &ResolvedCase, sim: &mut Simulation) {
     if case.bonds.method == "detection_factor" {

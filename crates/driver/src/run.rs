@@ -17,13 +17,7 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<Meta, DemparError> {
     for k in 0..case.steps {
         sim.step();
         if k == 0 {
-            case::after_first_step(case, &mut sim);
-            case::check_bond_set(case, &sim).map_err(|e| {
-                DemparError::Engine(format!(
-                    "{}: our engine's interactions after the bonding step differ from the bond list: {e}",
-                    case.name
-                ))
-            })?;
+            case::finish_bonding_step(case, &mut sim)?;
         }
         if sim.iter % case.output_interval == 0 || k + 1 == case.steps {
             w.record(&sim)?;

@@ -7,6 +7,7 @@ use dempar_engine::specimen::{self, Grading, PackingStats, Phase, Shape, Specime
 use dempar_engine::Vec3;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -79,6 +80,10 @@ pub struct GenerateEntry {
     /// Relaxation sweeps (more can remove all overlaps below jamming).
     #[serde(default = "default_relax_sweeps")]
     pub relax_sweeps: usize,
+    /// After packing, shrink radii until no two spheres overlap (the sidecar reports by how
+    /// much, and the fill actually reached).
+    #[serde(default)]
+    pub remove_overlaps: bool,
 }
 
 fn default_relax_sweeps() -> usize {
@@ -189,7 +194,13 @@ pub fn build(entry: &SpecimenEntry, case_path: &Path) -> Result<BuiltSpecimen, D
             }
         }
         let p = to_params(g);
-        let (s, st) = specimen::generate(&p).map_err(|e| input(case_path, format!("specimen.generate.{e}")))?;
+        let (mut s, mut st) = specimen::generate(&p).map_err(|e| input(case_path, format!("specimen.generate.{e}")))?;
+        if g.remove_overlaps {
+            specimen::remove_overlaps(&mut s, &p.shape);
+            let area = |r: f64| if p.shape.is_2d() { PI * r * r } else { 4.0 / 3.0 * PI * r * r * r };
+            st.fill = s.radius.iter().map(|&r| area(r)).sum::<f64>() / p.shape.measure();
+            st.max_overlap_ratio = 0.0;
+        }
         (s, Some(st), Some(p.shape))
     } else if let Some(f) = &entry.file {
         (read_csv(&base.join(f))?, None, None)
@@ -412,6 +423,7 @@ mod tests {
             seed: 4,
             itz: None,
             relax_sweeps: 300,
+            remove_overlaps: false,
         };
         let (s, _) = specimen::generate(&to_params(&entry)).unwrap();
         let b = BuiltSpecimen {

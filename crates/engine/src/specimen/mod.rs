@@ -7,5 +7,7 @@ pub mod rng;
 pub mod shape;
 
 pub use grading::Grading;
-pub use pack::{bond_pairs, estimate_count, generate, PackingStats, Phase, Specimen, SpecimenError, SpecimenParams};
+pub use pack::{
+    bond_pairs, estimate_count, generate, remove_overlaps, PackingStats, Phase, Specimen, SpecimenError, SpecimenParams,
+};
 pub use shape::Shape;

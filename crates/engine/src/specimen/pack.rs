@@ -447,6 +447,29 @@ pub fn generate(p: &SpecimenParams) -> Result<(Specimen, PackingStats), Specimen
     Ok((Specimen { pos, radius: radii, phase }, stats))
 }
 
+/// Shrinks radii until no two spheres overlap: each overlapping pair (in sorted order) gives up
+/// its overlap in proportion to the radii, and a radius only ever shrinks, so pairs already
+/// treated stay apart. Returns the largest relative shrinkage. For the paper's p >= 90%, whose
+/// overlaps "are not taken into account" (its sec. 3.1): an overlapping bond broken in tension
+/// would otherwise come back as a contact pushing with the whole initial overlap.
+pub fn remove_overlaps(s: &mut Specimen, shape: &Shape) -> f64 {
+    let pairs = bond_pairs(s, shape, 1.0, 0.0);
+    let original = s.radius.clone();
+    for (i, j) in pairs {
+        let (i, j) = (i as usize, j as usize);
+        let d = (s.pos[j] - s.pos[i]).norm();
+        let o = s.radius[i] + s.radius[j] - d;
+        if o > 0.0 {
+            // A hair more than the overlap, so that rounding cannot leave them touching.
+            let cut = o * (1.0 + 1e-9) + 1e-15;
+            let (ri, rj) = (s.radius[i], s.radius[j]);
+            s.radius[i] = ri - cut * ri / (ri + rj);
+            s.radius[j] = rj - cut * rj / (ri + rj);
+        }
+    }
+    (0..s.len()).map(|k| 1.0 - s.radius[k] / original[k]).fold(0.0, f64::max)
+}
+
 /// Every pair with centre distance at most `factor * (r1 + r2) + gap`, as (lower id, higher id),
 /// sorted. With `factor >= 1` and `gap >= 0` this includes every pair in contact.
 ///
@@ -528,6 +551,16 @@ mod tests {
             let o = overlap(s.pos[i], s.radius[i], s.pos[j], s.radius[j]);
             assert!(o >= 0.0 && o <= 1e-4 * s.radius[i].min(s.radius[j]) * 1.01);
         }
+    }
+
+    #[test]
+    fn removing_overlaps_leaves_none() {
+        let p = small(1.0, 3);
+        let (mut s, _) = generate(&p).unwrap();
+        assert!(!bond_pairs(&s, &p.shape, 1.0, 0.0).is_empty());
+        let shrink = remove_overlaps(&mut s, &p.shape);
+        assert!(shrink > 0.0 && shrink < 1.0);
+        assert!(bond_pairs(&s, &p.shape, 1.0, 0.0).is_empty(), "overlaps remain");
     }
 
     #[test]

@@ -159,3 +159,31 @@ fn a_real_divergence_fails_the_verdict_and_names_the_first_step() {
     assert!(m["first_divergent_step"].as_u64().is_some(), "{m}");
     assert!(m["max_rel_position_diff"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn bench_reports_both_engines_and_their_ratio() {
+    let d = tempfile::tempdir().unwrap();
+    let case = repo().join("fixtures/cases/specimen/standstill-2d.json");
+    dempar()
+        .arg("bench")
+        .arg(&case)
+        .args(["--steps", "100", "--threads", "2", "--out"])
+        .arg(d.path())
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--threads 2"));
+    if !need_yade("bench_reports_both_engines_and_their_ratio") {
+        return;
+    }
+    let a = dempar().arg("bench").arg(&case).args(["--steps", "200", "--json", "--out"]).arg(d.path()).assert().code(0);
+    let b: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
+    for e in ["rust", "yade"] {
+        assert_eq!(b[e]["steps"], 200);
+        assert_eq!(b[e]["bodies"], 241);
+        assert!(b[e]["steps_per_s"].as_f64().unwrap() > 0.0);
+        assert!(b[e]["interactions"].as_u64().unwrap() > 500);
+    }
+    assert_eq!(b["rust"]["interactions"], b["yade"]["interactions"]);
+    assert!(b["ratio_steps_per_s"].as_f64().unwrap() > 0.0);
+    assert!(d.path().join("bench.json").is_file());
+}

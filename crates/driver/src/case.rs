@@ -302,6 +302,9 @@ pub struct ResolvedCase {
     pub reference: Option<Reference>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub loading: Option<ResolvedLoading>,
+    /// Steps to time, for `dempar bench` only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bench_steps: Option<u64>,
     pub materials: Vec<ResolvedMaterial>,
     pub spheres: Vec<ResolvedSphere>,
     pub loads: Vec<ResolvedLoad>,
@@ -724,6 +727,7 @@ fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
         specimen_entry: f.specimen.clone(),
         reference: f.reference.clone(),
         loading,
+        bench_steps: None,
     })
 }
 

@@ -1,5 +1,6 @@
 //! dempar's driver: case files, the YADE bridge, our engine's runner, and the comparison.
 
+pub mod bench;
 pub mod case;
 pub mod compare;
 pub mod error;

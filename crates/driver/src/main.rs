@@ -62,6 +62,21 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Time the same specimen and steps in both engines, one after the other (stepping only);
+    /// writes DIR/bench.json with the ratio of steps per second.
+    Bench {
+        case: PathBuf,
+        #[arg(long)]
+        steps: u64,
+        #[arg(long, default_value_t = 1)]
+        threads: u32,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        yade_args: YadeArgs,
+    },
     /// Re-run each case in live YADE and record its results as the reference (with YADE's
     /// version and the case's hash); prints what changed.
     RefreshReferences {
@@ -143,6 +158,31 @@ fn main() -> ExitCode {
                 println!("{text}");
             } else {
                 dempar::table::print_table(&t);
+            }
+            Ok(0)
+        }),
+        Cmd::Bench { case, steps, threads, out, json, yade_args } => yade_config(&yade_args).and_then(|cfg| {
+            if threads != 1 {
+                return Err(DemparError::Input(format!(
+                    "--threads {threads}: only one thread is implemented so far (YADE's reproducible setting too)"
+                )));
+            }
+            if steps == 0 {
+                return Err(DemparError::Input("--steps 0: expected at least one step".into()));
+            }
+            let c = dempar::case::load(&case)?;
+            dempar::fsutil::create_dir_all(&out)?;
+            let b = dempar::bench::bench(&cfg, &c, steps, &out)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&b).unwrap());
+            } else {
+                for e in [&b.rust, &b.yade] {
+                    println!(
+                        "{:<5} {} threads, {} bodies, {} interactions: {:.1} steps/s, {:.1} ns per interaction-step ({:.2} s)",
+                        e.engine, e.threads, e.bodies, e.interactions, e.steps_per_s, e.ns_per_interaction_step, e.wall_s
+                    );
+                }
+                println!("ratio of steps per second, ours over YADE's: {:.2}", b.ratio_steps_per_s);
             }
             Ok(0)
         }),

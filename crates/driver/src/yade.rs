@@ -15,6 +15,7 @@ use std::time::{Duration, Instant};
 const SCENE_TEMPLATE: &str = include_str!("../../../yade-scripts/scene.py.tmpl");
 const PARITY_TEMPLATE: &str = include_str!("../../../yade-scripts/parity.py.tmpl");
 const LOADING_TEMPLATE: &str = include_str!("../../../yade-scripts/loading.py.tmpl");
+const BENCH_TEMPLATE: &str = include_str!("../../../yade-scripts/bench.py.tmpl");
 
 /// Which run a generated script makes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -23,6 +24,8 @@ pub enum Script {
     Parity,
     /// A uniaxial loading test (`dempar run` of a case with `loading`).
     Loading,
+    /// `dempar bench`: time the stepping only.
+    Bench,
 }
 
 impl Script {
@@ -30,6 +33,7 @@ impl Script {
         match self {
             Script::Parity => "parity",
             Script::Loading => "loading",
+            Script::Bench => "bench",
         }
     }
 }
@@ -115,6 +119,7 @@ impl YadeConfig {
         let part = match kind {
             Script::Parity => self.template("parity.py.tmpl", PARITY_TEMPLATE)?,
             Script::Loading => self.template("loading.py.tmpl", LOADING_TEMPLATE)?,
+            Script::Bench => self.template("bench.py.tmpl", BENCH_TEMPLATE)?,
         };
         let scene = self.template("scene.py.tmpl", SCENE_TEMPLATE)?;
         // Paths relative to the script's directory (YADE runs there), so that the written

@@ -1,0 +1,87 @@
+//! `dempar bench`: the same specimen, the same steps, in both engines one after the other, timing
+//! the stepping only (not YADE's start-up, scene building, or the bonding step 0).
+
+use crate::case::{self, ResolvedCase};
+use crate::error::DemparError;
+use crate::yade::{Script, YadeConfig};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct EngineBench {
+    pub engine: String,
+    pub engine_version: String,
+    pub threads: u32,
+    pub steps: u64,
+    pub wall_s: f64,
+    pub bodies: usize,
+    /// Real interactions at the end of the run.
+    pub interactions: usize,
+    #[serde(default)]
+    pub steps_per_s: f64,
+    #[serde(default)]
+    pub ns_per_interaction_step: f64,
+}
+
+impl EngineBench {
+    fn finish(mut self) -> Self {
+        self.steps_per_s = self.steps as f64 / self.wall_s.max(1e-12);
+        self.ns_per_interaction_step = self.wall_s * 1e9 / (self.steps as f64 * self.interactions.max(1) as f64);
+        self
+    }
+}
+
+#[derive(Debug, Serialize)]
+pub struct Bench {
+    pub case: String,
+    pub rust: EngineBench,
+    pub yade: EngineBench,
+    /// Our steps per second over YADE's, same machine, same run.
+    pub ratio_steps_per_s: f64,
+}
+
+pub fn bench_rust(case: &ResolvedCase, steps: u64) -> Result<EngineBench, DemparError> {
+    let mut sim = case::build_simulation(case);
+    sim.step();
+    case::finish_bonding_step(case, &mut sim)?;
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        sim.step();
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    Ok(EngineBench {
+        engine: "rust".into(),
+        engine_version: format!("dempar-engine {}", crate::run::ENGINE_VERSION),
+        threads: 1,
+        steps,
+        wall_s: wall,
+        bodies: sim.bodies.len(),
+        interactions: sim.interactions.count_real(),
+        steps_per_s: 0.0,
+        ns_per_interaction_step: 0.0,
+    }
+    .finish())
+}
+
+pub fn bench_yade(cfg: &YadeConfig, case: &ResolvedCase, steps: u64, dir: &Path) -> Result<EngineBench, DemparError> {
+    crate::fsutil::create_dir_all(dir)?;
+    let mut c = case.clone();
+    c.bench_steps = Some(steps);
+    let script = cfg.render(&c, dir, Script::Bench)?;
+    cfg.run_script(&script, dir)?;
+    let p = dir.join("bench-meta.json");
+    let text = std::fs::read_to_string(&p)
+        .map_err(|e| DemparError::Engine(format!("{}: {e}: the YADE bench did not finish", p.display())))?;
+    let b: EngineBench =
+        serde_json::from_str(&text).map_err(|e| DemparError::Engine(format!("{}: malformed: {e}", p.display())))?;
+    Ok(b.finish())
+}
+
+pub fn bench(cfg: &YadeConfig, case: &ResolvedCase, steps: u64, out: &Path) -> Result<Bench, DemparError> {
+    let rust = bench_rust(case, steps)?;
+    let yade = bench_yade(cfg, case, steps, &out.join("yade"))?;
+    let b = Bench { case: case.name.clone(), ratio_steps_per_s: rust.steps_per_s / yade.steps_per_s, rust, yade };
+    crate::fsutil::write_atomic(&out.join("bench.json"), serde_json::to_string_pretty(&b).unwrap().as_bytes())?;
+    Ok(b)
+}

@@ -189,7 +189,11 @@ impl Simulation {
             }
             let rotations = was_real && self.track_rotations && self.interactions.moment_rotation_law[k];
             contact::update_geometry(&mut self.interactions, k, &p, self.dt, !was_real, rotations);
-            self.physics_functor(k, i1, i2, &p, was_real);
+            // For an existing contact the physics functor only acts when cohesion is to be
+            // assigned; skip the call (and its material look-ups) otherwise.
+            if !was_real || self.set_cohesion_now || self.interactions.init_cohesion[k] {
+                self.physics_functor(k, i1, i2, &p, was_real);
+            }
             let was_bond = self.interactions.is_bond(k);
             let outcome =
                 contact::apply_law(&mut self.interactions, k, &p, self.dt, self.iter, &self.law, &mut self.bodies);

@@ -187,3 +187,29 @@ fn bench_reports_both_engines_and_their_ratio() {
     assert!(b["ratio_steps_per_s"].as_f64().unwrap() > 0.0);
     assert!(d.path().join("bench.json").is_file());
 }
+
+#[test]
+fn an_unstable_time_step_stops_with_exit_3_and_keeps_the_partial_results() {
+    let d = tempfile::tempdir().unwrap();
+    let mut c: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("fixtures/cases/small/compression-2d.json")).unwrap(),
+    )
+    .unwrap();
+    c["time_step"] = serde_json::json!({"p_wave_factor": 4.0});
+    let p = d.path().join("too-large-dt.json");
+    std::fs::write(&p, c.to_string()).unwrap();
+    let out = d.path().join("run");
+    dempar()
+        .args(["run", p.to_str().unwrap(), "--engine", "rust", "--quiet", "--out", out.to_str().unwrap()])
+        .assert()
+        .code(3)
+        .stderr(
+            predicate::str::contains("unstable at step").and(predicate::str::contains("exceeds the smaller radius")),
+        );
+    assert!(!out.exists(), "no results directory is presented as complete");
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("run.partial/meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["complete"], false);
+    assert!(meta["stop_reason"].as_str().unwrap().starts_with("unstable"));
+    assert!(std::fs::read_to_string(d.path().join("run.partial/curve.csv")).unwrap().lines().count() >= 2);
+}

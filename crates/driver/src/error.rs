@@ -11,6 +11,9 @@ pub enum DemparError {
     /// An engine (ours or YADE) failed, crashed, timed out or is missing.
     #[error("{0}")]
     Engine(String),
+    /// An engine's run went unstable; what was written so far is kept, marked incomplete.
+    #[error("{0}")]
+    Unstable(String),
     /// Results could not be written.
     #[error("{0}")]
     Output(String),
@@ -20,7 +23,7 @@ impl DemparError {
     pub fn exit_code(&self) -> i32 {
         match self {
             DemparError::Input(_) => 2,
-            DemparError::Engine(_) => 3,
+            DemparError::Engine(_) | DemparError::Unstable(_) => 3,
             DemparError::Output(_) => 3,
         }
     }

@@ -205,6 +205,29 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<LoadMeta
         } else if sim.iter % lt.record_interval != 0 && k + 1 != case.steps {
             continue;
         }
+        if let Some(blow) = dempar_engine::stability::check_blow_up(&sim) {
+            // Keep what was recorded, marked incomplete, and stop with the place it broke.
+            write_atomic(&dir.join("curve.csv"), curve.as_bytes())?;
+            write_atomic(&dir.join("events.csv"), events.as_bytes())?;
+            let meta = LoadMeta {
+                engine: "rust".into(),
+                engine_version: format!("dempar-engine {}", crate::run::ENGINE_VERSION),
+                threads: 1,
+                dt: sim.dt,
+                spheres: sim.bodies.len(),
+                bonds_initial,
+                steps: sim.iter,
+                wall_s: t0.elapsed().as_secs_f64(),
+                stop_reason: format!("unstable: {blow}"),
+                complete: false,
+            };
+            write_atomic(&dir.join("meta.json"), serde_json::to_string_pretty(&meta).unwrap().as_bytes())?;
+            return Err(DemparError::Unstable(format!(
+                "{}: our engine went {blow}; the results so far are in {} (marked incomplete)",
+                case.name,
+                dir.display()
+            )));
+        }
         let v = probe.measure(&sim, bonds_initial);
         curve.push_str(&row(&v));
         let now = bond_state(&sim);

@@ -60,3 +60,46 @@ mod tests {
         assert_eq!(0.5 * p_wave_time_step(&b, &m), 7.216878364870322e-07);
     }
 }
+
+/// What made a run unstable, and where.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BlowUp {
+    /// Completed steps when it was found.
+    pub step: u64,
+    pub body: usize,
+    pub quantity: String,
+}
+
+impl std::fmt::Display for BlowUp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "unstable at step {}: body {}: {}", self.step, self.body, self.quantity)
+    }
+}
+
+/// Looks for the signs of a blown-up explicit scheme: a non-finite position, velocity, force or
+/// angular velocity, or a real contact whose overlap exceeds the smaller radius.
+pub fn check_blow_up(sim: &crate::Simulation) -> Option<BlowUp> {
+    let b = &sim.bodies;
+    let at = |body: usize, quantity: String| Some(BlowUp { step: sim.iter, body, quantity });
+    for i in 0..b.len() {
+        for (name, v) in
+            [("position", b.pos[i]), ("velocity", b.vel[i]), ("angular velocity", b.ang_vel[i]), ("force", b.force[i])]
+        {
+            if !v.is_finite() {
+                return at(i, format!("{name} is not finite ({:?})", v.to_array()));
+            }
+        }
+    }
+    let ix = &sim.interactions;
+    for k in 0..ix.len() {
+        if !ix.real[k] {
+            continue;
+        }
+        let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
+        let rmin = b.radius[i1].min(b.radius[i2]);
+        if ix.un[k] > rmin {
+            return at(i1, format!("overlap {:e} m with body {i2} exceeds the smaller radius {rmin:e} m", ix.un[k]));
+        }
+    }
+    None
+}

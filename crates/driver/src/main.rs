@@ -197,6 +197,10 @@ fn main() -> ExitCode {
                 let d = work.path().join(&c.name);
                 validate::run_yade(&cfg, &c, &d)?;
                 let old_summary = before.as_ref().and_then(|(dir, _)| std::fs::read_to_string(dir.join("summary.json")).ok());
+                let old_digests = before.as_ref().and_then(|(dir, _)| {
+                    let t = std::fs::read_to_string(dir.join("trace-digests.json")).ok()?;
+                    serde_json::from_str::<dempar::references::ParityReference>(&t).ok().map(|r| r.digests)
+                });
                 let dir = dempar::references::record(&c, &d, &yade_args.references, &version)?;
                 let change = match (&before, old_summary) {
                     (None, _) => "new (or was stale)".to_string(),
@@ -210,8 +214,18 @@ fn main() -> ExitCode {
                         }
                     }
                     (Some((dir0, _)), None) => {
-                        let old = std::fs::read_to_string(dir0.join("trace-digests.json")).unwrap_or_default();
-                        if old.is_empty() { "rewritten".to_string() } else { "trace digests rewritten".to_string() }
+                        let digests = |d: &std::path::Path| -> Option<Vec<(u64, String)>> {
+                            let t = std::fs::read_to_string(d.join("trace-digests.json")).ok()?;
+                            serde_json::from_str::<dempar::references::ParityReference>(&t).ok().map(|r| r.digests)
+                        };
+                        match (old_digests.as_ref(), digests(&dir)) {
+                            (Some(a), Some(b)) if *a == b => "unchanged".to_string(),
+                            (Some(a), Some(b)) => match a.iter().zip(&b).position(|(x, y)| x != y) {
+                                Some(k) => format!("trace differs from step {}", b[k].0),
+                                None => format!("{} recorded steps, were {}", b.len(), a.len()),
+                            },
+                            _ => format!("rewritten (was {})", dir0.display()),
+                        }
                     }
                 };
                 println!("{}: {} ({change})", c.name, dir.display());

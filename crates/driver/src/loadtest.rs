@@ -33,6 +33,24 @@ pub struct LoadMeta {
     pub complete: bool,
 }
 
+impl LoadMeta {
+    /// Our engine's meta.json for a run that has reached `sim`.
+    fn ours(sim: &Simulation, bonds_initial: usize, wall_s: f64, stop_reason: String, complete: bool) -> Self {
+        LoadMeta {
+            engine: "rust".into(),
+            engine_version: format!("dempar-engine {}", crate::run::ENGINE_VERSION),
+            threads: 1,
+            dt: sim.dt,
+            spheres: sim.bodies.len(),
+            bonds_initial,
+            steps: sim.iter,
+            wall_s,
+            stop_reason,
+            complete,
+        }
+    }
+}
+
 struct Probe<'a> {
     lt: &'a ResolvedLoading,
     sign: f64,
@@ -209,18 +227,8 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<LoadMeta
             // Keep what was recorded, marked incomplete, and stop with the place it broke.
             write_atomic(&dir.join("curve.csv"), curve.as_bytes())?;
             write_atomic(&dir.join("events.csv"), events.as_bytes())?;
-            let meta = LoadMeta {
-                engine: "rust".into(),
-                engine_version: format!("dempar-engine {}", crate::run::ENGINE_VERSION),
-                threads: 1,
-                dt: sim.dt,
-                spheres: sim.bodies.len(),
-                bonds_initial,
-                steps: sim.iter,
-                wall_s: t0.elapsed().as_secs_f64(),
-                stop_reason: format!("unstable: {blow}"),
-                complete: false,
-            };
+            let meta =
+                LoadMeta::ours(&sim, bonds_initial, t0.elapsed().as_secs_f64(), format!("unstable: {blow}"), false);
             write_atomic(&dir.join("meta.json"), serde_json::to_string_pretty(&meta).unwrap().as_bytes())?;
             return Err(DemparError::Unstable(format!(
                 "{}: our engine went {blow}; the results so far are in {} (marked incomplete)",
@@ -281,18 +289,7 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<LoadMeta
         write_snapshot(dir, "peak", p, &start_pos, radius)?;
     }
     write_snapshot(dir, "post-peak", &snapshot(&sim), &start_pos, radius)?;
-    let meta = LoadMeta {
-        engine: "rust".into(),
-        engine_version: format!("dempar-engine {}", crate::run::ENGINE_VERSION),
-        threads: 1,
-        dt: sim.dt,
-        spheres: sim.bodies.len(),
-        bonds_initial,
-        steps: sim.iter,
-        wall_s: wall,
-        stop_reason: stop_reason.into(),
-        complete: true,
-    };
+    let meta = LoadMeta::ours(&sim, bonds_initial, wall, stop_reason.into(), true);
     write_atomic(&dir.join("meta.json"), serde_json::to_string_pretty(&meta).unwrap().as_bytes())?;
     Ok(meta)
 }

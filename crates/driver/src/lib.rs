@@ -11,6 +11,7 @@ pub mod references;
 pub mod report;
 pub mod run;
 pub mod specimen;
+pub mod svg;
 pub mod table;
 pub mod trace;
 pub mod validate;

@@ -6,101 +6,10 @@
 
 use crate::error::DemparError;
 use crate::loadtest::read_curve;
+use crate::svg::{esc, line_plot, COLORS};
 use crate::validate::Verdict;
 use std::fmt::Write as _;
 use std::path::Path;
-
-const W: f64 = 420.0;
-const H: f64 = 300.0;
-const COLORS: [&str; 2] = ["#1f5fbf", "#d9480f"];
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
-}
-
-/// A line plot of several (x, y) series with axes and a legend.
-fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[(&str, &str, Vec<(f64, f64)>)]) -> String {
-    let pts = series.iter().flat_map(|s| s.2.iter());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-    for &(x, y) in pts {
-        if x.is_finite() && y.is_finite() {
-            x0 = x0.min(x);
-            x1 = x1.max(x);
-            y0 = y0.min(y);
-            y1 = y1.max(y);
-        }
-    }
-    if !x0.is_finite() {
-        return format!("<p>{}: no data</p>", esc(title));
-    }
-    y0 = y0.min(0.0);
-    if x1 == x0 {
-        x1 = x0 + 1.0;
-    }
-    if y1 == y0 {
-        y1 = y0 + 1.0;
-    }
-    let (l, r, t, b) = (62.0, 12.0, 24.0, 40.0);
-    let sx = |x: f64| l + (x - x0) / (x1 - x0) * (W - l - r);
-    let sy = |y: f64| H - b - (y - y0) / (y1 - y0) * (H - t - b);
-    let mut s = format!(
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" class="plot"><title>{}</title>"#,
-        esc(title)
-    );
-    let _ = write!(
-        s,
-        r##"<rect x="{l}" y="{t}" width="{}" height="{}" fill="#fff" stroke="#888"/>"##,
-        W - l - r,
-        H - t - b
-    );
-    for k in 0..=4 {
-        let (xv, yv) = (x0 + (x1 - x0) * k as f64 / 4.0, y0 + (y1 - y0) * k as f64 / 4.0);
-        let _ = write!(
-            s,
-            r##"<text x="{:.1}" y="{:.1}" font-size="10" text-anchor="middle">{xv:.3e}</text>"##,
-            sx(xv),
-            H - b + 14.0
-        );
-        let _ = write!(
-            s,
-            r##"<text x="{:.1}" y="{:.1}" font-size="10" text-anchor="end">{yv:.3e}</text>"##,
-            l - 4.0,
-            sy(yv) + 3.0
-        );
-    }
-    let _ = write!(
-        s,
-        r#"<text x="{:.1}" y="{}" font-size="11" text-anchor="middle">{}</text>"#,
-        (l + W - r) / 2.0,
-        H - 6.0,
-        esc(xlabel)
-    );
-    let _ = write!(
-        s,
-        r#"<text x="12" y="{:.1}" font-size="11" transform="rotate(-90 12 {:.1})" text-anchor="middle">{}</text>"#,
-        (t + H - b) / 2.0,
-        (t + H - b) / 2.0,
-        esc(ylabel)
-    );
-    let _ = write!(s, r#"<text x="{l}" y="16" font-size="12" font-weight="bold">{}</text>"#, esc(title));
-    for (k, (name, color, data)) in series.iter().enumerate() {
-        let mut path = String::new();
-        for (i, &(x, y)) in data.iter().enumerate() {
-            let _ = write!(path, "{}{:.1},{:.1}", if i == 0 { "M" } else { " L" }, sx(x), sy(y));
-        }
-        let dash = if k == 1 { r#" stroke-dasharray="5,3""# } else { "" };
-        let _ = write!(s, r#"<path d="{path}" fill="none" stroke="{color}" stroke-width="1.5"{dash}/>"#);
-        let _ = write!(
-            s,
-            r#"<text x="{}" y="{}" font-size="11" fill="{color}">{}</text>"#,
-            W - r - 110.0,
-            t + 14.0 + 14.0 * k as f64,
-            esc(name)
-        );
-    }
-    s.push_str("</svg>");
-    s
-}
 
 struct Snap {
     id: Vec<usize>,

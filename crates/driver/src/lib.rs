@@ -5,6 +5,7 @@ pub mod case;
 pub mod compare;
 pub mod error;
 pub mod fsutil;
+pub mod hard_cases;
 pub mod loadtest;
 pub mod parity;
 pub mod references;

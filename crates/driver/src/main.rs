@@ -99,6 +99,26 @@ enum Cmd {
         #[command(flatten)]
         yade_args: YadeArgs,
     },
+    /// Run the numerically hard cases (fixtures/cases/hard) in both engines, each judged stable
+    /// or unstable by the same checks, with its energy balance; writes DIR/hard-cases.json.
+    HardCases {
+        #[arg(long)]
+        out: PathBuf,
+        /// The directory holding the suite's case files.
+        #[arg(long, default_value = "fixtures/cases/hard")]
+        cases: PathBuf,
+        /// Only the quick subset (every expectation kind, for CI).
+        #[arg(long)]
+        quick: bool,
+        /// Only this case (repeatable).
+        #[arg(long)]
+        only: Vec<String>,
+        /// Print hard-cases.json instead of a table.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        yade_args: YadeArgs,
+    },
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -269,6 +289,23 @@ fn main() -> ExitCode {
                 None => println!("{}", out.display()),
             }
             Ok(0)
+        }),
+        Cmd::HardCases { out, cases, quick, only, json, yade_args } => yade_config(&yade_args).and_then(|cfg| {
+            let r = dempar::hard_cases::run_suite(&cfg, &cases, &out, quick, &only, !json)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r).unwrap());
+            } else {
+                dempar::hard_cases::print_table(&r);
+                println!("results: {}", out.join("hard-cases.json").display());
+            }
+            // 3 if an engine failed on a case, 1 if ours did not behave as a case expects.
+            Ok(if r.cases.iter().any(|c| c.rust.status == "error" || c.yade.status == "error") {
+                3
+            } else if r.cases.iter().all(|c| c.as_expected) {
+                0
+            } else {
+                1
+            })
         }),
     };
     match result {

@@ -16,6 +16,7 @@ const SCENE_TEMPLATE: &str = include_str!("../../../yade-scripts/scene.py.tmpl")
 const PARITY_TEMPLATE: &str = include_str!("../../../yade-scripts/parity.py.tmpl");
 const LOADING_TEMPLATE: &str = include_str!("../../../yade-scripts/loading.py.tmpl");
 const BENCH_TEMPLATE: &str = include_str!("../../../yade-scripts/bench.py.tmpl");
+const HARD_TEMPLATE: &str = include_str!("../../../yade-scripts/hard.py.tmpl");
 
 /// Which run a generated script makes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,6 +27,8 @@ pub enum Script {
     Loading,
     /// `dempar bench`: time the stepping only.
     Bench,
+    /// `dempar hard-cases`: step with the blow-up checks and the energy balance.
+    Hard,
 }
 
 impl Script {
@@ -34,6 +37,7 @@ impl Script {
             Script::Parity => "parity",
             Script::Loading => "loading",
             Script::Bench => "bench",
+            Script::Hard => "hard",
         }
     }
 }
@@ -120,6 +124,7 @@ impl YadeConfig {
             Script::Parity => self.template("parity.py.tmpl", PARITY_TEMPLATE)?,
             Script::Loading => self.template("loading.py.tmpl", LOADING_TEMPLATE)?,
             Script::Bench => self.template("bench.py.tmpl", BENCH_TEMPLATE)?,
+            Script::Hard => self.template("hard.py.tmpl", HARD_TEMPLATE)?,
         };
         let scene = self.template("scene.py.tmpl", SCENE_TEMPLATE)?;
         // Paths relative to the script's directory (YADE runs there), so that the written

@@ -4,20 +4,35 @@
 use crate::error::DemparError;
 use std::path::{Path, PathBuf};
 
-/// Writes `bytes` to `path` through `path.tmp` and a rename.
+/// An I/O error on an output path: a path that cannot be a directory or cannot be written to is
+/// the user's to fix (exit 2); anything else, a full disk included, is a failure to write (3).
+pub fn io_error(path: &Path, what: &str, e: std::io::Error) -> DemparError {
+    use std::io::ErrorKind::*;
+    let msg = format!("{}: {what}: {e}", path.display());
+    match e.kind() {
+        NotADirectory => DemparError::Input(format!("{msg} (a component of the path is a file)")),
+        PermissionDenied | ReadOnlyFilesystem => DemparError::Input(msg),
+        AlreadyExists => DemparError::Input(format!("{msg} (it is a file, not a directory)")),
+        StorageFull => DemparError::Output(format!("{msg}: the disk is full; earlier results are left as they were")),
+        _ => DemparError::Output(msg),
+    }
+}
+
+/// Writes `bytes` to `path` through `path.tmp` and a rename; on failure the temporary file is
+/// removed and `path` keeps its earlier content.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DemparError> {
     let tmp = path.with_extension(format!(
         "{}tmp",
         path.extension().map(|e| format!("{}.", e.to_string_lossy())).unwrap_or_default()
     ));
-    std::fs::write(&tmp, bytes)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| DemparError::Output(format!("{}: cannot write: {e}", path.display())))
+    std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path)).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io_error(path, "cannot write", e)
+    })
 }
 
 pub fn create_dir_all(path: &Path) -> Result<(), DemparError> {
-    std::fs::create_dir_all(path)
-        .map_err(|e| DemparError::Output(format!("{}: cannot create directory: {e}", path.display())))
+    std::fs::create_dir_all(path).map_err(|e| io_error(path, "cannot create directory", e))
 }
 
 /// A results directory under construction at `<final>.partial`; `commit` swaps it in whole.

@@ -100,8 +100,11 @@ pub fn run_yade(cfg: &YadeConfig, case: &ResolvedCase, dir: &Path) -> Result<(),
                 crate::yade::stderr_tail(d)
             )));
         }
+        // Read back before it replaces earlier results: a truncated or garbled trace is an error.
         if case.loading.is_some() {
             crate::loadtest::summarize(d)?;
+        } else {
+            Trace::read(d)?;
         }
         Ok(())
     })

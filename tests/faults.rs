@@ -1,0 +1,258 @@
+//! Faults around the runs: an output path that cannot be a directory, a full disk, and YADE
+//! output that is partial, truncated or garbled. Each gives a clear error with its exit code (2
+//! for the user's path, 3 for a failed write or a failed engine), and nothing written before is
+//! lost.
+
+mod common;
+use common::*;
+use predicates::prelude::*;
+use std::path::{Path, PathBuf};
+
+const CASE: &str = r#"{
+  "materials": [{"name": "m", "young": 1e8, "poisson": 0.25, "friction_angle_deg": 30, "density": 2600,
+                 "normal_cohesion": 1e6, "shear_cohesion": 1e6}],
+  "spheres": [{"pos": [0, 0, 0], "radius": 0.01, "material": "m", "blocked": "xyzXYZ"},
+              {"pos": [0.02, 0, 0], "radius": 0.01, "material": "m", "velocity": [0.01, 0, 0]}],
+  "time_step": {"absolute": 1e-5},
+  "steps": 200,
+  "bonds": {"method": "detection_factor", "factor": 1.0}
+}"#;
+
+fn case_file(dir: &Path) -> PathBuf {
+    let p = dir.join("case.json");
+    std::fs::write(&p, CASE).unwrap();
+    p
+}
+
+fn unit_case() -> PathBuf {
+    repo().join("fixtures/cases/unit/a-bonded-compression.json")
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// A regular file where the output directory's parent should be (ENOTDIR: root can write
+/// anywhere, so permissions would not stop the tests in CI).
+fn file_in_the_way(dir: &Path) -> PathBuf {
+    let f = dir.join("a-file");
+    std::fs::write(&f, "not a directory").unwrap();
+    f
+}
+
+#[test]
+fn an_output_path_under_a_regular_file_exits_2_naming_it() {
+    let d = tempfile::tempdir().unwrap();
+    let f = file_in_the_way(d.path());
+    let out = f.join("out");
+    let named = || {
+        predicate::str::contains(out.to_str().unwrap())
+            .and(predicate::str::contains("a component of the path is a file"))
+    };
+    dempar()
+        .arg("validate")
+        .arg(unit_case())
+        .args(["--yade", "recorded", "--references"])
+        .arg(repo().join("fixtures/reference"))
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .code(2)
+        .stderr(named());
+    dempar()
+        .args(["run", unit_case().to_str().unwrap(), "--engine", "rust", "--out"])
+        .arg(&out)
+        .assert()
+        .code(2)
+        .stderr(
+            predicate::str::contains(f.to_str().unwrap())
+                .and(predicate::str::contains("it is a file, not a directory")),
+        );
+    dempar()
+        .current_dir(repo())
+        .args(["hard-cases", "--only", "dt-1.1-critical", "--out"])
+        .arg(&out)
+        .assert()
+        .code(2)
+        .stderr(named());
+    dempar()
+        .args(["specimen-table", "fixtures/cases/specimen", "--out"])
+        .current_dir(repo())
+        .arg(&out)
+        .assert()
+        .code(2);
+    assert_eq!(read(&f), "not a directory", "the file in the way is left alone");
+}
+
+#[test]
+fn a_full_disk_exits_3_and_keeps_the_earlier_results() {
+    // The writer's temporary file is made a link to /dev/full, so writing it fails with ENOSPC
+    // exactly as on a full disk.
+    if !Path::new("/dev/full").exists() {
+        eprintln!("a_full_disk_exits_3_and_keeps_the_earlier_results: SKIPPED, no /dev/full");
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    let validate = || {
+        let mut c = dempar();
+        c.arg("validate")
+            .arg(unit_case())
+            .args(["--yade", "recorded", "--references"])
+            .arg(repo().join("fixtures/reference"))
+            .arg("--out")
+            .arg(&out);
+        c
+    };
+    validate().assert().code(0);
+    let before = read(&out.join("verdict.json"));
+    let tmp = out.join("verdict.json.tmp");
+    std::os::unix::fs::symlink("/dev/full", &tmp).unwrap();
+    validate().assert().code(3).stderr(
+        predicate::str::contains("verdict.json: cannot write")
+            .and(predicate::str::contains("No space left on device"))
+            .and(predicate::str::contains("the disk is full")),
+    );
+    assert_eq!(read(&out.join("verdict.json")), before, "the earlier verdict was damaged");
+    assert!(std::fs::symlink_metadata(&tmp).is_err(), "the temporary file is cleaned up");
+    assert!(out.join("a-bonded-compression/rust/meta.json").is_file(), "the engine results were lost");
+
+    // The same for the hard-case suite's summary (our engine only: YADE hidden).
+    let hard = d.path().join("hard");
+    let empty = tempfile::tempdir().unwrap();
+    let run = || {
+        let mut c = dempar();
+        c.current_dir(repo())
+            .args(["hard-cases", "--only", "dt-1.1-critical", "--out"])
+            .arg(&hard)
+            .env("PATH", empty.path())
+            .env_remove("DEMPAR_YADE");
+        c
+    };
+    run().assert().code(3);
+    let before = read(&hard.join("hard-cases.json"));
+    std::os::unix::fs::symlink("/dev/full", hard.join("hard-cases.json.tmp")).unwrap();
+    run().assert().code(3).stderr(
+        predicate::str::contains("hard-cases.json: cannot write").and(predicate::str::contains("No space left")),
+    );
+    assert_eq!(read(&hard.join("hard-cases.json")), before);
+}
+
+/// Runs validate once with the real templates, then with `from` -> `to` in them; the second must
+/// exit 3 with `message` in the case's error, and the first run's YADE results must be intact,
+/// the failed run kept aside in yade.partial.
+fn yade_output_fault(test: &str, from: &str, to: &str, message: &str) {
+    if !need_yade(test) {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let p = case_file(d.path());
+    let out = d.path().join("out");
+    let validate = || {
+        let mut c = dempar();
+        c.arg("validate").arg(&p).arg("--out").arg(&out).args(["--yade", "live"]);
+        c
+    };
+    validate().assert().code(0);
+    let kept: Vec<String> =
+        ["meta.json", "bodies.csv", "interactions.csv"].iter().map(|f| read(&out.join("case/yade").join(f))).collect();
+    let scripts = edited_template(d.path(), from, to);
+    validate().arg("--yade-scripts").arg(&scripts).assert().code(3).stdout(predicate::str::contains(message));
+    let v: serde_json::Value = serde_json::from_str(&read(&out.join("verdict.json"))).unwrap();
+    assert!(v["cases"][0]["error"].as_str().unwrap().contains(message), "{v}");
+    for (f, k) in ["meta.json", "bodies.csv", "interactions.csv"].iter().zip(&kept) {
+        assert_eq!(&read(&out.join("case/yade").join(f)), k, "{f}: earlier results were lost");
+    }
+    assert!(out.join("case/yade.partial").is_dir(), "the failed run is kept aside for inspection");
+}
+
+#[test]
+fn a_truncated_yade_trace_exits_3_naming_file_and_line() {
+    // YADE's bodies.csv cut in the middle of its last line.
+    yade_output_fault(
+        "a_truncated_yade_trace_exits_3_naming_file_and_line",
+        "bodies_out.close()\n",
+        "bodies_out.close()\nwith open(os.path.join(OUT_DIR, 'bodies.csv'), 'r+') as fh:\n    fh.truncate(os.path.getsize(os.path.join(OUT_DIR, 'bodies.csv')) - 30)\n",
+        "bodies.csv: line 403:",
+    );
+}
+
+#[test]
+fn a_garbled_yade_trace_exits_3_naming_file_line_and_column() {
+    yade_output_fault(
+        "a_garbled_yade_trace_exits_3_naming_file_line_and_column",
+        "ix_out.close()\n",
+        "ix_out.write('150,0,1,' + ','.join(['garbage'] * 21) + '\\n')\nix_out.close()\n",
+        "interactions.csv: line",
+    );
+}
+
+#[test]
+fn a_yade_run_that_stops_early_without_error_exits_3() {
+    // YADE exits 0 half-way: no meta.json.
+    yade_output_fault(
+        "a_yade_run_that_stops_early_without_error_exits_3",
+        "    O.step()\n",
+        "    O.step()\n    if k == 100: sys.exit(0)\n",
+        "the script did not finish",
+    );
+}
+
+#[test]
+fn a_garbled_yade_curve_exits_3_and_keeps_the_earlier_run() {
+    if !need_yade("a_garbled_yade_curve_exits_3_and_keeps_the_earlier_run") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let mut c: serde_json::Value =
+        serde_json::from_str(&read(&repo().join("fixtures/cases/small/compression-2d.json"))).unwrap();
+    c["steps"] = serde_json::json!(400);
+    let p = d.path().join("short.json");
+    std::fs::write(&p, c.to_string()).unwrap();
+    let out = d.path().join("run");
+    let run = || {
+        let mut c = dempar();
+        c.args(["run", p.to_str().unwrap(), "--engine", "yade", "--quiet", "--out", out.to_str().unwrap()]);
+        c
+    };
+    run().assert().code(0);
+    let kept = read(&out.join("summary.json"));
+    let scripts =
+        edited_template(d.path(), "curve_out.close()\n", "curve_out.write('410,1.0,x\\n')\ncurve_out.close()\n");
+    run()
+        .arg("--yade-scripts")
+        .arg(&scripts)
+        .assert()
+        .code(3)
+        .stderr(predicate::str::contains("curve.csv: line").and(predicate::str::contains("3 columns, expected 11")));
+    assert_eq!(read(&out.join("summary.json")), kept, "the earlier run was lost");
+}
+
+#[test]
+fn a_truncated_yade_hard_case_result_is_an_error_not_a_verdict() {
+    if !need_yade("a_truncated_yade_hard_case_result_is_an_error_not_a_verdict") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("hard");
+    let run = || {
+        let mut c = dempar();
+        c.current_dir(repo()).args(["hard-cases", "--only", "dt-0.9-critical", "--json", "--out"]).arg(&out);
+        c
+    };
+    run().assert().code(0);
+    let kept = read(&out.join("dt-0.9-critical/yade/hard-result.json"));
+    let scripts = edited_template(
+        d.path(),
+        "os.replace(os.path.join(OUT_DIR, 'hard-result.json.tmp'), os.path.join(OUT_DIR, 'hard-result.json'))\n",
+        "with open(os.path.join(OUT_DIR, 'hard-result.json'), 'w') as fh:\n    fh.write(open(os.path.join(OUT_DIR, 'hard-result.json.tmp')).read()[:40])\n",
+    );
+    let a = run().arg("--yade-scripts").arg(&scripts).assert().code(3);
+    let r: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
+    let y = &r["cases"][0]["yade"];
+    assert_eq!(y["status"], "error", "{y}");
+    assert!(y["detail"].as_str().unwrap().contains("hard-result.json: malformed result"), "{y}");
+    assert_eq!(r["cases"][0]["rust"]["status"], "stable");
+    assert_eq!(read(&out.join("dt-0.9-critical/yade/hard-result.json")), kept, "the earlier result was lost");
+    assert!(out.join("dt-0.9-critical/yade.partial/hard-result.json").is_file());
+}

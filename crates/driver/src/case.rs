@@ -433,6 +433,16 @@ pub fn load(path: &Path) -> Result<ResolvedCase, DemparError> {
     resolve(file, path)
 }
 
+/// Validates a case given as JSON (e.g. a case file with some fields changed); `path` names it
+/// in messages and locates the files it refers to.
+pub fn load_value(value: serde_json::Value, path: &Path) -> Result<ResolvedCase, DemparError> {
+    let file: CaseFile = serde_path_to_error::deserialize(value).map_err(|e| {
+        let field = e.path().to_string();
+        DemparError::Input(format!("{}: invalid case at field `{field}`: {}", path.display(), e.into_inner()))
+    })?;
+    resolve(file, path)
+}
+
 fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
     let mut c = Checker { file: path, errors: Vec::new() };
     let name = f

@@ -98,7 +98,7 @@ fn stress_at(rows: &[[f64; 11]], strain: f64) -> Option<f64> {
 }
 
 /// RMS of the stress difference over `n` strains from `a` to `b`, over `scale`.
-fn curve_distance(r: &[[f64; 11]], y: &[[f64; 11]], a: f64, b: f64, scale: f64) -> f64 {
+pub fn curve_distance(r: &[[f64; 11]], y: &[[f64; 11]], a: f64, b: f64, scale: f64) -> f64 {
     let n = 100;
     let mut sum = 0.0;
     let mut count = 0;

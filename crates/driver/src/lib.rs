@@ -13,6 +13,7 @@ pub mod report;
 pub mod run;
 pub mod specimen;
 pub mod svg;
+pub mod sweep;
 pub mod table;
 pub mod trace;
 pub mod validate;

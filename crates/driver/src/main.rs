@@ -42,6 +42,32 @@ enum Cmd {
         /// Print the verdict as JSON instead of a table.
         #[arg(long)]
         json: bool,
+        /// A `dempar sweep` output directory: its Pareto plot and table go into the report.
+        #[arg(long)]
+        sweep: Option<PathBuf>,
+        #[command(flatten)]
+        yade_args: YadeArgs,
+    },
+    /// Run a loading case at several settings of one parameter (dt_factor, damping or d_min), in
+    /// our engine and optionally YADE, each against a fine-step YADE reference; writes
+    /// DIR/sweep.json, DIR/sweep.csv and the Pareto plot DIR/pareto.svg.
+    Sweep {
+        case: PathBuf,
+        /// NAME=V1,V2,... with NAME dt_factor (time_step.p_wave_factor), damping or d_min
+        /// (specimen.generate.d_min, m).
+        #[arg(long)]
+        param: String,
+        #[arg(long)]
+        out: PathBuf,
+        /// rust, yade or rust,yade.
+        #[arg(long, default_value = "rust")]
+        engines: String,
+        /// The reference's dt_factor (default: the smallest of a dt_factor list, else 0.1).
+        #[arg(long)]
+        reference_dt_factor: Option<f64>,
+        /// Print sweep.json instead of a table.
+        #[arg(long)]
+        json: bool,
         #[command(flatten)]
         yade_args: YadeArgs,
     },
@@ -140,8 +166,9 @@ fn yade_config(a: &YadeArgs) -> Result<YadeConfig, DemparError> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Cmd::Validate { cases, out, yade, json, yade_args } => yade_config(&yade_args).and_then(|cfg| {
-            let (verdict, engine_failed) = validate::validate(&cases, &out, yade, &cfg, &yade_args.references)?;
+        Cmd::Validate { cases, out, yade, json, sweep, yade_args } => yade_config(&yade_args).and_then(|cfg| {
+            let (verdict, engine_failed) =
+                validate::validate(&cases, &out, yade, &cfg, &yade_args.references, sweep.as_deref())?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&verdict).unwrap());
             } else {
@@ -157,6 +184,23 @@ fn main() -> ExitCode {
                 1
             })
         }),
+        Cmd::Sweep { case, param, out, engines, reference_dt_factor, json, yade_args } => {
+            yade_config(&yade_args).and_then(|mut cfg| {
+                let spec = dempar::sweep::parse_param(&param)?;
+                let engines = dempar::sweep::parse_engines(&engines)?;
+                cfg.progress = !json;
+                let req = dempar::sweep::Request { case: &case, spec, engines, reference_dt_factor, out: &out };
+                let sw = dempar::sweep::sweep(&cfg, req)?;
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&sw).unwrap());
+                } else {
+                    dempar::sweep::print_table(&sw);
+                    println!("sweep: {}", out.join("sweep.json").display());
+                    println!("Pareto plot: {}", out.join("pareto.svg").display());
+                }
+                Ok(if sw.pass() { 0 } else { 1 })
+            })
+        }
         Cmd::Specimen { case, out } => dempar::table::write_specimen(&case, &out).map(|b| {
             println!(
                 "{}: {} spheres, {} bonds (coordination {:.2}), built in {:.2} s",

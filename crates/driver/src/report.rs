@@ -303,6 +303,9 @@ pub fn write(
     for c in v.cases.iter().filter(|c| c.kind == "loading" && c.metrics.is_some()) {
         body.push_str(&loading_section(out, c, &yade_dir(&c.name)));
     }
+    if let Some(sw) = &v.sweep {
+        body.push_str(&crate::sweep::report_section(&sw.dir));
+    }
     let html = format!(
         "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>dempar report</title><style>\
          body{{font-family:sans-serif;margin:16px;}} .row{{display:flex;flex-wrap:wrap;gap:8px;align-items:flex-start}}\

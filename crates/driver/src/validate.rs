@@ -52,6 +52,9 @@ pub struct Verdict {
     pub yade: YadeInfo,
     pub pass: bool,
     pub cases: Vec<CaseReport>,
+    /// The speed-against-error sweep shown in the report (`--sweep DIR`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<crate::sweep::SweepVerdict>,
 }
 
 /// Case files named by the arguments: files as given, directories' `*.json` in name order.
@@ -249,6 +252,22 @@ pub fn print_table(v: &Verdict) {
             println!("    {}", e.replace('\n', "\n    "));
         }
     }
+    if let Some(sw) = &v.sweep {
+        println!(
+            "{:<34} {:>5} {:>8}  {} sweep of {}, {} runs: our engine at the reference setting {}",
+            "speed against error",
+            if sw.pass { "ok" } else { "FAIL" },
+            "sweep",
+            sw.param,
+            sw.case,
+            sw.points,
+            match sw.rust_at_reference_identical {
+                Some(true) => "identical to YADE",
+                Some(false) => "DIFFERS from YADE",
+                None => "not run",
+            }
+        );
+    }
     println!("{}", if v.pass { "all cases pass" } else { "SOME CASES FAIL" });
 }
 
@@ -259,8 +278,10 @@ pub fn validate(
     mode: YadeMode,
     cfg: &YadeConfig,
     references: &Path,
+    sweep: Option<&Path>,
 ) -> Result<(Verdict, bool), DemparError> {
     let files = collect_cases(paths)?;
+    let sweep = sweep.map(|d| crate::sweep::read(d).map(|s| crate::sweep::SweepVerdict::of(d, &s))).transpose()?;
     let cases = files.iter().map(|f| case::load(f)).collect::<Result<Vec<_>, _>>()?;
     let mut names = std::collections::HashSet::new();
     for c in &cases {
@@ -289,8 +310,8 @@ pub fn validate(
     fsutil::create_dir_all(out)?;
     let reports: Vec<CaseReport> = cases.iter().map(|c| validate_case(&src, c, out)).collect();
     let engine_failed = reports.iter().any(|r| r.error.is_some());
-    let verdict =
-        Verdict { yade: YadeInfo { version, mode: mode_name }, pass: reports.iter().all(|r| r.pass), cases: reports };
+    let pass = reports.iter().all(|r| r.pass) && sweep.as_ref().is_none_or(|s| s.pass);
+    let verdict = Verdict { yade: YadeInfo { version, mode: mode_name }, pass, cases: reports, sweep };
     fsutil::write_atomic(&out.join("verdict.json"), serde_json::to_string_pretty(&verdict).unwrap().as_bytes())?;
     let yade_dir = |name: &str| match &src {
         YadeSource::Live(_) => out.join(name).join("yade"),

@@ -1,0 +1,259 @@
+//! `dempar sweep`: a loading case at several settings of one parameter, each against a fine-step
+//! YADE reference. With live YADE: the schema of sweep.json and sweep.csv, finite errors, our
+//! engine at the reference setting reproducing the reference exactly (error 0: a parity check),
+//! our engine and YADE giving the same errors at the same setting, the Pareto plot, and the plot
+//! in the validation report. Without YADE: bad --param input exits 2 naming the flag and value.
+
+mod common;
+use common::*;
+use serde_json::Value;
+use std::path::Path;
+
+const CASE: &str = "fixtures/cases/small/compression-2d.json";
+
+fn sweep(args: &[&str], out: &Path) -> Value {
+    let o = dempar().current_dir(repo()).args(["sweep", CASE, "--json", "--out"]).arg(out).args(args).output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "dempar sweep {args:?}: {stderr}");
+    // One progress line per setting, the reference included.
+    let lines = stderr.lines().filter(|l| l.starts_with("sweep [")).count();
+    let printed: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(lines, 1 + printed["points"].as_array().unwrap().len(), "{stderr}");
+    let written: Value = serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(printed, written, "--json prints sweep.json");
+    assert!(!out.with_file_name(format!("{}.partial", out.file_name().unwrap().to_string_lossy())).exists());
+    written
+}
+
+const POINT_KEYS: [&str; 18] = [
+    "engine",
+    "value",
+    "dt_factor",
+    "damping",
+    "status",
+    "is_reference_setting",
+    "spheres",
+    "steps",
+    "wall_s",
+    "total_s",
+    "peak_stress",
+    "peak_stress_rel_err",
+    "curve_distance",
+    "curve_distance_pre_peak",
+    "curve_distance_post_peak",
+    "curve_identical",
+    "pareto_peak",
+    "pareto_curve",
+];
+
+fn num(v: &Value, k: &str) -> f64 {
+    v[k].as_f64().unwrap_or_else(|| panic!("{k} is not a number in {v}"))
+}
+
+/// Schema and the checks every sweep must pass; returns the points.
+fn check(sw: &Value, out: &Path, param: &str, n: usize) -> Vec<Value> {
+    for k in ["case", "source", "param", "values", "engines", "reference", "wall_time", "points"] {
+        assert!(sw.get(k).is_some(), "sweep.json lacks {k}");
+    }
+    assert_eq!(sw["param"], param);
+    let r = &sw["reference"];
+    assert_eq!(r["engine"], "yade");
+    assert!(r["yade_version"].as_str().unwrap().starts_with("20"), "{r}");
+    assert!(num(r, "peak_stress") > 0.0 && !r["why"].as_str().unwrap().is_empty());
+    assert!(out.join("reference/curve.csv").is_file());
+    let points = sw["points"].as_array().unwrap().clone();
+    assert_eq!(points.len(), n);
+    for p in &points {
+        for k in POINT_KEYS {
+            assert!(p.get(k).is_some(), "point lacks {k}: {p}");
+        }
+        assert_eq!(p["status"], "ok", "{p}");
+        for k in ["wall_s", "peak_stress", "peak_stress_rel_err", "curve_distance", "curve_distance_pre_peak"] {
+            let v = num(p, k);
+            assert!(v.is_finite() && v >= 0.0, "{k} = {v} in {p}");
+        }
+        assert!(num(p, "wall_s") > 0.0);
+        assert!(out.join(p["dir"].as_str().unwrap()).join("curve.csv").is_file(), "{p}");
+        if p["is_reference_setting"] == true {
+            // The same case as the reference: exactly the reference's numbers, in either engine.
+            assert_eq!(p["curve_identical"], true, "{p}");
+            assert_eq!(num(p, "peak_stress_rel_err"), 0.0, "{p}");
+            assert_eq!(num(p, "curve_distance"), 0.0, "{p}");
+            assert_eq!(num(p, "peak_stress"), num(r, "peak_stress"), "{p}");
+        }
+    }
+    assert!(points.iter().any(|p| p["pareto_peak"] == true) && points.iter().any(|p| p["pareto_curve"] == true));
+    assert_eq!(sw["rust_at_reference_identical"], true);
+
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert!(rows[0].starts_with("engine,param,value,") && rows[0].contains("peak_stress_rel_err,curve_distance"));
+    assert_eq!(rows.len(), 1 + n);
+    let cols = rows[0].split(',').count();
+    assert!(rows.iter().all(|r| r.split(',').count() == cols), "{csv}");
+
+    let svg = std::fs::read_to_string(out.join("pareto.svg")).unwrap();
+    well_formed(&svg);
+    assert!(svg.contains("Pareto front") && svg.contains("wall time"));
+    assert!(svg.matches("<circle").count() >= n, "a marker per point");
+    points
+}
+
+/// Tags balance (start, end, self-closing), attributes are quoted, no stray '<' or '&'.
+fn well_formed(svg: &str) {
+    let body = svg.trim_start();
+    let body = if body.starts_with("<?xml") { body.split_once("?>").unwrap().1 } else { body };
+    let mut stack: Vec<String> = Vec::new();
+    let mut rest = body;
+    let mut roots = 0;
+    while let Some(i) = rest.find('<') {
+        let text = &rest[..i];
+        assert!(!text.contains('>'), "stray '>' in text {text:?}");
+        for (k, _) in text.match_indices('&') {
+            let t = &text[k..];
+            assert!(["&amp;", "&lt;", "&gt;", "&quot;"].iter().any(|e| t.starts_with(e)), "bare '&' in {text:?}");
+        }
+        let j = rest[i..].find('>').map(|j| i + j).expect("unclosed tag");
+        let tag = &rest[i + 1..j];
+        assert!(!tag.contains('<'), "'<' inside tag {tag:?}");
+        assert_eq!(tag.matches('"').count() % 2, 0, "unbalanced quotes in {tag:?}");
+        if let Some(name) = tag.strip_prefix('/') {
+            assert_eq!(stack.pop().as_deref(), Some(name.trim()), "mismatched </{name}>");
+        } else if !tag.ends_with('/') {
+            if stack.is_empty() {
+                roots += 1;
+            }
+            stack.push(tag.split_whitespace().next().unwrap().to_string());
+        } else if stack.is_empty() {
+            roots += 1;
+        }
+        rest = &rest[j + 1..];
+    }
+    assert!(stack.is_empty(), "unclosed {stack:?}");
+    assert!(rest.trim().is_empty());
+    assert_eq!(roots, 1, "one root element");
+    assert!(body.trim_start().starts_with("<svg"));
+}
+
+/// The dt_factor sweep in both engines; then the same directory in the validation report.
+#[test]
+fn dt_factor_sweep_both_engines_and_report() {
+    if !need_yade("dt_factor_sweep_both_engines_and_report") {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sweep");
+    let sw = sweep(&["--param", "dt_factor=0.4,0.8", "--engines", "rust,yade"], &out);
+    let points = check(&sw, &out, "dt_factor", 4);
+    // The reference is YADE at the smallest dt_factor of the list.
+    assert_eq!(num(&sw["reference"], "dt_factor"), 0.4);
+    let find = |e: &str, v: f64| points.iter().find(|p| p["engine"] == e && num(p, "value") == v).unwrap();
+    let (r4, r8, y4, y8) = (find("rust", 0.4), find("rust", 0.8), find("yade", 0.4), find("yade", 0.8));
+    assert_eq!((r4["is_reference_setting"].clone(), r8["is_reference_setting"].clone()), (true.into(), false.into()));
+    // YADE at the reference setting is the reference run itself.
+    assert_eq!(y4["dir"], "reference");
+    // The finest of our settings, equal to the reference's, has the smallest error: exactly 0.
+    for p in [r4, r8] {
+        assert!(num(r4, "peak_stress_rel_err") <= num(p, "peak_stress_rel_err"));
+        assert!(num(r4, "curve_distance") <= num(p, "curve_distance"));
+    }
+    assert!(num(r8, "curve_distance") > 0.0, "a doubled time step changes the curve");
+    // Our engine and YADE at the same (coarser) setting: the same numbers, so the same errors.
+    for k in ["peak_stress", "peak_stress_rel_err", "curve_distance", "steps"] {
+        assert_eq!(r8[k], y8[k], "{k}: rust {} yade {}", r8[k], y8[k]);
+    }
+    assert!(num(y8, "wall_s") > num(r8, "wall_s"), "our engine is faster than YADE");
+
+    // The report shows the plot and the table.
+    let v = tmp.path().join("validate");
+    dempar()
+        .current_dir(repo())
+        .args(["validate", "fixtures/cases/unit/a-bonded-compression.json", "--yade", "recorded", "--sweep"])
+        .arg(&out)
+        .arg("--out")
+        .arg(&v)
+        .assert()
+        .code(0);
+    let html = std::fs::read_to_string(v.join("report.html")).unwrap();
+    assert!(html.contains("Speed against error"));
+    assert!(html.contains(r#"class="pareto""#) && html.contains("Pareto front"));
+    assert!(!html.contains("<?xml"), "the plot is inlined without its XML prolog");
+    assert!(html.contains("<th>peak-stress error</th>") && html.contains("<td>rust</td><td>0.8</td>"));
+    let verdict: Value = serde_json::from_str(&std::fs::read_to_string(v.join("verdict.json")).unwrap()).unwrap();
+    assert_eq!(verdict["sweep"]["pass"], true, "{}", verdict["sweep"]);
+    assert_eq!(verdict["sweep"]["points"], 4);
+}
+
+/// d_min: a new specimen per setting; damping: the case's value is the reference's. A coarse
+/// reference step (--reference-dt-factor 0.5, the case's own) keeps the test short.
+#[test]
+fn d_min_and_damping_sweeps() {
+    if !need_yade("d_min_and_damping_sweeps") {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("dmin");
+    let sw = sweep(&["--param", "d_min=0.0015,0.002", "--reference-dt-factor", "0.5"], &out);
+    let points = check(&sw, &out, "d_min", 2);
+    assert_eq!(num(&sw["reference"], "d_min"), 0.0015);
+    assert_eq!(points[0]["is_reference_setting"], true);
+    assert!(num(&points[0], "spheres") > num(&points[1], "spheres"), "finer spheres, more of them");
+    assert!(num(&points[1], "peak_stress_rel_err") > 0.0, "another specimen, another peak");
+
+    let out = tmp.path().join("damping");
+    let sw = sweep(&["--param", "damping=0.2,0.4", "--reference-dt-factor", "0.5"], &out);
+    let points = check(&sw, &out, "damping", 2);
+    assert_eq!(num(&sw["reference"], "damping"), 0.2);
+    assert_eq!(
+        (points[0]["is_reference_setting"].clone(), points[1]["is_reference_setting"].clone()),
+        (true.into(), false.into())
+    );
+    assert!(num(&points[1], "curve_distance") > 0.0);
+}
+
+/// Bad input exits 2 with a message naming the flag and the value, before anything runs.
+#[test]
+fn bad_param_input_exits_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (&["--param", "dt_factor"], "--param dt_factor: expected NAME=V1,V2"),
+        (&["--param", "speed=0.1"], "--param speed=0.1: unknown parameter \"speed\""),
+        (&["--param", "dt_factor=0.1,fast"], "--param dt_factor=0.1,fast: \"fast\" is not a number"),
+        (&["--param", "dt_factor=0.1,,0.3"], "--param dt_factor=0.1,,0.3: an empty value"),
+        (&["--param", "dt_factor=1.5"], "--param dt_factor=1.5: 1.5 is out of range"),
+        (&["--param", "dt_factor=0"], "--param dt_factor=0: 0 is out of range"),
+        (&["--param", "damping=1"], "--param damping=1: 1 is out of range"),
+        (&["--param", "d_min=-0.001"], "--param d_min=-0.001: -0.001 is out of range"),
+        (&["--param", "dt_factor=0.2,0.2"], "0.2 is given twice"),
+        (&["--param", "d_min=0.01"], "--param d_min=0.01: "),
+        (&["--param", "dt_factor=0.5", "--engines", "rust,ours"], "--engines rust,ours: unknown engine \"ours\""),
+        (&["--param", "dt_factor=0.5", "--reference-dt-factor", "3"], "--reference-dt-factor 3: out of range"),
+    ];
+    for (args, expected) in cases {
+        let out = tmp.path().join("never");
+        let o = dempar().current_dir(repo()).args(["sweep", CASE, "--out"]).arg(&out).args(*args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(expected), "{args:?}: expected {expected:?} in {stderr:?}");
+        assert!(!out.exists(), "{args:?}: nothing is written");
+    }
+    // A case without a loading test, and a sweep directory that is not one.
+    let o = dempar()
+        .current_dir(repo())
+        .args(["sweep", "fixtures/cases/unit/a-bonded-compression.json", "--param", "dt_factor=0.5", "--out"])
+        .arg(tmp.path().join("x"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no `loading` section"));
+    let o = dempar()
+        .current_dir(repo())
+        .args(["validate", "fixtures/cases/unit/a-bonded-compression.json", "--yade", "recorded", "--sweep"])
+        .arg(tmp.path())
+        .arg("--out")
+        .arg(tmp.path().join("v"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--sweep"), "{}", String::from_utf8_lossy(&o.stderr));
+}

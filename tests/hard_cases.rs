@@ -132,3 +132,37 @@ fn an_unknown_case_or_a_missing_case_file_exits_2() {
         .code(2)
         .stderr(predicates::str::contains("dt-0.9-critical.json: no such case file"));
 }
+
+#[test]
+fn a_stress_free_overlapping_start_is_not_taken_for_a_blow_up() {
+    // The p = 125% specimen starts with bonded overlaps deeper than the smaller sphere's radius;
+    // bonded stress-free they push nothing, and a loading run must not stop at step 1.
+    let d = tempfile::tempdir().unwrap();
+    let case = repo().join("fixtures/cases/hard/overlap-p125.json");
+    dempar().arg("specimen").arg(&case).arg("--out").arg(d.path().join("spec")).assert().code(0);
+    let rows = |f: &str| -> Vec<Vec<String>> {
+        let t = std::fs::read_to_string(d.path().join("spec").join(f)).unwrap();
+        t.lines().skip(1).map(|l| l.split(',').map(str::to_string).collect()).collect()
+    };
+    let s: Vec<(f64, f64, f64)> = rows("specimen.csv")
+        .iter()
+        .map(|r| (r[1].parse().unwrap(), r[2].parse().unwrap(), r[4].parse().unwrap()))
+        .collect();
+    let deep = rows("bonds.csv").iter().any(|r| {
+        let (a, b) = (&s[r[0].parse::<usize>().unwrap()], &s[r[1].parse::<usize>().unwrap()]);
+        let dist = ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt();
+        a.2 + b.2 - dist > a.2.min(b.2)
+    });
+    assert!(deep, "the specimen no longer starts with an overlap deeper than a radius: the test would prove nothing");
+    let mut c: Value = serde_json::from_str(&std::fs::read_to_string(&case).unwrap()).unwrap();
+    c["steps"] = serde_json::json!(300);
+    let p = d.path().join("p125.json");
+    std::fs::write(&p, c.to_string()).unwrap();
+    let out = d.path().join("run");
+    dempar()
+        .args(["run", p.to_str().unwrap(), "--engine", "rust", "--quiet", "--out", out.to_str().unwrap()])
+        .assert()
+        .code(0);
+    let meta: Value = serde_json::from_str(&std::fs::read_to_string(out.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["complete"], true);
+}

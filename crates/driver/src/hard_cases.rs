@@ -270,7 +270,7 @@ fn energies(sim: &Simulation, vel0: &[Vec3], ang0: &[Vec3], x0: &[Vec3], always_
 /// a contact whose elastic overlap (beyond its stress-free one, `un - unp`: a specimen bonded
 /// stress-free may start with overlaps deeper than a small sphere's radius, and they push
 /// nothing) exceeds the smaller radius.
-fn blow_up(sim: &Simulation) -> Option<String> {
+pub fn blow_up(sim: &Simulation) -> Option<String> {
     let b = &sim.bodies;
     for i in 0..b.len() {
         for (name, v) in

@@ -3,7 +3,7 @@ CARGO ?= cargo
 OUT ?= out
 DEMPAR := target/release/dempar
 
-.PHONY: build test validate yade specimen-table small report-shot clean
+.PHONY: build test validate yade specimen-table small hard-cases report-shot clean
 
 build:
 	$(CARGO) build --release
@@ -32,6 +32,10 @@ small: yade build
 	  $(DEMPAR) run fixtures/cases/small/$$c.json --engine rust --out $(OUT)/small/$$c/rust && \
 	  $(DEMPAR) run fixtures/cases/small/$$c.json --engine yade --out $(OUT)/small/$$c/yade || exit 1; \
 	done
+
+## The hard cases (fixtures/cases/hard) in both engines: stable or not, energy balance, agreement.
+hard-cases: yade build
+	$(DEMPAR) hard-cases --out $(OUT)/hard-cases
 
 ## Render the recorded-mode report in headless Chromium and save a screenshot to look at.
 report-shot: build

@@ -3,7 +3,7 @@ CARGO ?= cargo
 OUT ?= out
 DEMPAR := target/release/dempar
 
-.PHONY: build test validate yade specimen-table small hard-cases report-shot clean
+.PHONY: build test validate yade specimen-table small sweep hard-cases report-shot clean
 
 build:
 	$(CARGO) build --release
@@ -17,9 +17,10 @@ test:
 yade:
 	@scripts/ensure-yade.sh
 
-## Every unit case and the 45-sphere lattice, in our engine and in live YADE, compared step by step.
-validate: yade build
-	$(DEMPAR) validate fixtures/cases/unit fixtures/cases/multibody fixtures/cases/specimen fixtures/cases/small --yade live --out $(OUT)/validate
+## Every unit case and the 45-sphere lattice, in our engine and in live YADE, compared step by step;
+## the small loading cases judged by their metrics; and the speed-against-error sweep in the report.
+validate: yade build sweep
+	$(DEMPAR) validate fixtures/cases/unit fixtures/cases/multibody fixtures/cases/specimen fixtures/cases/small --yade live --sweep $(OUT)/sweep --out $(OUT)/validate
 	@echo "results: $(OUT)/validate (verdict.json, report.html, one directory per case)"
 
 ## The paper's specimens: sphere counts and coordination numbers beside the paper's.
@@ -32,6 +33,13 @@ small: yade build
 	  $(DEMPAR) run fixtures/cases/small/$$c.json --engine rust --out $(OUT)/small/$$c/rust && \
 	  $(DEMPAR) run fixtures/cases/small/$$c.json --engine yade --out $(OUT)/small/$$c/yade || exit 1; \
 	done
+
+## Speed against error: the small compression case at nine time steps in both engines, each against
+## YADE at the finest (dt_factor 0.1); sweep.json, sweep.csv and the Pareto plot pareto.svg.
+SWEEP_PARAM ?= dt_factor=0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,0.9
+SWEEP_ENGINES ?= rust,yade
+sweep: yade build
+	$(DEMPAR) sweep fixtures/cases/small/compression-2d.json --param $(SWEEP_PARAM) --engines $(SWEEP_ENGINES) --out $(OUT)/sweep
 
 ## The hard cases (fixtures/cases/hard) in both engines: stable or not, energy balance, agreement.
 hard-cases: yade build

@@ -3,7 +3,7 @@
 //! (Ip2_CohFrictMat_CohFrictMat_CohFrictPhys, spec 3) and the cohesive-frictional law with the
 //! optional moment law (Law2_ScGeom6D_CohFrictPhys_CohesionMoment, spec 4).
 
-use crate::interactions::Interactions;
+use crate::interactions::Slots;
 use crate::material::{CohFrictMaterial, PairCohesion, PairStiffness};
 use crate::math::{Quat, Vec3};
 use crate::scene::{Bodies, LawSettings};
@@ -42,9 +42,9 @@ impl PairState {
 
 /// The distance test made for pairs that are not real yet (spec 1.2); equality passes.
 #[inline]
-pub fn within_detection(p: &PairState, detection_factor: f64) -> bool {
-    let reach = detection_factor * (p.r1 + p.r2);
-    reach * reach - (p.x2 - p.x1).squared_norm() >= 0.0
+pub fn within_detection(x1: Vec3, x2: Vec3, r1: f64, r2: f64, detection_factor: f64) -> bool {
+    let reach = detection_factor * (r1 + r2);
+    reach * reach - (x2 - x1).squared_norm() >= 0.0
 }
 
 /// Rotates a stored tangential vector to the new contact plane: two small-angle steps (spec 2.2).
@@ -55,7 +55,8 @@ pub fn rotate_to_new_plane(s: Vec3, ortho: Vec3, twist_axis: Vec3) -> Vec3 {
 }
 
 /// Updates the ScGeom6D fields of slot k. `track_rotations`: compute twist and bending.
-pub fn update_geometry(ix: &mut Interactions, k: usize, p: &PairState, dt: f64, is_new: bool, track_rotations: bool) {
+#[inline(always)]
+pub fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PairState, dt: f64, is_new: bool, track_rotations: bool) {
     let d = p.x2 - p.x1;
     let l = d.norm();
     let n = d / l;
@@ -89,7 +90,7 @@ pub fn update_geometry(ix: &mut Interactions, k: usize, p: &PairState, dt: f64, 
     }
 }
 
-fn reset_rotation_reference(ix: &mut Interactions, k: usize, p: &PairState) {
+fn reset_rotation_reference(ix: &mut Slots<'_>, k: usize, p: &PairState) {
     ix.init_ori1[k] = p.q1;
     ix.init_ori2[k] = p.q2;
     ix.twist[k] = 0.0;
@@ -98,7 +99,7 @@ fn reset_rotation_reference(ix: &mut Interactions, k: usize, p: &PairState) {
 
 /// Creates the physics of a contact whose geometry succeeded for the first time.
 pub fn create_physics(
-    ix: &mut Interactions,
+    ix: &mut Slots<'_>,
     k: usize,
     ma: &CohFrictMaterial,
     mb: &CohFrictMaterial,
@@ -131,7 +132,7 @@ pub fn create_physics(
 }
 
 /// Makes slot k cohesive (spec 3.2). Stiffness, shear force, `unp` and overlap are kept.
-pub fn assign_cohesion(ix: &mut Interactions, k: usize, ma: &CohFrictMaterial, mb: &CohFrictMaterial, p: &PairState) {
+pub fn assign_cohesion(ix: &mut Slots<'_>, k: usize, ma: &CohFrictMaterial, mb: &CohFrictMaterial, p: &PairState) {
     let c = PairCohesion::combine(ma, p.r1, mb, p.r2);
     ix.cohesion_broken[k] = false;
     ix.normal_adhesion[k] = c.normal_adhesion;
@@ -140,88 +141,118 @@ pub fn assign_cohesion(ix: &mut Interactions, k: usize, ma: &CohFrictMaterial, m
     reset_rotation_reference(ix, k, p);
 }
 
-/// Why a bond stopped being a bond, for the event log.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// What the law does to the two bodies of one contact. The caller adds these in container order,
+/// each as its own sum, because that order fixes the rounding of every body's force.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactForces {
+    /// On body 1 (body 2 gets its negative).
+    pub force: Vec3,
+    pub torque1: Vec3,
+    pub torque2: Vec3,
+    /// The moment law's moment: `-moment` on body 1, `+moment` on body 2.
+    pub moment: Option<Vec3>,
+}
+
+impl ContactForces {
+    #[inline]
+    pub fn add_to(&self, bodies: &mut Bodies, i1: usize, i2: usize) {
+        bodies.force[i1] += self.force;
+        bodies.torque[i1] += self.torque1;
+        bodies.force[i2] += -self.force;
+        bodies.torque[i2] += self.torque2;
+        if let Some(m) = self.moment {
+            bodies.torque[i1] += -m;
+            bodies.torque[i2] += m;
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LawOutcome {
-    Keep,
+    Keep(ContactForces),
     /// The law erased the interaction (tension failure, or a non-cohesive contact opened).
     Erase,
 }
 
-/// Applies the contact law to slot k and adds its forces and torques to the two bodies.
-pub fn apply_law(
-    ix: &mut Interactions,
-    k: usize,
-    p: &PairState,
-    dt: f64,
-    iter: u64,
-    law: &LawSettings,
-    bodies: &mut Bodies,
-) -> LawOutcome {
+/// Applies the contact law to slot k; returns the forces and torques for the two bodies.
+#[inline(always)]
+pub fn apply_law(ix: &mut Slots<'_>, k: usize, p: &PairState, dt: f64, iter: u64, law: &LawSettings) -> LawOutcome {
+    let Some(fn_) = normal_law(ix, k, iter) else {
+        return LawOutcome::Erase;
+    };
+    let n = ix.normal[k];
+    let s = rotate_to_new_plane(ix.shear_force[k], ix.ortho_axis[k], ix.twist_axis[k]);
+    let s = s - ix.ks[k] * ix.shear_inc[k];
+    let (s, normal_force) = mohr_coulomb_cap(ix, k, fn_, fn_ * n, s, s.norm());
+    ix.shear_force[k] = s;
+    ix.normal_force[k] = normal_force;
+
+    let cp = ix.contact_point[k];
+    let f = (-normal_force) - s;
+    let mut out =
+        ContactForces { force: f, torque1: (cp - p.x1).cross(f), torque2: -(cp - p.x2).cross(f), moment: None };
+    if ix.moment_rotation_law[k] && (!ix.cohesion_broken[k] || law.always_use_moment_law) {
+        out.moment = Some(moment(ix, k, p, dt, law.use_incremental_form));
+    }
+    LawOutcome::Keep(out)
+}
+
+/// The normal part of the law (spec 4.2): the scalar normal force, or None when the
+/// interaction is to be erased. Zeroes the shear force of a contact made in this step.
+#[inline(always)]
+pub(crate) fn normal_law(ix: &mut Slots<'_>, k: usize, iter: u64) -> Option<f64> {
     if ix.iter_made_real[k] == iter {
         ix.shear_force[k] = Vec3::ZERO;
     }
     let un = ix.un[k];
-    let n = ix.normal[k];
     let kn = ix.kn[k];
-    let mut fn_ = kn * (un - ix.unp[k]);
+    let fn_ = kn * (un - ix.unp[k]);
     let normal_adhesion = ix.normal_adhesion[k];
     if -fn_ > normal_adhesion {
         if ix.fragile[k] {
-            return LawOutcome::Erase;
+            return None;
         }
-        fn_ = -normal_adhesion;
         ix.unp[k] = un + normal_adhesion / kn;
         if ix.unp_max[k] >= 0.0 && -ix.unp[k] > ix.unp_max[k] {
-            return LawOutcome::Erase;
+            return None;
         }
+        return Some(-normal_adhesion);
     }
-    let mut normal_force = fn_ * n;
+    Some(fn_)
+}
 
-    let ortho = ix.ortho_axis[k];
-    let twist_axis = ix.twist_axis[k];
-    let mut s = rotate_to_new_plane(ix.shear_force[k], ortho, twist_axis);
-    s = s - ix.ks[k] * ix.shear_inc[k];
-    let fs = s.norm();
+/// The Mohr–Coulomb cap on the trial shear force `s` of norm `fs` (spec 4.3): breaks the bond
+/// when it is exceeded, and returns the shear and normal forces to keep.
+#[inline(always)]
+pub(crate) fn mohr_coulomb_cap(
+    ix: &mut Slots<'_>,
+    k: usize,
+    fn_: f64,
+    normal_force: Vec3,
+    s: Vec3,
+    fs: f64,
+) -> (Vec3, Vec3) {
     let tan = ix.tan_friction[k];
     let mut max_fs = ix.shear_adhesion[k];
     if !ix.cohesion_disables_friction[k] || max_fs == 0.0 {
         max_fs = max_fs + fn_ * tan;
     }
     max_fs = f64::max(0.0, max_fs);
-    if fs > max_fs {
-        if ix.fragile[k] && !ix.cohesion_broken[k] {
-            ix.cohesion_broken[k] = true;
-            ix.normal_adhesion[k] = 0.0;
-            ix.shear_adhesion[k] = 0.0;
-            max_fs = f64::max(0.0, fn_ * tan);
-        }
-        s = s * (max_fs / fs);
-        if fn_ < 0.0 {
-            normal_force = Vec3::ZERO;
-        }
+    // Not `fs <= max_fs`: a NaN force must take the same branch as in YADE.
+    if !(fs > max_fs) {
+        return (s, normal_force);
     }
-    ix.shear_force[k] = s;
-    ix.normal_force[k] = normal_force;
-
-    let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
-    let cp = ix.contact_point[k];
-    let f = (-normal_force) - s;
-    bodies.force[i1] += f;
-    bodies.torque[i1] += (cp - p.x1).cross(f);
-    bodies.force[i2] += -f;
-    bodies.torque[i2] += -(cp - p.x2).cross(f);
-
-    if ix.moment_rotation_law[k] && (!ix.cohesion_broken[k] || law.always_use_moment_law) {
-        let m = moment(ix, k, p, dt, law.use_incremental_form);
-        bodies.torque[i1] += -m;
-        bodies.torque[i2] += m;
+    if ix.fragile[k] && !ix.cohesion_broken[k] {
+        ix.cohesion_broken[k] = true;
+        ix.normal_adhesion[k] = 0.0;
+        ix.shear_adhesion[k] = 0.0;
+        max_fs = f64::max(0.0, fn_ * tan);
     }
-    LawOutcome::Keep
+    (s * (max_fs / fs), if fn_ < 0.0 { Vec3::ZERO } else { normal_force })
 }
 
 /// The moment law (spec 4.5): stores and returns `moment_twist + moment_bending`.
-fn moment(ix: &mut Interactions, k: usize, p: &PairState, dt: f64, incremental: bool) -> Vec3 {
+fn moment(ix: &mut Slots<'_>, k: usize, p: &PairState, dt: f64, incremental: bool) -> Vec3 {
     let n = ix.normal[k];
     let (mut mt, mut mb);
     if incremental {

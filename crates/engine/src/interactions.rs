@@ -7,64 +7,92 @@
 use crate::math::{Quat, Vec3};
 use std::collections::HashMap;
 
-#[derive(Clone, Debug, Default)]
-pub struct Interactions {
-    pub id1: Vec<u32>,
-    pub id2: Vec<u32>,
-    pub real: Vec<bool>,
-    pub iter_made_real: Vec<u64>,
-    // geometry (ScGeom6D)
-    pub normal: Vec<Vec3>,
-    pub un: Vec<f64>,
-    pub contact_point: Vec<Vec3>,
-    pub shear_inc: Vec<Vec3>,
-    pub ortho_axis: Vec<Vec3>,
-    pub twist_axis: Vec<Vec3>,
-    pub twist: Vec<f64>,
-    pub bending: Vec<Vec3>,
-    pub init_ori1: Vec<Quat>,
-    pub init_ori2: Vec<Quat>,
-    // physics (CohFrictPhys)
-    pub kn: Vec<f64>,
-    pub ks: Vec<f64>,
-    pub kr: Vec<f64>,
-    pub ktw: Vec<f64>,
-    pub tan_friction: Vec<f64>,
-    pub max_roll_pl: Vec<f64>,
-    pub max_twist_pl: Vec<f64>,
-    pub moment_rotation_law: Vec<bool>,
-    pub normal_adhesion: Vec<f64>,
-    pub shear_adhesion: Vec<f64>,
-    pub fragile: Vec<bool>,
-    pub cohesion_broken: Vec<bool>,
-    pub init_cohesion: Vec<bool>,
-    pub cohesion_disables_friction: Vec<bool>,
-    pub unp: Vec<f64>,
-    pub unp_max: Vec<f64>,
-    pub normal_force: Vec<Vec3>,
-    pub shear_force: Vec<Vec3>,
-    pub moment_twist: Vec<Vec3>,
-    pub moment_bending: Vec<Vec3>,
-    index: HashMap<(u32, u32), usize>,
+/// Declares the columns once: the container, its per-range view for split work, and the default
+/// each new (potential) slot gets.
+macro_rules! interaction_columns {
+    ($($(#[$doc:meta])* $name:ident: $ty:ty = $default:expr,)*) => {
+        #[derive(Clone, Debug, Default)]
+        pub struct Interactions {
+            $($(#[$doc])* pub $name: Vec<$ty>,)*
+            index: HashMap<(u32, u32), usize>,
+        }
+
+        /// Mutable slices of every column over one range of slots, so that disjoint ranges can be
+        /// worked on by different threads. Indices are relative to the start of the range.
+        pub struct Slots<'a> {
+            $(pub $name: &'a mut [$ty],)*
+        }
+
+        impl Interactions {
+            fn push_default_columns(&mut self) {
+                $(self.$name.push($default);)*
+            }
+
+            fn swap_remove_columns(&mut self, k: usize) {
+                $(self.$name.swap_remove(k);)*
+            }
+
+            /// Every slot, as one range.
+            pub fn slots(&mut self) -> Slots<'_> {
+                Slots { $($name: &mut self.$name[..],)* }
+            }
+        }
+
+        impl<'a> Slots<'a> {
+            pub fn len(&self) -> usize {
+                self.id1.len()
+            }
+
+            pub fn is_empty(&self) -> bool {
+                self.id1.is_empty()
+            }
+
+            /// Slots `..mid` and `mid..`.
+            pub fn split_at(self, mid: usize) -> (Slots<'a>, Slots<'a>) {
+                $(let $name = self.$name.split_at_mut(mid);)*
+                (Slots { $($name: $name.0,)* }, Slots { $($name: $name.1,)* })
+            }
+        }
+    };
 }
 
-macro_rules! for_each_column {
-    ($self:ident, $m:ident $(, $arg:expr)*) => {
-        $self.id1.$m($($arg),*); $self.id2.$m($($arg),*); $self.real.$m($($arg),*);
-        $self.iter_made_real.$m($($arg),*); $self.normal.$m($($arg),*); $self.un.$m($($arg),*);
-        $self.contact_point.$m($($arg),*); $self.shear_inc.$m($($arg),*);
-        $self.ortho_axis.$m($($arg),*); $self.twist_axis.$m($($arg),*); $self.twist.$m($($arg),*);
-        $self.bending.$m($($arg),*); $self.init_ori1.$m($($arg),*); $self.init_ori2.$m($($arg),*);
-        $self.kn.$m($($arg),*); $self.ks.$m($($arg),*); $self.kr.$m($($arg),*);
-        $self.ktw.$m($($arg),*); $self.tan_friction.$m($($arg),*); $self.max_roll_pl.$m($($arg),*);
-        $self.max_twist_pl.$m($($arg),*); $self.moment_rotation_law.$m($($arg),*);
-        $self.normal_adhesion.$m($($arg),*); $self.shear_adhesion.$m($($arg),*);
-        $self.fragile.$m($($arg),*); $self.cohesion_broken.$m($($arg),*);
-        $self.init_cohesion.$m($($arg),*); $self.cohesion_disables_friction.$m($($arg),*);
-        $self.unp.$m($($arg),*); $self.unp_max.$m($($arg),*); $self.normal_force.$m($($arg),*);
-        $self.shear_force.$m($($arg),*); $self.moment_twist.$m($($arg),*);
-        $self.moment_bending.$m($($arg),*);
-    };
+interaction_columns! {
+    id1: u32 = 0,
+    id2: u32 = 0,
+    real: bool = false,
+    iter_made_real: u64 = 0,
+    // geometry (ScGeom6D)
+    normal: Vec3 = Vec3::ZERO,
+    un: f64 = 0.0,
+    contact_point: Vec3 = Vec3::ZERO,
+    shear_inc: Vec3 = Vec3::ZERO,
+    ortho_axis: Vec3 = Vec3::ZERO,
+    twist_axis: Vec3 = Vec3::ZERO,
+    twist: f64 = 0.0,
+    bending: Vec3 = Vec3::ZERO,
+    init_ori1: Quat = Quat::IDENTITY,
+    init_ori2: Quat = Quat::IDENTITY,
+    // physics (CohFrictPhys)
+    kn: f64 = 0.0,
+    ks: f64 = 0.0,
+    kr: f64 = 0.0,
+    ktw: f64 = 0.0,
+    tan_friction: f64 = 0.0,
+    max_roll_pl: f64 = 0.0,
+    max_twist_pl: f64 = 0.0,
+    moment_rotation_law: bool = false,
+    normal_adhesion: f64 = 0.0,
+    shear_adhesion: f64 = 0.0,
+    fragile: bool = true,
+    cohesion_broken: bool = true,
+    init_cohesion: bool = false,
+    cohesion_disables_friction: bool = false,
+    unp: f64 = 0.0,
+    unp_max: f64 = 0.0,
+    normal_force: Vec3 = Vec3::ZERO,
+    shear_force: Vec3 = Vec3::ZERO,
+    moment_twist: Vec3 = Vec3::ZERO,
+    moment_bending: Vec3 = Vec3::ZERO,
 }
 
 impl Interactions {
@@ -84,40 +112,9 @@ impl Interactions {
     pub fn push_potential(&mut self, a: u32, b: u32) -> usize {
         let (id1, id2) = (a.min(b), a.max(b));
         let k = self.len();
-        self.id1.push(id1);
-        self.id2.push(id2);
-        self.real.push(false);
-        self.iter_made_real.push(0);
-        self.normal.push(Vec3::ZERO);
-        self.un.push(0.0);
-        self.contact_point.push(Vec3::ZERO);
-        self.shear_inc.push(Vec3::ZERO);
-        self.ortho_axis.push(Vec3::ZERO);
-        self.twist_axis.push(Vec3::ZERO);
-        self.twist.push(0.0);
-        self.bending.push(Vec3::ZERO);
-        self.init_ori1.push(Quat::IDENTITY);
-        self.init_ori2.push(Quat::IDENTITY);
-        self.kn.push(0.0);
-        self.ks.push(0.0);
-        self.kr.push(0.0);
-        self.ktw.push(0.0);
-        self.tan_friction.push(0.0);
-        self.max_roll_pl.push(0.0);
-        self.max_twist_pl.push(0.0);
-        self.moment_rotation_law.push(false);
-        self.normal_adhesion.push(0.0);
-        self.shear_adhesion.push(0.0);
-        self.fragile.push(true);
-        self.cohesion_broken.push(true);
-        self.init_cohesion.push(false);
-        self.cohesion_disables_friction.push(false);
-        self.unp.push(0.0);
-        self.unp_max.push(0.0);
-        self.normal_force.push(Vec3::ZERO);
-        self.shear_force.push(Vec3::ZERO);
-        self.moment_twist.push(Vec3::ZERO);
-        self.moment_bending.push(Vec3::ZERO);
+        self.push_default_columns();
+        self.id1[k] = id1;
+        self.id2[k] = id2;
         self.index.insert((id1, id2), k);
         k
     }
@@ -138,7 +135,7 @@ impl Interactions {
     /// Removes slot k by moving the last slot into it.
     pub fn swap_remove(&mut self, k: usize) {
         self.index.remove(&(self.id1[k], self.id2[k]));
-        for_each_column!(self, swap_remove, k);
+        self.swap_remove_columns(k);
         if k < self.len() {
             self.index.insert((self.id1[k], self.id2[k]), k);
         }

@@ -3,9 +3,10 @@
 //! loads, integrator, then `iter += 1`.
 
 use crate::collide::Collider;
-use crate::contact::{self, LawOutcome, PairState};
+use crate::contact::{self, ContactForces, LawOutcome, PairState};
 use crate::integrate;
 use crate::interactions::Interactions;
+use crate::interactions::Slots;
 use crate::material::CohFrictMaterial;
 use crate::math::Vec3;
 use crate::scene::{Bodies, BondSettings, ExternalLoad, LawSettings, SphereSpec};
@@ -61,6 +62,81 @@ pub struct Simulation {
     cohesion_now_iter: Option<u64>,
     /// Run-wide: does any material use the moment law? Decided once, not per contact.
     track_rotations: bool,
+    /// Integrate orientations even without the moment law, which alone reads them (true by
+    /// default, as YADE; a run that records no orientation can turn it off).
+    pub integrate_orientations: bool,
+    /// Per-slot scratch of one step's interaction loop (kept to avoid reallocating).
+    scratch: LoopScratch,
+}
+
+/// One step's per-slot results, passed from the contact pass to the accumulation pass.
+#[derive(Clone, Debug, Default)]
+struct LoopScratch {
+    /// Became real in this step's physics pass.
+    fresh: Vec<bool>,
+    /// `IDLE`, `KEPT` or `ERASED`, with `WAS_BOND` when it was a bond before the law ran.
+    outcome: Vec<u8>,
+    /// The law's forces, valid where the outcome is `KEPT`.
+    forces: Vec<ContactForces>,
+}
+
+const IDLE: u8 = 0;
+const KEPT: u8 = 1;
+const ERASED: u8 = 2;
+const WAS_BOND: u8 = 4;
+
+/// What the contact pass reads besides the bodies and the slots.
+#[derive(Clone, Copy)]
+struct StepContext {
+    dt: f64,
+    iter: u64,
+    law: LawSettings,
+    track_rotations: bool,
+    /// The scene is planar (see `planar`) and has no moment law: take the planar kernel.
+    planar: bool,
+}
+
+/// Pass 2: geometry and law of every real slot of `ix` (a range of the container; the scratch
+/// slices the same range). Independent per slot.
+fn contact_pass(
+    ix: &mut Slots<'_>,
+    fresh: &[bool],
+    outcome: &mut [u8],
+    forces: &mut [ContactForces],
+    bodies: &Bodies,
+    ctx: &StepContext,
+) {
+    for k in 0..ix.len() {
+        if !ix.real[k] {
+            outcome[k] = IDLE;
+            continue;
+        }
+        if ctx.planar {
+            let was_bond = if ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+            outcome[k] = was_bond
+                | match crate::planar::contact(ix, k, bodies, ctx.dt, ctx.iter, fresh[k]) {
+                    LawOutcome::Keep(f) => {
+                        forces[k] = f;
+                        KEPT
+                    }
+                    LawOutcome::Erase => ERASED,
+                };
+            continue;
+        }
+        let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
+        let p = PairState::gather(bodies, i1, i2);
+        let rotations = !fresh[k] && ctx.track_rotations && ix.moment_rotation_law[k];
+        contact::update_geometry(ix, k, &p, ctx.dt, fresh[k], rotations);
+        let was_bond = if ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+        outcome[k] = was_bond
+            | match contact::apply_law(ix, k, &p, ctx.dt, ctx.iter, &ctx.law) {
+                LawOutcome::Keep(f) => {
+                    forces[k] = f;
+                    KEPT
+                }
+                LawOutcome::Erase => ERASED,
+            };
+    }
 }
 
 impl Simulation {
@@ -87,6 +163,8 @@ impl Simulation {
             set_cohesion_now: false,
             cohesion_now_iter: None,
             track_rotations,
+            integrate_orientations: true,
+            scratch: LoopScratch::default(),
         }
     }
 
@@ -128,7 +206,7 @@ impl Simulation {
         };
         let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
         let p = PairState::gather(&self.bodies, i1, i2);
-        contact::update_geometry(&mut self.interactions, k, &p, self.dt, true, self.track_rotations);
+        contact::update_geometry(&mut self.interactions.slots(), k, &p, self.dt, true, self.track_rotations);
         self.physics_functor(k, i1, i2, &p, false);
         k
     }
@@ -148,7 +226,7 @@ impl Simulation {
         let cohesion_now = self.cohesion_now_active();
         let cohesive = self.both_cohesive(i1, i2);
         let (ma, mb) = (&self.materials[self.bodies.material[i1]], &self.materials[self.bodies.material[i2]]);
-        let ix = &mut self.interactions;
+        let ix = &mut self.interactions.slots();
         if !was_real {
             contact::create_physics(ix, k, ma, mb, p, self.iter);
             if (self.law.cohesion_on_new_contacts || cohesion_now) && cohesive {
@@ -175,33 +253,73 @@ impl Simulation {
             self.bodies.force[l.body] += l.force;
             self.bodies.torque[l.body] += l.torque;
         }
-        integrate::leapfrog(&mut self.bodies, self.dt, self.gravity, self.damping, &mut self.collider);
+        let orientations = self.integrate_orientations || self.track_rotations;
+        integrate::leapfrog(&mut self.bodies, self.dt, self.gravity, self.damping, orientations, &mut self.collider);
         self.iter += 1;
     }
 
+    /// YADE's interaction loop, in three passes that give the same numbers as one pass over the
+    /// container: each pair's geometry and law read only the start-of-step bodies and the pair's
+    /// own slot, so only the force sums onto bodies need container order.
     fn interaction_loop(&mut self) {
+        let n = self.interactions.len();
+        let sc = &mut self.scratch;
+        sc.fresh.clear();
+        sc.fresh.resize(n, false);
+        sc.outcome.resize(n, IDLE);
+        sc.forces.resize(n, ContactForces::default());
+        self.physics_pass();
+        let planar = !self.track_rotations && crate::planar::is_planar(&self.bodies);
+        let ctx =
+            StepContext { dt: self.dt, iter: self.iter, law: self.law, track_rotations: self.track_rotations, planar };
+        let sc = &mut self.scratch;
+        contact_pass(
+            &mut self.interactions.slots(),
+            &sc.fresh,
+            &mut sc.outcome[..n],
+            &mut sc.forces[..n],
+            &self.bodies,
+            &ctx,
+        );
+        self.accumulate_pass();
+    }
+
+    /// Pass 1, in container order: potential pairs that come within reach get their physics, and
+    /// bonds are assigned where asked. Rare after the first step; the setCohesionNow latch counts
+    /// these calls, so they stay sequential.
+    fn physics_pass(&mut self) {
         for k in 0..self.interactions.len() {
-            let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
-            let p = PairState::gather(&self.bodies, i1, i2);
             let was_real = self.interactions.real[k];
-            if !was_real && !contact::within_detection(&p, self.detection_factor) {
+            if was_real && !self.set_cohesion_now && !self.interactions.init_cohesion[k] {
                 continue;
             }
-            let rotations = was_real && self.track_rotations && self.interactions.moment_rotation_law[k];
-            contact::update_geometry(&mut self.interactions, k, &p, self.dt, !was_real, rotations);
-            // For an existing contact the physics functor only acts when cohesion is to be
-            // assigned; skip the call (and its material look-ups) otherwise.
-            if !was_real || self.set_cohesion_now || self.interactions.init_cohesion[k] {
-                self.physics_functor(k, i1, i2, &p, was_real);
+            let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
+            let b = &self.bodies;
+            if !was_real
+                && !contact::within_detection(b.pos[i1], b.pos[i2], b.radius[i1], b.radius[i2], self.detection_factor)
+            {
+                continue;
             }
-            let was_bond = self.interactions.is_bond(k);
-            let outcome =
-                contact::apply_law(&mut self.interactions, k, &p, self.dt, self.iter, &self.law, &mut self.bodies);
+            let p = PairState::gather(&self.bodies, i1, i2);
+            self.physics_functor(k, i1, i2, &p, was_real);
+            self.scratch.fresh[k] = !was_real;
+        }
+    }
+
+    /// Pass 3, in container order: forces onto bodies, erased bonds reset, breaks logged.
+    fn accumulate_pass(&mut self) {
+        for k in 0..self.interactions.len() {
+            let outcome = self.scratch.outcome[k];
             let ix = &self.interactions;
-            let mode = match outcome {
-                LawOutcome::Erase if was_bond => Some(BreakMode::Tension),
-                LawOutcome::Keep if was_bond && ix.cohesion_broken[k] => Some(BreakMode::Shear),
-                _ => None,
+            let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
+            let was_bond = outcome & WAS_BOND != 0;
+            let mode = match outcome & !WAS_BOND {
+                KEPT => {
+                    self.scratch.forces[k].add_to(&mut self.bodies, i1, i2);
+                    (was_bond && ix.cohesion_broken[k]).then_some(BreakMode::Shear)
+                }
+                ERASED => was_bond.then_some(BreakMode::Tension),
+                _ => continue,
             };
             if let Some(mode) = mode {
                 self.breaks.push(BondBreak {
@@ -213,7 +331,7 @@ impl Simulation {
                     mode,
                 });
             }
-            if outcome == LawOutcome::Erase {
+            if outcome & ERASED != 0 {
                 self.interactions.reset(k);
             }
         }

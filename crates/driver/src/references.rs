@@ -5,7 +5,9 @@
 //!
 //! Loading tests keep YADE's output files. Parity traces are large, so they keep one SHA-256 per
 //! recorded step of the trace rows (numbers re-formatted canonically): equal digests mean equal
-//! doubles, and the first differing digest is the first divergent step.
+//! doubles, and the first differing digest is the first divergent step. Zeros are hashed without
+//! their sign, as IEEE compares them: the engine's planar kernel computes no out-of-plane
+//! components, which are zeros of either sign in YADE (see `dempar_engine::planar`).
 
 use crate::case::ResolvedCase;
 use crate::error::DemparError;
@@ -31,7 +33,12 @@ pub fn case_hash(case: &ResolvedCase) -> String {
     hex(&Sha256::digest(serde_json::to_string(case).unwrap().as_bytes()))
 }
 
-/// Digest of each recorded step of a trace: (step, sha256 of its rows with numbers as `{:e}`).
+/// A number as it is hashed: `{:e}`, with -0 written as 0 (`x + 0.0` is x for every other x).
+fn canonical(x: f64) -> String {
+    format!(",{:e}", x + 0.0)
+}
+
+/// Digest of each recorded step of a trace: (step, sha256 of its rows with numbers `canonical`).
 pub fn trace_digests(t: &Trace) -> Vec<(u64, String)> {
     t.steps
         .iter()
@@ -40,7 +47,7 @@ pub fn trace_digests(t: &Trace) -> Vec<(u64, String)> {
             for b in &s.bodies {
                 h.update(format!("b{}", b.id));
                 for x in &b.v {
-                    h.update(format!(",{x:e}"));
+                    h.update(canonical(*x));
                 }
             }
             let mut ix: Vec<_> = s.interactions.iter().collect();
@@ -48,7 +55,7 @@ pub fn trace_digests(t: &Trace) -> Vec<(u64, String)> {
             for r in ix {
                 h.update(format!("i{},{},{}", r.id1, r.id2, r.cohesive));
                 for x in &r.v {
-                    h.update(format!(",{x:e}"));
+                    h.update(canonical(*x));
                 }
             }
             (s.step, hex(&h.finalize()))

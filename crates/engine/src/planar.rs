@@ -1,0 +1,121 @@
+//! The contact pass of a planar scene: every centre in one plane z = const, no velocity along z,
+//! no angular velocity about x or y. There the 3D formulas' out-of-plane components are zeros
+//! (of either sign) and their in-plane components reduce exactly to the expressions below, with
+//! the same operations in the same order; so a planar step gives the same in-plane numbers and
+//! the same spins as the 3D one, bit for bit, for about half the arithmetic. Only the sign of a
+//! zero out-of-plane component can differ, and nothing reads those.
+
+use crate::contact::{self, ContactForces, LawOutcome, PairState};
+use crate::interactions::Slots;
+use crate::math::Vec3;
+use crate::scene::Bodies;
+
+/// True when `bodies` are planar in the sense above. Only the start-of-step state matters (the
+/// forces of a step come from it), so this is checked at the start of every step: a load or
+/// gravity that pushes bodies out of the plane switches the next step to the 3D path.
+pub fn is_planar(bodies: &Bodies) -> bool {
+    if bodies.is_empty() {
+        return false;
+    }
+    let z0 = bodies.pos[0].z;
+    (0..bodies.len()).all(|b| {
+        bodies.pos[b].z == z0 && bodies.vel[b].z == 0.0 && bodies.ang_vel[b].x == 0.0 && bodies.ang_vel[b].y == 0.0
+    })
+}
+
+/// Centres, velocities and spins of one pair (what the planar pass reads).
+#[derive(Clone, Copy)]
+struct PlanarPair {
+    x1: Vec3,
+    x2: Vec3,
+    v1: (f64, f64),
+    v2: (f64, f64),
+    w1: f64,
+    w2: f64,
+    r1: f64,
+    r2: f64,
+}
+
+#[inline(always)]
+fn gather(b: &Bodies, i1: usize, i2: usize) -> PlanarPair {
+    PlanarPair {
+        x1: b.pos[i1],
+        x2: b.pos[i2],
+        v1: (b.vel[i1].x, b.vel[i1].y),
+        v2: (b.vel[i2].x, b.vel[i2].y),
+        w1: b.ang_vel[i1].z,
+        w2: b.ang_vel[i2].z,
+        r1: b.radius[i1],
+        r2: b.radius[i2],
+    }
+}
+
+/// Ig2 geometry in the plane (spec 2). A fresh contact takes the 3D path's rotation reference.
+#[inline(always)]
+fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, dt: f64) {
+    let (dx, dy) = (p.x2.x - p.x1.x, p.x2.y - p.x1.y);
+    let l = (dx * dx + dy * dy).sqrt();
+    let (nx, ny) = (dx / l, dy / l);
+    let un = (p.r1 + p.r2) - l;
+    let a = p.r1 - 0.5 * un;
+    ix.contact_point[k] = Vec3::new(p.x1.x + a * nx, p.x1.y + a * ny, p.x1.z);
+    // n_old x n is along z; the twist axis is (dt/2 n_old.(w1+w2)) n_old = 0.
+    let n_old = ix.normal[k];
+    ix.ortho_axis[k] = Vec3::new(0.0, 0.0, n_old.x * ny - n_old.y * nx);
+    ix.twist_axis[k] = Vec3::ZERO;
+    ix.normal[k] = Vec3::new(nx, ny, 0.0);
+    ix.un[k] = un;
+
+    let alpha = (p.r1 + p.r2) / (p.r1 + p.r2 - un);
+    let (m1x, m1y) = (p.r1 * nx, p.r1 * ny);
+    let (m2x, m2y) = ((-p.r2) * nx, (-p.r2) * ny);
+    // ((v2 - v1) alpha + w2 x (-r2 n)) - w1 x (r1 n), in-plane components.
+    let vx = ((p.v2.0 - p.v1.0) * alpha - p.w2 * m2y) + p.w1 * m1y;
+    let vy = ((p.v2.1 - p.v1.1) * alpha + p.w2 * m2x) - p.w1 * m1x;
+    let d = nx * vx + ny * vy;
+    ix.shear_inc[k] = Vec3::new((vx - d * nx) * dt, (vy - d * ny) * dt, 0.0);
+}
+
+/// Law2 in the plane (spec 4, no moment law).
+#[inline(always)]
+fn apply_law(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, iter: u64) -> LawOutcome {
+    let Some(fn_) = contact::normal_law(ix, k, iter) else {
+        return LawOutcome::Erase;
+    };
+    let n = ix.normal[k];
+    let (s0, oz) = (ix.shear_force[k], ix.ortho_axis[k].z);
+    // s - s x ortho with ortho along z; the twist step changes nothing.
+    let (sx, sy) = (s0.x - s0.y * oz, s0.y + s0.x * oz);
+    let (ks, inc) = (ix.ks[k], ix.shear_inc[k]);
+    let (sx, sy) = (sx - ks * inc.x, sy - ks * inc.y);
+    let fs = (sx * sx + sy * sy).sqrt();
+    let nf = Vec3::new(fn_ * n.x, fn_ * n.y, 0.0);
+    let (s, normal_force) = contact::mohr_coulomb_cap(ix, k, fn_, nf, Vec3::new(sx, sy, 0.0), fs);
+    ix.shear_force[k] = s;
+    ix.normal_force[k] = normal_force;
+    let cp = ix.contact_point[k];
+    let (fx, fy) = ((-normal_force.x) - s.x, (-normal_force.y) - s.y);
+    let t1 = (cp.x - p.x1.x) * fy - (cp.y - p.x1.y) * fx;
+    let t2 = -((cp.x - p.x2.x) * fy - (cp.y - p.x2.y) * fx);
+    LawOutcome::Keep(ContactForces {
+        force: Vec3::new(fx, fy, 0.0),
+        torque1: Vec3::new(0.0, 0.0, t1),
+        torque2: Vec3::new(0.0, 0.0, t2),
+        moment: None,
+    })
+}
+
+/// One real slot of a planar scene without the moment law: geometry then law.
+#[inline(always)]
+pub fn contact(ix: &mut Slots<'_>, k: usize, bodies: &Bodies, dt: f64, iter: u64, fresh: bool) -> LawOutcome {
+    let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
+    let p = gather(bodies, i1, i2);
+    if fresh {
+        // The 3D path's fresh-contact bookkeeping (zero axes, rotation reference).
+        let full = PairState::gather(bodies, i1, i2);
+        contact::update_geometry(ix, k, &full, dt, true, false);
+    } else {
+        update_geometry(ix, k, &p, dt);
+    }
+    apply_law(ix, k, &p, iter)
+}

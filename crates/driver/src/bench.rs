@@ -22,6 +22,10 @@ pub struct EngineBench {
     pub steps_per_s: f64,
     #[serde(default)]
     pub ns_per_interaction_step: f64,
+    /// FNV-1a of every body's position, velocity and angular velocity bits at the end (ours only):
+    /// equal digests mean bit-identical runs.
+    #[serde(skip)]
+    pub state_digest: u64,
 }
 
 impl EngineBench {
@@ -43,6 +47,8 @@ pub struct Bench {
 
 pub fn bench_rust(case: &ResolvedCase, steps: u64) -> Result<EngineBench, DemparError> {
     let mut sim = case::build_simulation(case);
+    // Without the moment law nothing reads orientations, and the bench records none.
+    sim.integrate_orientations = false;
     sim.step();
     case::finish_bonding_step(case, &mut sim)?;
     let t0 = Instant::now();
@@ -60,8 +66,20 @@ pub fn bench_rust(case: &ResolvedCase, steps: u64) -> Result<EngineBench, Dempar
         interactions: sim.interactions.count_real(),
         steps_per_s: 0.0,
         ns_per_interaction_step: 0.0,
+        state_digest: state_digest(&sim),
     }
     .finish())
+}
+
+fn state_digest(sim: &dempar_engine::Simulation) -> u64 {
+    let b = &sim.bodies;
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for v in b.pos.iter().chain(&b.vel).chain(&b.ang_vel) {
+        for x in v.to_array() {
+            h = (h ^ x.to_bits()).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
 }
 
 pub fn bench_yade(cfg: &YadeConfig, case: &ResolvedCase, steps: u64, dir: &Path) -> Result<EngineBench, DemparError> {

@@ -12,7 +12,15 @@ fn damped(a: f64, v: f64, dt: f64, c: f64) -> f64 {
 }
 
 /// Moves every body one step and tells the collider which bodies left their sweep margin.
-pub fn leapfrog(bodies: &mut Bodies, dt: f64, gravity: Vec3, damping: f64, collider: &mut Collider) {
+/// `orientations`: update the orientation quaternions too.
+pub fn leapfrog(
+    bodies: &mut Bodies,
+    dt: f64,
+    gravity: Vec3,
+    damping: f64,
+    orientations: bool,
+    collider: &mut Collider,
+) {
     for b in 0..bodies.len() {
         let blocked = bodies.blocked[b];
         if !blocked.is_all() {
@@ -36,14 +44,16 @@ pub fn leapfrog(bodies: &mut Bodies, dt: f64, gravity: Vec3, damping: f64, colli
             bodies.ang_vel[b] = w;
         }
         bodies.pos[b] = bodies.pos[b] + bodies.vel[b] * dt;
-        let w = bodies.ang_vel[b];
-        let ww = w.dot(w);
-        let mut q = bodies.ori[b];
-        if ww != 0.0 {
-            let a = ww.sqrt();
-            q = Quat::from_angle_axis(a * dt, w / a) * q;
+        if orientations {
+            let w = bodies.ang_vel[b];
+            let ww = w.dot(w);
+            let mut q = bodies.ori[b];
+            if ww != 0.0 {
+                let a = ww.sqrt();
+                q = Quat::from_angle_axis(a * dt, w / a) * q;
+            }
+            bodies.ori[b] = q.normalized();
         }
-        bodies.ori[b] = q.normalized();
         collider.note_motion(b, bodies.pos[b]);
     }
 }

@@ -3,7 +3,8 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let case = dempar::case::load(std::path::Path::new(&args[1])).expect("case");
     let steps: u64 = args.get(2).map(|s| s.parse().unwrap()).unwrap_or(2000);
-    let b = dempar::bench::bench_rust(&case, steps).expect("bench");
+    let threads: usize = args.get(3).map(|s| s.parse().unwrap()).unwrap_or(1);
+    let b = dempar::bench::bench_rust(&case, steps, threads).expect("bench");
     println!("state digest {:016x}", b.state_digest);
     println!(
         "{} bodies, {} interactions: {:.1} steps/s, {:.1} ns per interaction-step ({:.2} s)",

@@ -45,8 +45,9 @@ pub struct Bench {
     pub ratio_steps_per_s: f64,
 }
 
-pub fn bench_rust(case: &ResolvedCase, steps: u64) -> Result<EngineBench, DemparError> {
+pub fn bench_rust(case: &ResolvedCase, steps: u64, threads: usize) -> Result<EngineBench, DemparError> {
     let mut sim = case::build_simulation(case);
+    sim.set_threads(threads).map_err(|e| DemparError::Engine(format!("--threads {threads}: {e}")))?;
     // Without the moment law nothing reads orientations, and the bench records none.
     sim.integrate_orientations = false;
     sim.step();
@@ -59,7 +60,7 @@ pub fn bench_rust(case: &ResolvedCase, steps: u64) -> Result<EngineBench, Dempar
     Ok(EngineBench {
         engine: "rust".into(),
         engine_version: format!("dempar-engine {}", crate::run::ENGINE_VERSION),
-        threads: 1,
+        threads: sim.threads() as u32,
         steps,
         wall_s: wall,
         bodies: sim.bodies.len(),
@@ -97,7 +98,7 @@ pub fn bench_yade(cfg: &YadeConfig, case: &ResolvedCase, steps: u64, dir: &Path)
 }
 
 pub fn bench(cfg: &YadeConfig, case: &ResolvedCase, steps: u64, out: &Path) -> Result<Bench, DemparError> {
-    let rust = bench_rust(case, steps)?;
+    let rust = bench_rust(case, steps, 1)?;
     let yade = bench_yade(cfg, case, steps, &out.join("yade"))?;
     let b = Bench { case: case.name.clone(), ratio_steps_per_s: rust.steps_per_s / yade.steps_per_s, rust, yade };
     crate::fsutil::write_atomic(&out.join("bench.json"), serde_json::to_string_pretty(&b).unwrap().as_bytes())?;

@@ -67,14 +67,16 @@ impl Collider {
         self.run_requested || self.bodies_at_last_run != Some(n_bodies) || self.verlet_dist == 0.0
     }
 
-    /// The end-of-step test of NewtonIntegrator for one body.
+    /// The end-of-step test of NewtonIntegrator for one body: has it moved past its sweep
+    /// margin (then the collider must run at the next step)?
     #[inline]
-    pub fn note_motion(&mut self, body: usize, pos: Vec3) {
-        if let (Some(r), Some(s)) = (self.ref_pos.get(body), self.sweep.get(body)) {
-            let dist = (pos - *r).max_abs();
-            if dist != 0.0 && dist >= *s {
-                self.run_requested = true;
+    pub fn left_margin(&self, body: usize, pos: Vec3) -> bool {
+        match (self.ref_pos.get(body), self.sweep.get(body)) {
+            (Some(r), Some(s)) => {
+                let dist = (pos - *r).max_abs();
+                dist != 0.0 && dist >= *s
             }
+            _ => false,
         }
     }
 

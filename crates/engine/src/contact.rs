@@ -142,7 +142,9 @@ pub fn assign_cohesion(ix: &mut Slots<'_>, k: usize, ma: &CohFrictMaterial, mb: 
 }
 
 /// What the law does to the two bodies of one contact. The caller adds these in container order,
-/// each as its own sum, because that order fixes the rounding of every body's force.
+/// each as its own sum, because that order fixes the rounding of every body's force: force[1]
+/// += force, torque[1] += torque1, force[2] += -force, torque[2] += torque2, then torque[1] +=
+/// -moment and torque[2] += moment.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ContactForces {
     /// On body 1 (body 2 gets its negative).
@@ -151,20 +153,6 @@ pub struct ContactForces {
     pub torque2: Vec3,
     /// The moment law's moment: `-moment` on body 1, `+moment` on body 2.
     pub moment: Option<Vec3>,
-}
-
-impl ContactForces {
-    #[inline]
-    pub fn add_to(&self, bodies: &mut Bodies, i1: usize, i2: usize) {
-        bodies.force[i1] += self.force;
-        bodies.torque[i1] += self.torque1;
-        bodies.force[i2] += -self.force;
-        bodies.torque[i2] += self.torque2;
-        if let Some(m) = self.moment {
-            bodies.torque[i1] += -m;
-            bodies.torque[i2] += m;
-        }
-    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,8 +1,9 @@
 //! NewtonIntegrator: leapfrog with Cundall's non-viscous damping and blocked DOFs (spec 5.1).
+//! Each body is moved on its own, so ranges of bodies can go to different threads.
 
 use crate::collide::Collider;
 use crate::math::{sign, Quat, Vec3};
-use crate::scene::Bodies;
+use crate::scene::{BlockedDofs, Bodies};
 
 /// Damps one acceleration component: `1 - c` when it agrees in sign with the predicted mid-step
 /// velocity, `1 + c` when it opposes it, `1` when either is zero.
@@ -11,49 +12,125 @@ fn damped(a: f64, v: f64, dt: f64, c: f64) -> f64 {
     a * (1.0 - c * sign(a * (v + (0.5 * dt) * a)))
 }
 
-/// Moves every body one step and tells the collider which bodies left their sweep margin.
-/// `orientations`: update the orientation quaternions too.
-pub fn leapfrog(
-    bodies: &mut Bodies,
-    dt: f64,
-    gravity: Vec3,
-    damping: f64,
-    orientations: bool,
-    collider: &mut Collider,
-) {
-    for b in 0..bodies.len() {
-        let blocked = bodies.blocked[b];
-        if !blocked.is_all() {
-            let (f, t) = (bodies.force[b], bodies.torque[b]);
-            let (m, inertia) = (bodies.mass[b], bodies.inertia[b]);
-            let mut v = bodies.vel[b];
-            let mut acc = Vec3::ZERO;
-            for i in 0..3 {
-                let a = if blocked.translation(i) { 0.0 } else { f.get(i) / m + gravity.get(i) };
-                acc.set(i, damped(a, v.get(i), dt, damping));
-            }
-            v = v + dt * acc;
-            bodies.vel[b] = v;
-            let mut w = bodies.ang_vel[b];
-            let mut ang = Vec3::ZERO;
-            for i in 0..3 {
-                let a = if blocked.rotation(i) { 0.0 } else { t.get(i) / inertia };
-                ang.set(i, damped(a, w.get(i), dt, damping));
-            }
-            w = w + dt * ang;
-            bodies.ang_vel[b] = w;
+/// The integrator's settings for one step.
+#[derive(Clone, Copy, Debug)]
+pub struct Leapfrog {
+    pub dt: f64,
+    pub gravity: Vec3,
+    pub damping: f64,
+    /// Update the orientation quaternions too.
+    pub orientations: bool,
+}
+
+/// The columns the integrator reads and writes, over one range of bodies.
+pub struct BodyRange<'a> {
+    /// Id of the range's first body.
+    pub first: usize,
+    pub pos: &'a mut [Vec3],
+    pub vel: &'a mut [Vec3],
+    pub ang_vel: &'a mut [Vec3],
+    pub ori: &'a mut [Quat],
+    pub force: &'a [Vec3],
+    pub torque: &'a [Vec3],
+    pub mass: &'a [f64],
+    pub inertia: &'a [f64],
+    pub blocked: &'a [BlockedDofs],
+}
+
+impl<'a> BodyRange<'a> {
+    pub fn all(b: &'a mut Bodies) -> Self {
+        BodyRange {
+            first: 0,
+            pos: &mut b.pos,
+            vel: &mut b.vel,
+            ang_vel: &mut b.ang_vel,
+            ori: &mut b.ori,
+            force: &b.force,
+            torque: &b.torque,
+            mass: &b.mass,
+            inertia: &b.inertia,
+            blocked: &b.blocked,
         }
-        bodies.pos[b] = bodies.pos[b] + bodies.vel[b] * dt;
-        if orientations {
-            let w = bodies.ang_vel[b];
-            let ww = w.dot(w);
-            let mut q = bodies.ori[b];
-            if ww != 0.0 {
-                let a = ww.sqrt();
-                q = Quat::from_angle_axis(a * dt, w / a) * q;
+    }
+
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Bodies `..mid` and `mid..` of this range.
+    pub fn split_at(self, mid: usize) -> (BodyRange<'a>, BodyRange<'a>) {
+        let (pos, pos2) = self.pos.split_at_mut(mid);
+        let (vel, vel2) = self.vel.split_at_mut(mid);
+        let (ang_vel, ang_vel2) = self.ang_vel.split_at_mut(mid);
+        let (ori, ori2) = self.ori.split_at_mut(mid);
+        let (force, force2) = self.force.split_at(mid);
+        let (torque, torque2) = self.torque.split_at(mid);
+        let (mass, mass2) = self.mass.split_at(mid);
+        let (inertia, inertia2) = self.inertia.split_at(mid);
+        let (blocked, blocked2) = self.blocked.split_at(mid);
+        (
+            BodyRange { first: self.first, pos, vel, ang_vel, ori, force, torque, mass, inertia, blocked },
+            BodyRange {
+                first: self.first + mid,
+                pos: pos2,
+                vel: vel2,
+                ang_vel: ang_vel2,
+                ori: ori2,
+                force: force2,
+                torque: torque2,
+                mass: mass2,
+                inertia: inertia2,
+                blocked: blocked2,
+            },
+        )
+    }
+}
+
+impl Leapfrog {
+    /// Moves every body of the range one step. Returns whether some body left its collider
+    /// sweep margin (then the collider runs at the next step).
+    pub fn run(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
+        let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
+        let mut moved = false;
+        for b in 0..r.len() {
+            let blocked = r.blocked[b];
+            if !blocked.is_all() {
+                let (f, t) = (r.force[b], r.torque[b]);
+                let (m, inertia) = (r.mass[b], r.inertia[b]);
+                let mut v = r.vel[b];
+                let mut acc = Vec3::ZERO;
+                for i in 0..3 {
+                    let a = if blocked.translation(i) { 0.0 } else { f.get(i) / m + gravity.get(i) };
+                    acc.set(i, damped(a, v.get(i), dt, damping));
+                }
+                v = v + dt * acc;
+                r.vel[b] = v;
+                let mut w = r.ang_vel[b];
+                let mut ang = Vec3::ZERO;
+                for i in 0..3 {
+                    let a = if blocked.rotation(i) { 0.0 } else { t.get(i) / inertia };
+                    ang.set(i, damped(a, w.get(i), dt, damping));
+                }
+                w = w + dt * ang;
+                r.ang_vel[b] = w;
             }
-            bodies.ori[b] = q.normalized();
+            r.pos[b] = r.pos[b] + r.vel[b] * dt;
+            if self.orientations {
+                let w = r.ang_vel[b];
+                let ww = w.dot(w);
+                let mut q = r.ori[b];
+                if ww != 0.0 {
+                    let a = ww.sqrt();
+                    q = Quat::from_angle_axis(a * dt, w / a) * q;
+                }
+                r.ori[b] = q.normalized();
+            }
+            moved |= collider.left_margin(r.first + b, r.pos[b]);
         }
-        collider.note_motion(b, bodies.pos[b]);
+        moved
     }
 }

@@ -18,9 +18,13 @@ pub fn is_planar(bodies: &Bodies) -> bool {
         return false;
     }
     let z0 = bodies.pos[0].z;
-    (0..bodies.len()).all(|b| {
-        bodies.pos[b].z == z0 && bodies.vel[b].z == 0.0 && bodies.ang_vel[b].x == 0.0 && bodies.ang_vel[b].y == 0.0
-    })
+    // Non-short-circuit `&`: one branch-free sweep, as it runs every step.
+    let mut planar = true;
+    for b in 0..bodies.len() {
+        let (x, v, w) = (bodies.pos[b], bodies.vel[b], bodies.ang_vel[b]);
+        planar &= (x.z == z0) & (v.z == 0.0) & (w.x == 0.0) & (w.y == 0.0);
+    }
+    planar
 }
 
 /// Centres, velocities and spins of one pair (what the planar pass reads).
@@ -78,7 +82,7 @@ fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, dt: f64) {
 
 /// Law2 in the plane (spec 4, no moment law).
 #[inline(always)]
-fn apply_law(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, iter: u64) -> LawOutcome {
+fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, iter: u64) -> LawOutcome {
     let Some(fn_) = contact::normal_law(ix, k, iter) else {
         return LawOutcome::Erase;
     };
@@ -95,8 +99,8 @@ fn apply_law(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, iter: u64) -> LawOutc
     ix.normal_force[k] = normal_force;
     let cp = ix.contact_point[k];
     let (fx, fy) = ((-normal_force.x) - s.x, (-normal_force.y) - s.y);
-    let t1 = (cp.x - p.x1.x) * fy - (cp.y - p.x1.y) * fx;
-    let t2 = -((cp.x - p.x2.x) * fy - (cp.y - p.x2.y) * fx);
+    let t1 = (cp.x - x1.x) * fy - (cp.y - x1.y) * fx;
+    let t2 = -((cp.x - x2.x) * fy - (cp.y - x2.y) * fx);
     LawOutcome::Keep(ContactForces {
         force: Vec3::new(fx, fy, 0.0),
         torque1: Vec3::new(0.0, 0.0, t1),
@@ -105,17 +109,22 @@ fn apply_law(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, iter: u64) -> LawOutc
     })
 }
 
-/// One real slot of a planar scene without the moment law: geometry then law.
+/// Geometry of real slot k of a planar scene.
 #[inline(always)]
-pub fn contact(ix: &mut Slots<'_>, k: usize, bodies: &Bodies, dt: f64, iter: u64, fresh: bool) -> LawOutcome {
+pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Bodies, dt: f64, fresh: bool) {
     let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
-    let p = gather(bodies, i1, i2);
     if fresh {
         // The 3D path's fresh-contact bookkeeping (zero axes, rotation reference).
         let full = PairState::gather(bodies, i1, i2);
         contact::update_geometry(ix, k, &full, dt, true, false);
     } else {
-        update_geometry(ix, k, &p, dt);
+        update_geometry(ix, k, &gather(bodies, i1, i2), dt);
     }
-    apply_law(ix, k, &p, iter)
+}
+
+/// Law of real slot k of a planar scene without the moment law, after its geometry.
+#[inline(always)]
+pub fn law(ix: &mut Slots<'_>, k: usize, bodies: &Bodies, iter: u64) -> LawOutcome {
+    let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
+    apply_law(ix, k, bodies.pos[i1], bodies.pos[i2], iter)
 }

@@ -4,7 +4,7 @@
 
 use crate::collide::Collider;
 use crate::contact::{self, ContactForces, LawOutcome, PairState};
-use crate::integrate;
+use crate::integrate::{BodyRange, Leapfrog};
 use crate::interactions::Interactions;
 use crate::interactions::Slots;
 use crate::material::CohFrictMaterial;
@@ -67,6 +67,8 @@ pub struct Simulation {
     pub integrate_orientations: bool,
     /// Per-slot scratch of one step's interaction loop (kept to avoid reallocating).
     scratch: LoopScratch,
+    /// Worker threads for the contact and integration passes; None: this thread only.
+    pool: Option<rayon::ThreadPool>,
 }
 
 /// One step's per-slot results, passed from the contact pass to the accumulation pass.
@@ -96,8 +98,106 @@ struct StepContext {
     planar: bool,
 }
 
+/// Splits `whole` into `parts` ranges of nearly equal length.
+fn split_evenly<T>(whole: T, parts: usize, split: impl Fn(T, usize) -> (T, T), len: impl Fn(&T) -> usize) -> Vec<T> {
+    let mut out = Vec::with_capacity(parts);
+    let mut rest = whole;
+    for i in (1..parts.max(1)).rev() {
+        let mid = len(&rest) / (i + 1);
+        let (a, b) = split(rest, mid);
+        out.push(a);
+        rest = b;
+    }
+    out.push(rest);
+    out
+}
+
+/// The contact pass's results, to be added onto bodies in container order.
+struct ForceSums<'a> {
+    id1: &'a [u32],
+    id2: &'a [u32],
+    outcome: &'a [u8],
+    forces: &'a [ContactForces],
+}
+
+/// The force and torque sums of one range of bodies.
+struct BodySums<'a> {
+    first: usize,
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+}
+
+impl<'a> BodySums<'a> {
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (f1, f2) = self.force.split_at_mut(mid);
+        let (t1, t2) = self.torque.split_at_mut(mid);
+        (
+            BodySums { first: self.first, force: f1, torque: t1 },
+            BodySums { first: self.first + mid, force: f2, torque: t2 },
+        )
+    }
+}
+
+impl ForceSums<'_> {
+    /// Adds every kept contact's share to the bodies of `to`, walking the whole container in
+    /// order: each body receives its terms in the same order whichever range it is in.
+    fn add_to(&self, to: BodySums<'_>) {
+        let (first, last) = (to.first, to.first + to.force.len());
+        let owned = |i: usize| (first..last).contains(&i);
+        for k in 0..self.outcome.len() {
+            if self.outcome[k] & KEPT == 0 {
+                continue;
+            }
+            let (i1, i2) = (self.id1[k] as usize, self.id2[k] as usize);
+            let f = &self.forces[k];
+            if owned(i1) {
+                to.force[i1 - first] += f.force;
+                to.torque[i1 - first] += f.torque1;
+            }
+            if owned(i2) {
+                to.force[i2 - first] += -f.force;
+                to.torque[i2 - first] += f.torque2;
+            }
+            if let Some(m) = f.moment {
+                if owned(i1) {
+                    to.torque[i1 - first] += -m;
+                }
+                if owned(i2) {
+                    to.torque[i2 - first] += m;
+                }
+            }
+        }
+    }
+}
+
+/// One range of slots for the contact pass, with the same range of the step's scratch.
+struct ContactWork<'a> {
+    ix: Slots<'a>,
+    fresh: &'a [bool],
+    outcome: &'a mut [u8],
+    forces: &'a mut [ContactForces],
+}
+
+impl<'a> ContactWork<'a> {
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (ix1, ix2) = self.ix.split_at(mid);
+        let (f1, f2) = self.fresh.split_at(mid);
+        let (o1, o2) = self.outcome.split_at_mut(mid);
+        let (g1, g2) = self.forces.split_at_mut(mid);
+        (
+            ContactWork { ix: ix1, fresh: f1, outcome: o1, forces: g1 },
+            ContactWork { ix: ix2, fresh: f2, outcome: o2, forces: g2 },
+        )
+    }
+
+    fn run(mut self, bodies: &Bodies, ctx: &StepContext) {
+        contact_pass(&mut self.ix, self.fresh, self.outcome, self.forces, bodies, ctx);
+    }
+}
+
 /// Pass 2: geometry and law of every real slot of `ix` (a range of the container; the scratch
 /// slices the same range). Independent per slot.
+#[inline(never)]
 fn contact_pass(
     ix: &mut Slots<'_>,
     fresh: &[bool],
@@ -106,21 +206,39 @@ fn contact_pass(
     bodies: &Bodies,
     ctx: &StepContext,
 ) {
+    if ctx.planar {
+        // Geometry of a block of slots, then their law: short independent chains that the CPU
+        // can overlap (its square roots and divisions are long-latency).
+        const BLOCK: usize = 64;
+        let n = ix.len();
+        for start in (0..n).step_by(BLOCK) {
+            let end = (start + BLOCK).min(n);
+            for k in start..end {
+                if ix.real[k] {
+                    crate::planar::geometry(ix, k, bodies, ctx.dt, fresh[k]);
+                }
+            }
+            for k in start..end {
+                outcome[k] = if !ix.real[k] {
+                    IDLE
+                } else {
+                    let was_bond = if ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+                    was_bond
+                        | match crate::planar::law(ix, k, bodies, ctx.iter) {
+                            LawOutcome::Keep(f) => {
+                                forces[k] = f;
+                                KEPT
+                            }
+                            LawOutcome::Erase => ERASED,
+                        }
+                };
+            }
+        }
+        return;
+    }
     for k in 0..ix.len() {
         if !ix.real[k] {
             outcome[k] = IDLE;
-            continue;
-        }
-        if ctx.planar {
-            let was_bond = if ix.cohesion_broken[k] { 0 } else { WAS_BOND };
-            outcome[k] = was_bond
-                | match crate::planar::contact(ix, k, bodies, ctx.dt, ctx.iter, fresh[k]) {
-                    LawOutcome::Keep(f) => {
-                        forces[k] = f;
-                        KEPT
-                    }
-                    LawOutcome::Erase => ERASED,
-                };
             continue;
         }
         let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
@@ -165,7 +283,24 @@ impl Simulation {
             track_rotations,
             integrate_orientations: true,
             scratch: LoopScratch::default(),
+            pool: None,
         }
+    }
+
+    /// Runs the per-slot and per-body passes of each step on `threads` threads. The results do
+    /// not depend on it: every slot and every body is computed alone, and the force sums onto
+    /// bodies stay in container order on one thread.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), String> {
+        self.pool = if threads <= 1 {
+            None
+        } else {
+            Some(rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?)
+        };
+        Ok(())
+    }
+
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, |p| p.current_num_threads())
     }
 
     /// Ip2.setCohesionNow = True: bonds every pair the physics functor visits in one iteration.
@@ -253,8 +388,37 @@ impl Simulation {
             self.bodies.force[l.body] += l.force;
             self.bodies.torque[l.body] += l.torque;
         }
-        let orientations = self.integrate_orientations || self.track_rotations;
-        integrate::leapfrog(&mut self.bodies, self.dt, self.gravity, self.damping, orientations, &mut self.collider);
+        let lf = Leapfrog {
+            dt: self.dt,
+            gravity: self.gravity,
+            damping: self.damping,
+            orientations: self.integrate_orientations || self.track_rotations,
+        };
+        let collider = &self.collider;
+        let moved = match &self.pool {
+            None => lf.run(&mut BodyRange::all(&mut self.bodies), collider),
+            Some(pool) => {
+                let parts = split_evenly(
+                    BodyRange::all(&mut self.bodies),
+                    pool.current_num_threads(),
+                    |r, m| r.split_at(m),
+                    |r| r.len(),
+                );
+                let moved = std::sync::atomic::AtomicBool::new(false);
+                pool.scope(|s| {
+                    for mut r in parts {
+                        let moved = &moved;
+                        s.spawn(move |_| {
+                            if lf.run(&mut r, collider) {
+                                moved.store(true, std::sync::atomic::Ordering::Relaxed);
+                            }
+                        });
+                    }
+                });
+                moved.into_inner()
+            }
+        };
+        self.collider.run_requested |= moved;
         self.iter += 1;
     }
 
@@ -273,20 +437,32 @@ impl Simulation {
         let ctx =
             StepContext { dt: self.dt, iter: self.iter, law: self.law, track_rotations: self.track_rotations, planar };
         let sc = &mut self.scratch;
-        contact_pass(
-            &mut self.interactions.slots(),
-            &sc.fresh,
-            &mut sc.outcome[..n],
-            &mut sc.forces[..n],
-            &self.bodies,
-            &ctx,
-        );
+        let bodies = &self.bodies;
+        let work = ContactWork {
+            ix: self.interactions.slots(),
+            fresh: &sc.fresh,
+            outcome: &mut sc.outcome[..n],
+            forces: &mut sc.forces[..n],
+        };
+        match &self.pool {
+            None => work.run(bodies, &ctx),
+            Some(pool) => {
+                let parts = split_evenly(work, pool.current_num_threads(), ContactWork::split_at, |w| w.ix.len());
+                pool.scope(|s| {
+                    for w in parts {
+                        let ctx = &ctx;
+                        s.spawn(move |_| w.run(bodies, ctx));
+                    }
+                });
+            }
+        }
         self.accumulate_pass();
     }
 
     /// Pass 1, in container order: potential pairs that come within reach get their physics, and
     /// bonds are assigned where asked. Rare after the first step; the setCohesionNow latch counts
     /// these calls, so they stay sequential.
+    #[inline(never)]
     fn physics_pass(&mut self) {
         for k in 0..self.interactions.len() {
             let was_real = self.interactions.real[k];
@@ -307,19 +483,42 @@ impl Simulation {
     }
 
     /// Pass 3, in container order: forces onto bodies, erased bonds reset, breaks logged.
+    #[inline(never)]
     fn accumulate_pass(&mut self) {
+        let n = self.interactions.len();
+        let sums = ForceSums {
+            id1: &self.interactions.id1,
+            id2: &self.interactions.id2,
+            outcome: &self.scratch.outcome[..n],
+            forces: &self.scratch.forces[..n],
+        };
+        let b = &mut self.bodies;
+        let all = BodySums { first: 0, force: &mut b.force, torque: &mut b.torque };
+        match &self.pool {
+            None => sums.add_to(all),
+            Some(pool) => {
+                let parts = split_evenly(all, pool.current_num_threads(), BodySums::split_at, |s| s.force.len());
+                let sums = &sums;
+                pool.scope(|sc| {
+                    for part in parts {
+                        sc.spawn(move |_| sums.add_to(part));
+                    }
+                });
+            }
+        }
+        self.record_events();
+    }
+
+    /// Erased slots reset and broken bonds logged, in container order.
+    fn record_events(&mut self) {
         for k in 0..self.interactions.len() {
             let outcome = self.scratch.outcome[k];
             let ix = &self.interactions;
-            let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
             let was_bond = outcome & WAS_BOND != 0;
             let mode = match outcome & !WAS_BOND {
-                KEPT => {
-                    self.scratch.forces[k].add_to(&mut self.bodies, i1, i2);
-                    (was_bond && ix.cohesion_broken[k]).then_some(BreakMode::Shear)
-                }
+                KEPT => (was_bond && ix.cohesion_broken[k]).then_some(BreakMode::Shear),
                 ERASED => was_bond.then_some(BreakMode::Tension),
-                _ => continue,
+                _ => None,
             };
             if let Some(mode) = mode {
                 self.breaks.push(BondBreak {

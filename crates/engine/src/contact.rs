@@ -24,7 +24,11 @@ pub struct PairState {
 }
 
 impl PairState {
-    pub fn gather(b: &Bodies, i1: usize, i2: usize) -> Self {
+    /// `orientations`: also the two orientations (else identity), which only a new contact's
+    /// rotation reference and the moment law's twist and bending read.
+    #[inline(always)]
+    pub fn gather(b: &Bodies, i1: usize, i2: usize, orientations: bool) -> Self {
+        let (q1, q2) = if orientations { (b.ori[i1], b.ori[i2]) } else { (Quat::IDENTITY, Quat::IDENTITY) };
         PairState {
             x1: b.pos[i1],
             x2: b.pos[i2],
@@ -32,8 +36,8 @@ impl PairState {
             v2: b.vel[i2],
             w1: b.ang_vel[i1],
             w2: b.ang_vel[i2],
-            q1: b.ori[i1],
-            q2: b.ori[i2],
+            q1,
+            q2,
             r1: b.radius[i1],
             r2: b.radius[i2],
         }
@@ -151,13 +155,12 @@ pub struct ContactForces {
     pub force: Vec3,
     pub torque1: Vec3,
     pub torque2: Vec3,
-    /// The moment law's moment: `-moment` on body 1, `+moment` on body 2.
-    pub moment: Option<Vec3>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LawOutcome {
-    Keep(ContactForces),
+    /// The forces, and the moment law's moment (`-moment` on body 1, `+moment` on body 2).
+    Keep(ContactForces, Option<Vec3>),
     /// The law erased the interaction (tension failure, or a non-cohesive contact opened).
     Erase,
 }
@@ -177,12 +180,12 @@ pub fn apply_law(ix: &mut Slots<'_>, k: usize, p: &PairState, dt: f64, iter: u64
 
     let cp = ix.contact_point[k];
     let f = (-normal_force) - s;
-    let mut out =
-        ContactForces { force: f, torque1: (cp - p.x1).cross(f), torque2: -(cp - p.x2).cross(f), moment: None };
+    let out = ContactForces { force: f, torque1: (cp - p.x1).cross(f), torque2: -(cp - p.x2).cross(f) };
+    let mut m = None;
     if ix.moment_rotation_law[k] && (!ix.cohesion_broken[k] || law.always_use_moment_law) {
-        out.moment = Some(moment(ix, k, p, dt, law.use_incremental_form));
+        m = Some(moment(ix, k, p, dt, law.use_incremental_form));
     }
-    LawOutcome::Keep(out)
+    LawOutcome::Keep(out, m)
 }
 
 /// The normal part of the law (spec 4.2): the scalar normal force, or None when the

@@ -101,12 +101,14 @@ fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, iter: u64) -> Law
     let (fx, fy) = ((-normal_force.x) - s.x, (-normal_force.y) - s.y);
     let t1 = (cp.x - x1.x) * fy - (cp.y - x1.y) * fx;
     let t2 = -((cp.x - x2.x) * fy - (cp.y - x2.y) * fx);
-    LawOutcome::Keep(ContactForces {
-        force: Vec3::new(fx, fy, 0.0),
-        torque1: Vec3::new(0.0, 0.0, t1),
-        torque2: Vec3::new(0.0, 0.0, t2),
-        moment: None,
-    })
+    LawOutcome::Keep(
+        ContactForces {
+            force: Vec3::new(fx, fy, 0.0),
+            torque1: Vec3::new(0.0, 0.0, t1),
+            torque2: Vec3::new(0.0, 0.0, t2),
+        },
+        None,
+    )
 }
 
 /// Geometry of real slot k of a planar scene.
@@ -115,7 +117,7 @@ pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Bodies, dt: f64, fresh: b
     let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
     if fresh {
         // The 3D path's fresh-contact bookkeeping (zero axes, rotation reference).
-        let full = PairState::gather(bodies, i1, i2);
+        let full = PairState::gather(bodies, i1, i2, true);
         contact::update_geometry(ix, k, &full, dt, true, false);
     } else {
         update_geometry(ix, k, &gather(bodies, i1, i2), dt);

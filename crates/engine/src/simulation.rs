@@ -80,12 +80,16 @@ struct LoopScratch {
     outcome: Vec<u8>,
     /// The law's forces, valid where the outcome is `KEPT`.
     forces: Vec<ContactForces>,
+    /// The moment law's moments, valid where the outcome has `HAS_MOMENT`.
+    moments: Vec<Vec3>,
 }
 
 const IDLE: u8 = 0;
 const KEPT: u8 = 1;
 const ERASED: u8 = 2;
 const WAS_BOND: u8 = 4;
+/// With KEPT: the moment law's moment is in `moments`.
+const HAS_MOMENT: u8 = 8;
 
 /// What the contact pass reads besides the bodies and the slots.
 #[derive(Clone, Copy)]
@@ -118,6 +122,7 @@ struct ForceSums<'a> {
     id2: &'a [u32],
     outcome: &'a [u8],
     forces: &'a [ContactForces],
+    moments: &'a [Vec3],
 }
 
 /// The force and torque sums of one range of bodies.
@@ -158,7 +163,8 @@ impl ForceSums<'_> {
                 to.force[i2 - first] += -f.force;
                 to.torque[i2 - first] += f.torque2;
             }
-            if let Some(m) = f.moment {
+            if self.outcome[k] & HAS_MOMENT != 0 {
+                let m = self.moments[k];
                 if owned(i1) {
                     to.torque[i1 - first] += -m;
                 }
@@ -176,6 +182,7 @@ struct ContactWork<'a> {
     fresh: &'a [bool],
     outcome: &'a mut [u8],
     forces: &'a mut [ContactForces],
+    moments: &'a mut [Vec3],
 }
 
 impl<'a> ContactWork<'a> {
@@ -184,76 +191,69 @@ impl<'a> ContactWork<'a> {
         let (f1, f2) = self.fresh.split_at(mid);
         let (o1, o2) = self.outcome.split_at_mut(mid);
         let (g1, g2) = self.forces.split_at_mut(mid);
+        let (m1, m2) = self.moments.split_at_mut(mid);
         (
-            ContactWork { ix: ix1, fresh: f1, outcome: o1, forces: g1 },
-            ContactWork { ix: ix2, fresh: f2, outcome: o2, forces: g2 },
+            ContactWork { ix: ix1, fresh: f1, outcome: o1, forces: g1, moments: m1 },
+            ContactWork { ix: ix2, fresh: f2, outcome: o2, forces: g2, moments: m2 },
         )
     }
 
     fn run(mut self, bodies: &Bodies, ctx: &StepContext) {
-        contact_pass(&mut self.ix, self.fresh, self.outcome, self.forces, bodies, ctx);
+        contact_pass(&mut self, bodies, ctx);
     }
 }
 
-/// Pass 2: geometry and law of every real slot of `ix` (a range of the container; the scratch
-/// slices the same range). Independent per slot.
+/// Pass 2: geometry and law of every real slot of the range. Independent per slot. Geometry of a
+/// block of slots first, then their law: shorter independent chains that the CPU can overlap
+/// (square roots and divisions have long latencies).
 #[inline(never)]
-fn contact_pass(
-    ix: &mut Slots<'_>,
-    fresh: &[bool],
-    outcome: &mut [u8],
-    forces: &mut [ContactForces],
-    bodies: &Bodies,
-    ctx: &StepContext,
-) {
-    if ctx.planar {
-        // Geometry of a block of slots, then their law: short independent chains that the CPU
-        // can overlap (its square roots and divisions are long-latency).
-        const BLOCK: usize = 64;
-        let n = ix.len();
-        for start in (0..n).step_by(BLOCK) {
-            let end = (start + BLOCK).min(n);
-            for k in start..end {
-                if ix.real[k] {
-                    crate::planar::geometry(ix, k, bodies, ctx.dt, fresh[k]);
-                }
+fn contact_pass(w: &mut ContactWork<'_>, bodies: &Bodies, ctx: &StepContext) {
+    const BLOCK: usize = 64;
+    let n = w.ix.len();
+    for start in (0..n).step_by(BLOCK) {
+        let end = (start + BLOCK).min(n);
+        for k in start..end {
+            if !w.ix.real[k] {
+                continue;
             }
-            for k in start..end {
-                outcome[k] = if !ix.real[k] {
-                    IDLE
-                } else {
-                    let was_bond = if ix.cohesion_broken[k] { 0 } else { WAS_BOND };
-                    was_bond
-                        | match crate::planar::law(ix, k, bodies, ctx.iter) {
-                            LawOutcome::Keep(f) => {
-                                forces[k] = f;
-                                KEPT
-                            }
-                            LawOutcome::Erase => ERASED,
-                        }
-                };
+            let fresh = w.fresh[k];
+            if ctx.planar {
+                crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh);
+            } else {
+                let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+                let rotations = !fresh && ctx.track_rotations && w.ix.moment_rotation_law[k];
+                let p = PairState::gather(bodies, i1, i2, fresh || rotations);
+                contact::update_geometry(&mut w.ix, k, &p, ctx.dt, fresh, rotations);
             }
         }
-        return;
-    }
-    for k in 0..ix.len() {
-        if !ix.real[k] {
-            outcome[k] = IDLE;
-            continue;
-        }
-        let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
-        let p = PairState::gather(bodies, i1, i2);
-        let rotations = !fresh[k] && ctx.track_rotations && ix.moment_rotation_law[k];
-        contact::update_geometry(ix, k, &p, ctx.dt, fresh[k], rotations);
-        let was_bond = if ix.cohesion_broken[k] { 0 } else { WAS_BOND };
-        outcome[k] = was_bond
-            | match contact::apply_law(ix, k, &p, ctx.dt, ctx.iter, &ctx.law) {
-                LawOutcome::Keep(f) => {
-                    forces[k] = f;
-                    KEPT
-                }
-                LawOutcome::Erase => ERASED,
+        for k in start..end {
+            if !w.ix.real[k] {
+                w.outcome[k] = IDLE;
+                continue;
+            }
+            let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+            let outcome = if ctx.planar {
+                crate::planar::law(&mut w.ix, k, bodies, ctx.iter)
+            } else {
+                let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+                let p = PairState::gather(bodies, i1, i2, false);
+                contact::apply_law(&mut w.ix, k, &p, ctx.dt, ctx.iter, &ctx.law)
             };
+            w.outcome[k] = was_bond
+                | match outcome {
+                    LawOutcome::Keep(f, moment) => {
+                        w.forces[k] = f;
+                        match moment {
+                            Some(m) => {
+                                w.moments[k] = m;
+                                KEPT | HAS_MOMENT
+                            }
+                            None => KEPT,
+                        }
+                    }
+                    LawOutcome::Erase => ERASED,
+                };
+        }
     }
 }
 
@@ -340,7 +340,7 @@ impl Simulation {
             None => self.interactions.push_potential(a as u32, b as u32),
         };
         let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
-        let p = PairState::gather(&self.bodies, i1, i2);
+        let p = PairState::gather(&self.bodies, i1, i2, true);
         contact::update_geometry(&mut self.interactions.slots(), k, &p, self.dt, true, self.track_rotations);
         self.physics_functor(k, i1, i2, &p, false);
         k
@@ -432,6 +432,7 @@ impl Simulation {
         sc.fresh.resize(n, false);
         sc.outcome.resize(n, IDLE);
         sc.forces.resize(n, ContactForces::default());
+        sc.moments.resize(n, Vec3::ZERO);
         self.physics_pass();
         let planar = !self.track_rotations && crate::planar::is_planar(&self.bodies);
         let ctx =
@@ -443,6 +444,7 @@ impl Simulation {
             fresh: &sc.fresh,
             outcome: &mut sc.outcome[..n],
             forces: &mut sc.forces[..n],
+            moments: &mut sc.moments[..n],
         };
         match &self.pool {
             None => work.run(bodies, &ctx),
@@ -476,7 +478,7 @@ impl Simulation {
             {
                 continue;
             }
-            let p = PairState::gather(&self.bodies, i1, i2);
+            let p = PairState::gather(&self.bodies, i1, i2, true);
             self.physics_functor(k, i1, i2, &p, was_real);
             self.scratch.fresh[k] = !was_real;
         }
@@ -491,6 +493,7 @@ impl Simulation {
             id2: &self.interactions.id2,
             outcome: &self.scratch.outcome[..n],
             forces: &self.scratch.forces[..n],
+            moments: &self.scratch.moments[..n],
         };
         let b = &mut self.bodies;
         let all = BodySums { first: 0, force: &mut b.force, torque: &mut b.torque };
@@ -515,7 +518,7 @@ impl Simulation {
             let outcome = self.scratch.outcome[k];
             let ix = &self.interactions;
             let was_bond = outcome & WAS_BOND != 0;
-            let mode = match outcome & !WAS_BOND {
+            let mode = match outcome & (KEPT | ERASED) {
                 KEPT => (was_bond && ix.cohesion_broken[k]).then_some(BreakMode::Shear),
                 ERASED => was_bond.then_some(BreakMode::Tension),
                 _ => None,

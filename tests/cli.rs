@@ -167,11 +167,11 @@ fn bench_reports_both_engines_and_their_ratio() {
     dempar()
         .arg("bench")
         .arg(&case)
-        .args(["--steps", "100", "--threads", "2", "--out"])
+        .args(["--steps", "100", "--threads", "0", "--out"])
         .arg(d.path())
         .assert()
         .code(2)
-        .stderr(predicate::str::contains("--threads 2"));
+        .stderr(predicate::str::contains("--threads 0"));
     if !need_yade("bench_reports_both_engines_and_their_ratio") {
         return;
     }
@@ -186,6 +186,26 @@ fn bench_reports_both_engines_and_their_ratio() {
     assert_eq!(b["rust"]["interactions"], b["yade"]["interactions"]);
     assert!(b["ratio_steps_per_s"].as_f64().unwrap() > 0.0);
     assert!(d.path().join("bench.json").is_file());
+}
+
+#[test]
+fn bench_on_two_threads_runs_both_engines_on_two_threads() {
+    if !need_yade("bench_on_two_threads_runs_both_engines_on_two_threads") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let case = repo().join("fixtures/cases/specimen/standstill-2d.json");
+    let a = dempar()
+        .arg("bench")
+        .arg(&case)
+        .args(["--steps", "100", "--threads", "2", "--json", "--out"])
+        .arg(d.path())
+        .assert()
+        .code(0);
+    let b: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
+    assert_eq!(b["rust"]["threads"], 2);
+    assert_eq!(b["yade"]["threads"], 2);
+    assert_eq!(b["rust"]["interactions"], b["yade"]["interactions"]);
 }
 
 #[test]

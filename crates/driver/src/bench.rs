@@ -97,9 +97,17 @@ pub fn bench_yade(cfg: &YadeConfig, case: &ResolvedCase, steps: u64, dir: &Path)
     Ok(b.finish())
 }
 
-pub fn bench(cfg: &YadeConfig, case: &ResolvedCase, steps: u64, out: &Path) -> Result<Bench, DemparError> {
-    let rust = bench_rust(case, steps, 1)?;
-    let yade = bench_yade(cfg, case, steps, &out.join("yade"))?;
+/// Ours on `threads` threads, then YADE with `-j threads`.
+pub fn bench(
+    cfg: &YadeConfig,
+    case: &ResolvedCase,
+    steps: u64,
+    threads: u32,
+    out: &Path,
+) -> Result<Bench, DemparError> {
+    let rust = bench_rust(case, steps, threads as usize)?;
+    let cfg = YadeConfig { threads, ..cfg.clone() };
+    let yade = bench_yade(&cfg, case, steps, &out.join("yade"))?;
     let b = Bench { case: case.name.clone(), ratio_steps_per_s: rust.steps_per_s / yade.steps_per_s, rust, yade };
     crate::fsutil::write_atomic(&out.join("bench.json"), serde_json::to_string_pretty(&b).unwrap().as_bytes())?;
     Ok(b)

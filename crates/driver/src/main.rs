@@ -162,17 +162,15 @@ fn main() -> ExitCode {
             Ok(0)
         }),
         Cmd::Bench { case, steps, threads, out, json, yade_args } => yade_config(&yade_args).and_then(|cfg| {
-            if threads != 1 {
-                return Err(DemparError::Input(format!(
-                    "--threads {threads}: only one thread is implemented so far (YADE's reproducible setting too)"
-                )));
+            if threads == 0 {
+                return Err(DemparError::Input("--threads 0: expected at least one thread".into()));
             }
             if steps == 0 {
                 return Err(DemparError::Input("--steps 0: expected at least one step".into()));
             }
             let c = dempar::case::load(&case)?;
             dempar::fsutil::create_dir_all(&out)?;
-            let b = dempar::bench::bench(&cfg, &c, steps, &out)?;
+            let b = dempar::bench::bench(&cfg, &c, steps, threads, &out)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&b).unwrap());
             } else {

@@ -48,6 +48,9 @@ pub struct YadeConfig {
     pub timeout: Duration,
     /// Echo the script's `progress:` lines to stderr while it runs.
     pub progress: bool,
+    /// YADE's `-j`: 1 (the default) is the only run-to-run reproducible setting; more only for
+    /// timing (`dempar bench --threads`).
+    pub threads: u32,
 }
 
 impl YadeConfig {
@@ -55,7 +58,7 @@ impl YadeConfig {
     pub fn from_env(timeout: Duration, scripts_dir: Option<PathBuf>) -> Self {
         let program = std::env::var_os("DEMPAR_YADE").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("yade"));
         let scripts_dir = scripts_dir.or_else(|| std::env::var_os("DEMPAR_YADE_SCRIPTS").map(PathBuf::from));
-        YadeConfig { program, scripts_dir, timeout, progress: false }
+        YadeConfig { program, scripts_dir, timeout, progress: false, threads: 1 }
     }
 
     /// The executable's full path, or an error saying how to install YADE.
@@ -139,10 +142,11 @@ impl YadeConfig {
         };
         let script = std::fs::canonicalize(script).unwrap_or_else(|_| script.to_path_buf());
         let mut cmd = Command::new(&exe);
-        cmd.arg("-n").arg("-x").arg(&script).current_dir(dir).stdin(Stdio::null());
+        let threads = self.threads.max(1);
+        cmd.arg("-n").arg(format!("-j{threads}")).arg("-x").arg(&script).current_dir(dir).stdin(Stdio::null());
         cmd.stdout(open("yade.stdout")?).stderr(open("yade.stderr")?);
-        // One thread: the only reproducible setting (spec 5.5).
-        cmd.env("OMP_NUM_THREADS", "1");
+        // One thread unless asked: the only reproducible setting (spec 5.5).
+        cmd.env("OMP_NUM_THREADS", threads.to_string());
         let mut child = cmd.spawn().map_err(|e| DemparError::Engine(format!("cannot start {}: {e}", exe.display())))?;
         let deadline = Instant::now() + self.timeout;
         let (mut last_echo, mut echoed) = (Instant::now(), String::new());

@@ -1,0 +1,47 @@
+//! What the README claims about determinism: a run is bit-for-bit repeatable, and the thread
+//! count does not change a single bit (every slot and body is computed alone; the force sums onto
+//! bodies keep container order). Checked on a loading run with bond failures, 2D and 3D.
+
+mod common;
+use common::repo;
+use dempar::case;
+use dempar_engine::Simulation;
+
+/// Every position, velocity, spin, force and torque bit, and the break log, after `steps`.
+fn run(case_path: &str, steps: u64, threads: usize) -> (Vec<u64>, usize) {
+    let c = case::load(&repo().join(case_path)).unwrap();
+    let mut sim: Simulation = case::build_simulation(&c);
+    sim.set_threads(threads).unwrap();
+    assert_eq!(sim.threads(), threads);
+    sim.step();
+    case::finish_bonding_step(&c, &mut sim).unwrap();
+    for _ in 1..steps {
+        sim.step();
+    }
+    let b = &sim.bodies;
+    let mut bits = Vec::new();
+    for v in b.pos.iter().chain(&b.vel).chain(&b.ang_vel).chain(&b.force).chain(&b.torque) {
+        bits.extend(v.to_array().map(f64::to_bits));
+    }
+    for e in &sim.breaks {
+        bits.extend([e.step, e.id1 as u64, e.id2 as u64, e.mode as u64]);
+    }
+    (bits, sim.breaks.len())
+}
+
+#[test]
+fn a_2d_compression_run_gives_the_same_bits_on_one_two_and_three_threads() {
+    // The small compression case up to its post-peak stop (31520 steps): 51 bonds fail.
+    let c = "fixtures/cases/small/compression-2d.json";
+    let (one, breaks) = run(c, 31520, 1);
+    assert!(breaks > 30, "the run must include bond failures to test anything ({breaks})");
+    assert_eq!(one, run(c, 31520, 1).0, "repeat on one thread");
+    assert_eq!(one, run(c, 31520, 2).0, "two threads");
+    assert_eq!(one, run(c, 31520, 3).0, "three threads");
+}
+
+#[test]
+fn a_3d_specimen_gives_the_same_bits_on_one_and_two_threads() {
+    let one = run("fixtures/cases/specimen/standstill-3d.json", 300, 1).0;
+    assert_eq!(one, run("fixtures/cases/specimen/standstill-3d.json", 300, 2).0);
+}

@@ -16,7 +16,8 @@ fn main() {
     let b = dempar::bench::bench_rust(&case, steps, threads).expect("bench");
     let cpu = cpu_s() - c0;
     println!(
-        "digest {:016x}  {} bodies, {} interactions, {} threads: {:.1} steps/s, {:.1} ns/interaction-step (wall {:.2} s, cpu {:.2} s incl. setup)",
-        b.state_digest, b.bodies, b.interactions, b.threads, b.steps_per_s, b.ns_per_interaction_step, b.wall_s, cpu
+        "digest {:016x}  {} bodies, {} interactions, {} threads: {:.1} steps/s, {:.1} ns/interaction-step (wall {:.2} s, stepping cpu {:.2} s = {:.1} ns/interaction-step; all cpu {:.2} s)",
+        b.state_digest, b.bodies, b.interactions, b.threads, b.steps_per_s, b.ns_per_interaction_step, b.wall_s, b.cpu_s,
+        b.cpu_s * 1e9 / (b.steps as f64 * b.interactions as f64), cpu
     );
 }

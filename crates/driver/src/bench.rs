@@ -22,6 +22,10 @@ pub struct EngineBench {
     pub steps_per_s: f64,
     #[serde(default)]
     pub ns_per_interaction_step: f64,
+    /// Process CPU time of the stepping (all threads), less sensitive than the wall time to
+    /// other load on the machine.
+    #[serde(default)]
+    pub cpu_s: f64,
     /// FNV-1a of every body's position, velocity and angular velocity bits at the end (ours only):
     /// equal digests mean bit-identical runs.
     #[serde(skip)]
@@ -52,11 +56,11 @@ pub fn bench_rust(case: &ResolvedCase, steps: u64, threads: usize) -> Result<Eng
     sim.integrate_orientations = false;
     sim.step();
     case::finish_bonding_step(case, &mut sim)?;
-    let t0 = Instant::now();
+    let (t0, c0) = (Instant::now(), process_cpu_s());
     for _ in 0..steps {
         sim.step();
     }
-    let wall = t0.elapsed().as_secs_f64();
+    let (wall, cpu) = (t0.elapsed().as_secs_f64(), process_cpu_s() - c0);
     Ok(EngineBench {
         engine: "rust".into(),
         engine_version: format!("dempar-engine {}", crate::run::ENGINE_VERSION),
@@ -67,9 +71,17 @@ pub fn bench_rust(case: &ResolvedCase, steps: u64, threads: usize) -> Result<Eng
         interactions: sim.interactions.count_real(),
         steps_per_s: 0.0,
         ns_per_interaction_step: 0.0,
+        cpu_s: cpu,
         state_digest: state_digest(&sim),
     }
     .finish())
+}
+
+fn process_cpu_s() -> f64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime only writes the timespec it is given.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
 }
 
 fn state_digest(sim: &dempar_engine::Simulation) -> u64 {

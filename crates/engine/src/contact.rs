@@ -58,21 +58,35 @@ pub fn rotate_to_new_plane(s: Vec3, ortho: Vec3, twist_axis: Vec3) -> Vec3 {
     s - s.cross(twist_axis)
 }
 
+/// What the geometry hands the law within one step (ScGeom6D's shearIncrement, orthonormal_axis
+/// and twist_axis). Nothing reads them across steps, so they are not stored per slot.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ShearIncrement {
+    pub shear: Vec3,
+    pub ortho_axis: Vec3,
+    pub twist_axis: Vec3,
+}
+
 /// Updates the ScGeom6D fields of slot k. `track_rotations`: compute twist and bending.
 #[inline(always)]
-pub fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PairState, dt: f64, is_new: bool, track_rotations: bool) {
+pub fn update_geometry(
+    ix: &mut Slots<'_>,
+    k: usize,
+    p: &PairState,
+    dt: f64,
+    is_new: bool,
+    track_rotations: bool,
+) -> ShearIncrement {
     let d = p.x2 - p.x1;
     let l = d.norm();
     let n = d / l;
     let un = (p.r1 + p.r2) - l;
     ix.contact_point[k] = p.x1 + (p.r1 - 0.5 * un) * n;
-    if is_new {
-        ix.ortho_axis[k] = Vec3::ZERO;
-        ix.twist_axis[k] = Vec3::ZERO;
-    } else {
+    let mut inc = ShearIncrement::default();
+    if !is_new {
         let n_old = ix.normal[k];
-        ix.ortho_axis[k] = n_old.cross(n);
-        ix.twist_axis[k] = ((dt * 0.5) * n_old.dot(p.w1 + p.w2)) * n_old;
+        inc.ortho_axis = n_old.cross(n);
+        inc.twist_axis = ((dt * 0.5) * n_old.dot(p.w1 + p.w2)) * n_old;
     }
     ix.normal[k] = n;
     ix.un[k] = un;
@@ -81,7 +95,7 @@ pub fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PairState, dt: f64, is_
     let alpha = (p.r1 + p.r2) / (p.r1 + p.r2 - un);
     let mut vrel = ((p.v2 - p.v1) * alpha + p.w2.cross((-p.r2) * n)) - p.w1.cross(p.r1 * n);
     vrel = vrel - n.dot(vrel) * n;
-    ix.shear_inc[k] = vrel * dt;
+    inc.shear = vrel * dt;
 
     if is_new {
         reset_rotation_reference(ix, k, p);
@@ -92,6 +106,7 @@ pub fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PairState, dt: f64, is_
         ix.twist[k] = twist;
         ix.bending[k] = theta * u - twist * n;
     }
+    inc
 }
 
 fn reset_rotation_reference(ix: &mut Slots<'_>, k: usize, p: &PairState) {
@@ -167,13 +182,21 @@ pub enum LawOutcome {
 
 /// Applies the contact law to slot k; returns the forces and torques for the two bodies.
 #[inline(always)]
-pub fn apply_law(ix: &mut Slots<'_>, k: usize, p: &PairState, dt: f64, iter: u64, law: &LawSettings) -> LawOutcome {
+pub fn apply_law(
+    ix: &mut Slots<'_>,
+    k: usize,
+    p: &PairState,
+    inc: &ShearIncrement,
+    dt: f64,
+    iter: u64,
+    law: &LawSettings,
+) -> LawOutcome {
     let Some(fn_) = normal_law(ix, k, iter) else {
         return LawOutcome::Erase;
     };
     let n = ix.normal[k];
-    let s = rotate_to_new_plane(ix.shear_force[k], ix.ortho_axis[k], ix.twist_axis[k]);
-    let s = s - ix.ks[k] * ix.shear_inc[k];
+    let s = rotate_to_new_plane(ix.shear_force[k], inc.ortho_axis, inc.twist_axis);
+    let s = s - ix.ks[k] * inc.shear;
     let (s, normal_force) = mohr_coulomb_cap(ix, k, fn_, fn_ * n, s, s.norm());
     ix.shear_force[k] = s;
     ix.normal_force[k] = normal_force;
@@ -183,7 +206,7 @@ pub fn apply_law(ix: &mut Slots<'_>, k: usize, p: &PairState, dt: f64, iter: u64
     let out = ContactForces { force: f, torque1: (cp - p.x1).cross(f), torque2: -(cp - p.x2).cross(f) };
     let mut m = None;
     if ix.moment_rotation_law[k] && (!ix.cohesion_broken[k] || law.always_use_moment_law) {
-        m = Some(moment(ix, k, p, dt, law.use_incremental_form));
+        m = Some(moment(ix, k, p, inc, dt, law.use_incremental_form));
     }
     LawOutcome::Keep(out, m)
 }
@@ -243,11 +266,11 @@ pub(crate) fn mohr_coulomb_cap(
 }
 
 /// The moment law (spec 4.5): stores and returns `moment_twist + moment_bending`.
-fn moment(ix: &mut Slots<'_>, k: usize, p: &PairState, dt: f64, incremental: bool) -> Vec3 {
+fn moment(ix: &mut Slots<'_>, k: usize, p: &PairState, inc: &ShearIncrement, dt: f64, incremental: bool) -> Vec3 {
     let n = ix.normal[k];
     let (mut mt, mut mb);
     if incremental {
-        let (ortho, ta) = (ix.ortho_axis[k], ix.twist_axis[k]);
+        let (ortho, ta) = (inc.ortho_axis, inc.twist_axis);
         let wr = p.w2 - p.w1;
         let wn = n.dot(wr);
         mb = rotate_to_new_plane(ix.moment_bending[k], ortho, ta) - ix.kr[k] * ((wr - wn * n) * dt);

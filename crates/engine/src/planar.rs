@@ -5,7 +5,7 @@
 //! the same spins as the 3D one, bit for bit, for about half the arithmetic. Only the sign of a
 //! zero out-of-plane component can differ, and nothing reads those.
 
-use crate::contact::{self, ContactForces, LawOutcome, PairState};
+use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::interactions::Slots;
 use crate::math::Vec3;
 use crate::scene::Bodies;
@@ -56,7 +56,7 @@ fn gather(b: &Bodies, i1: usize, i2: usize) -> PlanarPair {
 
 /// Ig2 geometry in the plane (spec 2). A fresh contact takes the 3D path's rotation reference.
 #[inline(always)]
-fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, dt: f64) {
+fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, dt: f64) -> ShearIncrement {
     let (dx, dy) = (p.x2.x - p.x1.x, p.x2.y - p.x1.y);
     let l = (dx * dx + dy * dy).sqrt();
     let (nx, ny) = (dx / l, dy / l);
@@ -65,8 +65,7 @@ fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, dt: f64) {
     ix.contact_point[k] = Vec3::new(p.x1.x + a * nx, p.x1.y + a * ny, p.x1.z);
     // n_old x n is along z; the twist axis is (dt/2 n_old.(w1+w2)) n_old = 0.
     let n_old = ix.normal[k];
-    ix.ortho_axis[k] = Vec3::new(0.0, 0.0, n_old.x * ny - n_old.y * nx);
-    ix.twist_axis[k] = Vec3::ZERO;
+    let ortho_axis = Vec3::new(0.0, 0.0, n_old.x * ny - n_old.y * nx);
     ix.normal[k] = Vec3::new(nx, ny, 0.0);
     ix.un[k] = un;
 
@@ -77,20 +76,20 @@ fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, dt: f64) {
     let vx = ((p.v2.0 - p.v1.0) * alpha - p.w2 * m2y) + p.w1 * m1y;
     let vy = ((p.v2.1 - p.v1.1) * alpha + p.w2 * m2x) - p.w1 * m1x;
     let d = nx * vx + ny * vy;
-    ix.shear_inc[k] = Vec3::new((vx - d * nx) * dt, (vy - d * ny) * dt, 0.0);
+    ShearIncrement { shear: Vec3::new((vx - d * nx) * dt, (vy - d * ny) * dt, 0.0), ortho_axis, twist_axis: Vec3::ZERO }
 }
 
 /// Law2 in the plane (spec 4, no moment law).
 #[inline(always)]
-fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, iter: u64) -> LawOutcome {
+fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &ShearIncrement, iter: u64) -> LawOutcome {
     let Some(fn_) = contact::normal_law(ix, k, iter) else {
         return LawOutcome::Erase;
     };
     let n = ix.normal[k];
-    let (s0, oz) = (ix.shear_force[k], ix.ortho_axis[k].z);
+    let (s0, oz) = (ix.shear_force[k], inc.ortho_axis.z);
     // s - s x ortho with ortho along z; the twist step changes nothing.
     let (sx, sy) = (s0.x - s0.y * oz, s0.y + s0.x * oz);
-    let (ks, inc) = (ix.ks[k], ix.shear_inc[k]);
+    let (ks, inc) = (ix.ks[k], inc.shear);
     let (sx, sy) = (sx - ks * inc.x, sy - ks * inc.y);
     let fs = (sx * sx + sy * sy).sqrt();
     let nf = Vec3::new(fn_ * n.x, fn_ * n.y, 0.0);
@@ -113,20 +112,20 @@ fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, iter: u64) -> Law
 
 /// Geometry of real slot k of a planar scene.
 #[inline(always)]
-pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Bodies, dt: f64, fresh: bool) {
+pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Bodies, dt: f64, fresh: bool) -> ShearIncrement {
     let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
     if fresh {
         // The 3D path's fresh-contact bookkeeping (zero axes, rotation reference).
         let full = PairState::gather(bodies, i1, i2, true);
-        contact::update_geometry(ix, k, &full, dt, true, false);
+        contact::update_geometry(ix, k, &full, dt, true, false)
     } else {
-        update_geometry(ix, k, &gather(bodies, i1, i2), dt);
+        update_geometry(ix, k, &gather(bodies, i1, i2), dt)
     }
 }
 
 /// Law of real slot k of a planar scene without the moment law, after its geometry.
 #[inline(always)]
-pub fn law(ix: &mut Slots<'_>, k: usize, bodies: &Bodies, iter: u64) -> LawOutcome {
+pub fn law(ix: &mut Slots<'_>, k: usize, bodies: &Bodies, inc: &ShearIncrement, iter: u64) -> LawOutcome {
     let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
-    apply_law(ix, k, bodies.pos[i1], bodies.pos[i2], iter)
+    apply_law(ix, k, bodies.pos[i1], bodies.pos[i2], inc, iter)
 }

@@ -3,7 +3,7 @@
 //! loads, integrator, then `iter += 1`.
 
 use crate::collide::Collider;
-use crate::contact::{self, ContactForces, LawOutcome, PairState};
+use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::integrate::{BodyRange, Leapfrog};
 use crate::interactions::Interactions;
 use crate::interactions::Slots;
@@ -210,6 +210,7 @@ impl<'a> ContactWork<'a> {
 fn contact_pass(w: &mut ContactWork<'_>, bodies: &Bodies, ctx: &StepContext) {
     const BLOCK: usize = 64;
     let n = w.ix.len();
+    let mut incs = [ShearIncrement::default(); BLOCK];
     for start in (0..n).step_by(BLOCK) {
         let end = (start + BLOCK).min(n);
         for k in start..end {
@@ -217,14 +218,14 @@ fn contact_pass(w: &mut ContactWork<'_>, bodies: &Bodies, ctx: &StepContext) {
                 continue;
             }
             let fresh = w.fresh[k];
-            if ctx.planar {
-                crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh);
+            incs[k - start] = if ctx.planar {
+                crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh)
             } else {
                 let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
                 let rotations = !fresh && ctx.track_rotations && w.ix.moment_rotation_law[k];
                 let p = PairState::gather(bodies, i1, i2, fresh || rotations);
-                contact::update_geometry(&mut w.ix, k, &p, ctx.dt, fresh, rotations);
-            }
+                contact::update_geometry(&mut w.ix, k, &p, ctx.dt, fresh, rotations)
+            };
         }
         for k in start..end {
             if !w.ix.real[k] {
@@ -233,11 +234,11 @@ fn contact_pass(w: &mut ContactWork<'_>, bodies: &Bodies, ctx: &StepContext) {
             }
             let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
             let outcome = if ctx.planar {
-                crate::planar::law(&mut w.ix, k, bodies, ctx.iter)
+                crate::planar::law(&mut w.ix, k, bodies, &incs[k - start], ctx.iter)
             } else {
                 let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
                 let p = PairState::gather(bodies, i1, i2, false);
-                contact::apply_law(&mut w.ix, k, &p, ctx.dt, ctx.iter, &ctx.law)
+                contact::apply_law(&mut w.ix, k, &p, &incs[k - start], ctx.dt, ctx.iter, &ctx.law)
             };
             w.outcome[k] = was_bond
                 | match outcome {
@@ -341,7 +342,8 @@ impl Simulation {
         };
         let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
         let p = PairState::gather(&self.bodies, i1, i2, true);
-        contact::update_geometry(&mut self.interactions.slots(), k, &p, self.dt, true, self.track_rotations);
+        // The increment of a geometry made outside the loop is not used: the next step remakes it.
+        let _ = contact::update_geometry(&mut self.interactions.slots(), k, &p, self.dt, true, self.track_rotations);
         self.physics_functor(k, i1, i2, &p, false);
         k
     }

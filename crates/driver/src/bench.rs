@@ -47,13 +47,53 @@ pub struct Bench {
     pub yade: EngineBench,
     /// Our steps per second over YADE's, same machine, same run.
     pub ratio_steps_per_s: f64,
+    /// The same ratio from CPU times (YADE's over ours): less sensitive to other load.
+    pub ratio_cpu: f64,
+    /// With `--savings`: what each stage our engine skips is worth, measured by running again
+    /// without that one saving.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub savings: Vec<Saving>,
+}
+
+/// The stages our engine can skip when a scene does not need them.
+#[derive(Debug, Clone, Copy)]
+pub struct Stages {
+    /// The planar kernel on a one-layer scene (out-of-plane components not computed).
+    pub planar_kernel: bool,
+    /// No orientation integration when nothing reads orientations (no moment law).
+    pub skip_orientations: bool,
+}
+
+impl Stages {
+    pub const ALL_SAVINGS: Stages = Stages { planar_kernel: true, skip_orientations: true };
+}
+
+#[derive(Debug, Serialize)]
+pub struct Saving {
+    pub stage: String,
+    /// Our steps per second with every saving, and without this one.
+    pub steps_per_s_with: f64,
+    pub steps_per_s_without: f64,
+    pub speedup: f64,
+    /// Whether the run without it ended in the same state, bit for bit (it must).
+    pub same_result: bool,
 }
 
 pub fn bench_rust(case: &ResolvedCase, steps: u64, threads: usize) -> Result<EngineBench, DemparError> {
+    bench_rust_with(case, steps, threads, Stages::ALL_SAVINGS)
+}
+
+pub fn bench_rust_with(
+    case: &ResolvedCase,
+    steps: u64,
+    threads: usize,
+    stages: Stages,
+) -> Result<EngineBench, DemparError> {
     let mut sim = case::build_simulation(case);
     sim.set_threads(threads).map_err(|e| DemparError::Engine(format!("--threads {threads}: {e}")))?;
     // Without the moment law nothing reads orientations, and the bench records none.
-    sim.integrate_orientations = false;
+    sim.integrate_orientations = !stages.skip_orientations;
+    sim.planar_kernel = stages.planar_kernel;
     sim.step();
     case::finish_bonding_step(case, &mut sim)?;
     let (t0, c0) = (Instant::now(), process_cpu_s());
@@ -109,18 +149,52 @@ pub fn bench_yade(cfg: &YadeConfig, case: &ResolvedCase, steps: u64, dir: &Path)
     Ok(b.finish())
 }
 
+/// Each saving our engine makes, measured by turning it off alone.
+pub fn savings(
+    case: &ResolvedCase,
+    steps: u64,
+    threads: usize,
+    with: &EngineBench,
+) -> Result<Vec<Saving>, DemparError> {
+    let all = Stages::ALL_SAVINGS;
+    let mut out = Vec::new();
+    for (stage, without) in [
+        ("planar kernel (one-layer scene)", Stages { planar_kernel: false, ..all }),
+        ("no orientation integration (no moment law)", Stages { skip_orientations: false, ..all }),
+    ] {
+        let b = bench_rust_with(case, steps, threads, without)?;
+        out.push(Saving {
+            stage: stage.into(),
+            steps_per_s_with: with.steps_per_s,
+            steps_per_s_without: b.steps_per_s,
+            speedup: with.steps_per_s / b.steps_per_s,
+            same_result: b.state_digest == with.state_digest,
+        });
+    }
+    Ok(out)
+}
+
 /// Ours on `threads` threads, then YADE with `-j threads`.
 pub fn bench(
     cfg: &YadeConfig,
     case: &ResolvedCase,
     steps: u64,
     threads: u32,
+    with_savings: bool,
     out: &Path,
 ) -> Result<Bench, DemparError> {
     let rust = bench_rust(case, steps, threads as usize)?;
+    let savings = if with_savings { savings(case, steps, threads as usize, &rust)? } else { Vec::new() };
     let cfg = YadeConfig { threads, ..cfg.clone() };
     let yade = bench_yade(&cfg, case, steps, &out.join("yade"))?;
-    let b = Bench { case: case.name.clone(), ratio_steps_per_s: rust.steps_per_s / yade.steps_per_s, rust, yade };
+    let b = Bench {
+        case: case.name.clone(),
+        ratio_steps_per_s: rust.steps_per_s / yade.steps_per_s,
+        ratio_cpu: if rust.cpu_s > 0.0 && yade.cpu_s > 0.0 { yade.cpu_s / rust.cpu_s } else { f64::NAN },
+        rust,
+        yade,
+        savings,
+    };
     crate::fsutil::write_atomic(&out.join("bench.json"), serde_json::to_string_pretty(&b).unwrap().as_bytes())?;
     Ok(b)
 }

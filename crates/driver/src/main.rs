@@ -62,14 +62,19 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
-    /// Time the same specimen and steps in both engines, one after the other (stepping only);
-    /// writes DIR/bench.json with the ratio of steps per second.
+    /// Time the same specimen and steps in both engines, one after the other (stepping only:
+    /// not start-up, specimen loading or the bonding step); writes DIR/bench.json with the ratio
+    /// of steps per second.
     Bench {
         case: PathBuf,
         #[arg(long)]
         steps: u64,
+        /// Our engine's threads, and YADE's -j.
         #[arg(long, default_value_t = 1)]
         threads: u32,
+        /// Also run our engine without each of its stage savings, to measure what each is worth.
+        #[arg(long)]
+        savings: bool,
         #[arg(long)]
         out: PathBuf,
         #[arg(long)]
@@ -161,7 +166,7 @@ fn main() -> ExitCode {
             }
             Ok(0)
         }),
-        Cmd::Bench { case, steps, threads, out, json, yade_args } => yade_config(&yade_args).and_then(|cfg| {
+        Cmd::Bench { case, steps, threads, savings, out, json, yade_args } => yade_config(&yade_args).and_then(|cfg| {
             if threads == 0 {
                 return Err(DemparError::Input("--threads 0: expected at least one thread".into()));
             }
@@ -170,7 +175,7 @@ fn main() -> ExitCode {
             }
             let c = dempar::case::load(&case)?;
             dempar::fsutil::create_dir_all(&out)?;
-            let b = dempar::bench::bench(&cfg, &c, steps, threads, &out)?;
+            let b = dempar::bench::bench(&cfg, &c, steps, threads, savings, &out)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&b).unwrap());
             } else {
@@ -180,7 +185,20 @@ fn main() -> ExitCode {
                         e.engine, e.threads, e.bodies, e.interactions, e.steps_per_s, e.ns_per_interaction_step, e.wall_s
                     );
                 }
-                println!("ratio of steps per second, ours over YADE's: {:.2}", b.ratio_steps_per_s);
+                println!(
+                    "ratio of steps per second, ours over YADE's: {:.2} (from CPU times: {:.2})",
+                    b.ratio_steps_per_s, b.ratio_cpu
+                );
+                for s in &b.savings {
+                    println!(
+                        "saving: {}: {:.2}x ({:.1} steps/s with it, {:.1} without){}",
+                        s.stage,
+                        s.speedup,
+                        s.steps_per_s_with,
+                        s.steps_per_s_without,
+                        if s.same_result { "" } else { "  RESULTS DIFFER" }
+                    );
+                }
             }
             Ok(0)
         }),

@@ -65,6 +65,9 @@ pub struct Simulation {
     /// Integrate orientations even without the moment law, which alone reads them (true by
     /// default, as YADE; a run that records no orientation can turn it off).
     pub integrate_orientations: bool,
+    /// Take the planar kernel when the scene allows it (true by default; false only to measure
+    /// what it saves).
+    pub planar_kernel: bool,
     /// Per-slot scratch of one step's interaction loop (kept to avoid reallocating).
     scratch: LoopScratch,
     /// Worker threads for the contact and integration passes; None: this thread only.
@@ -283,6 +286,7 @@ impl Simulation {
             cohesion_now_iter: None,
             track_rotations,
             integrate_orientations: true,
+            planar_kernel: true,
             scratch: LoopScratch::default(),
             pool: None,
         }
@@ -427,7 +431,9 @@ impl Simulation {
     /// YADE's interaction loop, in three passes that give the same numbers as one pass over the
     /// container: each pair's geometry and law read only the start-of-step bodies and the pair's
     /// own slot, so only the force sums onto bodies need container order.
-    fn interaction_loop(&mut self) {
+    /// Public for the benchmarks of the contact kernel; a step calls it between the collider and
+    /// the integrator.
+    pub fn interaction_loop(&mut self) {
         let n = self.interactions.len();
         let sc = &mut self.scratch;
         sc.fresh.clear();
@@ -436,7 +442,7 @@ impl Simulation {
         sc.forces.resize(n, ContactForces::default());
         sc.moments.resize(n, Vec3::ZERO);
         self.physics_pass();
-        let planar = !self.track_rotations && crate::planar::is_planar(&self.bodies);
+        let planar = self.planar_kernel && !self.track_rotations && crate::planar::is_planar(&self.bodies);
         let ctx =
             StepContext { dt: self.dt, iter: self.iter, law: self.law, track_rotations: self.track_rotations, planar };
         let sc = &mut self.scratch;

@@ -24,9 +24,10 @@ fn bonded(path: &str) -> (case::ResolvedCase, Simulation) {
 }
 
 fn contact_kernel(cr: &mut Criterion) {
-    for (name, path) in
-        [("planar-2d-p95", "fixtures/cases/bench/compression-2d-p95.json"), ("3d", "fixtures/cases/bench/compression-3d.json")]
-    {
+    for (name, path) in [
+        ("planar-2d-p95", "fixtures/cases/bench/compression-2d-p95.json"),
+        ("3d", "fixtures/cases/bench/compression-3d.json"),
+    ] {
         let (_, mut sim) = bonded(path);
         let mut g = cr.benchmark_group(format!("contact_kernel/{name}"));
         g.throughput(Throughput::Elements(sim.interactions.count_real() as u64));

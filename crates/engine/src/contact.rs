@@ -6,7 +6,7 @@
 use crate::interactions::Slots;
 use crate::material::{CohFrictMaterial, PairCohesion, PairStiffness};
 use crate::math::{Quat, Vec3};
-use crate::scene::{Bodies, LawSettings};
+use crate::scene::{Kinematics, LawSettings};
 
 /// The start-of-step state of the two bodies of one pair.
 #[derive(Clone, Copy)]
@@ -27,7 +27,7 @@ impl PairState {
     /// `orientations`: also the two orientations (else identity), which only a new contact's
     /// rotation reference and the moment law's twist and bending read.
     #[inline(always)]
-    pub fn gather(b: &Bodies, i1: usize, i2: usize, orientations: bool) -> Self {
+    pub fn gather(b: &Kinematics<'_>, i1: usize, i2: usize, orientations: bool) -> Self {
         let (q1, q2) = if orientations { (b.ori[i1], b.ori[i2]) } else { (Quat::IDENTITY, Quat::IDENTITY) };
         PairState {
             x1: b.pos[i1],

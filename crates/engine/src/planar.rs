@@ -8,7 +8,7 @@
 use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::interactions::Slots;
 use crate::math::Vec3;
-use crate::scene::Bodies;
+use crate::scene::{Bodies, Kinematics};
 
 /// True when `bodies` are planar in the sense above. Only the start-of-step state matters (the
 /// forces of a step come from it), so this is checked at the start of every step: a load or
@@ -41,7 +41,7 @@ struct PlanarPair {
 }
 
 #[inline(always)]
-fn gather(b: &Bodies, i1: usize, i2: usize) -> PlanarPair {
+fn gather(b: &Kinematics<'_>, i1: usize, i2: usize) -> PlanarPair {
     PlanarPair {
         x1: b.pos[i1],
         x2: b.pos[i2],
@@ -112,7 +112,7 @@ fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &ShearIncrem
 
 /// Geometry of real slot k of a planar scene.
 #[inline(always)]
-pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Bodies, dt: f64, fresh: bool) -> ShearIncrement {
+pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, dt: f64, fresh: bool) -> ShearIncrement {
     let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
     if fresh {
         // The 3D path's fresh-contact bookkeeping (zero axes, rotation reference).
@@ -125,7 +125,7 @@ pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Bodies, dt: f64, fresh: b
 
 /// Law of real slot k of a planar scene without the moment law, after its geometry.
 #[inline(always)]
-pub fn law(ix: &mut Slots<'_>, k: usize, bodies: &Bodies, inc: &ShearIncrement, iter: u64) -> LawOutcome {
+pub fn law(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, inc: &ShearIncrement, iter: u64) -> LawOutcome {
     let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
     apply_law(ix, k, bodies.pos[i1], bodies.pos[i2], inc, iter)
 }

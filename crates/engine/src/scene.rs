@@ -70,6 +70,48 @@ pub struct Bodies {
     pub blocked: Vec<BlockedDofs>,
 }
 
+/// The start-of-step state the contact pass reads, borrowed apart from the force sums it may
+/// write at the same time.
+#[derive(Clone, Copy)]
+pub struct Kinematics<'a> {
+    pub pos: &'a [Vec3],
+    pub vel: &'a [Vec3],
+    pub ang_vel: &'a [Vec3],
+    pub ori: &'a [Quat],
+    pub radius: &'a [f64],
+}
+
+/// The force and torque sums of one range of bodies (`first` is the id of its first body).
+pub struct ForceSums<'a> {
+    pub first: usize,
+    pub force: &'a mut [Vec3],
+    pub torque: &'a mut [Vec3],
+}
+
+impl<'a> ForceSums<'a> {
+    pub fn split_at(self, mid: usize) -> (Self, Self) {
+        let (f1, f2) = self.force.split_at_mut(mid);
+        let (t1, t2) = self.torque.split_at_mut(mid);
+        (
+            ForceSums { first: self.first, force: f1, torque: t1 },
+            ForceSums { first: self.first + mid, force: f2, torque: t2 },
+        )
+    }
+
+    pub fn len(&self) -> usize {
+        self.force.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.force.is_empty()
+    }
+
+    #[inline(always)]
+    pub fn owns(&self, body: usize) -> bool {
+        body.wrapping_sub(self.first) < self.force.len()
+    }
+}
+
 /// What one body is made of when the scene is built.
 #[derive(Clone, Debug)]
 pub struct SphereSpec {
@@ -88,6 +130,16 @@ impl Bodies {
 
     pub fn is_empty(&self) -> bool {
         self.pos.is_empty()
+    }
+
+    pub fn kinematics(&self) -> Kinematics<'_> {
+        Kinematics { pos: &self.pos, vel: &self.vel, ang_vel: &self.ang_vel, ori: &self.ori, radius: &self.radius }
+    }
+
+    /// The kinematics to read and the force sums to write, at once.
+    pub fn kinematics_and_sums(&mut self) -> (Kinematics<'_>, ForceSums<'_>) {
+        let Bodies { pos, vel, ang_vel, ori, radius, force, torque, .. } = self;
+        (Kinematics { pos, vel, ang_vel, ori, radius }, ForceSums { first: 0, force, torque })
     }
 
     pub fn push(&mut self, s: &SphereSpec, materials: &[CohFrictMaterial]) -> usize {

@@ -9,7 +9,7 @@ use crate::interactions::Interactions;
 use crate::interactions::Slots;
 use crate::material::CohFrictMaterial;
 use crate::math::Vec3;
-use crate::scene::{Bodies, BondSettings, ExternalLoad, LawSettings, SphereSpec};
+use crate::scene::{Bodies, BondSettings, ExternalLoad, ForceSums, Kinematics, LawSettings, SphereSpec};
 
 /// How a bond ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -119,8 +119,32 @@ fn split_evenly<T>(whole: T, parts: usize, split: impl Fn(T, usize) -> (T, T), l
     out
 }
 
-/// The contact pass's results, to be added onto bodies in container order.
-struct ForceSums<'a> {
+/// Adds one kept contact's terms to the bodies of `to` that it owns, in the order of the
+/// single-pass loop (see `ContactForces`).
+#[inline(always)]
+fn add_contact(to: &mut ForceSums<'_>, i1: usize, i2: usize, f: &ContactForces, moment: Option<Vec3>) {
+    let first = to.first;
+    if to.owns(i1) {
+        to.force[i1 - first] += f.force;
+        to.torque[i1 - first] += f.torque1;
+    }
+    if to.owns(i2) {
+        to.force[i2 - first] += -f.force;
+        to.torque[i2 - first] += f.torque2;
+    }
+    if let Some(m) = moment {
+        if to.owns(i1) {
+            to.torque[i1 - first] += -m;
+        }
+        if to.owns(i2) {
+            to.torque[i2 - first] += m;
+        }
+    }
+}
+
+/// The contact pass's results of a multi-threaded step, to be added onto bodies in container
+/// order.
+struct SlotForces<'a> {
     id1: &'a [u32],
     id2: &'a [u32],
     outcome: &'a [u8],
@@ -128,53 +152,17 @@ struct ForceSums<'a> {
     moments: &'a [Vec3],
 }
 
-/// The force and torque sums of one range of bodies.
-struct BodySums<'a> {
-    first: usize,
-    force: &'a mut [Vec3],
-    torque: &'a mut [Vec3],
-}
-
-impl<'a> BodySums<'a> {
-    fn split_at(self, mid: usize) -> (Self, Self) {
-        let (f1, f2) = self.force.split_at_mut(mid);
-        let (t1, t2) = self.torque.split_at_mut(mid);
-        (
-            BodySums { first: self.first, force: f1, torque: t1 },
-            BodySums { first: self.first + mid, force: f2, torque: t2 },
-        )
-    }
-}
-
-impl ForceSums<'_> {
+impl SlotForces<'_> {
     /// Adds every kept contact's share to the bodies of `to`, walking the whole container in
     /// order: each body receives its terms in the same order whichever range it is in.
-    fn add_to(&self, to: BodySums<'_>) {
-        let (first, last) = (to.first, to.first + to.force.len());
-        let owned = |i: usize| (first..last).contains(&i);
+    fn add_to(&self, mut to: ForceSums<'_>) {
         for k in 0..self.outcome.len() {
-            if self.outcome[k] & KEPT == 0 {
+            let o = self.outcome[k];
+            if o & KEPT == 0 {
                 continue;
             }
-            let (i1, i2) = (self.id1[k] as usize, self.id2[k] as usize);
-            let f = &self.forces[k];
-            if owned(i1) {
-                to.force[i1 - first] += f.force;
-                to.torque[i1 - first] += f.torque1;
-            }
-            if owned(i2) {
-                to.force[i2 - first] += -f.force;
-                to.torque[i2 - first] += f.torque2;
-            }
-            if self.outcome[k] & HAS_MOMENT != 0 {
-                let m = self.moments[k];
-                if owned(i1) {
-                    to.torque[i1 - first] += -m;
-                }
-                if owned(i2) {
-                    to.torque[i2 - first] += m;
-                }
-            }
+            let moment = (o & HAS_MOMENT != 0).then(|| self.moments[k]);
+            add_contact(&mut to, self.id1[k] as usize, self.id2[k] as usize, &self.forces[k], moment);
         }
     }
 }
@@ -200,17 +188,21 @@ impl<'a> ContactWork<'a> {
             ContactWork { ix: ix2, fresh: f2, outcome: o2, forces: g2, moments: m2 },
         )
     }
-
-    fn run(mut self, bodies: &Bodies, ctx: &StepContext) {
-        contact_pass(&mut self, bodies, ctx);
-    }
 }
 
 /// Pass 2: geometry and law of every real slot of the range. Independent per slot. Geometry of a
 /// block of slots first, then their law: shorter independent chains that the CPU can overlap
 /// (square roots and divisions have long latencies).
+///
+/// With `sums` (one thread, the whole container) each contact's forces go onto the bodies at
+/// once, in container order; without, they are left in the scratch for `SlotForces::add_to`.
 #[inline(never)]
-fn contact_pass(w: &mut ContactWork<'_>, bodies: &Bodies, ctx: &StepContext) {
+fn contact_pass(
+    w: &mut ContactWork<'_>,
+    bodies: &Kinematics<'_>,
+    mut sums: Option<&mut ForceSums<'_>>,
+    ctx: &StepContext,
+) {
     const BLOCK: usize = 64;
     let n = w.ix.len();
     let mut incs = [ShearIncrement::default(); BLOCK];
@@ -236,25 +228,31 @@ fn contact_pass(w: &mut ContactWork<'_>, bodies: &Bodies, ctx: &StepContext) {
                 continue;
             }
             let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+            let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
             let outcome = if ctx.planar {
                 crate::planar::law(&mut w.ix, k, bodies, &incs[k - start], ctx.iter)
             } else {
-                let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
                 let p = PairState::gather(bodies, i1, i2, false);
                 contact::apply_law(&mut w.ix, k, &p, &incs[k - start], ctx.dt, ctx.iter, &ctx.law)
             };
             w.outcome[k] = was_bond
                 | match outcome {
-                    LawOutcome::Keep(f, moment) => {
-                        w.forces[k] = f;
-                        match moment {
-                            Some(m) => {
-                                w.moments[k] = m;
-                                KEPT | HAS_MOMENT
-                            }
-                            None => KEPT,
+                    LawOutcome::Keep(f, moment) => match sums.as_deref_mut() {
+                        Some(to) => {
+                            add_contact(to, i1, i2, &f, moment);
+                            KEPT
                         }
-                    }
+                        None => {
+                            w.forces[k] = f;
+                            match moment {
+                                Some(m) => {
+                                    w.moments[k] = m;
+                                    KEPT | HAS_MOMENT
+                                }
+                                None => KEPT,
+                            }
+                        }
+                    },
                     LawOutcome::Erase => ERASED,
                 };
         }
@@ -345,7 +343,7 @@ impl Simulation {
             None => self.interactions.push_potential(a as u32, b as u32),
         };
         let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
-        let p = PairState::gather(&self.bodies, i1, i2, true);
+        let p = PairState::gather(&self.bodies.kinematics(), i1, i2, true);
         // The increment of a geometry made outside the loop is not used: the next step remakes it.
         let _ = contact::update_geometry(&mut self.interactions.slots(), k, &p, self.dt, true, self.track_rotations);
         self.physics_functor(k, i1, i2, &p, false);
@@ -435,38 +433,46 @@ impl Simulation {
     /// the integrator.
     pub fn interaction_loop(&mut self) {
         let n = self.interactions.len();
+        let threaded = self.pool.is_some();
         let sc = &mut self.scratch;
         sc.fresh.clear();
         sc.fresh.resize(n, false);
         sc.outcome.resize(n, IDLE);
-        sc.forces.resize(n, ContactForces::default());
-        sc.moments.resize(n, Vec3::ZERO);
+        if threaded {
+            sc.forces.resize(n, ContactForces::default());
+            sc.moments.resize(n, Vec3::ZERO);
+        }
         self.physics_pass();
         let planar = self.planar_kernel && !self.track_rotations && crate::planar::is_planar(&self.bodies);
         let ctx =
             StepContext { dt: self.dt, iter: self.iter, law: self.law, track_rotations: self.track_rotations, planar };
         let sc = &mut self.scratch;
-        let bodies = &self.bodies;
-        let work = ContactWork {
+        let (fl, ml) = (sc.forces.len().min(n), sc.moments.len().min(n));
+        let mut work = ContactWork {
             ix: self.interactions.slots(),
             fresh: &sc.fresh,
             outcome: &mut sc.outcome[..n],
-            forces: &mut sc.forces[..n],
-            moments: &mut sc.moments[..n],
+            forces: &mut sc.forces[..fl],
+            moments: &mut sc.moments[..ml],
         };
         match &self.pool {
-            None => work.run(bodies, &ctx),
+            None => {
+                let (kin, mut sums) = self.bodies.kinematics_and_sums();
+                contact_pass(&mut work, &kin, Some(&mut sums), &ctx);
+            }
             Some(pool) => {
+                let kin = self.bodies.kinematics();
                 let parts = split_evenly(work, pool.current_num_threads(), ContactWork::split_at, |w| w.ix.len());
                 pool.scope(|s| {
-                    for w in parts {
-                        let ctx = &ctx;
-                        s.spawn(move |_| w.run(bodies, ctx));
+                    for mut w in parts {
+                        let (ctx, kin) = (&ctx, &kin);
+                        s.spawn(move |_| contact_pass(&mut w, kin, None, ctx));
                     }
                 });
+                self.add_slot_forces();
             }
         }
-        self.accumulate_pass();
+        self.record_events();
     }
 
     /// Pass 1, in container order: potential pairs that come within reach get their physics, and
@@ -486,38 +492,33 @@ impl Simulation {
             {
                 continue;
             }
-            let p = PairState::gather(&self.bodies, i1, i2, true);
+            let p = PairState::gather(&self.bodies.kinematics(), i1, i2, true);
             self.physics_functor(k, i1, i2, &p, was_real);
             self.scratch.fresh[k] = !was_real;
         }
     }
 
-    /// Pass 3, in container order: forces onto bodies, erased bonds reset, breaks logged.
+    /// Pass 3 of a multi-threaded step: the forces onto bodies, each thread owning a range of
+    /// bodies and walking the container in order.
     #[inline(never)]
-    fn accumulate_pass(&mut self) {
+    fn add_slot_forces(&mut self) {
         let n = self.interactions.len();
-        let sums = ForceSums {
+        let slots = SlotForces {
             id1: &self.interactions.id1,
             id2: &self.interactions.id2,
             outcome: &self.scratch.outcome[..n],
             forces: &self.scratch.forces[..n],
             moments: &self.scratch.moments[..n],
         };
-        let b = &mut self.bodies;
-        let all = BodySums { first: 0, force: &mut b.force, torque: &mut b.torque };
-        match &self.pool {
-            None => sums.add_to(all),
-            Some(pool) => {
-                let parts = split_evenly(all, pool.current_num_threads(), BodySums::split_at, |s| s.force.len());
-                let sums = &sums;
-                pool.scope(|sc| {
-                    for part in parts {
-                        sc.spawn(move |_| sums.add_to(part));
-                    }
-                });
+        let pool = self.pool.as_ref().expect("threaded");
+        let (_, all) = self.bodies.kinematics_and_sums();
+        let parts = split_evenly(all, pool.current_num_threads(), ForceSums::split_at, |s| s.len());
+        let slots = &slots;
+        pool.scope(|sc| {
+            for part in parts {
+                sc.spawn(move |_| slots.add_to(part));
             }
-        }
-        self.record_events();
+        });
     }
 
     /// Erased slots reset and broken bonds logged, in container order.

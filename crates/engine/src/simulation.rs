@@ -72,6 +72,7 @@ pub struct Simulation {
     scratch: LoopScratch,
     /// Worker threads for the contact and integration passes; None: this thread only.
     pool: Option<rayon::ThreadPool>,
+    threads: usize,
 }
 
 /// One step's per-slot results, passed from the contact pass to the accumulation pass.
@@ -105,18 +106,59 @@ struct StepContext {
     planar: bool,
 }
 
+/// Runs `f` on each part, in the current thread pool: the first part on this thread.
+fn run_parts<T: Send>(parts: Vec<T>, f: impl Fn(T) + Sync) {
+    let mut parts = parts.into_iter();
+    let first = parts.next();
+    let f = &f;
+    rayon::scope(|s| {
+        for p in parts {
+            s.spawn(move |_| f(p));
+        }
+        if let Some(p) = first {
+            f(p);
+        }
+    });
+}
+
 /// Splits `whole` into `parts` ranges of nearly equal length.
 fn split_evenly<T>(whole: T, parts: usize, split: impl Fn(T, usize) -> (T, T), len: impl Fn(&T) -> usize) -> Vec<T> {
+    split_where(whole, parts, split, |rest, i| len(rest) / (i + 1))
+}
+
+/// Splits `whole` into `parts` ranges; `cut(rest, i)` says where to cut `rest` when `i + 1`
+/// parts are still to be made of it.
+fn split_where<T>(
+    whole: T,
+    parts: usize,
+    split: impl Fn(T, usize) -> (T, T),
+    cut: impl Fn(&T, usize) -> usize,
+) -> Vec<T> {
     let mut out = Vec::with_capacity(parts);
     let mut rest = whole;
     for i in (1..parts.max(1)).rev() {
-        let mid = len(&rest) / (i + 1);
+        let mid = cut(&rest, i);
         let (a, b) = split(rest, mid);
         out.push(a);
         rest = b;
     }
     out.push(rest);
     out
+}
+
+/// Where to cut a range of slots so that its first part holds `1 / parts` of its real slots
+/// (the contact pass's work; real slots gather at the front of the container over a run).
+fn cut_by_real(real: &[bool], parts_left: usize) -> usize {
+    let total = real.iter().filter(|r| **r).count();
+    let want = total / (parts_left + 1);
+    let mut seen = 0;
+    for (k, r) in real.iter().enumerate() {
+        if seen >= want {
+            return k;
+        }
+        seen += *r as usize;
+    }
+    real.len()
 }
 
 /// Adds one kept contact's terms to the bodies of `to` that it owns, in the order of the
@@ -287,6 +329,7 @@ impl Simulation {
             planar_kernel: true,
             scratch: LoopScratch::default(),
             pool: None,
+            threads: 1,
         }
     }
 
@@ -299,11 +342,12 @@ impl Simulation {
         } else {
             Some(rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?)
         };
+        self.threads = threads.max(1);
         Ok(())
     }
 
     pub fn threads(&self) -> usize {
-        self.pool.as_ref().map_or(1, |p| p.current_num_threads())
+        self.threads
     }
 
     /// Ip2.setCohesionNow = True: bonds every pair the physics functor visits in one iteration.
@@ -378,6 +422,22 @@ impl Simulation {
     }
 
     pub fn step(&mut self) {
+        self.in_pool(Self::step_here);
+    }
+
+    /// Runs `f` on a thread of the pool (if any), so that the step's parallel regions start
+    /// from a pool thread that works on its own share instead of waiting for others.
+    fn in_pool(&mut self, f: impl FnOnce(&mut Self) + Send) {
+        match self.pool.take() {
+            None => f(self),
+            Some(pool) => {
+                pool.install(|| f(self));
+                self.pool = Some(pool);
+            }
+        }
+    }
+
+    fn step_here(&mut self) {
         for f in self.bodies.force.iter_mut() {
             *f = Vec3::ZERO;
         }
@@ -387,7 +447,7 @@ impl Simulation {
         if self.collider.must_run(self.bodies.len()) {
             self.collider.run(&self.bodies, &mut self.interactions, self.aabb_enlarge_factor, self.iter);
         }
-        self.interaction_loop();
+        self.interaction_loop_here();
         for l in &self.loads {
             self.bodies.force[l.body] += l.force;
             self.bodies.torque[l.body] += l.torque;
@@ -399,28 +459,17 @@ impl Simulation {
             orientations: self.integrate_orientations || self.track_rotations,
         };
         let collider = &self.collider;
-        let moved = match &self.pool {
-            None => lf.run(&mut BodyRange::all(&mut self.bodies), collider),
-            Some(pool) => {
-                let parts = split_evenly(
-                    BodyRange::all(&mut self.bodies),
-                    pool.current_num_threads(),
-                    |r, m| r.split_at(m),
-                    |r| r.len(),
-                );
-                let moved = std::sync::atomic::AtomicBool::new(false);
-                pool.scope(|s| {
-                    for mut r in parts {
-                        let moved = &moved;
-                        s.spawn(move |_| {
-                            if lf.run(&mut r, collider) {
-                                moved.store(true, std::sync::atomic::Ordering::Relaxed);
-                            }
-                        });
-                    }
-                });
-                moved.into_inner()
-            }
+        let moved = if self.threads > 1 {
+            let parts = split_evenly(BodyRange::all(&mut self.bodies), self.threads, |r, m| r.split_at(m), |r| r.len());
+            let moved = std::sync::atomic::AtomicBool::new(false);
+            run_parts(parts, |mut r| {
+                if lf.run(&mut r, collider) {
+                    moved.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+            });
+            moved.into_inner()
+        } else {
+            lf.run(&mut BodyRange::all(&mut self.bodies), collider)
         };
         self.collider.run_requested |= moved;
         self.iter += 1;
@@ -432,8 +481,12 @@ impl Simulation {
     /// Public for the benchmarks of the contact kernel; a step calls it between the collider and
     /// the integrator.
     pub fn interaction_loop(&mut self) {
+        self.in_pool(Self::interaction_loop_here);
+    }
+
+    fn interaction_loop_here(&mut self) {
         let n = self.interactions.len();
-        let threaded = self.pool.is_some();
+        let threaded = self.threads > 1;
         let sc = &mut self.scratch;
         sc.fresh.clear();
         sc.fresh.resize(n, false);
@@ -455,22 +508,14 @@ impl Simulation {
             forces: &mut sc.forces[..fl],
             moments: &mut sc.moments[..ml],
         };
-        match &self.pool {
-            None => {
-                let (kin, mut sums) = self.bodies.kinematics_and_sums();
-                contact_pass(&mut work, &kin, Some(&mut sums), &ctx);
-            }
-            Some(pool) => {
-                let kin = self.bodies.kinematics();
-                let parts = split_evenly(work, pool.current_num_threads(), ContactWork::split_at, |w| w.ix.len());
-                pool.scope(|s| {
-                    for mut w in parts {
-                        let (ctx, kin) = (&ctx, &kin);
-                        s.spawn(move |_| contact_pass(&mut w, kin, None, ctx));
-                    }
-                });
-                self.add_slot_forces();
-            }
+        if threaded {
+            let kin = self.bodies.kinematics();
+            let parts = split_where(work, self.threads, ContactWork::split_at, |w, i| cut_by_real(w.ix.real, i));
+            run_parts(parts, |mut w| contact_pass(&mut w, &kin, None, &ctx));
+            self.add_slot_forces();
+        } else {
+            let (kin, mut sums) = self.bodies.kinematics_and_sums();
+            contact_pass(&mut work, &kin, Some(&mut sums), &ctx);
         }
         self.record_events();
     }
@@ -510,15 +555,9 @@ impl Simulation {
             forces: &self.scratch.forces[..n],
             moments: &self.scratch.moments[..n],
         };
-        let pool = self.pool.as_ref().expect("threaded");
         let (_, all) = self.bodies.kinematics_and_sums();
-        let parts = split_evenly(all, pool.current_num_threads(), ForceSums::split_at, |s| s.len());
-        let slots = &slots;
-        pool.scope(|sc| {
-            for part in parts {
-                sc.spawn(move |_| slots.add_to(part));
-            }
-        });
+        let parts = split_evenly(all, self.threads, ForceSums::split_at, |s| s.len());
+        run_parts(parts, |part| slots.add_to(part));
     }
 
     /// Erased slots reset and broken bonds logged, in container order.

@@ -79,6 +79,7 @@ pub struct Kinematics<'a> {
     pub ang_vel: &'a [Vec3],
     pub ori: &'a [Quat],
     pub radius: &'a [f64],
+    pub material: &'a [usize],
 }
 
 /// The force and torque sums of one range of bodies (`first` is the id of its first body).
@@ -133,13 +134,20 @@ impl Bodies {
     }
 
     pub fn kinematics(&self) -> Kinematics<'_> {
-        Kinematics { pos: &self.pos, vel: &self.vel, ang_vel: &self.ang_vel, ori: &self.ori, radius: &self.radius }
+        Kinematics {
+            pos: &self.pos,
+            vel: &self.vel,
+            ang_vel: &self.ang_vel,
+            ori: &self.ori,
+            radius: &self.radius,
+            material: &self.material,
+        }
     }
 
     /// The kinematics to read and the force sums to write, at once.
     pub fn kinematics_and_sums(&mut self) -> (Kinematics<'_>, ForceSums<'_>) {
-        let Bodies { pos, vel, ang_vel, ori, radius, force, torque, .. } = self;
-        (Kinematics { pos, vel, ang_vel, ori, radius }, ForceSums { first: 0, force, torque })
+        let Bodies { pos, vel, ang_vel, ori, radius, material, force, torque, .. } = self;
+        (Kinematics { pos, vel, ang_vel, ori, radius, material }, ForceSums { first: 0, force, torque })
     }
 
     pub fn push(&mut self, s: &SphereSpec, materials: &[CohFrictMaterial]) -> usize {

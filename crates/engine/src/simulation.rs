@@ -97,13 +97,50 @@ const HAS_MOMENT: u8 = 8;
 
 /// What the contact pass reads besides the bodies and the slots.
 #[derive(Clone, Copy)]
-struct StepContext {
+struct StepContext<'a> {
     dt: f64,
     iter: u64,
     law: LawSettings,
     track_rotations: bool,
     /// The scene is planar (see `planar`) and has no moment law: take the planar kernel.
     planar: bool,
+    /// The physics of new contacts and of bonds to assign is made in the contact pass (no
+    /// setCohesionNow latch to count calls in order); otherwise the physics pass made it.
+    physics_here: Option<(&'a [CohFrictMaterial], f64)>,
+}
+
+/// The materials, and which one each body is made of.
+#[derive(Clone, Copy)]
+struct Materials<'a> {
+    all: &'a [CohFrictMaterial],
+    of_body: &'a [usize],
+}
+
+/// Ip2 on slot k (spec 3): physics for a contact made now, cohesion where asked.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pair_physics(
+    ix: &mut Slots<'_>,
+    k: usize,
+    m: &Materials<'_>,
+    p: &PairState,
+    iter: u64,
+    law: &LawSettings,
+    cohesion_now: bool,
+    was_real: bool,
+) {
+    let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
+    let (ma, mb) = (&m.all[m.of_body[i1]], &m.all[m.of_body[i2]]);
+    let cohesive = ma.is_cohesive && mb.is_cohesive;
+    if !was_real {
+        contact::create_physics(ix, k, ma, mb, p, iter);
+        if (law.cohesion_on_new_contacts || cohesion_now) && cohesive {
+            contact::assign_cohesion(ix, k, ma, mb, p);
+        }
+    } else if (cohesion_now && cohesive) || ix.init_cohesion[k] {
+        contact::assign_cohesion(ix, k, ma, mb, p);
+        ix.init_cohesion[k] = false;
+    }
 }
 
 /// Runs `f` on each part, in the current thread pool: the first part on this thread.
@@ -251,10 +288,24 @@ fn contact_pass(
     for start in (0..n).step_by(BLOCK) {
         let end = (start + BLOCK).min(n);
         for k in start..end {
+            let mut fresh = w.fresh[k];
+            if let Some((all, detection_factor)) = ctx.physics_here {
+                let real = w.ix.real[k];
+                if !real || w.ix.init_cohesion[k] {
+                    let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+                    let (x, r) = (bodies.pos, bodies.radius);
+                    if !real && !contact::within_detection(x[i1], x[i2], r[i1], r[i2], detection_factor) {
+                        continue;
+                    }
+                    let p = PairState::gather(bodies, i1, i2, true);
+                    let m = Materials { all, of_body: bodies.material };
+                    pair_physics(&mut w.ix, k, &m, &p, ctx.iter, &ctx.law, false, real);
+                    fresh = !real;
+                }
+            }
             if !w.ix.real[k] {
                 continue;
             }
-            let fresh = w.fresh[k];
             incs[k - start] = if ctx.planar {
                 crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh)
             } else {
@@ -375,10 +426,6 @@ impl Simulation {
         }
     }
 
-    fn both_cohesive(&self, i1: usize, i2: usize) -> bool {
-        self.materials[self.bodies.material[i1]].is_cohesive && self.materials[self.bodies.material[i2]].is_cohesive
-    }
-
     /// YADE's `createInteraction(a, b)`: geometry and physics made now, at any distance, appended
     /// to the container. Returns the slot.
     pub fn create_interaction(&mut self, a: usize, b: usize) -> usize {
@@ -390,7 +437,7 @@ impl Simulation {
         let p = PairState::gather(&self.bodies.kinematics(), i1, i2, true);
         // The increment of a geometry made outside the loop is not used: the next step remakes it.
         let _ = contact::update_geometry(&mut self.interactions.slots(), k, &p, self.dt, true, self.track_rotations);
-        self.physics_functor(k, i1, i2, &p, false);
+        self.physics_functor(k, &p, false);
         k
     }
 
@@ -405,20 +452,10 @@ impl Simulation {
         }
     }
 
-    fn physics_functor(&mut self, k: usize, i1: usize, i2: usize, p: &PairState, was_real: bool) {
+    fn physics_functor(&mut self, k: usize, p: &PairState, was_real: bool) {
         let cohesion_now = self.cohesion_now_active();
-        let cohesive = self.both_cohesive(i1, i2);
-        let (ma, mb) = (&self.materials[self.bodies.material[i1]], &self.materials[self.bodies.material[i2]]);
-        let ix = &mut self.interactions.slots();
-        if !was_real {
-            contact::create_physics(ix, k, ma, mb, p, self.iter);
-            if (self.law.cohesion_on_new_contacts || cohesion_now) && cohesive {
-                contact::assign_cohesion(ix, k, ma, mb, p);
-            }
-        } else if (cohesion_now && cohesive) || ix.init_cohesion[k] {
-            contact::assign_cohesion(ix, k, ma, mb, p);
-            ix.init_cohesion[k] = false;
-        }
+        let m = Materials { all: &self.materials, of_body: &self.bodies.material };
+        pair_physics(&mut self.interactions.slots(), k, &m, p, self.iter, &self.law, cohesion_now, was_real);
     }
 
     pub fn step(&mut self) {
@@ -495,10 +532,21 @@ impl Simulation {
             sc.forces.resize(n, ContactForces::default());
             sc.moments.resize(n, Vec3::ZERO);
         }
-        self.physics_pass();
+        // Without the setCohesionNow latch, physics is per slot: on several threads it goes into
+        // the (parallel) contact pass; on one, its own pass keeps the contact loop lean.
+        let physics_here = threaded && !self.set_cohesion_now;
+        if !physics_here {
+            self.physics_pass();
+        }
         let planar = self.planar_kernel && !self.track_rotations && crate::planar::is_planar(&self.bodies);
-        let ctx =
-            StepContext { dt: self.dt, iter: self.iter, law: self.law, track_rotations: self.track_rotations, planar };
+        let ctx = StepContext {
+            dt: self.dt,
+            iter: self.iter,
+            law: self.law,
+            track_rotations: self.track_rotations,
+            planar,
+            physics_here: physics_here.then_some((&self.materials[..], self.detection_factor)),
+        };
         let sc = &mut self.scratch;
         let (fl, ml) = (sc.forces.len().min(n), sc.moments.len().min(n));
         let mut work = ContactWork {
@@ -538,7 +586,7 @@ impl Simulation {
                 continue;
             }
             let p = PairState::gather(&self.bodies.kinematics(), i1, i2, true);
-            self.physics_functor(k, i1, i2, &p, was_real);
+            self.physics_functor(k, &p, was_real);
             self.scratch.fresh[k] = !was_real;
         }
     }

@@ -22,6 +22,14 @@ pub struct EngineBench {
     pub steps_per_s: f64,
     #[serde(default)]
     pub ns_per_interaction_step: f64,
+    /// Process CPU time of the stepping (all threads), less sensitive than the wall time to
+    /// other load on the machine.
+    #[serde(default)]
+    pub cpu_s: f64,
+    /// FNV-1a of every body's position, velocity and angular velocity bits at the end (ours only):
+    /// equal digests mean bit-identical runs.
+    #[serde(skip)]
+    pub state_digest: u64,
 }
 
 impl EngineBench {
@@ -39,29 +47,92 @@ pub struct Bench {
     pub yade: EngineBench,
     /// Our steps per second over YADE's, same machine, same run.
     pub ratio_steps_per_s: f64,
+    /// The same ratio from CPU times (YADE's over ours): less sensitive to other load.
+    pub ratio_cpu: f64,
+    /// With `--savings`: what each stage our engine skips is worth, measured by running again
+    /// without that one saving.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub savings: Vec<Saving>,
 }
 
-pub fn bench_rust(case: &ResolvedCase, steps: u64) -> Result<EngineBench, DemparError> {
+/// The stages our engine can skip when a scene does not need them.
+#[derive(Debug, Clone, Copy)]
+pub struct Stages {
+    /// The planar kernel on a one-layer scene (out-of-plane components not computed).
+    pub planar_kernel: bool,
+    /// No orientation integration when nothing reads orientations (no moment law).
+    pub skip_orientations: bool,
+}
+
+impl Stages {
+    pub const ALL_SAVINGS: Stages = Stages { planar_kernel: true, skip_orientations: true };
+}
+
+#[derive(Debug, Serialize)]
+pub struct Saving {
+    pub stage: String,
+    /// Our steps per second with every saving, and without this one.
+    pub steps_per_s_with: f64,
+    pub steps_per_s_without: f64,
+    pub speedup: f64,
+    /// Whether the run without it ended in the same state, bit for bit (it must).
+    pub same_result: bool,
+}
+
+pub fn bench_rust(case: &ResolvedCase, steps: u64, threads: usize) -> Result<EngineBench, DemparError> {
+    bench_rust_with(case, steps, threads, Stages::ALL_SAVINGS)
+}
+
+pub fn bench_rust_with(
+    case: &ResolvedCase,
+    steps: u64,
+    threads: usize,
+    stages: Stages,
+) -> Result<EngineBench, DemparError> {
     let mut sim = case::build_simulation(case);
+    sim.set_threads(threads).map_err(|e| DemparError::Engine(format!("--threads {threads}: {e}")))?;
+    // Without the moment law nothing reads orientations, and the bench records none.
+    sim.integrate_orientations = !stages.skip_orientations;
+    sim.planar_kernel = stages.planar_kernel;
     sim.step();
     case::finish_bonding_step(case, &mut sim)?;
-    let t0 = Instant::now();
+    let (t0, c0) = (Instant::now(), process_cpu_s());
     for _ in 0..steps {
         sim.step();
     }
-    let wall = t0.elapsed().as_secs_f64();
+    let (wall, cpu) = (t0.elapsed().as_secs_f64(), process_cpu_s() - c0);
     Ok(EngineBench {
         engine: "rust".into(),
         engine_version: format!("dempar-engine {}", crate::run::ENGINE_VERSION),
-        threads: 1,
+        threads: sim.threads() as u32,
         steps,
         wall_s: wall,
         bodies: sim.bodies.len(),
         interactions: sim.interactions.count_real(),
         steps_per_s: 0.0,
         ns_per_interaction_step: 0.0,
+        cpu_s: cpu,
+        state_digest: state_digest(&sim),
     }
     .finish())
+}
+
+fn process_cpu_s() -> f64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime only writes the timespec it is given.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
+fn state_digest(sim: &dempar_engine::Simulation) -> u64 {
+    let b = &sim.bodies;
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for v in b.pos.iter().chain(&b.vel).chain(&b.ang_vel) {
+        for x in v.to_array() {
+            h = (h ^ x.to_bits()).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
 }
 
 pub fn bench_yade(cfg: &YadeConfig, case: &ResolvedCase, steps: u64, dir: &Path) -> Result<EngineBench, DemparError> {
@@ -78,10 +149,52 @@ pub fn bench_yade(cfg: &YadeConfig, case: &ResolvedCase, steps: u64, dir: &Path)
     Ok(b.finish())
 }
 
-pub fn bench(cfg: &YadeConfig, case: &ResolvedCase, steps: u64, out: &Path) -> Result<Bench, DemparError> {
-    let rust = bench_rust(case, steps)?;
-    let yade = bench_yade(cfg, case, steps, &out.join("yade"))?;
-    let b = Bench { case: case.name.clone(), ratio_steps_per_s: rust.steps_per_s / yade.steps_per_s, rust, yade };
+/// Each saving our engine makes, measured by turning it off alone.
+pub fn savings(
+    case: &ResolvedCase,
+    steps: u64,
+    threads: usize,
+    with: &EngineBench,
+) -> Result<Vec<Saving>, DemparError> {
+    let all = Stages::ALL_SAVINGS;
+    let mut out = Vec::new();
+    for (stage, without) in [
+        ("planar kernel (one-layer scene)", Stages { planar_kernel: false, ..all }),
+        ("no orientation integration (no moment law)", Stages { skip_orientations: false, ..all }),
+    ] {
+        let b = bench_rust_with(case, steps, threads, without)?;
+        out.push(Saving {
+            stage: stage.into(),
+            steps_per_s_with: with.steps_per_s,
+            steps_per_s_without: b.steps_per_s,
+            speedup: with.steps_per_s / b.steps_per_s,
+            same_result: b.state_digest == with.state_digest,
+        });
+    }
+    Ok(out)
+}
+
+/// Ours on `threads` threads, then YADE with `-j threads`.
+pub fn bench(
+    cfg: &YadeConfig,
+    case: &ResolvedCase,
+    steps: u64,
+    threads: u32,
+    with_savings: bool,
+    out: &Path,
+) -> Result<Bench, DemparError> {
+    let rust = bench_rust(case, steps, threads as usize)?;
+    let savings = if with_savings { savings(case, steps, threads as usize, &rust)? } else { Vec::new() };
+    let cfg = YadeConfig { threads, ..cfg.clone() };
+    let yade = bench_yade(&cfg, case, steps, &out.join("yade"))?;
+    let b = Bench {
+        case: case.name.clone(),
+        ratio_steps_per_s: rust.steps_per_s / yade.steps_per_s,
+        ratio_cpu: if rust.cpu_s > 0.0 && yade.cpu_s > 0.0 { yade.cpu_s / rust.cpu_s } else { f64::NAN },
+        rust,
+        yade,
+        savings,
+    };
     crate::fsutil::write_atomic(&out.join("bench.json"), serde_json::to_string_pretty(&b).unwrap().as_bytes())?;
     Ok(b)
 }

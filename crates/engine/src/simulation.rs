@@ -3,12 +3,13 @@
 //! loads, integrator, then `iter += 1`.
 
 use crate::collide::Collider;
-use crate::contact::{self, LawOutcome, PairState};
-use crate::integrate;
+use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
+use crate::integrate::{BodyRange, Leapfrog};
 use crate::interactions::Interactions;
+use crate::interactions::Slots;
 use crate::material::CohFrictMaterial;
 use crate::math::Vec3;
-use crate::scene::{Bodies, BondSettings, ExternalLoad, LawSettings, SphereSpec};
+use crate::scene::{Bodies, BondSettings, ExternalLoad, ForceSums, Kinematics, LawSettings, SphereSpec};
 
 /// How a bond ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -61,6 +62,294 @@ pub struct Simulation {
     cohesion_now_iter: Option<u64>,
     /// Run-wide: does any material use the moment law? Decided once, not per contact.
     track_rotations: bool,
+    /// Integrate orientations even without the moment law, which alone reads them (true by
+    /// default, as YADE; a run that records no orientation can turn it off).
+    pub integrate_orientations: bool,
+    /// Take the planar kernel when the scene allows it (true by default; false only to measure
+    /// what it saves).
+    pub planar_kernel: bool,
+    /// Per-slot scratch of one step's interaction loop (kept to avoid reallocating).
+    scratch: LoopScratch,
+    /// Worker threads for the contact and integration passes; None: this thread only.
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
+}
+
+/// One step's per-slot results, passed from the contact pass to the accumulation pass.
+#[derive(Clone, Debug, Default)]
+struct LoopScratch {
+    /// Became real in this step's physics pass.
+    fresh: Vec<bool>,
+    /// `IDLE`, `KEPT` or `ERASED`, with `WAS_BOND` when it was a bond before the law ran.
+    outcome: Vec<u8>,
+    /// The law's forces, valid where the outcome is `KEPT`.
+    forces: Vec<ContactForces>,
+    /// The moment law's moments, valid where the outcome has `HAS_MOMENT`.
+    moments: Vec<Vec3>,
+}
+
+const IDLE: u8 = 0;
+const KEPT: u8 = 1;
+const ERASED: u8 = 2;
+const WAS_BOND: u8 = 4;
+/// With KEPT: the moment law's moment is in `moments`.
+const HAS_MOMENT: u8 = 8;
+
+/// What the contact pass reads besides the bodies and the slots.
+#[derive(Clone, Copy)]
+struct StepContext<'a> {
+    dt: f64,
+    iter: u64,
+    law: LawSettings,
+    track_rotations: bool,
+    /// The scene is planar (see `planar`) and has no moment law: take the planar kernel.
+    planar: bool,
+    /// The physics of new contacts and of bonds to assign is made in the contact pass (no
+    /// setCohesionNow latch to count calls in order); otherwise the physics pass made it.
+    physics_here: Option<(&'a [CohFrictMaterial], f64)>,
+}
+
+/// The materials, and which one each body is made of.
+#[derive(Clone, Copy)]
+struct Materials<'a> {
+    all: &'a [CohFrictMaterial],
+    of_body: &'a [usize],
+}
+
+/// Ip2 on slot k (spec 3): physics for a contact made now, cohesion where asked.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pair_physics(
+    ix: &mut Slots<'_>,
+    k: usize,
+    m: &Materials<'_>,
+    p: &PairState,
+    iter: u64,
+    law: &LawSettings,
+    cohesion_now: bool,
+    was_real: bool,
+) {
+    let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
+    let (ma, mb) = (&m.all[m.of_body[i1]], &m.all[m.of_body[i2]]);
+    let cohesive = ma.is_cohesive && mb.is_cohesive;
+    if !was_real {
+        contact::create_physics(ix, k, ma, mb, p, iter);
+        if (law.cohesion_on_new_contacts || cohesion_now) && cohesive {
+            contact::assign_cohesion(ix, k, ma, mb, p);
+        }
+    } else if (cohesion_now && cohesive) || ix.init_cohesion[k] {
+        contact::assign_cohesion(ix, k, ma, mb, p);
+        ix.init_cohesion[k] = false;
+    }
+}
+
+/// Runs `f` on each part, in the current thread pool: the first part on this thread.
+fn run_parts<T: Send>(parts: Vec<T>, f: impl Fn(T) + Sync) {
+    let mut parts = parts.into_iter();
+    let first = parts.next();
+    let f = &f;
+    rayon::scope(|s| {
+        for p in parts {
+            s.spawn(move |_| f(p));
+        }
+        if let Some(p) = first {
+            f(p);
+        }
+    });
+}
+
+/// Splits `whole` into `parts` ranges of nearly equal length.
+fn split_evenly<T>(whole: T, parts: usize, split: impl Fn(T, usize) -> (T, T), len: impl Fn(&T) -> usize) -> Vec<T> {
+    split_where(whole, parts, split, |rest, i| len(rest) / (i + 1))
+}
+
+/// Splits `whole` into `parts` ranges; `cut(rest, i)` says where to cut `rest` when `i + 1`
+/// parts are still to be made of it.
+fn split_where<T>(
+    whole: T,
+    parts: usize,
+    split: impl Fn(T, usize) -> (T, T),
+    cut: impl Fn(&T, usize) -> usize,
+) -> Vec<T> {
+    let mut out = Vec::with_capacity(parts);
+    let mut rest = whole;
+    for i in (1..parts.max(1)).rev() {
+        let mid = cut(&rest, i);
+        let (a, b) = split(rest, mid);
+        out.push(a);
+        rest = b;
+    }
+    out.push(rest);
+    out
+}
+
+/// Where to cut a range of slots so that its first part holds `1 / parts` of its real slots
+/// (the contact pass's work; real slots gather at the front of the container over a run).
+fn cut_by_real(real: &[bool], parts_left: usize) -> usize {
+    let total = real.iter().filter(|r| **r).count();
+    let want = total / (parts_left + 1);
+    let mut seen = 0;
+    for (k, r) in real.iter().enumerate() {
+        if seen >= want {
+            return k;
+        }
+        seen += *r as usize;
+    }
+    real.len()
+}
+
+/// Adds one kept contact's terms to the bodies of `to` that it owns, in the order of the
+/// single-pass loop (see `ContactForces`).
+#[inline(always)]
+fn add_contact(to: &mut ForceSums<'_>, i1: usize, i2: usize, f: &ContactForces, moment: Option<Vec3>) {
+    let first = to.first;
+    if to.owns(i1) {
+        to.force[i1 - first] += f.force;
+        to.torque[i1 - first] += f.torque1;
+    }
+    if to.owns(i2) {
+        to.force[i2 - first] += -f.force;
+        to.torque[i2 - first] += f.torque2;
+    }
+    if let Some(m) = moment {
+        if to.owns(i1) {
+            to.torque[i1 - first] += -m;
+        }
+        if to.owns(i2) {
+            to.torque[i2 - first] += m;
+        }
+    }
+}
+
+/// The contact pass's results of a multi-threaded step, to be added onto bodies in container
+/// order.
+struct SlotForces<'a> {
+    id1: &'a [u32],
+    id2: &'a [u32],
+    outcome: &'a [u8],
+    forces: &'a [ContactForces],
+    moments: &'a [Vec3],
+}
+
+impl SlotForces<'_> {
+    /// Adds every kept contact's share to the bodies of `to`, walking the whole container in
+    /// order: each body receives its terms in the same order whichever range it is in.
+    fn add_to(&self, mut to: ForceSums<'_>) {
+        for k in 0..self.outcome.len() {
+            let o = self.outcome[k];
+            if o & KEPT == 0 {
+                continue;
+            }
+            let moment = (o & HAS_MOMENT != 0).then(|| self.moments[k]);
+            add_contact(&mut to, self.id1[k] as usize, self.id2[k] as usize, &self.forces[k], moment);
+        }
+    }
+}
+
+/// One range of slots for the contact pass, with the same range of the step's scratch.
+struct ContactWork<'a> {
+    ix: Slots<'a>,
+    fresh: &'a [bool],
+    outcome: &'a mut [u8],
+    forces: &'a mut [ContactForces],
+    moments: &'a mut [Vec3],
+}
+
+impl<'a> ContactWork<'a> {
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (ix1, ix2) = self.ix.split_at(mid);
+        let (f1, f2) = self.fresh.split_at(mid);
+        let (o1, o2) = self.outcome.split_at_mut(mid);
+        let (g1, g2) = self.forces.split_at_mut(mid);
+        let (m1, m2) = self.moments.split_at_mut(mid);
+        (
+            ContactWork { ix: ix1, fresh: f1, outcome: o1, forces: g1, moments: m1 },
+            ContactWork { ix: ix2, fresh: f2, outcome: o2, forces: g2, moments: m2 },
+        )
+    }
+}
+
+/// Pass 2: geometry and law of every real slot of the range. Independent per slot. Geometry of a
+/// block of slots first, then their law: shorter independent chains that the CPU can overlap
+/// (square roots and divisions have long latencies).
+///
+/// With `sums` (one thread, the whole container) each contact's forces go onto the bodies at
+/// once, in container order; without, they are left in the scratch for `SlotForces::add_to`.
+#[inline(never)]
+fn contact_pass(
+    w: &mut ContactWork<'_>,
+    bodies: &Kinematics<'_>,
+    mut sums: Option<&mut ForceSums<'_>>,
+    ctx: &StepContext,
+) {
+    const BLOCK: usize = 64;
+    let n = w.ix.len();
+    let mut incs = [ShearIncrement::default(); BLOCK];
+    for start in (0..n).step_by(BLOCK) {
+        let end = (start + BLOCK).min(n);
+        for k in start..end {
+            let mut fresh = w.fresh[k];
+            if let Some((all, detection_factor)) = ctx.physics_here {
+                let real = w.ix.real[k];
+                if !real || w.ix.init_cohesion[k] {
+                    let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+                    let (x, r) = (bodies.pos, bodies.radius);
+                    if !real && !contact::within_detection(x[i1], x[i2], r[i1], r[i2], detection_factor) {
+                        continue;
+                    }
+                    let p = PairState::gather(bodies, i1, i2, true);
+                    let m = Materials { all, of_body: bodies.material };
+                    pair_physics(&mut w.ix, k, &m, &p, ctx.iter, &ctx.law, false, real);
+                    fresh = !real;
+                }
+            }
+            if !w.ix.real[k] {
+                continue;
+            }
+            incs[k - start] = if ctx.planar {
+                crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh)
+            } else {
+                let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+                let rotations = !fresh && ctx.track_rotations && w.ix.moment_rotation_law[k];
+                let p = PairState::gather(bodies, i1, i2, fresh || rotations);
+                contact::update_geometry(&mut w.ix, k, &p, ctx.dt, fresh, rotations)
+            };
+        }
+        for k in start..end {
+            if !w.ix.real[k] {
+                w.outcome[k] = IDLE;
+                continue;
+            }
+            let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+            let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+            let outcome = if ctx.planar {
+                crate::planar::law(&mut w.ix, k, bodies, &incs[k - start], ctx.iter)
+            } else {
+                let p = PairState::gather(bodies, i1, i2, false);
+                contact::apply_law(&mut w.ix, k, &p, &incs[k - start], ctx.dt, ctx.iter, &ctx.law)
+            };
+            w.outcome[k] = was_bond
+                | match outcome {
+                    LawOutcome::Keep(f, moment) => match sums.as_deref_mut() {
+                        Some(to) => {
+                            add_contact(to, i1, i2, &f, moment);
+                            KEPT
+                        }
+                        None => {
+                            w.forces[k] = f;
+                            match moment {
+                                Some(m) => {
+                                    w.moments[k] = m;
+                                    KEPT | HAS_MOMENT
+                                }
+                                None => KEPT,
+                            }
+                        }
+                    },
+                    LawOutcome::Erase => ERASED,
+                };
+        }
+    }
 }
 
 impl Simulation {
@@ -87,7 +376,29 @@ impl Simulation {
             set_cohesion_now: false,
             cohesion_now_iter: None,
             track_rotations,
+            integrate_orientations: true,
+            planar_kernel: true,
+            scratch: LoopScratch::default(),
+            pool: None,
+            threads: 1,
         }
+    }
+
+    /// Runs the per-slot and per-body passes of each step on `threads` threads. The results do
+    /// not depend on it: every slot and every body is computed alone, and the force sums onto
+    /// bodies stay in container order on one thread.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), String> {
+        self.pool = if threads <= 1 {
+            None
+        } else {
+            Some(rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?)
+        };
+        self.threads = threads.max(1);
+        Ok(())
+    }
+
+    pub fn threads(&self) -> usize {
+        self.threads
     }
 
     /// Ip2.setCohesionNow = True: bonds every pair the physics functor visits in one iteration.
@@ -115,10 +426,6 @@ impl Simulation {
         }
     }
 
-    fn both_cohesive(&self, i1: usize, i2: usize) -> bool {
-        self.materials[self.bodies.material[i1]].is_cohesive && self.materials[self.bodies.material[i2]].is_cohesive
-    }
-
     /// YADE's `createInteraction(a, b)`: geometry and physics made now, at any distance, appended
     /// to the container. Returns the slot.
     pub fn create_interaction(&mut self, a: usize, b: usize) -> usize {
@@ -127,9 +434,10 @@ impl Simulation {
             None => self.interactions.push_potential(a as u32, b as u32),
         };
         let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
-        let p = PairState::gather(&self.bodies, i1, i2);
-        contact::update_geometry(&mut self.interactions, k, &p, self.dt, true, self.track_rotations);
-        self.physics_functor(k, i1, i2, &p, false);
+        let p = PairState::gather(&self.bodies.kinematics(), i1, i2, true);
+        // The increment of a geometry made outside the loop is not used: the next step remakes it.
+        let _ = contact::update_geometry(&mut self.interactions.slots(), k, &p, self.dt, true, self.track_rotations);
+        self.physics_functor(k, &p, false);
         k
     }
 
@@ -144,23 +452,29 @@ impl Simulation {
         }
     }
 
-    fn physics_functor(&mut self, k: usize, i1: usize, i2: usize, p: &PairState, was_real: bool) {
+    fn physics_functor(&mut self, k: usize, p: &PairState, was_real: bool) {
         let cohesion_now = self.cohesion_now_active();
-        let cohesive = self.both_cohesive(i1, i2);
-        let (ma, mb) = (&self.materials[self.bodies.material[i1]], &self.materials[self.bodies.material[i2]]);
-        let ix = &mut self.interactions;
-        if !was_real {
-            contact::create_physics(ix, k, ma, mb, p, self.iter);
-            if (self.law.cohesion_on_new_contacts || cohesion_now) && cohesive {
-                contact::assign_cohesion(ix, k, ma, mb, p);
-            }
-        } else if (cohesion_now && cohesive) || ix.init_cohesion[k] {
-            contact::assign_cohesion(ix, k, ma, mb, p);
-            ix.init_cohesion[k] = false;
-        }
+        let m = Materials { all: &self.materials, of_body: &self.bodies.material };
+        pair_physics(&mut self.interactions.slots(), k, &m, p, self.iter, &self.law, cohesion_now, was_real);
     }
 
     pub fn step(&mut self) {
+        self.in_pool(Self::step_here);
+    }
+
+    /// Runs `f` on a thread of the pool (if any), so that the step's parallel regions start
+    /// from a pool thread that works on its own share instead of waiting for others.
+    fn in_pool(&mut self, f: impl FnOnce(&mut Self) + Send) {
+        match self.pool.take() {
+            None => f(self),
+            Some(pool) => {
+                pool.install(|| f(self));
+                self.pool = Some(pool);
+            }
+        }
+    }
+
+    fn step_here(&mut self) {
         for f in self.bodies.force.iter_mut() {
             *f = Vec3::ZERO;
         }
@@ -170,37 +484,139 @@ impl Simulation {
         if self.collider.must_run(self.bodies.len()) {
             self.collider.run(&self.bodies, &mut self.interactions, self.aabb_enlarge_factor, self.iter);
         }
-        self.interaction_loop();
+        self.interaction_loop_here();
         for l in &self.loads {
             self.bodies.force[l.body] += l.force;
             self.bodies.torque[l.body] += l.torque;
         }
-        integrate::leapfrog(&mut self.bodies, self.dt, self.gravity, self.damping, &mut self.collider);
+        let lf = Leapfrog {
+            dt: self.dt,
+            gravity: self.gravity,
+            damping: self.damping,
+            orientations: self.integrate_orientations || self.track_rotations,
+        };
+        let collider = &self.collider;
+        let moved = if self.threads > 1 {
+            let parts = split_evenly(BodyRange::all(&mut self.bodies), self.threads, |r, m| r.split_at(m), |r| r.len());
+            let moved = std::sync::atomic::AtomicBool::new(false);
+            run_parts(parts, |mut r| {
+                if lf.run(&mut r, collider) {
+                    moved.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+            });
+            moved.into_inner()
+        } else {
+            lf.run(&mut BodyRange::all(&mut self.bodies), collider)
+        };
+        self.collider.run_requested |= moved;
         self.iter += 1;
     }
 
-    fn interaction_loop(&mut self) {
+    /// YADE's interaction loop, in three passes that give the same numbers as one pass over the
+    /// container: each pair's geometry and law read only the start-of-step bodies and the pair's
+    /// own slot, so only the force sums onto bodies need container order.
+    /// Public for the benchmarks of the contact kernel; a step calls it between the collider and
+    /// the integrator.
+    pub fn interaction_loop(&mut self) {
+        self.in_pool(Self::interaction_loop_here);
+    }
+
+    fn interaction_loop_here(&mut self) {
+        let n = self.interactions.len();
+        let threaded = self.threads > 1;
+        let sc = &mut self.scratch;
+        sc.fresh.clear();
+        sc.fresh.resize(n, false);
+        sc.outcome.resize(n, IDLE);
+        if threaded {
+            sc.forces.resize(n, ContactForces::default());
+            sc.moments.resize(n, Vec3::ZERO);
+        }
+        // Without the setCohesionNow latch, physics is per slot: on several threads it goes into
+        // the (parallel) contact pass; on one, its own pass keeps the contact loop lean.
+        let physics_here = threaded && !self.set_cohesion_now;
+        if !physics_here {
+            self.physics_pass();
+        }
+        let planar = self.planar_kernel && !self.track_rotations && crate::planar::is_planar(&self.bodies);
+        let ctx = StepContext {
+            dt: self.dt,
+            iter: self.iter,
+            law: self.law,
+            track_rotations: self.track_rotations,
+            planar,
+            physics_here: physics_here.then_some((&self.materials[..], self.detection_factor)),
+        };
+        let sc = &mut self.scratch;
+        let (fl, ml) = (sc.forces.len().min(n), sc.moments.len().min(n));
+        let mut work = ContactWork {
+            ix: self.interactions.slots(),
+            fresh: &sc.fresh,
+            outcome: &mut sc.outcome[..n],
+            forces: &mut sc.forces[..fl],
+            moments: &mut sc.moments[..ml],
+        };
+        if threaded {
+            let kin = self.bodies.kinematics();
+            let parts = split_where(work, self.threads, ContactWork::split_at, |w, i| cut_by_real(w.ix.real, i));
+            run_parts(parts, |mut w| contact_pass(&mut w, &kin, None, &ctx));
+            self.add_slot_forces();
+        } else {
+            let (kin, mut sums) = self.bodies.kinematics_and_sums();
+            contact_pass(&mut work, &kin, Some(&mut sums), &ctx);
+        }
+        self.record_events();
+    }
+
+    /// Pass 1, in container order: potential pairs that come within reach get their physics, and
+    /// bonds are assigned where asked. Rare after the first step; the setCohesionNow latch counts
+    /// these calls, so they stay sequential.
+    #[inline(never)]
+    fn physics_pass(&mut self) {
         for k in 0..self.interactions.len() {
-            let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
-            let p = PairState::gather(&self.bodies, i1, i2);
             let was_real = self.interactions.real[k];
-            if !was_real && !contact::within_detection(&p, self.detection_factor) {
+            if was_real && !self.set_cohesion_now && !self.interactions.init_cohesion[k] {
                 continue;
             }
-            let rotations = was_real && self.track_rotations && self.interactions.moment_rotation_law[k];
-            contact::update_geometry(&mut self.interactions, k, &p, self.dt, !was_real, rotations);
-            // For an existing contact the physics functor only acts when cohesion is to be
-            // assigned; skip the call (and its material look-ups) otherwise.
-            if !was_real || self.set_cohesion_now || self.interactions.init_cohesion[k] {
-                self.physics_functor(k, i1, i2, &p, was_real);
+            let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
+            let b = &self.bodies;
+            if !was_real
+                && !contact::within_detection(b.pos[i1], b.pos[i2], b.radius[i1], b.radius[i2], self.detection_factor)
+            {
+                continue;
             }
-            let was_bond = self.interactions.is_bond(k);
-            let outcome =
-                contact::apply_law(&mut self.interactions, k, &p, self.dt, self.iter, &self.law, &mut self.bodies);
+            let p = PairState::gather(&self.bodies.kinematics(), i1, i2, true);
+            self.physics_functor(k, &p, was_real);
+            self.scratch.fresh[k] = !was_real;
+        }
+    }
+
+    /// Pass 3 of a multi-threaded step: the forces onto bodies, each thread owning a range of
+    /// bodies and walking the container in order.
+    #[inline(never)]
+    fn add_slot_forces(&mut self) {
+        let n = self.interactions.len();
+        let slots = SlotForces {
+            id1: &self.interactions.id1,
+            id2: &self.interactions.id2,
+            outcome: &self.scratch.outcome[..n],
+            forces: &self.scratch.forces[..n],
+            moments: &self.scratch.moments[..n],
+        };
+        let (_, all) = self.bodies.kinematics_and_sums();
+        let parts = split_evenly(all, self.threads, ForceSums::split_at, |s| s.len());
+        run_parts(parts, |part| slots.add_to(part));
+    }
+
+    /// Erased slots reset and broken bonds logged, in container order.
+    fn record_events(&mut self) {
+        for k in 0..self.interactions.len() {
+            let outcome = self.scratch.outcome[k];
             let ix = &self.interactions;
-            let mode = match outcome {
-                LawOutcome::Erase if was_bond => Some(BreakMode::Tension),
-                LawOutcome::Keep if was_bond && ix.cohesion_broken[k] => Some(BreakMode::Shear),
+            let was_bond = outcome & WAS_BOND != 0;
+            let mode = match outcome & (KEPT | ERASED) {
+                KEPT => (was_bond && ix.cohesion_broken[k]).then_some(BreakMode::Shear),
+                ERASED => was_bond.then_some(BreakMode::Tension),
                 _ => None,
             };
             if let Some(mode) = mode {
@@ -213,7 +629,7 @@ impl Simulation {
                     mode,
                 });
             }
-            if outcome == LawOutcome::Erase {
+            if outcome & ERASED != 0 {
                 self.interactions.reset(k);
             }
         }

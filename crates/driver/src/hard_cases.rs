@@ -266,40 +266,9 @@ fn energies(sim: &Simulation, vel0: &[Vec3], ang0: &[Vec3], x0: &[Vec3], always_
     Energies { kinetic, kinetic_half: half, elastic, gravity, gravity_ahead: ahead }
 }
 
-/// The signs of a blown-up scheme: a non-finite position, velocity, angular velocity or force, or
-/// a contact whose elastic overlap (beyond its stress-free one, `un - unp`: a specimen bonded
-/// stress-free may start with overlaps deeper than a small sphere's radius, and they push
-/// nothing) exceeds the smaller radius.
+/// The signs of a blown-up scheme (`dempar_engine::stability::check_blow_up`), as a message.
 pub fn blow_up(sim: &Simulation) -> Option<String> {
-    let b = &sim.bodies;
-    for i in 0..b.len() {
-        for (name, v) in
-            [("position", b.pos[i]), ("velocity", b.vel[i]), ("angular velocity", b.ang_vel[i]), ("force", b.force[i])]
-        {
-            if !v.is_finite() {
-                return Some(format!(
-                    "unstable at step {}: body {i}: {name} is not finite ({:?})",
-                    sim.iter,
-                    v.to_array()
-                ));
-            }
-        }
-    }
-    let ix = &sim.interactions;
-    for k in 0..ix.len() {
-        if !ix.real[k] {
-            continue;
-        }
-        let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
-        let rmin = b.radius[i1].min(b.radius[i2]);
-        if ix.un[k] - ix.unp[k] > rmin {
-            return Some(format!(
-                "unstable at step {}: body {i1}: overlap {:e} m (stress-free at {:e} m) with body {i2} exceeds the smaller radius {rmin:e} m",
-                sim.iter, ix.un[k], ix.unp[k]
-            ));
-        }
-    }
-    None
+    dempar_engine::stability::check_blow_up(sim).map(|b| b.to_string())
 }
 
 /// Runs a hard case in our engine, writing `energy.csv` and `hard-result.json` into `dir`.

@@ -223,9 +223,7 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<LoadMeta
         } else if sim.iter % lt.record_interval != 0 && k + 1 != case.steps {
             continue;
         }
-        // The elastic overlap (un - unp), not the whole one: a stress-free bonded specimen may
-        // start with overlaps deeper than a small sphere's radius (p = 125%, size ratio 96).
-        if let Some(blow) = crate::hard_cases::blow_up(&sim) {
+        if let Some(blow) = dempar_engine::stability::check_blow_up(&sim) {
             // Keep what was recorded, marked incomplete, and stop with the place it broke.
             write_atomic(&dir.join("curve.csv"), curve.as_bytes())?;
             write_atomic(&dir.join("events.csv"), events.as_bytes())?;

@@ -91,11 +91,7 @@ pub fn update_geometry(
     ix.normal[k] = n;
     ix.un[k] = un;
 
-    // Shear increment with avoidGranularRatcheting (spec 2.3).
-    let alpha = (p.r1 + p.r2) / (p.r1 + p.r2 - un);
-    let mut vrel = ((p.v2 - p.v1) * alpha + p.w2.cross((-p.r2) * n)) - p.w1.cross(p.r1 * n);
-    vrel = vrel - n.dot(vrel) * n;
-    inc.shear = vrel * dt;
+    inc.shear = shear_increment(p, n, un, dt);
 
     if is_new {
         reset_rotation_reference(ix, k, p);
@@ -107,6 +103,16 @@ pub fn update_geometry(
         ix.bending[k] = theta * u - twist * n;
     }
     inc
+}
+
+/// The shear increment of a step (spec 2.3, with avoidGranularRatcheting) from the pair's
+/// start-of-step state and the new normal and overlap.
+#[inline(always)]
+pub fn shear_increment(p: &PairState, n: Vec3, un: f64, dt: f64) -> Vec3 {
+    let alpha = (p.r1 + p.r2) / (p.r1 + p.r2 - un);
+    let mut vrel = ((p.v2 - p.v1) * alpha + p.w2.cross((-p.r2) * n)) - p.w1.cross(p.r1 * n);
+    vrel = vrel - n.dot(vrel) * n;
+    vrel * dt
 }
 
 fn reset_rotation_reference(ix: &mut Slots<'_>, k: usize, p: &PairState) {

@@ -77,7 +77,9 @@ impl std::fmt::Display for BlowUp {
 }
 
 /// Looks for the signs of a blown-up explicit scheme: a non-finite position, velocity, force or
-/// angular velocity, or a real contact whose overlap exceeds the smaller radius.
+/// angular velocity, or a real contact whose elastic overlap exceeds the smaller radius. Elastic:
+/// beyond its stress-free overlap `unp` (`un - unp`), since a specimen bonded stress-free may start
+/// with overlaps deeper than a small sphere's radius (p = 125%, size ratio 96), which push nothing.
 pub fn check_blow_up(sim: &crate::Simulation) -> Option<BlowUp> {
     let b = &sim.bodies;
     let at = |body: usize, quantity: String| Some(BlowUp { step: sim.iter, body, quantity });
@@ -97,9 +99,67 @@ pub fn check_blow_up(sim: &crate::Simulation) -> Option<BlowUp> {
         }
         let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
         let rmin = b.radius[i1].min(b.radius[i2]);
-        if ix.un[k] > rmin {
-            return at(i1, format!("overlap {:e} m with body {i2} exceeds the smaller radius {rmin:e} m", ix.un[k]));
+        if ix.un[k] - ix.unp[k] > rmin {
+            return at(
+                i1,
+                format!(
+                    "overlap {:e} m (stress-free at {:e} m) with body {i2} exceeds the smaller radius {rmin:e} m",
+                    ix.un[k], ix.unp[k]
+                ),
+            );
         }
     }
     None
+}
+
+#[cfg(test)]
+mod blow_up_tests {
+    use super::check_blow_up;
+    use crate::material::CohFrictMaterial;
+    use crate::math::Vec3;
+    use crate::scene::{BlockedDofs, SphereSpec};
+    use crate::Simulation;
+
+    /// Two spheres of radius 1 mm and 4 mm overlapping by 1.5 mm, bonded.
+    fn deep_pair() -> (Simulation, usize) {
+        let sphere = |x: f64, r: f64| SphereSpec {
+            pos: Vec3::new(x, 0.0, 0.0),
+            radius: r,
+            material: 0,
+            blocked: BlockedDofs::NONE,
+            vel: Vec3::ZERO,
+            ang_vel: Vec3::ZERO,
+        };
+        let mats = vec![CohFrictMaterial { young: 1e9, density: 2500.0, ..Default::default() }];
+        let mut sim = Simulation::new(mats, &[sphere(0.0, 1e-3), sphere(3.5e-3, 4e-3)]);
+        let k = sim.create_interaction(0, 1);
+        (sim, k)
+    }
+
+    #[test]
+    fn an_overlap_deeper_than_the_small_radius_is_a_blow_up() {
+        let (sim, _) = deep_pair();
+        let b = check_blow_up(&sim).expect("1.5 mm overlap of a 1 mm sphere");
+        assert_eq!(b.body, 0);
+        assert!(b.quantity.contains("exceeds the smaller radius"), "{}", b.quantity);
+    }
+
+    #[test]
+    fn the_same_overlap_made_stress_free_is_not() {
+        let (mut sim, k) = deep_pair();
+        sim.interactions.unp[k] = sim.interactions.un[k];
+        assert_eq!(check_blow_up(&sim), None);
+        sim.interactions.unp[k] -= 1.1e-3;
+        assert!(check_blow_up(&sim).is_some(), "1.1 mm beyond its stress-free overlap");
+    }
+
+    #[test]
+    fn a_non_finite_velocity_is_a_blow_up_naming_the_body() {
+        let (mut sim, _) = deep_pair();
+        sim.interactions.unp[0] = sim.interactions.un[0];
+        sim.bodies.vel[1] = Vec3::new(f64::NAN, 0.0, 0.0);
+        let b = check_blow_up(&sim).unwrap();
+        assert_eq!((b.body, b.step), (1, 0));
+        assert!(b.quantity.starts_with("velocity is not finite"), "{}", b.quantity);
+    }
 }

@@ -267,15 +267,20 @@ fn p04(eta_roll: f64, eta_twist: f64, incremental: bool) -> Simulation {
 #[test]
 fn p04_general_kinematics_with_moments() {
     let mut sim = p04(-1.0, -1.0, false);
+    let start = sim.bodies.clone();
     sim.step();
     let ix = &sim.interactions;
+    // The increment is handed from geometry to law within the step, not stored: recompute it
+    // from the start-of-step state with the function the step uses.
+    let p = contact::PairState::gather(&start.kinematics(), 0, 1, false);
+    let shear_inc = contact::shear_increment(&p, ix.normal[0], ix.un[0], sim.dt);
     assert_eq!(ix.kn[0], 1090909.0909090908);
     assert_eq!(ix.ks[0], 327272.7272727273);
     assert_eq!(ix.kr[0], 78.54545454545455);
     assert_eq!(ix.ktw[0], 58.90909090909091);
     assert_eq!(ix.un[0], 0.0004709498583890144);
     assert_eq!(ix.normal[0], Vec3::new(0.9986506538179852, 0.046448867619441184, -0.023224433809720592));
-    assert_eq!(ix.shear_inc[0], Vec3::new(-1.4807017119979563e-07, 9.97272720851929e-07, -4.372471919887357e-06));
+    assert_eq!(shear_inc, Vec3::new(-1.4807017119979563e-07, 9.97272720851929e-07, -4.372471919887357e-06));
     assert_eq!(ix.shear_force[0], Vec3::new(0.04845932875629676, -0.326380163187904, 1.4309908101449533));
     assert_eq!(ix.normal_force[0], Vec3::new(513.0702370861928, 23.863731957497343, -11.931865978748672));
     assert_eq!(sim.bodies.torque[0], Vec3::new(-0.0005750124560672046, 0.013965080692615373, 0.003204625774340941));

@@ -276,7 +276,18 @@ impl<'a> ContactWork<'a> {
 /// With `sums` (one thread, the whole container) each contact's forces go onto the bodies at
 /// once, in container order; without, they are left in the scratch for `SlotForces::add_to`.
 #[inline(never)]
-fn contact_pass(
+fn contact_pass(w: &mut ContactWork<'_>, bodies: &Kinematics<'_>, sums: Option<&mut ForceSums<'_>>, ctx: &StepContext) {
+    // One compiled loop per combination, so that no branch for an unused stage sits in it.
+    match (ctx.planar, ctx.physics_here.is_some()) {
+        (true, false) => contact_loop::<true, false>(w, bodies, sums, ctx),
+        (true, true) => contact_loop::<true, true>(w, bodies, sums, ctx),
+        (false, false) => contact_loop::<false, false>(w, bodies, sums, ctx),
+        (false, true) => contact_loop::<false, true>(w, bodies, sums, ctx),
+    }
+}
+
+#[inline(always)]
+fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool>(
     w: &mut ContactWork<'_>,
     bodies: &Kinematics<'_>,
     mut sums: Option<&mut ForceSums<'_>>,
@@ -289,7 +300,7 @@ fn contact_pass(
         let end = (start + BLOCK).min(n);
         for k in start..end {
             let mut fresh = w.fresh[k];
-            if let Some((all, detection_factor)) = ctx.physics_here {
+            if let (true, Some((all, detection_factor))) = (PHYSICS_HERE, ctx.physics_here) {
                 let real = w.ix.real[k];
                 if !real || w.ix.init_cohesion[k] {
                     let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
@@ -306,7 +317,7 @@ fn contact_pass(
             if !w.ix.real[k] {
                 continue;
             }
-            incs[k - start] = if ctx.planar {
+            incs[k - start] = if PLANAR {
                 crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh)
             } else {
                 let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
@@ -322,7 +333,7 @@ fn contact_pass(
             }
             let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
             let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
-            let outcome = if ctx.planar {
+            let outcome = if PLANAR {
                 crate::planar::law(&mut w.ix, k, bodies, &incs[k - start], ctx.iter)
             } else {
                 let p = PairState::gather(bodies, i1, i2, false);

@@ -30,8 +30,9 @@ pub struct BodyRange<'a> {
     pub vel: &'a mut [Vec3],
     pub ang_vel: &'a mut [Vec3],
     pub ori: &'a mut [Quat],
-    pub force: &'a [Vec3],
-    pub torque: &'a [Vec3],
+    /// Mutable so that a thread can first sum its bodies' forces, then move them.
+    pub force: &'a mut [Vec3],
+    pub torque: &'a mut [Vec3],
     pub mass: &'a [f64],
     pub inertia: &'a [f64],
     pub blocked: &'a [BlockedDofs],
@@ -45,8 +46,8 @@ impl<'a> BodyRange<'a> {
             vel: &mut b.vel,
             ang_vel: &mut b.ang_vel,
             ori: &mut b.ori,
-            force: &b.force,
-            torque: &b.torque,
+            force: &mut b.force,
+            torque: &mut b.torque,
             mass: &b.mass,
             inertia: &b.inertia,
             blocked: &b.blocked,
@@ -67,8 +68,8 @@ impl<'a> BodyRange<'a> {
         let (vel, vel2) = self.vel.split_at_mut(mid);
         let (ang_vel, ang_vel2) = self.ang_vel.split_at_mut(mid);
         let (ori, ori2) = self.ori.split_at_mut(mid);
-        let (force, force2) = self.force.split_at(mid);
-        let (torque, torque2) = self.torque.split_at(mid);
+        let (force, force2) = self.force.split_at_mut(mid);
+        let (torque, torque2) = self.torque.split_at_mut(mid);
         let (mass, mass2) = self.mass.split_at(mid);
         let (inertia, inertia2) = self.inertia.split_at(mid);
         let (blocked, blocked2) = self.blocked.split_at(mid);

@@ -86,6 +86,10 @@ struct LoopScratch {
     forces: Vec<ContactForces>,
     /// The moment law's moments, valid where the outcome has `HAS_MOMENT`.
     moments: Vec<Vec3>,
+    /// On several threads: for each range of bodies, the slots touching one of its bodies, in
+    /// container order; and what the lists were made for (collider runs, slots, bodies, threads).
+    part_slots: Vec<Vec<u32>>,
+    part_slots_for: Option<(u64, usize, usize, usize)>,
 }
 
 const IDLE: u8 = 0;
@@ -232,16 +236,18 @@ struct SlotForces<'a> {
 }
 
 impl SlotForces<'_> {
-    /// Adds every kept contact's share to the bodies of `to`, walking the whole container in
-    /// order: each body receives its terms in the same order whichever range it is in.
-    fn add_to(&self, mut to: ForceSums<'_>) {
-        for k in 0..self.outcome.len() {
+    /// Adds every kept contact's share to the bodies of `to`, walking `slots` (every slot that
+    /// touches one of them) in container order: each body receives its terms in the same order
+    /// whichever range it is in.
+    fn add_to(&self, to: &mut ForceSums<'_>, slots: &[u32]) {
+        for &k in slots {
+            let k = k as usize;
             let o = self.outcome[k];
             if o & KEPT == 0 {
                 continue;
             }
             let moment = (o & HAS_MOMENT != 0).then(|| self.moments[k]);
-            add_contact(&mut to, self.id1[k] as usize, self.id2[k] as usize, &self.forces[k], moment);
+            add_contact(to, self.id1[k] as usize, self.id2[k] as usize, &self.forces[k], moment);
         }
     }
 }
@@ -486,41 +492,98 @@ impl Simulation {
     }
 
     fn step_here(&mut self) {
-        for f in self.bodies.force.iter_mut() {
-            *f = Vec3::ZERO;
-        }
-        for t in self.bodies.torque.iter_mut() {
-            *t = Vec3::ZERO;
+        let threaded = self.threads > 1;
+        if !threaded {
+            // (On several threads each range of bodies is zeroed where its sums are made.)
+            self.bodies.force.fill(Vec3::ZERO);
+            self.bodies.torque.fill(Vec3::ZERO);
         }
         if self.collider.must_run(self.bodies.len()) {
             self.collider.run(&self.bodies, &mut self.interactions, self.aabb_enlarge_factor, self.iter);
         }
         self.interaction_loop_here();
-        for l in &self.loads {
-            self.bodies.force[l.body] += l.force;
-            self.bodies.torque[l.body] += l.torque;
-        }
         let lf = Leapfrog {
             dt: self.dt,
             gravity: self.gravity,
             damping: self.damping,
             orientations: self.integrate_orientations || self.track_rotations,
         };
-        let collider = &self.collider;
-        let moved = if self.threads > 1 {
-            let parts = split_evenly(BodyRange::all(&mut self.bodies), self.threads, |r, m| r.split_at(m), |r| r.len());
-            let moved = std::sync::atomic::AtomicBool::new(false);
-            run_parts(parts, |mut r| {
-                if lf.run(&mut r, collider) {
-                    moved.store(true, std::sync::atomic::Ordering::Relaxed);
-                }
-            });
-            moved.into_inner()
+        let moved = if threaded {
+            self.body_pass(Some(lf))
         } else {
-            lf.run(&mut BodyRange::all(&mut self.bodies), collider)
+            for l in &self.loads {
+                self.bodies.force[l.body] += l.force;
+                self.bodies.torque[l.body] += l.torque;
+            }
+            lf.run(&mut BodyRange::all(&mut self.bodies), &self.collider)
         };
         self.collider.run_requested |= moved;
         self.iter += 1;
+    }
+
+    /// The bodies' part of a multi-threaded step, one range of bodies per thread: zero the
+    /// sums, add the contacts' terms in container order, then the external loads, then move the
+    /// bodies (with `integrate`). Returns whether a body left its collider margin.
+    #[inline(never)]
+    fn body_pass(&mut self, integrate: Option<Leapfrog>) -> bool {
+        self.refresh_part_slots();
+        let n = self.interactions.len();
+        let slots = SlotForces {
+            id1: &self.interactions.id1,
+            id2: &self.interactions.id2,
+            outcome: &self.scratch.outcome[..n],
+            forces: &self.scratch.forces[..n],
+            moments: &self.scratch.moments[..n],
+        };
+        let (loads, collider) = (&self.loads, &self.collider);
+        let ranges = split_evenly(BodyRange::all(&mut self.bodies), self.threads, |r, m| r.split_at(m), |r| r.len());
+        let parts: Vec<_> = ranges.into_iter().zip(&self.scratch.part_slots).collect();
+        let moved = std::sync::atomic::AtomicBool::new(false);
+        run_parts(parts, |(mut r, list)| {
+            r.force.fill(Vec3::ZERO);
+            r.torque.fill(Vec3::ZERO);
+            let mut sums = ForceSums { first: r.first, force: &mut *r.force, torque: &mut *r.torque };
+            slots.add_to(&mut sums, list);
+            for l in loads {
+                if sums.owns(l.body) {
+                    sums.force[l.body - sums.first] += l.force;
+                    sums.torque[l.body - sums.first] += l.torque;
+                }
+            }
+            if let Some(lf) = integrate {
+                if lf.run(&mut r, collider) {
+                    moved.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+            }
+        });
+        moved.into_inner()
+    }
+
+    /// Remakes the per-range slot lists of `body_pass` when the container or the split changed.
+    fn refresh_part_slots(&mut self) {
+        let key = (self.collider.runs, self.interactions.len(), self.bodies.len(), self.threads);
+        if self.scratch.part_slots_for == Some(key) {
+            return;
+        }
+        let nb = self.bodies.len();
+        let bounds: Vec<usize> =
+            split_evenly(0..nb, self.threads, |r, m| (r.start..r.start + m, r.start + m..r.end), |r| r.len())
+                .iter()
+                .map(|r| r.end)
+                .collect();
+        let part_of = |b: u32| bounds.partition_point(|&end| end <= b as usize);
+        let lists = &mut self.scratch.part_slots;
+        lists.resize(self.threads, Vec::new());
+        lists.iter_mut().for_each(Vec::clear);
+        let ix = &self.interactions;
+        for k in 0..ix.len() {
+            let (p1, p2) = (part_of(ix.id1[k]), part_of(ix.id2[k]));
+            lists[p1].push(k as u32);
+            if p2 != p1 {
+                lists[p2].push(k as u32);
+            }
+        }
+        self.scratch.part_slots_for = Some(key);
     }
 
     /// YADE's interaction loop, in three passes that give the same numbers as one pass over the
@@ -529,7 +592,16 @@ impl Simulation {
     /// Public for the benchmarks of the contact kernel; a step calls it between the collider and
     /// the integrator.
     pub fn interaction_loop(&mut self) {
-        self.in_pool(Self::interaction_loop_here);
+        self.in_pool(|s| {
+            if s.threads > 1 {
+                s.interaction_loop_here();
+                s.body_pass(None);
+            } else {
+                s.bodies.force.fill(Vec3::ZERO);
+                s.bodies.torque.fill(Vec3::ZERO);
+                s.interaction_loop_here();
+            }
+        });
     }
 
     fn interaction_loop_here(&mut self) {
@@ -571,7 +643,6 @@ impl Simulation {
             let kin = self.bodies.kinematics();
             let parts = split_where(work, self.threads, ContactWork::split_at, |w, i| cut_by_real(w.ix.real, i));
             run_parts(parts, |mut w| contact_pass(&mut w, &kin, None, &ctx));
-            self.add_slot_forces();
         } else {
             let (kin, mut sums) = self.bodies.kinematics_and_sums();
             contact_pass(&mut work, &kin, Some(&mut sums), &ctx);
@@ -600,23 +671,6 @@ impl Simulation {
             self.physics_functor(k, &p, was_real);
             self.scratch.fresh[k] = !was_real;
         }
-    }
-
-    /// Pass 3 of a multi-threaded step: the forces onto bodies, each thread owning a range of
-    /// bodies and walking the container in order.
-    #[inline(never)]
-    fn add_slot_forces(&mut self) {
-        let n = self.interactions.len();
-        let slots = SlotForces {
-            id1: &self.interactions.id1,
-            id2: &self.interactions.id2,
-            outcome: &self.scratch.outcome[..n],
-            forces: &self.scratch.forces[..n],
-            moments: &self.scratch.moments[..n],
-        };
-        let (_, all) = self.bodies.kinematics_and_sums();
-        let parts = split_evenly(all, self.threads, ForceSums::split_at, |s| s.len());
-        run_parts(parts, |part| slots.add_to(part));
     }
 
     /// Erased slots reset and broken bonds logged, in container order.

@@ -1,7 +1,9 @@
 //! Random packing: sizes drawn from the grading until the sphere area (2D) or volume (3D)
 //! reaches the target, placed largest first by random sequential addition, then relaxed by
 //! pushing overlapping pairs apart. Above about 85% area coverage discs cannot all be separated,
-//! so overlaps remain; they are bonded stress-free later.
+//! so overlaps remain; they are bonded stress-free later. The spheres are then numbered in
+//! space order (bands along x), so that neighbours have near ids: both engines then touch
+//! memory in order, and a range of ids is a region (what a thread of our engine works on).
 
 use super::grading::{power_law, Grading};
 use super::rng::Rng;
@@ -444,7 +446,31 @@ pub fn generate(p: &SpecimenParams) -> Result<(Specimen, PackingStats), Specimen
         sweeps,
         max_overlap_ratio: max_ratio,
     };
-    Ok((Specimen { pos, radius: radii, phase }, stats))
+    let mut sp = Specimen { pos, radius: radii, phase };
+    spatial_order(&mut sp, p.grading.d_max, is_2d);
+    Ok((sp, stats))
+}
+
+/// Renumbers the spheres band by band along x (cells of width `cell`), then along y (and z):
+/// neighbours get near ids, so a step touches memory in order and ranges of ids are regions.
+fn spatial_order(s: &mut Specimen, cell: f64, is_2d: bool) {
+    let key = |i: usize| {
+        let p = s.pos[i];
+        let (cx, cy) = ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+        if is_2d {
+            (cx, 0, p.y)
+        } else {
+            (cx, cy, p.z)
+        }
+    };
+    let mut order: Vec<usize> = (0..s.len()).collect();
+    order.sort_by(|&a, &b| {
+        let (ka, kb) = (key(a), key(b));
+        (ka.0, ka.1).cmp(&(kb.0, kb.1)).then(ka.2.total_cmp(&kb.2))
+    });
+    s.pos = order.iter().map(|&i| s.pos[i]).collect();
+    s.radius = order.iter().map(|&i| s.radius[i]).collect();
+    s.phase = order.iter().map(|&i| s.phase[i]).collect();
 }
 
 /// Shrinks radii until no two spheres overlap: each overlapping pair (in sorted order) gives up
@@ -539,7 +565,11 @@ mod tests {
             assert_eq!(s.pos[i].z, 0.0);
             assert_eq!(s.phase[i] == Phase::Aggregate, 2.0 * s.radius[i] > 0.002);
         }
-        assert!(s.radius.windows(2).all(|w| w[0] >= w[1]), "largest first");
+        // Numbered band by band along x, then along y (spatial_order).
+        let band = |i: usize| (s.pos[i].x / p.grading.d_max).floor();
+        for i in 1..s.len() {
+            assert!(band(i - 1) < band(i) || (band(i - 1) == band(i) && s.pos[i - 1].y <= s.pos[i].y), "order at {i}");
+        }
     }
 
     #[test]

@@ -203,7 +203,7 @@ pub fn apply_law(
     let n = ix.normal[k];
     let s = rotate_to_new_plane(ix.shear_force[k], inc.ortho_axis, inc.twist_axis);
     let s = s - ix.ks[k] * inc.shear;
-    let (s, normal_force) = mohr_coulomb_cap(ix, k, fn_, fn_ * n, s, s.norm());
+    let (s, normal_force) = mohr_coulomb_cap(ix, k, fn_, fn_ * n, s, s.squared_norm());
     ix.shear_force[k] = s;
     ix.normal_force[k] = normal_force;
 
@@ -241,7 +241,7 @@ pub(crate) fn normal_law(ix: &mut Slots<'_>, k: usize, iter: u64) -> Option<f64>
     Some(fn_)
 }
 
-/// The Mohr–Coulomb cap on the trial shear force `s` of norm `fs` (spec 4.3): breaks the bond
+/// The Mohr–Coulomb cap on the trial shear force `s` of squared norm `fs_squared` (spec 4.3): breaks the bond
 /// when it is exceeded, and returns the shear and normal forces to keep.
 #[inline(always)]
 pub(crate) fn mohr_coulomb_cap(
@@ -250,7 +250,7 @@ pub(crate) fn mohr_coulomb_cap(
     fn_: f64,
     normal_force: Vec3,
     s: Vec3,
-    fs: f64,
+    fs_squared: f64,
 ) -> (Vec3, Vec3) {
     let tan = ix.tan_friction[k];
     let mut max_fs = ix.shear_adhesion[k];
@@ -258,6 +258,16 @@ pub(crate) fn mohr_coulomb_cap(
         max_fs = max_fs + fn_ * tan;
     }
     max_fs = f64::max(0.0, max_fs);
+    // Most contacts are well inside the cap, and there the norm is not needed: when fs^2 is
+    // below max_fs^2 (1 - 1e-12), the rounded sqrt(fs^2) is below max_fs for certain (the
+    // margin exceeds the few ulps of rounding in m*m, the product and the root), so the decision
+    // is YADE's without the square root. Near the cap, or for subnormal or NaN values, the norm
+    // is taken and compared as YADE does.
+    let m2 = max_fs * max_fs;
+    if m2 > 1e-290 && fs_squared < m2 * (1.0 - 1e-12) {
+        return (s, normal_force);
+    }
+    let fs = fs_squared.sqrt();
     // Not `fs <= max_fs`: a NaN force must take the same branch as in YADE.
     if !(fs > max_fs) {
         return (s, normal_force);
@@ -305,4 +315,30 @@ fn moment(ix: &mut Slots<'_>, k: usize, p: &PairState, inc: &ShearIncrement, dt:
     ix.moment_twist[k] = mt;
     ix.moment_bending[k] = mb;
     mt + mb
+}
+
+#[cfg(test)]
+mod cap_shortcut_tests {
+    /// The shortcut of `mohr_coulomb_cap`: whenever it skips the square root, the rounded root
+    /// is at most the cap, so YADE's `fs > max_fs` would have been false too.
+    #[test]
+    fn skipping_the_root_never_changes_the_decision() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..200_000 {
+            let m = 10f64.powf(next() * 300.0 - 150.0);
+            let m2 = m * m;
+            // Squared norms just under, at and over the threshold.
+            let q = m2 * (1.0 - 1e-12) * (1.0 + (next() - 0.5) * 4e-12);
+            let skipped = m2 > 1e-290 && q < m2 * (1.0 - 1e-12);
+            if skipped {
+                assert!(!(q.sqrt() > m), "m {m:e} q {q:e}");
+            }
+        }
+    }
 }

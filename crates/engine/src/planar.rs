@@ -91,9 +91,9 @@ fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &ShearIncrem
     let (sx, sy) = (s0.x - s0.y * oz, s0.y + s0.x * oz);
     let (ks, inc) = (ix.ks[k], inc.shear);
     let (sx, sy) = (sx - ks * inc.x, sy - ks * inc.y);
-    let fs = (sx * sx + sy * sy).sqrt();
+    let fs_squared = sx * sx + sy * sy;
     let nf = Vec3::new(fn_ * n.x, fn_ * n.y, 0.0);
-    let (s, normal_force) = contact::mohr_coulomb_cap(ix, k, fn_, nf, Vec3::new(sx, sy, 0.0), fs);
+    let (s, normal_force) = contact::mohr_coulomb_cap(ix, k, fn_, nf, Vec3::new(sx, sy, 0.0), fs_squared);
     ix.shear_force[k] = s;
     ix.normal_force[k] = normal_force;
     let cp = ix.contact_point[k];

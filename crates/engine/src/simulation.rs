@@ -282,7 +282,13 @@ impl<'a> ContactWork<'a> {
 /// With `sums` (one thread, the whole container) each contact's forces go onto the bodies at
 /// once, in container order; without, they are left in the scratch for `SlotForces::add_to`.
 #[inline(never)]
-fn contact_pass(w: &mut ContactWork<'_>, bodies: &Kinematics<'_>, sums: Option<&mut ForceSums<'_>>, ctx: &StepContext) {
+/// Returns how many slots have an event for `record_events` (erased, or a bond broken in shear).
+fn contact_pass(
+    w: &mut ContactWork<'_>,
+    bodies: &Kinematics<'_>,
+    sums: Option<&mut ForceSums<'_>>,
+    ctx: &StepContext,
+) -> usize {
     // One compiled loop per combination, so that no branch for an unused stage sits in it.
     match (ctx.planar, ctx.physics_here.is_some()) {
         (true, false) => contact_loop::<true, false>(w, bodies, sums, ctx),
@@ -298,8 +304,9 @@ fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool>(
     bodies: &Kinematics<'_>,
     mut sums: Option<&mut ForceSums<'_>>,
     ctx: &StepContext,
-) {
+) -> usize {
     const BLOCK: usize = 64;
+    let mut events = 0;
     let n = w.ix.len();
     let mut incs = [ShearIncrement::default(); BLOCK];
     for start in (0..n).step_by(BLOCK) {
@@ -365,8 +372,11 @@ fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool>(
                     },
                     LawOutcome::Erase => ERASED,
                 };
+            // An erased slot (reset later) or a bond broken in shear: an event to record.
+            events += (w.outcome[k] & ERASED != 0 || (was_bond != 0 && w.ix.cohesion_broken[k])) as usize;
         }
     }
+    events
 }
 
 impl Simulation {
@@ -639,15 +649,21 @@ impl Simulation {
             forces: &mut sc.forces[..fl],
             moments: &mut sc.moments[..ml],
         };
-        if threaded {
+        let events = if threaded {
             let kin = self.bodies.kinematics();
             let parts = split_where(work, self.threads, ContactWork::split_at, |w, i| cut_by_real(w.ix.real, i));
-            run_parts(parts, |mut w| contact_pass(&mut w, &kin, None, &ctx));
+            let count = std::sync::atomic::AtomicUsize::new(0);
+            run_parts(parts, |mut w| {
+                count.fetch_add(contact_pass(&mut w, &kin, None, &ctx), std::sync::atomic::Ordering::Relaxed);
+            });
+            count.into_inner()
         } else {
             let (kin, mut sums) = self.bodies.kinematics_and_sums();
-            contact_pass(&mut work, &kin, Some(&mut sums), &ctx);
+            contact_pass(&mut work, &kin, Some(&mut sums), &ctx)
+        };
+        if events > 0 {
+            self.record_events();
         }
-        self.record_events();
     }
 
     /// Pass 1, in container order: potential pairs that come within reach get their physics, and

@@ -90,6 +90,10 @@ struct LoopScratch {
     /// container order; and what the lists were made for (collider runs, slots, bodies, threads).
     part_slots: Vec<Vec<u32>>,
     part_slots_for: Option<(u64, usize, usize, usize)>,
+    /// On several threads: where the contact pass's ranges of slots end (equal shares of the
+    /// real slots), and what they were made for (collider runs, slots, threads).
+    contact_bounds: Vec<usize>,
+    contact_bounds_for: Option<(u64, usize, usize)>,
 }
 
 const IDLE: u8 = 0;
@@ -185,21 +189,6 @@ fn split_where<T>(
     }
     out.push(rest);
     out
-}
-
-/// Where to cut a range of slots so that its first part holds `1 / parts` of its real slots
-/// (the contact pass's work; real slots gather at the front of the container over a run).
-fn cut_by_real(real: &[bool], parts_left: usize) -> usize {
-    let total = real.iter().filter(|r| **r).count();
-    let want = total / (parts_left + 1);
-    let mut seen = 0;
-    for (k, r) in real.iter().enumerate() {
-        if seen >= want {
-            return k;
-        }
-        seen += *r as usize;
-    }
-    real.len()
 }
 
 /// Adds one kept contact's terms to the bodies of `to` that it owns, in the order of the
@@ -569,6 +558,31 @@ impl Simulation {
         moved.into_inner()
     }
 
+    /// Remakes the contact pass's split when the container changed (not every step: the real
+    /// slots only drift between collider runs, and the split only balances the work).
+    fn refresh_contact_bounds(&mut self) {
+        let key = (self.collider.runs, self.interactions.len(), self.threads);
+        if self.scratch.contact_bounds_for == Some(key) {
+            return;
+        }
+        let real = &self.interactions.real;
+        let total = real.iter().filter(|r| **r).count();
+        let b = &mut self.scratch.contact_bounds;
+        b.clear();
+        let (mut seen, mut part) = (0, 1);
+        for (k, r) in real.iter().enumerate() {
+            if part < self.threads && seen >= total * part / self.threads {
+                b.push(k);
+                part += 1;
+            }
+            seen += *r as usize;
+        }
+        while b.len() < self.threads - 1 {
+            b.push(real.len());
+        }
+        self.scratch.contact_bounds_for = Some(key);
+    }
+
     /// Remakes the per-range slot lists of `body_pass` when the container or the split changed.
     fn refresh_part_slots(&mut self) {
         let key = (self.collider.runs, self.interactions.len(), self.bodies.len(), self.threads);
@@ -631,6 +645,9 @@ impl Simulation {
         if !physics_here {
             self.physics_pass();
         }
+        if threaded {
+            self.refresh_contact_bounds();
+        }
         let planar = self.planar_kernel && !self.track_rotations && crate::planar::is_planar(&self.bodies);
         let ctx = StepContext {
             dt: self.dt,
@@ -651,7 +668,12 @@ impl Simulation {
         };
         let events = if threaded {
             let kin = self.bodies.kinematics();
-            let parts = split_where(work, self.threads, ContactWork::split_at, |w, i| cut_by_real(w.ix.real, i));
+            let bounds = &sc.contact_bounds;
+            let threads = self.threads;
+            let parts = split_where(work, threads, ContactWork::split_at, |_, i| {
+                let j = threads - 1 - i;
+                bounds[j] - if j > 0 { bounds[j - 1] } else { 0 }
+            });
             let count = std::sync::atomic::AtomicUsize::new(0);
             run_parts(parts, |mut w| {
                 count.fetch_add(contact_pass(&mut w, &kin, None, &ctx), std::sync::atomic::Ordering::Relaxed);

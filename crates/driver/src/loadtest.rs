@@ -193,6 +193,8 @@ fn row(v: &[f64; 11]) -> String {
 pub fn run_rust(case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<LoadMeta, DemparError> {
     let lt = case.loading.as_ref().ok_or_else(|| DemparError::Input(format!("{}: no `loading` section", case.name)))?;
     let mut sim = case::build_simulation(case);
+    // A loading run records no orientation, and without the moment law nothing else reads them.
+    sim.integrate_orientations = false;
     let probe = Probe {
         lt,
         sign: if lt.test == "compression" { 1.0 } else { -1.0 },

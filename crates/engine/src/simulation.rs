@@ -151,16 +151,18 @@ fn pair_physics(
     }
 }
 
-/// Runs `f` on each part, in the current thread pool: the first part on this thread.
-fn run_parts<T: Send>(parts: Vec<T>, f: impl Fn(T) + Sync) {
-    let mut parts = parts.into_iter();
-    let first = parts.next();
+/// Runs `f` on each part, in the current thread pool: the last part on this thread, which starts
+/// at once and finds its caches warm from the serial work before. (The last range of slots also
+/// holds most potential pairs: measured here, this order balances the parts, the other order left
+/// the spawned thread 20% behind.)
+fn run_parts<T: Send>(mut parts: Vec<T>, f: impl Fn(T) + Sync) {
+    let last = parts.pop();
     let f = &f;
     rayon::scope(|s| {
         for p in parts {
             s.spawn(move |_| f(p));
         }
-        if let Some(p) = first {
+        if let Some(p) = last {
             f(p);
         }
     });

@@ -3,7 +3,7 @@ CARGO ?= cargo
 OUT ?= out
 DEMPAR := target/release/dempar
 
-.PHONY: build test validate yade specimen-table small sweep hard-cases report-shot clean
+.PHONY: build test validate yade specimen-table small sweep hard-cases bench report-shot clean
 
 build:
 	$(CARGO) build --release

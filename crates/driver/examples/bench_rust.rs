@@ -1,20 +1,14 @@
 //! Our engine alone on a bench case, for profiling:
 //! `cargo run --release --example bench_rust -- CASE STEPS [THREADS]`. Prints the wall time and,
 //! as a load-independent figure, the process CPU time of the whole run (specimen included).
-fn cpu_s() -> f64 {
-    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
-    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
-}
-
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let case = dempar::case::load(std::path::Path::new(&args[1])).expect("case");
     let steps: u64 = args.get(2).map(|s| s.parse().unwrap()).unwrap_or(2000);
     let threads: usize = args.get(3).map(|s| s.parse().unwrap()).unwrap_or(1);
-    let c0 = cpu_s();
+    let c0 = dempar::bench::process_cpu_s();
     let b = dempar::bench::bench_rust(&case, steps, threads).expect("bench");
-    let cpu = cpu_s() - c0;
+    let cpu = dempar::bench::process_cpu_s() - c0;
     println!(
         "digest {:016x}  {} bodies, {} interactions, {} threads: {:.1} steps/s, {:.1} ns/interaction-step (wall {:.2} s, stepping cpu {:.2} s = {:.1} ns/interaction-step; all cpu {:.2} s)",
         b.state_digest, b.bodies, b.interactions, b.threads, b.steps_per_s, b.ns_per_interaction_step, b.wall_s, b.cpu_s,

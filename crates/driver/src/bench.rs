@@ -117,7 +117,8 @@ pub fn bench_rust_with(
     .finish())
 }
 
-fn process_cpu_s() -> f64 {
+/// CPU time of this process so far (all threads), in seconds.
+pub fn process_cpu_s() -> f64 {
     let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: clock_gettime only writes the timespec it is given.
     unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };

@@ -90,23 +90,6 @@ pub struct ForceSums<'a> {
 }
 
 impl<'a> ForceSums<'a> {
-    pub fn split_at(self, mid: usize) -> (Self, Self) {
-        let (f1, f2) = self.force.split_at_mut(mid);
-        let (t1, t2) = self.torque.split_at_mut(mid);
-        (
-            ForceSums { first: self.first, force: f1, torque: t1 },
-            ForceSums { first: self.first + mid, force: f2, torque: t2 },
-        )
-    }
-
-    pub fn len(&self) -> usize {
-        self.force.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.force.is_empty()
-    }
-
     #[inline(always)]
     pub fn owns(&self, body: usize) -> bool {
         body.wrapping_sub(self.first) < self.force.len()

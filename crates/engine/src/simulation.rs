@@ -89,11 +89,12 @@ struct LoopScratch {
     /// On several threads: for each range of bodies, the slots touching one of its bodies, in
     /// container order; and what the lists were made for (collider runs, slots, bodies, threads).
     part_slots: Vec<Vec<u32>>,
-    part_slots_for: Option<(u64, usize, usize, usize)>,
     /// On several threads: where the contact pass's ranges of slots end (equal shares of the
-    /// real slots), and what they were made for (collider runs, slots, threads).
+    /// real slots).
     contact_bounds: Vec<usize>,
-    contact_bounds_for: Option<(u64, usize, usize)>,
+    /// What `contact_bounds` and `part_slots` were made for: collider runs, slots, bodies,
+    /// threads. The container changes only in collider runs or when slots are added.
+    split_for: Option<(u64, usize, usize, usize)>,
 }
 
 const IDLE: u8 = 0;
@@ -494,11 +495,6 @@ impl Simulation {
 
     fn step_here(&mut self) {
         let threaded = self.threads > 1;
-        if !threaded {
-            // (On several threads each range of bodies is zeroed where its sums are made.)
-            self.bodies.force.fill(Vec3::ZERO);
-            self.bodies.torque.fill(Vec3::ZERO);
-        }
         if self.collider.must_run(self.bodies.len()) {
             self.collider.run(&self.bodies, &mut self.interactions, self.aabb_enlarge_factor, self.iter);
         }
@@ -527,7 +523,6 @@ impl Simulation {
     /// bodies (with `integrate`). Returns whether a body left its collider margin.
     #[inline(never)]
     fn body_pass(&mut self, integrate: Option<Leapfrog>) -> bool {
-        self.refresh_part_slots();
         let n = self.interactions.len();
         let slots = SlotForces {
             id1: &self.interactions.id1,
@@ -560,13 +555,20 @@ impl Simulation {
         moved.into_inner()
     }
 
-    /// Remakes the contact pass's split when the container changed (not every step: the real
-    /// slots only drift between collider runs, and the split only balances the work).
-    fn refresh_contact_bounds(&mut self) {
-        let key = (self.collider.runs, self.interactions.len(), self.threads);
-        if self.scratch.contact_bounds_for == Some(key) {
+    /// Remakes the contact pass's split and `body_pass`'s slot lists when the container changed
+    /// (not every step: the real slots only drift between collider runs, and the split only
+    /// balances the work).
+    fn refresh_thread_split(&mut self) {
+        let key = (self.collider.runs, self.interactions.len(), self.bodies.len(), self.threads);
+        if self.scratch.split_for == Some(key) {
             return;
         }
+        self.make_contact_bounds();
+        self.make_part_slots();
+        self.scratch.split_for = Some(key);
+    }
+
+    fn make_contact_bounds(&mut self) {
         let real = &self.interactions.real;
         let total = real.iter().filter(|r| **r).count();
         let b = &mut self.scratch.contact_bounds;
@@ -582,15 +584,10 @@ impl Simulation {
         while b.len() < self.threads - 1 {
             b.push(real.len());
         }
-        self.scratch.contact_bounds_for = Some(key);
     }
 
-    /// Remakes the per-range slot lists of `body_pass` when the container or the split changed.
-    fn refresh_part_slots(&mut self) {
-        let key = (self.collider.runs, self.interactions.len(), self.bodies.len(), self.threads);
-        if self.scratch.part_slots_for == Some(key) {
-            return;
-        }
+    /// For each range of bodies of `body_pass`, the slots touching one of its bodies, in order.
+    fn make_part_slots(&mut self) {
         let nb = self.bodies.len();
         let bounds: Vec<usize> =
             split_evenly(0..nb, self.threads, |r, m| (r.start..r.start + m, r.start + m..r.end), |r| r.len())
@@ -609,7 +606,6 @@ impl Simulation {
                 lists[p2].push(k as u32);
             }
         }
-        self.scratch.part_slots_for = Some(key);
     }
 
     /// YADE's interaction loop, in three passes that give the same numbers as one pass over the
@@ -619,13 +615,9 @@ impl Simulation {
     /// the integrator.
     pub fn interaction_loop(&mut self) {
         self.in_pool(|s| {
+            s.interaction_loop_here();
             if s.threads > 1 {
-                s.interaction_loop_here();
                 s.body_pass(None);
-            } else {
-                s.bodies.force.fill(Vec3::ZERO);
-                s.bodies.torque.fill(Vec3::ZERO);
-                s.interaction_loop_here();
             }
         });
     }
@@ -633,6 +625,12 @@ impl Simulation {
     fn interaction_loop_here(&mut self) {
         let n = self.interactions.len();
         let threaded = self.threads > 1;
+        if !threaded {
+            // (On several threads each range of bodies is zeroed in `body_pass`, where its sums
+            // are made.)
+            self.bodies.force.fill(Vec3::ZERO);
+            self.bodies.torque.fill(Vec3::ZERO);
+        }
         let sc = &mut self.scratch;
         sc.fresh.clear();
         sc.fresh.resize(n, false);
@@ -648,7 +646,7 @@ impl Simulation {
             self.physics_pass();
         }
         if threaded {
-            self.refresh_contact_bounds();
+            self.refresh_thread_split();
         }
         let planar = self.planar_kernel && !self.track_rotations && crate::planar::is_planar(&self.bodies);
         let ctx = StepContext {

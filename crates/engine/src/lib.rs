@@ -10,6 +10,7 @@ pub mod integrate;
 pub mod interactions;
 pub mod material;
 pub mod math;
+pub mod parallel;
 pub mod planar;
 pub mod scene;
 pub mod simulation;

@@ -9,6 +9,7 @@ use crate::interactions::Interactions;
 use crate::interactions::Slots;
 use crate::material::CohFrictMaterial;
 use crate::math::Vec3;
+use crate::parallel::{run_parts, split_evenly, split_where};
 use crate::scene::{Bodies, BondSettings, ExternalLoad, ForceSums, Kinematics, LawSettings, SphereSpec};
 
 /// How a bond ended.
@@ -87,7 +88,7 @@ struct LoopScratch {
     /// The moment law's moments, valid where the outcome has `HAS_MOMENT`.
     moments: Vec<Vec3>,
     /// On several threads: for each range of bodies, the slots touching one of its bodies, in
-    /// container order; and what the lists were made for (collider runs, slots, bodies, threads).
+    /// container order.
     part_slots: Vec<Vec<u32>>,
     /// On several threads: where the contact pass's ranges of slots end (equal shares of the
     /// real slots).
@@ -150,48 +151,6 @@ fn pair_physics(
         contact::assign_cohesion(ix, k, ma, mb, p);
         ix.init_cohesion[k] = false;
     }
-}
-
-/// Runs `f` on each part, in the current thread pool: the last part on this thread, which starts
-/// at once and finds its caches warm from the serial work before. (The last range of slots also
-/// holds most potential pairs: measured here, this order balances the parts, the other order left
-/// the spawned thread 20% behind.)
-fn run_parts<T: Send>(mut parts: Vec<T>, f: impl Fn(T) + Sync) {
-    let last = parts.pop();
-    let f = &f;
-    rayon::scope(|s| {
-        for p in parts {
-            s.spawn(move |_| f(p));
-        }
-        if let Some(p) = last {
-            f(p);
-        }
-    });
-}
-
-/// Splits `whole` into `parts` ranges of nearly equal length.
-fn split_evenly<T>(whole: T, parts: usize, split: impl Fn(T, usize) -> (T, T), len: impl Fn(&T) -> usize) -> Vec<T> {
-    split_where(whole, parts, split, |rest, i| len(rest) / (i + 1))
-}
-
-/// Splits `whole` into `parts` ranges; `cut(rest, i)` says where to cut `rest` when `i + 1`
-/// parts are still to be made of it.
-fn split_where<T>(
-    whole: T,
-    parts: usize,
-    split: impl Fn(T, usize) -> (T, T),
-    cut: impl Fn(&T, usize) -> usize,
-) -> Vec<T> {
-    let mut out = Vec::with_capacity(parts);
-    let mut rest = whole;
-    for i in (1..parts.max(1)).rev() {
-        let mid = cut(&rest, i);
-        let (a, b) = split(rest, mid);
-        out.push(a);
-        rest = b;
-    }
-    out.push(rest);
-    out
 }
 
 /// Adds one kept contact's terms to the bodies of `to` that it owns, in the order of the

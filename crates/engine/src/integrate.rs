@@ -20,6 +20,10 @@ pub struct Leapfrog {
     pub damping: f64,
     /// Update the orientation quaternions too.
     pub orientations: bool,
+    /// Every force and torque of the step lies in the plane (a planar contact pass, no
+    /// out-of-plane load or gravity, see `planar`): then the out-of-plane components would only
+    /// add zeros, and are left as they are.
+    pub planar: bool,
 }
 
 /// The columns the integrator reads and writes, over one range of bodies.
@@ -95,6 +99,9 @@ impl Leapfrog {
     /// Moves every body of the range one step. Returns whether some body left its collider
     /// sweep margin (then the collider runs at the next step).
     pub fn run(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
+        if self.planar {
+            return self.run_planar(r, collider);
+        }
         let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
         let mut moved = false;
         for b in 0..r.len() {
@@ -120,18 +127,53 @@ impl Leapfrog {
                 r.ang_vel[b] = w;
             }
             r.pos[b] = r.pos[b] + r.vel[b] * dt;
-            if self.orientations {
-                let w = r.ang_vel[b];
-                let ww = w.dot(w);
-                let mut q = r.ori[b];
-                if ww != 0.0 {
-                    let a = ww.sqrt();
-                    q = Quat::from_angle_axis(a * dt, w / a) * q;
-                }
-                r.ori[b] = q.normalized();
-            }
+            self.rotate(r, b);
             moved |= collider.left_margin(r.first + b, r.pos[b]);
         }
         moved
+    }
+
+    /// `run` for in-plane forces and torques: the x, y and spin components with the same
+    /// operations as `run`; the out-of-plane velocity and spin stay the zeros they are (`run`
+    /// would add zeros to them), and so does the out-of-plane position.
+    fn run_planar(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
+        let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
+        let mut moved = false;
+        for b in 0..r.len() {
+            let blocked = r.blocked[b];
+            let mut v = r.vel[b];
+            if !blocked.is_all() {
+                let (f, m) = (r.force[b], r.mass[b]);
+                let ax = if blocked.translation(0) { 0.0 } else { f.x / m + gravity.x };
+                let ay = if blocked.translation(1) { 0.0 } else { f.y / m + gravity.y };
+                v.x = v.x + dt * damped(ax, v.x, dt, damping);
+                v.y = v.y + dt * damped(ay, v.y, dt, damping);
+                r.vel[b] = v;
+                let w = &mut r.ang_vel[b];
+                let a = if blocked.rotation(2) { 0.0 } else { r.torque[b].z / r.inertia[b] };
+                w.z = w.z + dt * damped(a, w.z, dt, damping);
+            }
+            let x = &mut r.pos[b];
+            x.x = x.x + v.x * dt;
+            x.y = x.y + v.y * dt;
+            self.rotate(r, b);
+            moved |= collider.left_margin(r.first + b, r.pos[b]);
+        }
+        moved
+    }
+
+    /// The orientation update of body b (when asked for).
+    #[inline(always)]
+    fn rotate(&self, r: &mut BodyRange<'_>, b: usize) {
+        if self.orientations {
+            let w = r.ang_vel[b];
+            let ww = w.dot(w);
+            let mut q = r.ori[b];
+            if ww != 0.0 {
+                let a = ww.sqrt();
+                q = Quat::from_angle_axis(a * self.dt, w / a) * q;
+            }
+            r.ori[b] = q.normalized();
+        }
     }
 }

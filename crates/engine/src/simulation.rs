@@ -457,12 +457,15 @@ impl Simulation {
         if self.collider.must_run(self.bodies.len()) {
             self.collider.run(&self.bodies, &mut self.interactions, self.aabb_enlarge_factor, self.iter);
         }
-        self.interaction_loop_here();
+        let planar_forces = self.interaction_loop_here()
+            && self.gravity.z == 0.0
+            && self.loads.iter().all(|l| l.force.z == 0.0 && l.torque.x == 0.0 && l.torque.y == 0.0);
         let lf = Leapfrog {
             dt: self.dt,
             gravity: self.gravity,
             damping: self.damping,
             orientations: self.integrate_orientations || self.track_rotations,
+            planar: planar_forces,
         };
         let moved = if threaded {
             self.body_pass(Some(lf))
@@ -581,7 +584,8 @@ impl Simulation {
         });
     }
 
-    fn interaction_loop_here(&mut self) {
+    /// Returns whether the planar kernel ran (every contact force and torque is in the plane).
+    fn interaction_loop_here(&mut self) -> bool {
         let n = self.interactions.len();
         let threaded = self.threads > 1;
         if !threaded {
@@ -645,6 +649,7 @@ impl Simulation {
         if events > 0 {
             self.record_events();
         }
+        planar
     }
 
     /// Pass 1, in container order: potential pairs that come within reach get their physics, and

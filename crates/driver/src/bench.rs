@@ -97,9 +97,7 @@ pub fn bench_rust_with(
     sim.step();
     case::finish_bonding_step(case, &mut sim)?;
     let (t0, c0) = (Instant::now(), process_cpu_s());
-    for _ in 0..steps {
-        sim.step();
-    }
+    sim.run(steps);
     let (wall, cpu) = (t0.elapsed().as_secs_f64(), process_cpu_s() - c0);
     Ok(EngineBench {
         engine: "rust".into(),

@@ -46,3 +46,26 @@ pub fn split_where<T>(
     out.push(rest);
     out
 }
+
+/// Splits `whole` at the ascending positions `cuts` (one part more than cuts).
+pub fn split_at_cuts<T>(whole: T, cuts: &[usize], split: impl Fn(T, usize) -> (T, T)) -> Vec<T> {
+    let parts = cuts.len() + 1;
+    split_where(whole, parts, split, |_, i| {
+        let part = parts - 1 - i;
+        cuts[part] - if part > 0 { cuts[part - 1] } else { 0 }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splits_at_the_cuts() {
+        let v: Vec<u32> = (0..10).collect();
+        let parts = split_at_cuts(&v[..], &[3, 7], |s, m| s.split_at(m));
+        assert_eq!(parts, vec![&v[..3], &v[3..7], &v[7..]]);
+        assert_eq!(split_at_cuts(&v[..], &[], |s, m| s.split_at(m)), vec![&v[..]]);
+        assert_eq!(split_at_cuts(&v[..], &[0, 10], |s, m| s.split_at(m)), vec![&v[..0], &v[..], &v[10..]]);
+    }
+}

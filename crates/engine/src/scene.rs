@@ -94,6 +94,16 @@ impl<'a> ForceSums<'a> {
     pub fn owns(&self, body: usize) -> bool {
         body.wrapping_sub(self.first) < self.force.len()
     }
+
+    /// Bodies `..mid` and `mid..` of this range.
+    pub fn split_at(self, mid: usize) -> (ForceSums<'a>, ForceSums<'a>) {
+        let (f1, f2) = self.force.split_at_mut(mid);
+        let (t1, t2) = self.torque.split_at_mut(mid);
+        (
+            ForceSums { first: self.first, force: f1, torque: t1 },
+            ForceSums { first: self.first + mid, force: f2, torque: t2 },
+        )
+    }
 }
 
 /// What one body is made of when the scene is built.

@@ -9,7 +9,7 @@ use crate::interactions::Interactions;
 use crate::interactions::Slots;
 use crate::material::CohFrictMaterial;
 use crate::math::Vec3;
-use crate::parallel::{run_parts, split_evenly, split_where};
+use crate::parallel::{run_parts, split_at_cuts};
 use crate::scene::{Bodies, BondSettings, ExternalLoad, ForceSums, Kinematics, LawSettings, SphereSpec};
 
 /// How a bond ended.
@@ -81,19 +81,26 @@ pub struct Simulation {
 struct LoopScratch {
     /// Became real in this step's physics pass.
     fresh: Vec<bool>,
+    /// The physics pass's list of slots to visit.
+    physics_visits: Vec<u32>,
     /// `IDLE`, `KEPT` or `ERASED`, with `WAS_BOND` when it was a bond before the law ran.
     outcome: Vec<u8>,
     /// The law's forces, valid where the outcome is `KEPT`.
     forces: Vec<ContactForces>,
     /// The moment law's moments, valid where the outcome has `HAS_MOMENT`.
     moments: Vec<Vec3>,
-    /// On several threads: for each range of bodies, the slots touching one of its bodies, in
+    /// On several threads: which ends of each slot have their share added in `body_pass`
+    /// (`END1`, `END2`); the others are added by the contact pass at once (see `make_deferred`).
+    deferred: Vec<u8>,
+    /// On several threads: for each range of bodies, the slots with a deferred end in it, in
     /// container order.
     part_slots: Vec<Vec<u32>>,
+    /// On several threads: where the ranges of bodies end (`threads - 1` cuts).
+    body_bounds: Vec<usize>,
     /// On several threads: where the contact pass's ranges of slots end (equal shares of the
     /// real slots).
     contact_bounds: Vec<usize>,
-    /// What `contact_bounds` and `part_slots` were made for: collider runs, slots, bodies,
+    /// What the split was made for: collider runs, slots, bodies,
     /// threads. The container changes only in collider runs or when slots are added.
     split_for: Option<(u64, usize, usize, usize)>,
 }
@@ -104,6 +111,10 @@ const ERASED: u8 = 2;
 const WAS_BOND: u8 = 4;
 /// With KEPT: the moment law's moment is in `moments`.
 const HAS_MOMENT: u8 = 8;
+/// The two ends of a slot, as bits of a mask.
+const END1: u8 = 1;
+const END2: u8 = 2;
+const BOTH_ENDS: u8 = END1 | END2;
 
 /// What the contact pass reads besides the bodies and the slots.
 #[derive(Clone, Copy)]
@@ -153,43 +164,55 @@ fn pair_physics(
     }
 }
 
-/// Adds one kept contact's terms to the bodies of `to` that it owns, in the order of the
-/// single-pass loop (see `ContactForces`).
+/// Writes into `visit` the slots the physics pass visits (potential, to bond, or all with
+/// `all`), in container order; returns how many. No branch per slot: potential slots sit at
+/// random among the real ones.
+fn list_physics_visits(real: &[bool], init_cohesion: &[bool], all: bool, visit: &mut [u32]) -> usize {
+    let mut m = 0;
+    for (k, (&r, &c)) in real.iter().zip(init_cohesion).enumerate() {
+        visit[m] = k as u32;
+        m += (!r | all | c) as usize;
+    }
+    m
+}
+
+/// Adds one kept contact's terms to the ends of `ends` (`END1`, `END2`), which `to` must own, in
+/// the order of the single-pass loop (see `ContactForces`).
 #[inline(always)]
-fn add_contact(to: &mut ForceSums<'_>, i1: usize, i2: usize, f: &ContactForces, moment: Option<Vec3>) {
+fn add_ends(to: &mut ForceSums<'_>, i1: usize, i2: usize, f: &ContactForces, moment: Option<Vec3>, ends: u8) {
     let first = to.first;
-    if to.owns(i1) {
+    if ends & END1 != 0 {
         to.force[i1 - first] += f.force;
         to.torque[i1 - first] += f.torque1;
     }
-    if to.owns(i2) {
+    if ends & END2 != 0 {
         to.force[i2 - first] += -f.force;
         to.torque[i2 - first] += f.torque2;
     }
     if let Some(m) = moment {
-        if to.owns(i1) {
+        if ends & END1 != 0 {
             to.torque[i1 - first] += -m;
         }
-        if to.owns(i2) {
+        if ends & END2 != 0 {
             to.torque[i2 - first] += m;
         }
     }
 }
 
-/// The contact pass's results of a multi-threaded step, to be added onto bodies in container
-/// order.
+/// The contact pass's deferred results of a multi-threaded step, to be added onto bodies in
+/// container order.
 struct SlotForces<'a> {
     id1: &'a [u32],
     id2: &'a [u32],
     outcome: &'a [u8],
+    deferred: &'a [u8],
     forces: &'a [ContactForces],
     moments: &'a [Vec3],
 }
 
 impl SlotForces<'_> {
-    /// Adds every kept contact's share to the bodies of `to`, walking `slots` (every slot that
-    /// touches one of them) in container order: each body receives its terms in the same order
-    /// whichever range it is in.
+    /// Adds the deferred shares of every kept contact of `slots` (in container order) to the
+    /// bodies of `to`.
     fn add_to(&self, to: &mut ForceSums<'_>, slots: &[u32]) {
         for &k in slots {
             let k = k as usize;
@@ -197,8 +220,10 @@ impl SlotForces<'_> {
             if o & KEPT == 0 {
                 continue;
             }
+            let (i1, i2) = (self.id1[k] as usize, self.id2[k] as usize);
+            let mine = if to.owns(i1) { END1 } else { 0 } | if to.owns(i2) { END2 } else { 0 };
             let moment = (o & HAS_MOMENT != 0).then(|| self.moments[k]);
-            add_contact(to, self.id1[k] as usize, self.id2[k] as usize, &self.forces[k], moment);
+            add_ends(to, i1, i2, &self.forces[k], moment, self.deferred[k] & mine);
         }
     }
 }
@@ -207,6 +232,8 @@ impl SlotForces<'_> {
 struct ContactWork<'a> {
     ix: Slots<'a>,
     fresh: &'a [bool],
+    /// On several threads, see `LoopScratch::deferred`; empty on one.
+    deferred: &'a [u8],
     outcome: &'a mut [u8],
     forces: &'a mut [ContactForces],
     moments: &'a mut [Vec3],
@@ -216,12 +243,13 @@ impl<'a> ContactWork<'a> {
     fn split_at(self, mid: usize) -> (Self, Self) {
         let (ix1, ix2) = self.ix.split_at(mid);
         let (f1, f2) = self.fresh.split_at(mid);
+        let (d1, d2) = self.deferred.split_at(mid);
         let (o1, o2) = self.outcome.split_at_mut(mid);
         let (g1, g2) = self.forces.split_at_mut(mid);
         let (m1, m2) = self.moments.split_at_mut(mid);
         (
-            ContactWork { ix: ix1, fresh: f1, outcome: o1, forces: g1, moments: m1 },
-            ContactWork { ix: ix2, fresh: f2, outcome: o2, forces: g2, moments: m2 },
+            ContactWork { ix: ix1, fresh: f1, deferred: d1, outcome: o1, forces: g1, moments: m1 },
+            ContactWork { ix: ix2, fresh: f2, deferred: d2, outcome: o2, forces: g2, moments: m2 },
         )
     }
 }
@@ -230,58 +258,74 @@ impl<'a> ContactWork<'a> {
 /// block of slots first, then their law: shorter independent chains that the CPU can overlap
 /// (square roots and divisions have long latencies).
 ///
-/// With `sums` (one thread, the whole container) each contact's forces go onto the bodies at
-/// once, in container order; without, they are left in the scratch for `SlotForces::add_to`.
-#[inline(never)]
+/// Each contact's forces go onto the bodies of `sums` at once, in container order: on one
+/// thread all of them; on several, the ends that are not deferred (see `LoopScratch::deferred`),
+/// while a contact with a deferred end leaves its forces in the scratch for `SlotForces::add_to`.
 /// Returns how many slots have an event for `record_events` (erased, or a bond broken in shear).
+#[inline(never)]
 fn contact_pass(
     w: &mut ContactWork<'_>,
     bodies: &Kinematics<'_>,
-    sums: Option<&mut ForceSums<'_>>,
+    sums: &mut ForceSums<'_>,
     ctx: &StepContext,
 ) -> usize {
     // One compiled loop per combination, so that no branch for an unused stage sits in it.
-    match (ctx.planar, ctx.physics_here.is_some()) {
-        (true, false) => contact_loop::<true, false>(w, bodies, sums, ctx),
-        (true, true) => contact_loop::<true, true>(w, bodies, sums, ctx),
-        (false, false) => contact_loop::<false, false>(w, bodies, sums, ctx),
-        (false, true) => contact_loop::<false, true>(w, bodies, sums, ctx),
+    // (An empty range may take either loop.)
+    let threaded = !w.deferred.is_empty();
+    match (ctx.planar, ctx.physics_here.is_some(), threaded) {
+        (true, false, false) => contact_loop::<true, false, false>(w, bodies, sums, ctx),
+        (true, false, true) => contact_loop::<true, false, true>(w, bodies, sums, ctx),
+        (true, true, _) => contact_loop::<true, true, true>(w, bodies, sums, ctx),
+        (false, false, false) => contact_loop::<false, false, false>(w, bodies, sums, ctx),
+        (false, false, true) => contact_loop::<false, false, true>(w, bodies, sums, ctx),
+        (false, true, _) => contact_loop::<false, true, true>(w, bodies, sums, ctx),
     }
 }
 
 #[inline(always)]
-fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool>(
+fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool>(
     w: &mut ContactWork<'_>,
     bodies: &Kinematics<'_>,
-    mut sums: Option<&mut ForceSums<'_>>,
+    sums: &mut ForceSums<'_>,
     ctx: &StepContext,
 ) -> usize {
     const BLOCK: usize = 64;
     let mut events = 0;
     let n = w.ix.len();
     let mut incs = [ShearIncrement::default(); BLOCK];
+    // The block's real slots, listed without a branch: potential slots sit at random among the
+    // real ones, and a branch on each would be mispredicted about as often as one is met.
+    let mut real = [0usize; BLOCK];
+    let mut fresh_here = [false; BLOCK];
     for start in (0..n).step_by(BLOCK) {
         let end = (start + BLOCK).min(n);
-        for k in start..end {
-            let mut fresh = w.fresh[k];
-            if let (true, Some((all, detection_factor))) = (PHYSICS_HERE, ctx.physics_here) {
-                let real = w.ix.real[k];
-                if !real || w.ix.init_cohesion[k] {
-                    let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
-                    let (x, r) = (bodies.pos, bodies.radius);
-                    if !real && !contact::within_detection(x[i1], x[i2], r[i1], r[i2], detection_factor) {
-                        continue;
-                    }
-                    let p = PairState::gather(bodies, i1, i2, true);
-                    let m = Materials { all, of_body: bodies.material };
-                    pair_physics(&mut w.ix, k, &m, &p, ctx.iter, &ctx.law, false, real);
-                    fresh = !real;
+        if let (true, Some((all, detection_factor))) = (PHYSICS_HERE, ctx.physics_here) {
+            let mut visits = [0u32; BLOCK];
+            let m = list_physics_visits(&w.ix.real[start..end], &w.ix.init_cohesion[start..end], false, &mut visits);
+            fresh_here = [false; BLOCK];
+            for &j in &visits[..m] {
+                let k = start + j as usize;
+                let was_real = w.ix.real[k];
+                let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+                let (x, r) = (bodies.pos, bodies.radius);
+                if !was_real && !contact::within_detection(x[i1], x[i2], r[i1], r[i2], detection_factor) {
+                    continue;
                 }
+                let p = PairState::gather(bodies, i1, i2, true);
+                let m = Materials { all, of_body: bodies.material };
+                pair_physics(&mut w.ix, k, &m, &p, ctx.iter, &ctx.law, false, was_real);
+                fresh_here[j as usize] = !was_real;
             }
-            if !w.ix.real[k] {
-                continue;
-            }
-            incs[k - start] = if PLANAR {
+        }
+        let mut m = 0;
+        for k in start..end {
+            real[m] = k;
+            m += w.ix.real[k] as usize;
+        }
+        let real = &real[..m];
+        for (j, &k) in real.iter().enumerate() {
+            let fresh = if PHYSICS_HERE { fresh_here[k - start] } else { w.fresh[k] };
+            incs[j] = if PLANAR {
                 crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh)
             } else {
                 let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
@@ -290,37 +334,40 @@ fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool>(
                 contact::update_geometry(&mut w.ix, k, &p, ctx.dt, fresh, rotations)
             };
         }
-        for k in start..end {
-            if !w.ix.real[k] {
-                w.outcome[k] = IDLE;
-                continue;
-            }
+        w.outcome[start..end].fill(IDLE);
+        for (j, &k) in real.iter().enumerate() {
             let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
             let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
             let outcome = if PLANAR {
-                crate::planar::law(&mut w.ix, k, bodies, &incs[k - start], ctx.iter)
+                crate::planar::law(&mut w.ix, k, bodies, &incs[j], ctx.iter)
             } else {
                 let p = PairState::gather(bodies, i1, i2, false);
-                contact::apply_law(&mut w.ix, k, &p, &incs[k - start], ctx.dt, ctx.iter, &ctx.law)
+                contact::apply_law(&mut w.ix, k, &p, &incs[j], ctx.dt, ctx.iter, &ctx.law)
             };
             w.outcome[k] = was_bond
                 | match outcome {
-                    LawOutcome::Keep(f, moment) => match sums.as_deref_mut() {
-                        Some(to) => {
-                            add_contact(to, i1, i2, &f, moment);
-                            KEPT
+                    LawOutcome::Keep(f, moment) if THREADED => {
+                        let deferred = w.deferred[k];
+                        if deferred != BOTH_ENDS {
+                            add_ends(sums, i1, i2, &f, moment, BOTH_ENDS & !deferred);
                         }
-                        None => {
-                            w.forces[k] = f;
-                            match moment {
-                                Some(m) => {
-                                    w.moments[k] = m;
-                                    KEPT | HAS_MOMENT
-                                }
-                                None => KEPT,
+                        match (deferred, moment) {
+                            (0, _) => KEPT,
+                            (_, None) => {
+                                w.forces[k] = f;
+                                KEPT
+                            }
+                            (_, Some(m)) => {
+                                w.forces[k] = f;
+                                w.moments[k] = m;
+                                KEPT | HAS_MOMENT
                             }
                         }
-                    },
+                    }
+                    LawOutcome::Keep(f, moment) => {
+                        add_ends(sums, i1, i2, &f, moment, BOTH_ENDS);
+                        KEPT
+                    }
                     LawOutcome::Erase => ERASED,
                 };
             // An erased slot (reset later) or a bond broken in shear: an event to record.
@@ -440,6 +487,12 @@ impl Simulation {
         self.in_pool(Self::step_here);
     }
 
+    /// `steps` steps, the same as calling `step` that many times; on several threads it enters
+    /// the pool once for all of them (entering costs a wake-up of a pool thread each time).
+    pub fn run(&mut self, steps: u64) {
+        self.in_pool(|s| (0..steps).for_each(|_| s.step_here()));
+    }
+
     /// Runs `f` on a thread of the pool (if any), so that the step's parallel regions start
     /// from a pool thread that works on its own share instead of waiting for others.
     fn in_pool(&mut self, f: impl FnOnce(&mut Self) + Send) {
@@ -480,26 +533,27 @@ impl Simulation {
         self.iter += 1;
     }
 
-    /// The bodies' part of a multi-threaded step, one range of bodies per thread: zero the
-    /// sums, add the contacts' terms in container order, then the external loads, then move the
-    /// bodies (with `integrate`). Returns whether a body left its collider margin.
+    /// The bodies' part of a multi-threaded step, one range of bodies per thread: add the
+    /// deferred contact terms in container order (after the contact pass's direct ones, which
+    /// come earlier in that order), then the external loads, then move the bodies (with
+    /// `integrate`). Returns whether a body left its collider margin.
     #[inline(never)]
     fn body_pass(&mut self, integrate: Option<Leapfrog>) -> bool {
         let n = self.interactions.len();
+        let sc = &self.scratch;
         let slots = SlotForces {
             id1: &self.interactions.id1,
             id2: &self.interactions.id2,
-            outcome: &self.scratch.outcome[..n],
-            forces: &self.scratch.forces[..n],
-            moments: &self.scratch.moments[..n],
+            outcome: &sc.outcome[..n],
+            deferred: &sc.deferred[..n],
+            forces: &sc.forces[..n],
+            moments: &sc.moments[..n],
         };
         let (loads, collider) = (&self.loads, &self.collider);
-        let ranges = split_evenly(BodyRange::all(&mut self.bodies), self.threads, |r, m| r.split_at(m), |r| r.len());
-        let parts: Vec<_> = ranges.into_iter().zip(&self.scratch.part_slots).collect();
+        let ranges = split_at_cuts(BodyRange::all(&mut self.bodies), &sc.body_bounds, |r, m| r.split_at(m));
+        let parts: Vec<_> = ranges.into_iter().zip(&sc.part_slots).collect();
         let moved = std::sync::atomic::AtomicBool::new(false);
         run_parts(parts, |(mut r, list)| {
-            r.force.fill(Vec3::ZERO);
-            r.torque.fill(Vec3::ZERO);
             let mut sums = ForceSums { first: r.first, force: &mut *r.force, torque: &mut *r.torque };
             slots.add_to(&mut sums, list);
             for l in loads {
@@ -517,19 +571,20 @@ impl Simulation {
         moved.into_inner()
     }
 
-    /// Remakes the contact pass's split and `body_pass`'s slot lists when the container changed
-    /// (not every step: the real slots only drift between collider runs, and the split only
-    /// balances the work).
+    /// Remakes the threads' split of slots and bodies when the container changed (not every
+    /// step: the real slots only drift between collider runs, and the split only balances the
+    /// work; which shares are deferred depends on slot positions alone).
     fn refresh_thread_split(&mut self) {
         let key = (self.collider.runs, self.interactions.len(), self.bodies.len(), self.threads);
         if self.scratch.split_for == Some(key) {
             return;
         }
         self.make_contact_bounds();
-        self.make_part_slots();
+        self.make_deferred();
         self.scratch.split_for = Some(key);
     }
 
+    /// Cuts the container into ranges of equal numbers of real slots, one per thread.
     fn make_contact_bounds(&mut self) {
         let real = &self.interactions.real;
         let total = real.iter().filter(|r| **r).count();
@@ -548,25 +603,43 @@ impl Simulation {
         }
     }
 
-    /// For each range of bodies of `body_pass`, the slots touching one of its bodies, in order.
-    fn make_part_slots(&mut self) {
-        let nb = self.bodies.len();
-        let bounds: Vec<usize> =
-            split_evenly(0..nb, self.threads, |r, m| (r.start..r.start + m, r.start + m..r.end), |r| r.len())
-                .iter()
-                .map(|r| r.end)
-                .collect();
-        let part_of = |b: u32| bounds.partition_point(|&end| end <= b as usize);
-        let lists = &mut self.scratch.part_slots;
-        lists.resize(self.threads, Vec::new());
-        lists.iter_mut().for_each(Vec::clear);
+    /// Thread t computes contact range t and owns body range t (its sums and its integration).
+    /// A body's shares of the slots before its first slot in another thread's range are added
+    /// by the contact pass at once, in container order; the later ones in `body_pass`, in
+    /// container order after them. Slots are appended in sweep order and bodies are numbered in
+    /// space order, so most shares are of the first kind (a cache line that changes core costs
+    /// ~220 ns here).
+    fn make_deferred(&mut self) {
+        let (nb, threads) = (self.bodies.len(), self.threads);
         let ix = &self.interactions;
+        let sc = &mut self.scratch;
+        sc.body_bounds.clear();
+        sc.body_bounds.extend((1..threads).map(|t| nb * t / threads));
+        let owner = |b: u32| sc.body_bounds.partition_point(|&cut| cut <= b as usize);
+        let range_of = |k: usize| sc.contact_bounds.partition_point(|&cut| cut <= k);
+        let mut foreign_from = vec![usize::MAX; nb];
         for k in 0..ix.len() {
-            let (p1, p2) = (part_of(ix.id1[k]), part_of(ix.id2[k]));
-            lists[p1].push(k as u32);
-            if p2 != p1 {
-                lists[p2].push(k as u32);
+            for b in [ix.id1[k], ix.id2[k]] {
+                if owner(b) != range_of(k) {
+                    foreign_from[b as usize] = foreign_from[b as usize].min(k);
+                }
             }
+        }
+        sc.deferred.clear();
+        sc.part_slots.resize(threads, Vec::new());
+        sc.part_slots.iter_mut().for_each(Vec::clear);
+        for k in 0..ix.len() {
+            let mut d = 0;
+            for (end, b) in [(END1, ix.id1[k]), (END2, ix.id2[k])] {
+                if k >= foreign_from[b as usize] {
+                    d |= end;
+                    let list = &mut sc.part_slots[owner(b)];
+                    if list.last() != Some(&(k as u32)) {
+                        list.push(k as u32);
+                    }
+                }
+            }
+            sc.deferred.push(d);
         }
     }
 
@@ -588,12 +661,6 @@ impl Simulation {
     fn interaction_loop_here(&mut self) -> bool {
         let n = self.interactions.len();
         let threaded = self.threads > 1;
-        if !threaded {
-            // (On several threads each range of bodies is zeroed in `body_pass`, where its sums
-            // are made.)
-            self.bodies.force.fill(Vec3::ZERO);
-            self.bodies.torque.fill(Vec3::ZERO);
-        }
         let sc = &mut self.scratch;
         sc.fresh.clear();
         sc.fresh.resize(n, false);
@@ -622,29 +689,32 @@ impl Simulation {
         };
         let sc = &mut self.scratch;
         let (fl, ml) = (sc.forces.len().min(n), sc.moments.len().min(n));
-        let mut work = ContactWork {
+        let work = ContactWork {
             ix: self.interactions.slots(),
             fresh: &sc.fresh,
+            deferred: if threaded { &sc.deferred[..n] } else { &[] },
             outcome: &mut sc.outcome[..n],
             forces: &mut sc.forces[..fl],
             moments: &mut sc.moments[..ml],
         };
+        let (kin, sums) = self.bodies.kinematics_and_sums();
+        // Thread t: contact range t, with the sums of body range t (see `make_deferred`).
+        let contacts = |(mut w, mut sums): (ContactWork<'_>, ForceSums<'_>)| {
+            sums.force.fill(Vec3::ZERO);
+            sums.torque.fill(Vec3::ZERO);
+            contact_pass(&mut w, &kin, &mut sums, &ctx)
+        };
         let events = if threaded {
-            let kin = self.bodies.kinematics();
-            let bounds = &sc.contact_bounds;
-            let threads = self.threads;
-            let parts = split_where(work, threads, ContactWork::split_at, |_, i| {
-                let j = threads - 1 - i;
-                bounds[j] - if j > 0 { bounds[j - 1] } else { 0 }
-            });
+            let slots = split_at_cuts(work, &sc.contact_bounds, ContactWork::split_at);
+            let parts: Vec<_> =
+                slots.into_iter().zip(split_at_cuts(sums, &sc.body_bounds, ForceSums::split_at)).collect();
             let count = std::sync::atomic::AtomicUsize::new(0);
-            run_parts(parts, |mut w| {
-                count.fetch_add(contact_pass(&mut w, &kin, None, &ctx), std::sync::atomic::Ordering::Relaxed);
+            run_parts(parts, |part| {
+                count.fetch_add(contacts(part), std::sync::atomic::Ordering::Relaxed);
             });
             count.into_inner()
         } else {
-            let (kin, mut sums) = self.bodies.kinematics_and_sums();
-            contact_pass(&mut work, &kin, Some(&mut sums), &ctx)
+            contacts((work, sums))
         };
         if events > 0 {
             self.record_events();
@@ -657,11 +727,15 @@ impl Simulation {
     /// these calls, so they stay sequential.
     #[inline(never)]
     fn physics_pass(&mut self) {
-        for k in 0..self.interactions.len() {
+        // The slots to visit, listed without a branch (potential slots sit at random among the
+        // real ones); in container order, as the latch needs.
+        let ix = &self.interactions;
+        let mut visit = std::mem::take(&mut self.scratch.physics_visits);
+        visit.resize(ix.len(), 0);
+        let m = list_physics_visits(&ix.real, &ix.init_cohesion, self.set_cohesion_now, &mut visit);
+        for &k in &visit[..m] {
+            let k = k as usize;
             let was_real = self.interactions.real[k];
-            if was_real && !self.set_cohesion_now && !self.interactions.init_cohesion[k] {
-                continue;
-            }
             let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
             let b = &self.bodies;
             if !was_real
@@ -673,6 +747,7 @@ impl Simulation {
             self.physics_functor(k, &p, was_real);
             self.scratch.fresh[k] = !was_real;
         }
+        self.scratch.physics_visits = visit;
     }
 
     /// Erased slots reset and broken bonds logged, in container order.

@@ -37,6 +37,17 @@ pub struct Collider {
     pub runs: u64,
 }
 
+/// Whether a body at `pos` has left its sweep margin `sweep` around `reference`: the largest
+/// coordinate distance (NaN components ignored) is nonzero and at least the sweep. Written
+/// without the NaN-aware maximum: a component at least `sweep` and above zero decides it alone
+/// (the sweep is never negative), and NaN fails both comparisons.
+#[inline(always)]
+pub fn beyond_margin(pos: Vec3, reference: Vec3, sweep: f64) -> bool {
+    let d = pos - reference;
+    let past = |c: f64| (c.abs() >= sweep) & (c.abs() > 0.0);
+    past(d.x) | past(d.y) | past(d.z)
+}
+
 impl Default for Collider {
     fn default() -> Self {
         Collider::new(-0.5)
@@ -67,16 +78,13 @@ impl Collider {
         self.run_requested || self.bodies_at_last_run != Some(n_bodies) || self.verlet_dist == 0.0
     }
 
-    /// The end-of-step test of NewtonIntegrator for one body: has it moved past its sweep
-    /// margin (then the collider must run at the next step)?
-    #[inline]
-    pub fn left_margin(&self, body: usize, pos: Vec3) -> bool {
-        match (self.ref_pos.get(body), self.sweep.get(body)) {
-            (Some(r), Some(s)) => {
-                let dist = (pos - *r).max_abs();
-                dist != 0.0 && dist >= *s
-            }
-            _ => false,
+    /// The reference positions and sweep lengths of bodies `first..first + n`, for the
+    /// end-of-step test of NewtonIntegrator, `beyond_margin` (empty when the collider has not
+    /// run for them yet: then no body has left a margin).
+    pub fn margins(&self, first: usize, n: usize) -> (&[Vec3], &[f64]) {
+        match (self.ref_pos.get(first..first + n), self.sweep.get(first..first + n)) {
+            (Some(r), Some(s)) => (r, s),
+            _ => (&[], &[]),
         }
     }
 
@@ -220,5 +228,31 @@ impl Collider {
             v[j] = vi;
         }
         self.bounds[axis] = v;
+    }
+}
+
+#[cfg(test)]
+mod margin_tests {
+    use super::*;
+
+    /// `beyond_margin` decides as the plain definition does, NaN and zero sweeps included.
+    #[test]
+    fn beyond_margin_is_the_largest_distance_test() {
+        let plain = |p: Vec3, r: Vec3, s: f64| {
+            let dist = (p - r).max_abs();
+            dist != 0.0 && dist >= s
+        };
+        let values = [0.0, -0.0, 1e-300, 0.1, -0.1, 0.25, -0.3, 1.0, f64::NAN, f64::INFINITY];
+        let r = Vec3::new(0.0, 0.0, 0.0);
+        for &x in &values {
+            for &y in &values {
+                for &z in &values {
+                    for s in [0.0, 0.1, 0.25, 1.0] {
+                        let p = Vec3::new(x, y, z);
+                        assert_eq!(beyond_margin(p, r, s), plain(p, r, s), "{p:?} sweep {s}");
+                    }
+                }
+            }
+        }
     }
 }

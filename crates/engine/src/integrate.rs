@@ -1,7 +1,7 @@
 //! NewtonIntegrator: leapfrog with Cundall's non-viscous damping and blocked DOFs (spec 5.1).
 //! Each body is moved on its own, so ranges of bodies can go to different threads.
 
-use crate::collide::Collider;
+use crate::collide::{beyond_margin, Collider};
 use crate::math::{sign, Quat, Vec3};
 use crate::scene::{BlockedDofs, Bodies};
 
@@ -103,6 +103,7 @@ impl Leapfrog {
             return self.run_planar(r, collider);
         }
         let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
+        let (refs, sweeps) = collider.margins(r.first, r.len());
         let mut moved = false;
         for b in 0..r.len() {
             let blocked = r.blocked[b];
@@ -128,7 +129,9 @@ impl Leapfrog {
             }
             r.pos[b] = r.pos[b] + r.vel[b] * dt;
             self.rotate(r, b);
-            moved |= collider.left_margin(r.first + b, r.pos[b]);
+            if let (Some(&x0), Some(&sweep)) = (refs.get(b), sweeps.get(b)) {
+                moved |= beyond_margin(r.pos[b], x0, sweep);
+            }
         }
         moved
     }
@@ -138,6 +141,7 @@ impl Leapfrog {
     /// would add zeros to them), and so does the out-of-plane position.
     fn run_planar(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
         let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
+        let (refs, sweeps) = collider.margins(r.first, r.len());
         let mut moved = false;
         for b in 0..r.len() {
             let blocked = r.blocked[b];
@@ -157,7 +161,9 @@ impl Leapfrog {
             x.x = x.x + v.x * dt;
             x.y = x.y + v.y * dt;
             self.rotate(r, b);
-            moved |= collider.left_margin(r.first + b, r.pos[b]);
+            if let (Some(&x0), Some(&sweep)) = (refs.get(b), sweeps.get(b)) {
+                moved |= beyond_margin(r.pos[b], x0, sweep);
+            }
         }
         moved
     }

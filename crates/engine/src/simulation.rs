@@ -199,6 +199,22 @@ fn add_ends(to: &mut ForceSums<'_>, i1: usize, i2: usize, f: &ContactForces, mom
     }
 }
 
+/// `add_ends` for a planar contact (no moment law): its force has no z and its torques only z,
+/// so only those components are added; adding the others would leave them the +0 they are
+/// (the sums start at +0, and +0 + (-0) is +0).
+#[inline(always)]
+fn add_ends_planar(to: &mut ForceSums<'_>, i1: usize, i2: usize, f: &ContactForces, ends: u8) {
+    let first = to.first;
+    if ends & END1 != 0 {
+        let (s, t) = (&mut to.force[i1 - first], &mut to.torque[i1 - first].z);
+        (s.x, s.y, *t) = (s.x + f.force.x, s.y + f.force.y, *t + f.torque1.z);
+    }
+    if ends & END2 != 0 {
+        let (s, t) = (&mut to.force[i2 - first], &mut to.torque[i2 - first].z);
+        (s.x, s.y, *t) = (s.x + -f.force.x, s.y + -f.force.y, *t + f.torque2.z);
+    }
+}
+
 /// The contact pass's deferred results of a multi-threaded step, to be added onto bodies in
 /// container order.
 struct SlotForces<'a> {
@@ -349,7 +365,11 @@ fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bo
                     LawOutcome::Keep(f, moment) if THREADED => {
                         let deferred = w.deferred[k];
                         if deferred != BOTH_ENDS {
-                            add_ends(sums, i1, i2, &f, moment, BOTH_ENDS & !deferred);
+                            if PLANAR {
+                                add_ends_planar(sums, i1, i2, &f, BOTH_ENDS & !deferred);
+                            } else {
+                                add_ends(sums, i1, i2, &f, moment, BOTH_ENDS & !deferred);
+                            }
                         }
                         match (deferred, moment) {
                             (0, _) => KEPT,
@@ -365,7 +385,11 @@ fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bo
                         }
                     }
                     LawOutcome::Keep(f, moment) => {
-                        add_ends(sums, i1, i2, &f, moment, BOTH_ENDS);
+                        if PLANAR {
+                            add_ends_planar(sums, i1, i2, &f, BOTH_ENDS);
+                        } else {
+                            add_ends(sums, i1, i2, &f, moment, BOTH_ENDS);
+                        }
                         KEPT
                     }
                     LawOutcome::Erase => ERASED,

@@ -81,8 +81,6 @@ pub struct Simulation {
 struct LoopScratch {
     /// Became real in this step's physics pass.
     fresh: Vec<bool>,
-    /// The physics pass's list of slots to visit.
-    physics_visits: Vec<u32>,
     /// `IDLE`, `KEPT` or `ERASED`, with `WAS_BOND` when it was a bond before the law ran.
     outcome: Vec<u8>,
     /// The law's forces, valid where the outcome is `KEPT`.
@@ -164,16 +162,24 @@ fn pair_physics(
     }
 }
 
-/// Writes into `visit` the slots the physics pass visits (potential, to bond, or all with
-/// `all`), in container order; returns how many. No branch per slot: potential slots sit at
-/// random among the real ones.
-fn list_physics_visits(real: &[bool], init_cohesion: &[bool], all: bool, visit: &mut [u32]) -> usize {
-    let mut m = 0;
-    for (k, (&r, &c)) in real.iter().zip(init_cohesion).enumerate() {
-        visit[m] = k as u32;
-        m += (!r | all | c) as usize;
-    }
-    m
+/// Bit j set where slot j of `flags` (at most 64) is true. Lists of slots made from such masks
+/// need no branch per slot (potential slots sit at random among the real ones, and a branch on
+/// each would be mispredicted about as often as one is met) and no store per slot.
+#[inline(always)]
+fn mask_of(flags: impl Iterator<Item = bool>) -> u64 {
+    flags.enumerate().fold(0, |m, (j, f)| m | (f as u64) << j)
+}
+
+/// The positions of the set bits of `mask`, lowest first.
+#[inline(always)]
+fn set_bits(mut mask: u64) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let j = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            j
+        })
+    })
 }
 
 /// Adds one kept contact's terms to the ends of `ends` (`END1`, `END2`), which `to` must own, in
@@ -309,18 +315,14 @@ fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bo
     let mut events = 0;
     let n = w.ix.len();
     let mut incs = [ShearIncrement::default(); BLOCK];
-    // The block's real slots, listed without a branch: potential slots sit at random among the
-    // real ones, and a branch on each would be mispredicted about as often as one is met.
-    let mut real = [0usize; BLOCK];
     let mut fresh_here = [false; BLOCK];
     for start in (0..n).step_by(BLOCK) {
         let end = (start + BLOCK).min(n);
         if let (true, Some((all, detection_factor))) = (PHYSICS_HERE, ctx.physics_here) {
-            let mut visits = [0u32; BLOCK];
-            let m = list_physics_visits(&w.ix.real[start..end], &w.ix.init_cohesion[start..end], false, &mut visits);
+            let (real, bond) = (&w.ix.real[start..end], &w.ix.init_cohesion[start..end]);
             fresh_here = [false; BLOCK];
-            for &j in &visits[..m] {
-                let k = start + j as usize;
+            for j in set_bits(mask_of(real.iter().zip(bond).map(|(&r, &c)| !r | c))) {
+                let k = start + j;
                 let was_real = w.ix.real[k];
                 let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
                 let (x, r) = (bodies.pos, bodies.radius);
@@ -330,17 +332,14 @@ fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bo
                 let p = PairState::gather(bodies, i1, i2, true);
                 let m = Materials { all, of_body: bodies.material };
                 pair_physics(&mut w.ix, k, &m, &p, ctx.iter, &ctx.law, false, was_real);
-                fresh_here[j as usize] = !was_real;
+                fresh_here[j] = !was_real;
             }
         }
-        let mut m = 0;
-        for k in start..end {
-            real[m] = k;
-            m += w.ix.real[k] as usize;
-        }
-        let real = &real[..m];
-        for (j, &k) in real.iter().enumerate() {
-            let fresh = if PHYSICS_HERE { fresh_here[k - start] } else { w.fresh[k] };
+        // The block's real slots.
+        let real = mask_of(w.ix.real[start..end].iter().copied());
+        for j in set_bits(real) {
+            let k = start + j;
+            let fresh = if PHYSICS_HERE { fresh_here[j] } else { w.fresh[k] };
             incs[j] = if PLANAR {
                 crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh)
             } else {
@@ -351,7 +350,8 @@ fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bo
             };
         }
         w.outcome[start..end].fill(IDLE);
-        for (j, &k) in real.iter().enumerate() {
+        for j in set_bits(real) {
+            let k = start + j;
             let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
             let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
             let outcome = if PLANAR {
@@ -751,27 +751,34 @@ impl Simulation {
     /// these calls, so they stay sequential.
     #[inline(never)]
     fn physics_pass(&mut self) {
-        // The slots to visit, listed without a branch (potential slots sit at random among the
-        // real ones); in container order, as the latch needs.
-        let ix = &self.interactions;
-        let mut visit = std::mem::take(&mut self.scratch.physics_visits);
-        visit.resize(ix.len(), 0);
-        let m = list_physics_visits(&ix.real, &ix.init_cohesion, self.set_cohesion_now, &mut visit);
-        for &k in &visit[..m] {
-            let k = k as usize;
-            let was_real = self.interactions.real[k];
-            let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
-            let b = &self.bodies;
-            if !was_real
-                && !contact::within_detection(b.pos[i1], b.pos[i2], b.radius[i1], b.radius[i2], self.detection_factor)
-            {
-                continue;
+        const GROUP: usize = 64;
+        let all = self.set_cohesion_now;
+        for start in (0..self.interactions.len()).step_by(GROUP) {
+            let ix = &self.interactions;
+            let end = (start + GROUP).min(ix.len());
+            let (real, bond) = (&ix.real[start..end], &ix.init_cohesion[start..end]);
+            // In container order, as the latch needs.
+            for j in set_bits(mask_of(real.iter().zip(bond).map(|(&r, &c)| !r | c | all))) {
+                let k = start + j;
+                let was_real = self.interactions.real[k];
+                let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
+                let b = &self.bodies;
+                if !was_real
+                    && !contact::within_detection(
+                        b.pos[i1],
+                        b.pos[i2],
+                        b.radius[i1],
+                        b.radius[i2],
+                        self.detection_factor,
+                    )
+                {
+                    continue;
+                }
+                let p = PairState::gather(&self.bodies.kinematics(), i1, i2, true);
+                self.physics_functor(k, &p, was_real);
+                self.scratch.fresh[k] = !was_real;
             }
-            let p = PairState::gather(&self.bodies.kinematics(), i1, i2, true);
-            self.physics_functor(k, &p, was_real);
-            self.scratch.fresh[k] = !was_real;
         }
-        self.scratch.physics_visits = visit;
     }
 
     /// Erased slots reset and broken bonds logged, in container order.

@@ -98,6 +98,10 @@ impl<'a> BodyRange<'a> {
 impl Leapfrog {
     /// Moves every body of the range one step. Returns whether some body left its collider
     /// sweep margin (then the collider runs at the next step).
+    ///
+    /// Each body's state is read once, before anything of it is written: a load that follows a
+    /// store to another column at an address 4096 bytes apart waits for that store on this CPU
+    /// (measured: columns allocated back to back made this pass 2.5x slower).
     pub fn run(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
         if self.planar {
             return self.run_planar(r, collider);
@@ -107,30 +111,28 @@ impl Leapfrog {
         let mut moved = false;
         for b in 0..r.len() {
             let blocked = r.blocked[b];
+            let (x, mut v, mut w) = (r.pos[b], r.vel[b], r.ang_vel[b]);
             if !blocked.is_all() {
                 let (f, t) = (r.force[b], r.torque[b]);
                 let (m, inertia) = (r.mass[b], r.inertia[b]);
-                let mut v = r.vel[b];
                 let mut acc = Vec3::ZERO;
                 for i in 0..3 {
                     let a = if blocked.translation(i) { 0.0 } else { f.get(i) / m + gravity.get(i) };
                     acc.set(i, damped(a, v.get(i), dt, damping));
                 }
                 v = v + dt * acc;
-                r.vel[b] = v;
-                let mut w = r.ang_vel[b];
                 let mut ang = Vec3::ZERO;
                 for i in 0..3 {
                     let a = if blocked.rotation(i) { 0.0 } else { t.get(i) / inertia };
                     ang.set(i, damped(a, w.get(i), dt, damping));
                 }
                 w = w + dt * ang;
-                r.ang_vel[b] = w;
             }
-            r.pos[b] = r.pos[b] + r.vel[b] * dt;
-            self.rotate(r, b);
+            let x = x + v * dt;
+            (r.pos[b], r.vel[b], r.ang_vel[b]) = (x, v, w);
+            self.rotate(r, b, w);
             if let (Some(&x0), Some(&sweep)) = (refs.get(b), sweeps.get(b)) {
-                moved |= beyond_margin(r.pos[b], x0, sweep);
+                moved |= beyond_margin(x, x0, sweep);
             }
         }
         moved
@@ -145,24 +147,24 @@ impl Leapfrog {
         let mut moved = false;
         for b in 0..r.len() {
             let blocked = r.blocked[b];
-            let mut v = r.vel[b];
+            let (mut x, mut v, mut w) = (r.pos[b], r.vel[b], r.ang_vel[b]);
             if !blocked.is_all() {
                 let (f, m) = (r.force[b], r.mass[b]);
                 let ax = if blocked.translation(0) { 0.0 } else { f.x / m + gravity.x };
                 let ay = if blocked.translation(1) { 0.0 } else { f.y / m + gravity.y };
                 v.x = v.x + dt * damped(ax, v.x, dt, damping);
                 v.y = v.y + dt * damped(ay, v.y, dt, damping);
-                r.vel[b] = v;
-                let w = &mut r.ang_vel[b];
                 let a = if blocked.rotation(2) { 0.0 } else { r.torque[b].z / r.inertia[b] };
                 w.z = w.z + dt * damped(a, w.z, dt, damping);
+                r.vel[b] = v;
+                r.ang_vel[b].z = w.z;
             }
-            let x = &mut r.pos[b];
             x.x = x.x + v.x * dt;
             x.y = x.y + v.y * dt;
-            self.rotate(r, b);
+            (r.pos[b].x, r.pos[b].y) = (x.x, x.y);
+            self.rotate(r, b, w);
             if let (Some(&x0), Some(&sweep)) = (refs.get(b), sweeps.get(b)) {
-                moved |= beyond_margin(r.pos[b], x0, sweep);
+                moved |= beyond_margin(x, x0, sweep);
             }
         }
         moved
@@ -170,9 +172,8 @@ impl Leapfrog {
 
     /// The orientation update of body b (when asked for).
     #[inline(always)]
-    fn rotate(&self, r: &mut BodyRange<'_>, b: usize) {
+    fn rotate(&self, r: &mut BodyRange<'_>, b: usize, w: Vec3) {
         if self.orientations {
-            let w = r.ang_vel[b];
             let ww = w.dot(w);
             let mut q = r.ori[b];
             if ww != 0.0 {

@@ -3,18 +3,29 @@
 /// Runs `f` on each part, in the current thread pool: the last part on this thread, which starts
 /// at once and finds its caches warm from the serial work before. (The last range of slots also
 /// holds most potential pairs: measured here, this order balances the parts, the other order left
-/// the spawned thread 20% behind.)
-pub fn run_parts<T: Send>(mut parts: Vec<T>, f: impl Fn(T) + Sync) {
+/// the spawned thread 20% behind.) Returns when each part finished, in seconds from the start.
+pub fn run_parts<T: Send>(mut parts: Vec<T>, f: impl Fn(T) + Sync) -> Vec<f64> {
+    let start = std::time::Instant::now();
+    let finished: Vec<std::sync::Mutex<f64>> = parts.iter().map(|_| std::sync::Mutex::new(0.0)).collect();
     let last = parts.pop();
-    let f = &f;
+    let (f, finished_ref) = (&f, &finished);
+    let done = move |i: usize| {
+        *finished_ref[i].lock().unwrap_or_else(|e| e.into_inner()) = start.elapsed().as_secs_f64();
+    };
+    let n = parts.len();
     rayon::scope(|s| {
-        for p in parts {
-            s.spawn(move |_| f(p));
+        for (i, p) in parts.into_iter().enumerate() {
+            s.spawn(move |_| {
+                f(p);
+                done(i);
+            });
         }
         if let Some(p) = last {
             f(p);
+            done(n);
         }
     });
+    finished.into_iter().map(|m| m.into_inner().unwrap_or_else(|e| e.into_inner())).collect()
 }
 
 /// Splits `whole` into `parts` ranges of nearly equal length.

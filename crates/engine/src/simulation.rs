@@ -95,9 +95,14 @@ struct LoopScratch {
     part_slots: Vec<Vec<u32>>,
     /// On several threads: where the ranges of bodies end (`threads - 1` cuts).
     body_bounds: Vec<usize>,
-    /// On several threads: where the contact pass's ranges of slots end (equal shares of the
-    /// real slots).
+    /// On several threads: where the contact pass's ranges of slots end (at `real_shares` of
+    /// the real slots).
     contact_bounds: Vec<usize>,
+    /// On several threads: each contact range's share of the real slots, balanced by timing.
+    real_shares: Vec<f64>,
+    /// On several threads: when each contact range finished, summed since the last balancing.
+    finish_times: Vec<f64>,
+    finish_steps: u32,
     /// What the split was made for: collider runs, slots, bodies,
     /// threads. The container changes only in collider runs or when slots are added.
     split_for: Option<(u64, usize, usize, usize)>,
@@ -577,7 +582,7 @@ impl Simulation {
         let ranges = split_at_cuts(BodyRange::all(&mut self.bodies), &sc.body_bounds, |r, m| r.split_at(m));
         let parts: Vec<_> = ranges.into_iter().zip(&sc.part_slots).collect();
         let moved = std::sync::atomic::AtomicBool::new(false);
-        run_parts(parts, |(mut r, list)| {
+        let _ = run_parts(parts, |(mut r, list)| {
             let mut sums = ForceSums { first: r.first, force: &mut *r.force, torque: &mut *r.torque };
             slots.add_to(&mut sums, list);
             for l in loads {
@@ -610,21 +615,59 @@ impl Simulation {
 
     /// Cuts the container into ranges of equal numbers of real slots, one per thread.
     fn make_contact_bounds(&mut self) {
+        let threads = self.threads;
+        let sc = &mut self.scratch;
+        if sc.real_shares.len() != threads {
+            sc.real_shares = vec![1.0 / threads as f64; threads];
+        }
         let real = &self.interactions.real;
-        let total = real.iter().filter(|r| **r).count();
-        let b = &mut self.scratch.contact_bounds;
+        let total = real.iter().filter(|r| **r).count() as f64;
+        let b = &mut sc.contact_bounds;
         b.clear();
-        let (mut seen, mut part) = (0, 1);
+        let (mut seen, mut part, mut cut) = (0.0, 1, sc.real_shares[0] * total);
         for (k, r) in real.iter().enumerate() {
-            if part < self.threads && seen >= total * part / self.threads {
+            if part < threads && seen >= cut {
                 b.push(k);
+                cut += sc.real_shares[part] * total;
                 part += 1;
             }
-            seen += *r as usize;
+            seen += *r as u8 as f64;
         }
-        while b.len() < self.threads - 1 {
+        while b.len() < threads - 1 {
             b.push(real.len());
         }
+    }
+
+    /// Moves the contact ranges' cuts towards equal finishing times, from the times of the last
+    /// `BALANCE_STEPS` steps (the work of a slot differs between kernels and between real and
+    /// potential slots, and the thread started second starts later). The split only balances
+    /// the work: the results do not depend on it.
+    fn balance_contact_ranges(&mut self, finished: &[f64]) {
+        const BALANCE_STEPS: u32 = 32;
+        let sc = &mut self.scratch;
+        if sc.finish_times.len() != finished.len() {
+            sc.finish_times = vec![0.0; finished.len()];
+            sc.finish_steps = 0;
+        }
+        sc.finish_times.iter_mut().zip(finished).for_each(|(a, f)| *a += f);
+        sc.finish_steps += 1;
+        if sc.finish_steps < BALANCE_STEPS || sc.real_shares.len() != finished.len() {
+            return;
+        }
+        let times = std::mem::take(&mut sc.finish_times);
+        sc.finish_steps = 0;
+        let (lo, hi) = times.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &t| (lo.min(t), hi.max(t)));
+        if !(hi > 0.0) || (hi - lo) / hi < 0.03 {
+            return;
+        }
+        // Each range's speed (share per second) predicts the shares that finish together; move
+        // half way there.
+        let speeds: Vec<f64> = sc.real_shares.iter().zip(&times).map(|(s, t)| s / t.max(1e-12)).collect();
+        let sum: f64 = speeds.iter().sum();
+        for (s, v) in sc.real_shares.iter_mut().zip(&speeds) {
+            *s = 0.5 * *s + 0.5 * v / sum;
+        }
+        sc.split_for = None;
     }
 
     /// Thread t computes contact range t and owns body range t (its sums and its integration).
@@ -733,9 +776,10 @@ impl Simulation {
             let parts: Vec<_> =
                 slots.into_iter().zip(split_at_cuts(sums, &sc.body_bounds, ForceSums::split_at)).collect();
             let count = std::sync::atomic::AtomicUsize::new(0);
-            run_parts(parts, |part| {
+            let finished = run_parts(parts, |part| {
                 count.fetch_add(contacts(part), std::sync::atomic::Ordering::Relaxed);
             });
+            self.balance_contact_ranges(&finished);
             count.into_inner()
         } else {
             contacts((work, sums))

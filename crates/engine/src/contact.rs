@@ -81,10 +81,11 @@ pub fn update_geometry(
     let l = d.norm();
     let n = d / l;
     let un = (p.r1 + p.r2) - l;
+    // The slot's old values are read before its new ones are written (see `Leapfrog::run`).
+    let n_old = ix.normal[k];
     ix.contact_point[k] = p.x1 + (p.r1 - 0.5 * un) * n;
     let mut inc = ShearIncrement::default();
     if !is_new {
-        let n_old = ix.normal[k];
         inc.ortho_axis = n_old.cross(n);
         inc.twist_axis = ((dt * 0.5) * n_old.dot(p.w1 + p.w2)) * n_old;
     }
@@ -200,14 +201,13 @@ pub fn apply_law(
     let Some(fn_) = normal_law(ix, k, iter) else {
         return LawOutcome::Erase;
     };
-    let n = ix.normal[k];
+    let (n, cp) = (ix.normal[k], ix.contact_point[k]);
     let s = rotate_to_new_plane(ix.shear_force[k], inc.ortho_axis, inc.twist_axis);
     let s = s - ix.ks[k] * inc.shear;
     let (s, normal_force) = mohr_coulomb_cap(ix, k, fn_, fn_ * n, s, s.squared_norm());
     ix.shear_force[k] = s;
     ix.normal_force[k] = normal_force;
 
-    let cp = ix.contact_point[k];
     let f = (-normal_force) - s;
     let out = ContactForces { force: f, torque1: (cp - p.x1).cross(f), torque2: -(cp - p.x2).cross(f) };
     let mut m = None;

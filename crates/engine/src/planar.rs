@@ -62,9 +62,10 @@ fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, dt: f64) -> She
     let (nx, ny) = (dx / l, dy / l);
     let un = (p.r1 + p.r2) - l;
     let a = p.r1 - 0.5 * un;
+    // The slot's old values are read before its new ones are written (see `Leapfrog::run`).
+    let n_old = ix.normal[k];
     ix.contact_point[k] = Vec3::new(p.x1.x + a * nx, p.x1.y + a * ny, p.x1.z);
     // n_old x n is along z; the twist axis is (dt/2 n_old.(w1+w2)) n_old = 0.
-    let n_old = ix.normal[k];
     let ortho_axis = Vec3::new(0.0, 0.0, n_old.x * ny - n_old.y * nx);
     ix.normal[k] = Vec3::new(nx, ny, 0.0);
     ix.un[k] = un;
@@ -85,7 +86,7 @@ fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &ShearIncrem
     let Some(fn_) = contact::normal_law(ix, k, iter) else {
         return LawOutcome::Erase;
     };
-    let n = ix.normal[k];
+    let (n, cp) = (ix.normal[k], ix.contact_point[k]);
     let (s0, oz) = (ix.shear_force[k], inc.ortho_axis.z);
     // s - s x ortho with ortho along z; the twist step changes nothing.
     let (sx, sy) = (s0.x - s0.y * oz, s0.y + s0.x * oz);
@@ -96,7 +97,6 @@ fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &ShearIncrem
     let (s, normal_force) = contact::mohr_coulomb_cap(ix, k, fn_, nf, Vec3::new(sx, sy, 0.0), fs_squared);
     ix.shear_force[k] = s;
     ix.normal_force[k] = normal_force;
-    let cp = ix.contact_point[k];
     let (fx, fy) = ((-normal_force.x) - s.x, (-normal_force.y) - s.y);
     let t1 = (cp.x - x1.x) * fy - (cp.y - x1.y) * fx;
     let t2 = -((cp.x - x2.x) * fy - (cp.y - x2.y) * fx);

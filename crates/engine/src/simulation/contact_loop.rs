@@ -1,0 +1,225 @@
+//! The contact pass: geometry and law of every real slot of a range, with each contact's forces
+//! added to its bodies (or left for `body_pass` on several threads).
+
+use super::{pair_physics, Materials, StepContext, BOTH_ENDS, END1, END2, ERASED, HAS_MOMENT, IDLE, KEPT, WAS_BOND};
+use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
+use crate::interactions::Slots;
+use crate::math::Vec3;
+use crate::scene::{ForceSums, Kinematics};
+
+/// Bit j set where slot j of `flags` (at most 64) is true. Lists of slots made from such masks
+/// need no branch per slot (potential slots sit at random among the real ones, and a branch on
+/// each would be mispredicted about as often as one is met) and no store per slot.
+#[inline(always)]
+pub(super) fn mask_of(flags: impl Iterator<Item = bool>) -> u64 {
+    flags.enumerate().fold(0, |m, (j, f)| m | (f as u64) << j)
+}
+
+/// The positions of the set bits of `mask`, lowest first.
+#[inline(always)]
+pub(super) fn set_bits(mut mask: u64) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let j = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            j
+        })
+    })
+}
+
+/// Adds one kept contact's terms to the ends of `ends` (`END1`, `END2`), which `to` must own, in
+/// the order of the single-pass loop (see `ContactForces`).
+#[inline(always)]
+pub(super) fn add_ends(
+    to: &mut ForceSums<'_>,
+    i1: usize,
+    i2: usize,
+    f: &ContactForces,
+    moment: Option<Vec3>,
+    ends: u8,
+) {
+    let first = to.first;
+    if ends & END1 != 0 {
+        to.force[i1 - first] += f.force;
+        to.torque[i1 - first] += f.torque1;
+    }
+    if ends & END2 != 0 {
+        to.force[i2 - first] += -f.force;
+        to.torque[i2 - first] += f.torque2;
+    }
+    if let Some(m) = moment {
+        if ends & END1 != 0 {
+            to.torque[i1 - first] += -m;
+        }
+        if ends & END2 != 0 {
+            to.torque[i2 - first] += m;
+        }
+    }
+}
+
+/// `add_ends` for a planar contact (no moment law): its force has no z and its torques only z,
+/// so only those components are added; adding the others would leave them the +0 they are
+/// (the sums start at +0, and +0 + (-0) is +0).
+#[inline(always)]
+pub(super) fn add_ends_planar(to: &mut ForceSums<'_>, i1: usize, i2: usize, f: &ContactForces, ends: u8) {
+    let first = to.first;
+    if ends & END1 != 0 {
+        let (s, t) = (&mut to.force[i1 - first], &mut to.torque[i1 - first].z);
+        (s.x, s.y, *t) = (s.x + f.force.x, s.y + f.force.y, *t + f.torque1.z);
+    }
+    if ends & END2 != 0 {
+        let (s, t) = (&mut to.force[i2 - first], &mut to.torque[i2 - first].z);
+        (s.x, s.y, *t) = (s.x + -f.force.x, s.y + -f.force.y, *t + f.torque2.z);
+    }
+}
+
+/// One range of slots for the contact pass, with the same range of the step's scratch.
+pub(super) struct ContactWork<'a> {
+    pub(super) ix: Slots<'a>,
+    pub(super) fresh: &'a [bool],
+    /// On several threads, see `LoopScratch::deferred`; empty on one.
+    pub(super) deferred: &'a [u8],
+    pub(super) outcome: &'a mut [u8],
+    pub(super) forces: &'a mut [ContactForces],
+    pub(super) moments: &'a mut [Vec3],
+}
+
+impl<'a> ContactWork<'a> {
+    pub(super) fn split_at(self, mid: usize) -> (Self, Self) {
+        let (ix1, ix2) = self.ix.split_at(mid);
+        let (f1, f2) = self.fresh.split_at(mid);
+        let (d1, d2) = self.deferred.split_at(mid);
+        let (o1, o2) = self.outcome.split_at_mut(mid);
+        let (g1, g2) = self.forces.split_at_mut(mid);
+        let (m1, m2) = self.moments.split_at_mut(mid);
+        (
+            ContactWork { ix: ix1, fresh: f1, deferred: d1, outcome: o1, forces: g1, moments: m1 },
+            ContactWork { ix: ix2, fresh: f2, deferred: d2, outcome: o2, forces: g2, moments: m2 },
+        )
+    }
+}
+
+/// Pass 2: geometry and law of every real slot of the range. Independent per slot. Geometry of a
+/// block of slots first, then their law: shorter independent chains that the CPU can overlap
+/// (square roots and divisions have long latencies).
+///
+/// Each contact's forces go onto the bodies of `sums` at once, in container order: on one
+/// thread all of them; on several, the ends that are not deferred (see `LoopScratch::deferred`),
+/// while a contact with a deferred end leaves its forces in the scratch for `SlotForces::add_to`.
+/// Returns how many slots have an event for `record_events` (erased, or a bond broken in shear).
+#[inline(never)]
+pub(super) fn contact_pass(
+    w: &mut ContactWork<'_>,
+    bodies: &Kinematics<'_>,
+    sums: &mut ForceSums<'_>,
+    ctx: &StepContext,
+) -> usize {
+    // One compiled loop per combination, so that no branch for an unused stage sits in it.
+    // (An empty range may take either loop.)
+    let threaded = !w.deferred.is_empty();
+    match (ctx.planar, ctx.physics_here.is_some(), threaded) {
+        (true, false, false) => contact_loop::<true, false, false>(w, bodies, sums, ctx),
+        (true, false, true) => contact_loop::<true, false, true>(w, bodies, sums, ctx),
+        (true, true, _) => contact_loop::<true, true, true>(w, bodies, sums, ctx),
+        (false, false, false) => contact_loop::<false, false, false>(w, bodies, sums, ctx),
+        (false, false, true) => contact_loop::<false, false, true>(w, bodies, sums, ctx),
+        (false, true, _) => contact_loop::<false, true, true>(w, bodies, sums, ctx),
+    }
+}
+
+#[inline(always)]
+fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool>(
+    w: &mut ContactWork<'_>,
+    bodies: &Kinematics<'_>,
+    sums: &mut ForceSums<'_>,
+    ctx: &StepContext,
+) -> usize {
+    const BLOCK: usize = 64;
+    let mut events = 0;
+    let n = w.ix.len();
+    let mut incs = [ShearIncrement::default(); BLOCK];
+    let mut fresh_here = [false; BLOCK];
+    for start in (0..n).step_by(BLOCK) {
+        let end = (start + BLOCK).min(n);
+        if let (true, Some((all, detection_factor))) = (PHYSICS_HERE, ctx.physics_here) {
+            let (real, bond) = (&w.ix.real[start..end], &w.ix.init_cohesion[start..end]);
+            fresh_here = [false; BLOCK];
+            for j in set_bits(mask_of(real.iter().zip(bond).map(|(&r, &c)| !r | c))) {
+                let k = start + j;
+                let was_real = w.ix.real[k];
+                let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+                let (x, r) = (bodies.pos, bodies.radius);
+                if !was_real && !contact::within_detection(x[i1], x[i2], r[i1], r[i2], detection_factor) {
+                    continue;
+                }
+                let p = PairState::gather(bodies, i1, i2, true);
+                let m = Materials { all, of_body: bodies.material };
+                pair_physics(&mut w.ix, k, &m, &p, ctx.iter, &ctx.law, false, was_real);
+                fresh_here[j] = !was_real;
+            }
+        }
+        // The block's real slots.
+        let real = mask_of(w.ix.real[start..end].iter().copied());
+        for j in set_bits(real) {
+            let k = start + j;
+            let fresh = if PHYSICS_HERE { fresh_here[j] } else { w.fresh[k] };
+            incs[j] = if PLANAR {
+                crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh)
+            } else {
+                let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+                let rotations = !fresh && ctx.track_rotations && w.ix.moment_rotation_law[k];
+                let p = PairState::gather(bodies, i1, i2, fresh || rotations);
+                contact::update_geometry(&mut w.ix, k, &p, ctx.dt, fresh, rotations)
+            };
+        }
+        w.outcome[start..end].fill(IDLE);
+        for j in set_bits(real) {
+            let k = start + j;
+            let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+            let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+            let outcome = if PLANAR {
+                crate::planar::law(&mut w.ix, k, bodies, &incs[j], ctx.iter)
+            } else {
+                let p = PairState::gather(bodies, i1, i2, false);
+                contact::apply_law(&mut w.ix, k, &p, &incs[j], ctx.dt, ctx.iter, &ctx.law)
+            };
+            w.outcome[k] = was_bond
+                | match outcome {
+                    LawOutcome::Keep(f, moment) if THREADED => {
+                        let deferred = w.deferred[k];
+                        if deferred != BOTH_ENDS {
+                            if PLANAR {
+                                add_ends_planar(sums, i1, i2, &f, BOTH_ENDS & !deferred);
+                            } else {
+                                add_ends(sums, i1, i2, &f, moment, BOTH_ENDS & !deferred);
+                            }
+                        }
+                        match (deferred, moment) {
+                            (0, _) => KEPT,
+                            (_, None) => {
+                                w.forces[k] = f;
+                                KEPT
+                            }
+                            (_, Some(m)) => {
+                                w.forces[k] = f;
+                                w.moments[k] = m;
+                                KEPT | HAS_MOMENT
+                            }
+                        }
+                    }
+                    LawOutcome::Keep(f, moment) => {
+                        if PLANAR {
+                            add_ends_planar(sums, i1, i2, &f, BOTH_ENDS);
+                        } else {
+                            add_ends(sums, i1, i2, &f, moment, BOTH_ENDS);
+                        }
+                        KEPT
+                    }
+                    LawOutcome::Erase => ERASED,
+                };
+            // An erased slot (reset later) or a bond broken in shear: an event to record.
+            events += (w.outcome[k] & ERASED != 0 || (was_bond != 0 && w.ix.cohesion_broken[k])) as usize;
+        }
+    }
+    events
+}

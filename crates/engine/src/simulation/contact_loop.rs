@@ -1,7 +1,7 @@
 //! The contact pass: geometry and law of every real slot of a range, with each contact's forces
 //! added to its bodies (or left for `body_pass` on several threads).
 
-use super::{pair_physics, Materials, StepContext, BOTH_ENDS, END1, END2, ERASED, HAS_MOMENT, IDLE, KEPT, WAS_BOND};
+use super::{Materials, SlotPhysics, StepContext, BOTH_ENDS, END1, END2, ERASED, HAS_MOMENT, IDLE, KEPT, WAS_BOND};
 use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::interactions::Slots;
 use crate::math::Vec3;
@@ -142,21 +142,10 @@ fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bo
     for start in (0..n).step_by(BLOCK) {
         let end = (start + BLOCK).min(n);
         if let (true, Some((all, detection_factor))) = (PHYSICS_HERE, ctx.physics_here) {
-            let (real, bond) = (&w.ix.real[start..end], &w.ix.init_cohesion[start..end]);
+            let m = Materials { all, of_body: bodies.material };
+            let physics = SlotPhysics { bodies, materials: &m, iter: ctx.iter, law: &ctx.law, detection_factor };
             fresh_here = [false; BLOCK];
-            for j in set_bits(mask_of(real.iter().zip(bond).map(|(&r, &c)| !r | c))) {
-                let k = start + j;
-                let was_real = w.ix.real[k];
-                let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
-                let (x, r) = (bodies.pos, bodies.radius);
-                if !was_real && !contact::within_detection(x[i1], x[i2], r[i1], r[i2], detection_factor) {
-                    continue;
-                }
-                let p = PairState::gather(bodies, i1, i2, true);
-                let m = Materials { all, of_body: bodies.material };
-                pair_physics(&mut w.ix, k, &m, &p, ctx.iter, &ctx.law, false, was_real);
-                fresh_here[j] = !was_real;
-            }
+            physics.block(&mut w.ix, start..end, false, || false, |k| fresh_here[k - start] = true);
         }
         // The block's real slots.
         let real = mask_of(w.ix.real[start..end].iter().copied());

@@ -15,7 +15,7 @@ use crate::interactions::Slots;
 use crate::material::CohFrictMaterial;
 use crate::math::Vec3;
 use crate::parallel::{run_parts, split_at_cuts};
-use crate::scene::{Bodies, BondSettings, ExternalLoad, ForceSums, LawSettings, SphereSpec};
+use crate::scene::{Bodies, BondSettings, ExternalLoad, ForceSums, Kinematics, LawSettings, SphereSpec};
 
 /// How a bond ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -64,8 +64,7 @@ pub struct Simulation {
     pub iter: u64,
     /// Bonds broken so far, in the order they broke.
     pub breaks: Vec<BondBreak>,
-    set_cohesion_now: bool,
-    cohesion_now_iter: Option<u64>,
+    cohesion_now: CohesionLatch,
     /// Run-wide: does any material use the moment law? Decided once, not per contact.
     track_rotations: bool,
     /// Integrate orientations even without the moment law, which alone reads them (true by
@@ -145,6 +144,74 @@ struct Materials<'a> {
     of_body: &'a [usize],
 }
 
+/// The one-iteration latch of Ip2.setCohesionNow (spec 3.2), evaluated at each physics call.
+#[derive(Clone, Copy, Debug, Default)]
+struct CohesionLatch {
+    set: bool,
+    /// The iteration of its first call.
+    iter: Option<u64>,
+}
+
+impl CohesionLatch {
+    fn active(&mut self, now: u64) -> bool {
+        if !self.set {
+            return false;
+        }
+        match self.iter {
+            None => {
+                self.iter = Some(now);
+                true
+            }
+            Some(i) if i == now => true,
+            Some(_) => {
+                *self = CohesionLatch::default();
+                false
+            }
+        }
+    }
+}
+
+/// What the physics of one step reads besides the slots.
+struct SlotPhysics<'a> {
+    bodies: &'a Kinematics<'a>,
+    materials: &'a Materials<'a>,
+    iter: u64,
+    law: &'a LawSettings,
+    detection_factor: f64,
+}
+
+impl SlotPhysics<'_> {
+    /// Ip2 on the slots of `range` that need it, in container order: potential pairs within
+    /// detection distance (spec 1.2) get their physics and bonds to assign their cohesion (with
+    /// `all`, every real pair is visited). `cohesion_now` is asked at each call, as the
+    /// setCohesionNow latch needs; `made_real(k)` is told of each pair made real.
+    #[inline(always)]
+    fn block(
+        &self,
+        ix: &mut Slots<'_>,
+        range: std::ops::Range<usize>,
+        all: bool,
+        mut cohesion_now: impl FnMut() -> bool,
+        mut made_real: impl FnMut(usize),
+    ) {
+        let (x, r) = (self.bodies.pos, self.bodies.radius);
+        let (real, bond) = (&ix.real[range.clone()], &ix.init_cohesion[range.clone()]);
+        for j in set_bits(mask_of(real.iter().zip(bond).map(|(&r, &c)| !r | c | all))) {
+            let k = range.start + j;
+            let was_real = ix.real[k];
+            let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
+            if !was_real && !contact::within_detection(x[i1], x[i2], r[i1], r[i2], self.detection_factor) {
+                continue;
+            }
+            let p = PairState::gather(self.bodies, i1, i2, true);
+            pair_physics(ix, k, self.materials, &p, self.iter, self.law, cohesion_now(), was_real);
+            if !was_real {
+                made_real(k);
+            }
+        }
+    }
+}
+
 /// Ip2 on slot k (spec 3): physics for a contact made now, cohesion where asked.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -193,8 +260,7 @@ impl Simulation {
             loads: Vec::new(),
             iter: 0,
             breaks: Vec::new(),
-            set_cohesion_now: false,
-            cohesion_now_iter: None,
+            cohesion_now: CohesionLatch::default(),
             track_rotations,
             integrate_orientations: true,
             planar_kernel: true,
@@ -223,27 +289,7 @@ impl Simulation {
 
     /// Ip2.setCohesionNow = True: bonds every pair the physics functor visits in one iteration.
     pub fn set_cohesion_now(&mut self) {
-        self.set_cohesion_now = true;
-        self.cohesion_now_iter = None;
-    }
-
-    /// The one-iteration latch of setCohesionNow (spec 3.2), evaluated at each physics call.
-    fn cohesion_now_active(&mut self) -> bool {
-        if !self.set_cohesion_now {
-            return false;
-        }
-        match self.cohesion_now_iter {
-            None => {
-                self.cohesion_now_iter = Some(self.iter);
-                true
-            }
-            Some(i) if i == self.iter => true,
-            Some(_) => {
-                self.set_cohesion_now = false;
-                self.cohesion_now_iter = None;
-                false
-            }
-        }
+        self.cohesion_now = CohesionLatch { set: true, iter: None };
     }
 
     /// YADE's `createInteraction(a, b)`: geometry and physics made now, at any distance, appended
@@ -273,7 +319,7 @@ impl Simulation {
     }
 
     fn physics_functor(&mut self, k: usize, p: &PairState, was_real: bool) {
-        let cohesion_now = self.cohesion_now_active();
+        let cohesion_now = self.cohesion_now.active(self.iter);
         let m = Materials { all: &self.materials, of_body: &self.bodies.material };
         pair_physics(&mut self.interactions.slots(), k, &m, p, self.iter, &self.law, cohesion_now, was_real);
     }
@@ -356,7 +402,7 @@ impl Simulation {
         }
         // Without the setCohesionNow latch, physics is per slot: on several threads it goes into
         // the (parallel) contact pass; on one, its own pass keeps the contact loop lean.
-        let physics_here = threaded && !self.set_cohesion_now;
+        let physics_here = threaded && !self.cohesion_now.set;
         if !physics_here {
             self.physics_pass();
         }
@@ -413,33 +459,21 @@ impl Simulation {
     /// these calls, so they stay sequential.
     #[inline(never)]
     fn physics_pass(&mut self) {
-        const GROUP: usize = 64;
-        let all = self.set_cohesion_now;
-        for start in (0..self.interactions.len()).step_by(GROUP) {
-            let ix = &self.interactions;
-            let end = (start + GROUP).min(ix.len());
-            let (real, bond) = (&ix.real[start..end], &ix.init_cohesion[start..end]);
-            // In container order, as the latch needs.
-            for j in set_bits(mask_of(real.iter().zip(bond).map(|(&r, &c)| !r | c | all))) {
-                let k = start + j;
-                let was_real = self.interactions.real[k];
-                let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
-                let b = &self.bodies;
-                if !was_real
-                    && !contact::within_detection(
-                        b.pos[i1],
-                        b.pos[i2],
-                        b.radius[i1],
-                        b.radius[i2],
-                        self.detection_factor,
-                    )
-                {
-                    continue;
-                }
-                let p = PairState::gather(&self.bodies.kinematics(), i1, i2, true);
-                self.physics_functor(k, &p, was_real);
-                self.scratch.fresh[k] = !was_real;
-            }
+        let b = &self.bodies;
+        let m = Materials { all: &self.materials, of_body: &b.material };
+        let mut ix = self.interactions.slots();
+        let (latch, iter, fresh) = (&mut self.cohesion_now, self.iter, &mut self.scratch.fresh);
+        let all = latch.set;
+        for start in (0..ix.len()).step_by(64) {
+            let end = (start + 64).min(ix.len());
+            let visit = SlotPhysics {
+                bodies: &b.kinematics(),
+                materials: &m,
+                iter,
+                law: &self.law,
+                detection_factor: self.detection_factor,
+            };
+            visit.block(&mut ix, start..end, all, || latch.active(iter), |k| fresh[k] = true);
         }
     }
 

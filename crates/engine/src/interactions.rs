@@ -47,6 +47,12 @@ macro_rules! interaction_columns {
                 self.id1.is_empty()
             }
 
+            /// Slots `start..start + len`, as a range of their own (indices from 0).
+            #[inline(always)]
+            pub fn sub(&mut self, start: usize, len: usize) -> Slots<'_> {
+                Slots { $($name: &mut self.$name[start..start + len],)* }
+            }
+
             /// Slots `..mid` and `mid..`.
             pub fn split_at(self, mid: usize) -> (Slots<'a>, Slots<'a>) {
                 $(let $name = self.$name.split_at_mut(mid);)*

@@ -85,6 +85,19 @@ pub(super) struct ContactWork<'a> {
 }
 
 impl<'a> ContactWork<'a> {
+    /// Slots `start..start + len` (indices from 0); the empty scratch of one thread stays empty.
+    #[inline(always)]
+    fn sub(&mut self, start: usize, len: usize) -> ContactWork<'_> {
+        ContactWork {
+            ix: self.ix.sub(start, len),
+            fresh: &self.fresh[start..start + len],
+            deferred: if self.deferred.is_empty() { &[] } else { &self.deferred[start..start + len] },
+            outcome: &mut self.outcome[start..start + len],
+            forces: sub_or_empty(self.forces, start, len),
+            moments: sub_or_empty(self.moments, start, len),
+        }
+    }
+
     pub(super) fn split_at(self, mid: usize) -> (Self, Self) {
         let (ix1, ix2) = self.ix.split_at(mid);
         let (f1, f2) = self.fresh.split_at(mid);
@@ -96,6 +109,16 @@ impl<'a> ContactWork<'a> {
             ContactWork { ix: ix1, fresh: f1, deferred: d1, outcome: o1, forces: g1, moments: m1 },
             ContactWork { ix: ix2, fresh: f2, deferred: d2, outcome: o2, forces: g2, moments: m2 },
         )
+    }
+}
+
+/// `v[start..start + len]`, or `v` when it is empty (a scratch column one thread does not use).
+#[inline(always)]
+fn sub_or_empty<T>(v: &mut [T], start: usize, len: usize) -> &mut [T] {
+    if v.is_empty() {
+        v
+    } else {
+        &mut v[start..start + len]
     }
 }
 
@@ -127,88 +150,120 @@ pub(super) fn contact_pass(
     }
 }
 
-#[inline(always)]
+#[inline(never)]
 fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool>(
     w: &mut ContactWork<'_>,
     bodies: &Kinematics<'_>,
     sums: &mut ForceSums<'_>,
     ctx: &StepContext,
 ) -> usize {
-    const BLOCK: usize = 64;
     let mut events = 0;
     let n = w.ix.len();
     let mut incs = [ShearIncrement::default(); BLOCK];
-    let mut fresh_here = [false; BLOCK];
     for start in (0..n).step_by(BLOCK) {
-        let end = (start + BLOCK).min(n);
-        if let (true, Some((all, detection_factor))) = (PHYSICS_HERE, ctx.physics_here) {
-            let m = Materials { all, of_body: bodies.material };
-            let physics = SlotPhysics { bodies, materials: &m, iter: ctx.iter, law: &ctx.law, detection_factor };
-            fresh_here = [false; BLOCK];
-            physics.block(&mut w.ix, start..end, false, || false, |k| fresh_here[k - start] = true);
-        }
-        // The block's real slots.
-        let real = mask_of(w.ix.real[start..end].iter().copied());
-        for j in set_bits(real) {
-            let k = start + j;
-            let fresh = if PHYSICS_HERE { fresh_here[j] } else { w.fresh[k] };
-            incs[j] = if PLANAR {
-                crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh)
-            } else {
-                let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
-                let rotations = !fresh && ctx.track_rotations && w.ix.moment_rotation_law[k];
-                let p = PairState::gather(bodies, i1, i2, fresh || rotations);
-                contact::update_geometry(&mut w.ix, k, &p, ctx.dt, fresh, rotations)
-            };
-        }
-        w.outcome[start..end].fill(IDLE);
-        for j in set_bits(real) {
-            let k = start + j;
-            let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+        let len = BLOCK.min(n - start);
+        // On one thread the block is a view of its own: a full block's columns are then known
+        // to hold BLOCK slots, and no index in it needs a check (4-6% here). On several threads
+        // the same view measured 3% slower, so there the block is indexed from its start.
+        events += if THREADED {
+            contact_block::<PLANAR, PHYSICS_HERE, THREADED>(w, start, len, bodies, sums, ctx, &mut incs)
+        } else {
+            contact_block::<PLANAR, PHYSICS_HERE, THREADED>(
+                &mut w.sub(start, len),
+                0,
+                len,
+                bodies,
+                sums,
+                ctx,
+                &mut incs,
+            )
+        };
+    }
+    events
+}
+
+const BLOCK: usize = 64;
+
+/// Geometry, then law, of the real slots `base..base + len` of `w` (at most `BLOCK`).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool>(
+    w: &mut ContactWork<'_>,
+    base: usize,
+    len: usize,
+    bodies: &Kinematics<'_>,
+    sums: &mut ForceSums<'_>,
+    ctx: &StepContext,
+    incs: &mut [ShearIncrement; BLOCK],
+) -> usize {
+    let mut events = 0;
+    let mut fresh_here = [false; BLOCK];
+    if let (true, Some((all, detection_factor))) = (PHYSICS_HERE, ctx.physics_here) {
+        let m = Materials { all, of_body: bodies.material };
+        let physics = SlotPhysics { bodies, materials: &m, iter: ctx.iter, law: &ctx.law, detection_factor };
+        physics.block(&mut w.ix, base..base + len, false, || false, |k| fresh_here[k - base] = true);
+    }
+    // The block's real slots.
+    let real = mask_of(w.ix.real[base..base + len].iter().copied());
+    for j in set_bits(real) {
+        let k = base + j;
+        let fresh = if PHYSICS_HERE { fresh_here[j] } else { w.fresh[k] };
+        incs[j] = if PLANAR {
+            crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh)
+        } else {
             let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
-            let outcome = if PLANAR {
-                crate::planar::law(&mut w.ix, k, bodies, &incs[j], ctx.iter)
-            } else {
-                let p = PairState::gather(bodies, i1, i2, false);
-                contact::apply_law(&mut w.ix, k, &p, &incs[j], ctx.dt, ctx.iter, &ctx.law)
-            };
-            w.outcome[k] = was_bond
-                | match outcome {
-                    LawOutcome::Keep(f, moment) if THREADED => {
-                        let deferred = w.deferred[k];
-                        if deferred != BOTH_ENDS {
-                            if PLANAR {
-                                add_ends_planar(sums, i1, i2, &f, BOTH_ENDS & !deferred);
-                            } else {
-                                add_ends(sums, i1, i2, &f, moment, BOTH_ENDS & !deferred);
-                            }
-                        }
-                        match (deferred, moment) {
-                            (0, _) => KEPT,
-                            (_, None) => {
-                                w.forces[k] = f;
-                                KEPT
-                            }
-                            (_, Some(m)) => {
-                                w.forces[k] = f;
-                                w.moments[k] = m;
-                                KEPT | HAS_MOMENT
-                            }
-                        }
-                    }
-                    LawOutcome::Keep(f, moment) => {
+            let rotations = !fresh && ctx.track_rotations && w.ix.moment_rotation_law[k];
+            let p = PairState::gather(bodies, i1, i2, fresh || rotations);
+            contact::update_geometry(&mut w.ix, k, &p, ctx.dt, fresh, rotations)
+        };
+    }
+    w.outcome[base..base + len].fill(IDLE);
+    for j in set_bits(real) {
+        let k = base + j;
+        let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+        let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+        let outcome = if PLANAR {
+            crate::planar::law(&mut w.ix, k, bodies, &incs[j], ctx.iter)
+        } else {
+            let p = PairState::gather(bodies, i1, i2, false);
+            contact::apply_law(&mut w.ix, k, &p, &incs[j], ctx.dt, ctx.iter, &ctx.law)
+        };
+        w.outcome[k] = was_bond
+            | match outcome {
+                LawOutcome::Keep(f, moment) if THREADED => {
+                    let deferred = w.deferred[k];
+                    if deferred != BOTH_ENDS {
                         if PLANAR {
-                            add_ends_planar(sums, i1, i2, &f, BOTH_ENDS);
+                            add_ends_planar(sums, i1, i2, &f, BOTH_ENDS & !deferred);
                         } else {
-                            add_ends(sums, i1, i2, &f, moment, BOTH_ENDS);
+                            add_ends(sums, i1, i2, &f, moment, BOTH_ENDS & !deferred);
                         }
-                        KEPT
                     }
-                    LawOutcome::Erase => ERASED,
-                };
-            // An erased slot (reset later) or a bond broken in shear: an event to record.
-            events += (w.outcome[k] & ERASED != 0 || (was_bond != 0 && w.ix.cohesion_broken[k])) as usize;
-        }
+                    match (deferred, moment) {
+                        (0, _) => KEPT,
+                        (_, None) => {
+                            w.forces[k] = f;
+                            KEPT
+                        }
+                        (_, Some(m)) => {
+                            w.forces[k] = f;
+                            w.moments[k] = m;
+                            KEPT | HAS_MOMENT
+                        }
+                    }
+                }
+                LawOutcome::Keep(f, moment) => {
+                    if PLANAR {
+                        add_ends_planar(sums, i1, i2, &f, BOTH_ENDS);
+                    } else {
+                        add_ends(sums, i1, i2, &f, moment, BOTH_ENDS);
+                    }
+                    KEPT
+                }
+                LawOutcome::Erase => ERASED,
+            };
+        // An erased slot (reset later) or a bond broken in shear: an event to record.
+        events += (w.outcome[k] & ERASED != 0 || (was_bond != 0 && w.ix.cohesion_broken[k])) as usize;
     }
     events
 }

@@ -18,13 +18,14 @@ pub fn is_planar(bodies: &Bodies) -> bool {
         return false;
     }
     let z0 = bodies.pos[0].z;
-    // Non-short-circuit `&`: one branch-free sweep, as it runs every step.
-    let mut planar = true;
-    for b in 0..bodies.len() {
-        let (x, v, w) = (bodies.pos[b], bodies.vel[b], bodies.ang_vel[b]);
-        planar &= (x.z == z0) & (v.z == 0.0) & (w.x == 0.0) & (w.y == 0.0);
-    }
-    planar
+    // Non-short-circuit `&` within chunks of bodies (a branch-free sweep, as it runs every
+    // step), and a stop at the first chunk that is not planar (a 3D scene stops at once).
+    let (x, v, w) = (&bodies.pos, &bodies.vel, &bodies.ang_vel);
+    (0..bodies.len()).step_by(64).all(|start| {
+        (start..(start + 64).min(bodies.len())).fold(true, |planar, b| {
+            planar & (x[b].z == z0) & (v[b].z == 0.0) & (w[b].x == 0.0) & (w[b].y == 0.0)
+        })
+    })
 }
 
 /// Centres, velocities and spins of one pair (what the planar pass reads).

@@ -392,17 +392,21 @@ impl Simulation {
     fn interaction_loop_here(&mut self) -> bool {
         let n = self.interactions.len();
         let threaded = self.threads > 1;
+        // Without the setCohesionNow latch, physics is per slot: on several threads it goes into
+        // the (parallel) contact pass; on one, its own pass keeps the contact loop lean.
+        let physics_here = threaded && !self.cohesion_now.set;
         let sc = &mut self.scratch;
-        sc.fresh.clear();
+        if !physics_here {
+            // (The contact pass's own physics keeps its new contacts per block; `fresh` is then
+            // not read.)
+            sc.fresh.clear();
+        }
         sc.fresh.resize(n, false);
         sc.outcome.resize(n, IDLE);
         if threaded {
             sc.forces.resize(n, ContactForces::default());
             sc.moments.resize(n, Vec3::ZERO);
         }
-        // Without the setCohesionNow latch, physics is per slot: on several threads it goes into
-        // the (parallel) contact pass; on one, its own pass keeps the contact loop lean.
-        let physics_here = threaded && !self.cohesion_now.set;
         if !physics_here {
             self.physics_pass();
         }

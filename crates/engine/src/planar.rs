@@ -22,9 +22,8 @@ pub fn is_planar(bodies: &Bodies) -> bool {
     // step), and a stop at the first chunk that is not planar (a 3D scene stops at once).
     let (x, v, w) = (&bodies.pos, &bodies.vel, &bodies.ang_vel);
     (0..bodies.len()).step_by(64).all(|start| {
-        (start..(start + 64).min(bodies.len())).fold(true, |planar, b| {
-            planar & (x[b].z == z0) & (v[b].z == 0.0) & (w[b].x == 0.0) & (w[b].y == 0.0)
-        })
+        (start..(start + 64).min(bodies.len()))
+            .fold(true, |planar, b| planar & (x[b].z == z0) & (v[b].z == 0.0) & (w[b].x == 0.0) & (w[b].y == 0.0))
     })
 }
 

@@ -75,6 +75,10 @@ pub struct Simulation {
     pub planar_kernel: bool,
     /// Per-slot scratch of one step's interaction loop (kept to avoid reallocating).
     scratch: LoopScratch,
+    /// The bodies are planar without looking: the last step moved them with the planar
+    /// integrator (which leaves every out-of-plane component as it was) and nothing outside a
+    /// step has had them since (cleared on entry to `step`, `run` and `interaction_loop`).
+    planar_known: bool,
     /// Worker threads for the contact and integration passes; None: this thread only.
     pool: Option<rayon::ThreadPool>,
     threads: usize,
@@ -265,6 +269,7 @@ impl Simulation {
             integrate_orientations: true,
             planar_kernel: true,
             scratch: LoopScratch::default(),
+            planar_known: false,
             pool: None,
             threads: 1,
         }
@@ -325,12 +330,14 @@ impl Simulation {
     }
 
     pub fn step(&mut self) {
+        self.planar_known = false;
         self.in_pool(Self::step_here);
     }
 
     /// `steps` steps, the same as calling `step` that many times; on several threads it enters
     /// the pool once for all of them (entering costs a wake-up of a pool thread each time).
     pub fn run(&mut self, steps: u64) {
+        self.planar_known = false;
         self.in_pool(|s| (0..steps).for_each(|_| s.step_here()));
     }
 
@@ -371,6 +378,7 @@ impl Simulation {
             lf.run(&mut BodyRange::all(&mut self.bodies), &self.collider)
         };
         self.collider.run_requested |= moved;
+        self.planar_known = planar_forces;
         self.iter += 1;
     }
 
@@ -380,6 +388,7 @@ impl Simulation {
     /// Public for the benchmarks of the contact kernel; a step calls it between the collider and
     /// the integrator.
     pub fn interaction_loop(&mut self) {
+        self.planar_known = false;
         self.in_pool(|s| {
             s.interaction_loop_here();
             if s.threads > 1 {
@@ -413,7 +422,9 @@ impl Simulation {
         if threaded {
             self.refresh_thread_split();
         }
-        let planar = self.planar_kernel && !self.track_rotations && crate::planar::is_planar(&self.bodies);
+        let planar = self.planar_kernel
+            && !self.track_rotations
+            && (self.planar_known || crate::planar::is_planar(&self.bodies));
         let ctx = StepContext {
             dt: self.dt,
             iter: self.iter,

@@ -28,16 +28,6 @@ pub fn run_parts<T: Send>(mut parts: Vec<T>, f: impl Fn(T) + Sync) -> Vec<f64> {
     finished.into_iter().map(|m| m.into_inner().unwrap_or_else(|e| e.into_inner())).collect()
 }
 
-/// Splits `whole` into `parts` ranges of nearly equal length.
-pub fn split_evenly<T>(
-    whole: T,
-    parts: usize,
-    split: impl Fn(T, usize) -> (T, T),
-    len: impl Fn(&T) -> usize,
-) -> Vec<T> {
-    split_where(whole, parts, split, |rest, i| len(rest) / (i + 1))
-}
-
 /// Splits `whole` into `parts` ranges; `cut(rest, i)` says where to cut `rest` when `i + 1`
 /// parts are still to be made of it.
 pub fn split_where<T>(

@@ -85,16 +85,17 @@ pub(super) struct ContactWork<'a> {
 }
 
 impl<'a> ContactWork<'a> {
-    /// Slots `start..start + len` (indices from 0); the empty scratch of one thread stays empty.
+    /// Slots `start..start + len` (indices from 0), for the one-thread loop: without the
+    /// threads' scratch (`deferred`, `forces`, `moments`), which it does not use.
     #[inline(always)]
     fn sub(&mut self, start: usize, len: usize) -> ContactWork<'_> {
         ContactWork {
             ix: self.ix.sub(start, len),
             fresh: &self.fresh[start..start + len],
-            deferred: if self.deferred.is_empty() { &[] } else { &self.deferred[start..start + len] },
+            deferred: &[],
             outcome: &mut self.outcome[start..start + len],
-            forces: sub_or_empty(self.forces, start, len),
-            moments: sub_or_empty(self.moments, start, len),
+            forces: &mut [],
+            moments: &mut [],
         }
     }
 
@@ -109,16 +110,6 @@ impl<'a> ContactWork<'a> {
             ContactWork { ix: ix1, fresh: f1, deferred: d1, outcome: o1, forces: g1, moments: m1 },
             ContactWork { ix: ix2, fresh: f2, deferred: d2, outcome: o2, forces: g2, moments: m2 },
         )
-    }
-}
-
-/// `v[start..start + len]`, or `v` when it is empty (a scratch column one thread does not use).
-#[inline(always)]
-fn sub_or_empty<T>(v: &mut [T], start: usize, len: usize) -> &mut [T] {
-    if v.is_empty() {
-        v
-    } else {
-        &mut v[start..start + len]
     }
 }
 
@@ -230,8 +221,9 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
         };
         w.outcome[k] = was_bond
             | match outcome {
-                LawOutcome::Keep(f, moment) if THREADED => {
-                    let deferred = w.deferred[k];
+                LawOutcome::Keep(f, moment) => {
+                    // (On one thread nothing is deferred.)
+                    let deferred = if THREADED { w.deferred[k] } else { 0 };
                     if deferred != BOTH_ENDS {
                         if PLANAR {
                             add_ends_planar(sums, i1, i2, &f, BOTH_ENDS & !deferred);
@@ -251,14 +243,6 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
                             KEPT | HAS_MOMENT
                         }
                     }
-                }
-                LawOutcome::Keep(f, moment) => {
-                    if PLANAR {
-                        add_ends_planar(sums, i1, i2, &f, BOTH_ENDS);
-                    } else {
-                        add_ends(sums, i1, i2, &f, moment, BOTH_ENDS);
-                    }
-                    KEPT
                 }
                 LawOutcome::Erase => ERASED,
             };

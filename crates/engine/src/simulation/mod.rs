@@ -405,18 +405,18 @@ impl Simulation {
         // the (parallel) contact pass; on one, its own pass keeps the contact loop lean.
         let physics_here = threaded && !self.cohesion_now.set;
         let sc = &mut self.scratch;
-        if !physics_here {
-            // (The contact pass's own physics keeps its new contacts per block; `fresh` is then
-            // not read.)
-            sc.fresh.clear();
-        }
-        sc.fresh.resize(n, false);
         sc.outcome.resize(n, IDLE);
         if threaded {
             sc.forces.resize(n, ContactForces::default());
             sc.moments.resize(n, Vec3::ZERO);
         }
-        if !physics_here {
+        if physics_here {
+            // The contact pass's own physics keeps its new contacts per block; `fresh` is not
+            // read, only sliced with the rest.
+            sc.fresh.resize(n, false);
+        } else {
+            sc.fresh.clear();
+            sc.fresh.resize(n, false);
             self.physics_pass();
         }
         if threaded {

@@ -90,7 +90,7 @@ impl Simulation {
         self.scratch.split_for = Some(key);
     }
 
-    /// Cuts the container into ranges of equal numbers of real slots, one per thread.
+    /// Cuts the container into one range per thread, at `real_shares` of the real slots.
     fn make_contact_bounds(&mut self) {
         let threads = self.threads;
         let sc = &mut self.scratch;

@@ -330,8 +330,7 @@ impl Simulation {
     }
 
     pub fn step(&mut self) {
-        self.planar_known = false;
-        self.in_pool(Self::step_here);
+        self.run(1);
     }
 
     /// `steps` steps, the same as calling `step` that many times; on several threads it enters

@@ -95,6 +95,10 @@ impl<'a> BodyRange<'a> {
     }
 }
 
+crate::isa::two_isa_copies! {
+    fn move_bodies(lf: &Leapfrog, r: &mut BodyRange<'_>, collider: &Collider) -> bool = Leapfrog::run_here;
+}
+
 impl Leapfrog {
     /// Moves every body of the range one step. Returns whether some body left its collider
     /// sweep margin (then the collider runs at the next step).
@@ -103,6 +107,11 @@ impl Leapfrog {
     /// store to another column at an address 4096 bytes apart waits for that store on this CPU
     /// (measured: columns allocated back to back made this pass 2.5x slower).
     pub fn run(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
+        move_bodies(self, r, collider)
+    }
+
+    #[inline(always)]
+    fn run_here(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
         if self.planar {
             return self.run_planar(r, collider);
         }
@@ -141,6 +150,7 @@ impl Leapfrog {
     /// `run` for in-plane forces and torques: the x, y and spin components with the same
     /// operations as `run`; the out-of-plane velocity and spin stay the zeros they are (`run`
     /// would add zeros to them), and so does the out-of-plane position.
+    #[inline(always)]
     fn run_planar(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
         let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
         let (refs, sweeps) = collider.margins(r.first, r.len());

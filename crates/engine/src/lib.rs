@@ -7,6 +7,7 @@
 pub mod collide;
 pub mod contact;
 pub mod integrate;
+pub mod isa;
 pub mod interactions;
 pub mod material;
 pub mod math;

@@ -141,8 +141,17 @@ pub(super) fn contact_pass(
     }
 }
 
-#[inline(never)]
-fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool>(
+crate::isa::two_isa_copies! {
+    fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool>(
+        w: &mut ContactWork<'_>,
+        bodies: &Kinematics<'_>,
+        sums: &mut ForceSums<'_>,
+        ctx: &StepContext,
+    ) -> usize = contact_loop_body;
+}
+
+#[inline(always)]
+fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool>(
     w: &mut ContactWork<'_>,
     bodies: &Kinematics<'_>,
     sums: &mut ForceSums<'_>,

@@ -1,0 +1,55 @@
+//! The hot passes compiled twice: for the baseline x86-64 the build targets, and for x86-64-v3
+//! (AVX2, FMA, BMI), taken when the CPU has it. Decided once per pass, not per contact.
+//!
+//! Results do not depend on the choice: the v3 copy has the same IEEE operations in the same
+//! order (Rust never fuses a multiply and an add unless asked with `mul_add`, which the engine
+//! does not use); only the encoding differs (three-operand VEX forms, wider registers where the
+//! compiler pairs lanes, `tzcnt`). Measured on the bench cases: 2D +7%, 3D +13% on one thread.
+//! Not built with `-C target-cpu=native`: on this Zen 2 that emits SSE4a `insertq` next to AVX
+//! code, and the 3D integrator ran 7x slower.
+
+/// Whether this CPU runs the v3 copies (cached by the standard library after the first ask).
+#[inline]
+pub fn has_v3() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+            && std::arch::is_x86_feature_detected!("bmi1")
+            && std::arch::is_x86_feature_detected!("bmi2")
+            && std::arch::is_x86_feature_detected!("lzcnt")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Defines `$name` that runs the `#[inline(always)]` function `$body` (same signature) compiled
+/// for v3 when `has_v3()`, else for the baseline, each copy its own non-inlined function.
+macro_rules! two_isa_copies {
+    (
+        $(#[$meta:meta])*
+        $vis:vis fn $name:ident $(<$(const $c:ident: $ct:ty),*>)? ($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty
+            = $($body:ident)::+;
+    ) => {
+        $(#[$meta])*
+        #[inline(never)]
+        $vis fn $name $(<$(const $c: $ct),*>)? ($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[inline(never)]
+                #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+                fn v3 $(<$(const $c: $ct),*>)? ($($arg: $ty),*) -> $ret {
+                    $($body)::+ $(::<$($c),*>)? ($($arg),*)
+                }
+                if $crate::isa::has_v3() {
+                    // SAFETY: the CPU has every feature v3 was compiled for (checked just now).
+                    return unsafe { v3 $(::<$($c),*>)? ($($arg),*) };
+                }
+            }
+            $($body)::+ $(::<$($c),*>)? ($($arg),*)
+        }
+    };
+}
+pub(crate) use two_isa_copies;

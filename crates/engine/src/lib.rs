@@ -8,6 +8,7 @@ pub mod collide;
 pub mod contact;
 pub mod integrate;
 pub mod isa;
+pub mod lanes;
 pub mod interactions;
 pub mod material;
 pub mod math;

@@ -7,6 +7,7 @@
 
 use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::interactions::Slots;
+use crate::lanes::F4;
 use crate::math::Vec3;
 use crate::scene::{Bodies, Kinematics};
 
@@ -128,4 +129,130 @@ pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, dt: f64, 
 pub fn law(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, inc: &ShearIncrement, iter: u64) -> LawOutcome {
     let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
     apply_law(ix, k, bodies.pos[i1], bodies.pos[i2], inc, iter)
+}
+
+/// `geometry` of four real slots that are not fresh, `base + js[l]`, lane by lane the same
+/// operations; each increment goes to `incs[js[l]]`.
+#[inline(always)]
+pub fn geometry4(
+    ix: &mut Slots<'_>,
+    base: usize,
+    js: [usize; 4],
+    b: &Kinematics<'_>,
+    dt: f64,
+    incs: &mut [ShearIncrement],
+) {
+    let ks = js.map(|j| base + j);
+    let i1: [usize; 4] = ks.map(|k| ix.id1[k] as usize);
+    let i2: [usize; 4] = ks.map(|k| ix.id2[k] as usize);
+    let (x1x, x1y) = (F4::from_fn(|l| b.pos[i1[l]].x), F4::from_fn(|l| b.pos[i1[l]].y));
+    let (x2x, x2y) = (F4::from_fn(|l| b.pos[i2[l]].x), F4::from_fn(|l| b.pos[i2[l]].y));
+    let (r1, r2) = (F4::from_fn(|l| b.radius[i1[l]]), F4::from_fn(|l| b.radius[i2[l]]));
+    let (nox, noy) = (F4::from_fn(|l| ix.normal[ks[l]].x), F4::from_fn(|l| ix.normal[ks[l]].y));
+    let (dx, dy) = (x2x - x1x, x2y - x1y);
+    let l = (dx * dx + dy * dy).sqrt();
+    let (nx, ny) = (dx / l, dy / l);
+    let un = (r1 + r2) - l;
+    let a = r1 - F4::splat(0.5) * un;
+    let (cx, cy) = (x1x + a * nx, x1y + a * ny);
+    let oz = nox * ny - noy * nx;
+    let alpha = (r1 + r2) / (r1 + r2 - un);
+    let (m1x, m1y) = (r1 * nx, r1 * ny);
+    let (m2x, m2y) = ((-r2) * nx, (-r2) * ny);
+    let (v1x, v1y) = (F4::from_fn(|l| b.vel[i1[l]].x), F4::from_fn(|l| b.vel[i1[l]].y));
+    let (v2x, v2y) = (F4::from_fn(|l| b.vel[i2[l]].x), F4::from_fn(|l| b.vel[i2[l]].y));
+    let (w1, w2) = (F4::from_fn(|l| b.ang_vel[i1[l]].z), F4::from_fn(|l| b.ang_vel[i2[l]].z));
+    let vx = ((v2x - v1x) * alpha - w2 * m2y) + w1 * m1y;
+    let vy = ((v2y - v1y) * alpha + w2 * m2x) - w1 * m1x;
+    let d = nx * vx + ny * vy;
+    let dt = F4::splat(dt);
+    let (sx, sy) = ((vx - d * nx) * dt, (vy - d * ny) * dt);
+    let (cx, cy, nx, ny, un) = (cx.lanes(), cy.lanes(), nx.lanes(), ny.lanes(), un.lanes());
+    let (sx, sy, oz) = (sx.lanes(), sy.lanes(), oz.lanes());
+    for l in 0..4 {
+        let k = ks[l];
+        ix.contact_point[k] = Vec3::new(cx[l], cy[l], b.pos[i1[l]].z);
+        ix.normal[k] = Vec3::new(nx[l], ny[l], 0.0);
+        ix.un[k] = un[l];
+        incs[js[l]] = ShearIncrement {
+            shear: Vec3::new(sx[l], sy[l], 0.0),
+            ortho_axis: Vec3::new(0.0, 0.0, oz[l]),
+            twist_axis: Vec3::ZERO,
+        };
+    }
+}
+
+/// What `law4` found for its four lanes.
+pub struct Law4 {
+    /// The lanes taken (written, with forces below); the others are for `law`.
+    pub ordinary: [bool; 4],
+    fx: [f64; 4],
+    fy: [f64; 4],
+    t1: [f64; 4],
+    t2: [f64; 4],
+}
+
+impl Law4 {
+    /// Lane l's forces, as `law` gives them.
+    #[inline(always)]
+    pub fn forces(&self, l: usize) -> ContactForces {
+        ContactForces {
+            force: Vec3::new(self.fx[l], self.fy[l], 0.0),
+            torque1: Vec3::new(0.0, 0.0, self.t1[l]),
+            torque2: Vec3::new(0.0, 0.0, self.t2[l]),
+        }
+    }
+}
+
+/// `law` of four real slots after their geometry, for the lanes where it is the ordinary case:
+/// made real before this step, not pulled past the normal adhesion, inside the Mohr–Coulomb
+/// cap by the margin of `mohr_coulomb_cap`'s shortcut. Those lanes are written and get their
+/// forces; the others (None) are left untouched for `law`, which then takes the same branches
+/// as for any slot.
+#[inline(always)]
+pub fn law4(
+    ix: &mut Slots<'_>,
+    ks: [usize; 4],
+    b: &Kinematics<'_>,
+    incs: [&ShearIncrement; 4],
+    iter: u64,
+) -> Law4 {
+    let (un, kn, unp) = (F4::from_fn(|l| ix.un[ks[l]]), F4::from_fn(|l| ix.kn[ks[l]]), F4::from_fn(|l| ix.unp[ks[l]]));
+    let fn_ = kn * (un - unp);
+    let adhesion = F4::from_fn(|l| ix.normal_adhesion[ks[l]]);
+    let pulled = (-fn_).gt(adhesion);
+    let (nx, ny) = (F4::from_fn(|l| ix.normal[ks[l]].x), F4::from_fn(|l| ix.normal[ks[l]].y));
+    let (s0x, s0y) = (F4::from_fn(|l| ix.shear_force[ks[l]].x), F4::from_fn(|l| ix.shear_force[ks[l]].y));
+    let oz = F4::from_fn(|l| incs[l].ortho_axis.z);
+    let (sx, sy) = (s0x - s0y * oz, s0y + s0x * oz);
+    let ks_ = F4::from_fn(|l| ix.ks[ks[l]]);
+    let (sx, sy) = (sx - ks_ * F4::from_fn(|l| incs[l].shear.x), sy - ks_ * F4::from_fn(|l| incs[l].shear.y));
+    let fs_squared = sx * sx + sy * sy;
+    let (nfx, nfy) = (fn_ * nx, fn_ * ny);
+    let shear_adhesion = F4::from_fn(|l| ix.shear_adhesion[ks[l]]);
+    let sa = shear_adhesion.lanes();
+    let with_friction =
+        (0..4).fold(0u8, |m, l| m | ((!ix.cohesion_disables_friction[ks[l]] || sa[l] == 0.0) as u8) << l);
+    let max_fs = F4::select(with_friction, shear_adhesion + fn_ * F4::from_fn(|l| ix.tan_friction[ks[l]]), shear_adhesion);
+    let max_fs = max_fs.max(F4::splat(0.0));
+    let m2 = max_fs * max_fs;
+    let (big, inside) = (m2.gt(F4::splat(1e-290)), fs_squared.lt(m2 * F4::splat(1.0 - 1e-12)));
+    let (fx, fy) = ((-nfx) - sx, (-nfy) - sy);
+    let (cpx, cpy) = (F4::from_fn(|l| ix.contact_point[ks[l]].x), F4::from_fn(|l| ix.contact_point[ks[l]].y));
+    let (x1x, x1y) = (F4::from_fn(|l| b.pos[ix.id1[ks[l]] as usize].x), F4::from_fn(|l| b.pos[ix.id1[ks[l]] as usize].y));
+    let (x2x, x2y) = (F4::from_fn(|l| b.pos[ix.id2[ks[l]] as usize].x), F4::from_fn(|l| b.pos[ix.id2[ks[l]] as usize].y));
+    let t1 = (cpx - x1x) * fy - (cpy - x1y) * fx;
+    let t2 = -((cpx - x2x) * fy - (cpy - x2y) * fx);
+    let lanes = !pulled & big & inside;
+    let (sx, sy, nfx, nfy) = (sx.lanes(), sy.lanes(), nfx.lanes(), nfy.lanes());
+    let mut ordinary = [false; 4];
+    for l in 0..4 {
+        let k = ks[l];
+        ordinary[l] = ix.iter_made_real[k] != iter && lanes >> l & 1 != 0;
+        if ordinary[l] {
+            ix.shear_force[k] = Vec3::new(sx[l], sy[l], 0.0);
+            ix.normal_force[k] = Vec3::new(nfx[l], nfy[l], 0.0);
+        }
+    }
+    Law4 { ordinary, fx: fx.lanes(), fy: fy.lanes(), t1: t1.lanes(), t2: t2.lanes() }
 }

@@ -7,12 +7,45 @@ use crate::interactions::Slots;
 use crate::math::Vec3;
 use crate::scene::{ForceSums, Kinematics};
 
-/// Bit j set where slot j of `flags` (at most 64) is true. Lists of slots made from such masks
-/// need no branch per slot (potential slots sit at random among the real ones, and a branch on
-/// each would be mispredicted about as often as one is met) and no store per slot.
+/// Bit j set where `flags[j]` (at most 64) is true. Lists of slots made from such masks need
+/// no branch per slot (potential slots sit at random among the real ones, and a branch on each
+/// would be mispredicted about as often as one is met) and no store per slot.
 #[inline(always)]
-pub(super) fn mask_of(flags: impl Iterator<Item = bool>) -> u64 {
-    flags.enumerate().fold(0, |m, (j, f)| m | (f as u64) << j)
+pub(super) fn mask_of(flags: &[bool]) -> u64 {
+    debug_assert!(flags.len() <= 64);
+    let mut chunks = flags.chunks_exact(8);
+    let mut mask = 0;
+    let mut at = 0;
+    for c in &mut chunks {
+        // Eight bools (bytes of 0 or 1) to eight bits: the product gathers byte i of the word
+        // into bit i of its top byte, with no carries (each byte holds one term).
+        let word = u64::from_le_bytes(std::array::from_fn(|i| c[i] as u8));
+        mask |= (word.wrapping_mul(0x0102_0408_1020_4080) >> 56) << at;
+        at += 8;
+    }
+    for (j, &f) in chunks.remainder().iter().enumerate() {
+        mask |= (f as u64) << (at + j);
+    }
+    mask
+}
+
+#[cfg(test)]
+mod mask_tests {
+    /// Against the plain definition, for every length and pseudo-random flags.
+    #[test]
+    fn mask_of_sets_bit_j_for_flag_j() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        for len in 0..=64 {
+            for _ in 0..50 {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                let flags: Vec<bool> = (0..len).map(|j| x >> j & 1 != 0).collect();
+                let want = flags.iter().enumerate().fold(0u64, |m, (j, &f)| m | (f as u64) << j);
+                assert_eq!(super::mask_of(&flags), want, "len {len}");
+            }
+        }
+    }
 }
 
 /// The positions of the set bits of `mask`, lowest first.
@@ -203,11 +236,26 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
         let physics = SlotPhysics { bodies, materials: &m, iter: ctx.iter, law: &ctx.law, detection_factor };
         physics.block(&mut w.ix, base..base + len, false, || false, |k| fresh_here[k - base] = true);
     }
-    // The block's real slots.
-    let real = mask_of(w.ix.real[base..base + len].iter().copied());
-    for j in set_bits(real) {
+    // The block's real slots, and those made real in this step.
+    let real = mask_of(&w.ix.real[base..base + len]);
+    let fresh = if PHYSICS_HERE {
+        mask_of(&fresh_here[..len])
+    } else {
+        mask_of(&w.fresh[base..base + len])
+    };
+    let mut one_by_one = real;
+    if PLANAR {
+        // Four at a time where it can; the rest (fresh ones, and up to three) one by one.
+        let mut rest = real & !fresh;
+        while rest.count_ones() >= 4 {
+            let js = take4(&mut rest);
+            crate::planar::geometry4(&mut w.ix, base, js, bodies, ctx.dt, incs);
+        }
+        one_by_one = rest | (real & fresh);
+    }
+    for j in set_bits(one_by_one) {
         let k = base + j;
-        let fresh = if PHYSICS_HERE { fresh_here[j] } else { w.fresh[k] };
+        let fresh = fresh & (1 << j) != 0;
         incs[j] = if PLANAR {
             crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh)
         } else {
@@ -218,45 +266,90 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
         };
     }
     w.outcome[base..base + len].fill(IDLE);
-    for j in set_bits(real) {
+    let mut one_by_one = real;
+    if PLANAR {
+        // In container order: each group of four before the slots after it.
+        while one_by_one.count_ones() >= 4 {
+            let js = take4(&mut one_by_one);
+            let ks = js.map(|j| base + j);
+            let four = crate::planar::law4(&mut w.ix, ks, bodies, js.map(|j| &incs[j]), ctx.iter);
+            for l in 0..4 {
+                let k = ks[l];
+                // (law4 leaves cohesion_broken as it was.)
+                let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+                let outcome = if four.ordinary[l] {
+                    LawOutcome::Keep(four.forces(l), None)
+                } else {
+                    crate::planar::law(&mut w.ix, k, bodies, &incs[js[l]], ctx.iter)
+                };
+                events += finish::<PLANAR, THREADED>(w, k, was_bond, outcome, sums);
+            }
+        }
+    }
+    for j in set_bits(one_by_one) {
         let k = base + j;
         let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
-        let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
         let outcome = if PLANAR {
             crate::planar::law(&mut w.ix, k, bodies, &incs[j], ctx.iter)
         } else {
+            let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
             let p = PairState::gather(bodies, i1, i2, false);
             contact::apply_law(&mut w.ix, k, &p, &incs[j], ctx.dt, ctx.iter, &ctx.law)
         };
-        w.outcome[k] = was_bond
-            | match outcome {
-                LawOutcome::Keep(f, moment) => {
-                    // (On one thread nothing is deferred.)
-                    let deferred = if THREADED { w.deferred[k] } else { 0 };
-                    if deferred != BOTH_ENDS {
-                        if PLANAR {
-                            add_ends_planar(sums, i1, i2, &f, BOTH_ENDS & !deferred);
-                        } else {
-                            add_ends(sums, i1, i2, &f, moment, BOTH_ENDS & !deferred);
-                        }
-                    }
-                    match (deferred, moment) {
-                        (0, _) => KEPT,
-                        (_, None) => {
-                            w.forces[k] = f;
-                            KEPT
-                        }
-                        (_, Some(m)) => {
-                            w.forces[k] = f;
-                            w.moments[k] = m;
-                            KEPT | HAS_MOMENT
-                        }
-                    }
-                }
-                LawOutcome::Erase => ERASED,
-            };
-        // An erased slot (reset later) or a bond broken in shear: an event to record.
-        events += (w.outcome[k] & ERASED != 0 || (was_bond != 0 && w.ix.cohesion_broken[k])) as usize;
+        events += finish::<PLANAR, THREADED>(w, k, was_bond, outcome, sums);
     }
     events
+}
+
+/// The four lowest set bits of `mask`, removed from it (it has at least four).
+#[inline(always)]
+fn take4(mask: &mut u64) -> [usize; 4] {
+    let mut next = || {
+        let j = mask.trailing_zeros() as usize;
+        *mask &= *mask - 1;
+        j
+    };
+    [next(), next(), next(), next()]
+}
+
+/// Slot k's law outcome: its forces onto the bodies (or into the scratch for the deferred ends),
+/// its outcome flags. Returns 1 for an event to record (erased, or a bond broken in shear).
+#[inline(always)]
+fn finish<const PLANAR: bool, const THREADED: bool>(
+    w: &mut ContactWork<'_>,
+    k: usize,
+    was_bond: u8,
+    outcome: LawOutcome,
+    sums: &mut ForceSums<'_>,
+) -> usize {
+    let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+    w.outcome[k] = was_bond
+        | match outcome {
+            LawOutcome::Keep(f, moment) => {
+                // (On one thread nothing is deferred.)
+                let deferred = if THREADED { w.deferred[k] } else { 0 };
+                if deferred != BOTH_ENDS {
+                    if PLANAR {
+                        add_ends_planar(sums, i1, i2, &f, BOTH_ENDS & !deferred);
+                    } else {
+                        add_ends(sums, i1, i2, &f, moment, BOTH_ENDS & !deferred);
+                    }
+                }
+                match (deferred, moment) {
+                    (0, _) => KEPT,
+                    (_, None) => {
+                        w.forces[k] = f;
+                        KEPT
+                    }
+                    (_, Some(m)) => {
+                        w.forces[k] = f;
+                        w.moments[k] = m;
+                        KEPT | HAS_MOMENT
+                    }
+                }
+            }
+            LawOutcome::Erase => ERASED,
+        };
+    // An erased slot (reset later) or a bond broken in shear: an event to record.
+    (w.outcome[k] & ERASED != 0 || (was_bond != 0 && w.ix.cohesion_broken[k])) as usize
 }

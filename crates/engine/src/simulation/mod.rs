@@ -199,8 +199,13 @@ impl SlotPhysics<'_> {
         mut made_real: impl FnMut(usize),
     ) {
         let (x, r) = (self.bodies.pos, self.bodies.radius);
-        let (real, bond) = (&ix.real[range.clone()], &ix.init_cohesion[range.clone()]);
-        for j in set_bits(mask_of(real.iter().zip(bond).map(|(&r, &c)| !r | c | all))) {
+        if range.is_empty() {
+            return;
+        }
+        let (real, bond) = (mask_of(&ix.real[range.clone()]), mask_of(&ix.init_cohesion[range.clone()]));
+        let in_range = u64::MAX >> (64 - range.len());
+        let visit = if all { in_range } else { (!real | bond) & in_range };
+        for j in set_bits(visit) {
             let k = range.start + j;
             let was_real = ix.real[k];
             let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
@@ -241,6 +246,10 @@ fn pair_physics(
         contact::assign_cohesion(ix, k, ma, mb, p);
         ix.init_cohesion[k] = false;
     }
+}
+
+crate::isa::two_isa_copies! {
+    fn physics_pass_copies(sim: &mut Simulation) -> () = Simulation::physics_pass_here;
 }
 
 impl Simulation {
@@ -471,8 +480,12 @@ impl Simulation {
     /// Pass 1, in container order: potential pairs that come within reach get their physics, and
     /// bonds are assigned where asked. Rare after the first step; the setCohesionNow latch counts
     /// these calls, so they stay sequential.
-    #[inline(never)]
     fn physics_pass(&mut self) {
+        physics_pass_copies(self);
+    }
+
+    #[inline(always)]
+    fn physics_pass_here(&mut self) {
         let b = &self.bodies;
         let m = Materials { all: &self.materials, of_body: &b.material };
         let mut ix = self.interactions.slots();

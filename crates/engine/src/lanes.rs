@@ -56,30 +56,6 @@ impl F4 {
     pub fn sqrt(self) -> Self {
         sse2!(F4(_mm_sqrt_pd(self.0), _mm_sqrt_pd(self.1)))
     }
-
-    /// `f64::max(self, o)` for an `o` without NaN: a NaN lane of `self` gives `o`, as the scalar
-    /// does (for two zeros of either sign either may come, as for the scalar).
-    #[inline(always)]
-    pub fn max(self, o: F4) -> Self {
-        sse2!(F4(_mm_max_pd(self.0, o.0), _mm_max_pd(self.1, o.1)))
-    }
-
-    /// Lane bits (lane l at bit l) where `self < o`.
-    #[inline(always)]
-    pub fn lt(self, o: F4) -> u8 {
-        sse2!((_mm_movemask_pd(_mm_cmplt_pd(self.0, o.0)) | _mm_movemask_pd(_mm_cmplt_pd(self.1, o.1)) << 2) as u8)
-    }
-
-    /// Per lane: `yes` where bit l of `take`, else `no`.
-    #[inline(always)]
-    pub fn select(take: u8, yes: F4, no: F4) -> Self {
-        sse2!({
-            let m = |b: u8| _mm_castsi128_pd(_mm_set_epi64x(-((b >> 1 & 1) as i64), -((b & 1) as i64)));
-            let (m0, m1) = (m(take), m(take >> 2));
-            let pick = |m, y, n| _mm_or_pd(_mm_and_pd(m, y), _mm_andnot_pd(m, n));
-            F4(pick(m0, yes.0, no.0), pick(m1, yes.1, no.1))
-        })
-    }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -98,21 +74,6 @@ impl F4 {
     pub fn sqrt(self) -> Self {
         F4(self.0.map(f64::sqrt))
     }
-
-    #[inline(always)]
-    pub fn max(self, o: F4) -> Self {
-        F4([0, 1, 2, 3].map(|i| self.0[i].max(o.0[i])))
-    }
-
-    #[inline(always)]
-    pub fn lt(self, o: F4) -> u8 {
-        (0..4).fold(0, |m, i| m | ((self.0[i] < o.0[i]) as u8) << i)
-    }
-
-    #[inline(always)]
-    pub fn select(take: u8, yes: F4, no: F4) -> Self {
-        F4([0, 1, 2, 3].map(|i| if take >> i & 1 != 0 { yes.0[i] } else { no.0[i] }))
-    }
 }
 
 impl F4 {
@@ -125,11 +86,6 @@ impl F4 {
     #[inline(always)]
     pub fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
         F4::new([f(0), f(1), f(2), f(3)])
-    }
-
-    #[inline(always)]
-    pub fn gt(self, o: F4) -> u8 {
-        o.lt(self)
     }
 }
 
@@ -187,19 +143,8 @@ mod tests {
                 same(x - y, &|p, q| p - q);
                 same(x * y, &|p, q| p * q);
                 same(x / y, &|p, q| p / q);
-                // max for an `o` without NaN, and not two zeros (where either may come).
-                if !(a == 0.0 && b == 0.0) && !a.is_nan() && !b.is_nan() {
-                    same(x.max(y), &|p, q| p.max(q));
-                }
-                let nan_self = F4::new([f64::NAN, -1.0, f64::NAN, 2.0]).max(F4::splat(0.5)).lanes();
-                assert_eq!(nan_self, [0.5, 0.5, 0.5, 2.0]);
                 same(x.sqrt(), &|p, _| p.sqrt());
                 same(-x, &|p, _| -p);
-                let lt = (0..4).fold(0u8, |m, i| m | ((xl[i] < yl[i]) as u8) << i);
-                assert_eq!(x.lt(y), lt);
-                let picked = F4::select(0b0101, x, y).lanes();
-                let want = [xl[0], yl[1], xl[2], yl[3]];
-                assert!((0..4).all(|i| picked[i].to_bits() == want[i].to_bits()), "{a} {b}");
             }
         }
     }

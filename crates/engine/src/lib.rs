@@ -7,9 +7,9 @@
 pub mod collide;
 pub mod contact;
 pub mod integrate;
+pub mod interactions;
 pub mod isa;
 pub mod lanes;
-pub mod interactions;
 pub mod material;
 pub mod math;
 pub mod parallel;

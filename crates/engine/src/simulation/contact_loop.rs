@@ -238,11 +238,7 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     }
     // The block's real slots, and those made real in this step.
     let real = mask_of(&w.ix.real[base..base + len]);
-    let fresh = if PHYSICS_HERE {
-        mask_of(&fresh_here[..len])
-    } else {
-        mask_of(&w.fresh[base..base + len])
-    };
+    let fresh = if PHYSICS_HERE { mask_of(&fresh_here[..len]) } else { mask_of(&w.fresh[base..base + len]) };
     let mut one_by_one = real;
     if PLANAR {
         // Four at a time where it can; the rest (fresh ones, and up to three) one by one.
@@ -266,27 +262,10 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
         };
     }
     w.outcome[base..base + len].fill(IDLE);
-    let mut one_by_one = real;
-    if PLANAR {
-        // In container order: each group of four before the slots after it.
-        while one_by_one.count_ones() >= 4 {
-            let js = take4(&mut one_by_one);
-            let ks = js.map(|j| base + j);
-            let four = crate::planar::law4(&mut w.ix, ks, bodies, js.map(|j| &incs[j]), ctx.iter);
-            for l in 0..4 {
-                let k = ks[l];
-                // (law4 leaves cohesion_broken as it was.)
-                let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
-                let outcome = if four.ordinary[l] {
-                    LawOutcome::Keep(four.forces(l), None)
-                } else {
-                    crate::planar::law(&mut w.ix, k, bodies, &incs[js[l]], ctx.iter)
-                };
-                events += finish::<PLANAR, THREADED>(w, k, was_bond, outcome, sums);
-            }
-        }
-    }
-    for j in set_bits(one_by_one) {
+    // (The law four at a time, in lanes, measured slower: 2877 -> 2808 steps/s on one
+    // thread, 4182 -> 3772 on two; its gathers from a dozen columns cost more than the lanes
+    // save, with no square root or division left to share.)
+    for j in set_bits(real) {
         let k = base + j;
         let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
         let outcome = if PLANAR {

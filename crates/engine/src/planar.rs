@@ -55,9 +55,25 @@ fn gather(b: &Kinematics<'_>, i1: usize, i2: usize) -> PlanarPair {
     }
 }
 
+/// What the planar geometry hands the planar law: the in-plane shear increment and the z of the
+/// orthonormal axis (every other component of a `ShearIncrement` is zero in a planar scene, and
+/// the law reads none of them). A third of the size: fewer stores and loads per contact.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PlanarIncrement {
+    pub sx: f64,
+    pub sy: f64,
+    pub oz: f64,
+}
+
+impl From<ShearIncrement> for PlanarIncrement {
+    fn from(i: ShearIncrement) -> Self {
+        PlanarIncrement { sx: i.shear.x, sy: i.shear.y, oz: i.ortho_axis.z }
+    }
+}
+
 /// Ig2 geometry in the plane (spec 2). A fresh contact takes the 3D path's rotation reference.
 #[inline(always)]
-fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, dt: f64) -> ShearIncrement {
+fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, dt: f64) -> PlanarIncrement {
     let (dx, dy) = (p.x2.x - p.x1.x, p.x2.y - p.x1.y);
     let l = (dx * dx + dy * dy).sqrt();
     let (nx, ny) = (dx / l, dy / l);
@@ -67,7 +83,7 @@ fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, dt: f64) -> She
     let n_old = ix.normal[k];
     ix.contact_point[k] = Vec3::new(p.x1.x + a * nx, p.x1.y + a * ny, p.x1.z);
     // n_old x n is along z; the twist axis is (dt/2 n_old.(w1+w2)) n_old = 0.
-    let ortho_axis = Vec3::new(0.0, 0.0, n_old.x * ny - n_old.y * nx);
+    let oz = n_old.x * ny - n_old.y * nx;
     ix.normal[k] = Vec3::new(nx, ny, 0.0);
     ix.un[k] = un;
 
@@ -78,21 +94,21 @@ fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, dt: f64) -> She
     let vx = ((p.v2.0 - p.v1.0) * alpha - p.w2 * m2y) + p.w1 * m1y;
     let vy = ((p.v2.1 - p.v1.1) * alpha + p.w2 * m2x) - p.w1 * m1x;
     let d = nx * vx + ny * vy;
-    ShearIncrement { shear: Vec3::new((vx - d * nx) * dt, (vy - d * ny) * dt, 0.0), ortho_axis, twist_axis: Vec3::ZERO }
+    PlanarIncrement { sx: (vx - d * nx) * dt, sy: (vy - d * ny) * dt, oz }
 }
 
 /// Law2 in the plane (spec 4, no moment law).
 #[inline(always)]
-fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &ShearIncrement, iter: u64) -> LawOutcome {
+fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &PlanarIncrement, iter: u64) -> LawOutcome {
     let Some(fn_) = contact::normal_law(ix, k, iter) else {
         return LawOutcome::Erase;
     };
     let (n, cp) = (ix.normal[k], ix.contact_point[k]);
-    let (s0, oz) = (ix.shear_force[k], inc.ortho_axis.z);
+    let (s0, oz) = (ix.shear_force[k], inc.oz);
     // s - s x ortho with ortho along z; the twist step changes nothing.
     let (sx, sy) = (s0.x - s0.y * oz, s0.y + s0.x * oz);
-    let (ks, inc) = (ix.ks[k], inc.shear);
-    let (sx, sy) = (sx - ks * inc.x, sy - ks * inc.y);
+    let ks = ix.ks[k];
+    let (sx, sy) = (sx - ks * inc.sx, sy - ks * inc.sy);
     let fs_squared = sx * sx + sy * sy;
     let nf = Vec3::new(fn_ * n.x, fn_ * n.y, 0.0);
     let (s, normal_force) = contact::mohr_coulomb_cap(ix, k, fn_, nf, Vec3::new(sx, sy, 0.0), fs_squared);
@@ -113,12 +129,12 @@ fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &ShearIncrem
 
 /// Geometry of real slot k of a planar scene.
 #[inline(always)]
-pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, dt: f64, fresh: bool) -> ShearIncrement {
+pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, dt: f64, fresh: bool) -> PlanarIncrement {
     let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
     if fresh {
         // The 3D path's fresh-contact bookkeeping (zero axes, rotation reference).
         let full = PairState::gather(bodies, i1, i2, true);
-        contact::update_geometry(ix, k, &full, dt, true, false)
+        contact::update_geometry(ix, k, &full, dt, true, false).into()
     } else {
         update_geometry(ix, k, &gather(bodies, i1, i2), dt)
     }
@@ -126,7 +142,7 @@ pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, dt: f64, 
 
 /// Law of real slot k of a planar scene without the moment law, after its geometry.
 #[inline(always)]
-pub fn law(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, inc: &ShearIncrement, iter: u64) -> LawOutcome {
+pub fn law(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, inc: &PlanarIncrement, iter: u64) -> LawOutcome {
     let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
     apply_law(ix, k, bodies.pos[i1], bodies.pos[i2], inc, iter)
 }
@@ -140,7 +156,7 @@ pub fn geometry4(
     js: [usize; 4],
     b: &Kinematics<'_>,
     dt: f64,
-    incs: &mut [ShearIncrement],
+    incs: &mut [PlanarIncrement],
 ) {
     let ks = js.map(|j| base + j);
     let i1: [usize; 4] = ks.map(|k| ix.id1[k] as usize);
@@ -174,10 +190,6 @@ pub fn geometry4(
         ix.contact_point[k] = Vec3::new(cx[l], cy[l], b.pos[i1[l]].z);
         ix.normal[k] = Vec3::new(nx[l], ny[l], 0.0);
         ix.un[k] = un[l];
-        incs[js[l]] = ShearIncrement {
-            shear: Vec3::new(sx[l], sy[l], 0.0),
-            ortho_axis: Vec3::new(0.0, 0.0, oz[l]),
-            twist_axis: Vec3::ZERO,
-        };
+        incs[js[l]] = PlanarIncrement { sx: sx[l], sy: sy[l], oz: oz[l] };
     }
 }

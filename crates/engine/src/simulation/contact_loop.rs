@@ -5,6 +5,7 @@ use super::{Materials, SlotPhysics, StepContext, BOTH_ENDS, END1, END2, ERASED, 
 use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::interactions::Slots;
 use crate::math::Vec3;
+use crate::planar::PlanarIncrement;
 use crate::scene::{ForceSums, Kinematics};
 
 /// Bit j set where `flags[j]` (at most 64) is true. Lists of slots made from such masks need
@@ -192,7 +193,7 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
 ) -> usize {
     let mut events = 0;
     let n = w.ix.len();
-    let mut incs = [ShearIncrement::default(); BLOCK];
+    let mut incs = Increments { full: [ShearIncrement::default(); BLOCK], planar: [PlanarIncrement::default(); BLOCK] };
     for start in (0..n).step_by(BLOCK) {
         let len = BLOCK.min(n - start);
         // On one thread the block is a view of its own: a full block's columns are then known
@@ -217,6 +218,12 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
 
 const BLOCK: usize = 64;
 
+/// A block's geometry results for its law: the planar kernel's or the 3D one's.
+struct Increments {
+    full: [ShearIncrement; BLOCK],
+    planar: [PlanarIncrement; BLOCK],
+}
+
 /// Geometry, then law, of the real slots `base..base + len` of `w` (at most `BLOCK`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -227,7 +234,7 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     bodies: &Kinematics<'_>,
     sums: &mut ForceSums<'_>,
     ctx: &StepContext,
-    incs: &mut [ShearIncrement; BLOCK],
+    incs: &mut Increments,
 ) -> usize {
     let mut events = 0;
     let mut fresh_here = [false; BLOCK];
@@ -245,21 +252,21 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
         let mut rest = real & !fresh;
         while rest.count_ones() >= 4 {
             let js = take4(&mut rest);
-            crate::planar::geometry4(&mut w.ix, base, js, bodies, ctx.dt, incs);
+            crate::planar::geometry4(&mut w.ix, base, js, bodies, ctx.dt, &mut incs.planar);
         }
         one_by_one = rest | (real & fresh);
     }
     for j in set_bits(one_by_one) {
         let k = base + j;
         let fresh = fresh & (1 << j) != 0;
-        incs[j] = if PLANAR {
-            crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh)
+        if PLANAR {
+            incs.planar[j] = crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh);
         } else {
             let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
             let rotations = !fresh && ctx.track_rotations && w.ix.moment_rotation_law[k];
             let p = PairState::gather(bodies, i1, i2, fresh || rotations);
-            contact::update_geometry(&mut w.ix, k, &p, ctx.dt, fresh, rotations)
-        };
+            incs.full[j] = contact::update_geometry(&mut w.ix, k, &p, ctx.dt, fresh, rotations);
+        }
     }
     w.outcome[base..base + len].fill(IDLE);
     // (The law four at a time, in lanes, measured slower: 2877 -> 2808 steps/s on one
@@ -269,11 +276,11 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
         let k = base + j;
         let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
         let outcome = if PLANAR {
-            crate::planar::law(&mut w.ix, k, bodies, &incs[j], ctx.iter)
+            crate::planar::law(&mut w.ix, k, bodies, &incs.planar[j], ctx.iter)
         } else {
             let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
             let p = PairState::gather(bodies, i1, i2, false);
-            contact::apply_law(&mut w.ix, k, &p, &incs[j], ctx.dt, ctx.iter, &ctx.law)
+            contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, ctx.iter, &ctx.law)
         };
         events += finish::<PLANAR, THREADED>(w, k, was_bond, outcome, sums);
     }

@@ -39,13 +39,15 @@ pub struct Collider {
 
 /// Whether a body at `pos` has left its sweep margin `sweep` around `reference`: the largest
 /// coordinate distance (NaN components ignored) is nonzero and at least the sweep. Written
-/// without the NaN-aware maximum: a component at least `sweep` and above zero decides it alone
-/// (the sweep is never negative), and NaN fails both comparisons.
+/// without the NaN-aware maximum: a component that is at least the sweep and above zero decides
+/// it alone, which (the sweep is never negative) is a component at least
+/// `max(sweep, smallest subnormal)`; NaN fails the comparison.
 #[inline(always)]
 pub fn beyond_margin(pos: Vec3, reference: Vec3, sweep: f64) -> bool {
     let d = pos - reference;
-    let past = |c: f64| (c.abs() >= sweep) & (c.abs() > 0.0);
-    past(d.x) | past(d.y) | past(d.z)
+    // (A NaN sweep, which the old form never met either, stays NaN.)
+    let at_least = if !(sweep <= 0.0) { sweep } else { f64::from_bits(1) };
+    (d.x.abs() >= at_least) | (d.y.abs() >= at_least) | (d.z.abs() >= at_least)
 }
 
 impl Default for Collider {
@@ -242,12 +244,13 @@ mod margin_tests {
             let dist = (p - r).max_abs();
             dist != 0.0 && dist >= s
         };
-        let values = [0.0, -0.0, 1e-300, 0.1, -0.1, 0.25, -0.3, 1.0, f64::NAN, f64::INFINITY];
+        let tiny = f64::from_bits(1);
+        let values = [0.0, -0.0, tiny, -tiny, 1e-300, 0.1, -0.1, 0.25, -0.3, 1.0, f64::NAN, f64::INFINITY];
         let r = Vec3::new(0.0, 0.0, 0.0);
         for &x in &values {
             for &y in &values {
                 for &z in &values {
-                    for s in [0.0, 0.1, 0.25, 1.0] {
+                    for s in [0.0, tiny, 1e-300, 0.1, 0.25, 1.0, f64::NAN] {
                         let p = Vec3::new(x, y, z);
                         assert_eq!(beyond_margin(p, r, s), plain(p, r, s), "{p:?} sweep {s}");
                     }

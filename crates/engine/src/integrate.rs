@@ -152,10 +152,24 @@ impl Leapfrog {
     /// would add zeros to them), and so does the out-of-plane position.
     #[inline(always)]
     fn run_planar(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
+        // One loop each, without a test of `orientations` per body.
+        if self.orientations {
+            self.run_planar_with::<true>(r, collider)
+        } else {
+            self.run_planar_with::<false>(r, collider)
+        }
+    }
+
+    #[inline(always)]
+    fn run_planar_with<const ORIENTATIONS: bool>(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
         let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
-        let (refs, sweeps) = collider.margins(r.first, r.len());
+        let n = r.len();
+        let (refs, sweeps) = collider.margins(r.first, n);
+        // Every column holds the range's bodies: no index below needs a check.
+        assert!([r.vel.len(), r.ang_vel.len(), r.ori.len(), r.force.len(), r.torque.len()] == [n; 5]);
+        assert!([r.mass.len(), r.inertia.len(), r.blocked.len()] == [n; 3]);
         let mut moved = false;
-        for b in 0..r.len() {
+        for b in 0..n {
             let blocked = r.blocked[b];
             let (mut x, mut v, mut w) = (r.pos[b], r.vel[b], r.ang_vel[b]);
             if !blocked.is_all() {
@@ -172,7 +186,9 @@ impl Leapfrog {
             x.x = x.x + v.x * dt;
             x.y = x.y + v.y * dt;
             (r.pos[b].x, r.pos[b].y) = (x.x, x.y);
-            self.rotate(r, b, w);
+            if ORIENTATIONS {
+                self.rotate(r, b, w);
+            }
             if let (Some(&x0), Some(&sweep)) = (refs.get(b), sweeps.get(b)) {
                 moved |= beyond_margin(x, x0, sweep);
             }

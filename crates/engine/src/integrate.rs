@@ -62,6 +62,14 @@ impl<'a> BodyRange<'a> {
         self.pos.len()
     }
 
+    /// Every column holds the range's bodies (then no index of a loop over them needs a check).
+    #[inline(always)]
+    fn assert_lengths(&self) {
+        let n = self.len();
+        assert!([self.vel.len(), self.ang_vel.len(), self.ori.len(), self.force.len(), self.torque.len()] == [n; 5]);
+        assert!([self.mass.len(), self.inertia.len(), self.blocked.len()] == [n; 3]);
+    }
+
     pub fn is_empty(&self) -> bool {
         self.pos.is_empty()
     }
@@ -112,13 +120,23 @@ impl Leapfrog {
 
     #[inline(always)]
     fn run_here(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
-        if self.planar {
-            return self.run_planar(r, collider);
+        // One loop each, without a test of `orientations` per body.
+        match (self.planar, self.orientations) {
+            (true, true) => self.run_planar::<true>(r, collider),
+            (true, false) => self.run_planar::<false>(r, collider),
+            (false, true) => self.run_3d::<true>(r, collider),
+            (false, false) => self.run_3d::<false>(r, collider),
         }
+    }
+
+    #[inline(always)]
+    fn run_3d<const ORIENTATIONS: bool>(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
         let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
-        let (refs, sweeps) = collider.margins(r.first, r.len());
+        let n = r.len();
+        let (refs, sweeps) = collider.margins(r.first, n);
+        r.assert_lengths();
         let mut moved = false;
-        for b in 0..r.len() {
+        for b in 0..n {
             let blocked = r.blocked[b];
             let (x, mut v, mut w) = (r.pos[b], r.vel[b], r.ang_vel[b]);
             if !blocked.is_all() {
@@ -139,7 +157,9 @@ impl Leapfrog {
             }
             let x = x + v * dt;
             (r.pos[b], r.vel[b], r.ang_vel[b]) = (x, v, w);
-            self.rotate(r, b, w);
+            if ORIENTATIONS {
+                self.rotate(r, b, w);
+            }
             if let (Some(&x0), Some(&sweep)) = (refs.get(b), sweeps.get(b)) {
                 moved |= beyond_margin(x, x0, sweep);
             }
@@ -151,23 +171,11 @@ impl Leapfrog {
     /// operations as `run`; the out-of-plane velocity and spin stay the zeros they are (`run`
     /// would add zeros to them), and so does the out-of-plane position.
     #[inline(always)]
-    fn run_planar(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
-        // One loop each, without a test of `orientations` per body.
-        if self.orientations {
-            self.run_planar_with::<true>(r, collider)
-        } else {
-            self.run_planar_with::<false>(r, collider)
-        }
-    }
-
-    #[inline(always)]
-    fn run_planar_with<const ORIENTATIONS: bool>(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
+    fn run_planar<const ORIENTATIONS: bool>(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
         let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
         let n = r.len();
         let (refs, sweeps) = collider.margins(r.first, n);
-        // Every column holds the range's bodies: no index below needs a check.
-        assert!([r.vel.len(), r.ang_vel.len(), r.ori.len(), r.force.len(), r.torque.len()] == [n; 5]);
-        assert!([r.mass.len(), r.inertia.len(), r.blocked.len()] == [n; 3]);
+        r.assert_lengths();
         let mut moved = false;
         for b in 0..n {
             let blocked = r.blocked[b];

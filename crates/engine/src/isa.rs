@@ -4,7 +4,8 @@
 //! Results do not depend on the choice: the v3 copy has the same IEEE operations in the same
 //! order (Rust never fuses a multiply and an add unless asked with `mul_add`, which the engine
 //! does not use); only the encoding differs (three-operand VEX forms, wider registers where the
-//! compiler pairs lanes, `tzcnt`). Measured on the bench cases: 2D +7%, 3D +13% on one thread.
+//! compiler pairs lanes, `tzcnt`). Measured on the bench cases, one thread: 2D 2498 -> 2622
+//! steps/s, 3D 127 -> 138 (with LTO and one codegen unit).
 //! Not built with `-C target-cpu=native`: on this Zen 2 that emits SSE4a `insertq` next to AVX
 //! code, and the 3D integrator ran 7x slower.
 

@@ -9,12 +9,24 @@
 //! Not built with `-C target-cpu=native`: on this Zen 2 that emits SSE4a `insertq` next to AVX
 //! code, and the 3D integrator ran 7x slower.
 
-/// Whether this CPU runs the v3 copies (cached by the standard library after the first ask).
+use std::sync::atomic::{AtomicBool, Ordering};
+
+static BASELINE_ONLY: AtomicBool = AtomicBool::new(false);
+
+/// Runs the baseline copies even on a CPU with v3, from the next pass on (for the test that
+/// compares the two; the results are the same either way).
+pub fn set_baseline_only(on: bool) {
+    BASELINE_ONLY.store(on, Ordering::Relaxed);
+}
+
+/// Whether the v3 copies run: the CPU has them (cached by the standard library after the first
+/// ask) and `set_baseline_only` has not turned them off.
 #[inline]
 pub fn has_v3() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2")
+        !BASELINE_ONLY.load(Ordering::Relaxed)
+            && std::arch::is_x86_feature_detected!("avx2")
             && std::arch::is_x86_feature_detected!("fma")
             && std::arch::is_x86_feature_detected!("bmi1")
             && std::arch::is_x86_feature_detected!("bmi2")

@@ -1,0 +1,47 @@
+//! The hot passes' two compiled copies (baseline x86-64 and x86-64-v3, see `isa`) give the same
+//! bits. Its own test binary, so that turning the v3 copies off touches no other test.
+
+mod common;
+use common::repo;
+use dempar::case;
+use dempar_engine::{isa, Simulation};
+
+/// Every position, velocity, spin, force and torque bit, and the break log, after `steps`.
+fn run(case_path: &str, steps: u64, threads: usize) -> (Vec<u64>, usize) {
+    let c = case::load(&repo().join(case_path)).unwrap();
+    let mut sim: Simulation = case::build_simulation(&c);
+    sim.set_threads(threads).unwrap();
+    sim.step();
+    case::finish_bonding_step(&c, &mut sim).unwrap();
+    sim.run(steps - 1);
+    let b = &sim.bodies;
+    let mut bits = Vec::new();
+    for v in b.pos.iter().chain(&b.vel).chain(&b.ang_vel).chain(&b.force).chain(&b.torque) {
+        bits.extend(v.to_array().map(f64::to_bits));
+    }
+    for e in &sim.breaks {
+        bits.extend([e.step, e.id1 as u64, e.id2 as u64, e.mode as u64]);
+    }
+    (bits, sim.breaks.len())
+}
+
+#[test]
+fn the_baseline_and_v3_copies_give_the_same_bits() {
+    if !isa::has_v3() {
+        eprintln!("this CPU has no x86-64-v3: only the baseline copies exist here");
+    }
+    // The small 2D compression case to its post-peak stop (bond failures: the law's rare
+    // branches), on one thread and on two; and a 3D specimen.
+    let cases = [("fixtures/cases/small/compression-2d.json", 31520, 1), ("fixtures/cases/small/compression-2d.json", 31520, 2), ("fixtures/cases/specimen/standstill-3d.json", 300, 1)];
+    for (c, steps, threads) in cases {
+        isa::set_baseline_only(false);
+        let (v3, breaks) = run(c, steps, threads);
+        isa::set_baseline_only(true);
+        let (baseline, _) = run(c, steps, threads);
+        isa::set_baseline_only(false);
+        assert_eq!(v3, baseline, "{c} on {threads} threads");
+        if c.contains("compression") {
+            assert!(breaks > 30, "the run must include bond failures to test anything ({breaks})");
+        }
+    }
+}

@@ -18,15 +18,7 @@ fn run(case_path: &str, steps: u64, threads: usize) -> (Vec<u64>, usize) {
     for _ in 1..steps {
         sim.step();
     }
-    let b = &sim.bodies;
-    let mut bits = Vec::new();
-    for v in b.pos.iter().chain(&b.vel).chain(&b.ang_vel).chain(&b.force).chain(&b.torque) {
-        bits.extend(v.to_array().map(f64::to_bits));
-    }
-    for e in &sim.breaks {
-        bits.extend([e.step, e.id1 as u64, e.id2 as u64, e.mode as u64]);
-    }
-    (bits, sim.breaks.len())
+    common::state_bits(&sim)
 }
 
 #[test]

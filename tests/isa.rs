@@ -14,15 +14,7 @@ fn run(case_path: &str, steps: u64, threads: usize) -> (Vec<u64>, usize) {
     sim.step();
     case::finish_bonding_step(&c, &mut sim).unwrap();
     sim.run(steps - 1);
-    let b = &sim.bodies;
-    let mut bits = Vec::new();
-    for v in b.pos.iter().chain(&b.vel).chain(&b.ang_vel).chain(&b.force).chain(&b.torque) {
-        bits.extend(v.to_array().map(f64::to_bits));
-    }
-    for e in &sim.breaks {
-        bits.extend([e.step, e.id1 as u64, e.id2 as u64, e.mode as u64]);
-    }
-    (bits, sim.breaks.len())
+    common::state_bits(&sim)
 }
 
 #[test]
@@ -32,7 +24,11 @@ fn the_baseline_and_v3_copies_give_the_same_bits() {
     }
     // The small 2D compression case to its post-peak stop (bond failures: the law's rare
     // branches), on one thread and on two; and a 3D specimen.
-    let cases = [("fixtures/cases/small/compression-2d.json", 31520, 1), ("fixtures/cases/small/compression-2d.json", 31520, 2), ("fixtures/cases/specimen/standstill-3d.json", 300, 1)];
+    let cases = [
+        ("fixtures/cases/small/compression-2d.json", 31520, 1),
+        ("fixtures/cases/small/compression-2d.json", 31520, 2),
+        ("fixtures/cases/specimen/standstill-3d.json", 300, 1),
+    ];
     for (c, steps, threads) in cases {
         isa::set_baseline_only(false);
         let (v3, breaks) = run(c, steps, threads);

@@ -10,6 +10,7 @@ use crate::interactions::Slots;
 use crate::lanes::F4;
 use crate::math::Vec3;
 use crate::scene::{Bodies, Kinematics};
+use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// True when `bodies` are planar in the sense above. Only the start-of-step state matters (the
 /// forces of a step come from it), so this is checked at the start of every step: a load or
@@ -28,30 +29,112 @@ pub fn is_planar(bodies: &Bodies) -> bool {
     })
 }
 
-/// Centres, velocities and spins of one pair (what the planar pass reads).
+/// In-plane centres, velocities and spins of one pair (what the planar geometry reads): `f64`
+/// for one pair, `F4` for four.
 #[derive(Clone, Copy)]
-struct PlanarPair {
-    x1: Vec3,
-    x2: Vec3,
-    v1: (f64, f64),
-    v2: (f64, f64),
-    w1: f64,
-    w2: f64,
-    r1: f64,
-    r2: f64,
+struct PlanarPair<T> {
+    x1: (T, T),
+    x2: (T, T),
+    v1: (T, T),
+    v2: (T, T),
+    w1: T,
+    w2: T,
+    r1: T,
+    r2: T,
 }
 
+impl<T: Lane> PlanarPair<T> {
+    /// Lane l is pair `(i1[l], i2[l])` (`f64`: the one pair `(i1(0), i2(0))`).
+    #[inline(always)]
+    fn gather(b: &Kinematics<'_>, i1: impl Fn(usize) -> usize, i2: impl Fn(usize) -> usize) -> Self {
+        PlanarPair {
+            x1: (T::gather(|l| b.pos[i1(l)].x), T::gather(|l| b.pos[i1(l)].y)),
+            x2: (T::gather(|l| b.pos[i2(l)].x), T::gather(|l| b.pos[i2(l)].y)),
+            v1: (T::gather(|l| b.vel[i1(l)].x), T::gather(|l| b.vel[i1(l)].y)),
+            v2: (T::gather(|l| b.vel[i2(l)].x), T::gather(|l| b.vel[i2(l)].y)),
+            w1: T::gather(|l| b.ang_vel[i1(l)].z),
+            w2: T::gather(|l| b.ang_vel[i2(l)].z),
+            r1: T::gather(|l| b.radius[i1(l)]),
+            r2: T::gather(|l| b.radius[i2(l)]),
+        }
+    }
+}
+
+/// A number type the planar geometry runs on: one contact (`f64`) or four (`F4`), with the
+/// same IEEE operations either way.
+trait Lane:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    fn splat(x: f64) -> Self;
+    fn sqrt(self) -> Self;
+    /// From `f(l)` for each lane l.
+    fn gather(f: impl Fn(usize) -> f64) -> Self;
+}
+
+impl Lane for f64 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn gather(f: impl Fn(usize) -> f64) -> Self {
+        f(0)
+    }
+}
+
+impl Lane for F4 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        F4::splat(x)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        F4::sqrt(self)
+    }
+    #[inline(always)]
+    fn gather(f: impl Fn(usize) -> f64) -> Self {
+        F4::from_fn(f)
+    }
+}
+
+/// What Ig2 in the plane computes for a pair (spec 2): contact point and normal (in-plane), overlap,
+/// and the increment for the law.
+struct PlanarGeometry<T> {
+    contact_point: (T, T),
+    normal: (T, T),
+    un: T,
+    shear: (T, T),
+    oz: T,
+}
+
+/// The planar geometry's formulas, written once for one pair and for four. `n_old`: the normal
+/// before this step.
 #[inline(always)]
-fn gather(b: &Kinematics<'_>, i1: usize, i2: usize) -> PlanarPair {
-    PlanarPair {
-        x1: b.pos[i1],
-        x2: b.pos[i2],
-        v1: (b.vel[i1].x, b.vel[i1].y),
-        v2: (b.vel[i2].x, b.vel[i2].y),
-        w1: b.ang_vel[i1].z,
-        w2: b.ang_vel[i2].z,
-        r1: b.radius[i1],
-        r2: b.radius[i2],
+fn planar_geometry<T: Lane>(p: &PlanarPair<T>, n_old: (T, T), dt: T) -> PlanarGeometry<T> {
+    let (dx, dy) = (p.x2.0 - p.x1.0, p.x2.1 - p.x1.1);
+    let l = (dx * dx + dy * dy).sqrt();
+    let (nx, ny) = (dx / l, dy / l);
+    let un = (p.r1 + p.r2) - l;
+    let a = p.r1 - T::splat(0.5) * un;
+    // n_old x n is along z; the twist axis is (dt/2 n_old.(w1+w2)) n_old = 0.
+    let oz = n_old.0 * ny - n_old.1 * nx;
+    let alpha = (p.r1 + p.r2) / (p.r1 + p.r2 - un);
+    let (m1x, m1y) = (p.r1 * nx, p.r1 * ny);
+    let (m2x, m2y) = ((-p.r2) * nx, (-p.r2) * ny);
+    // ((v2 - v1) alpha + w2 x (-r2 n)) - w1 x (r1 n), in-plane components.
+    let vx = ((p.v2.0 - p.v1.0) * alpha - p.w2 * m2y) + p.w1 * m1y;
+    let vy = ((p.v2.1 - p.v1.1) * alpha + p.w2 * m2x) - p.w1 * m1x;
+    let d = nx * vx + ny * vy;
+    PlanarGeometry {
+        contact_point: (p.x1.0 + a * nx, p.x1.1 + a * ny),
+        normal: (nx, ny),
+        un,
+        shear: ((vx - d * nx) * dt, (vy - d * ny) * dt),
+        oz,
     }
 }
 
@@ -71,30 +154,16 @@ impl From<ShearIncrement> for PlanarIncrement {
     }
 }
 
-/// Ig2 geometry in the plane (spec 2). A fresh contact takes the 3D path's rotation reference.
+/// Ig2 geometry in the plane (spec 2) of slot k, whose first body is at height `z1`.
 #[inline(always)]
-fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair, dt: f64) -> PlanarIncrement {
-    let (dx, dy) = (p.x2.x - p.x1.x, p.x2.y - p.x1.y);
-    let l = (dx * dx + dy * dy).sqrt();
-    let (nx, ny) = (dx / l, dy / l);
-    let un = (p.r1 + p.r2) - l;
-    let a = p.r1 - 0.5 * un;
+fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair<f64>, z1: f64, dt: f64) -> PlanarIncrement {
     // The slot's old values are read before its new ones are written (see `Leapfrog::run`).
     let n_old = ix.normal[k];
-    ix.contact_point[k] = Vec3::new(p.x1.x + a * nx, p.x1.y + a * ny, p.x1.z);
-    // n_old x n is along z; the twist axis is (dt/2 n_old.(w1+w2)) n_old = 0.
-    let oz = n_old.x * ny - n_old.y * nx;
-    ix.normal[k] = Vec3::new(nx, ny, 0.0);
-    ix.un[k] = un;
-
-    let alpha = (p.r1 + p.r2) / (p.r1 + p.r2 - un);
-    let (m1x, m1y) = (p.r1 * nx, p.r1 * ny);
-    let (m2x, m2y) = ((-p.r2) * nx, (-p.r2) * ny);
-    // ((v2 - v1) alpha + w2 x (-r2 n)) - w1 x (r1 n), in-plane components.
-    let vx = ((p.v2.0 - p.v1.0) * alpha - p.w2 * m2y) + p.w1 * m1y;
-    let vy = ((p.v2.1 - p.v1.1) * alpha + p.w2 * m2x) - p.w1 * m1x;
-    let d = nx * vx + ny * vy;
-    PlanarIncrement { sx: (vx - d * nx) * dt, sy: (vy - d * ny) * dt, oz }
+    let g = planar_geometry(p, (n_old.x, n_old.y), dt);
+    ix.contact_point[k] = Vec3::new(g.contact_point.0, g.contact_point.1, z1);
+    ix.normal[k] = Vec3::new(g.normal.0, g.normal.1, 0.0);
+    ix.un[k] = g.un;
+    PlanarIncrement { sx: g.shear.0, sy: g.shear.1, oz: g.oz }
 }
 
 /// Law2 in the plane (spec 4, no moment law).
@@ -136,7 +205,8 @@ pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, dt: f64, 
         let full = PairState::gather(bodies, i1, i2, true);
         contact::update_geometry(ix, k, &full, dt, true, false).into()
     } else {
-        update_geometry(ix, k, &gather(bodies, i1, i2), dt)
+        let p = PlanarPair::gather(bodies, |_| i1, |_| i2);
+        update_geometry(ix, k, &p, bodies.pos[i1].z, dt)
     }
 }
 
@@ -161,30 +231,12 @@ pub fn geometry4(
     let ks = js.map(|j| base + j);
     let i1: [usize; 4] = ks.map(|k| ix.id1[k] as usize);
     let i2: [usize; 4] = ks.map(|k| ix.id2[k] as usize);
-    let (x1x, x1y) = (F4::from_fn(|l| b.pos[i1[l]].x), F4::from_fn(|l| b.pos[i1[l]].y));
-    let (x2x, x2y) = (F4::from_fn(|l| b.pos[i2[l]].x), F4::from_fn(|l| b.pos[i2[l]].y));
-    let (r1, r2) = (F4::from_fn(|l| b.radius[i1[l]]), F4::from_fn(|l| b.radius[i2[l]]));
-    let (nox, noy) = (F4::from_fn(|l| ix.normal[ks[l]].x), F4::from_fn(|l| ix.normal[ks[l]].y));
-    let (dx, dy) = (x2x - x1x, x2y - x1y);
-    let l = (dx * dx + dy * dy).sqrt();
-    let (nx, ny) = (dx / l, dy / l);
-    let un = (r1 + r2) - l;
-    let a = r1 - F4::splat(0.5) * un;
-    let (cx, cy) = (x1x + a * nx, x1y + a * ny);
-    let oz = nox * ny - noy * nx;
-    let alpha = (r1 + r2) / (r1 + r2 - un);
-    let (m1x, m1y) = (r1 * nx, r1 * ny);
-    let (m2x, m2y) = ((-r2) * nx, (-r2) * ny);
-    let (v1x, v1y) = (F4::from_fn(|l| b.vel[i1[l]].x), F4::from_fn(|l| b.vel[i1[l]].y));
-    let (v2x, v2y) = (F4::from_fn(|l| b.vel[i2[l]].x), F4::from_fn(|l| b.vel[i2[l]].y));
-    let (w1, w2) = (F4::from_fn(|l| b.ang_vel[i1[l]].z), F4::from_fn(|l| b.ang_vel[i2[l]].z));
-    let vx = ((v2x - v1x) * alpha - w2 * m2y) + w1 * m1y;
-    let vy = ((v2y - v1y) * alpha + w2 * m2x) - w1 * m1x;
-    let d = nx * vx + ny * vy;
-    let dt = F4::splat(dt);
-    let (sx, sy) = ((vx - d * nx) * dt, (vy - d * ny) * dt);
-    let (cx, cy, nx, ny, un) = (cx.lanes(), cy.lanes(), nx.lanes(), ny.lanes(), un.lanes());
-    let (sx, sy, oz) = (sx.lanes(), sy.lanes(), oz.lanes());
+    let p = PlanarPair::<F4>::gather(b, |l| i1[l], |l| i2[l]);
+    let n_old = (F4::from_fn(|l| ix.normal[ks[l]].x), F4::from_fn(|l| ix.normal[ks[l]].y));
+    let g = planar_geometry(&p, n_old, F4::splat(dt));
+    let (cx, cy) = (g.contact_point.0.lanes(), g.contact_point.1.lanes());
+    let (nx, ny, un) = (g.normal.0.lanes(), g.normal.1.lanes(), g.un.lanes());
+    let (sx, sy, oz) = (g.shear.0.lanes(), g.shear.1.lanes(), g.oz.lanes());
     for l in 0..4 {
         let k = ks[l];
         ix.contact_point[k] = Vec3::new(cx[l], cy[l], b.pos[i1[l]].z);

@@ -157,12 +157,7 @@ impl Leapfrog {
             }
             let x = x + v * dt;
             (r.pos[b], r.vel[b], r.ang_vel[b]) = (x, v, w);
-            if ORIENTATIONS {
-                self.rotate(r, b, w);
-            }
-            if let (Some(&x0), Some(&sweep)) = (refs.get(b), sweeps.get(b)) {
-                moved |= beyond_margin(x, x0, sweep);
-            }
+            moved |= self.moved::<ORIENTATIONS>(r, b, x, w, refs, sweeps);
         }
         moved
     }
@@ -194,20 +189,25 @@ impl Leapfrog {
             x.x = x.x + v.x * dt;
             x.y = x.y + v.y * dt;
             (r.pos[b].x, r.pos[b].y) = (x.x, x.y);
-            if ORIENTATIONS {
-                self.rotate(r, b, w);
-            }
-            if let (Some(&x0), Some(&sweep)) = (refs.get(b), sweeps.get(b)) {
-                moved |= beyond_margin(x, x0, sweep);
-            }
+            moved |= self.moved::<ORIENTATIONS>(r, b, x, w, refs, sweeps);
         }
         moved
     }
 
-    /// The orientation update of body b (when asked for).
+    /// The end of body b's move, at its new position `x` and spin `w`: its orientation (when
+    /// asked for), then whether it has left its collider margin.
     #[inline(always)]
-    fn rotate(&self, r: &mut BodyRange<'_>, b: usize, w: Vec3) {
-        if self.orientations {
+    #[allow(clippy::too_many_arguments)]
+    fn moved<const ORIENTATIONS: bool>(
+        &self,
+        r: &mut BodyRange<'_>,
+        b: usize,
+        x: Vec3,
+        w: Vec3,
+        refs: &[Vec3],
+        sweeps: &[f64],
+    ) -> bool {
+        if ORIENTATIONS {
             let ww = w.dot(w);
             let mut q = r.ori[b];
             if ww != 0.0 {
@@ -216,5 +216,6 @@ impl Leapfrog {
             }
             r.ori[b] = q.normalized();
         }
+        matches!((refs.get(b), sweeps.get(b)), (Some(&x0), Some(&sweep)) if beyond_margin(x, x0, sweep))
     }
 }

@@ -14,7 +14,7 @@ fn bonded(path: &str) -> (case::ResolvedCase, Simulation) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let c = case::load(&root.join(path)).expect("bench case");
     let mut sim = case::build_simulation(&c);
-    sim.integrate_orientations = false;
+    sim.settings.integrate_orientations = false;
     sim.step();
     case::finish_bonding_step(&c, &mut sim).expect("bonding");
     for _ in 0..20 {

@@ -92,8 +92,8 @@ pub fn bench_rust_with(
     let mut sim = case::build_simulation(case);
     sim.set_threads(threads).map_err(|e| DemparError::Engine(format!("--threads {threads}: {e}")))?;
     // Without the moment law nothing reads orientations, and the bench records none.
-    sim.integrate_orientations = !stages.skip_orientations;
-    sim.planar_kernel = stages.planar_kernel;
+    sim.settings.integrate_orientations = !stages.skip_orientations;
+    sim.settings.planar_kernel = stages.planar_kernel;
     sim.step();
     case::finish_bonding_step(case, &mut sim)?;
     let (t0, c0) = (Instant::now(), process_cpu_s());

@@ -3,8 +3,10 @@
 //! both engines read: ours through [`build_simulation`], YADE's as the JSON its script loads.
 
 use crate::error::DemparError;
+use dempar_engine::material::{BondPhysics, PairParameters};
 use dempar_engine::{
-    BlockedDofs, BondSettings, CohFrictMaterial, ExternalLoad, LawSettings, Simulation, SphereSpec, Vec3,
+    BlockedDofs, BondSettings, BondStart, CohFrictMaterial, ExternalLoad, LawSettings, Settings, Simulation,
+    SphereSpec, Vec3,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -361,18 +363,7 @@ pub struct ResolvedBonds {
     pub stress_free: bool,
     pub check_set: bool,
     /// Per-bond physics from the pair table, one per pair (empty: from the materials).
-    pub overrides: Vec<BondOverride>,
-}
-
-/// The physics of one initial bond, computed once here for both engines.
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
-pub struct BondOverride {
-    pub kn: f64,
-    pub ks: f64,
-    pub tan_friction: f64,
-    pub normal_adhesion: f64,
-    pub shear_adhesion: f64,
-    pub fragile: bool,
+    pub overrides: Vec<BondPhysics>,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -838,7 +829,7 @@ fn pair_overrides(
     materials: &[ResolvedMaterial],
     spheres: &[ResolvedSphere],
     c: &mut Checker,
-) -> Option<Vec<BondOverride>> {
+) -> Option<Vec<BondPhysics>> {
     use dempar_engine::specimen::Phase;
     let mut ok = true;
     for (k, e) in table.iter().enumerate() {
@@ -884,17 +875,16 @@ fn pair_overrides(
             );
             return None;
         };
-        let (ra, rb) = (s.radius[i], s.radius[j]);
-        let kn = e.young * (2.0 * ra * rb / (ra + rb));
-        let rmin = ra.min(rb);
-        out.push(BondOverride {
-            kn,
-            ks: e.poisson * kn,
-            tan_friction: e.friction_angle_deg.to_radians().tan(),
-            normal_adhesion: e.tension * rmin * rmin,
-            shear_adhesion: e.cohesion * rmin * rmin,
-            fragile: materials[spheres[i].material].material.fragile || materials[spheres[j].material].material.fragile,
-        });
+        let params = PairParameters {
+            young: e.young,
+            poisson: e.poisson,
+            friction_angle_deg: e.friction_angle_deg,
+            cohesion: e.cohesion,
+            tension: e.tension,
+        };
+        let fragile =
+            materials[spheres[i].material].material.fragile || materials[spheres[j].material].material.fragile;
+        out.push(params.bond_physics(s.radius[i], s.radius[j], fragile));
     }
     Some(out)
 }
@@ -944,54 +934,37 @@ pub fn build_simulation(case: &ResolvedCase) -> Simulation {
             blocked: BlockedDofs::parse(&s.blocked).expect("validated"),
             vel: Vec3::from_array(s.velocity),
             ang_vel: Vec3::from_array(s.angular_velocity),
+            mass: None,
         })
         .collect();
-    let mut sim = Simulation::new(materials, &spheres);
-    sim.gravity = Vec3::from_array(case.gravity);
-    sim.damping = case.damping;
-    sim.collider = dempar_engine::collide::Collider::new(case.verlet_dist);
-    sim.law = LawSettings {
-        always_use_moment_law: case.law.always_use_moment_law,
-        use_incremental_form: case.law.use_incremental_form,
-        cohesion_on_new_contacts: case.law.cohesion_on_new_contacts,
+    let settings = Settings {
+        gravity: Vec3::from_array(case.gravity),
+        damping: case.damping,
+        verlet_dist: case.verlet_dist,
+        law: LawSettings {
+            always_use_moment_law: case.law.always_use_moment_law,
+            use_incremental_form: case.law.use_incremental_form,
+            cohesion_on_new_contacts: case.law.cohesion_on_new_contacts,
+        },
+        ..Settings::default()
     };
+    let mut sim = Simulation::new(materials, &spheres, settings);
     sim.loads = case
         .loads
         .iter()
         .map(|l| ExternalLoad { body: l.body, force: Vec3::from_array(l.force), torque: Vec3::from_array(l.torque) })
         .collect();
-    sim.dt = match case.time_step.kind {
+    sim.settings.dt = match case.time_step.kind {
         "absolute" => case.time_step.value,
-        _ => case.time_step.value * dempar_engine::stability::p_wave_time_step(&sim.bodies, &sim.materials),
+        _ => case.time_step.value * dempar_engine::stability::p_wave_time_step(&sim.bodies, sim.materials()),
     };
     match case.bonds.method {
         "explicit" => {
-            for (n, &[a, b]) in case.bonds.pairs.iter().enumerate() {
-                let k = sim.create_interaction(a, b);
-                let ix = &mut sim.interactions;
-                match case.bonds.overrides.get(n) {
-                    Some(o) => {
-                        ix.kn[k] = o.kn;
-                        ix.ks[k] = o.ks;
-                        ix.tan_friction[k] = o.tan_friction;
-                        ix.normal_adhesion[k] = o.normal_adhesion;
-                        ix.shear_adhesion[k] = o.shear_adhesion;
-                        ix.fragile[k] = o.fragile;
-                        ix.cohesion_broken[k] = false;
-                    }
-                    None => ix.init_cohesion[k] = true,
-                }
-                if case.bonds.stress_free {
-                    ix.unp[k] = ix.un[k];
-                }
-            }
-            sim.apply_bond_settings(bond_settings(case));
+            let physics = (!case.bonds.overrides.is_empty()).then_some(&case.bonds.overrides[..]);
+            let start = if case.bonds.stress_free { BondStart::StressFree } else { BondStart::AsLaid };
+            sim.bond(&case.bonds.pairs, physics, start, bond_settings(case));
         }
-        "detection_factor" => {
-            sim.detection_factor = case.bonds.factor;
-            sim.aabb_enlarge_factor = case.bonds.factor;
-            sim.set_cohesion_now();
-        }
+        "detection_factor" => sim.begin_detection_bonding(case.bonds.factor),
         _ => {}
     }
     sim
@@ -1019,9 +992,7 @@ pub fn finish_bonding_step(case: &ResolvedCase, sim: &mut Simulation) -> Result<
 /// What a script does right after step 0 of a detection-factor bonding.
 pub fn after_first_step(case: &ResolvedCase, sim: &mut Simulation) {
     if case.bonds.method == "detection_factor" {
-        sim.detection_factor = 1.0;
-        sim.aabb_enlarge_factor = 1.0;
-        sim.apply_bond_settings(bond_settings(case));
+        sim.end_detection_bonding(bond_settings(case));
     }
 }
 
@@ -1059,7 +1030,7 @@ mod tests {
         assert_eq!(c.bond_settings.unp_max, 0.0);
         assert_eq!(c.bonds.method, "none");
         let sim = build_simulation(&c);
-        assert_eq!(sim.dt, 0.5 * dempar_engine::stability::p_wave_time_step(&sim.bodies, &sim.materials));
+        assert_eq!(sim.settings.dt, 0.5 * dempar_engine::stability::p_wave_time_step(&sim.bodies, &sim.materials()));
     }
 
     #[test]

@@ -234,9 +234,9 @@ fn energies(sim: &Simulation, vel0: &[Vec3], ang0: &[Vec3], x0: &[Vec3], always_
             if !b.blocked[i].translation(c) {
                 kinetic += 0.5 * b.mass[i] * vel0[i].get(c) * v.get(c);
                 half += 0.5 * b.mass[i] * v.get(c) * v.get(c);
-                let xn = b.pos[i].get(c) - v.get(c) * sim.dt;
-                gravity -= b.mass[i] * sim.gravity.get(c) * (xn - x0[i].get(c));
-                ahead -= b.mass[i] * sim.gravity.get(c) * (b.pos[i].get(c) - x0[i].get(c));
+                let xn = b.pos[i].get(c) - v.get(c) * sim.settings.dt;
+                gravity -= b.mass[i] * sim.settings.gravity.get(c) * (xn - x0[i].get(c));
+                ahead -= b.mass[i] * sim.settings.gravity.get(c) * (b.pos[i].get(c) - x0[i].get(c));
             }
             if !b.blocked[i].rotation(c) {
                 kinetic += 0.5 * b.inertia[i] * ang0[i].get(c) * w.get(c);
@@ -299,12 +299,12 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<EngineOutcome, Dempar
         let bd = &sim.bodies;
         let mut w_step = 0.0;
         for &(i, c, v) in &driven {
-            w_step -= bd.force[i].get(c) * v * sim.dt;
+            w_step -= bd.force[i].get(c) * v * sim.settings.dt;
         }
         for l in &sim.loads {
             for c in 0..3 {
                 if !bd.blocked[l.body].translation(c) {
-                    w_step += l.force.get(c) * bd.vel[l.body].get(c) * sim.dt;
+                    w_step += l.force.get(c) * bd.vel[l.body].get(c) * sim.settings.dt;
                 }
             }
         }
@@ -315,11 +315,11 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<EngineOutcome, Dempar
             }
             let e = energies(&sim, &v0, &w0, &x0, case.law.always_use_moment_law);
             let (bal_n, budget) = bal.record(&e, work, work + w_step);
-            let _ = writeln!(csv, "{},{:e},{:e},{:e},{work:e},{bal_n:e}", sim.iter, e.kinetic, e.elastic, e.gravity);
+            let _ = writeln!(csv, "{},{:e},{:e},{:e},{work:e},{bal_n:e}", sim.iter(), e.kinetic, e.elastic, e.gravity);
             if e.kinetic_half > KINETIC_GROWTH_LIMIT * budget {
                 unstable = Some(format!(
                     "unstable at step {}: kinetic energy {:e} J grew without load past {KINETIC_GROWTH_LIMIT} x the {budget:e} J put in",
-                    sim.iter, e.kinetic_half
+                    sim.iter(), e.kinetic_half
                 ));
                 break;
             }
@@ -327,7 +327,7 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<EngineOutcome, Dempar
         work += w_step;
     }
     let wall = t0.elapsed().as_secs_f64();
-    let outcome = finish(unstable, &bal, wall, sim.iter, sim.dt);
+    let outcome = finish(unstable, &bal, wall, sim.iter(), sim.settings.dt);
     write_atomic(&dir.join("energy.csv"), csv.as_bytes())?;
     write_atomic(&dir.join(RESULT_FILE), serde_json::to_string_pretty(&outcome).unwrap().as_bytes())?;
     Ok(outcome)

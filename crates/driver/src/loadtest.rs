@@ -40,10 +40,10 @@ impl LoadMeta {
             engine: "rust".into(),
             engine_version: format!("dempar-engine {}", crate::run::ENGINE_VERSION),
             threads: 1,
-            dt: sim.dt,
+            dt: sim.settings.dt,
             spheres: sim.bodies.len(),
             bonds_initial,
-            steps: sim.iter,
+            steps: sim.iter(),
             wall_s,
             stop_reason,
             complete,
@@ -107,8 +107,8 @@ impl Probe<'_> {
             unbalanced = (usum / self.free.len() as f64) / (fsum / real as f64);
         }
         [
-            sim.iter as f64,
-            sim.iter as f64 * sim.dt,
+            sim.iter() as f64,
+            sim.iter() as f64 * sim.settings.dt,
             strain,
             self.sign * s / self.lt.area,
             -self.sign * sb / self.lt.area,
@@ -194,7 +194,7 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<LoadMeta
     let lt = case.loading.as_ref().ok_or_else(|| DemparError::Input(format!("{}: no `loading` section", case.name)))?;
     let mut sim = case::build_simulation(case);
     // A loading run records no orientation, and without the moment law nothing else reads them.
-    sim.integrate_orientations = false;
+    sim.settings.integrate_orientations = false;
     let probe = Probe {
         lt,
         sign: if lt.test == "compression" { 1.0 } else { -1.0 },
@@ -222,7 +222,7 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<LoadMeta
             let s = snapshot(&sim);
             snap_start = Some(s.clone());
             snap_peak = Some(s);
-        } else if sim.iter % lt.record_interval != 0 && k + 1 != case.steps {
+        } else if sim.iter() % lt.record_interval != 0 && k + 1 != case.steps {
             continue;
         }
         if let Some(blow) = dempar_engine::stability::check_blow_up(&sim) {
@@ -253,7 +253,15 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<LoadMeta
             let _ = writeln!(
                 events,
                 "{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{mode}",
-                sim.iter, pair.0, pair.1, cp.x, cp.y, cp.z, n.x, n.y, n.z
+                sim.iter(),
+                pair.0,
+                pair.1,
+                cp.x,
+                cp.y,
+                cp.z,
+                n.x,
+                n.y,
+                n.z
             );
         }
         previous = now;
@@ -269,7 +277,7 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<LoadMeta
             let eta = if strain > 0.0 { el * (lt.max_strain / strain - 1.0).max(0.0) } else { f64::NAN };
             eprintln!(
                 "progress: step {} strain {strain:.4e} stress {stress:.4e} Pa elapsed {el:.0} s remaining <= {eta:.0} s",
-                sim.iter
+                sim.iter()
             );
         }
         // Past the peak: some bonds broken (so not a start-up oscillation) and the stress fallen.

@@ -19,7 +19,7 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<Meta, DemparError> {
         if k == 0 {
             case::finish_bonding_step(case, &mut sim)?;
         }
-        if sim.iter % case.output_interval == 0 || k + 1 == case.steps {
+        if sim.iter() % case.output_interval == 0 || k + 1 == case.steps {
             w.record(&sim)?;
         }
     }
@@ -27,10 +27,10 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<Meta, DemparError> {
         engine: "rust".into(),
         engine_version: format!("dempar-engine {ENGINE_VERSION}"),
         threads: 1,
-        dt: sim.dt,
+        dt: sim.settings.dt,
         mass: sim.bodies.mass.clone(),
         inertia: sim.bodies.inertia.clone(),
-        steps: sim.iter,
+        steps: sim.iter(),
         wall_s: t0.elapsed().as_secs_f64(),
         complete: true,
     };

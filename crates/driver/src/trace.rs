@@ -88,10 +88,10 @@ impl TraceWriter {
         })
     }
 
-    /// Appends the state after `sim.iter` steps.
+    /// Appends the state after `sim.iter()` steps.
     pub fn record(&mut self, sim: &Simulation) -> Result<(), DemparError> {
         let b = &sim.bodies;
-        let step = sim.iter;
+        let step = sim.iter();
         let mut line = String::with_capacity(512);
         for i in 0..b.len() {
             let (p, v, w, q, f, t) = (b.pos[i], b.vel[i], b.ang_vel[i], b.ori[i], b.force[i], b.torque[i]);
@@ -264,9 +264,10 @@ mod tests {
             blocked: BlockedDofs::NONE,
             vel: Vec3::new(v, 1.0 / 3.0, f64::MIN_POSITIVE),
             ang_vel: Vec3::new(0.1, -2.5e-17, 3.0),
+            mass: None,
         };
-        let mut sim = Simulation::new(vec![m], &[s(0.0, 0.0), s(0.0199, 0.7)]);
-        sim.dt = 1e-6;
+        let mut sim = Simulation::new(vec![m], &[s(0.0, 0.0), s(0.0199, 0.7)], Default::default());
+        sim.settings.dt = 1e-6;
         sim.set_cohesion_now();
         let dir = tempfile::tempdir().unwrap();
         let mut w = TraceWriter::create(dir.path()).unwrap();
@@ -276,7 +277,7 @@ mod tests {
             engine: "rust".into(),
             engine_version: "x".into(),
             threads: 1,
-            dt: sim.dt,
+            dt: sim.settings.dt,
             mass: sim.bodies.mass.clone(),
             inertia: sim.bodies.inertia.clone(),
             steps: 1,

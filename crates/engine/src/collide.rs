@@ -8,6 +8,7 @@
 use crate::interactions::Interactions;
 use crate::math::Vec3;
 use crate::scene::Bodies;
+use crate::settings::Settings;
 
 #[derive(Clone, Copy, Debug)]
 struct Bound {
@@ -18,8 +19,6 @@ struct Bound {
 
 #[derive(Clone, Debug)]
 pub struct Collider {
-    /// YADE's `verletDist`: negative means that factor of the smallest radius.
-    pub verlet_dist_setting: f64,
     pub target_interval: f64,
     pub min_sweep_dist_factor: f64,
     verlet_dist: f64,
@@ -52,14 +51,7 @@ pub fn beyond_margin(pos: Vec3, reference: Vec3, sweep: f64) -> bool {
 
 impl Default for Collider {
     fn default() -> Self {
-        Collider::new(-0.5)
-    }
-}
-
-impl Collider {
-    pub fn new(verlet_dist_setting: f64) -> Self {
         Collider {
-            verlet_dist_setting,
             target_interval: 100.0,
             min_sweep_dist_factor: 0.1,
             verlet_dist: 0.0,
@@ -75,7 +67,9 @@ impl Collider {
             runs: 0,
         }
     }
+}
 
+impl Collider {
     pub fn must_run(&self, n_bodies: usize) -> bool {
         self.run_requested || self.bodies_at_last_run != Some(n_bodies) || self.verlet_dist == 0.0
     }
@@ -146,17 +140,16 @@ impl Collider {
         }
     }
 
-    /// Runs the collider at the start of step `iter`.
-    pub fn run(&mut self, bodies: &Bodies, ix: &mut Interactions, aabb_enlarge_factor: f64, iter: u64) {
+    /// Runs the collider at the start of step `iter`, with YADE's `verletDist` and
+    /// `aabbEnlargeFactor` from `settings` (the Verlet distance is fixed at a full run).
+    pub fn run(&mut self, bodies: &Bodies, ix: &mut Interactions, settings: &Settings, iter: u64) {
         let n = bodies.len();
         let full = self.bodies_at_last_run != Some(n);
+        let aabb_enlarge_factor = settings.aabb_enlarge_factor;
         if full {
             let rmin = bodies.radius.iter().copied().fold(f64::INFINITY, f64::min);
-            self.verlet_dist = if self.verlet_dist_setting < 0.0 {
-                -self.verlet_dist_setting * rmin
-            } else {
-                self.verlet_dist_setting
-            };
+            let setting = settings.verlet_dist;
+            self.verlet_dist = if setting < 0.0 { -setting * rmin } else { setting };
             self.updated_once.clear();
         }
         self.update_boxes(bodies, aabb_enlarge_factor, iter);

@@ -6,7 +6,8 @@
 use crate::interactions::Slots;
 use crate::material::{CohFrictMaterial, PairCohesion, PairStiffness};
 use crate::math::{Quat, Vec3};
-use crate::scene::{Kinematics, LawSettings};
+use crate::scene::Kinematics;
+use crate::settings::LawSettings;
 
 /// The start-of-step state of the two bodies of one pair.
 #[derive(Clone, Copy)]

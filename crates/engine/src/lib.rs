@@ -15,11 +15,13 @@ pub mod math;
 pub mod parallel;
 pub mod planar;
 pub mod scene;
+pub mod settings;
 pub mod simulation;
 pub mod specimen;
 pub mod stability;
 
 pub use material::CohFrictMaterial;
 pub use math::{Quat, Vec3};
-pub use scene::{BlockedDofs, BondSettings, ExternalLoad, LawSettings, SphereSpec};
-pub use simulation::{BondBreak, BreakMode, Simulation};
+pub use scene::{BlockedDofs, ExternalLoad, SphereMass, SphereSpec};
+pub use settings::{BondSettings, LawSettings, Settings};
+pub use simulation::{BondBreak, BondStart, BreakMode, Simulation};

@@ -111,6 +111,51 @@ impl PairCohesion {
     }
 }
 
+/// The physics of one initial bond when it is set, not derived from the two materials: as a
+/// script sets `i.phys` after `createInteraction`. The bond is then cohesive at once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct BondPhysics {
+    pub kn: f64,
+    pub ks: f64,
+    pub tan_friction: f64,
+    pub normal_adhesion: f64,
+    pub shear_adhesion: f64,
+    pub fragile: bool,
+}
+
+/// Bond parameters of one pair of phases, the paper's E_c, nu_c, friction angle, C and T. They
+/// cannot come from YADE's averaging of two materials, so each bond's physics is computed here
+/// and set on it (`BondPhysics`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairParameters {
+    pub young: f64,
+    /// The ratio ks/kn.
+    pub poisson: f64,
+    pub friction_angle_deg: f64,
+    /// C: shear adhesion = C min(r)^2.
+    pub cohesion: f64,
+    /// T: normal adhesion = T min(r)^2.
+    pub tension: f64,
+}
+
+impl PairParameters {
+    /// The bond between spheres of radii `ra` and `rb`: kn = E 2 Ra Rb / (Ra + Rb) (the
+    /// paper's eq. 3), ks = nu kn, normal adhesion T min(R)^2, shear adhesion C min(R)^2.
+    pub fn bond_physics(&self, ra: f64, rb: f64, fragile: bool) -> BondPhysics {
+        let kn = self.young * (2.0 * ra * rb / (ra + rb));
+        let rmin = ra.min(rb);
+        BondPhysics {
+            kn,
+            ks: self.poisson * kn,
+            tan_friction: self.friction_angle_deg.to_radians().tan(),
+            normal_adhesion: self.tension * rmin * rmin,
+            shear_adhesion: self.cohesion * rmin * rmin,
+            fragile,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -53,6 +53,23 @@ pub fn sphere_mass_inertia(radius: f64, density: f64) -> (f64, f64) {
     (mass, inertia)
 }
 
+/// A body's mass and (diagonal) inertia when they are not those of its contact radius: a
+/// specimen whose contact radii are shrunk keeps the masses of its nominal spheres (YADE:
+/// `state.mass` and `state.inertia` set after `utils.sphere`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SphereMass {
+    pub mass: f64,
+    pub inertia: f64,
+}
+
+impl SphereMass {
+    /// Those of a sphere of `radius` and `density`, as `utils.sphere` computes them.
+    pub fn of(radius: f64, density: f64) -> Self {
+        let (mass, inertia) = sphere_mass_inertia(radius, density);
+        SphereMass { mass, inertia }
+    }
+}
+
 /// Every body is a sphere; each field is one array indexed by body id.
 #[derive(Clone, Debug, Default)]
 pub struct Bodies {
@@ -115,6 +132,8 @@ pub struct SphereSpec {
     pub blocked: BlockedDofs,
     pub vel: Vec3,
     pub ang_vel: Vec3,
+    /// None: those of `radius` and the material's density.
+    pub mass: Option<SphereMass>,
 }
 
 impl Bodies {
@@ -144,7 +163,8 @@ impl Bodies {
     }
 
     pub fn push(&mut self, s: &SphereSpec, materials: &[CohFrictMaterial]) -> usize {
-        let (mass, inertia) = sphere_mass_inertia(s.radius, materials[s.material].density);
+        let m = s.mass.unwrap_or_else(|| SphereMass::of(s.radius, materials[s.material].density));
+        let (mass, inertia) = (m.mass, m.inertia);
         self.pos.push(s.pos);
         self.vel.push(s.vel);
         self.ang_vel.push(s.ang_vel);
@@ -167,35 +187,6 @@ pub struct ExternalLoad {
     pub body: usize,
     pub force: Vec3,
     pub torque: Vec3,
-}
-
-/// Options of the contact law and of the geometry functor, named after YADE's attributes.
-#[derive(Clone, Copy, Debug)]
-pub struct LawSettings {
-    pub always_use_moment_law: bool,
-    pub use_incremental_form: bool,
-    /// Ip2.setCohesionOnNewContacts.
-    pub cohesion_on_new_contacts: bool,
-}
-
-impl Default for LawSettings {
-    fn default() -> Self {
-        LawSettings { always_use_moment_law: false, use_incremental_form: false, cohesion_on_new_contacts: false }
-    }
-}
-
-/// Per-bond options that YADE can only set on a physics after it exists.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BondSettings {
-    pub unp_max: f64,
-    pub cohesion_disables_friction: bool,
-}
-
-impl Default for BondSettings {
-    fn default() -> Self {
-        // unpMax defaults to 0 (spec trap 3).
-        BondSettings { unp_max: 0.0, cohesion_disables_friction: false }
-    }
 }
 
 #[cfg(test)]

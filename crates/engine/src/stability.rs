@@ -37,6 +37,7 @@ mod tests {
                 blocked: BlockedDofs::NONE,
                 vel: Vec3::ZERO,
                 ang_vel: Vec3::ZERO,
+                mass: None,
             },
             &mats,
         );
@@ -82,7 +83,7 @@ impl std::fmt::Display for BlowUp {
 /// with overlaps deeper than a small sphere's radius (p = 125%, size ratio 96), which push nothing.
 pub fn check_blow_up(sim: &crate::Simulation) -> Option<BlowUp> {
     let b = &sim.bodies;
-    let at = |body: usize, quantity: String| Some(BlowUp { step: sim.iter, body, quantity });
+    let at = |body: usize, quantity: String| Some(BlowUp { step: sim.iter(), body, quantity });
     for i in 0..b.len() {
         for (name, v) in
             [("position", b.pos[i]), ("velocity", b.vel[i]), ("angular velocity", b.ang_vel[i]), ("force", b.force[i])]
@@ -129,9 +130,10 @@ mod blow_up_tests {
             blocked: BlockedDofs::NONE,
             vel: Vec3::ZERO,
             ang_vel: Vec3::ZERO,
+            mass: None,
         };
         let mats = vec![CohFrictMaterial { young: 1e9, density: 2500.0, ..Default::default() }];
-        let mut sim = Simulation::new(mats, &[sphere(0.0, 1e-3), sphere(3.5e-3, 4e-3)]);
+        let mut sim = Simulation::new(mats, &[sphere(0.0, 1e-3), sphere(3.5e-3, 4e-3)], Default::default());
         let k = sim.create_interaction(0, 1);
         (sim, k)
     }

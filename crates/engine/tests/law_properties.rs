@@ -26,6 +26,7 @@ fn sphere(pos: [f64; 3], r: f64, vel: [f64; 3], w: [f64; 3], blocked: &str) -> S
         blocked: BlockedDofs::parse(blocked).unwrap(),
         vel: Vec3::from_array(vel),
         ang_vel: Vec3::from_array(w),
+        mass: None,
     }
 }
 
@@ -54,18 +55,18 @@ proptest! {
             &[
                 sphere([0.0; 3], 0.01, [0.0; 3], [0.0; 3], "xyzXYZ"),
                 sphere(x1.to_array(), 0.01, v, w, "xyzXYZ"),
-            ],
+            ], Default::default(),
         );
-        sim.dt = 1e-5;
-        sim.detection_factor = 1.05;
-        sim.aabb_enlarge_factor = 1.05;
+        sim.settings.dt = 1e-5;
+        sim.settings.detection_factor = 1.05;
+        sim.settings.aabb_enlarge_factor = 1.05;
         sim.set_cohesion_now();
         let mut was_broken = false;
         for step in 0..300 {
             sim.step();
             if step == 0 {
-                sim.detection_factor = 1.0;
-                sim.aabb_enlarge_factor = 1.0;
+                sim.settings.detection_factor = 1.0;
+                sim.settings.aabb_enlarge_factor = 1.0;
             }
             let ix = &sim.interactions;
             for k in 0..ix.len() {
@@ -87,7 +88,7 @@ proptest! {
                     was_broken = true;
                 }
             }
-            if sim.interactions.count_real() == 0 && sim.iter > 1 {
+            if sim.interactions.count_real() == 0 && sim.iter() > 1 {
                 was_broken = true;
             }
             let f = sim.bodies.force[0] + sim.bodies.force[1];
@@ -111,9 +112,9 @@ proptest! {
             .collect();
         let mut m = material(0.0, true);
         m.is_cohesive = false;
-        let mut sim = Simulation::new(vec![m], &specs);
-        sim.dt = 1e-5;
-        sim.damping = 0.0;
+        let mut sim = Simulation::new(vec![m], &specs, Default::default());
+        sim.settings.dt = 1e-5;
+        sim.settings.damping = 0.0;
         let momentum = |s: &Simulation| {
             let mut p = Vec3::ZERO;
             for i in 0..s.bodies.len() {

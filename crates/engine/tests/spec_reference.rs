@@ -23,6 +23,7 @@ fn sphere(pos: [f64; 3], r: f64, material: usize, blocked: &str, vel: [f64; 3]) 
         blocked: BlockedDofs::parse(blocked).unwrap(),
         vel: Vec3::from_array(vel),
         ang_vel: Vec3::ZERO,
+        mass: None,
     }
 }
 
@@ -31,8 +32,9 @@ fn bonded_pair(m: CohFrictMaterial, x1: f64, v1: [f64; 3], dt: f64) -> Simulatio
     let mut sim = Simulation::new(
         vec![m],
         &[sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]), sphere([x1, 0.0, 0.0], 0.01, 0, "xyzXYZ", v1)],
+        Default::default(),
     );
-    sim.dt = dt;
+    sim.settings.dt = dt;
     sim.set_cohesion_now();
     sim
 }
@@ -125,8 +127,9 @@ fn p02_non_cohesive_pair_opens() {
             sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]),
             sphere([0.02 - 2.5e-5, 0.0, 0.0], 0.01, 0, "xyzXYZ", [0.1, 0.0, 0.0]),
         ],
+        Default::default(),
     );
-    sim.dt = 1e-4;
+    sim.settings.dt = 1e-4;
     let mut fns = Vec::new();
     for _ in 0..3 {
         sim.step();
@@ -257,9 +260,9 @@ fn p04(eta_roll: f64, eta_twist: f64, incremental: bool) -> Simulation {
     s0.ang_vel = Vec3::new(1.0, -2.0, 3.0);
     let mut s1 = sphere([0.0215, 0.001, -0.0005], 0.012, 0, "xyzXYZ", [0.01, 0.05, -0.03]);
     s1.ang_vel = Vec3::new(-2.0, 0.5, 1.0);
-    let mut sim = Simulation::new(vec![m], &[s0, s1]);
-    sim.dt = 1e-4;
-    sim.law.use_incremental_form = incremental;
+    let mut sim = Simulation::new(vec![m], &[s0, s1], Default::default());
+    sim.settings.dt = 1e-4;
+    sim.settings.law.use_incremental_form = incremental;
     sim.set_cohesion_now();
     sim
 }
@@ -273,7 +276,7 @@ fn p04_general_kinematics_with_moments() {
     // The increment is handed from geometry to law within the step, not stored: recompute it
     // from the start-of-step state with the function the step uses.
     let p = contact::PairState::gather(&start.kinematics(), 0, 1, false);
-    let shear_inc = contact::shear_increment(&p, ix.normal[0], ix.un[0], sim.dt);
+    let shear_inc = contact::shear_increment(&p, ix.normal[0], ix.un[0], sim.settings.dt);
     assert_eq!(ix.kn[0], 1090909.0909090908);
     assert_eq!(ix.ks[0], 327272.7272727273);
     assert_eq!(ix.kr[0], 78.54545454545455);
@@ -332,9 +335,9 @@ fn p05(blocked: &str, v0: [f64; 3], w0: [f64; 3], force: [f64; 3], torque: [f64;
     let m = CohFrictMaterial { density: 2600.0, ..Default::default() };
     let mut s = sphere([0.0; 3], 0.01, 0, blocked, v0);
     s.ang_vel = Vec3::from_array(w0);
-    let mut sim = Simulation::new(vec![m], &[s]);
-    sim.dt = 1e-5;
-    sim.damping = 0.2;
+    let mut sim = Simulation::new(vec![m], &[s], Default::default());
+    sim.settings.dt = 1e-5;
+    sim.settings.damping = 0.2;
     sim.loads.push(ExternalLoad { body: 0, force: Vec3::from_array(force), torque: Vec3::from_array(torque) });
     sim
 }
@@ -373,7 +376,7 @@ fn p05_newton_damping_cases() {
 #[test]
 fn p05_gravity_and_blocked_dofs() {
     let mut sim = p05("", [0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
-    sim.gravity = Vec3::new(0.0, 0.0, -9.81);
+    sim.settings.gravity = Vec3::new(0.0, 0.0, -9.81);
     sim.step();
     assert_eq!(sim.bodies.vel[0], Vec3::new(0.0, 0.0, -7.848000000000001e-05));
 
@@ -386,7 +389,7 @@ fn p05_gravity_and_blocked_dofs() {
 #[test]
 fn p05_free_spin_orientation() {
     let mut sim = p05("", [0.0; 3], [3.0, -4.0, 12.0], [0.0; 3], [0.0; 3]);
-    sim.dt = 1e-3;
+    sim.settings.dt = 1e-3;
     sim.step();
     let q = sim.bodies.ori[0];
     assert_eq!(
@@ -404,10 +407,11 @@ fn p01_bonds_at_a_distance_start_in_tension() {
     let mut sim = Simulation::new(
         vec![m1.clone(), m2.clone()],
         &[sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]), sphere([0.026, 0.0, 0.0], 0.015, 1, "xyzXYZ", [0.0; 3])],
+        Default::default(),
     );
-    sim.dt = 1e-5;
-    sim.detection_factor = 1.2;
-    sim.aabb_enlarge_factor = 1.2;
+    sim.settings.dt = 1e-5;
+    sim.settings.detection_factor = 1.2;
+    sim.settings.aabb_enlarge_factor = 1.2;
     sim.set_cohesion_now();
     sim.step();
     let ix = &sim.interactions;
@@ -422,9 +426,10 @@ fn p01_bonds_at_a_distance_start_in_tension() {
     let mut sim = Simulation::new(
         vec![m1, m2],
         &[sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]), sphere([0.026, 0.0, 0.0], 0.015, 1, "xyzXYZ", [0.0; 3])],
+        Default::default(),
     );
-    sim.detection_factor = 1.2;
-    sim.aabb_enlarge_factor = 1.2;
+    sim.settings.detection_factor = 1.2;
+    sim.settings.aabb_enlarge_factor = 1.2;
     sim.set_cohesion_now();
     sim.step();
     assert_eq!(sim.interactions.count_real(), 0);
@@ -441,8 +446,9 @@ fn set_cohesion_now_lasts_one_iteration_from_the_first_physics_call() {
             sphere([0.02, 0.0, 0.0], 0.01, 0, "xyzXYZ", [0.0; 3]),
             sphere([0.0401, 0.0, 0.0], 0.01, 0, "xyzXYZ", [-0.1, 0.0, 0.0]),
         ],
+        Default::default(),
     );
-    sim.dt = 1e-4;
+    sim.settings.dt = 1e-4;
     sim.set_cohesion_now();
     for _ in 0..15 {
         sim.step();
@@ -460,8 +466,9 @@ fn set_cohesion_now_lasts_one_iteration_from_the_first_physics_call() {
             sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]),
             sphere([0.0201, 0.0, 0.0], 0.01, 0, "xyzXYZ", [-0.1, 0.0, 0.0]),
         ],
+        Default::default(),
     );
-    sim.dt = 1e-4;
+    sim.settings.dt = 1e-4;
     sim.set_cohesion_now();
     for _ in 0..15 {
         sim.step();

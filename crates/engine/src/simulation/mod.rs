@@ -12,10 +12,12 @@ use crate::contact::{self, ContactForces, PairState};
 use crate::integrate::{BodyRange, Leapfrog};
 use crate::interactions::Interactions;
 use crate::interactions::Slots;
+use crate::material::BondPhysics;
 use crate::material::CohFrictMaterial;
 use crate::math::Vec3;
 use crate::parallel::{run_parts, split_at_cuts};
-use crate::scene::{Bodies, BondSettings, ExternalLoad, ForceSums, Kinematics, LawSettings, SphereSpec};
+use crate::scene::{Bodies, ExternalLoad, ForceSums, Kinematics, SphereSpec};
+use crate::settings::{BondSettings, LawSettings, Settings};
 
 /// How a bond ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -35,6 +37,15 @@ impl BreakMode {
     }
 }
 
+/// How an initial bond starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BondStart {
+    /// Loaded by its initial overlap or gap (spec 1.6: no equilibrium offset).
+    AsLaid,
+    /// `unp` set to the initial overlap: every force starts at zero.
+    StressFree,
+}
+
 #[derive(Clone, Copy, Debug)]
 pub struct BondBreak {
     /// The step (0-based iteration) in which it broke.
@@ -47,32 +58,23 @@ pub struct BondBreak {
 }
 
 pub struct Simulation {
+    /// What the scene is run with (YADE's attributes); the caller may change them between steps.
+    pub settings: Settings,
     pub bodies: Bodies,
-    pub materials: Vec<CohFrictMaterial>,
     pub interactions: Interactions,
-    pub collider: Collider,
-    pub dt: f64,
-    pub gravity: Vec3,
-    pub damping: f64,
-    pub law: LawSettings,
-    /// Ig2 interactionDetectionFactor, for pairs that are not real yet.
-    pub detection_factor: f64,
-    /// Bo1_Sphere_Aabb.aabbEnlargeFactor (<= 0 means 1).
-    pub aabb_enlarge_factor: f64,
+    /// Constant forces and torques (ForceEngine / TorqueEngine).
     pub loads: Vec<ExternalLoad>,
-    /// Number of completed steps (YADE's `O.iter`).
-    pub iter: u64,
     /// Bonds broken so far, in the order they broke.
     pub breaks: Vec<BondBreak>,
+    /// Fixed at construction: what each body is made of decides the run-wide choices below.
+    materials: Vec<CohFrictMaterial>,
+    collider: Collider,
+    /// Number of completed steps (YADE's `O.iter`).
+    iter: u64,
     cohesion_now: CohesionLatch,
-    /// Run-wide: does any material use the moment law? Decided once, not per contact.
+    /// Run-wide: does any material use the moment law? Decided once from the materials, which
+    /// cannot change afterwards.
     track_rotations: bool,
-    /// Integrate orientations even without the moment law, which alone reads them (true by
-    /// default, as YADE; a run that records no orientation can turn it off).
-    pub integrate_orientations: bool,
-    /// Take the planar kernel when the scene allows it (true by default; false only to measure
-    /// what it saves).
-    pub planar_kernel: bool,
     /// Per-slot scratch of one step's interaction loop (kept to avoid reallocating).
     scratch: LoopScratch,
     /// The bodies are planar without looking: the last step moved them with the planar
@@ -253,35 +255,42 @@ crate::isa::two_isa_copies! {
 }
 
 impl Simulation {
-    pub fn new(materials: Vec<CohFrictMaterial>, spheres: &[SphereSpec]) -> Self {
+    pub fn new(materials: Vec<CohFrictMaterial>, spheres: &[SphereSpec], settings: Settings) -> Self {
         let mut bodies = Bodies::default();
         for s in spheres {
             bodies.push(s, &materials);
         }
         let track_rotations = materials.iter().any(|m| m.moment_rotation_law);
         Simulation {
+            settings,
             bodies,
-            materials,
             interactions: Interactions::default(),
-            collider: Collider::default(),
-            dt: 1e-8,
-            gravity: Vec3::ZERO,
-            damping: 0.2,
-            law: LawSettings::default(),
-            detection_factor: 1.0,
-            aabb_enlarge_factor: -1.0,
             loads: Vec::new(),
-            iter: 0,
             breaks: Vec::new(),
+            materials,
+            collider: Collider::default(),
+            iter: 0,
             cohesion_now: CohesionLatch::default(),
             track_rotations,
-            integrate_orientations: true,
-            planar_kernel: true,
             scratch: LoopScratch::default(),
             planar_known: false,
             pool: None,
             threads: 1,
         }
+    }
+
+    pub fn materials(&self) -> &[CohFrictMaterial] {
+        &self.materials
+    }
+
+    /// Completed steps (YADE's `O.iter`).
+    pub fn iter(&self) -> u64 {
+        self.iter
+    }
+
+    /// The broad phase, for diagnostics (how often it ran).
+    pub fn collider(&self) -> &Collider {
+        &self.collider
     }
 
     /// Runs the per-slot and per-body passes of each step on `threads` threads. The results do
@@ -316,7 +325,14 @@ impl Simulation {
         let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
         let p = PairState::gather(&self.bodies.kinematics(), i1, i2, true);
         // The increment of a geometry made outside the loop is not used: the next step remakes it.
-        let _ = contact::update_geometry(&mut self.interactions.slots(), k, &p, self.dt, true, self.track_rotations);
+        let _ = contact::update_geometry(
+            &mut self.interactions.slots(),
+            k,
+            &p,
+            self.settings.dt,
+            true,
+            self.track_rotations,
+        );
         self.physics_functor(k, &p, false);
         k
     }
@@ -332,10 +348,69 @@ impl Simulation {
         }
     }
 
+    /// Bonds each pair as a script does with `createInteraction` before step 0: geometry and
+    /// physics made now, at any distance. With `physics` (one per pair) each bond gets those
+    /// values and is cohesive at once, as a script setting `i.phys` does; without, it is marked
+    /// `initCohesion` and made cohesive from its materials in the next step (spec 3.2).
+    /// `StressFree` sets `unp` to the initial overlap, so that the bond starts unloaded. Then
+    /// `settings` go on every real interaction.
+    pub fn bond(
+        &mut self,
+        pairs: &[[usize; 2]],
+        physics: Option<&[BondPhysics]>,
+        start: BondStart,
+        settings: BondSettings,
+    ) {
+        for (n, &[a, b]) in pairs.iter().enumerate() {
+            let k = self.create_interaction(a, b);
+            let ix = &mut self.interactions;
+            match physics.map(|p| p[n]) {
+                Some(o) => {
+                    ix.kn[k] = o.kn;
+                    ix.ks[k] = o.ks;
+                    ix.tan_friction[k] = o.tan_friction;
+                    ix.normal_adhesion[k] = o.normal_adhesion;
+                    ix.shear_adhesion[k] = o.shear_adhesion;
+                    ix.fragile[k] = o.fragile;
+                    ix.cohesion_broken[k] = false;
+                }
+                None => ix.init_cohesion[k] = true,
+            }
+            if start == BondStart::StressFree {
+                ix.unp[k] = ix.un[k];
+            }
+        }
+        self.apply_bond_settings(settings);
+    }
+
+    /// Bonding by distance in the next step (spec 1.6): Ig2.interactionDetectionFactor =
+    /// Bo1.aabbEnlargeFactor = `factor` and setCohesionNow; `end_detection_bonding` after it.
+    pub fn begin_detection_bonding(&mut self, factor: f64) {
+        self.settings.detection_factor = factor;
+        self.settings.aabb_enlarge_factor = factor;
+        self.set_cohesion_now();
+    }
+
+    /// After the bonding step: both factors back to 1 (bonds made stay real; no new pair is
+    /// found at a distance), and `settings` on every bond.
+    pub fn end_detection_bonding(&mut self, settings: BondSettings) {
+        self.settings.detection_factor = 1.0;
+        self.settings.aabb_enlarge_factor = 1.0;
+        self.apply_bond_settings(settings);
+    }
+
+    /// The real interactions as (id1, id2), sorted.
+    pub fn real_pairs(&self) -> Vec<(u32, u32)> {
+        let ix = &self.interactions;
+        let mut v: Vec<(u32, u32)> = (0..ix.len()).filter(|&k| ix.real[k]).map(|k| (ix.id1[k], ix.id2[k])).collect();
+        v.sort_unstable();
+        v
+    }
+
     fn physics_functor(&mut self, k: usize, p: &PairState, was_real: bool) {
         let cohesion_now = self.cohesion_now.active(self.iter);
         let m = Materials { all: &self.materials, of_body: &self.bodies.material };
-        pair_physics(&mut self.interactions.slots(), k, &m, p, self.iter, &self.law, cohesion_now, was_real);
+        pair_physics(&mut self.interactions.slots(), k, &m, p, self.iter, &self.settings.law, cohesion_now, was_real);
     }
 
     pub fn step(&mut self) {
@@ -364,16 +439,16 @@ impl Simulation {
     fn step_here(&mut self) {
         let threaded = self.threads > 1;
         if self.collider.must_run(self.bodies.len()) {
-            self.collider.run(&self.bodies, &mut self.interactions, self.aabb_enlarge_factor, self.iter);
+            self.collider.run(&self.bodies, &mut self.interactions, &self.settings, self.iter);
         }
         let planar_forces = self.interaction_loop_here()
-            && self.gravity.z == 0.0
+            && self.settings.gravity.z == 0.0
             && self.loads.iter().all(|l| l.force.z == 0.0 && l.torque.x == 0.0 && l.torque.y == 0.0);
         let lf = Leapfrog {
-            dt: self.dt,
-            gravity: self.gravity,
-            damping: self.damping,
-            orientations: self.integrate_orientations || self.track_rotations,
+            dt: self.settings.dt,
+            gravity: self.settings.gravity,
+            damping: self.settings.damping,
+            orientations: self.settings.integrate_orientations || self.track_rotations,
             planar: planar_forces,
         };
         let moved = if threaded {
@@ -430,16 +505,16 @@ impl Simulation {
         if threaded {
             self.refresh_thread_split();
         }
-        let planar = self.planar_kernel
+        let planar = self.settings.planar_kernel
             && !self.track_rotations
             && (self.planar_known || crate::planar::is_planar(&self.bodies));
         let ctx = StepContext {
-            dt: self.dt,
+            dt: self.settings.dt,
             iter: self.iter,
-            law: self.law,
+            law: self.settings.law,
             track_rotations: self.track_rotations,
             planar,
-            physics_here: physics_here.then_some((&self.materials[..], self.detection_factor)),
+            physics_here: physics_here.then_some((&self.materials[..], self.settings.detection_factor)),
         };
         let sc = &mut self.scratch;
         let (fl, ml) = (sc.forces.len().min(n), sc.moments.len().min(n));
@@ -497,8 +572,8 @@ impl Simulation {
                 bodies: &b.kinematics(),
                 materials: &m,
                 iter,
-                law: &self.law,
-                detection_factor: self.detection_factor,
+                law: &self.settings.law,
+                detection_factor: self.settings.detection_factor,
             };
             visit.block(&mut ix, start..end, all, || latch.active(iter), |k| fresh[k] = true);
         }

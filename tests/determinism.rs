@@ -10,11 +10,10 @@ use dempar_engine::Simulation;
 /// Every position, velocity, spin, force and torque bit, and the break log, after `steps`.
 fn run(case_path: &str, steps: u64, threads: usize) -> (Vec<u64>, usize) {
     let c = case::load(&repo().join(case_path)).unwrap();
-    let mut sim: Simulation = case::build_simulation(&c);
+    let mut sim: Simulation = case::build::build(&c);
     sim.set_threads(threads).unwrap();
     assert_eq!(sim.threads(), threads);
-    sim.step();
-    case::finish_bonding_step(&c, &mut sim).unwrap();
+    case::build::bonding_step(&c, &mut sim).unwrap();
     for _ in 1..steps {
         sim.step();
     }

@@ -244,8 +244,8 @@ fn a_truncated_yade_hard_case_result_is_an_error_not_a_verdict() {
     let kept = read(&out.join("dt-0.9-critical/yade/hard-result.json"));
     let scripts = edited_template(
         d.path(),
-        "os.replace(os.path.join(OUT_DIR, 'hard-result.json.tmp'), os.path.join(OUT_DIR, 'hard-result.json'))\n",
-        "with open(os.path.join(OUT_DIR, 'hard-result.json'), 'w') as fh:\n    fh.write(open(os.path.join(OUT_DIR, 'hard-result.json.tmp')).read()[:40])\n",
+        "os.replace(os.path.join(OUT_DIR, RESULT_FILE + '.tmp'), os.path.join(OUT_DIR, RESULT_FILE))\n",
+        "with open(os.path.join(OUT_DIR, RESULT_FILE), 'w') as fh:\n    fh.write(open(os.path.join(OUT_DIR, RESULT_FILE + '.tmp')).read()[:40])\n",
     );
     let a = run().arg("--yade-scripts").arg(&scripts).assert().code(3);
     let r: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();

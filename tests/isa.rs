@@ -9,10 +9,9 @@ use dempar_engine::{isa, Simulation};
 /// Every position, velocity, spin, force and torque bit, and the break log, after `steps`.
 fn run(case_path: &str, steps: u64, threads: usize) -> (Vec<u64>, usize) {
     let c = case::load(&repo().join(case_path)).unwrap();
-    let mut sim: Simulation = case::build_simulation(&c);
+    let mut sim: Simulation = case::build::build(&c);
     sim.set_threads(threads).unwrap();
-    sim.step();
-    case::finish_bonding_step(&c, &mut sim).unwrap();
+    case::build::bonding_step(&c, &mut sim).unwrap();
     sim.run(steps - 1);
     common::state_bits(&sim)
 }

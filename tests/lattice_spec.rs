@@ -10,15 +10,18 @@ mod common;
 #[test]
 fn lattice_45_matches_the_spec_reference_values() {
     let case = dempar::case::load(&common::repo().join("fixtures/cases/multibody/lattice-45.json")).unwrap();
-    let mut sim = dempar::case::build_simulation(&case);
+    let mut sim = dempar::case::build::build(&case);
     assert_eq!(sim.settings.dt, 7.216878364870322e-07);
     let top: Vec<usize> = (36..45).collect();
     let fz_top = |s: &dempar_engine::Simulation| top.iter().fold(0.0, |a, &i| a + s.bodies.force[i].z);
     let mut first_break = None;
     for _ in 0..300 {
-        sim.step();
+        if sim.iter() == 0 {
+            dempar::case::build::bonding_step(&case, &mut sim).unwrap();
+        } else {
+            sim.step();
+        }
         if sim.iter() == 1 {
-            dempar::case::after_first_step(&case, &mut sim);
             let ix = &sim.interactions;
             assert_eq!(sim.bonds_intact(), 96);
             let k = (0..ix.len()).find(|&k| ix.real[k]).unwrap();

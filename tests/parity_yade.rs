@@ -63,7 +63,7 @@ fn unit_and_multibody_cases_agree_bit_for_bit_with_live_yade() {
 
 /// Largest kinetic energy over the recorded steps, and the bonds intact at the last one.
 fn standstill(dir: &std::path::Path) -> (f64, usize) {
-    let t = dempar::trace::Trace::read(dir).unwrap();
+    let t = dempar::results::trace::Trace::read(dir).unwrap();
     let mut max_ke = 0.0f64;
     for s in &t.steps {
         let ke: f64 = s

@@ -57,7 +57,7 @@ proptest! {
         let d = tempfile::tempdir().unwrap();
         let p = d.path().join("s.txt");
         std::fs::write(&p, lines.join("\n")).unwrap();
-        if let Err(e) = dempar::specimen::read_yade_text(&p, 0.002) {
+        if let Err(e) = dempar::case::specimen::read_yade_text(&p, 0.002) {
             let msg = e.to_string();
             prop_assert!(msg.contains("s.txt"), "{msg}");
         }

@@ -87,7 +87,7 @@ fn kinetic_energy(sim: &dempar_engine::Simulation) -> f64 {
 #[test]
 fn stress_free_bonding_stands_still_and_bonding_as_it_lies_does_not() {
     let mut case = dempar::case::load(&repo().join("fixtures/cases/specimen/standstill-2d.json")).unwrap();
-    let mut sim = dempar::case::build_simulation(&case);
+    let mut sim = dempar::case::build::build(&case);
     for _ in 0..1000 {
         sim.step();
     }
@@ -97,7 +97,7 @@ fn stress_free_bonding_stands_still_and_bonding_as_it_lies_does_not() {
 
     // The same bonds made as the spheres lie (overlaps in compression, gaps in tension).
     case.bonds.stress_free = false;
-    let mut sim = dempar::case::build_simulation(&case);
+    let mut sim = dempar::case::build::build(&case);
     for _ in 0..200 {
         sim.step();
     }
@@ -188,6 +188,8 @@ fn a_bond_list_missing_a_contact_fails_loudly_in_yade() {
         .args(["run", p.to_str().unwrap(), "--engine", "yade", "--out", d.path().join("y").to_str().unwrap()])
         .assert()
         .code(3)
-        .stderr(predicate::str::contains("exit code 3"))
+        // The script writes its interactions after the bonding step; dempar checks them with the
+        // same function as its own engine's.
+        .stderr(predicate::str::contains("YADE's interactions after the bonding step differ from the bond list"))
         .stderr(predicate::str::contains("pair (1, 2) is in contact but not in the bond list"));
 }

@@ -39,7 +39,7 @@ pub fn edited_template(dir: &std::path::Path, from: &str, to: &str) -> PathBuf {
     let d = dir.join("scripts");
     std::fs::create_dir_all(&d).unwrap();
     let mut edited = false;
-    for name in ["scene.py.tmpl", "parity.py.tmpl", "loading.py.tmpl", "hard.py.tmpl"] {
+    for name in ["scene.py.tmpl", "parity.py.tmpl", "loading.py.tmpl", "hard.py.tmpl", "bench.py.tmpl"] {
         let mut t = std::fs::read_to_string(repo().join("yade-scripts").join(name)).unwrap();
         if !edited && t.contains(from) {
             t = t.replacen(from, to, 1);

@@ -13,10 +13,9 @@ use std::time::{Duration, Instant};
 fn bonded(path: &str) -> (case::ResolvedCase, Simulation) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let c = case::load(&root.join(path)).expect("bench case");
-    let mut sim = case::build_simulation(&c);
+    let mut sim = case::build::build(&c);
     sim.settings.integrate_orientations = false;
-    sim.step();
-    case::finish_bonding_step(&c, &mut sim).expect("bonding");
+    case::build::bonding_step(&c, &mut sim).expect("bonding");
     for _ in 0..20 {
         sim.step();
     }

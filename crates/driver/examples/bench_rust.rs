@@ -6,9 +6,9 @@ fn main() {
     let case = dempar::case::load(std::path::Path::new(&args[1])).expect("case");
     let steps: u64 = args.get(2).map(|s| s.parse().unwrap()).unwrap_or(2000);
     let threads: usize = args.get(3).map(|s| s.parse().unwrap()).unwrap_or(1);
-    let c0 = dempar::bench::process_cpu_s();
-    let b = dempar::bench::bench_rust(&case, steps, threads).expect("bench");
-    let cpu = dempar::bench::process_cpu_s() - c0;
+    let c0 = dempar::runs::bench::process_cpu_s();
+    let b = dempar::runs::bench::bench_rust(&case, steps, threads).expect("bench");
+    let cpu = dempar::runs::bench::process_cpu_s() - c0;
     println!(
         "digest {:016x}  {} bodies, {} interactions, {} threads: {:.1} steps/s, {:.1} ns/interaction-step (wall {:.2} s, stepping cpu {:.2} s = {:.1} ns/interaction-step; all cpu {:.2} s)",
         b.state_digest, b.bodies, b.interactions, b.threads, b.steps_per_s, b.ns_per_interaction_step, b.wall_s, b.cpu_s,

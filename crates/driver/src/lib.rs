@@ -1,20 +1,16 @@
-//! dempar's driver: case files, the YADE bridge, our engine's runner, and the comparison.
+//! dempar's driver: case files, both engines' runs, their results, the comparison and the
+//! report. Data flows one way: `case` -> `runs` (ours, and YADE through `yade`) -> `results`
+//! -> `compare` -> `report`; `cli` is the command line over `runs`.
 
-pub mod bench;
 pub mod case;
+pub mod cli;
 pub mod compare;
 pub mod error;
 pub mod fsutil;
-pub mod hard_cases;
-pub mod loadtest;
-pub mod parity;
-pub mod references;
 pub mod report;
-pub mod run;
-pub mod specimen;
-pub mod svg;
-pub mod sweep;
-pub mod table;
-pub mod trace;
-pub mod validate;
+pub mod results;
+pub mod runs;
 pub mod yade;
+
+/// Our engine's version, as results record it.
+pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");

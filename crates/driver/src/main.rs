@@ -1,161 +1,63 @@
 //! `dempar`: run DEM cases in dempar's engine and in YADE 2023.02a, and compare them.
+//! `main` -> `try_main` -> one function per subcommand; the exit code is decided in `main`.
 
-use clap::{Parser, Subcommand};
+use clap::Parser;
+use dempar::cli::{Cli, Cmd, YadeArgs};
 use dempar::error::DemparError;
-use dempar::validate::{self, YadeMode};
+use dempar::results::Engine;
+use dempar::runs::{self, bench, hard_cases, specimen_table, sweep, validate};
 use dempar::yade::YadeConfig;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 
-#[derive(Parser)]
-#[command(name = "dempar", version, about = "Cross-validate a DEM engine against YADE 2023.02a")]
-struct Cli {
-    #[command(subcommand)]
-    command: Cmd,
+/// How a command ended, when it ran to its end.
+enum Outcome {
+    /// Everything passed (exit 0).
+    Pass,
+    /// A verdict failed (exit 1).
+    Failed,
+    /// An engine failed on some case, reported in the results (exit 3).
+    EngineFailed,
 }
 
-#[derive(clap::Args, Clone)]
-struct YadeArgs {
-    /// Where recorded YADE references live (for --yade recorded|auto and refresh-references).
-    #[arg(long, default_value = "fixtures/reference")]
-    references: PathBuf,
-    /// Seconds YADE may run for one case before it is killed.
-    #[arg(long, default_value_t = 600.0)]
-    yade_timeout: f64,
-    /// Directory holding parity.py.tmpl (default: the template built into dempar).
-    #[arg(long)]
-    yade_scripts: Option<PathBuf>,
+fn main() -> ExitCode {
+    let code = match try_main(Cli::parse()) {
+        Ok(Outcome::Pass) => 0,
+        Ok(Outcome::Failed) => 1,
+        Ok(Outcome::EngineFailed) => 3,
+        Err(e) => {
+            eprintln!("dempar: error: {e}");
+            e.exit_code()
+        }
+    };
+    ExitCode::from(code as u8)
 }
 
-#[derive(Subcommand)]
-enum Cmd {
-    /// Run each case in both engines and compare them step by step; writes DIR/verdict.json.
-    Validate {
-        /// Case files, or directories of *.json case files.
-        #[arg(required = true)]
-        cases: Vec<PathBuf>,
-        #[arg(long)]
-        out: PathBuf,
-        #[arg(long, value_enum, default_value_t = YadeMode::Auto)]
-        yade: YadeMode,
-        /// Print the verdict as JSON instead of a table.
-        #[arg(long)]
-        json: bool,
-        /// A `dempar sweep` output directory: its Pareto plot and table go into the report.
-        #[arg(long)]
-        sweep: Option<PathBuf>,
-        #[command(flatten)]
-        yade_args: YadeArgs,
-    },
-    /// Run a loading case at several settings of one parameter (dt_factor, damping or d_min), in
-    /// our engine and optionally YADE, each against a fine-step YADE reference; writes
-    /// DIR/sweep.json, DIR/sweep.csv and the Pareto plot DIR/pareto.svg.
-    Sweep {
-        case: PathBuf,
-        /// NAME=V1,V2,... with NAME dt_factor (time_step.p_wave_factor), damping or d_min
-        /// (specimen.generate.d_min, m).
-        #[arg(long)]
-        param: String,
-        #[arg(long)]
-        out: PathBuf,
-        /// rust, yade or rust,yade.
-        #[arg(long, default_value = "rust")]
-        engines: String,
-        /// The reference's dt_factor (default: the smallest of a dt_factor list, else 0.1).
-        #[arg(long)]
-        reference_dt_factor: Option<f64>,
-        /// Print sweep.json instead of a table.
-        #[arg(long)]
-        json: bool,
-        #[command(flatten)]
-        yade_args: YadeArgs,
-    },
-    /// Build a case's specimen and write specimen.csv (+ .json sidecar), bonds.csv and
-    /// specimen.txt (YADE's `x y z r`) to DIR.
-    Specimen {
-        case: PathBuf,
-        #[arg(long)]
-        out: PathBuf,
-    },
-    /// Build the specimen of each case and print sphere counts and coordination numbers beside
-    /// the paper's; writes OUT/specimen-table.json.
-    SpecimenTable {
-        #[arg(required = true)]
-        cases: Vec<PathBuf>,
-        #[arg(long)]
-        out: Option<PathBuf>,
-        #[arg(long)]
-        json: bool,
-    },
-    /// Time the same specimen and steps in both engines, one after the other (stepping only:
-    /// not start-up, specimen loading or the bonding step); writes DIR/bench.json with the ratio
-    /// of steps per second.
-    Bench {
-        case: PathBuf,
-        #[arg(long)]
-        steps: u64,
-        /// Our engine's threads, and YADE's -j.
-        #[arg(long, default_value_t = 1)]
-        threads: u32,
-        /// Also run our engine without each of its stage savings, to measure what each is worth.
-        #[arg(long)]
-        savings: bool,
-        #[arg(long)]
-        out: PathBuf,
-        #[arg(long)]
-        json: bool,
-        #[command(flatten)]
-        yade_args: YadeArgs,
-    },
-    /// Re-run each case in live YADE and record its results as the reference (with YADE's
-    /// version and the case's hash); prints what changed.
-    RefreshReferences {
-        #[arg(required = true)]
-        cases: Vec<PathBuf>,
-        #[command(flatten)]
-        yade_args: YadeArgs,
-    },
-    /// Run one case in one engine into DIR: its loading test (curve.csv, events.csv, snapshots/,
-    /// summary.json) when it has one, else its per-step trace.
-    Run {
-        case: PathBuf,
-        #[arg(long, value_enum)]
-        engine: Engine,
-        #[arg(long)]
-        out: PathBuf,
-        /// No progress lines.
-        #[arg(long)]
-        quiet: bool,
-        #[command(flatten)]
-        yade_args: YadeArgs,
-    },
-    /// Run the numerically hard cases (fixtures/cases/hard) in both engines, each judged stable
-    /// or unstable by the same checks, with its energy balance; writes DIR/hard-cases.json.
-    HardCases {
-        #[arg(long)]
-        out: PathBuf,
-        /// The directory holding the suite's case files.
-        #[arg(long, default_value = "fixtures/cases/hard")]
-        cases: PathBuf,
-        /// Only the quick subset (every expectation kind, for CI).
-        #[arg(long)]
-        quick: bool,
-        /// Only this case (repeatable).
-        #[arg(long)]
-        only: Vec<String>,
-        /// Print hard-cases.json instead of a table.
-        #[arg(long)]
-        json: bool,
-        #[command(flatten)]
-        yade_args: YadeArgs,
-    },
-}
-
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum Engine {
-    Rust,
-    Yade,
+fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
+    match cli.command {
+        Cmd::Validate { cases, out, yade, json, sweep, references, yade_args } => {
+            validate_cmd(&cases, &out, yade, json, sweep.as_deref(), &references, &yade_args)
+        }
+        Cmd::Sweep { case, param, out, engines, reference_dt_factor, json, yade_args } => {
+            sweep_cmd(&case, &param, &out, &engines, reference_dt_factor, json, &yade_args)
+        }
+        Cmd::Specimen { case, out } => specimen_cmd(&case, &out),
+        Cmd::SpecimenTable { cases, out, json } => specimen_table_cmd(&cases, out.as_deref(), json),
+        Cmd::Bench { case, steps, threads, savings, out, json, yade_args } => {
+            bench_cmd(&case, steps, threads, savings, &out, json, &yade_args)
+        }
+        Cmd::RefreshReferences { cases, references, yade_args } => {
+            let mut cfg = yade_config(&yade_args)?;
+            cfg.progress = true;
+            runs::refresh::refresh(&cfg, &cases, &references)?;
+            Ok(Outcome::Pass)
+        }
+        Cmd::Run { case, engine, out, quiet, yade_args } => run_cmd(&case, engine, &out, quiet, &yade_args),
+        Cmd::HardCases { out, cases, quick, only, json, yade_args } => {
+            hard_cases_cmd(&out, &cases, quick, &only, json, &yade_args)
+        }
+    }
 }
 
 fn yade_config(a: &YadeArgs) -> Result<YadeConfig, DemparError> {
@@ -168,211 +70,190 @@ fn yade_config(a: &YadeArgs) -> Result<YadeConfig, DemparError> {
     Ok(YadeConfig::from_env(Duration::from_secs_f64(a.yade_timeout), a.yade_scripts.clone()))
 }
 
-fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
-        Cmd::Validate { cases, out, yade, json, sweep, yade_args } => yade_config(&yade_args).and_then(|cfg| {
-            let (verdict, engine_failed) =
-                validate::validate(&cases, &out, yade, &cfg, &yade_args.references, sweep.as_deref())?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(&verdict).unwrap());
-            } else {
-                validate::print_table(&verdict);
-                println!("verdict: {}", out.join("verdict.json").display());
-                println!("report: {}", out.join("report.html").display());
-            }
-            Ok(if engine_failed {
-                3
-            } else if verdict.pass {
-                0
-            } else {
-                1
-            })
-        }),
-        Cmd::Sweep { case, param, out, engines, reference_dt_factor, json, yade_args } => {
-            yade_config(&yade_args).and_then(|mut cfg| {
-                let spec = dempar::sweep::parse_param(&param)?;
-                let engines = dempar::sweep::parse_engines(&engines)?;
-                cfg.progress = !json;
-                let req = dempar::sweep::Request { case: &case, spec, engines, reference_dt_factor, out: &out };
-                let sw = dempar::sweep::sweep(&cfg, req)?;
-                if json {
-                    println!("{}", serde_json::to_string_pretty(&sw).unwrap());
-                } else {
-                    dempar::sweep::print_table(&sw);
-                    println!("sweep: {}", out.join("sweep.json").display());
-                    println!("Pareto plot: {}", out.join("pareto.svg").display());
-                }
-                Ok(if sw.pass() { 0 } else { 1 })
-            })
-        }
-        Cmd::Specimen { case, out } => dempar::table::write_specimen(&case, &out).map(|b| {
-            println!(
-                "{}: {} spheres, {} bonds (coordination {:.2}), built in {:.2} s",
-                out.display(),
-                b.specimen.len(),
-                b.bonds.len(),
-                dempar::specimen::coordination(&b),
-                b.seconds
-            );
-            0
-        }),
-        Cmd::SpecimenTable { cases, out, json } => dempar::table::specimen_table(&cases).and_then(|t| {
-            let text = serde_json::to_string_pretty(&t).unwrap();
-            if let Some(o) = &out {
-                dempar::fsutil::create_dir_all(o)?;
-                dempar::fsutil::write_atomic(&o.join("specimen-table.json"), text.as_bytes())?;
-            }
-            if json {
-                println!("{text}");
-            } else {
-                dempar::table::print_table(&t);
-            }
-            Ok(0)
-        }),
-        Cmd::Bench { case, steps, threads, savings, out, json, yade_args } => yade_config(&yade_args).and_then(|cfg| {
-            if threads == 0 {
-                return Err(DemparError::Input("--threads 0: expected at least one thread".into()));
-            }
-            if steps == 0 {
-                return Err(DemparError::Input("--steps 0: expected at least one step".into()));
-            }
-            let c = dempar::case::load(&case)?;
-            dempar::fsutil::create_dir_all(&out)?;
-            let b = dempar::bench::bench(&cfg, &c, steps, threads, savings, &out)?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(&b).unwrap());
-            } else {
-                for e in [&b.rust, &b.yade] {
-                    println!(
-                        "{:<5} {} threads, {} bodies, {} interactions: {:.1} steps/s, {:.1} ns per interaction-step ({:.2} s)",
-                        e.engine, e.threads, e.bodies, e.interactions, e.steps_per_s, e.ns_per_interaction_step, e.wall_s
-                    );
-                }
-                println!(
-                    "ratio of steps per second, ours over YADE's: {:.2} (from CPU times: {:.2})",
-                    b.ratio_steps_per_s, b.ratio_cpu
-                );
-                for s in &b.savings {
-                    println!(
-                        "saving: {}: {:.2}x ({:.1} steps/s with it, {:.1} without){}",
-                        s.stage,
-                        s.speedup,
-                        s.steps_per_s_with,
-                        s.steps_per_s_without,
-                        if s.same_result { "" } else { "  RESULTS DIFFER" }
-                    );
-                }
-            }
-            Ok(0)
-        }),
-        Cmd::RefreshReferences { cases, yade_args } => yade_config(&yade_args).and_then(|mut cfg| {
-            cfg.progress = true;
-            let version = cfg.version()?;
-            let files = validate::collect_cases(&cases)?;
-            let work = tempfile::tempdir().map_err(|e| DemparError::Output(format!("temporary directory: {e}")))?;
-            for f in files {
-                let c = dempar::case::load(&f)?;
-                let before = dempar::references::find(&c, &yade_args.references).ok();
-                let d = work.path().join(&c.name);
-                validate::run_yade(&cfg, &c, &d)?;
-                let old_summary = before.as_ref().and_then(|(dir, _)| std::fs::read_to_string(dir.join("summary.json")).ok());
-                let old_digests = before.as_ref().and_then(|(dir, _)| {
-                    let t = std::fs::read_to_string(dir.join("trace-digests.json")).ok()?;
-                    serde_json::from_str::<dempar::references::ParityReference>(&t).ok().map(|r| r.digests)
-                });
-                let dir = dempar::references::record(&c, &d, &yade_args.references, &version)?;
-                let change = match (&before, old_summary) {
-                    (None, _) => "new (or was stale)".to_string(),
-                    (Some(_), Some(old)) => {
-                        let new = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_default();
-                        let peak = |t: &str| serde_json::from_str::<serde_json::Value>(t).ok().and_then(|v| v["peak_stress"].as_f64());
-                        match (peak(&old), peak(&new)) {
-                            (Some(a), Some(b)) if a == b => "unchanged".to_string(),
-                            (Some(a), Some(b)) => format!("peak stress {a:.6e} -> {b:.6e} Pa"),
-                            _ => "rewritten".to_string(),
-                        }
-                    }
-                    (Some((dir0, _)), None) => {
-                        let digests = |d: &std::path::Path| -> Option<Vec<(u64, String)>> {
-                            let t = std::fs::read_to_string(d.join("trace-digests.json")).ok()?;
-                            serde_json::from_str::<dempar::references::ParityReference>(&t).ok().map(|r| r.digests)
-                        };
-                        match (old_digests.as_ref(), digests(&dir)) {
-                            (Some(a), Some(b)) if *a == b => "unchanged".to_string(),
-                            (Some(a), Some(b)) => match a.iter().zip(&b).position(|(x, y)| x != y) {
-                                Some(k) => format!("trace differs from step {}", b[k].0),
-                                None => format!("{} recorded steps, were {}", b.len(), a.len()),
-                            },
-                            _ => format!("rewritten (was {})", dir0.display()),
-                        }
-                    }
-                };
-                println!("{}: {} ({change})", c.name, dir.display());
-            }
-            Ok(0)
-        }),
-        Cmd::Run { case, engine, out, quiet, yade_args } => yade_config(&yade_args).and_then(|mut cfg| {
-            let c = dempar::case::load(&case)?;
-            dempar::fsutil::create_dir_all(out.parent().unwrap_or(std::path::Path::new(".")))?;
-            cfg.progress = !quiet;
-            let stage = dempar::fsutil::StagedDir::begin(&out)?;
-            let d = &stage.staging;
-            match (engine, c.loading.is_some()) {
-                (Engine::Rust, true) => {
-                    dempar::loadtest::run_rust(&c, d, quiet)?;
-                }
-                (Engine::Rust, false) => {
-                    dempar::run::run_rust(&c, d)?;
-                }
-                (Engine::Yade, kind) => {
-                    let script = if kind { dempar::yade::Script::Loading } else { dempar::yade::Script::Parity };
-                    let script = cfg.render(&c, d, script)?;
-                    cfg.run_script(&script, d)?;
-                }
-            }
-            let summary = if c.loading.is_some() { Some(dempar::loadtest::summarize(d)?) } else { None };
-            stage.commit()?;
-            match summary {
-                Some(s) => println!(
-                    "{}: {} engine, {} steps in {:.1} s ({}), peak {:.4e} Pa at strain {:.4e}, final {:.4e} Pa, {} bonds broken",
-                    out.display(),
-                    s.meta.engine,
-                    s.meta.steps,
-                    s.meta.wall_s,
-                    s.meta.stop_reason,
-                    s.peak_stress,
-                    s.strain_at_peak,
-                    s.final_stress,
-                    s.bonds_broken
-                ),
-                None => println!("{}", out.display()),
-            }
-            Ok(0)
-        }),
-        Cmd::HardCases { out, cases, quick, only, json, yade_args } => yade_config(&yade_args).and_then(|cfg| {
-            let r = dempar::hard_cases::run_suite(&cfg, &cases, &out, quick, &only, !json)?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(&r).unwrap());
-            } else {
-                dempar::hard_cases::print_table(&r);
-                println!("results: {}", out.join("hard-cases.json").display());
-            }
-            // 3 if an engine failed on a case, 1 if ours did not behave as a case expects.
-            Ok(if r.cases.iter().any(|c| c.rust.status == "error" || c.yade.status == "error") {
-                3
-            } else if r.cases.iter().all(|c| c.as_expected) {
-                0
-            } else {
-                1
-            })
-        }),
-    };
-    match result {
-        Ok(code) => ExitCode::from(code as u8),
-        Err(e) => {
-            eprintln!("dempar: error: {e}");
-            ExitCode::from(e.exit_code() as u8)
-        }
+fn print_json<T: serde::Serialize>(v: &T) {
+    println!("{}", serde_json::to_string_pretty(v).unwrap());
+}
+
+fn validate_cmd(
+    cases: &[PathBuf],
+    out: &Path,
+    mode: validate::YadeMode,
+    json: bool,
+    sweep: Option<&Path>,
+    references: &Path,
+    yade_args: &YadeArgs,
+) -> Result<Outcome, DemparError> {
+    let cfg = yade_config(yade_args)?;
+    let (verdict, engine_failed) = validate::validate(cases, out, mode, &cfg, references, sweep)?;
+    if json {
+        print_json(&verdict);
+    } else {
+        validate::print_table(&verdict);
+        println!("verdict: {}", out.join("verdict.json").display());
+        println!("report: {}", out.join("report.html").display());
     }
+    Ok(if engine_failed {
+        Outcome::EngineFailed
+    } else if verdict.pass {
+        Outcome::Pass
+    } else {
+        Outcome::Failed
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sweep_cmd(
+    case: &Path,
+    param: &str,
+    out: &Path,
+    engines: &str,
+    reference_dt_factor: Option<f64>,
+    json: bool,
+    yade_args: &YadeArgs,
+) -> Result<Outcome, DemparError> {
+    let mut cfg = yade_config(yade_args)?;
+    let spec = sweep::parse_param(param)?;
+    let engines = sweep::parse_engines(engines)?;
+    cfg.progress = !json;
+    let sw = sweep::sweep(&cfg, sweep::Request { case, spec, engines, reference_dt_factor, out })?;
+    if json {
+        print_json(&sw);
+    } else {
+        sweep::print_table(&sw);
+        println!("sweep: {}", out.join("sweep.json").display());
+        println!("Pareto plot: {}", out.join("pareto.svg").display());
+    }
+    Ok(if sw.pass() { Outcome::Pass } else { Outcome::Failed })
+}
+
+fn specimen_cmd(case: &Path, out: &Path) -> Result<Outcome, DemparError> {
+    let b = specimen_table::write_specimen(case, out)?;
+    println!(
+        "{}: {} spheres, {} bonds (coordination {:.2}), built in {:.2} s",
+        out.display(),
+        b.specimen.len(),
+        b.bonds.len(),
+        dempar::case::specimen::coordination(&b),
+        b.seconds
+    );
+    Ok(Outcome::Pass)
+}
+
+fn specimen_table_cmd(cases: &[PathBuf], out: Option<&Path>, json: bool) -> Result<Outcome, DemparError> {
+    let t = specimen_table::specimen_table(cases)?;
+    let text = serde_json::to_string_pretty(&t).unwrap();
+    if let Some(o) = out {
+        dempar::fsutil::create_dir_all(o)?;
+        dempar::fsutil::write_atomic(&o.join("specimen-table.json"), text.as_bytes())?;
+    }
+    if json {
+        println!("{text}");
+    } else {
+        specimen_table::print_table(&t);
+    }
+    Ok(Outcome::Pass)
+}
+
+fn bench_cmd(
+    case: &Path,
+    steps: u64,
+    threads: u32,
+    savings: bool,
+    out: &Path,
+    json: bool,
+    yade_args: &YadeArgs,
+) -> Result<Outcome, DemparError> {
+    let cfg = yade_config(yade_args)?;
+    if threads == 0 {
+        return Err(DemparError::Input("--threads 0: expected at least one thread".into()));
+    }
+    if steps == 0 {
+        return Err(DemparError::Input("--steps 0: expected at least one step".into()));
+    }
+    let c = dempar::case::load(case)?;
+    dempar::fsutil::create_dir_all(out)?;
+    let b = bench::bench(&cfg, &c, steps, threads, savings, out)?;
+    if json {
+        print_json(&b);
+        return Ok(Outcome::Pass);
+    }
+    for e in [&b.rust, &b.yade] {
+        println!(
+            "{:<5} {} threads, {} bodies, {} interactions: {:.1} steps/s, {:.1} ns per interaction-step ({:.2} s)",
+            e.engine, e.threads, e.bodies, e.interactions, e.steps_per_s, e.ns_per_interaction_step, e.wall_s
+        );
+    }
+    println!(
+        "ratio of steps per second, ours over YADE's: {:.2} (from CPU times: {:.2})",
+        b.ratio_steps_per_s, b.ratio_cpu
+    );
+    for s in &b.savings {
+        println!(
+            "saving: {}: {:.2}x ({:.1} steps/s with it, {:.1} without){}",
+            s.stage,
+            s.speedup,
+            s.steps_per_s_with,
+            s.steps_per_s_without,
+            if s.same_result { "" } else { "  RESULTS DIFFER" }
+        );
+    }
+    Ok(Outcome::Pass)
+}
+
+fn run_cmd(case: &Path, engine: Engine, out: &Path, quiet: bool, yade_args: &YadeArgs) -> Result<Outcome, DemparError> {
+    let mut cfg = yade_config(yade_args)?;
+    let c = dempar::case::load(case)?;
+    dempar::fsutil::create_dir_all(out.parent().unwrap_or(Path::new(".")))?;
+    cfg.progress = !quiet;
+    match engine {
+        Engine::Rust => runs::run_ours(&c, out, quiet)?,
+        Engine::Yade => runs::run_yade(&cfg, &c, out)?,
+    }
+    match dempar::results::loading::read_summary(out) {
+        Ok(s) => println!(
+            "{}: {} engine, {} steps in {:.1} s ({}), peak {:.4e} Pa at strain {:.4e}, final {:.4e} Pa, {} bonds broken",
+            out.display(),
+            s.meta.engine,
+            s.meta.steps,
+            s.meta.wall_s,
+            s.meta.stop_reason,
+            s.peak_stress,
+            s.strain_at_peak,
+            s.final_stress,
+            s.bonds_broken
+        ),
+        _ => println!("{}", out.display()),
+    }
+    Ok(Outcome::Pass)
+}
+
+fn hard_cases_cmd(
+    out: &Path,
+    cases: &Path,
+    quick: bool,
+    only: &[String],
+    json: bool,
+    yade_args: &YadeArgs,
+) -> Result<Outcome, DemparError> {
+    let cfg = yade_config(yade_args)?;
+    let r = hard_cases::run_suite(&cfg, cases, out, quick, only, !json)?;
+    if json {
+        print_json(&r);
+    } else {
+        hard_cases::print_table(&r);
+        println!("results: {}", out.join("hard-cases.json").display());
+    }
+    // 3 if an engine failed on a case, 1 if ours did not behave as a case expects.
+    Ok(
+        if r.cases
+            .iter()
+            .any(|c| c.rust.status == hard_cases::HardStatus::Error || c.yade.status == hard_cases::HardStatus::Error)
+        {
+            Outcome::EngineFailed
+        } else if r.cases.iter().all(|c| c.as_expected) {
+            Outcome::Pass
+        } else {
+            Outcome::Failed
+        },
+    )
 }

@@ -1,41 +1,15 @@
 //! Metrics between two runs of one loading test (ours and YADE's): the curves, the coordination
 //! numbers, the bond breaks and the crack patterns, each with a tolerance and a pass or fail.
 
+use super::rel_diff;
+use crate::case::schema::LoadingTest;
+use crate::case::tolerances::{bound, Bound};
+use crate::case::ResolvedLoading;
 use crate::error::DemparError;
-use crate::loadtest::{read_curve, Summary};
-use crate::parity::rel_diff;
+use crate::results::loading::{read_curve, read_events, read_summary, Event};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
-
-/// Metrics that must be at least their tolerance; every other one must be at most its tolerance.
-pub const AT_LEAST: [&str; 1] = ["crack_map_correlation"];
-
-/// Default tolerances; `compare.tolerances` in a case file overrides any of them.
-pub fn default_tolerances() -> BTreeMap<String, f64> {
-    [
-        // Before any bond breaks the two engines should agree to round-off.
-        ("stress_before_first_break_rel_diff", 1e-9),
-        ("peak_stress_rel_err", 0.03),
-        ("strain_at_peak_rel_err", 0.05),
-        ("modulus_rel_err", 0.01),
-        // RMS stress difference on a common strain grid, over the reference peak.
-        ("curve_distance_pre_peak", 0.03),
-        ("curve_distance_post_peak", 0.15),
-        ("energy_rel_err", 0.10),
-        ("coordination_start_diff", 0.01),
-        ("coordination_peak_diff", 0.1),
-        ("coordination_end_diff", 0.3),
-        ("bonds_broken_at_peak_rel_diff", 0.5),
-        ("tension_share_diff", 0.2),
-        ("crack_map_correlation", 0.5),
-        ("orientation_histogram_distance", 0.3),
-        ("main_crack_location_diff", 0.2),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect()
-}
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Metric {
@@ -49,38 +23,6 @@ pub struct CurveVerdict {
     pub pass: bool,
     pub metrics: BTreeMap<String, Metric>,
     pub failures: Vec<String>,
-}
-
-struct Event {
-    x: f64,
-    y: f64,
-    nx: f64,
-    ny: f64,
-    tension: bool,
-}
-
-fn read_events(path: &Path) -> Result<Vec<Event>, DemparError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| DemparError::Engine(format!("{}: cannot read: {e}", path.display())))?;
-    let mut out = Vec::new();
-    for (k, l) in text.lines().enumerate().skip(1) {
-        let f: Vec<&str> = l.split(',').collect();
-        let num = |i: usize| -> Result<f64, DemparError> {
-            f.get(i).and_then(|s| s.parse().ok()).ok_or_else(|| {
-                DemparError::Engine(format!("{}: line {}: column {}: expected a number", path.display(), k + 1, i + 1))
-            })
-        };
-        if f.len() != 10 {
-            return Err(DemparError::Engine(format!(
-                "{}: line {}: {} columns, expected 10",
-                path.display(),
-                k + 1,
-                f.len()
-            )));
-        }
-        out.push(Event { x: num(3)?, y: num(4)?, nx: num(6)?, ny: num(7)?, tension: f[9] == "tension" });
-    }
-    Ok(out)
 }
 
 /// Stress at `strain` by linear interpolation on the loading order of the records.
@@ -212,22 +154,15 @@ fn main_crack(ev: &[Event], tension: bool, height: f64) -> f64 {
     }
 }
 
-fn read_summary(dir: &Path) -> Result<Summary, DemparError> {
-    let p = dir.join("summary.json");
-    serde_json::from_str(
-        &std::fs::read_to_string(&p).map_err(|e| DemparError::Engine(format!("{}: {e}", p.display())))?,
-    )
-    .map_err(|e| DemparError::Engine(format!("{}: malformed: {e}", p.display())))
-}
-
 /// Compares our run in `rust` with the reference run in `yade` (both loading-test directories).
+/// `tolerances` holds every metric's tolerance (a case's `compare.tolerances`, resolved).
 pub fn compare(
     rust: &Path,
     yade: &Path,
-    tension: bool,
-    height: f64,
-    overrides: &BTreeMap<String, f64>,
+    lt: &ResolvedLoading,
+    tolerances: &BTreeMap<String, f64>,
 ) -> Result<CurveVerdict, DemparError> {
+    let (tension, height) = (lt.test == LoadingTest::Tension, lt.height);
     let (cr, cy) = (read_curve(&rust.join("curve.csv"))?, read_curve(&yade.join("curve.csv"))?);
     let (sr, sy) = (read_summary(rust)?, read_summary(yade)?);
     let (er, ey) = (read_events(&rust.join("events.csv"))?, read_events(&yade.join("events.csv"))?);
@@ -275,15 +210,14 @@ pub fn compare(
         (main_crack(&er, tension, height) - main_crack(&ey, tension, height)).abs(),
     );
 
-    let mut tol = default_tolerances();
-    for (k, v) in overrides {
-        tol.insert(k.clone(), *v);
-    }
     let mut metrics = BTreeMap::new();
     let mut failures = Vec::new();
     for (name, value) in m {
-        let t = tol[&name];
-        let pass = if AT_LEAST.contains(&name.as_str()) { value >= t } else { value <= t };
+        let t = tolerances[&name];
+        let pass = match bound(&name) {
+            Bound::AtLeast => value >= t,
+            Bound::AtMost => value <= t,
+        };
         if !pass {
             failures.push(format!("{name} = {value:.4e} (tolerance {t:e})"));
         }
@@ -316,7 +250,7 @@ mod tests {
 
     #[test]
     fn crack_pattern_measures() {
-        let ev = |x: f64, y: f64, ang: f64| Event { x, y, nx: ang.cos(), ny: ang.sin(), tension: true };
+        let ev = |x: f64, y: f64, ang: f64| Event { step: 0, x, y, nx: ang.cos(), ny: ang.sin(), tension: true };
         let a = vec![ev(0.0, 0.5, 1.5), ev(1.0, 0.5, 1.5), ev(0.5, 0.5, 1.6)];
         let b = vec![ev(0.0, 0.5, 1.5), ev(1.0, 0.5, 1.5), ev(0.5, 0.5, 1.6)];
         let (ma, mb) = density_maps(&a, &b, 4);

@@ -1,46 +1,16 @@
-//! The bridge to real YADE: find it, ask its version, render a script for a case from a template
-//! in `yade-scripts/`, run `yade -n -x` (one thread) with a timeout, and report failures with the
-//! tail of YADE's own output.
+//! The bridge to real YADE: find it, ask its version, run `yade -n -x` (one thread) with a
+//! timeout, and report failures with the tail of YADE's own output. `template` renders the
+//! scripts it runs.
 
-use crate::case::ResolvedCase;
+pub mod template;
+
+pub use template::Template;
+
 use crate::error::DemparError;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
-
-/// The templates, built in so the binary works from any directory; `--yade-scripts DIR` (or
-/// `DEMPAR_YADE_SCRIPTS`) reads them from DIR instead. A script is the scene template followed
-/// by one run template.
-const SCENE_TEMPLATE: &str = include_str!("../../../yade-scripts/scene.py.tmpl");
-const PARITY_TEMPLATE: &str = include_str!("../../../yade-scripts/parity.py.tmpl");
-const LOADING_TEMPLATE: &str = include_str!("../../../yade-scripts/loading.py.tmpl");
-const BENCH_TEMPLATE: &str = include_str!("../../../yade-scripts/bench.py.tmpl");
-const HARD_TEMPLATE: &str = include_str!("../../../yade-scripts/hard.py.tmpl");
-
-/// Which run a generated script makes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Script {
-    /// The per-step trace of `dempar validate`.
-    Parity,
-    /// A uniaxial loading test (`dempar run` of a case with `loading`).
-    Loading,
-    /// `dempar bench`: time the stepping only.
-    Bench,
-    /// `dempar hard-cases`: step with the blow-up checks and the energy balance.
-    Hard,
-}
-
-impl Script {
-    fn name(self) -> &'static str {
-        match self {
-            Script::Parity => "parity",
-            Script::Loading => "loading",
-            Script::Bench => "bench",
-            Script::Hard => "hard",
-        }
-    }
-}
 
 pub const INSTALL_HINT: &str = "install YADE 2023.02a with `apt-get install yade` (Debian/Ubuntu), \
 or set DEMPAR_YADE to the yade executable";
@@ -106,36 +76,6 @@ impl YadeConfig {
                 ))
             },
         )
-    }
-
-    fn template(&self, file: &str, built_in: &str) -> Result<String, DemparError> {
-        match &self.scripts_dir {
-            None => Ok(built_in.to_string()),
-            Some(d) => {
-                let p = d.join(file);
-                std::fs::read_to_string(&p)
-                    .map_err(|e| DemparError::Input(format!("{}: cannot read YADE template: {e}", p.display())))
-            }
-        }
-    }
-
-    /// Writes `case.json` and the script into `dir`. Returns the script's path.
-    pub fn render(&self, case: &ResolvedCase, dir: &Path, kind: Script) -> Result<PathBuf, DemparError> {
-        let case_path = dir.join("case.json");
-        crate::fsutil::write_atomic(&case_path, serde_json::to_string_pretty(case).unwrap().as_bytes())?;
-        let part = match kind {
-            Script::Parity => self.template("parity.py.tmpl", PARITY_TEMPLATE)?,
-            Script::Loading => self.template("loading.py.tmpl", LOADING_TEMPLATE)?,
-            Script::Bench => self.template("bench.py.tmpl", BENCH_TEMPLATE)?,
-            Script::Hard => self.template("hard.py.tmpl", HARD_TEMPLATE)?,
-        };
-        let scene = self.template("scene.py.tmpl", SCENE_TEMPLATE)?;
-        // Paths relative to the script's directory (YADE runs there), so that the written
-        // directory can be moved and re-run with `cd DIR && yade -n -x <script>.py`.
-        let script = format!("{scene}\n{part}").replace("@CASE_JSON_PATH@", "'case.json'").replace("@OUT_DIR@", "'.'");
-        let script_path = dir.join(format!("{}.py", kind.name()));
-        crate::fsutil::write_atomic(&script_path, script.as_bytes())?;
-        Ok(script_path)
     }
 
     /// Runs `yade -n -x script` in `dir`, with stdout and stderr to `yade.stdout`/`yade.stderr`.

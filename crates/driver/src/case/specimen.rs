@@ -2,129 +2,15 @@
 //! YADE's `x y z r` text), map its phases to materials, list its initial bonds, and write it out
 //! (`specimen.csv` with a `specimen.json` sidecar, `bonds.csv`, `specimen.txt` for YADE).
 
+use super::schema::{BondRule, GenerateEntry, ShapeEntry, SpecimenEntry};
 use crate::error::DemparError;
 use dempar_engine::specimen::{self, Grading, PackingStats, Phase, Shape, Specimen, SpecimenParams};
 use dempar_engine::Vec3;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
-
-fn default_seed() -> u64 {
-    1
-}
-fn default_aggregate_fraction() -> f64 {
-    0.75
-}
-fn default_d_max() -> f64 {
-    0.012
-}
-fn default_d_split() -> f64 {
-    0.002
-}
-fn default_q_aggregate() -> f64 {
-    2.6
-}
-fn default_q_matrix() -> f64 {
-    3.25
-}
-/// 0.115 mm: fitted to the paper's coordination numbers (see `bond_pairs`).
-fn default_gap() -> f64 {
-    1.15e-4
-}
-fn default_factor() -> f64 {
-    1.0
-}
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub enum ShapeEntry {
-    /// Width x height (m); with `depth` a 3D box, without it one layer (2D).
-    Prism { width: f64, height: f64, depth: Option<f64> },
-    /// van Vliet & van Mier's dog-bone of end width `width` (height 1.5 width, neck 0.6 width,
-    /// arcs of 0.725 width); with `depth` extruded in 3D.
-    DogBone { width: f64, depth: Option<f64> },
-}
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct ItzEntry {
-    /// Spheres larger than this (m) are aggregate, the rest matrix (1 mm in the paper).
-    pub phase_split: f64,
-    /// Aggregate diameters (m) that carry an ITZ (5-12 mm in the paper).
-    pub range: [f64; 2],
-}
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct GenerateEntry {
-    pub shape: ShapeEntry,
-    pub d_min: f64,
-    #[serde(default = "default_d_max")]
-    pub d_max: f64,
-    /// Split between matrix and aggregate, the paper's d50.
-    #[serde(default = "default_d_split")]
-    pub d_split: f64,
-    #[serde(default = "default_q_aggregate")]
-    pub q_aggregate: f64,
-    #[serde(default = "default_q_matrix")]
-    pub q_matrix: f64,
-    #[serde(default = "default_aggregate_fraction")]
-    pub aggregate_fraction: f64,
-    /// p as a fraction (0.9 for 90%).
-    pub fill: f64,
-    #[serde(default = "default_seed")]
-    pub seed: u64,
-    pub itz: Option<ItzEntry>,
-    /// Relaxation sweeps (more can remove all overlaps below jamming).
-    #[serde(default = "default_relax_sweeps")]
-    pub relax_sweeps: usize,
-    /// After packing, shrink radii until no two spheres overlap (the sidecar reports by how
-    /// much, and the fill actually reached).
-    #[serde(default)]
-    pub remove_overlaps: bool,
-}
-
-fn default_relax_sweeps() -> usize {
-    300
-}
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct BondRule {
-    #[serde(default = "default_factor")]
-    pub factor: f64,
-    /// Surfaces closer than this (m) are bonded.
-    #[serde(default = "default_gap")]
-    pub gap: f64,
-}
-
-impl Default for BondRule {
-    fn default() -> Self {
-        BondRule { factor: default_factor(), gap: default_gap() }
-    }
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SpecimenEntry {
-    pub generate: Option<GenerateEntry>,
-    /// A specimen CSV (id,x,y,z,radius,phase), relative to the case file.
-    pub file: Option<PathBuf>,
-    /// A YADE sphere text file (`x y z r` per line), relative to the case file; phases by size
-    /// (`phase_split`).
-    pub yade_text: Option<PathBuf>,
-    /// For `yade_text`: spheres larger than this diameter (m) are aggregate.
-    #[serde(default = "default_d_split")]
-    pub phase_split: f64,
-    /// Material name for each phase present.
-    pub phase_materials: BTreeMap<String, String>,
-    #[serde(default)]
-    pub bonds: BondRule,
-    /// Blocked DOFs of every sphere; default "zXY" for a one-layer specimen, none in 3D.
-    pub blocked: Option<String>,
-}
 
 /// A specimen with what it came from.
 #[derive(Debug, Clone)]
@@ -402,7 +288,7 @@ pub fn write(b: &BuiltSpecimen, rule: &BondRule, dir: &Path) -> Result<(), Dempa
 mod tests {
     use super::*;
 
-    fn write_tmp(name: &str, text: &str) -> (tempfile::TempDir, PathBuf) {
+    fn write_tmp(name: &str, text: &str) -> (tempfile::TempDir, std::path::PathBuf) {
         let d = tempfile::tempdir().unwrap();
         let p = d.path().join(name);
         std::fs::write(&p, text).unwrap();

@@ -9,9 +9,9 @@
 //! their sign, as IEEE compares them: the engine's planar kernel computes no out-of-plane
 //! components, which are zeros of either sign in YADE (see `dempar_engine::planar`).
 
+use super::trace::Trace;
 use crate::case::ResolvedCase;
 use crate::error::DemparError;
-use crate::trace::Trace;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
@@ -65,7 +65,7 @@ pub fn trace_digests(t: &Trace) -> Vec<(u64, String)> {
 
 #[derive(Debug, Serialize, Deserialize)]
 pub struct ParityReference {
-    pub meta: crate::trace::Meta,
+    pub meta: super::trace::Meta,
     pub first_break_step: Option<u64>,
     pub digests: Vec<(u64, String)>,
 }
@@ -95,26 +95,42 @@ pub const LOADING_FILES: [&str; 11] = [
     "snapshots/post-peak/contacts.csv",
 ];
 
-/// Records YADE's run in `yade_dir` as the reference of `case` under `root`, atomically.
-pub fn record(case: &ResolvedCase, yade_dir: &Path, root: &Path, version: &str) -> Result<PathBuf, DemparError> {
+/// Copies a loading run's files (as YADE wrote them) into a reference directory.
+pub fn copy_loading_files(yade_dir: &Path, into: &Path) -> Result<(), DemparError> {
+    copy_tree(yade_dir, into, &LOADING_FILES)
+}
+
+/// Writes a parity trace's digests (one per recorded step) into a reference directory.
+pub fn write_trace_digests(yade_dir: &Path, into: &Path) -> Result<(), DemparError> {
+    let t = Trace::read(yade_dir)?;
+    let r = ParityReference {
+        first_break_step: super::trace::first_break_step(&t),
+        digests: trace_digests(&t),
+        meta: t.meta,
+    };
+    crate::fsutil::write_atomic(&into.join("trace-digests.json"), serde_json::to_string(&r).unwrap().as_bytes())
+}
+
+/// The recorded trace of a parity reference.
+pub fn read_trace_digests(dir: &Path) -> Result<ParityReference, DemparError> {
+    let p = dir.join("trace-digests.json");
+    let text = std::fs::read_to_string(&p).map_err(|e| DemparError::Input(format!("{}: {e}", p.display())))?;
+    serde_json::from_str(&text).map_err(|e| DemparError::Input(format!("{}: malformed: {e}", p.display())))
+}
+
+/// Records YADE's run of `case` as its reference under `root`, atomically: `write` puts the
+/// kind's files in the new directory, which is then stamped with the YADE version and the
+/// case's hash.
+pub fn record(
+    case: &ResolvedCase,
+    kind: &str,
+    root: &Path,
+    version: &str,
+    write: impl FnOnce(&Path) -> Result<(), DemparError>,
+) -> Result<PathBuf, DemparError> {
     crate::fsutil::create_dir_all(root)?;
     let stage = crate::fsutil::StagedDir::begin(&root.join(&case.name))?;
-    let kind = if case.loading.is_some() {
-        copy_tree(yade_dir, &stage.staging, &LOADING_FILES)?;
-        "loading"
-    } else {
-        let t = Trace::read(yade_dir)?;
-        let r = ParityReference {
-            first_break_step: crate::trace::first_break_step(&t),
-            digests: trace_digests(&t),
-            meta: t.meta,
-        };
-        crate::fsutil::write_atomic(
-            &stage.staging.join("trace-digests.json"),
-            serde_json::to_string(&r).unwrap().as_bytes(),
-        )?;
-        "parity"
-    };
+    write(&stage.staging)?;
     let stamp = Stamp {
         case: case.name.clone(),
         yade_version: version.into(),

@@ -2,21 +2,12 @@
 //! traced quantity, the first step and quantity that differ, the first bond failure in each, and
 //! optionally a boundary stress.
 
+use super::rel_diff;
 use crate::case::{BoundaryStress, ResolvedCompare};
-use crate::trace::{first_break_step, Trace, BODY_FIELDS, IX_FIELDS};
+use crate::results::references::{trace_digests, ParityReference};
+use crate::results::trace::{first_break_step, BodyRow, IxRow, StepRecord, Trace, BODY_FIELDS, IX_FIELDS};
 use serde::Serialize;
 use std::collections::HashMap;
-
-/// `|a - b| / max(|a|, |b|)`, and 0 when the two are equal (so -0 and +0 agree).
-pub fn rel_diff(a: f64, b: f64) -> f64 {
-    if a == b {
-        0.0
-    } else if a.is_nan() || b.is_nan() {
-        f64::INFINITY
-    } else {
-        (a - b).abs() / a.abs().max(b.abs())
-    }
-}
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct BreakSteps {
@@ -85,12 +76,104 @@ pub fn boundary_stress(t: &Trace, b: &BoundaryStress) -> Vec<(u64, f64)> {
             let mut sum = 0.0;
             for &id in &b.bodies {
                 if let Some(row) = s.bodies.iter().find(|r| r.id as usize == id) {
-                    sum += row.v[13 + b.axis];
+                    sum += row.v[13 + b.axis.index()];
                 }
             }
             (s.step, -sum / b.area)
         })
         .collect()
+}
+
+impl Tracker {
+    /// The bodies and interactions of one step recorded by both engines.
+    fn compare_step(&mut self, step: u64, rs: &StepRecord, ys: &StepRecord) {
+        let ybodies: HashMap<u32, &BodyRow> = ys.bodies.iter().map(|r| (r.id, r)).collect();
+        for rb in &rs.bodies {
+            let Some(yb) = ybodies.get(&rb.id) else {
+                self.diverge(step, format!("step {step}: body {} missing from yade", rb.id));
+                continue;
+            };
+            for f in 0..19 {
+                self.check(
+                    step,
+                    f >= 13,
+                    || format!("step {step}: body {} {}", rb.id, BODY_FIELDS[f]),
+                    rb.v[f],
+                    yb.v[f],
+                );
+            }
+        }
+        if rs.bodies.len() != ys.bodies.len() {
+            self.diverge(step, format!("step {step}: {} bodies in rust, {} in yade", rs.bodies.len(), ys.bodies.len()));
+        }
+        let yix: HashMap<(u32, u32), &IxRow> = ys.interactions.iter().map(|r| ((r.id1, r.id2), r)).collect();
+        for ri in &rs.interactions {
+            let Some(yi) = yix.get(&(ri.id1, ri.id2)) else {
+                self.diverge(step, format!("step {step}: interaction ({},{}) real in rust only", ri.id1, ri.id2));
+                self.max_force = self.max_force.max(1.0);
+                continue;
+            };
+            if ri.cohesive != yi.cohesive {
+                self.diverge(
+                    step,
+                    format!(
+                        "step {step}: interaction ({},{}) cohesive: rust {}, yade {}",
+                        ri.id1, ri.id2, ri.cohesive, yi.cohesive
+                    ),
+                );
+            }
+            for f in 0..20 {
+                let force = (7..13).contains(&f) || f >= 14;
+                self.check(
+                    step,
+                    force,
+                    || format!("step {step}: interaction ({},{}) {}", ri.id1, ri.id2, IX_FIELDS[f]),
+                    ri.v[f],
+                    yi.v[f],
+                );
+            }
+        }
+        let rset: std::collections::HashSet<(u32, u32)> = rs.interactions.iter().map(|r| (r.id1, r.id2)).collect();
+        for yi in &ys.interactions {
+            if !rset.contains(&(yi.id1, yi.id2)) {
+                self.diverge(step, format!("step {step}: interaction ({},{}) real in yade only", yi.id1, yi.id2));
+                self.max_force = self.max_force.max(1.0);
+            }
+        }
+    }
+}
+
+/// The largest relative difference of the boundary stress over the steps both recorded (before
+/// the first break if asked), and the last step compared; a failure at the first step beyond
+/// the tolerance.
+fn compare_boundary_stress(
+    rust: &Trace,
+    yade: &Trace,
+    b: &BoundaryStress,
+    breaks: &BreakSteps,
+    failures: &mut Vec<String>,
+) -> (f64, Option<u64>) {
+    let limit = if b.until_first_break { [breaks.rust, breaks.yade].into_iter().flatten().min() } else { None };
+    let y: HashMap<u64, f64> = boundary_stress(yade, b).into_iter().collect();
+    let (mut max, mut last) = (0.0f64, None);
+    for (step, s) in boundary_stress(rust, b) {
+        if limit.is_some_and(|l| step >= l) {
+            break;
+        }
+        if let Some(ys) = y.get(&step) {
+            let d = rel_diff(s, *ys);
+            max = max.max(d);
+            last = Some(step);
+            if d > b.rel_tol {
+                failures.push(format!(
+                    "step {step}: boundary stress rust {s:e}, yade {ys:e} (rel {d:e} > {:e})",
+                    b.rel_tol
+                ));
+                break;
+            }
+        }
+    }
+    (max, last)
 }
 
 pub fn compare(rust: &Trace, yade: &Trace, opts: &ResolvedCompare) -> CaseVerdict {
@@ -109,60 +192,12 @@ pub fn compare(rust: &Trace, yade: &Trace, opts: &ResolvedCompare) -> CaseVerdic
     let yade_steps: HashMap<u64, usize> = yade.steps.iter().enumerate().map(|(k, s)| (s.step, k)).collect();
     let mut compared = 0;
     for rs in &rust.steps {
-        let Some(&k) = yade_steps.get(&rs.step) else {
-            tr.diverge(rs.step, format!("step {} recorded by rust only", rs.step));
-            continue;
-        };
-        let ys = &yade.steps[k];
-        compared += 1;
-        let step = rs.step;
-        let ybodies: HashMap<u32, &crate::trace::BodyRow> = ys.bodies.iter().map(|r| (r.id, r)).collect();
-        for rb in &rs.bodies {
-            let Some(yb) = ybodies.get(&rb.id) else {
-                tr.diverge(step, format!("step {step}: body {} missing from yade", rb.id));
-                continue;
-            };
-            for f in 0..19 {
-                tr.check(step, f >= 13, || format!("step {step}: body {} {}", rb.id, BODY_FIELDS[f]), rb.v[f], yb.v[f]);
+        match yade_steps.get(&rs.step) {
+            Some(&k) => {
+                compared += 1;
+                tr.compare_step(rs.step, rs, &yade.steps[k]);
             }
-        }
-        if rs.bodies.len() != ys.bodies.len() {
-            tr.diverge(step, format!("step {step}: {} bodies in rust, {} in yade", rs.bodies.len(), ys.bodies.len()));
-        }
-        let yix: HashMap<(u32, u32), &crate::trace::IxRow> =
-            ys.interactions.iter().map(|r| ((r.id1, r.id2), r)).collect();
-        for ri in &rs.interactions {
-            let Some(yi) = yix.get(&(ri.id1, ri.id2)) else {
-                tr.diverge(step, format!("step {step}: interaction ({},{}) real in rust only", ri.id1, ri.id2));
-                tr.max_force = tr.max_force.max(1.0);
-                continue;
-            };
-            if ri.cohesive != yi.cohesive {
-                tr.diverge(
-                    step,
-                    format!(
-                        "step {step}: interaction ({},{}) cohesive: rust {}, yade {}",
-                        ri.id1, ri.id2, ri.cohesive, yi.cohesive
-                    ),
-                );
-            }
-            for f in 0..20 {
-                let force = (7..13).contains(&f) || f >= 14;
-                tr.check(
-                    step,
-                    force,
-                    || format!("step {step}: interaction ({},{}) {}", ri.id1, ri.id2, IX_FIELDS[f]),
-                    ri.v[f],
-                    yi.v[f],
-                );
-            }
-        }
-        let rset: std::collections::HashSet<(u32, u32)> = rs.interactions.iter().map(|r| (r.id1, r.id2)).collect();
-        for yi in &ys.interactions {
-            if !rset.contains(&(yi.id1, yi.id2)) {
-                tr.diverge(step, format!("step {step}: interaction ({},{}) real in yade only", yi.id1, yi.id2));
-                tr.max_force = tr.max_force.max(1.0);
-            }
+            None => tr.diverge(rs.step, format!("step {} recorded by rust only", rs.step)),
         }
     }
     if rust.steps.len() != yade.steps.len() {
@@ -173,28 +208,8 @@ pub fn compare(rust: &Trace, yade: &Trace, opts: &ResolvedCompare) -> CaseVerdic
     let mut failures = Vec::new();
     let (mut bs_max, mut bs_last) = (None, None);
     if let Some(b) = &opts.boundary_stress {
-        let limit = if b.until_first_break { [breaks.rust, breaks.yade].into_iter().flatten().min() } else { None };
-        let r = boundary_stress(rust, b);
-        let y: HashMap<u64, f64> = boundary_stress(yade, b).into_iter().collect();
-        let mut max = 0.0f64;
-        for (step, s) in r {
-            if limit.is_some_and(|l| step >= l) {
-                break;
-            }
-            if let Some(ys) = y.get(&step) {
-                let d = rel_diff(s, *ys);
-                max = max.max(d);
-                bs_last = Some(step);
-                if d > b.rel_tol {
-                    failures.push(format!(
-                        "step {step}: boundary stress rust {s:e}, yade {ys:e} (rel {d:e} > {:e})",
-                        b.rel_tol
-                    ));
-                    break;
-                }
-            }
-        }
-        bs_max = Some(max);
+        let (max, last) = compare_boundary_stress(rust, yade, b, &breaks, &mut failures);
+        (bs_max, bs_last) = (Some(max), last);
     }
     let first = tr.first.clone();
     if opts.require_trajectory {
@@ -227,8 +242,8 @@ pub fn compare(rust: &Trace, yade: &Trace, opts: &ResolvedCompare) -> CaseVerdic
 /// Our trace against a recorded reference's per-step digests (see `references`): equal digests
 /// mean equal doubles. The size of a difference is not recorded, so a mismatch reports the step
 /// and leaves the relative differences unknown (NaN, null in JSON).
-pub fn compare_digests(rust: &Trace, rec: &crate::references::ParityReference) -> CaseVerdict {
-    let ours = crate::references::trace_digests(rust);
+pub fn compare_digests(rust: &Trace, rec: &ParityReference) -> CaseVerdict {
+    let ours = trace_digests(rust);
     let mut first = None;
     if rust.meta.dt != rec.meta.dt {
         first = Some((0, format!("time step dt: rust {:e}, yade {:e}", rust.meta.dt, rec.meta.dt)));
@@ -281,7 +296,7 @@ pub fn compare_digests(rust: &Trace, rec: &crate::references::ParityReference) -
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::trace::{BodyRow, IxRow, Meta, StepRecord};
+    use crate::results::trace::{BodyRow, IxRow, Meta, StepRecord};
 
     fn trace(x: f64, cohesive_at_2: bool) -> Trace {
         let meta = Meta {

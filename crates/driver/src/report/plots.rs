@@ -25,20 +25,34 @@ pub fn bounds<'a>(pts: impl Iterator<Item = &'a (f64, f64)>) -> Option<(f64, f64
     x0.is_finite().then_some((x0, x1, y0, y1))
 }
 
-/// Three significant digits, without an exponent for 0.001 to 99900.
-fn sig3(v: f64) -> String {
-    let a = v.abs();
-    if !(1e-3..1e5).contains(&a) {
-        format!("{v:.2e}")
-    } else if a >= 100.0 {
-        format!("{v:.0}")
-    } else if a >= 10.0 {
-        format!("{v:.1}")
-    } else if a >= 1.0 {
-        format!("{v:.2}")
-    } else {
-        format!("{v:.3}")
+/// Round tick values covering `lo..hi`: a step of 1, 2 or 5 times a power of ten giving about
+/// four intervals, from the multiple of the step at or below `lo` to the one at or above `hi`.
+pub fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let (lo, hi) = if hi > lo { (lo, hi) } else { (lo, lo + 1.0) };
+    let raw = (hi - lo) / 4.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * mag).find(|&s| s >= raw * 0.999).unwrap_or(10.0 * mag);
+    let (first, last) = ((lo / step).floor() as i64, (hi / step).ceil() as i64);
+    // Multiples of the step, each rounded to the step's decimals (no 0.30000000000000004).
+    let decimals = (-step.log10().floor()).max(0.0) as i32;
+    let round = |v: f64| {
+        let p = 10f64.powi(decimals);
+        (v * p).round() / p
+    };
+    (first..=last).map(|k| round(k as f64 * step)).collect()
+}
+
+/// A tick label: as few decimals as the step between ticks needs.
+fn tick_label(v: f64, step: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
     }
+    let a = v.abs();
+    if !(1e-4..1e6).contains(&a) {
+        return format!("{v:.1e}");
+    }
+    let decimals = (-step.abs().log10().floor()).max(0.0) as usize;
+    format!("{v:.decimals$}")
 }
 
 /// A W x H plot: the data box mapped onto the area inside the margins.
@@ -49,6 +63,8 @@ pub struct Frame {
     pub y1: f64,
     /// A logarithmic x axis (x0 > 0).
     pub log_x: bool,
+    x_ticks: Vec<f64>,
+    y_ticks: Vec<f64>,
     l: f64,
     r: f64,
     t: f64,
@@ -56,21 +72,27 @@ pub struct Frame {
 }
 
 impl Frame {
-    /// A frame over the box; an empty extent is widened by one unit.
-    pub fn new(x0: f64, mut x1: f64, y0: f64, mut y1: f64) -> Self {
-        if x1 == x0 {
-            x1 = x0 + 1.0;
-        }
-        if y1 == y0 {
-            y1 = y0 + 1.0;
-        }
-        Frame { x0, x1, y0, y1, log_x: false, l: 62.0, r: 12.0, t: 24.0, b: 40.0 }
+    /// A frame over the box, widened to round tick values on both axes.
+    pub fn new(x0: f64, x1: f64, y0: f64, y1: f64) -> Self {
+        let (x_ticks, y_ticks) = (nice_ticks(x0, x1), nice_ticks(y0, y1));
+        let (x0, x1) = (x_ticks[0], *x_ticks.last().unwrap());
+        let (y0, y1) = (y_ticks[0], *y_ticks.last().unwrap());
+        Frame { x0, x1, y0, y1, log_x: false, x_ticks, y_ticks, l: 62.0, r: 12.0, t: 24.0, b: 40.0 }
     }
 
-    /// A frame with a logarithmic x axis from x0 > 0 to x1.
+    /// A frame with a logarithmic x axis from x0 > 0 to x1, ticked at powers of ten and their
+    /// doubles and fives when they fall in it (else at the ends).
     pub fn new_log_x(x0: f64, x1: f64, y0: f64, y1: f64) -> Self {
         let x1 = if x1 > x0 { x1 } else { x0 * 10.0 };
-        Frame { log_x: true, ..Frame::new(x0, x1, y0, y1) }
+        let (lo, hi) = (x0 / 1.2, x1 * 1.2);
+        let mut x_ticks: Vec<f64> = (lo.log10().floor() as i32..=hi.log10().ceil() as i32)
+            .flat_map(|e| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(e)))
+            .filter(|&v| v >= lo && v <= hi)
+            .collect();
+        if x_ticks.len() < 2 {
+            x_ticks = vec![lo, hi];
+        }
+        Frame { log_x: true, x0: lo, x1: hi, x_ticks, ..Frame::new(x0, x1, y0, y1) }
     }
 
     pub fn sx(&self, x: f64) -> f64 {
@@ -82,15 +104,6 @@ impl Frame {
         self.l + u * (W - self.l - self.r)
     }
 
-    /// The k-th of five x ticks, evenly spaced on the axis's scale.
-    fn x_tick(&self, k: usize) -> f64 {
-        if self.log_x {
-            self.x0 * (self.x1 / self.x0).powf(k as f64 / 4.0)
-        } else {
-            self.x0 + (self.x1 - self.x0) * k as f64 / 4.0
-        }
-    }
-
     pub fn sy(&self, y: f64) -> f64 {
         H - self.b - (y - self.y0) / (self.y1 - self.y0) * (H - self.t - self.b)
     }
@@ -100,8 +113,8 @@ impl Frame {
         (W - self.r - 110.0, self.t + 14.0 + 14.0 * k as f64)
     }
 
-    /// The opening `<svg>` with its title, frame, five ticks per axis, axis labels and heading.
-    /// The caller adds the data and `</svg>`.
+    /// The opening `<svg>` with its title, frame, round ticks on both axes, axis labels and
+    /// heading. The caller adds the data and `</svg>`.
     pub fn open(&self, title: &str, xlabel: &str, ylabel: &str) -> String {
         let (l, r, t, b) = (self.l, self.r, self.t, self.b);
         let mut s = format!(
@@ -114,20 +127,29 @@ impl Frame {
             W - l - r,
             H - t - b
         );
-        for k in 0..=4 {
-            let (xv, yv) = (self.x_tick(k), self.y0 + (self.y1 - self.y0) * k as f64 / 4.0);
-            let xl = if self.log_x { sig3(xv) } else { format!("{xv:.3e}") };
+        let step = |v: &[f64]| if v.len() > 1 { v[1] - v[0] } else { 1.0 };
+        let (xs, ys) = (step(&self.x_ticks), step(&self.y_ticks));
+        for &xv in &self.x_ticks {
+            let xl = if self.log_x { tick_label(xv, xv) } else { tick_label(xv, xs) };
             let _ = write!(
                 s,
-                r##"<text x="{:.1}" y="{:.1}" font-size="10" text-anchor="middle">{xl}</text>"##,
+                r##"<line x1="{0:.1}" y1="{1:.1}" x2="{0:.1}" y2="{2:.1}" stroke="#888"/><text x="{0:.1}" y="{3:.1}" font-size="10" text-anchor="middle">{xl}</text>"##,
                 self.sx(xv),
+                H - b,
+                H - b + 4.0,
                 H - b + 14.0
             );
+        }
+        for &yv in &self.y_ticks {
             let _ = write!(
                 s,
-                r##"<text x="{:.1}" y="{:.1}" font-size="10" text-anchor="end">{yv:.3e}</text>"##,
+                r##"<line x1="{0:.1}" y1="{1:.1}" x2="{2:.1}" y2="{1:.1}" stroke="#888"/><text x="{3:.1}" y="{4:.1}" font-size="10" text-anchor="end">{5}</text>"##,
                 l - 4.0,
-                self.sy(yv) + 3.0
+                self.sy(yv),
+                l,
+                l - 6.0,
+                self.sy(yv) + 3.0,
+                tick_label(yv, ys)
             );
         }
         let _ = write!(
@@ -177,21 +199,6 @@ pub struct Point {
     pub label: String,
 }
 
-/// Indices of the points not dominated by another (smaller or equal x and y, one of them
-/// strictly smaller): the Pareto front when both are to be minimised. Non-finite points are
-/// never on it.
-pub fn pareto_front(pts: &[(f64, f64)]) -> Vec<usize> {
-    let ok = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
-    (0..pts.len())
-        .filter(|&i| {
-            ok(&pts[i])
-                && !pts
-                    .iter()
-                    .any(|q| ok(q) && q.0 <= pts[i].0 && q.1 <= pts[i].1 && (q.0 < pts[i].0 || q.1 < pts[i].1))
-        })
-        .collect()
-}
-
 /// A scatter plot of several (name, colour, points) series, each point labelled, on a logarithmic
 /// x axis (x > 0, e.g. wall times) and a y axis from 0, with the Pareto front over all series
 /// (both axes minimised) ringed and joined by a dashed staircase.
@@ -204,7 +211,8 @@ pub fn scatter_plot(title: &str, xlabel: &str, ylabel: &str, series: &[(&str, &s
     // Room for the labels right of the last points and for the legend above them.
     let f = Frame::new_log_x(x0 / 1.25, x1 * 1.25, 0.0, if y1 > 0.0 { y1 * 1.3 } else { 1.0 });
     let mut s = f.open(title, xlabel, ylabel);
-    let mut front: Vec<(f64, f64)> = pareto_front(&shown).into_iter().map(|i| shown[i]).collect();
+    let mut front: Vec<(f64, f64)> =
+        crate::results::sweep::pareto_front(&shown).into_iter().map(|i| shown[i]).collect();
     front.sort_by(|a, b| a.0.total_cmp(&b.0));
     if !front.is_empty() {
         let mut path = format!("M{:.1},{:.1}", f.sx(front[0].0), f.sy(front[0].1));
@@ -255,7 +263,7 @@ mod tests {
     #[test]
     fn front_keeps_only_undominated_points() {
         let pts = [(1.0, 5.0), (2.0, 2.0), (3.0, 3.0), (4.0, 0.0), (2.0, 2.0), (f64::NAN, 0.0)];
-        assert_eq!(pareto_front(&pts), vec![0, 1, 3, 4]);
+        assert_eq!(crate::results::sweep::pareto_front(&pts), vec![0, 1, 3, 4]);
     }
 
     #[test]
@@ -264,5 +272,24 @@ mod tests {
         assert!(line_plot("t", "x", "y", &[("a", COLORS[0], vec![])]).contains("no data"));
         let p = scatter_plot("t", "x", "y", &[("a", COLORS[0], vec![Point { x: 1.0, y: 0.0, label: "0.1".into() }])]);
         assert!(p.starts_with("<svg") && p.ends_with("</svg>") && p.contains("Pareto front"));
+    }
+}
+
+#[cfg(test)]
+mod tick_tests {
+    use super::{nice_ticks, tick_label};
+
+    #[test]
+    fn ticks_are_round_and_cover_the_data() {
+        // A stress curve's raw extremes, as they used to be printed: 5.134e-8 .. 1.152e7 Pa.
+        assert_eq!(nice_ticks(0.0, 11.52), vec![0.0, 5.0, 10.0, 15.0]);
+        assert_eq!(nice_ticks(0.0, 1.534), vec![0.0, 0.5, 1.0, 1.5, 2.0]);
+        assert_eq!(nice_ticks(-0.13, 0.91), vec![-0.5, 0.0, 0.5, 1.0]);
+        assert_eq!(nice_ticks(0.1, 0.7), vec![0.0, 0.2, 0.4, 0.6, 0.8]);
+        let t = nice_ticks(3.0, 3.0);
+        assert!(t[0] <= 3.0 && *t.last().unwrap() >= 4.0, "{t:?}");
+        assert_eq!(tick_label(0.30000000000000004, 0.1), "0.3");
+        assert_eq!(tick_label(15.0, 5.0), "15");
+        assert_eq!(tick_label(0.0, 5.0), "0");
     }
 }

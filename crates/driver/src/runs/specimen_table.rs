@@ -2,8 +2,8 @@
 //! and set their sphere counts and coordination numbers beside the paper's.
 
 use crate::case;
+use crate::case::specimen::{self, BuiltSpecimen};
 use crate::error::DemparError;
-use crate::specimen::{self, BuiltSpecimen};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -44,7 +44,7 @@ pub struct Table {
 }
 
 pub fn specimen_table(paths: &[PathBuf]) -> Result<Table, DemparError> {
-    let files = crate::validate::collect_cases(paths)?;
+    let files = crate::runs::collect_cases(paths)?;
     let mut rows = Vec::new();
     for f in files {
         let c = case::load(&f)?;

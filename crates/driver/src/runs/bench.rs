@@ -1,12 +1,20 @@
 //! `dempar bench`: the same specimen, the same steps, in both engines one after the other, timing
 //! the stepping only (not YADE's start-up, scene building, or the bonding step 0).
 
-use crate::case::{self, ResolvedCase};
+use crate::case::{build, ResolvedCase};
 use crate::error::DemparError;
-use crate::yade::{Script, YadeConfig};
+use crate::yade::{Template, YadeConfig};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
+
+/// The YADE side of a bench: the same scene, stepped by `O.run` and timed.
+pub const TEMPLATE: Template = Template {
+    name: "bench",
+    file: "bench.py.tmpl",
+    text: include_str!("../../../../yade-scripts/bench.py.tmpl"),
+    constants: Vec::new,
+};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EngineBench {
@@ -89,19 +97,18 @@ pub fn bench_rust_with(
     threads: usize,
     stages: Stages,
 ) -> Result<EngineBench, DemparError> {
-    let mut sim = case::build_simulation(case);
+    let mut sim = build::build(case);
     sim.set_threads(threads).map_err(|e| DemparError::Engine(format!("--threads {threads}: {e}")))?;
     // Without the moment law nothing reads orientations, and the bench records none.
     sim.settings.integrate_orientations = !stages.skip_orientations;
     sim.settings.planar_kernel = stages.planar_kernel;
-    sim.step();
-    case::finish_bonding_step(case, &mut sim)?;
+    build::bonding_step(case, &mut sim)?;
     let (t0, c0) = (Instant::now(), process_cpu_s());
     sim.run(steps);
     let (wall, cpu) = (t0.elapsed().as_secs_f64(), process_cpu_s() - c0);
     Ok(EngineBench {
         engine: "rust".into(),
-        engine_version: format!("dempar-engine {}", crate::run::ENGINE_VERSION),
+        engine_version: format!("dempar-engine {}", crate::ENGINE_VERSION),
         threads: sim.threads() as u32,
         steps,
         wall_s: wall,
@@ -138,7 +145,7 @@ pub fn bench_yade(cfg: &YadeConfig, case: &ResolvedCase, steps: u64, dir: &Path)
     crate::fsutil::create_dir_all(dir)?;
     let mut c = case.clone();
     c.bench_steps = Some(steps);
-    let script = cfg.render(&c, dir, Script::Bench)?;
+    let script = cfg.render(&c, dir, &TEMPLATE)?;
     cfg.run_script(&script, dir)?;
     let p = dir.join("bench-meta.json");
     let text = std::fs::read_to_string(&p)

@@ -1,0 +1,114 @@
+//! Our engine's scene from a resolved case, built exactly as the YADE script builds its own,
+//! and the bonding step (step 0) that every run starts with.
+
+use super::{BondMethod, ResolvedCase, TimeStepKind};
+use crate::error::DemparError;
+use dempar_engine::{BondStart, ExternalLoad, Settings, Simulation, SphereSpec, Vec3};
+
+/// The engine's settings for a case (the time step is set by `build`, from the bodies).
+pub fn settings(case: &ResolvedCase) -> Settings {
+    Settings {
+        gravity: Vec3::from_array(case.gravity),
+        damping: case.damping,
+        verlet_dist: case.verlet_dist,
+        law: case.law,
+        ..Settings::default()
+    }
+}
+
+/// The scene of a case with its bonds created (explicit method) or armed (detection factor):
+/// ready for [`bonding_step`].
+pub fn build(case: &ResolvedCase) -> Simulation {
+    let spheres: Vec<SphereSpec> = case
+        .spheres
+        .iter()
+        .map(|s| SphereSpec {
+            pos: Vec3::from_array(s.pos),
+            radius: s.radius,
+            material: s.material,
+            blocked: s.blocked,
+            vel: Vec3::from_array(s.velocity),
+            ang_vel: Vec3::from_array(s.angular_velocity),
+            mass: None,
+        })
+        .collect();
+    let mut sim = Simulation::new(case.materials.clone(), &spheres, settings(case));
+    sim.loads = case
+        .loads
+        .iter()
+        .map(|l| ExternalLoad { body: l.body, force: Vec3::from_array(l.force), torque: Vec3::from_array(l.torque) })
+        .collect();
+    sim.settings.dt = match case.time_step.kind {
+        TimeStepKind::Absolute => case.time_step.value,
+        TimeStepKind::PWaveFactor => {
+            case.time_step.value * dempar_engine::stability::p_wave_time_step(&sim.bodies, sim.materials())
+        }
+    };
+    let b = &case.bonds;
+    match b.method {
+        BondMethod::Explicit => {
+            let physics = (!b.overrides.is_empty()).then_some(&b.overrides[..]);
+            let start = if b.stress_free { BondStart::StressFree } else { BondStart::AsLaid };
+            sim.bond(&b.pairs, physics, start, case.bond_settings);
+        }
+        BondMethod::DetectionFactor => sim.begin_detection_bonding(b.factor),
+        BondMethod::None => {}
+    }
+    sim
+}
+
+/// Step 0, and what a script does right after it: the end of a detection-factor bonding, then
+/// the check that the interactions are exactly the bond list (when the case asks for it).
+pub fn bonding_step(case: &ResolvedCase, sim: &mut Simulation) -> Result<(), DemparError> {
+    sim.step();
+    if case.bonds.method == BondMethod::DetectionFactor {
+        sim.end_detection_bonding(case.bond_settings);
+    }
+    if !case.bonds.check_set {
+        return Ok(());
+    }
+    bond_set_difference(&sim.real_pairs(), &case.bonds.pairs).map_or(Ok(()), |e| {
+        Err(DemparError::Engine(format!(
+            "{}: our engine's interactions after the bonding step differ from the bond list: {e}",
+            case.name
+        )))
+    })
+}
+
+/// The first pair in which the real interactions after the bonding step (sorted) differ from
+/// the bond list, described; None when they are the same set. Used for both engines' runs.
+pub fn bond_set_difference(real: &[(u32, u32)], listed: &[[usize; 2]]) -> Option<String> {
+    let mut listed: Vec<(u32, u32)> = listed.iter().map(|&[a, b]| (a.min(b) as u32, a.max(b) as u32)).collect();
+    listed.sort_unstable();
+    let (mut i, mut j) = (0, 0);
+    loop {
+        match (real.get(i), listed.get(j)) {
+            (None, None) => return None,
+            (Some(r), Some(l)) if r == l => {
+                i += 1;
+                j += 1;
+            }
+            (Some(r), l) if l.is_none_or(|l| r < l) => {
+                return Some(format!("pair ({}, {}) is in contact but not in the bond list", r.0, r.1));
+            }
+            (_, Some(l)) => {
+                return Some(format!("pair ({}, {}) is in the bond list but not bonded (broken at once?)", l.0, l.1))
+            }
+            (Some(_), None) => unreachable!("handled by the arm above"),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bond_set_difference;
+
+    #[test]
+    fn the_first_differing_pair_is_named() {
+        assert_eq!(bond_set_difference(&[(0, 1), (1, 2)], &[[1, 0], [2, 1]]), None);
+        let e = bond_set_difference(&[(0, 1), (0, 2), (1, 2)], &[[0, 1], [1, 2]]).unwrap();
+        assert_eq!(e, "pair (0, 2) is in contact but not in the bond list");
+        let e = bond_set_difference(&[(0, 1)], &[[0, 1], [2, 3]]).unwrap();
+        assert_eq!(e, "pair (2, 3) is in the bond list but not bonded (broken at once?)");
+    }
+}

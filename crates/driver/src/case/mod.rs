@@ -1,0 +1,188 @@
+//! A case: the file (`schema`), checked and resolved once (`resolve`) into [`ResolvedCase`],
+//! which both engines read: ours through `build`, YADE's as the JSON its script loads.
+//!
+//! Every value is checked with an error that names the file, the field and the value.
+
+pub mod build;
+mod checker;
+mod loading;
+mod pair_table;
+mod resolve;
+pub mod schema;
+pub mod specimen;
+pub mod tolerances;
+
+use crate::error::DemparError;
+use dempar_engine::material::BondPhysics;
+use dempar_engine::{BlockedDofs, BondSettings, CohFrictMaterial, LawSettings};
+use schema::{Axis, CaseFile, LoadingTest, Reference, SpecimenEntry};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A validated case with every reference resolved, as both engines read it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedCase {
+    pub name: String,
+    #[serde(skip)]
+    pub source: PathBuf,
+    #[serde(skip)]
+    pub compare: ResolvedCompare,
+    /// The specimen, when the case has one (for `dempar specimen`).
+    #[serde(skip)]
+    pub specimen: Option<specimen::BuiltSpecimen>,
+    #[serde(skip)]
+    pub specimen_entry: Option<SpecimenEntry>,
+    #[serde(skip)]
+    pub reference: Option<Reference>,
+    #[serde(skip)]
+    pub description: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loading: Option<ResolvedLoading>,
+    /// Steps to time, for `dempar bench` only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bench_steps: Option<u64>,
+    /// Written with YADE's attribute names: the script makes each with `CohFrictMat(**m)`.
+    pub materials: Vec<CohFrictMaterial>,
+    pub spheres: Vec<ResolvedSphere>,
+    pub loads: Vec<ResolvedLoad>,
+    pub gravity: [f64; 3],
+    pub time_step: ResolvedTimeStep,
+    pub damping: f64,
+    pub steps: u64,
+    pub output_interval: u64,
+    pub bonds: ResolvedBonds,
+    pub bond_settings: BondSettings,
+    pub law: LawSettings,
+    pub verlet_dist: f64,
+}
+
+/// What kind of run a case makes: decided here once, for every runner.
+#[derive(Debug, Clone, Copy)]
+pub enum CaseKind<'a> {
+    /// A per-step trace, compared step by step.
+    Parity,
+    /// A uniaxial loading test, compared by its curve and cracks.
+    Loading(&'a ResolvedLoading),
+}
+
+impl ResolvedCase {
+    pub fn kind(&self) -> CaseKind<'_> {
+        match &self.loading {
+            Some(l) => CaseKind::Loading(l),
+            None => CaseKind::Parity,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedSphere {
+    pub pos: [f64; 3],
+    pub radius: f64,
+    pub material: usize,
+    pub blocked: BlockedDofs,
+    pub velocity: [f64; 3],
+    pub angular_velocity: [f64; 3],
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedLoad {
+    pub body: usize,
+    pub force: [f64; 3],
+    pub torque: [f64; 3],
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeStepKind {
+    /// Seconds.
+    Absolute,
+    /// A factor of PWaveTimeStep().
+    PWaveFactor,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ResolvedTimeStep {
+    pub kind: TimeStepKind,
+    pub value: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BondMethod {
+    None,
+    DetectionFactor,
+    Explicit,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedBonds {
+    pub method: BondMethod,
+    pub factor: f64,
+    pub pairs: Vec<[usize; 2]>,
+    pub stress_free: bool,
+    pub check_set: bool,
+    /// Per-bond physics from the pair table, one per pair (empty: from the materials).
+    pub overrides: Vec<BondPhysics>,
+}
+
+/// The loading test as both engines run it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedLoading {
+    pub test: LoadingTest,
+    pub top: Vec<usize>,
+    pub bottom: Vec<usize>,
+    /// Velocity (m/s, along y) of the top layer; the bottom one moves at minus this.
+    pub top_velocity: f64,
+    pub height: f64,
+    /// Loaded cross-section (m^2): the narrowest section width times the depth.
+    pub area: f64,
+    pub post_peak_fraction: f64,
+    pub max_strain: f64,
+    pub record_interval: u64,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct ResolvedCompare {
+    pub trajectory_rel_tol: f64,
+    pub require_trajectory: bool,
+    pub boundary_stress: Option<BoundaryStress>,
+    /// Every loading metric's tolerance: the defaults with the case's overrides.
+    pub tolerances: BTreeMap<String, f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct BoundaryStress {
+    pub bodies: Vec<usize>,
+    pub axis: Axis,
+    pub area: f64,
+    pub rel_tol: f64,
+    pub until_first_break: bool,
+}
+
+/// Reads a case file as written (serde errors give the field, line and column).
+pub fn read_file(path: &Path) -> Result<CaseFile, DemparError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| DemparError::Input(format!("{}: cannot read case file: {e}", path.display())))?;
+    let mut de = serde_json::Deserializer::from_str(&text);
+    serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        // serde_json's message already ends with "at line L column C".
+        let field = e.path().to_string();
+        let at = if field == "." || field.contains('?') { String::new() } else { format!(" at field `{field}`") };
+        DemparError::Input(format!("{}: invalid case file{at}: {}", path.display(), e.into_inner()))
+    })
+}
+
+/// Reads and validates a case file.
+pub fn load(path: &Path) -> Result<ResolvedCase, DemparError> {
+    resolve::resolve(read_file(path)?, path)
+}
+
+/// Validates a case given as a file's contents (e.g. a case file with some settings changed);
+/// `path` names it in messages and locates the files it refers to.
+pub fn load_file(file: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
+    resolve::resolve(file, path)
+}
+
+#[cfg(test)]
+mod tests;

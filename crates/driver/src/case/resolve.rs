@@ -1,0 +1,321 @@
+//! Validation, one section of the case file at a time, into a [`ResolvedCase`]. Errors are
+//! collected as `file: field = value: expected ...` and reported together.
+
+use super::checker::Checker;
+use super::schema::{material_index, Bonds, BoundaryStressEntry, CaseFile, CompareEntry, TimeStep};
+use super::specimen::{self, BuiltSpecimen};
+use super::tolerances::default_tolerances;
+use super::{
+    BondMethod, BoundaryStress, ResolvedBonds, ResolvedCase, ResolvedCompare, ResolvedLoad, ResolvedSphere,
+    ResolvedTimeStep, TimeStepKind,
+};
+use crate::error::DemparError;
+use dempar_engine::{BlockedDofs, CohFrictMaterial};
+use std::collections::HashMap;
+use std::path::Path;
+
+pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
+    let mut c = Checker { file: path, errors: Vec::new() };
+    let name = f
+        .name
+        .clone()
+        .unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into()));
+    if name.is_empty() || !name.chars().all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch)) {
+        c.fail("name", format!("{name:?}"), "a non-empty name of letters, digits, '-', '_' or '.'");
+    }
+    check_materials(&f.materials, &mut c);
+    let mat_index = material_index(&f.materials);
+    let built = match &f.specimen {
+        Some(sp) => {
+            if !f.spheres.is_empty() {
+                c.fail("spheres", "[...]", "no explicit spheres when `specimen` is given");
+            }
+            Some(specimen::build(sp, path)?)
+        }
+        None => {
+            if f.spheres.is_empty() {
+                c.fail("spheres", "[]", "at least one sphere (or a `specimen`)");
+            }
+            None
+        }
+    };
+    let mut spheres = match (&built, &f.specimen) {
+        (Some(b), Some(sp)) => specimen_spheres(b, sp, &mat_index, &mut c),
+        _ => Vec::new(),
+    };
+    let loads = explicit_spheres(&f, &mat_index, &mut spheres, &mut c);
+    c.finite3("gravity", f.gravity);
+    let time_step = time_step(f.time_step, &mut c);
+    if !(f.damping.is_finite() && (0.0..1.0).contains(&f.damping)) {
+        c.fail("damping", f.damping, "a number in [0, 1)");
+    }
+    if f.steps == 0 {
+        c.fail("steps", 0, "at least 1");
+    }
+    if f.output_interval == 0 {
+        c.fail("output_interval", 0, "at least 1");
+    }
+    let bonds = bonds(&f, built.as_ref(), &spheres, &mut c);
+    c.finite("bond_settings.unp_max", f.bond_settings.unp_max);
+    c.finite("verlet_dist", f.verlet_dist);
+    let compare = compare(&f.compare, spheres.len(), &mut c);
+    let loading = match (&f.loading, &built) {
+        (None, _) => None,
+        (Some(_), None) => {
+            c.fail("loading", "{...}", "a `specimen` to load");
+            None
+        }
+        (Some(l), Some(b)) => super::loading::resolve_loading(l, b, &mut spheres, &mut c),
+    };
+    if !c.errors.is_empty() {
+        return Err(DemparError::Input(c.errors.join("\n")));
+    }
+    Ok(ResolvedCase {
+        name,
+        source: path.to_path_buf(),
+        compare,
+        materials: f.materials,
+        spheres,
+        loads,
+        gravity: f.gravity,
+        time_step,
+        damping: f.damping,
+        steps: f.steps,
+        output_interval: f.output_interval,
+        bonds,
+        bond_settings: f.bond_settings,
+        law: f.law,
+        verlet_dist: f.verlet_dist,
+        specimen: built,
+        specimen_entry: f.specimen,
+        reference: f.reference,
+        description: f.description,
+        loading,
+        bench_steps: None,
+    })
+}
+
+fn check_materials(materials: &[CohFrictMaterial], c: &mut Checker) {
+    if materials.is_empty() {
+        c.fail("materials", "[]", "at least one material");
+    }
+    let mut seen = HashMap::new();
+    for (i, m) in materials.iter().enumerate() {
+        let at = |field: &str| format!("materials[{i}].{field}");
+        if seen.insert(m.label.as_str(), i).is_some() {
+            c.fail(&at("name"), format!("{:?}", m.label), "a name not used by another material");
+        }
+        c.positive(&at("young"), m.young);
+        if !(m.poisson.is_finite() && m.poisson >= 0.0) {
+            c.fail(&at("poisson"), m.poisson, "a finite number >= 0 (the ratio ks/kn)");
+        }
+        // (Read in degrees and converted once; shown back in degrees, to 9 decimals.)
+        let degrees = m.friction_angle.to_degrees();
+        let shown = if degrees.is_finite() { (degrees * 1e9).round() / 1e9 } else { degrees };
+        c.angle(&at("friction_angle_deg"), shown);
+        c.positive(&at("density"), m.density);
+        for (field, v) in [
+            ("normal_cohesion", m.normal_cohesion),
+            ("shear_cohesion", m.shear_cohesion),
+            ("alpha_kr", m.alpha_kr),
+            ("alpha_ktw", m.alpha_ktw),
+            ("eta_roll", m.eta_roll),
+            ("eta_twist", m.eta_twist),
+        ] {
+            c.finite(&at(field), v);
+        }
+    }
+}
+
+/// The spheres of a specimen, each with its phase's material.
+fn specimen_spheres(
+    b: &BuiltSpecimen,
+    sp: &super::schema::SpecimenEntry,
+    mat_index: &HashMap<&str, usize>,
+    c: &mut Checker,
+) -> Vec<ResolvedSphere> {
+    let blocked = sp.blocked.unwrap_or(if b.is_2d { BlockedDofs::parse("zXY").unwrap() } else { BlockedDofs::NONE });
+    for (name, m) in &sp.phase_materials {
+        if dempar_engine::specimen::Phase::parse(name).is_none() {
+            c.fail(&format!("specimen.phase_materials.{name}"), format!("{m:?}"), "a phase: aggregate, matrix or itz");
+        } else if !mat_index.contains_key(m.as_str()) {
+            c.fail(
+                &format!("specimen.phase_materials.{name}"),
+                format!("{m:?}"),
+                "the name of a material in `materials`",
+            );
+        }
+    }
+    let s = &b.specimen;
+    let mut spheres = Vec::with_capacity(s.len());
+    for i in 0..s.len() {
+        let phase = s.phase[i].name();
+        let Some(&material) = sp.phase_materials.get(phase).and_then(|m| mat_index.get(m.as_str())) else {
+            c.fail(
+                "specimen.phase_materials",
+                format!("(no {phase:?})"),
+                &format!("a material for phase {phase:?}, which sphere {i} has"),
+            );
+            return Vec::new();
+        };
+        spheres.push(ResolvedSphere {
+            pos: s.pos[i].to_array(),
+            radius: s.radius[i],
+            material,
+            blocked,
+            velocity: [0.0; 3],
+            angular_velocity: [0.0; 3],
+        });
+    }
+    spheres
+}
+
+/// Appends the case's explicit spheres; returns their constant loads.
+fn explicit_spheres(
+    f: &CaseFile,
+    mat_index: &HashMap<&str, usize>,
+    spheres: &mut Vec<ResolvedSphere>,
+    c: &mut Checker,
+) -> Vec<ResolvedLoad> {
+    let mut loads = Vec::new();
+    for (i, s) in f.spheres.iter().enumerate() {
+        let at = |field: &str| format!("spheres[{i}].{field}");
+        c.finite3(&at("pos"), s.pos);
+        c.positive(&at("radius"), s.radius);
+        c.finite3(&at("velocity"), s.velocity);
+        c.finite3(&at("angular_velocity"), s.angular_velocity);
+        c.finite3(&at("force"), s.force);
+        c.finite3(&at("torque"), s.torque);
+        let material = match mat_index.get(s.material.as_str()) {
+            Some(&m) => m,
+            None => {
+                c.fail(&at("material"), format!("{:?}", s.material), "the name of a material in `materials`");
+                0
+            }
+        };
+        if s.force != [0.0; 3] || s.torque != [0.0; 3] {
+            loads.push(ResolvedLoad { body: i, force: s.force, torque: s.torque });
+        }
+        spheres.push(ResolvedSphere {
+            pos: s.pos,
+            radius: s.radius,
+            material,
+            blocked: s.blocked,
+            velocity: s.velocity,
+            angular_velocity: s.angular_velocity,
+        });
+    }
+    loads
+}
+
+fn time_step(t: TimeStep, c: &mut Checker) -> ResolvedTimeStep {
+    let (kind, value, field) = match t {
+        TimeStep::Absolute(v) => (TimeStepKind::Absolute, v, "time_step.absolute"),
+        TimeStep::PWaveFactor(v) => (TimeStepKind::PWaveFactor, v, "time_step.p_wave_factor"),
+    };
+    c.positive(field, value);
+    ResolvedTimeStep { kind, value }
+}
+
+fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere], c: &mut Checker) -> ResolvedBonds {
+    let n = spheres.len();
+    let none = |method, factor| ResolvedBonds {
+        method,
+        factor,
+        pairs: vec![],
+        stress_free: false,
+        check_set: false,
+        overrides: vec![],
+    };
+    if let Some(b) = built {
+        if !matches!(f.bonds, Bonds::None) {
+            c.fail("bonds", "{...}", "no `bonds` when `specimen` is given: a specimen is bonded by its own list");
+        }
+        // A specimen is bonded by its list, stress-free, and the list must be the whole set.
+        let overrides = match &f.pair_table {
+            Some(table) => super::pair_table::bond_physics(table, b, &f.materials, spheres, c).unwrap_or_default(),
+            None => vec![],
+        };
+        return ResolvedBonds {
+            method: BondMethod::Explicit,
+            factor: 1.0,
+            pairs: b.bonds.iter().map(|&(i, j)| [i as usize, j as usize]).collect(),
+            stress_free: true,
+            check_set: true,
+            overrides,
+        };
+    }
+    if f.pair_table.is_some() {
+        c.fail("pair_table", "[...]", "a `specimen` (the table is looked up by phase)");
+    }
+    match &f.bonds {
+        Bonds::None => none(BondMethod::None, 1.0),
+        &Bonds::DetectionFactor { factor } => {
+            if !(factor.is_finite() && factor >= 1.0) {
+                c.fail("bonds.factor", factor, "a finite interaction detection factor >= 1");
+            }
+            none(BondMethod::DetectionFactor, factor)
+        }
+        Bonds::Explicit { pairs, stress_free, check_set } => {
+            for (k, [a, b]) in pairs.iter().copied().enumerate() {
+                if a >= n || b >= n || a == b {
+                    c.fail(
+                        &format!("bonds.pairs[{k}]"),
+                        format!("[{a}, {b}]"),
+                        &format!("two different sphere indices below {n}"),
+                    );
+                }
+            }
+            ResolvedBonds {
+                method: BondMethod::Explicit,
+                factor: 1.0,
+                pairs: pairs.clone(),
+                stress_free: *stress_free,
+                check_set: *check_set,
+                overrides: vec![],
+            }
+        }
+    }
+}
+
+fn compare(f: &CompareEntry, n: usize, c: &mut Checker) -> ResolvedCompare {
+    if !(f.trajectory_rel_tol.is_finite() && f.trajectory_rel_tol >= 0.0) {
+        c.fail("compare.trajectory_rel_tol", f.trajectory_rel_tol, "a finite number >= 0");
+    }
+    let boundary_stress = f.boundary_stress.as_ref().map(|b| boundary_stress(b, n, c));
+    let mut tolerances = default_tolerances();
+    for (k, v) in &f.tolerances {
+        if !tolerances.contains_key(k) {
+            let names: Vec<&str> = tolerances.keys().map(String::as_str).collect();
+            c.fail(&format!("compare.tolerances.{k}"), v, &format!("one of the metrics: {}", names.join(", ")));
+        } else if !v.is_finite() {
+            c.fail(&format!("compare.tolerances.{k}"), v, "a finite number");
+        }
+    }
+    tolerances.extend(f.tolerances.iter().map(|(k, v)| (k.clone(), *v)));
+    ResolvedCompare {
+        trajectory_rel_tol: f.trajectory_rel_tol,
+        require_trajectory: f.require_trajectory,
+        boundary_stress,
+        tolerances,
+    }
+}
+
+fn boundary_stress(b: &BoundaryStressEntry, n: usize, c: &mut Checker) -> BoundaryStress {
+    c.positive("compare.boundary_stress.area", b.area);
+    if !(b.rel_tol.is_finite() && b.rel_tol >= 0.0) {
+        c.fail("compare.boundary_stress.rel_tol", b.rel_tol, "a finite number >= 0");
+    }
+    for (k, &id) in b.bodies.iter().enumerate() {
+        if id >= n {
+            c.fail(&format!("compare.boundary_stress.bodies[{k}]"), id, &format!("a sphere index below {n}"));
+        }
+    }
+    BoundaryStress {
+        bodies: b.bodies.clone(),
+        axis: b.axis,
+        area: b.area,
+        rel_tol: b.rel_tol,
+        until_first_break: b.until_first_break,
+    }
+}

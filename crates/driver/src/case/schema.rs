@@ -1,0 +1,372 @@
+//! The case file as written: serde types, unknown fields rejected, an enum for every choice.
+//! Defaults are the engine's (YADE's), read from its `Default`s, so that each is defined once.
+//! `resolve` checks the values; these types only say what may be written.
+
+use dempar_engine::{BlockedDofs, BondSettings, CohFrictMaterial, LawSettings, Settings};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashMap};
+use std::path::PathBuf;
+
+fn default_true() -> bool {
+    true
+}
+fn default_damping() -> f64 {
+    Settings::default().damping
+}
+fn default_verlet() -> f64 {
+    Settings::default().verlet_dist
+}
+fn default_interval() -> u64 {
+    1
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseFile {
+    /// Defaults to the file name without `.json`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    #[serde(default)]
+    pub description: String,
+    /// CohFrictMat, with YADE's defaults (cohesions of -1 included: spec trap 2).
+    pub materials: Vec<CohFrictMaterial>,
+    /// An explicit sphere list, or else `specimen`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub spheres: Vec<SphereEntry>,
+    /// A generated or imported specimen, bonded by its own bond list (stress-free).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub specimen: Option<SpecimenEntry>,
+    /// Per-phase-pair bond parameters, set on each initial bond (YADE's averaging of two
+    /// materials cannot express them).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pair_table: Option<Vec<PairEntry>>,
+    #[serde(default)]
+    pub gravity: [f64; 3],
+    pub time_step: TimeStep,
+    /// NewtonIntegrator.damping.
+    #[serde(default = "default_damping")]
+    pub damping: f64,
+    pub steps: u64,
+    #[serde(default = "default_interval")]
+    pub output_interval: u64,
+    #[serde(default)]
+    pub bonds: Bonds,
+    #[serde(default)]
+    pub bond_settings: BondSettings,
+    #[serde(default)]
+    pub law: LawSettings,
+    /// InsertionSortCollider.verletDist (negative: that factor of the smallest radius).
+    #[serde(default = "default_verlet")]
+    pub verlet_dist: f64,
+    #[serde(default)]
+    pub compare: CompareEntry,
+    /// What the paper reports for this specimen, for the specimen table.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference: Option<Reference>,
+    /// A uniaxial compression or tension test of the specimen.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loading: Option<LoadingEntry>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphereEntry {
+    pub pos: [f64; 3],
+    pub radius: f64,
+    pub material: String,
+    /// YADE's blockedDOFs letters, e.g. "xyzXYZ" (moved only by its prescribed velocity) or "zXY".
+    #[serde(default)]
+    pub blocked: BlockedDofs,
+    #[serde(default)]
+    pub velocity: [f64; 3],
+    #[serde(default)]
+    pub angular_velocity: [f64; 3],
+    /// Constant external force and torque (ForceEngine / TorqueEngine).
+    #[serde(default)]
+    pub force: [f64; 3],
+    #[serde(default)]
+    pub torque: [f64; 3],
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum TimeStep {
+    /// Seconds.
+    Absolute(f64),
+    /// A factor of PWaveTimeStep().
+    PWaveFactor(f64),
+}
+
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, tag = "method", rename_all = "snake_case")]
+pub enum Bonds {
+    /// No bonding step; contacts are frictional unless `law.cohesion_on_new_contacts`.
+    #[default]
+    None,
+    /// Ig2.interactionDetectionFactor = Bo1.aabbEnlargeFactor = factor and setCohesionNow for
+    /// step 0; both factors back to 1 afterwards (spec 1.6).
+    DetectionFactor { factor: f64 },
+    /// `createInteraction(a, b)` before step 0, at any distance, each made cohesive.
+    /// `stress_free`: the bond's `unp` set to its initial overlap, so it starts unloaded.
+    Explicit {
+        pairs: Vec<[usize; 2]>,
+        #[serde(default)]
+        stress_free: bool,
+        /// After the bonding step, the real interactions must be exactly these pairs.
+        #[serde(default)]
+        check_set: bool,
+    },
+}
+
+/// Bond parameters of one pair of phases (the paper's E_c, nu_c, friction angle, C and T).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairEntry {
+    /// Two phase names ("aggregate", "matrix", "itz") or "*" for any.
+    pub phases: [String; 2],
+    pub young: f64,
+    pub poisson: f64,
+    pub friction_angle_deg: f64,
+    /// C: shear adhesion = C * min(r)^2.
+    pub cohesion: f64,
+    /// T: normal adhesion = T * min(r)^2.
+    pub tension: f64,
+}
+
+/// How the two engines' traces are judged.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompareEntry {
+    /// Largest relative difference allowed in any traced quantity (0: bit for bit).
+    #[serde(default)]
+    pub trajectory_rel_tol: f64,
+    /// Whether the trajectory comparison decides the verdict (otherwise it is reported only).
+    #[serde(default = "default_true")]
+    pub require_trajectory: bool,
+    /// A boundary stress `-sum(f[axis] over bodies)/area` compared step by step.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub boundary_stress: Option<BoundaryStressEntry>,
+    /// Loading tests: tolerances that replace the defaults of `case::tolerances`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub tolerances: BTreeMap<String, f64>,
+}
+
+impl Default for CompareEntry {
+    fn default() -> Self {
+        CompareEntry {
+            trajectory_rel_tol: 0.0,
+            require_trajectory: true,
+            boundary_stress: None,
+            tolerances: Default::default(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundaryStressEntry {
+    pub bodies: Vec<usize>,
+    pub axis: Axis,
+    pub area: f64,
+    pub rel_tol: f64,
+    /// Compare only up to (excluding) the first bond failure.
+    #[serde(default)]
+    pub until_first_break: bool,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Reference {
+    pub source: String,
+    pub spheres: Option<u64>,
+    pub coordination: Option<f64>,
+}
+
+fn default_post_peak() -> f64 {
+    0.5
+}
+fn default_record_interval() -> u64 {
+    10
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LoadingTest {
+    Compression,
+    Tension,
+}
+
+impl LoadingTest {
+    /// +1 in compression, -1 in tension: stresses and strains are positive in the test's sense.
+    pub fn sign(self) -> f64 {
+        match self {
+            LoadingTest::Compression => 1.0,
+            LoadingTest::Tension => -1.0,
+        }
+    }
+}
+
+/// Displacement control by boundary layers: the spheres within `layer` of the top and of the
+/// bottom are held in y and moved apart (tension) or together (compression) at equal and
+/// opposite speeds, free in x: smooth boundaries, no friction between them and the specimen.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadingEntry {
+    pub test: LoadingTest,
+    /// Nominal strain rate (1/s): the two layers approach or separate at rate * height.
+    pub strain_rate: f64,
+    /// Thickness (m) of each boundary layer, measured from the specimen's top and bottom.
+    pub layer: f64,
+    /// For a one-layer specimen, the layer depth (m) in the loaded cross-section.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub depth: Option<f64>,
+    #[serde(default = "default_post_peak")]
+    pub post_peak_fraction: f64,
+    pub max_strain: f64,
+    #[serde(default = "default_record_interval")]
+    pub record_interval: u64,
+}
+
+// --- the specimen section ---
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_aggregate_fraction() -> f64 {
+    0.75
+}
+fn default_d_max() -> f64 {
+    0.012
+}
+fn default_d_split() -> f64 {
+    0.002
+}
+fn default_q_aggregate() -> f64 {
+    2.6
+}
+fn default_q_matrix() -> f64 {
+    3.25
+}
+/// 0.115 mm: fitted to the paper's coordination numbers (see `bond_pairs`).
+fn default_gap() -> f64 {
+    1.15e-4
+}
+fn default_factor() -> f64 {
+    1.0
+}
+fn default_relax_sweeps() -> usize {
+    300
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum ShapeEntry {
+    /// Width x height (m); with `depth` a 3D box, without it one layer (2D).
+    Prism { width: f64, height: f64, depth: Option<f64> },
+    /// van Vliet & van Mier's dog-bone of end width `width` (height 1.5 width, neck 0.6 width,
+    /// arcs of 0.725 width); with `depth` extruded in 3D.
+    DogBone { width: f64, depth: Option<f64> },
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ItzEntry {
+    /// Spheres larger than this (m) are aggregate, the rest matrix (1 mm in the paper).
+    pub phase_split: f64,
+    /// Aggregate diameters (m) that carry an ITZ (5-12 mm in the paper).
+    pub range: [f64; 2],
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GenerateEntry {
+    pub shape: ShapeEntry,
+    pub d_min: f64,
+    #[serde(default = "default_d_max")]
+    pub d_max: f64,
+    /// Split between matrix and aggregate, the paper's d50.
+    #[serde(default = "default_d_split")]
+    pub d_split: f64,
+    #[serde(default = "default_q_aggregate")]
+    pub q_aggregate: f64,
+    #[serde(default = "default_q_matrix")]
+    pub q_matrix: f64,
+    #[serde(default = "default_aggregate_fraction")]
+    pub aggregate_fraction: f64,
+    /// p as a fraction (0.9 for 90%).
+    pub fill: f64,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub itz: Option<ItzEntry>,
+    /// Relaxation sweeps (more can remove all overlaps below jamming).
+    #[serde(default = "default_relax_sweeps")]
+    pub relax_sweeps: usize,
+    /// After packing, shrink radii until no two spheres overlap (the sidecar reports by how
+    /// much, and the fill actually reached).
+    #[serde(default)]
+    pub remove_overlaps: bool,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BondRule {
+    #[serde(default = "default_factor")]
+    pub factor: f64,
+    /// Surfaces closer than this (m) are bonded.
+    #[serde(default = "default_gap")]
+    pub gap: f64,
+}
+
+impl Default for BondRule {
+    fn default() -> Self {
+        BondRule { factor: default_factor(), gap: default_gap() }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecimenEntry {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub generate: Option<GenerateEntry>,
+    /// A specimen CSV (id,x,y,z,radius,phase), relative to the case file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub file: Option<PathBuf>,
+    /// A YADE sphere text file (`x y z r` per line), relative to the case file; phases by size
+    /// (`phase_split`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub yade_text: Option<PathBuf>,
+    /// For `yade_text`: spheres larger than this diameter (m) are aggregate.
+    #[serde(default = "default_d_split")]
+    pub phase_split: f64,
+    /// Material name for each phase present.
+    pub phase_materials: BTreeMap<String, String>,
+    #[serde(default)]
+    pub bonds: BondRule,
+    /// Blocked DOFs of every sphere; default "zXY" for a one-layer specimen, none in 3D.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub blocked: Option<BlockedDofs>,
+}
+
+/// Material names to their index in `materials`.
+pub fn material_index(materials: &[CohFrictMaterial]) -> HashMap<&str, usize> {
+    materials.iter().enumerate().map(|(i, m)| (m.label.as_str(), i)).collect()
+}

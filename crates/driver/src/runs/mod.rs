@@ -1,0 +1,158 @@
+//! One module per kind of run, each owning its loop in our engine and its YADE template:
+//! `parity` (a per-step trace) and `loading` (a uniaxial test) behind [`RunKind`], chosen from
+//! a case once in [`kind_of`]; `bench`, `hard_cases`, `sweep`, `validate`, `refresh` and
+//! `specimen_table` orchestrate them.
+
+pub mod bench;
+pub mod hard_cases;
+pub mod loading;
+pub mod parity;
+pub mod refresh;
+pub mod specimen_table;
+pub mod sweep;
+pub mod validate;
+
+use crate::case::{build, CaseKind, ResolvedCase};
+use crate::compare::verdict::WallTimes;
+use crate::error::DemparError;
+use crate::fsutil::StagedDir;
+use crate::yade::{Template, YadeConfig};
+use std::path::{Path, PathBuf};
+
+/// Where YADE's side of a comparison is: a live run's directory, or a recorded reference's.
+#[derive(Debug, Clone, Copy)]
+pub enum YadeSide<'a> {
+    Live(&'a Path),
+    Recorded(&'a Path),
+}
+
+/// A case compared: its verdict, the metrics behind it (as JSON, for the report), and both
+/// engines' stepping times.
+#[derive(Debug)]
+pub struct Comparison {
+    pub pass: bool,
+    pub failures: Vec<String>,
+    pub metrics: serde_json::Value,
+    pub wall_s: WallTimes,
+}
+
+/// One kind of run: how our engine runs it, how YADE's output is read back, how the two are
+/// compared, and what a recorded reference keeps.
+pub trait RunKind {
+    /// "parity" or "loading", as verdicts and reference stamps name it.
+    fn name(&self) -> &'static str;
+    fn template(&self) -> &'static Template;
+    /// Runs the case in our engine, writing its results into `dir`.
+    fn run_ours(&self, case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<(), DemparError>;
+    /// Reads back what YADE wrote into `dir`: missing, truncated or garbled output is an error
+    /// (exit 3), never a comparison.
+    fn check_yade(&self, case: &ResolvedCase, dir: &Path) -> Result<(), DemparError>;
+    fn compare(&self, case: &ResolvedCase, rust: &Path, yade: YadeSide<'_>) -> Result<Comparison, DemparError>;
+    /// Writes the recorded reference of YADE's run in `yade_dir` into `into`.
+    fn record(&self, yade_dir: &Path, into: &Path) -> Result<(), DemparError>;
+}
+
+/// The kind of run a case makes: the one place that decides it.
+pub fn kind_of(case: &ResolvedCase) -> Box<dyn RunKind + '_> {
+    match case.kind() {
+        CaseKind::Parity => Box::new(parity::Parity),
+        CaseKind::Loading(lt) => Box::new(loading::Loading(lt)),
+    }
+}
+
+/// Runs `f` into `dir` atomically: the directory appears whole or not at all, and a failed run
+/// stays in `<dir>.partial`.
+pub fn staged<T>(dir: &Path, f: impl FnOnce(&Path) -> Result<T, DemparError>) -> Result<T, DemparError> {
+    let stage = StagedDir::begin(dir)?;
+    let v = f(&stage.staging)?;
+    stage.commit()?;
+    Ok(v)
+}
+
+/// Our engine on a case, into `dir` (atomically).
+pub fn run_ours(case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<(), DemparError> {
+    staged(dir, |d| kind_of(case).run_ours(case, d, quiet))
+}
+
+/// YADE on a case, into `dir` (atomically): the kind's script, run, and its output read back
+/// before it replaces earlier results.
+pub fn run_yade(cfg: &YadeConfig, case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
+    staged(dir, |d| run_yade_here(cfg, case, d))
+}
+
+/// `run_yade` into `dir` as it is (not staged).
+pub fn run_yade_here(cfg: &YadeConfig, case: &ResolvedCase, d: &Path) -> Result<(), DemparError> {
+    let kind = kind_of(case);
+    let script = cfg.render(case, d, kind.template())?;
+    cfg.run_script(&script, d)?;
+    let meta = d.join("meta.json");
+    if !meta.is_file() {
+        return Err(DemparError::Engine(format!(
+            "YADE exited normally but wrote no {}: the script did not finish{}",
+            meta.display(),
+            crate::yade::stderr_tail(d)
+        )));
+    }
+    check_yade_bonds(case, d)?;
+    kind.check_yade(case, d)
+}
+
+/// After YADE's bonding step its real interactions must be exactly the bond list (the same
+/// check as our engine's, on the pairs the script wrote).
+fn check_yade_bonds(case: &ResolvedCase, d: &Path) -> Result<(), DemparError> {
+    if !case.bonds.check_set {
+        return Ok(());
+    }
+    let p = d.join("bonded.csv");
+    let text = std::fs::read_to_string(&p).map_err(|e| {
+        DemparError::Engine(format!("{}: missing or unreadable ({e}): the script did not finish", p.display()))
+    })?;
+    let mut real = Vec::new();
+    for (k, line) in text.lines().enumerate().skip(1) {
+        let pair = line.split_once(',').and_then(|(a, b)| Some((a.trim().parse().ok()?, b.trim().parse().ok()?)));
+        real.push(pair.ok_or_else(|| {
+            DemparError::Engine(format!("{}: line {}: {line:?}: expected id1,id2", p.display(), k + 1))
+        })?);
+    }
+    real.sort_unstable();
+    match build::bond_set_difference(&real, &case.bonds.pairs) {
+        None => Ok(()),
+        Some(e) => Err(DemparError::Engine(format!(
+            "{}: YADE's interactions after the bonding step differ from the bond list: {e}",
+            case.name
+        ))),
+    }
+}
+
+/// Case files named by the arguments: files as given, directories' `*.json` in name order.
+pub fn collect_cases(paths: &[PathBuf]) -> Result<Vec<PathBuf>, DemparError> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| DemparError::Input(format!("{}: cannot list: {e}", p.display())))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x == "json"))
+                .collect();
+            v.sort();
+            if v.is_empty() {
+                return Err(DemparError::Input(format!("{}: no *.json case files in this directory", p.display())));
+            }
+            out.extend(v);
+        } else if p.is_file() {
+            out.push(p.clone());
+        } else {
+            return Err(DemparError::Input(format!("{}: no such case file or directory", p.display())));
+        }
+    }
+    Ok(out)
+}
+
+/// A run directory's `meta.json` stepping time (0 when it has none).
+pub fn wall_s(dir: &Path) -> f64 {
+    std::fs::read_to_string(dir.join("meta.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|m| m["wall_s"].as_f64())
+        .unwrap_or(0.0)
+}

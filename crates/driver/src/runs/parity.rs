@@ -1,0 +1,97 @@
+//! A parity run: the per-step trace of a case (`bodies.csv`, `interactions.csv`, `meta.json`),
+//! in our engine here and in YADE through `yade-scripts/parity.py.tmpl`.
+
+use super::{Comparison, RunKind, YadeSide};
+use crate::case::{build, ResolvedCase};
+use crate::compare::verdict::WallTimes;
+use crate::error::DemparError;
+use crate::results::references;
+use crate::results::trace::{Meta, Trace, TraceWriter, BODY_HEADER, IX_HEADER};
+use crate::yade::template::py_str;
+use crate::yade::Template;
+use std::path::Path;
+use std::time::Instant;
+
+/// The YADE side of a parity run.
+pub const TEMPLATE: Template = Template {
+    name: "parity",
+    file: "parity.py.tmpl",
+    text: include_str!("../../../../yade-scripts/parity.py.tmpl"),
+    constants: || vec![("BODY_HEADER", py_str(BODY_HEADER)), ("IX_HEADER", py_str(IX_HEADER))],
+};
+
+/// Steps the case and writes `bodies.csv`, `interactions.csv` and `meta.json` into `dir`.
+pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<Meta, DemparError> {
+    let mut sim = build::build(case);
+    let mut w = TraceWriter::create(dir)?;
+    w.record(&sim)?;
+    let t0 = Instant::now();
+    build::bonding_step(case, &mut sim)?;
+    loop {
+        if sim.iter() % case.output_interval == 0 || sim.iter() == case.steps {
+            w.record(&sim)?;
+        }
+        if sim.iter() >= case.steps {
+            break;
+        }
+        sim.step();
+    }
+    let meta = Meta {
+        engine: "rust".into(),
+        engine_version: format!("dempar-engine {}", crate::ENGINE_VERSION),
+        threads: 1,
+        dt: sim.settings.dt,
+        mass: sim.bodies.mass.clone(),
+        inertia: sim.bodies.inertia.clone(),
+        steps: sim.iter(),
+        wall_s: t0.elapsed().as_secs_f64(),
+        complete: true,
+    };
+    w.finish(&meta)?;
+    Ok(meta)
+}
+
+/// A per-step trace, compared step by step (or with the recorded digests of YADE's trace).
+pub struct Parity;
+
+impl RunKind for Parity {
+    fn name(&self) -> &'static str {
+        "parity"
+    }
+
+    fn template(&self) -> &'static Template {
+        &TEMPLATE
+    }
+
+    fn run_ours(&self, case: &ResolvedCase, dir: &Path, _quiet: bool) -> Result<(), DemparError> {
+        run_rust(case, dir).map(drop)
+    }
+
+    fn check_yade(&self, _case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
+        Trace::read(dir).map(drop)
+    }
+
+    fn compare(&self, case: &ResolvedCase, rust: &Path, yade: YadeSide<'_>) -> Result<Comparison, DemparError> {
+        let r = Trace::read(rust)?;
+        let (verdict, yade_wall) = match yade {
+            YadeSide::Live(d) => {
+                let y = Trace::read(d)?;
+                (crate::compare::parity::compare(&r, &y, &case.compare), y.meta.wall_s)
+            }
+            YadeSide::Recorded(d) => {
+                let rec = references::read_trace_digests(d)?;
+                (crate::compare::parity::compare_digests(&r, &rec), rec.meta.wall_s)
+            }
+        };
+        Ok(Comparison {
+            pass: verdict.pass,
+            failures: verdict.failures,
+            metrics: serde_json::to_value(&verdict.metrics).unwrap(),
+            wall_s: WallTimes { rust: r.meta.wall_s, yade: yade_wall },
+        })
+    }
+
+    fn record(&self, yade_dir: &Path, into: &Path) -> Result<(), DemparError> {
+        references::write_trace_digests(yade_dir, into)
+    }
+}

@@ -1,0 +1,70 @@
+//! `dempar refresh-references`: re-runs each case in live YADE, records the run as the case's
+//! reference (stamped with YADE's version and the case's hash), and says what changed.
+
+use super::{collect_cases, kind_of, run_yade};
+use crate::error::DemparError;
+use crate::results::references::{self, ParityReference};
+use crate::yade::YadeConfig;
+use std::path::{Path, PathBuf};
+
+/// One refreshed reference: where it is, and what changed.
+pub struct Refreshed {
+    pub case: String,
+    pub dir: PathBuf,
+    pub change: String,
+}
+
+pub fn refresh(cfg: &YadeConfig, cases: &[PathBuf], root: &Path) -> Result<Vec<Refreshed>, DemparError> {
+    let version = cfg.version()?;
+    let files = collect_cases(cases)?;
+    let work = tempfile::tempdir().map_err(|e| DemparError::Output(format!("temporary directory: {e}")))?;
+    let mut out = Vec::new();
+    for f in files {
+        let c = crate::case::load(&f)?;
+        let before = references::find(&c, root).ok().map(|(dir, _)| Recorded::read(&dir));
+        let d = work.path().join(&c.name);
+        run_yade(cfg, &c, &d)?;
+        let kind = kind_of(&c);
+        let dir = references::record(&c, kind.name(), root, &version, |into| kind.record(&d, into))?;
+        let change = match before {
+            None => "new (or was stale)".to_string(),
+            Some(old) => old.change_to(&Recorded::read(&dir)),
+        };
+        println!("{}: {} ({change})", c.name, dir.display());
+        out.push(Refreshed { case: c.name.clone(), dir, change });
+    }
+    Ok(out)
+}
+
+/// What a reference records, to tell what changed: a loading run's peak, or a trace's digests.
+struct Recorded {
+    peak_stress: Option<f64>,
+    digests: Option<Vec<(u64, String)>>,
+}
+
+impl Recorded {
+    fn read(dir: &Path) -> Self {
+        let peak_stress = std::fs::read_to_string(dir.join("summary.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["peak_stress"].as_f64());
+        let digests = std::fs::read_to_string(dir.join("trace-digests.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<ParityReference>(&t).ok())
+            .map(|r| r.digests);
+        Recorded { peak_stress, digests }
+    }
+
+    fn change_to(&self, new: &Recorded) -> String {
+        match (self.peak_stress, new.peak_stress, &self.digests, &new.digests) {
+            (Some(a), Some(b), ..) if a == b => "unchanged".to_string(),
+            (Some(a), Some(b), ..) => format!("peak stress {a:.6e} -> {b:.6e} Pa"),
+            (_, _, Some(a), Some(b)) if a == b => "unchanged".to_string(),
+            (_, _, Some(a), Some(b)) => match a.iter().zip(b).position(|(x, y)| x != y) {
+                Some(k) => format!("trace differs from step {}", b[k].0),
+                None => format!("{} recorded steps, were {}", b.len(), a.len()),
+            },
+            _ => "rewritten".to_string(),
+        }
+    }
+}

@@ -1,0 +1,210 @@
+//! What a sweep varies: `--param NAME=V1,V2,...` and `--engines`, parsed with errors that name
+//! the flag and the value; and each setting as a case file with the change applied, resolved.
+
+use crate::case::schema::{CaseFile, TimeStep};
+use crate::case::ResolvedCase;
+use crate::error::DemparError;
+use crate::results::Engine;
+use serde_json::Value;
+use std::path::Path;
+use std::time::Instant;
+
+/// The parameters a sweep can vary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Param {
+    /// `time_step.p_wave_factor`: the time step as a fraction of YADE's PWaveTimeStep.
+    DtFactor,
+    /// `damping`: the NewtonIntegrator's non-viscous damping.
+    Damping,
+    /// `specimen.generate.d_min`: the smallest sphere diameter (m); a new specimen per setting.
+    DMin,
+}
+
+pub const PARAMS: &str = "dt_factor, damping or d_min";
+
+impl Param {
+    pub fn name(self) -> &'static str {
+        match self {
+            Param::DtFactor => "dt_factor",
+            Param::Damping => "damping",
+            Param::DMin => "d_min",
+        }
+    }
+
+    fn parse(s: &str) -> Option<Param> {
+        match s {
+            "dt_factor" => Some(Param::DtFactor),
+            "damping" => Some(Param::Damping),
+            "d_min" => Some(Param::DMin),
+            _ => None,
+        }
+    }
+
+    /// Whether `v` is in range, else what the range is.
+    pub(super) fn check(self, v: f64) -> Result<(), &'static str> {
+        let ok = match self {
+            Param::DtFactor => v > 0.0 && v <= 1.0,
+            Param::Damping => (0.0..1.0).contains(&v),
+            Param::DMin => v > 0.0 && v.is_finite(),
+        };
+        if ok {
+            return Ok(());
+        }
+        Err(match self {
+            Param::DtFactor => {
+                "dt_factor must be in (0, 1] (a fraction of YADE's PWaveTimeStep, the critical step estimate)"
+            }
+            Param::Damping => "damping must be in [0, 1)",
+            Param::DMin => "d_min must be a positive diameter in metres (and below the case's d_max)",
+        })
+    }
+}
+
+/// `--param NAME=V1,V2,...`.
+#[derive(Debug, Clone)]
+pub struct ParamSpec {
+    pub param: Param,
+    pub values: Vec<f64>,
+}
+
+/// Parses `--param NAME=V1,V2,...`; every error names the flag and the value.
+pub fn parse_param(arg: &str) -> Result<ParamSpec, DemparError> {
+    let bad = |why: String| DemparError::Input(format!("--param {arg}: {why}"));
+    let (name, list) =
+        arg.split_once('=').ok_or_else(|| bad(format!("expected NAME=V1,V2,... with NAME one of {PARAMS}")))?;
+    let name = name.trim();
+    let param =
+        Param::parse(name).ok_or_else(|| bad(format!("unknown parameter {name:?}: expected one of {PARAMS}")))?;
+    let mut values: Vec<f64> = Vec::new();
+    for item in list.split(',') {
+        let item = item.trim();
+        if item.is_empty() {
+            return Err(bad("an empty value: expected numbers separated by commas".into()));
+        }
+        let v: f64 = item.parse().map_err(|_| bad(format!("{item:?} is not a number")))?;
+        param.check(v).map_err(|range| bad(format!("{item} is out of range: {range}")))?;
+        if values.contains(&v) {
+            return Err(bad(format!("{item} is given twice")));
+        }
+        values.push(v);
+    }
+    Ok(ParamSpec { param, values })
+}
+
+/// `--engines rust|yade|rust,yade`.
+pub fn parse_engines(arg: &str) -> Result<Vec<Engine>, DemparError> {
+    let mut out: Vec<Engine> = Vec::new();
+    for e in arg.split(',').map(str::trim) {
+        let engine = match e {
+            "rust" => Engine::Rust,
+            "yade" => Engine::Yade,
+            _ => {
+                return Err(DemparError::Input(format!(
+                    "--engines {arg}: unknown engine {e:?}: expected rust, yade or rust,yade"
+                )))
+            }
+        };
+        if out.contains(&engine) {
+            return Err(DemparError::Input(format!("--engines {arg}: {e} is given twice")));
+        }
+        out.push(engine);
+    }
+    Ok(out)
+}
+
+/// The case with `param = value` applied. The step limit is raised as the time step falls
+/// (dt_factor, d_min), so each setting has at least the simulated time of the case.
+pub(super) fn apply(file: &mut CaseFile, param: Param, v: f64, source: &Path) -> Result<(), DemparError> {
+    let flag = |why: &str| DemparError::Input(format!("--param {}={}: {}: {why}", param.name(), v, source.display()));
+    let old = match param {
+        Param::DtFactor => match &mut file.time_step {
+            TimeStep::PWaveFactor(f) => std::mem::replace(f, v),
+            TimeStep::Absolute(_) => {
+                return Err(flag(
+                    "the case has no time_step.p_wave_factor for dt_factor to set (its time step is absolute)",
+                ))
+            }
+        },
+        Param::Damping => {
+            file.damping = v;
+            return Ok(());
+        }
+        Param::DMin => match file.specimen.as_mut().and_then(|s| s.generate.as_mut()) {
+            Some(g) => std::mem::replace(&mut g.d_min, v),
+            None => return Err(flag("the case has no specimen.generate.d_min (its specimen is not generated)")),
+        },
+    };
+    let ratio = old / v;
+    if ratio > 1.0 {
+        file.steps = (file.steps as f64 * ratio).ceil() as u64;
+    }
+    Ok(())
+}
+
+/// One setting, resolved: the case file as run and the case itself.
+pub(super) struct Setting {
+    pub(super) json: Value,
+    pub(super) case: ResolvedCase,
+    pub(super) dt_factor: f64,
+    pub(super) damping: f64,
+    pub(super) d_min: Option<f64>,
+    pub(super) specimen_s: f64,
+}
+
+pub(super) fn setting(base: &CaseFile, source: &Path, changes: &[(Param, f64)]) -> Result<Setting, DemparError> {
+    let mut file = base.clone();
+    for &(p, v) in changes {
+        apply(&mut file, p, v, source)?;
+    }
+    let dt_factor = match file.time_step {
+        TimeStep::PWaveFactor(f) => f,
+        TimeStep::Absolute(_) => f64::NAN,
+    };
+    let d_min = file.specimen.as_ref().and_then(|s| s.generate.as_ref()).map(|g| g.d_min);
+    let json = serde_json::to_value(&file).expect("a case file serializes");
+    let t0 = Instant::now();
+    let case = crate::case::load_file(file, source).map_err(|e| match (e, changes.last()) {
+        (DemparError::Input(m), Some((p, v))) => DemparError::Input(format!("--param {}={v}: {m}", p.name())),
+        (e, _) => e,
+    })?;
+    let specimen_s = t0.elapsed().as_secs_f64();
+    Ok(Setting { dt_factor, damping: case.damping, d_min, json, case, specimen_s })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn msg(arg: &str) -> String {
+        match parse_param(arg) {
+            Err(DemparError::Input(m)) => m,
+            other => panic!("{arg}: expected an input error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn param_syntax() {
+        let p = parse_param("dt_factor=0.1,0.2, 0.5").unwrap();
+        assert_eq!((p.param, p.values), (Param::DtFactor, vec![0.1, 0.2, 0.5]));
+        assert_eq!(parse_param("d_min=0.0005").unwrap().param, Param::DMin);
+        assert_eq!(parse_param("damping=0,0.4").unwrap().values, vec![0.0, 0.4]);
+        assert!(msg("dt_factor").contains("expected NAME=V1,V2"));
+        assert!(msg("speed=1").contains("unknown parameter \"speed\""));
+        assert!(msg("dt_factor=0.1,x").contains("\"x\" is not a number"));
+        assert!(msg("dt_factor=0.1,,0.2").contains("empty value"));
+        assert!(msg("dt_factor=1.5").contains("1.5 is out of range"));
+        assert!(msg("dt_factor=0").contains("out of range"));
+        assert!(msg("damping=1").contains("out of range"));
+        assert!(msg("d_min=-1").contains("out of range"));
+        assert!(msg("dt_factor=nan").contains("out of range"));
+        assert!(msg("dt_factor=0.2,0.2").contains("given twice"));
+        assert!(msg("dt_factor=2").starts_with("--param dt_factor=2:"));
+    }
+
+    #[test]
+    fn engines_syntax() {
+        assert_eq!(parse_engines("rust,yade").unwrap(), vec![Engine::Rust, Engine::Yade]);
+        assert!(parse_engines("rust,ours").is_err());
+        assert!(parse_engines("rust,rust").is_err());
+    }
+}

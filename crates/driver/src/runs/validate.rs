@@ -1,0 +1,178 @@
+//! `dempar validate`: each case in both engines (or ours against YADE's recorded reference),
+//! compared by its kind's metrics, with a table on stdout and `verdict.json` and `report.html`
+//! in the output directory.
+
+use super::{kind_of, run_ours, run_yade, YadeSide};
+use crate::case::{self, ResolvedCase};
+use crate::compare::verdict::{CaseReport, SweepVerdict, Verdict, YadeInfo};
+use crate::error::DemparError;
+use crate::fsutil;
+use crate::yade::YadeConfig;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum YadeMode {
+    Live,
+    Recorded,
+    Auto,
+}
+
+/// Where YADE's side of a comparison comes from.
+#[derive(Debug, Clone)]
+pub enum YadeSource {
+    Live(YadeConfig),
+    Recorded(PathBuf),
+}
+
+fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> CaseReport {
+    let dir = out.join(&case.name);
+    let kind = kind_of(case);
+    let mut report = CaseReport {
+        name: case.name.clone(),
+        source: case.source.display().to_string(),
+        pass: false,
+        kind: kind.name(),
+        metrics: None,
+        failures: vec![],
+        wall_s: None,
+        error: None,
+    };
+    let result = (|| -> Result<(), DemparError> {
+        fsutil::create_dir_all(&dir)?;
+        let (rust_dir, yade_dir) = (dir.join("rust"), dir.join("yade"));
+        let c = match src {
+            YadeSource::Live(cfg) => {
+                let (r, y) = std::thread::scope(|s| {
+                    let y = s.spawn(|| run_yade(cfg, case, &yade_dir));
+                    let r = run_ours(case, &rust_dir, true);
+                    (r, y.join().unwrap_or_else(|_| Err(DemparError::Engine("YADE runner panicked".into()))))
+                });
+                r.and(y)?;
+                kind.compare(case, &rust_dir, YadeSide::Live(&yade_dir))?
+            }
+            YadeSource::Recorded(root) => {
+                let (ref_dir, _) = crate::results::references::find(case, root)?;
+                run_ours(case, &rust_dir, true)?;
+                kind.compare(case, &rust_dir, YadeSide::Recorded(&ref_dir))?
+            }
+        };
+        report.pass = c.pass;
+        report.failures = c.failures;
+        report.metrics = Some(c.metrics);
+        report.wall_s = Some(c.wall_s);
+        Ok(())
+    })();
+    if let Err(e) = result {
+        report.error = Some(e.to_string());
+    }
+    report
+}
+
+fn fmt_opt(v: Option<u64>) -> String {
+    v.map(|s| s.to_string()).unwrap_or_else(|| "-".into())
+}
+
+pub fn print_table(v: &Verdict) {
+    println!("YADE {} ({})", v.yade.version, v.yade.mode);
+    println!("{:<34} {:>5} {:>8}  details", "case", "pass", "kind");
+    for c in &v.cases {
+        let status = if c.error.is_some() {
+            "ERROR"
+        } else if c.pass {
+            "ok"
+        } else {
+            "FAIL"
+        };
+        let detail = match (&c.metrics, c.kind) {
+            (Some(m), "parity") => format!(
+                "max_rel_F {:.3e}  max_rel_pos {:.3e}  first_div {}  first break ours/YADE {}/{}",
+                m["max_rel_force_diff"].as_f64().unwrap_or(f64::NAN),
+                m["max_rel_position_diff"].as_f64().unwrap_or(f64::NAN),
+                fmt_opt(m["first_divergent_step"].as_u64()),
+                fmt_opt(m["first_break_step"]["rust"].as_u64()),
+                fmt_opt(m["first_break_step"]["yade"].as_u64()),
+            ),
+            (Some(m), _) => format!(
+                "peak_stress_rel_err {:.2e}  modulus_rel_err {:.2e}  crack_map_correlation {:.3}",
+                m["peak_stress_rel_err"]["value"].as_f64().unwrap_or(f64::NAN),
+                m["modulus_rel_err"]["value"].as_f64().unwrap_or(f64::NAN),
+                m["crack_map_correlation"]["value"].as_f64().unwrap_or(f64::NAN),
+            ),
+            (None, _) => String::new(),
+        };
+        println!("{:<34} {:>5} {:>8}  {detail}", c.name, status, c.kind);
+        for f in &c.failures {
+            println!("    {f}");
+        }
+        if let Some(e) = &c.error {
+            println!("    {}", e.replace('\n', "\n    "));
+        }
+    }
+    if let Some(sw) = &v.sweep {
+        println!(
+            "{:<34} {:>5} {:>8}  {} sweep of {}, {} runs: our engine at the reference setting {}",
+            "speed against error",
+            if sw.pass { "ok" } else { "FAIL" },
+            "sweep",
+            sw.param,
+            sw.case,
+            sw.points,
+            match sw.rust_at_reference_identical {
+                Some(true) => "identical to YADE",
+                Some(false) => "DIFFERS from YADE",
+                None => "not run",
+            }
+        );
+    }
+    println!("{}", if v.pass { "all cases pass" } else { "SOME CASES FAIL" });
+}
+
+/// Returns the verdict and whether an engine failed (exit 3) as opposed to a verdict (exit 1).
+pub fn validate(
+    paths: &[PathBuf],
+    out: &Path,
+    mode: YadeMode,
+    cfg: &YadeConfig,
+    references: &Path,
+    sweep: Option<&Path>,
+) -> Result<(Verdict, bool), DemparError> {
+    let files = super::collect_cases(paths)?;
+    let sweep = sweep.map(|d| crate::results::sweep::read(d).map(|s| SweepVerdict::of(d, &s))).transpose()?;
+    let cases = files.iter().map(|f| case::load(f)).collect::<Result<Vec<_>, _>>()?;
+    let mut names = std::collections::HashSet::new();
+    for c in &cases {
+        if !names.insert(c.name.clone()) {
+            return Err(DemparError::Input(format!(
+                "{}: case name {:?} is used by another case",
+                c.source.display(),
+                c.name
+            )));
+        }
+    }
+    let live = match mode {
+        YadeMode::Live => true,
+        YadeMode::Recorded => false,
+        YadeMode::Auto => cfg.available(),
+    };
+    let (src, version, mode_name) = if live {
+        (YadeSource::Live(cfg.clone()), cfg.version()?, "live")
+    } else {
+        let mut version = String::from("unknown");
+        for c in &cases {
+            version = crate::results::references::find(c, references)?.1.yade_version;
+        }
+        (YadeSource::Recorded(references.to_path_buf()), version, "recorded")
+    };
+    fsutil::create_dir_all(out)?;
+    let reports: Vec<CaseReport> = cases.iter().map(|c| validate_case(&src, c, out)).collect();
+    let engine_failed = reports.iter().any(|r| r.error.is_some());
+    let pass = reports.iter().all(|r| r.pass) && sweep.as_ref().is_none_or(|s| s.pass);
+    let verdict = Verdict { yade: YadeInfo { version, mode: mode_name }, pass, cases: reports, sweep };
+    fsutil::write_atomic(&out.join("verdict.json"), serde_json::to_string_pretty(&verdict).unwrap().as_bytes())?;
+    let yade_dir = |name: &str| match &src {
+        YadeSource::Live(_) => out.join(name).join("yade"),
+        YadeSource::Recorded(root) => root.join(name),
+    };
+    crate::report::write(out, &verdict, &yade_dir)?;
+    Ok((verdict, engine_failed))
+}

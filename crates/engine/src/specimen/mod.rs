@@ -8,6 +8,7 @@ pub mod shape;
 
 pub use grading::Grading;
 pub use pack::{
-    bond_pairs, estimate_count, generate, remove_overlaps, PackingStats, Phase, Specimen, SpecimenError, SpecimenParams,
+    bond_pairs, contact_radii, estimate_count, generate, overlap_stats, remove_overlaps, OverlapStats, PackingStats,
+    Phase, Specimen, SpecimenError, SpecimenParams,
 };
 pub use shape::Shape;

@@ -496,6 +496,120 @@ pub fn remove_overlaps(s: &mut Specimen, shape: &Shape) -> f64 {
     (0..s.len()).map(|k| 1.0 - s.radius[k] / original[k]).fold(0.0, f64::max)
 }
 
+/// Contact radii under which no two spheres overlap, for loading a packing that keeps initial
+/// overlaps (p >= 90%) with bonds made stress-free across the resulting gaps and nominal masses.
+///
+/// The rule: an overlapping pair (i, j), overlap o = r_i + r_j - |x_j - x_i| > 0, asks each of
+/// its spheres for a share of o in proportion to its radius, o r_i / (r_i + r_j) of i and
+/// o r_j / (r_i + r_j) of j; each sphere gives the largest share any of its pairs asks of it,
+/// c_i = r_i - max_j o_ij r_i / (r_i + r_j), and a sphere overlapping nothing keeps its radius.
+/// Every pair then gets c_i + c_j <= r_i + r_j - o_ij = |x_j - x_i|: no overlap, and no sphere
+/// shrinks more than one of its pairs needs (the relative shrink 1 - c_i / r_i is the largest
+/// strain o_ij / (r_i + r_j) among its pairs). A pair whose spheres gave more for other pairs is
+/// left with a gap. Pure: positions and radii are not changed. Rounding is settled by a few ulps
+/// more on the pairs that would otherwise still touch by more than zero.
+pub fn contact_radii(s: &Specimen) -> Vec<f64> {
+    let mut c = s.radius.clone();
+    if s.is_empty() {
+        return c;
+    }
+    let pairs = bond_pairs(s, &bounding_prism(s), 1.0, 0.0);
+    for &(i, j) in &pairs {
+        let (i, j) = (i as usize, j as usize);
+        let (ri, rj) = (s.radius[i], s.radius[j]);
+        let o = ri + rj - (s.pos[j] - s.pos[i]).norm();
+        if o > 0.0 {
+            let f = o / (ri + rj);
+            c[i] = c[i].min(ri - f * ri);
+            c[j] = c[j].min(rj - f * rj);
+        }
+    }
+    // Rounding can leave c_i + c_j a few ulps above the distance; take those ulps off the pair.
+    for _ in 0..4 {
+        let mut clean = true;
+        for &(i, j) in &pairs {
+            let (i, j) = (i as usize, j as usize);
+            let excess = c[i] + c[j] - (s.pos[j] - s.pos[i]).norm();
+            if excess > 0.0 {
+                clean = false;
+                let t = excess + 4.0 * f64::EPSILON * (c[i] + c[j]);
+                let (ci, cj) = (c[i], c[j]);
+                c[i] -= t * ci / (ci + cj);
+                c[j] -= t * cj / (ci + cj);
+            }
+        }
+        if clean {
+            break;
+        }
+    }
+    c
+}
+
+/// A box around the spheres, for the pair search grid.
+fn bounding_prism(s: &Specimen) -> Shape {
+    let mut hi = Vec3::ZERO;
+    for (p, r) in s.pos.iter().zip(&s.radius) {
+        hi = Vec3::new(hi.x.max(p.x + r), hi.y.max(p.y + r), hi.z.max(p.z + r));
+    }
+    let flat = s.pos.iter().all(|p| p.z == 0.0);
+    Shape::Prism { width: hi.x.max(1e-9), height: hi.y.max(1e-9), depth: if flat { 0.0 } else { hi.z.max(1e-9) } }
+}
+
+/// How much a packing overlaps, over a bond list, and what `contact_radii` makes of it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OverlapStats {
+    pub bonds: usize,
+    /// Share of the bonded pairs whose nominal spheres overlap.
+    pub overlapping: f64,
+    /// Overlap of a bonded pair over the smaller radius of the pair (a gap counts as 0): mean,
+    /// 95th percentile, largest.
+    pub overlap_mean: f64,
+    pub overlap_p95: f64,
+    pub overlap_max: f64,
+    /// Mean over the overlapping bonded pairs only.
+    pub overlap_mean_overlapping: f64,
+    /// Relative shrink 1 - c / r of `contact_radii`, over all spheres: mean and largest.
+    pub shrink_mean: f64,
+    pub shrink_max: f64,
+    /// Gap between the contact radii of a bonded pair over its smaller nominal radius, mean.
+    pub gap_mean: f64,
+}
+
+/// Overlap statistics of the bonded pairs `bonds` of `s`, with contact radii `contact`.
+pub fn overlap_stats(s: &Specimen, bonds: &[(u32, u32)], contact: &[f64]) -> OverlapStats {
+    let mut st = OverlapStats { bonds: bonds.len(), ..Default::default() };
+    if !s.is_empty() {
+        let shrink = (0..s.len()).map(|k| 1.0 - contact[k] / s.radius[k]);
+        st.shrink_mean = shrink.clone().sum::<f64>() / s.len() as f64;
+        st.shrink_max = shrink.fold(0.0, f64::max);
+    }
+    if bonds.is_empty() {
+        return st;
+    }
+    let mut ov = Vec::with_capacity(bonds.len());
+    let (mut n_over, mut gap) = (0usize, 0.0);
+    for &(i, j) in bonds {
+        let (i, j) = (i as usize, j as usize);
+        let d = (s.pos[j] - s.pos[i]).norm();
+        let rmin = s.radius[i].min(s.radius[j]);
+        let o = s.radius[i] + s.radius[j] - d;
+        if o > 0.0 {
+            n_over += 1;
+        }
+        ov.push(o.max(0.0) / rmin);
+        gap += (d - contact[i] - contact[j]) / rmin;
+    }
+    let n = bonds.len() as f64;
+    st.overlapping = n_over as f64 / n;
+    st.overlap_mean = ov.iter().sum::<f64>() / n;
+    st.overlap_mean_overlapping = if n_over > 0 { ov.iter().sum::<f64>() / n_over as f64 } else { 0.0 };
+    st.gap_mean = gap / n;
+    ov.sort_by(|a, b| a.total_cmp(b));
+    st.overlap_max = ov[ov.len() - 1];
+    st.overlap_p95 = ov[((0.95 * (ov.len() - 1) as f64).round() as usize).min(ov.len() - 1)];
+    st
+}
+
 /// Every pair with centre distance at most `factor * (r1 + r2) + gap`, as (lower id, higher id),
 /// sorted. With `factor >= 1` and `gap >= 0` this includes every pair in contact.
 ///
@@ -591,6 +705,61 @@ mod tests {
         let shrink = remove_overlaps(&mut s, &p.shape);
         assert!(shrink > 0.0 && shrink < 1.0);
         assert!(bond_pairs(&s, &p.shape, 1.0, 0.0).is_empty(), "overlaps remain");
+    }
+
+    #[test]
+    fn contact_radii_follow_the_rule_on_three_discs() {
+        // 0 and 1 overlap by 0.3 (radii 1 and 2: shares 0.1 and 0.2); 1 and 2 by 0.6 (radii 2
+        // and 1: shares 0.4 and 0.2); 3 touches nothing.
+        let s = Specimen {
+            pos: vec![
+                Vec3::new(1.0, 5.0, 0.0),
+                Vec3::new(3.7, 5.0, 0.0),
+                Vec3::new(6.1, 5.0, 0.0),
+                Vec3::new(9.0, 9.0, 0.0),
+            ],
+            radius: vec![1.0, 2.0, 1.0, 0.5],
+            phase: vec![Phase::Matrix; 4],
+        };
+        let c = contact_radii(&s);
+        let want = [0.9, 1.6, 0.8, 0.5];
+        for k in 0..4 {
+            assert!((c[k] - want[k]).abs() < 1e-12, "{k}: {} vs {}", c[k], want[k]);
+        }
+        assert_eq!(c[3], 0.5);
+        // Pair (0, 1) is left with the gap 1 took for (1, 2): 2.7 - 0.9 - 1.6 = 0.2.
+        let st = overlap_stats(&s, &[(0, 1), (1, 2)], &c);
+        assert!((st.gap_mean - 0.5 * (0.2 / 1.0 + 0.0)).abs() < 1e-9, "{}", st.gap_mean);
+        assert!((st.overlap_max - 0.6).abs() < 1e-12 && st.overlapping == 1.0);
+        assert!((st.shrink_max - 0.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn contact_radii_leave_no_overlap_and_shrink_no_more_than_a_pair_asks() {
+        for (fill, seed) in [(1.0, 3), (1.25, 4)] {
+            let (s, _) = generate(&small(fill, seed)).unwrap();
+            let c = contact_radii(&s);
+            let mut want = s.radius.clone();
+            let mut overlapping = 0;
+            for i in 0..s.len() {
+                for j in i + 1..s.len() {
+                    let d = (s.pos[j] - s.pos[i]).norm();
+                    assert!(c[i] + c[j] <= d, "({i}, {j}) overlap by {}", c[i] + c[j] - d);
+                    let (ri, rj) = (s.radius[i], s.radius[j]);
+                    let o = ri + rj - d;
+                    if o > 0.0 {
+                        overlapping += 1;
+                        want[i] = want[i].min(ri - o * ri / (ri + rj));
+                        want[j] = want[j].min(rj - o * rj / (ri + rj));
+                    }
+                }
+            }
+            assert!(overlapping > 100, "{overlapping}");
+            for k in 0..s.len() {
+                assert!((want[k] - c[k]).abs() <= 1e-12 * s.radius[k], "{k}: {} vs {}", c[k], want[k]);
+            }
+            assert_eq!(s, generate(&small(fill, seed)).unwrap().0, "contact_radii changed the specimen");
+        }
     }
 
     #[test]

@@ -1,9 +1,12 @@
 //! Overlap statistics of the paper's specimens (the cases of fixtures/cases/paper, seed 1, bonds
 //! within 0.115 mm) and of the contact radii that remove the overlaps.
 //!
-//! cargo run --release -p dempar-engine --example overlap_table [-- CASE-SUBSTRING...]
+//! cargo run --release -p dempar-engine --example overlap_table [-- [--jam] CASE-SUBSTRING...]
+//!
+//! `--jam` builds them with `Relaxation::jam()` instead of the default `Legacy`; `SWEEPS=N` sets
+//! `relax_sweeps` (Legacy).
 
-use dempar_engine::specimen::{bond_pairs, contact_radii, generate, overlap_stats, Shape, SpecimenParams};
+use dempar_engine::specimen::{bond_pairs, contact_radii, generate, overlap_stats, Relaxation, Shape, SpecimenParams};
 use std::time::Instant;
 
 fn cases() -> Vec<(String, Shape, f64, f64)> {
@@ -24,16 +27,25 @@ fn cases() -> Vec<(String, Shape, f64, f64)> {
 }
 
 fn main() {
-    let filters: Vec<String> = std::env::args().skip(1).collect();
+    let sweeps: usize = std::env::var("SWEEPS").ok().and_then(|v| v.parse().ok()).unwrap_or(300);
+    let mut filters: Vec<String> = std::env::args().skip(1).collect();
+    let jam = filters.first().map(|f| f == "--jam").unwrap_or(false);
+    if jam {
+        filters.remove(0);
+    }
     println!(
-        "| case | spheres | fill | CN | overlapping | overlap mean / p95 / max (r_min) | mean over overlapping | shrink mean / max | bonded gap mean (r_min) | built in |"
+        "| case | spheres | fill | CN | overlapping | overlap mean / p95 / max (r_min) | mean over overlapping | shrink mean / max | bonded gap mean (r_min) | built in | sweeps | scale |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (name, shape, d_min, fill) in cases() {
         if !filters.is_empty() && !filters.iter().any(|f| name.contains(f.as_str())) {
             continue;
         }
-        let p = SpecimenParams::paper(shape.clone(), d_min, fill, 1);
+        let mut p = SpecimenParams::paper(shape.clone(), d_min, fill, 1);
+        p.relax_sweeps = sweeps;
+        if jam {
+            p.relaxation = Relaxation::jam();
+        }
         let t0 = Instant::now();
         let (s, st) = generate(&p).unwrap();
         let secs = t0.elapsed().as_secs_f64();
@@ -41,7 +53,7 @@ fn main() {
         let c = contact_radii(&s);
         let o = overlap_stats(&s, &bonds, &c);
         println!(
-            "| {name} | {} | {:.3} | {:.2} | {:.0}% | {:.3} / {:.3} / {:.2} | {:.3} | {:.1}% / {:.1}% | {:.3} | {:.2} s |",
+            "| {name} | {} | {:.3} | {:.2} | {:.0}% | {:.3} / {:.3} / {:.2} | {:.3} | {:.1}% / {:.1}% | {:.3} | {:.2} s | {} | {:.4} |",
             s.len(),
             st.fill,
             2.0 * bonds.len() as f64 / s.len() as f64,
@@ -53,7 +65,9 @@ fn main() {
             100.0 * o.shrink_mean,
             100.0 * o.shrink_max,
             o.gap_mean,
-            secs
+            secs,
+            st.sweeps,
+            st.jam_scale.unwrap_or(f64::NAN)
         );
     }
 }

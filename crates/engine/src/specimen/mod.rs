@@ -9,6 +9,6 @@ pub mod shape;
 pub use grading::Grading;
 pub use pack::{
     bond_pairs, contact_radii, estimate_count, generate, overlap_stats, remove_overlaps, OverlapStats, PackingStats,
-    Phase, Specimen, SpecimenError, SpecimenParams,
+    Phase, Relaxation, Specimen, SpecimenError, SpecimenParams,
 };
 pub use shape::Shape;

@@ -36,6 +36,29 @@ impl Phase {
     }
 }
 
+/// How the placed spheres are grown to full size and relaxed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Relaxation {
+    /// Growth in `relax_sweeps / 6` steps of 3 Jacobi sweeps (pushes weighted by r^2), then the
+    /// rest of `relax_sweeps` at full size. What every recorded specimen was built with.
+    Legacy,
+    /// Growth to jamming: all radii grown together, by as little as needed, while the spheres
+    /// are kept apart (no pair closer than `1 - tol` of its target distance), until they are at
+    /// full size or can be grown no further; the packing is the last one separated. Above
+    /// jamming (the paper's p >= 90% is near or above it) the overlaps left at full size are then
+    /// nearly the same strain o / (r_i + r_j) everywhere, 1 - `jam_scale` of `PackingStats`, and
+    /// `contact_radii` shrinks every sphere by about that much. `relax_sweeps` is not used;
+    /// `max_sweeps` bounds the work.
+    Jam { tol: f64, max_sweeps: usize },
+}
+
+impl Relaxation {
+    /// `Jam` with the tolerance and budget measured on the paper's cases (README, Specimens).
+    pub fn jam() -> Self {
+        Relaxation::Jam { tol: 1e-3, max_sweeps: 40_000 }
+    }
+}
+
 /// Everything a specimen is a function of.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpecimenParams {
@@ -52,6 +75,7 @@ pub struct SpecimenParams {
     /// Aggregate diameters that carry an ITZ (5-12 mm in the paper's three-phase run).
     pub itz_range: Option<(f64, f64)>,
     pub relax_sweeps: usize,
+    pub relaxation: Relaxation,
     /// Tries per sphere in the sequential addition.
     pub placement_tries: usize,
     /// Largest number of spheres allowed (a guard against gradings that would never finish).
@@ -69,6 +93,7 @@ impl SpecimenParams {
             phase_split: 0.002,
             itz_range: None,
             relax_sweeps: 300,
+            relaxation: Relaxation::Legacy,
             placement_tries: 30,
             max_spheres: 3_000_000,
         }
@@ -104,6 +129,8 @@ pub struct PackingStats {
     pub sweeps: usize,
     /// Largest overlap over the smaller radius, after relaxation.
     pub max_overlap_ratio: f64,
+    /// `Relaxation::Jam`: the scale of the radii at which the spheres were last separated.
+    pub jam_scale: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -344,6 +371,144 @@ fn relax(
     (sweeps, max_ratio)
 }
 
+/// `Relaxation::Jam`: the first scale increase tried, its floor (below it the packing counts as
+/// jammed), and its growth after a success.
+const JAM_STEP: f64 = 0.005;
+const JAM_MIN_STEP: f64 = 1e-4;
+const JAM_GROW: f64 = 1.5;
+/// Sweeps of one attempt at most; every `JAM_WINDOW` of them the worst overlap must have fallen
+/// to `JAM_PROGRESS` of what it was, or the attempt is given up.
+const JAM_ATTEMPT: usize = 2000;
+const JAM_WINDOW: usize = 50;
+const JAM_PROGRESS: f64 = 0.8;
+/// Pair list: skin in smallest radii, and headroom of the scale it is built for.
+const JAM_SKIN: f64 = 2.0;
+const JAM_HEADROOM: f64 = 0.02;
+
+/// Grows all radii together from `scale` towards full size, as far as they can be separated:
+/// Gauss-Seidel projection, every pair closer than `lam (r_i + r_j)` moved apart by the whole
+/// deficit, split in proportion to the other sphere's radius (so a small sphere squeezed
+/// between large ones can still push them apart, which mass weights r^2 or r^3 all but
+/// forbid), then the spheres near the boundary confined (nominal radius). After each increase
+/// of `lam` the sweeps go on until no pair overlaps by more than `tol` of its target distance;
+/// when they stall, the increase is halved, and below `JAM_MIN_STEP` the packing is jammed.
+/// Ends with the last separated state. Returns (sweeps, its scale).
+fn relax_jam(
+    pos_out: &mut [Vec3],
+    radii_in: &[f64],
+    shape: &Shape,
+    scale: f64,
+    tol: f64,
+    max_sweeps: usize,
+) -> (usize, f64) {
+    let n = pos_out.len();
+    let is_2d = shape.is_2d();
+    // Work in space order (bands along x, then y in 3D), so that the pairs of the list, sorted
+    // by their lower id, touch memory in order; the result goes back in the caller's order.
+    let rmax = radii_in.iter().cloned().fold(0.0, f64::max);
+    let cell = rmax / 3.0;
+    let key = |p: Vec3| ((p.x / cell).floor() as i64, if is_2d { 0 } else { (p.y / cell).floor() as i64 });
+    let mut perm: Vec<usize> = (0..n).collect();
+    perm.sort_by(|&a, &b| {
+        let (pa, pb) = (pos_out[a], pos_out[b]);
+        let last = if is_2d { pa.y.total_cmp(&pb.y) } else { pa.z.total_cmp(&pb.z) };
+        key(pa).cmp(&key(pb)).then(last).then(a.cmp(&b))
+    });
+    let mut pos: Vec<Vec3> = perm.iter().map(|&k| pos_out[k]).collect();
+    let radii: Vec<f64> = perm.iter().map(|&k| radii_in[k]).collect();
+    let skin = JAM_SKIN * radii.iter().cloned().fold(f64::INFINITY, f64::min);
+    let mut list: Vec<(u32, u32)> = Vec::new();
+    let mut list_pos: Vec<Vec3> = Vec::new();
+    let mut list_lam = f64::NEG_INFINITY;
+    // Spheres within the skin of the boundary when the list was built: the only ones the
+    // boundary can reach until the next build.
+    let mut near_wall: Vec<u32> = Vec::new();
+    let mut lam = scale;
+    let mut step = JAM_STEP;
+    let mut sweeps = 0;
+    let mut good_pos = pos.clone();
+    while sweeps < max_sweeps {
+        let try_lam = (lam + step).min(1.0);
+        let mut converged = false;
+        let mut window_start = f64::INFINITY;
+        for t in 0..JAM_ATTEMPT {
+            // The list holds every pair that can overlap while the spheres moved less than half
+            // the skin and the scale stays within the headroom it was built with.
+            let moved = pos.iter().zip(&list_pos).map(|(a, b)| (*a - *b).squared_norm()).fold(0.0, f64::max);
+            if list_pos.len() != n || 4.0 * moved > skin * skin || try_lam > list_lam + JAM_HEADROOM {
+                list_lam = try_lam;
+                let s = Specimen { pos: pos.clone(), radius: radii.clone(), phase: Vec::new() };
+                list = bond_pairs(&s, shape, list_lam + JAM_HEADROOM, skin);
+                list_pos.clone_from(&pos);
+                near_wall =
+                    (0..n).filter(|&i| shape.confine(pos[i], radii[i] + skin) != pos[i]).map(|i| i as u32).collect();
+            }
+            let mut worst = 0.0f64;
+            for &(a, b) in &list {
+                let (a, b) = (a as usize, b as usize);
+                let d = pos[b] - pos[a];
+                let (ra, rb) = (radii[a], radii[b]);
+                let target = try_lam * (ra + rb);
+                let d2 = d.squared_norm();
+                if d2 >= target * target {
+                    continue;
+                }
+                let dist = d2.sqrt();
+                let o = target - dist;
+                worst = worst.max(o / target);
+                let nrm = if dist > 0.0 { d / dist } else { Vec3::new(1.0, 0.0, 0.0) };
+                let corr = o / (ra + rb);
+                pos[a] -= (corr * rb) * nrm;
+                pos[b] += (corr * ra) * nrm;
+            }
+            for &i in &near_wall {
+                let i = i as usize;
+                pos[i] = shape.confine(pos[i], radii[i]);
+            }
+            sweeps += 1;
+            if worst < tol {
+                converged = true;
+                break;
+            }
+            if (t + 1) % JAM_WINDOW == 0 {
+                if worst > JAM_PROGRESS * window_start {
+                    break;
+                }
+                window_start = worst;
+            }
+        }
+        if converged {
+            lam = try_lam;
+            good_pos.copy_from_slice(&pos);
+            if lam >= 1.0 {
+                break;
+            }
+            step *= JAM_GROW;
+        } else {
+            step *= 0.5;
+            if step < JAM_MIN_STEP {
+                break;
+            }
+        }
+    }
+    for (k, &o) in perm.iter().enumerate() {
+        pos_out[o] = good_pos[k];
+    }
+    (sweeps, lam)
+}
+
+/// Largest overlap over the smaller radius of the pair.
+fn max_overlap_ratio(pos: &[Vec3], radii: &[f64], shape: &Shape) -> f64 {
+    let s = Specimen { pos: pos.to_vec(), radius: radii.to_vec(), phase: Vec::new() };
+    bond_pairs(&s, shape, 1.0, 0.0)
+        .iter()
+        .map(|&(i, j)| {
+            let (i, j) = (i as usize, j as usize);
+            overlap(pos[i], radii[i], pos[j], radii[j]) / radii[i].min(radii[j])
+        })
+        .fold(0.0, f64::max)
+}
+
 /// Builds a specimen. Same parameters, same specimen, bit for bit.
 pub fn generate(p: &SpecimenParams) -> Result<(Specimen, PackingStats), SpecimenError> {
     validate(p)?;
@@ -406,20 +571,31 @@ pub fn generate(p: &SpecimenParams) -> Result<(Specimen, PackingStats), Specimen
     // Grow all radii from the placed scale to full size, relaxing as they grow: the overlaps
     // that remain above jamming end up spread over the whole packing instead of concentrated
     // where the last spheres were squeezed in.
-    let growth_steps = p.relax_sweeps / 6;
-    let mut sweeps = 0;
-    let mut scaled = vec![0.0; n];
-    for k in 1..=growth_steps {
-        let s = start_scale + (1.0 - start_scale) * k as f64 / growth_steps as f64;
-        for i in 0..n {
-            scaled[i] = radii[i] * s;
+    let mut jam_scale = None;
+    let (sweeps, max_ratio) = match &p.relaxation {
+        Relaxation::Legacy => {
+            let growth_steps = p.relax_sweeps / 6;
+            let mut sweeps = 0;
+            let mut scaled = vec![0.0; n];
+            for k in 1..=growth_steps {
+                let s = start_scale + (1.0 - start_scale) * k as f64 / growth_steps as f64;
+                for i in 0..n {
+                    scaled[i] = radii[i] * s;
+                }
+                relax(&mut pos, &scaled, &p.shape, &mut grid, &mut stamp, 3);
+                sweeps += 3;
+            }
+            let rest = p.relax_sweeps.saturating_sub(sweeps).max(1);
+            let (done, max_ratio) = relax(&mut pos, &radii, &p.shape, &mut grid, &mut stamp, rest);
+            sweeps += done;
+            (sweeps, max_ratio)
         }
-        relax(&mut pos, &scaled, &p.shape, &mut grid, &mut stamp, 3);
-        sweeps += 3;
-    }
-    let rest = p.relax_sweeps.saturating_sub(sweeps).max(1);
-    let (done, max_ratio) = relax(&mut pos, &radii, &p.shape, &mut grid, &mut stamp, rest);
-    sweeps += done;
+        &Relaxation::Jam { tol, max_sweeps } => {
+            let (sweeps, lam) = relax_jam(&mut pos, &radii, &p.shape, start_scale, tol, max_sweeps);
+            jam_scale = Some(lam);
+            (sweeps, max_overlap_ratio(&pos, &radii, &p.shape))
+        }
+    };
 
     let phase: Vec<Phase> = radii
         .iter()
@@ -445,6 +621,7 @@ pub fn generate(p: &SpecimenParams) -> Result<(Specimen, PackingStats), Specimen
         aggregate_fraction: agg_covered / total,
         sweeps,
         max_overlap_ratio: max_ratio,
+        jam_scale,
     };
     let mut sp = Specimen { pos, radius: radii, phase };
     spatial_order(&mut sp, p.grading.d_max, is_2d);
@@ -760,6 +937,82 @@ mod tests {
             }
             assert_eq!(s, generate(&small(fill, seed)).unwrap().0, "contact_radii changed the specimen");
         }
+    }
+
+    fn jam(fill: f64, seed: u64) -> SpecimenParams {
+        let mut p = small(fill, seed);
+        p.relaxation = Relaxation::jam();
+        p
+    }
+
+    #[test]
+    fn legacy_is_the_default_and_jam_is_deterministic() {
+        assert_eq!(small(0.9, 1).relaxation, Relaxation::Legacy);
+        let (a, sa) = generate(&jam(1.0, 5)).unwrap();
+        let (b, sb) = generate(&jam(1.0, 5)).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(sa, sb);
+        assert_ne!(a.pos, generate(&small(1.0, 5)).unwrap().0.pos);
+    }
+
+    #[test]
+    fn jam_keeps_the_spheres_and_their_count() {
+        for (fill, bone) in [(0.9, false), (1.25, false), (1.25, true)] {
+            let shape = |mut p: SpecimenParams| {
+                if bone {
+                    p.shape = Shape::dog_bone(0.04, 0.0);
+                }
+                p
+            };
+            let (l, sl) = generate(&shape(small(fill, 2))).unwrap();
+            let p = shape(jam(fill, 2));
+            let (j, sj) = generate(&p).unwrap();
+            // The same radii in the same space-ordered numbering scheme: only positions differ.
+            let sorted = |s: &Specimen| {
+                let mut r = s.radius.clone();
+                r.sort_by(|a, b| a.total_cmp(b));
+                r
+            };
+            assert_eq!(sorted(&l), sorted(&j));
+            assert_eq!((sl.spheres, sl.aggregate, sl.matrix, sl.fill), (sj.spheres, sj.aggregate, sj.matrix, sj.fill));
+            for i in 0..j.len() {
+                assert!(p.shape.contains(j.pos[i], j.radius[i]), "sphere {i} outside");
+                assert_eq!(j.pos[i].z, 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn jam_separates_the_spheres_at_its_scale_and_shrinks_less() {
+        let p = jam(1.25, 3);
+        let (s, st) = generate(&p).unwrap();
+        let lam = st.jam_scale.unwrap();
+        assert!(lam > 0.75 && lam < 1.0, "{lam}");
+        // Every pair at least (1 - tol) of lam (r_i + r_j) apart.
+        for i in 0..s.len() {
+            for k in i + 1..s.len() {
+                let d = (s.pos[k] - s.pos[i]).norm();
+                assert!(d >= lam * (1.0 - 1e-3) * (s.radius[i] + s.radius[k]) * (1.0 - 1e-12), "({i}, {k})");
+            }
+        }
+        let shrink = |s: &Specimen| {
+            let c = contact_radii(s);
+            let v: Vec<f64> = (0..s.len()).map(|k| 1.0 - c[k] / s.radius[k]).collect();
+            (v.iter().sum::<f64>() / v.len() as f64, v.iter().cloned().fold(0.0, f64::max))
+        };
+        let (mean, max) = shrink(&s);
+        assert!(max <= 1.0 - lam * (1.0 - 1e-3) + 1e-9, "{max} vs {lam}");
+        let (legacy_mean, legacy_max) = shrink(&generate(&small(1.25, 3)).unwrap().0);
+        assert!(mean < 0.7 * legacy_mean && max < 0.5 * legacy_max, "{mean} {max} vs {legacy_mean} {legacy_max}");
+    }
+
+    #[test]
+    fn jam_below_jamming_reaches_full_size_without_overlap() {
+        let (s, st) = generate(&jam(0.6, 4)).unwrap();
+        assert_eq!(st.jam_scale, Some(1.0));
+        assert!(st.max_overlap_ratio < 2e-3 * 6.0, "{}", st.max_overlap_ratio);
+        let c = contact_radii(&s);
+        assert!((0..s.len()).all(|k| c[k] >= s.radius[k] * (1.0 - 1e-3)));
     }
 
     #[test]

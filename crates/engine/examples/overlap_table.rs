@@ -4,7 +4,7 @@
 //! cargo run --release -p dempar-engine --example overlap_table [-- [--jam] CASE-SUBSTRING...]
 //!
 //! `--jam` builds them with `Relaxation::jam()` instead of the default `Legacy`; `SWEEPS=N` sets
-//! `relax_sweeps` (Legacy).
+//! `relax_sweeps` (Legacy), `SEED=N` the seed (1).
 
 use dempar_engine::specimen::{bond_pairs, contact_radii, generate, overlap_stats, Relaxation, Shape, SpecimenParams};
 use std::time::Instant;
@@ -27,6 +27,7 @@ fn cases() -> Vec<(String, Shape, f64, f64)> {
 }
 
 fn main() {
+    let seed: u64 = std::env::var("SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
     let sweeps: usize = std::env::var("SWEEPS").ok().and_then(|v| v.parse().ok()).unwrap_or(300);
     let mut filters: Vec<String> = std::env::args().skip(1).collect();
     let jam = filters.first().map(|f| f == "--jam").unwrap_or(false);
@@ -41,7 +42,7 @@ fn main() {
         if !filters.is_empty() && !filters.iter().any(|f| name.contains(f.as_str())) {
             continue;
         }
-        let mut p = SpecimenParams::paper(shape.clone(), d_min, fill, 1);
+        let mut p = SpecimenParams::paper(shape.clone(), d_min, fill, seed);
         p.relax_sweeps = sweeps;
         if jam {
             p.relaxation = Relaxation::jam();

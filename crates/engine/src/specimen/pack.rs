@@ -45,10 +45,12 @@ pub enum Relaxation {
     /// Growth to jamming: all radii grown together, by as little as needed, while the spheres
     /// are kept apart (no pair closer than `1 - tol` of its target distance), until they are at
     /// full size or can be grown no further; the packing is the last one separated. Above
-    /// jamming (the paper's p >= 90% is near or above it) the overlaps left at full size are then
-    /// nearly the same strain o / (r_i + r_j) everywhere, 1 - `jam_scale` of `PackingStats`, and
-    /// `contact_radii` shrinks every sphere by about that much. `relax_sweeps` is not used;
-    /// `max_sweeps` bounds the work.
+    /// jamming the overlaps left at full size are then nearly the same strain o / (r_i + r_j)
+    /// everywhere, 1 - `jam_scale` of `PackingStats`, and `contact_radii` shrinks every sphere by
+    /// about that much (the paper's gradings jam at 88-89% area coverage in 2D, 72% volume in
+    /// 3D, so about 1 - sqrt(0.885 / p) in 2D; p = 90% at d_min <= 0.25 mm is below jamming).
+    /// Same radii, so same counts, as `Legacy`. `relax_sweeps` is not used; `max_sweeps` bounds
+    /// the work.
     Jam { tol: f64, max_sweeps: usize },
 }
 

@@ -9,12 +9,35 @@ use crate::interactions::Interactions;
 use crate::math::Vec3;
 use crate::scene::Bodies;
 use crate::settings::Settings;
+use crate::stdsort::std_sort;
+use crate::wall::Walls;
 
 #[derive(Clone, Copy, Debug)]
 struct Bound {
     coord: f64,
     body: u32,
     is_min: bool,
+}
+
+impl Bound {
+    /// YADE's `Bounds::operator<`: by coordinate; the two bounds of one body at the same
+    /// coordinate (a box of zero width), min first.
+    #[inline]
+    fn less(&self, o: &Bound) -> bool {
+        if self.body == o.body && self.coord == o.coord {
+            return self.is_min;
+        }
+        self.coord < o.coord
+    }
+
+    /// YADE's `Bounds::operator>`, the insertion sort's test.
+    #[inline]
+    fn greater(&self, o: &Bound) -> bool {
+        if self.body == o.body && self.coord == o.coord {
+            return !self.is_min;
+        }
+        self.coord > o.coord
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -30,6 +53,8 @@ pub struct Collider {
     box_max: Vec<Vec3>,
     bounds: [Vec<Bound>; 3],
     bodies_at_last_run: Option<usize>,
+    /// Body id of the first wall, if any (walls follow the spheres).
+    first_wall: Option<u32>,
     /// Set at the end of a step by the integrator when some body left its sweep margin.
     pub run_requested: bool,
     /// How many times the collider has run (for tests and diagnostics).
@@ -63,6 +88,7 @@ impl Default for Collider {
             box_max: Vec::new(),
             bounds: [Vec::new(), Vec::new(), Vec::new()],
             bodies_at_last_run: None,
+            first_wall: None,
             run_requested: false,
             runs: 0,
         }
@@ -84,38 +110,61 @@ impl Collider {
         }
     }
 
-    fn update_boxes(&mut self, bodies: &Bodies, aabb_enlarge_factor: f64, iter: u64) {
-        let n = bodies.len();
+    /// The sweep length of body b at `pos`, updated as at a collider run in step `iter` (spec 1.3),
+    /// and its reference position.
+    #[inline]
+    fn update_sweep(&mut self, b: usize, pos: Vec3, iter: u64) -> f64 {
+        let vd = self.verlet_dist;
+        self.sweep[b] = if vd <= 0.0 {
+            0.0
+        } else if !self.updated_once[b] {
+            vd
+        } else {
+            let dist = (pos - self.ref_pos[b]).max_abs();
+            if dist == 0.0 {
+                0.0
+            } else {
+                let steps = (iter - self.last_update_iter[b]).max(1) as f64;
+                let l = f64::max(0.9 * self.sweep[b], dist * self.target_interval / steps);
+                f64::max(self.min_sweep_dist_factor * vd, l.min(vd))
+            }
+        };
+        self.updated_once[b] = true;
+        self.ref_pos[b] = pos;
+        self.last_update_iter[b] = iter;
+        self.sweep[b]
+    }
+
+    /// Boxes as Bo1_Sphere_Aabb / Bo1_Wall_Aabb make them, then grown by the sweep length on
+    /// every side (`(pos - r) - sweep`, as YADE's bound dispatcher adds it afterwards).
+    fn update_boxes(&mut self, bodies: &Bodies, walls: &Walls, aabb_enlarge_factor: f64, iter: u64) {
+        let n = bodies.len() + walls.len();
         self.sweep.resize(n, 0.0);
         self.ref_pos.resize(n, Vec3::ZERO);
         self.last_update_iter.resize(n, 0);
         self.updated_once.resize(n, false);
         self.box_min.resize(n, Vec3::ZERO);
         self.box_max.resize(n, Vec3::ZERO);
-        for b in 0..n {
+        for b in 0..bodies.len() {
             let pos = bodies.pos[b];
-            let vd = self.verlet_dist;
-            self.sweep[b] = if vd <= 0.0 {
-                0.0
-            } else if !self.updated_once[b] {
-                vd
-            } else {
-                let dist = (pos - self.ref_pos[b]).max_abs();
-                if dist == 0.0 {
-                    0.0
-                } else {
-                    let steps = (iter - self.last_update_iter[b]).max(1) as f64;
-                    let l = f64::max(0.9 * self.sweep[b], dist * self.target_interval / steps);
-                    f64::max(self.min_sweep_dist_factor * vd, l.min(vd))
-                }
-            };
-            self.updated_once[b] = true;
-            self.ref_pos[b] = pos;
-            self.last_update_iter[b] = iter;
+            let sweep = self.update_sweep(b, pos, iter);
             let r = bodies.radius[b];
-            let half = if aabb_enlarge_factor > 0.0 { aabb_enlarge_factor * r } else { r } + self.sweep[b];
-            self.box_min[b] = Vec3::new(pos.x - half, pos.y - half, pos.z - half);
-            self.box_max[b] = Vec3::new(pos.x + half, pos.y + half, pos.z + half);
+            let half = if aabb_enlarge_factor > 0.0 { aabb_enlarge_factor * r } else { r };
+            let (lo, hi) = (pos - Vec3::new(half, half, half), pos + Vec3::new(half, half, half));
+            self.box_min[b] = lo - Vec3::new(sweep, sweep, sweep);
+            self.box_max[b] = hi + Vec3::new(sweep, sweep, sweep);
+        }
+        for w in 0..walls.len() {
+            let b = walls.first + w;
+            let pos = walls.pos[w];
+            let sweep = self.update_sweep(b, pos, iter);
+            let mut lo = Vec3::new(f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+            let mut hi = Vec3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY);
+            let a = walls.axis[w];
+            lo.set(a, pos.get(a) - sweep);
+            hi.set(a, pos.get(a) + sweep);
+            self.box_min[b] = lo;
+            self.box_max[b] = hi;
         }
     }
 
@@ -125,9 +174,16 @@ impl Collider {
         })
     }
 
+    /// A new potential pair of boxes that overlap, stored `(min id, max id)`; a wall–sphere
+    /// pair with the wall first (see `wall`).
     fn handle_inversion(&self, a: u32, b: u32, ix: &mut Interactions) {
         if a != b && self.overlap(a as usize, b as usize) && ix.find(a, b).is_none() {
-            ix.push_potential(a, b);
+            let (lo, hi) = (a.min(b), a.max(b));
+            if self.first_wall.is_some_and(|w| hi >= w && lo < w) {
+                ix.push_potential_ordered(hi, lo);
+            } else {
+                ix.push_potential(lo, hi);
+            }
         }
     }
 
@@ -142,8 +198,11 @@ impl Collider {
 
     /// Runs the collider at the start of step `iter`, with YADE's `verletDist` and
     /// `aabbEnlargeFactor` from `settings` (the Verlet distance is fixed at a full run).
-    pub fn run(&mut self, bodies: &Bodies, ix: &mut Interactions, settings: &Settings, iter: u64) {
-        let n = bodies.len();
+    /// Walls are bodies `bodies.len()..` (see `wall`).
+    pub fn run(&mut self, bodies: &Bodies, walls: &Walls, ix: &mut Interactions, settings: &Settings, iter: u64) {
+        debug_assert_eq!(walls.first, bodies.len());
+        let n = bodies.len() + walls.len();
+        self.first_wall = (!walls.is_empty()).then_some(walls.first as u32);
         let full = self.bodies_at_last_run != Some(n);
         let aabb_enlarge_factor = settings.aabb_enlarge_factor;
         if full {
@@ -152,7 +211,7 @@ impl Collider {
             self.verlet_dist = if setting < 0.0 { -setting * rmin } else { setting };
             self.updated_once.clear();
         }
-        self.update_boxes(bodies, aabb_enlarge_factor, iter);
+        self.update_boxes(bodies, walls, aabb_enlarge_factor, iter);
         // Erase potential pairs whose boxes separated; re-examine the slot after each swap.
         let mut k = 0;
         while k < ix.len() {
@@ -185,7 +244,9 @@ impl Collider {
             for bd in v.iter_mut() {
                 bd.coord = self.bound_coord(bd, axis);
             }
-            v.sort_by(|a, b| a.coord.total_cmp(&b.coord));
+            // libstdc++'s std::sort, unstable: ties (walls' infinite bounds, touching boxes) end
+            // in YADE's order.
+            std_sort(&mut v, &|a: &Bound, b: &Bound| a.less(b));
             self.bounds[axis] = v;
         }
         let v = std::mem::take(&mut self.bounds[0]);
@@ -213,7 +274,7 @@ impl Collider {
         for i in 1..v.len() {
             let vi = v[i];
             let mut j = i;
-            while j > 0 && v[j - 1].coord > vi.coord {
+            while j > 0 && v[j - 1].greater(&vi) {
                 v[j] = v[j - 1];
                 if vi.is_min && !v[j - 1].is_min {
                     self.handle_inversion(vi.body, v[j - 1].body, ix);

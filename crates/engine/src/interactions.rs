@@ -113,12 +113,17 @@ impl Interactions {
 
     /// Appends a potential pair, stored as `(min id, max id)`. Returns its slot.
     pub fn push_potential(&mut self, a: u32, b: u32) -> usize {
-        let (id1, id2) = (a.min(b), a.max(b));
+        self.push_potential_ordered(a.min(b), a.max(b))
+    }
+
+    /// Appends a potential pair stored as `(id1, id2)` (a wall–sphere pair has the wall as body
+    /// 1); `find` takes either order. Returns its slot.
+    pub fn push_potential_ordered(&mut self, id1: u32, id2: u32) -> usize {
         let k = self.len();
         self.push_default_columns();
         self.id1[k] = id1;
         self.id2[k] = id2;
-        self.index.insert((id1, id2), k);
+        self.index.insert((id1.min(id2), id1.max(id2)), k);
         k
     }
 
@@ -137,11 +142,16 @@ impl Interactions {
 
     /// Removes slot k by moving the last slot into it.
     pub fn swap_remove(&mut self, k: usize) {
-        self.index.remove(&(self.id1[k], self.id2[k]));
+        self.index.remove(&Self::key(self.id1[k], self.id2[k]));
         self.swap_remove_columns(k);
         if k < self.len() {
-            self.index.insert((self.id1[k], self.id2[k]), k);
+            self.index.insert(Self::key(self.id1[k], self.id2[k]), k);
         }
+    }
+
+    #[inline]
+    fn key(a: u32, b: u32) -> (u32, u32) {
+        (a.min(b), a.max(b))
     }
 
     pub fn count_real(&self) -> usize {

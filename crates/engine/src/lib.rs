@@ -19,9 +19,12 @@ pub mod settings;
 pub mod simulation;
 pub mod specimen;
 pub mod stability;
+pub mod stdsort;
+pub mod wall;
 
 pub use material::CohFrictMaterial;
 pub use math::{Quat, Vec3};
 pub use scene::{BlockedDofs, ExternalLoad, SphereMass, SphereSpec};
 pub use settings::{BondSettings, LawSettings, Settings};
 pub use simulation::{BondBreak, BondStart, BreakMode, Simulation};
+pub use wall::{FrictMaterial, WallSpec, Walls};

@@ -18,6 +18,7 @@ use crate::math::Vec3;
 use crate::parallel::{run_parts, split_at_cuts};
 use crate::scene::{Bodies, ExternalLoad, ForceSums, Kinematics, SphereSpec};
 use crate::settings::{BondSettings, LawSettings, Settings};
+use crate::wall::Walls;
 
 /// How a bond ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -61,6 +62,8 @@ pub struct Simulation {
     /// What the scene is run with (YADE's attributes); the caller may change them between steps.
     pub settings: Settings,
     pub bodies: Bodies,
+    /// Walls, bodies `bodies.len()..` (see `add_wall`).
+    pub walls: Walls,
     pub interactions: Interactions,
     /// Constant forces and torques (ForceEngine / TorqueEngine).
     pub loads: Vec<ExternalLoad>,
@@ -263,6 +266,7 @@ impl Simulation {
         let track_rotations = materials.iter().any(|m| m.moment_rotation_law);
         Simulation {
             settings,
+            walls: Walls { first: bodies.len(), ..Default::default() },
             bodies,
             interactions: Interactions::default(),
             loads: Vec::new(),
@@ -438,8 +442,8 @@ impl Simulation {
 
     fn step_here(&mut self) {
         let threaded = self.threads > 1;
-        if self.collider.must_run(self.bodies.len()) {
-            self.collider.run(&self.bodies, &mut self.interactions, &self.settings, self.iter);
+        if self.collider.must_run(self.bodies.len() + self.walls.len()) {
+            self.collider.run(&self.bodies, &self.walls, &mut self.interactions, &self.settings, self.iter);
         }
         let planar_forces = self.interaction_loop_here()
             && self.settings.gravity.z == 0.0

@@ -99,7 +99,8 @@ pub fn check_blow_up(sim: &crate::Simulation) -> Option<BlowUp> {
             continue;
         }
         let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
-        let rmin = b.radius[i1].min(b.radius[i2]);
+        // (A wall, body 1 of its contacts, has no radius: the sphere's alone.)
+        let rmin = if sim.walls.is_wall(i1) { b.radius[i2] } else { b.radius[i1].min(b.radius[i2]) };
         if ix.un[k] - ix.unp[k] > rmin {
             return at(
                 i1,

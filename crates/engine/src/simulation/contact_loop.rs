@@ -7,6 +7,7 @@ use crate::interactions::Slots;
 use crate::math::Vec3;
 use crate::planar::PlanarIncrement;
 use crate::scene::{ForceSums, Kinematics};
+use crate::wall;
 
 /// Bit j set where `flags[j]` (at most 64) is true. Lists of slots made from such masks need
 /// no branch per slot (potential slots sit at random among the real ones, and a branch on each
@@ -116,6 +117,9 @@ pub(super) struct ContactWork<'a> {
     pub(super) outcome: &'a mut [u8],
     pub(super) forces: &'a mut [ContactForces],
     pub(super) moments: &'a mut [Vec3],
+    /// On one thread, the walls' sums (their shares are added at once); on several, None: a
+    /// wall's share is deferred (see `LoopScratch::wall_slots`).
+    pub(super) wall_sums: Option<ForceSums<'a>>,
 }
 
 impl<'a> ContactWork<'a> {
@@ -130,6 +134,7 @@ impl<'a> ContactWork<'a> {
             outcome: &mut self.outcome[start..start + len],
             forces: &mut [],
             moments: &mut [],
+            wall_sums: self.wall_sums.as_mut().map(|s| ForceSums { first: s.first, force: &mut *s.force, torque: &mut *s.torque }),
         }
     }
 
@@ -140,9 +145,11 @@ impl<'a> ContactWork<'a> {
         let (o1, o2) = self.outcome.split_at_mut(mid);
         let (g1, g2) = self.forces.split_at_mut(mid);
         let (m1, m2) = self.moments.split_at_mut(mid);
+        // (Only several threads split the slots, and there the walls' shares are deferred.)
+        debug_assert!(self.wall_sums.is_none());
         (
-            ContactWork { ix: ix1, fresh: f1, deferred: d1, outcome: o1, forces: g1, moments: m1 },
-            ContactWork { ix: ix2, fresh: f2, deferred: d2, outcome: o2, forces: g2, moments: m2 },
+            ContactWork { ix: ix1, fresh: f1, deferred: d1, outcome: o1, forces: g1, moments: m1, wall_sums: None },
+            ContactWork { ix: ix2, fresh: f2, deferred: d2, outcome: o2, forces: g2, moments: m2, wall_sums: None },
         )
     }
 }
@@ -240,21 +247,25 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     let mut fresh_here = [false; BLOCK];
     if let (true, Some((all, detection_factor))) = (PHYSICS_HERE, ctx.physics_here) {
         let m = Materials { all, of_body: bodies.material };
-        let physics = SlotPhysics { bodies, materials: &m, iter: ctx.iter, law: &ctx.law, detection_factor };
+        let physics =
+            SlotPhysics { bodies, materials: &m, iter: ctx.iter, law: &ctx.law, detection_factor, walls: ctx.walls };
         physics.block(&mut w.ix, base..base + len, false, || false, |k| fresh_here[k - base] = true);
     }
-    // The block's real slots, and those made real in this step.
+    // The block's real slots, and those made real in this step; the wall slots among them
+    // (none in a scene without walls).
     let real = mask_of(&w.ix.real[base..base + len]);
     let fresh = if PHYSICS_HERE { mask_of(&fresh_here[..len]) } else { mask_of(&w.fresh[base..base + len]) };
-    let mut one_by_one = real;
+    let walls = real & ctx.walls.mask(&w.ix.id1[base..base + len]);
+    let spheres = real & !walls;
+    let mut one_by_one = spheres;
     if PLANAR {
         // Four at a time where it can; the rest (fresh ones, and up to three) one by one.
-        let mut rest = real & !fresh;
+        let mut rest = spheres & !fresh;
         while rest.count_ones() >= 4 {
             let js = take4(&mut rest);
             crate::planar::geometry4(&mut w.ix, base, js, bodies, ctx.dt, &mut incs.planar);
         }
-        one_by_one = rest | (real & fresh);
+        one_by_one = rest | (spheres & fresh);
     }
     for j in set_bits(one_by_one) {
         let k = base + j;
@@ -272,19 +283,108 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     // (The law four at a time, in lanes, measured slower: 2877 -> 2808 steps/s on one
     // thread, 4182 -> 3772 on two; its gathers from a dozen columns cost more than the lanes
     // save, with no square root or division left to share.)
-    for j in set_bits(real) {
-        let k = base + j;
-        let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
-        let outcome = if PLANAR {
-            crate::planar::law(&mut w.ix, k, bodies, &incs.planar[j], ctx.iter)
-        } else {
-            let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
-            let p = PairState::gather(bodies, i1, i2, false);
-            contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, ctx.iter, &ctx.law)
-        };
-        events += finish::<PLANAR, THREADED>(w, k, was_bond, outcome, sums);
+    if walls == 0 {
+        for j in set_bits(real) {
+            events += sphere_law::<PLANAR, THREADED>(w, base + j, j, bodies, sums, ctx, incs);
+        }
+    } else {
+        events += mixed_laws::<PLANAR, THREADED>(w, base, real, walls, bodies, sums, ctx, incs, fresh);
     }
     events
+}
+
+/// The law of sphere slot `k` (block index `j`) after its geometry, and its forces.
+#[inline(always)]
+fn sphere_law<const PLANAR: bool, const THREADED: bool>(
+    w: &mut ContactWork<'_>,
+    k: usize,
+    j: usize,
+    bodies: &Kinematics<'_>,
+    sums: &mut ForceSums<'_>,
+    ctx: &StepContext,
+    incs: &Increments,
+) -> usize {
+    let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+    let outcome = if PLANAR {
+        crate::planar::law(&mut w.ix, k, bodies, &incs.planar[j], ctx.iter)
+    } else {
+        let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+        let p = PairState::gather(bodies, i1, i2, false);
+        contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, ctx.iter, &ctx.law)
+    };
+    finish::<PLANAR, THREADED>(w, k, was_bond, outcome, sums)
+}
+
+/// A block with wall slots (`walls`, real ones): their geometry, then every real slot's law in
+/// container order, walls' and spheres' alike, so that each body's sum keeps that order.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn mixed_laws<const PLANAR: bool, const THREADED: bool>(
+    w: &mut ContactWork<'_>,
+    base: usize,
+    real: u64,
+    walls: u64,
+    bodies: &Kinematics<'_>,
+    sums: &mut ForceSums<'_>,
+    ctx: &StepContext,
+    incs: &mut Increments,
+    fresh: u64,
+) -> usize {
+    let wv = &ctx.walls;
+    for j in set_bits(walls) {
+        let k = base + j;
+        let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+        let p = wv.pair(i1, i2, bodies);
+        let iw = i1 - wv.first;
+        incs.full[j] =
+            wall::update_geometry(&mut w.ix, k, &p, wv.axis[iw], wv.sense[iw], ctx.dt, fresh & (1 << j) != 0);
+    }
+    let mut events = 0;
+    for j in set_bits(real) {
+        let k = base + j;
+        if walls & (1 << j) == 0 {
+            events += sphere_law::<PLANAR, THREADED>(w, k, j, bodies, sums, ctx, incs);
+            continue;
+        }
+        let i2 = w.ix.id2[k] as usize;
+        let outcome = wall::apply_law(&mut w.ix, k, bodies.radius[i2], &incs.full[j]);
+        events += finish_wall::<PLANAR, THREADED>(w, k, outcome, sums);
+    }
+    events
+}
+
+/// Wall slot k's law outcome: `-F` and the torque onto the sphere (body 2, in `sums`), `F` and
+/// the torque onto the wall (its sums on one thread; deferred on several). Returns 1 when
+/// erased.
+#[inline(always)]
+fn finish_wall<const PLANAR: bool, const THREADED: bool>(
+    w: &mut ContactWork<'_>,
+    k: usize,
+    outcome: LawOutcome,
+    sums: &mut ForceSums<'_>,
+) -> usize {
+    let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+    w.outcome[k] = match outcome {
+        LawOutcome::Keep(f, _) => {
+            let deferred = if THREADED { w.deferred[k] } else { 0 };
+            if deferred & END2 == 0 {
+                if PLANAR {
+                    add_ends_planar(sums, i1, i2, &f, END2);
+                } else {
+                    add_ends(sums, i1, i2, &f, None, END2);
+                }
+            }
+            if deferred != 0 {
+                w.forces[k] = f;
+            }
+            if let (false, Some(ws)) = (THREADED, w.wall_sums.as_mut()) {
+                add_ends(ws, i1, i2, &f, None, END1);
+            }
+            KEPT
+        }
+        LawOutcome::Erase => ERASED,
+    };
+    (w.outcome[k] & ERASED != 0) as usize
 }
 
 /// The four lowest set bits of `mask`, removed from it (it has at least four).

@@ -18,7 +18,7 @@ use crate::math::Vec3;
 use crate::parallel::{run_parts, split_at_cuts};
 use crate::scene::{Bodies, ExternalLoad, ForceSums, Kinematics, SphereSpec};
 use crate::settings::{BondSettings, LawSettings, Settings};
-use crate::wall::Walls;
+use crate::wall::{self, WallSpec, WallStiffness, WallView, Walls};
 
 /// How a bond ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -106,6 +106,9 @@ struct LoopScratch {
     /// On several threads: for each range of bodies, the slots with a deferred end in it, in
     /// container order.
     part_slots: Vec<Vec<u32>>,
+    /// On several threads: the slots with a wall end, in container order (the walls' shares are
+    /// all deferred, and added after the contact pass).
+    wall_slots: Vec<u32>,
     /// On several threads: where the ranges of bodies end (`threads - 1` cuts).
     body_bounds: Vec<usize>,
     /// On several threads: where the contact pass's ranges of slots end (at `real_shares` of
@@ -144,6 +147,7 @@ struct StepContext<'a> {
     /// The physics of new contacts and of bonds to assign is made in the contact pass (no
     /// setCohesionNow latch to count calls in order); otherwise the physics pass made it.
     physics_here: Option<(&'a [CohFrictMaterial], f64)>,
+    walls: WallView<'a>,
 }
 
 /// The materials, and which one each body is made of.
@@ -187,6 +191,7 @@ struct SlotPhysics<'a> {
     iter: u64,
     law: &'a LawSettings,
     detection_factor: f64,
+    walls: WallView<'a>,
 }
 
 impl SlotPhysics<'_> {
@@ -210,9 +215,18 @@ impl SlotPhysics<'_> {
         let (real, bond) = (mask_of(&ix.real[range.clone()]), mask_of(&ix.init_cohesion[range.clone()]));
         let in_range = u64::MAX >> (64 - range.len());
         let visit = if all { in_range } else { (!real | bond) & in_range };
+        let walls = self.walls.mask(&ix.id1[range.clone()]);
         for j in set_bits(visit) {
             let k = range.start + j;
             let was_real = ix.real[k];
+            if walls & (1 << j) != 0 {
+                // Ip2_FrictMat_FrictMat_FrictPhys: only once, and not part of the
+                // setCohesionNow latch.
+                if !was_real && self.wall_physics(ix, k) {
+                    made_real(k);
+                }
+                continue;
+            }
             let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
             if !was_real && !contact::within_detection(x[i1], x[i2], r[i1], r[i2], self.detection_factor) {
                 continue;
@@ -223,6 +237,28 @@ impl SlotPhysics<'_> {
                 made_real(k);
             }
         }
+    }
+}
+
+impl SlotPhysics<'_> {
+    /// Wall slot k, not real: the distance test of Ig2_Wall_Sphere_ScGeom, then the FrictPhys.
+    /// A wall–wall pair has no geometry functor and stays potential. Returns whether it became
+    /// real.
+    #[inline(never)]
+    fn wall_physics(&self, ix: &mut Slots<'_>, k: usize) -> bool {
+        let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
+        let walls = &self.walls;
+        if i2 >= walls.first {
+            return false;
+        }
+        let w = i1 - walls.first;
+        let r = self.bodies.radius[i2];
+        if !wall::within_reach(walls.pos[w], walls.axis[w], self.bodies.pos[i2], r) {
+            return false;
+        }
+        let sphere = &self.materials.all[self.materials.of_body[i2]];
+        wall::create_physics(ix, k, &WallStiffness::combine(&walls.material[w], sphere, r), self.iter);
+        true
     }
 }
 
@@ -312,6 +348,26 @@ impl Simulation {
 
     pub fn threads(&self) -> usize {
         self.threads
+    }
+
+    /// Appends a wall (YADE: `O.bodies.append(utils.wall(...))` after all spheres). Returns its
+    /// body id: the number of spheres plus the number of walls before it. Its contacts, found
+    /// by the collider from the next step on, go into the same container as the spheres'; its
+    /// reactions are summed in `walls.force` and `walls.torque`.
+    pub fn add_wall(&mut self, spec: &WallSpec) -> usize {
+        self.walls.first = self.bodies.len();
+        self.walls.push(spec)
+    }
+
+    /// The force and torque of this step's contacts on body `id`, sphere or wall (YADE's
+    /// `O.forces.f(id)`, `O.forces.t(id)`).
+    pub fn force_on(&self, id: usize) -> (Vec3, Vec3) {
+        if self.walls.is_wall(id) {
+            let w = id - self.walls.first;
+            (self.walls.force[w], self.walls.torque[w])
+        } else {
+            (self.bodies.force[id], self.bodies.torque[id])
+        }
     }
 
     /// Ip2.setCohesionNow = True: bonds every pair the physics functor visits in one iteration.
@@ -464,9 +520,25 @@ impl Simulation {
             }
             lf.run(&mut BodyRange::all(&mut self.bodies), &self.collider)
         };
-        self.collider.run_requested |= moved;
+        let walls_moved = self.move_walls();
+        self.collider.run_requested |= moved | walls_moved;
         self.planar_known = planar_forces;
         self.iter += 1;
+    }
+
+    /// NewtonIntegrator on the walls: fixed, so each moves with its velocity (`x += v dt`).
+    /// Returns whether one left its collider margin.
+    fn move_walls(&mut self) -> bool {
+        let (dt, w) = (self.settings.dt, &mut self.walls);
+        let (refs, sweeps) = self.collider.margins(w.first, w.len());
+        let mut moved = false;
+        for i in 0..w.len() {
+            w.pos[i] = w.pos[i] + w.vel[i] * dt;
+            if let (Some(&x0), Some(&sweep)) = (refs.get(i), sweeps.get(i)) {
+                moved |= crate::collide::beyond_margin(w.pos[i], x0, sweep);
+            }
+        }
+        moved
     }
 
     /// YADE's interaction loop, in three passes that give the same numbers as one pass over the
@@ -511,7 +583,13 @@ impl Simulation {
         }
         let planar = self.settings.planar_kernel
             && !self.track_rotations
-            && (self.planar_known || crate::planar::is_planar(&self.bodies));
+            && (self.planar_known || crate::planar::is_planar(&self.bodies))
+            && self.walls.in_plane();
+        // ForceResetter for the walls (the spheres' sums are reset by their contact range).
+        self.walls.force.fill(Vec3::ZERO);
+        self.walls.torque.fill(Vec3::ZERO);
+        let Walls { first, pos, vel, axis, sense, material, force: wall_force, torque: wall_torque } = &mut self.walls;
+        let walls = WallView { first: *first, pos, vel, axis, sense, material };
         let ctx = StepContext {
             dt: self.settings.dt,
             iter: self.iter,
@@ -519,6 +597,7 @@ impl Simulation {
             track_rotations: self.track_rotations,
             planar,
             physics_here: physics_here.then_some((&self.materials[..], self.settings.detection_factor)),
+            walls,
         };
         let sc = &mut self.scratch;
         let (fl, ml) = (sc.forces.len().min(n), sc.moments.len().min(n));
@@ -529,6 +608,8 @@ impl Simulation {
             outcome: &mut sc.outcome[..n],
             forces: &mut sc.forces[..fl],
             moments: &mut sc.moments[..ml],
+            // On several threads the walls' shares are deferred (see `wall_slots`).
+            wall_sums: (!threaded).then_some(ForceSums { first: *first, force: wall_force, torque: wall_torque }),
         };
         let (kin, sums) = self.bodies.kinematics_and_sums();
         // Thread t: contact range t, with the sums of body range t (see `make_deferred`).
@@ -546,6 +627,7 @@ impl Simulation {
                 count.fetch_add(contacts(part), std::sync::atomic::Ordering::Relaxed);
             });
             self.balance_contact_ranges(&finished);
+            self.add_wall_shares();
             count.into_inner()
         } else {
             contacts((work, sums))
@@ -578,6 +660,7 @@ impl Simulation {
                 iter,
                 law: &self.settings.law,
                 detection_factor: self.settings.detection_factor,
+                walls: self.walls.view(),
             };
             visit.block(&mut ix, start..end, all, || latch.active(iter), |k| fresh[k] = true);
         }

@@ -77,6 +77,20 @@ impl Simulation {
         moved.into_inner()
     }
 
+    /// On several threads, after the contact pass: the walls' shares of the kept wall contacts,
+    /// in container order.
+    pub(super) fn add_wall_shares(&mut self) {
+        let (ix, sc, walls) = (&self.interactions, &self.scratch, &mut self.walls);
+        for &k in &sc.wall_slots {
+            let k = k as usize;
+            if sc.outcome[k] & KEPT != 0 {
+                let w = ix.id1[k] as usize - walls.first;
+                walls.force[w] += sc.forces[k].force;
+                walls.torque[w] += sc.forces[k].torque1;
+            }
+        }
+    }
+
     /// Remakes the threads' split of slots and bodies when the container changed (not every
     /// step: the real slots only drift between collider runs, and the split only balances the
     /// work; which shares are deferred depends on slot positions alone).
@@ -164,18 +178,25 @@ impl Simulation {
         let mut foreign_from = vec![usize::MAX; nb];
         for k in 0..ix.len() {
             for b in [ix.id1[k], ix.id2[k]] {
-                if owner(b) != range_of(k) {
+                // (A wall's share is always deferred, see `wall_slots`.)
+                if (b as usize) < nb && owner(b) != range_of(k) {
                     foreign_from[b as usize] = foreign_from[b as usize].min(k);
                 }
             }
         }
         sc.deferred.clear();
+        sc.wall_slots.clear();
         sc.part_slots.resize(threads, Vec::new());
         sc.part_slots.iter_mut().for_each(Vec::clear);
         for k in 0..ix.len() {
             let mut d = 0;
             for (end, b) in [(END1, ix.id1[k]), (END2, ix.id2[k])] {
-                if k >= foreign_from[b as usize] {
+                if b as usize >= nb {
+                    d |= end;
+                    if sc.wall_slots.last() != Some(&(k as u32)) {
+                        sc.wall_slots.push(k as u32);
+                    }
+                } else if k >= foreign_from[b as usize] {
                     d |= end;
                     let list = &mut sc.part_slots[owner(b)];
                     if list.last() != Some(&(k as u32)) {

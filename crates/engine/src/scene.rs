@@ -181,7 +181,7 @@ impl Bodies {
 }
 
 /// A constant force and torque added to one body every step after the contacts (YADE's
-/// ForceEngine / TorqueEngine, one per body, in list order).
+/// ForceEngine / TorqueEngine, one per body, in list order). On spheres only: a wall is fixed.
 #[derive(Clone, Copy, Debug)]
 pub struct ExternalLoad {
     pub body: usize,

@@ -22,7 +22,13 @@ pub fn std_sort<T: Copy>(v: &mut [T], less: &impl Fn(&T, &T) -> bool) {
     final_insertion_sort(v, less);
 }
 
-fn introsort_loop<T: Copy>(v: &mut [T], first: usize, mut last: usize, mut depth: usize, less: &impl Fn(&T, &T) -> bool) {
+fn introsort_loop<T: Copy>(
+    v: &mut [T],
+    first: usize,
+    mut last: usize,
+    mut depth: usize,
+    less: &impl Fn(&T, &T) -> bool,
+) {
     while last - first > THRESHOLD {
         if depth == 0 {
             // partial_sort(first, last, last): a heap of the whole range, then sort_heap.
@@ -217,10 +223,9 @@ mod tests {
                 assert_eq!(ids, (0..n).collect::<Vec<_>>());
             }
         }
-        // Median-of-three killer style input: depth limit reached, heap sort used.
+        // An organ-pipe input with many equal keys.
         let n = 2000;
-        let mut v: Vec<(u64, usize)> =
-            (0..n).map(|i| ((if i % 2 == 0 { i } else { n - i }) as u64 % 97, i)).collect();
+        let mut v: Vec<(u64, usize)> = (0..n).map(|i| ((if i % 2 == 0 { i } else { n - i }) as u64 % 97, i)).collect();
         std_sort(&mut v, &|a: &(u64, usize), b: &(u64, usize)| a.0 < b.0);
         assert!(v.windows(2).all(|w| w[0].0 <= w[1].0));
     }
@@ -266,7 +271,8 @@ mod tests {
                         make_heap(&mut v, &less);
                         sort_heap(&mut v, &less);
                     }
-                    let want: Vec<usize> = lines.next().unwrap().split(' ').skip(3).map(|t| t.parse().unwrap()).collect();
+                    let want: Vec<usize> =
+                        lines.next().unwrap().split(' ').skip(3).map(|t| t.parse().unwrap()).collect();
                     let got: Vec<usize> = v.iter().map(|e| e.1).collect();
                     assert_eq!(got, want, "n {n} keys {k} pattern {pattern}");
                     checked += 1;

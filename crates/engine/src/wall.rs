@@ -252,7 +252,18 @@ pub fn update_geometry(
 ) -> ShearIncrement {
     let dist = p.x2.get(axis) - p.x1.get(axis);
     let mut n = Vec3::ZERO;
-    n.set(axis, if sense == 0 { if dist > 0.0 { 1.0 } else { -1.0 } } else { sense as f64 });
+    n.set(
+        axis,
+        if sense == 0 {
+            if dist > 0.0 {
+                1.0
+            } else {
+                -1.0
+            }
+        } else {
+            sense as f64
+        },
+    );
     let un = p.r2 - dist.abs();
     let mut cp = p.x2;
     cp.set(axis, p.x1.get(axis));

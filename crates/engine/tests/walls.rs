@@ -20,7 +20,8 @@ fn spec_10_8_wall_reference_values() {
         ang_vel: Vec3::ZERO,
         mass: None,
     }];
-    let mut sim = Simulation::new(vec![sphere_mat(1e8, 0.25, 30.0)], &spheres, Settings { dt: 1e-4, ..Default::default() });
+    let mut sim =
+        Simulation::new(vec![sphere_mat(1e8, 0.25, 30.0)], &spheres, Settings { dt: 1e-4, ..Default::default() });
     let wall = sim.add_wall(&WallSpec {
         position: 0.0,
         axis: 2,
@@ -278,7 +279,10 @@ fn replay_with(name: &str, threads: usize, mut each_step: impl FnMut(&Simulation
 /// `cd crates/engine/tests/fixtures && yade -n -x walls-block.py`.
 #[test]
 fn yade_block_compressed_between_walls() {
-    replay("walls-block", 1);
+    // A one-layer scene whose walls lie along the plane keeps the planar kernel.
+    let mut planar = 0;
+    replay_with("walls-block", 1, |sim| planar += sim.last_step_was_planar() as u32);
+    assert_eq!(planar, 3000);
 }
 
 /// `walls-friction.py`: frictional walls (30 deg), 3D with gravity: a sphere sliding along the
@@ -298,7 +302,10 @@ fn yade_spheres_sliding_on_frictional_walls() {
             }
         }
     });
-    assert!(capped > 100 && stuck > 100, "the run must slide and stick on the walls: {capped} capped, {stuck} below the cap");
+    assert!(
+        capped > 100 && stuck > 100,
+        "the run must slide and stick on the walls: {capped} capped, {stuck} below the cap"
+    );
 }
 
 /// `walls-2d-70.py`: 72 spheres in 2D with random velocities and gravity, the two walls
@@ -306,7 +313,9 @@ fn yade_spheres_sliding_on_frictional_walls() {
 /// fall. Regenerate with `cd crates/engine/tests/fixtures && yade -n -x walls-2d-70.py`.
 #[test]
 fn yade_2d_spheres_between_walls_with_new_wall_contacts() {
-    replay("walls-2d-70", 1);
+    let mut planar = 0;
+    replay_with("walls-2d-70", 1, |sim| planar += sim.last_step_was_planar() as u32);
+    assert_eq!(planar, 3000);
 }
 
 /// `walls-3d.py`: 27 spheres in a box of four walls (floor and top along z, two side walls
@@ -314,7 +323,9 @@ fn yade_2d_spheres_between_walls_with_new_wall_contacts() {
 /// `cd crates/engine/tests/fixtures && yade -n -x walls-3d.py`.
 #[test]
 fn yade_3d_spheres_in_a_box_of_walls() {
-    replay("walls-3d", 1);
+    let mut planar = 0;
+    replay_with("walls-3d", 1, |sim| planar += sim.last_step_was_planar() as u32);
+    assert_eq!(planar, 0);
 }
 
 /// The same scenes on two and three threads give the same numbers as on one, bit for bit

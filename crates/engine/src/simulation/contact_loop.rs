@@ -134,7 +134,11 @@ impl<'a> ContactWork<'a> {
             outcome: &mut self.outcome[start..start + len],
             forces: &mut [],
             moments: &mut [],
-            wall_sums: self.wall_sums.as_mut().map(|s| ForceSums { first: s.first, force: &mut *s.force, torque: &mut *s.torque }),
+            wall_sums: self.wall_sums.as_mut().map(|s| ForceSums {
+                first: s.first,
+                force: &mut *s.force,
+                torque: &mut *s.torque,
+            }),
         }
     }
 

@@ -328,6 +328,11 @@ impl Simulation {
         self.iter
     }
 
+    /// Whether the last step took the planar kernel (for tests and diagnostics; see `planar`).
+    pub fn last_step_was_planar(&self) -> bool {
+        self.planar_known
+    }
+
     /// The broad phase, for diagnostics (how often it ran).
     pub fn collider(&self) -> &Collider {
         &self.collider
@@ -376,7 +381,8 @@ impl Simulation {
     }
 
     /// YADE's `createInteraction(a, b)`: geometry and physics made now, at any distance, appended
-    /// to the container. Returns the slot.
+    /// to the container. Returns the slot. Spheres only (a wall's contacts come from the
+    /// collider).
     pub fn create_interaction(&mut self, a: usize, b: usize) -> usize {
         let k = match self.interactions.find(a as u32, b as u32) {
             Some(k) => k,

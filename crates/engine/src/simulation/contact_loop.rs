@@ -117,9 +117,6 @@ pub(super) struct ContactWork<'a> {
     pub(super) outcome: &'a mut [u8],
     pub(super) forces: &'a mut [ContactForces],
     pub(super) moments: &'a mut [Vec3],
-    /// On one thread, the walls' sums (their shares are added at once); on several, None: a
-    /// wall's share is deferred (see `LoopScratch::wall_slots`).
-    pub(super) wall_sums: Option<ForceSums<'a>>,
 }
 
 impl<'a> ContactWork<'a> {
@@ -134,11 +131,6 @@ impl<'a> ContactWork<'a> {
             outcome: &mut self.outcome[start..start + len],
             forces: &mut [],
             moments: &mut [],
-            wall_sums: self.wall_sums.as_mut().map(|s| ForceSums {
-                first: s.first,
-                force: &mut *s.force,
-                torque: &mut *s.torque,
-            }),
         }
     }
 
@@ -149,11 +141,9 @@ impl<'a> ContactWork<'a> {
         let (o1, o2) = self.outcome.split_at_mut(mid);
         let (g1, g2) = self.forces.split_at_mut(mid);
         let (m1, m2) = self.moments.split_at_mut(mid);
-        // (Only several threads split the slots, and there the walls' shares are deferred.)
-        debug_assert!(self.wall_sums.is_none());
         (
-            ContactWork { ix: ix1, fresh: f1, deferred: d1, outcome: o1, forces: g1, moments: m1, wall_sums: None },
-            ContactWork { ix: ix2, fresh: f2, deferred: d2, outcome: o2, forces: g2, moments: m2, wall_sums: None },
+            ContactWork { ix: ix1, fresh: f1, deferred: d1, outcome: o1, forces: g1, moments: m1 },
+            ContactWork { ix: ix2, fresh: f2, deferred: d2, outcome: o2, forces: g2, moments: m2 },
         )
     }
 }
@@ -167,39 +157,61 @@ impl<'a> ContactWork<'a> {
 /// while a contact with a deferred end leaves its forces in the scratch for `SlotForces::add_to`.
 /// Returns how many slots have an event for `record_events` (erased, or a bond broken in shear).
 #[inline(never)]
+/// `wall_sums`: on one thread the walls' sums (their shares are added at once); on several,
+/// empty: a wall's share is deferred (see `LoopScratch::wall_slots`). Apart from `w`, whose view
+/// of a block the compiler keeps in registers.
 pub(super) fn contact_pass(
     w: &mut ContactWork<'_>,
     bodies: &Kinematics<'_>,
     sums: &mut ForceSums<'_>,
+    wall_sums: &mut ForceSums<'_>,
     ctx: &StepContext,
 ) -> usize {
     // One compiled loop per combination, so that no branch for an unused stage sits in it.
-    // (An empty range may take either loop.)
+    // (An empty range may take either loop.) A scene without walls takes loops that have no
+    // wall code at all.
+    if ctx.walls.pos.is_empty() {
+        contact_pass_walls::<false>(w, bodies, sums, wall_sums, ctx)
+    } else {
+        contact_pass_walls::<true>(w, bodies, sums, wall_sums, ctx)
+    }
+}
+
+#[inline(always)]
+fn contact_pass_walls<const WALLS: bool>(
+    w: &mut ContactWork<'_>,
+    bodies: &Kinematics<'_>,
+    sums: &mut ForceSums<'_>,
+    wall_sums: &mut ForceSums<'_>,
+    ctx: &StepContext,
+) -> usize {
     let threaded = !w.deferred.is_empty();
     match (ctx.planar, ctx.physics_here.is_some(), threaded) {
-        (true, false, false) => contact_loop::<true, false, false>(w, bodies, sums, ctx),
-        (true, false, true) => contact_loop::<true, false, true>(w, bodies, sums, ctx),
-        (true, true, _) => contact_loop::<true, true, true>(w, bodies, sums, ctx),
-        (false, false, false) => contact_loop::<false, false, false>(w, bodies, sums, ctx),
-        (false, false, true) => contact_loop::<false, false, true>(w, bodies, sums, ctx),
-        (false, true, _) => contact_loop::<false, true, true>(w, bodies, sums, ctx),
+        (true, false, false) => contact_loop::<true, false, false, WALLS>(w, bodies, sums, wall_sums, ctx),
+        (true, false, true) => contact_loop::<true, false, true, WALLS>(w, bodies, sums, wall_sums, ctx),
+        (true, true, _) => contact_loop::<true, true, true, WALLS>(w, bodies, sums, wall_sums, ctx),
+        (false, false, false) => contact_loop::<false, false, false, WALLS>(w, bodies, sums, wall_sums, ctx),
+        (false, false, true) => contact_loop::<false, false, true, WALLS>(w, bodies, sums, wall_sums, ctx),
+        (false, true, _) => contact_loop::<false, true, true, WALLS>(w, bodies, sums, wall_sums, ctx),
     }
 }
 
 crate::isa::two_isa_copies! {
-    fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool>(
+    fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
         w: &mut ContactWork<'_>,
         bodies: &Kinematics<'_>,
         sums: &mut ForceSums<'_>,
+        wall_sums: &mut ForceSums<'_>,
         ctx: &StepContext,
     ) -> usize = contact_loop_body;
 }
 
 #[inline(always)]
-fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool>(
+fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
     w: &mut ContactWork<'_>,
     bodies: &Kinematics<'_>,
     sums: &mut ForceSums<'_>,
+    wall_sums: &mut ForceSums<'_>,
     ctx: &StepContext,
 ) -> usize {
     let mut events = 0;
@@ -211,14 +223,17 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
         // to hold BLOCK slots, and no index in it needs a check (4-6% here). On several threads
         // the same view measured 3% slower, so there the block is indexed from its start.
         events += if THREADED {
-            contact_block::<PLANAR, PHYSICS_HERE, THREADED>(w, start, len, bodies, sums, ctx, &mut incs)
+            contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS>(
+                w, start, len, bodies, sums, wall_sums, ctx, &mut incs,
+            )
         } else {
-            contact_block::<PLANAR, PHYSICS_HERE, THREADED>(
+            contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS>(
                 &mut w.sub(start, len),
                 0,
                 len,
                 bodies,
                 sums,
+                wall_sums,
                 ctx,
                 &mut incs,
             )
@@ -238,12 +253,13 @@ struct Increments {
 /// Geometry, then law, of the real slots `base..base + len` of `w` (at most `BLOCK`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool>(
+fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
     w: &mut ContactWork<'_>,
     base: usize,
     len: usize,
     bodies: &Kinematics<'_>,
     sums: &mut ForceSums<'_>,
+    wall_sums: &mut ForceSums<'_>,
     ctx: &StepContext,
     incs: &mut Increments,
 ) -> usize {
@@ -259,7 +275,7 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     // (none in a scene without walls).
     let real = mask_of(&w.ix.real[base..base + len]);
     let fresh = if PHYSICS_HERE { mask_of(&fresh_here[..len]) } else { mask_of(&w.fresh[base..base + len]) };
-    let walls = real & ctx.walls.mask(&w.ix.id1[base..base + len]);
+    let walls = if WALLS { real & ctx.walls.mask(&w.ix.id1[base..base + len]) } else { 0 };
     let spheres = real & !walls;
     let mut one_by_one = spheres;
     if PLANAR {
@@ -288,11 +304,22 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     // thread, 4182 -> 3772 on two; its gathers from a dozen columns cost more than the lanes
     // save, with no square root or division left to share.)
     if walls == 0 {
+        // (Written out rather than through `sphere_law`: the same code as before walls, which
+        // measured a few instructions per contact fewer.)
         for j in set_bits(real) {
-            events += sphere_law::<PLANAR, THREADED>(w, base + j, j, bodies, sums, ctx, incs);
+            let k = base + j;
+            let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+            let outcome = if PLANAR {
+                crate::planar::law(&mut w.ix, k, bodies, &incs.planar[j], ctx.iter)
+            } else {
+                let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+                let p = PairState::gather(bodies, i1, i2, false);
+                contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, ctx.iter, &ctx.law)
+            };
+            events += finish::<PLANAR, THREADED>(w, k, was_bond, outcome, sums);
         }
     } else {
-        events += mixed_laws::<PLANAR, THREADED>(w, base, real, walls, bodies, sums, ctx, incs, fresh);
+        events += mixed_laws::<PLANAR, THREADED>(w, base, real, walls, bodies, sums, wall_sums, ctx, incs, fresh);
     }
     events
 }
@@ -330,6 +357,7 @@ fn mixed_laws<const PLANAR: bool, const THREADED: bool>(
     walls: u64,
     bodies: &Kinematics<'_>,
     sums: &mut ForceSums<'_>,
+    wall_sums: &mut ForceSums<'_>,
     ctx: &StepContext,
     incs: &mut Increments,
     fresh: u64,
@@ -352,7 +380,7 @@ fn mixed_laws<const PLANAR: bool, const THREADED: bool>(
         }
         let i2 = w.ix.id2[k] as usize;
         let outcome = wall::apply_law(&mut w.ix, k, bodies.radius[i2], &incs.full[j]);
-        events += finish_wall::<PLANAR, THREADED>(w, k, outcome, sums);
+        events += finish_wall::<PLANAR, THREADED>(w, k, outcome, sums, wall_sums);
     }
     events
 }
@@ -366,6 +394,7 @@ fn finish_wall<const PLANAR: bool, const THREADED: bool>(
     k: usize,
     outcome: LawOutcome,
     sums: &mut ForceSums<'_>,
+    wall_sums: &mut ForceSums<'_>,
 ) -> usize {
     let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
     w.outcome[k] = match outcome {
@@ -381,8 +410,8 @@ fn finish_wall<const PLANAR: bool, const THREADED: bool>(
             if deferred != 0 {
                 w.forces[k] = f;
             }
-            if let (false, Some(ws)) = (THREADED, w.wall_sums.as_mut()) {
-                add_ends(ws, i1, i2, &f, None, END1);
+            if !THREADED {
+                add_ends(wall_sums, i1, i2, &f, None, END1);
             }
             KEPT
         }

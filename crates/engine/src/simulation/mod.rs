@@ -205,10 +205,9 @@ impl SlotPhysics<'_> {
         ix: &mut Slots<'_>,
         range: std::ops::Range<usize>,
         all: bool,
-        mut cohesion_now: impl FnMut() -> bool,
-        mut made_real: impl FnMut(usize),
+        cohesion_now: impl FnMut() -> bool,
+        made_real: impl FnMut(usize),
     ) {
-        let (x, r) = (self.bodies.pos, self.bodies.radius);
         if range.is_empty() {
             return;
         }
@@ -216,17 +215,39 @@ impl SlotPhysics<'_> {
         let in_range = u64::MAX >> (64 - range.len());
         let visit = if all { in_range } else { (!real | bond) & in_range };
         let walls = self.walls.mask(&ix.id1[range.clone()]);
+        // One loop without a wall test for the blocks without a wall slot (all of them in a
+        // scene without walls), one with it.
+        if walls == 0 {
+            self.visit::<false>(ix, range.start, visit, 0, cohesion_now, made_real);
+        } else {
+            self.visit::<true>(ix, range.start, visit, walls, cohesion_now, made_real);
+        }
+    }
+
+    /// `block`'s visit of the slots `start + j` for the bits j of `visit`; `walls`, the wall
+    /// slots among them, only `WALLS`.
+    #[inline(always)]
+    fn visit<const WALLS: bool>(
+        &self,
+        ix: &mut Slots<'_>,
+        start: usize,
+        visit: u64,
+        walls: u64,
+        mut cohesion_now: impl FnMut() -> bool,
+        mut made_real: impl FnMut(usize),
+    ) {
+        let (x, r) = (self.bodies.pos, self.bodies.radius);
         for j in set_bits(visit) {
-            let k = range.start + j;
-            let was_real = ix.real[k];
-            if walls & (1 << j) != 0 {
+            let k = start + j;
+            if WALLS && walls & (1 << j) != 0 {
                 // Ip2_FrictMat_FrictMat_FrictPhys: only once, and not part of the
                 // setCohesionNow latch.
-                if !was_real && self.wall_physics(ix, k) {
+                if !ix.real[k] && self.wall_physics(ix, k) {
                     made_real(k);
                 }
                 continue;
             }
+            let was_real = ix.real[k];
             let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
             if !was_real && !contact::within_detection(x[i1], x[i2], r[i1], r[i2], self.detection_factor) {
                 continue;
@@ -614,29 +635,31 @@ impl Simulation {
             outcome: &mut sc.outcome[..n],
             forces: &mut sc.forces[..fl],
             moments: &mut sc.moments[..ml],
-            // On several threads the walls' shares are deferred (see `wall_slots`).
-            wall_sums: (!threaded).then_some(ForceSums { first: *first, force: wall_force, torque: wall_torque }),
         };
+        // On several threads the walls' shares are deferred (see `wall_slots`).
+        let mut wall_sums = ForceSums { first: *first, force: wall_force, torque: wall_torque };
         let (kin, sums) = self.bodies.kinematics_and_sums();
         // Thread t: contact range t, with the sums of body range t (see `make_deferred`).
-        let contacts = |(mut w, mut sums): (ContactWork<'_>, ForceSums<'_>)| {
+        let contacts = |(mut w, mut sums): (ContactWork<'_>, ForceSums<'_>), wall_sums: &mut ForceSums<'_>| {
             sums.force.fill(Vec3::ZERO);
             sums.torque.fill(Vec3::ZERO);
-            contact_pass(&mut w, &kin, &mut sums, &ctx)
+            contact_pass(&mut w, &kin, &mut sums, wall_sums, &ctx)
         };
         let events = if threaded {
             let slots = split_at_cuts(work, &sc.contact_bounds, ContactWork::split_at);
             let parts: Vec<_> =
                 slots.into_iter().zip(split_at_cuts(sums, &sc.body_bounds, ForceSums::split_at)).collect();
             let count = std::sync::atomic::AtomicUsize::new(0);
+            let first_wall = wall_sums.first;
             let finished = run_parts(parts, |part| {
-                count.fetch_add(contacts(part), std::sync::atomic::Ordering::Relaxed);
+                let mut none = ForceSums { first: first_wall, force: &mut [], torque: &mut [] };
+                count.fetch_add(contacts(part, &mut none), std::sync::atomic::Ordering::Relaxed);
             });
             self.balance_contact_ranges(&finished);
             self.add_wall_shares();
             count.into_inner()
         } else {
-            contacts((work, sums))
+            contacts((work, sums), &mut wall_sums)
         };
         if events > 0 {
             self.record_events();
@@ -658,16 +681,17 @@ impl Simulation {
         let mut ix = self.interactions.slots();
         let (latch, iter, fresh) = (&mut self.cohesion_now, self.iter, &mut self.scratch.fresh);
         let all = latch.set;
+        let kinematics = b.kinematics();
+        let visit = SlotPhysics {
+            bodies: &kinematics,
+            materials: &m,
+            iter,
+            law: &self.settings.law,
+            detection_factor: self.settings.detection_factor,
+            walls: self.walls.view(),
+        };
         for start in (0..ix.len()).step_by(64) {
             let end = (start + 64).min(ix.len());
-            let visit = SlotPhysics {
-                bodies: &b.kinematics(),
-                materials: &m,
-                iter,
-                law: &self.settings.law,
-                detection_factor: self.settings.detection_factor,
-                walls: self.walls.view(),
-            };
             visit.block(&mut ix, start..end, all, || latch.active(iter), |k| fresh[k] = true);
         }
     }

@@ -338,3 +338,59 @@ fn wall_scenes_are_the_same_on_several_threads() {
         assert_eq!(replay(name, 3), one, "{name}: three threads");
     }
 }
+
+/// The baseline x86-64 copies of the hot passes give YADE's numbers too (the others take the
+/// x86-64-v3 copies where the CPU has them; results must not depend on it, see `isa`).
+#[test]
+fn wall_scenes_match_yade_with_the_baseline_copies() {
+    isa::set_baseline_only(true);
+    let bits = replay("walls-2d-70", 1);
+    let bits3 = replay("walls-3d", 2);
+    isa::set_baseline_only(false);
+    assert_eq!(bits, replay("walls-2d-70", 1));
+    assert_eq!(bits3, replay("walls-3d", 2));
+}
+
+/// Which wall's pairs come first in the container after the initial full sort, for N spheres in
+/// a row (r = 0.01 at x = 0.04 k, y = 0.015) between a bottom wall (y = 0) and a top wall
+/// (y = 0.03) appended after them in that order: measured on YADE 2023.02a, the lower-id
+/// (bottom) wall for N = 1..6 and N >= 12, the top one for N = 7..11. Both walls' lower x
+/// bounds are -inf, and libstdc++'s unstable sort decides the tie. (YADE also lists each wall's
+/// spheres in increasing id order.)
+#[test]
+fn the_first_wall_in_the_container_is_yades() {
+    for n in (1..=20).chain([25, 30, 40]) {
+        let m = sphere_mat(1e8, 0.25, 28.6);
+        let spheres: Vec<SphereSpec> = (0..n)
+            .map(|k| SphereSpec {
+                pos: Vec3::new(0.04 * k as f64, 0.015, 0.0),
+                radius: 0.01,
+                material: 0,
+                blocked: BlockedDofs::parse("zXY").unwrap(),
+                vel: Vec3::ZERO,
+                ang_vel: Vec3::ZERO,
+                mass: None,
+            })
+            .collect();
+        let mut sim = Simulation::new(vec![m], &spheres, Settings { dt: 1e-6, ..Default::default() });
+        let wall = |position, sense| WallSpec {
+            position,
+            axis: 1,
+            sense,
+            vel: Vec3::ZERO,
+            material: FrictMaterial { young: 1e8, poisson: 0.25, friction_angle: 0.0 },
+        };
+        let bottom = sim.add_wall(&wall(0.0, 1));
+        let top = sim.add_wall(&wall(0.03, -1));
+        sim.step();
+        let first = sim.interactions.id1[0] as usize;
+        let want = if (7..=11).contains(&n) { top } else { bottom };
+        assert_eq!(first, want, "N = {n}");
+        // Every sphere is in a pair with each wall (within the wall's box), the wall first.
+        let ix = &sim.interactions;
+        for w in [bottom, top] {
+            let with: Vec<u32> = (0..ix.len()).filter(|&k| ix.id1[k] as usize == w).map(|k| ix.id2[k]).collect();
+            assert_eq!(with, (0..n as u32).collect::<Vec<_>>(), "N = {n}, wall {w}");
+        }
+    }
+}

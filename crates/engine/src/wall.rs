@@ -12,8 +12,11 @@
 //! `(min, max)` at the first dispatch, for potential pairs as well as real ones; here the pair is
 //! stored swapped from the start, which nothing before that dispatch can tell apart). The
 //! contact pass finds a block's wall slots from their `id1` and takes a slower path only for a
-//! block that has one, so that the force sums stay in container order (spec 1.4, 4.7). Each wall
-//! sums its reactions (`O.forces.f(wall)`, the platen force of a loading test) in the same order.
+//! block of 64 slots that has one, where every law runs in container order, walls' and
+//! spheres' alike, so that the force sums stay in YADE's order (spec 1.4, 4.7); a scene without
+//! walls runs loops compiled without any wall code. Each wall sums its reactions
+//! (`O.forces.f(wall)`, the platen force of a loading test) in the same order: at once on one
+//! thread, after the contact pass on several (`Simulation::force_on` reads them).
 //!
 //! # Geometry, physics, law (spec 7)
 //! With `a` the wall axis and `dist = x_s[a] - x_w[a]`: a pair that is not real is skipped when
@@ -39,7 +42,12 @@
 //! spheres in a row with the two walls last: the lower-id wall for N = 1..6 and N >= 12, the
 //! other for N = 7..11). Two walls whose boxes overlap (not parallel) make a potential pair that
 //! never becomes real (no geometry functor) and that the collider never erases; two parallel
-//! walls never overlap along their axis.
+//! walls never overlap along their axis. Later runs are the usual incremental ones (erase the
+//! potential pairs whose boxes separated, insertion sort on x, y, z with appends on inversions),
+//! which infinite bounds do not disturb.
+//!
+//! All of this was checked against YADE 2023.02a, bit for bit, on the scenes of
+//! `tests/walls.rs` (their scripts and records are in `tests/fixtures/walls-*`).
 
 use crate::contact::{rotate_to_new_plane, shear_increment, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::interactions::Slots;

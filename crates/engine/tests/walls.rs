@@ -59,6 +59,9 @@ fn spec_10_8_wall_reference_values() {
     assert_eq!(sim.interactions.normal_force[0].z, 137.46666666666675);
 }
 
+/// The interaction container as (id1, id2, real) per slot, in order.
+type Container = Vec<(u32, u32, bool)>;
+
 /// A scene recorded by `fixtures/walls_common.py` (see there for the format): the inputs to
 /// build it here, and YADE's record of the run.
 struct Recorded {
@@ -73,7 +76,7 @@ struct Recorded {
     /// The iterations at whose step the collider ran.
     runs: Vec<u64>,
     /// The container after the step ending at each iteration where it changed.
-    containers: Vec<(u64, Vec<(u32, u32, bool)>)>,
+    containers: Vec<(u64, Container)>,
     /// Per recorded iteration, per body: pos, vel, angVel, force, torque.
     steps: Vec<(u64, Vec<[f64; 15]>)>,
     last_iter: u64,
@@ -192,7 +195,7 @@ fn build(r: &Recorded, threads: usize) -> Simulation {
     sim
 }
 
-fn container(sim: &Simulation) -> Vec<(u32, u32, bool)> {
+fn container(sim: &Simulation) -> Container {
     let ix = &sim.interactions;
     (0..ix.len()).map(|k| (ix.id1[k], ix.id2[k], ix.real[k])).collect()
 }

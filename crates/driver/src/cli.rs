@@ -127,6 +127,9 @@ pub enum Cmd {
         /// No progress lines.
         #[arg(long)]
         quiet: bool,
+        /// Our engine's threads (the results are the same on any number).
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
         #[command(flatten)]
         yade_args: YadeArgs,
     },

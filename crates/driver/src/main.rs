@@ -53,7 +53,9 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
             runs::refresh::refresh(&cfg, &cases, &references)?;
             Ok(Outcome::Pass)
         }
-        Cmd::Run { case, engine, out, quiet, yade_args } => run_cmd(&case, engine, &out, quiet, &yade_args),
+        Cmd::Run { case, engine, out, quiet, threads, yade_args } => {
+            run_cmd(&case, engine, &out, quiet, threads, &yade_args)
+        }
         Cmd::HardCases { out, cases, quick, only, json, yade_args } => {
             hard_cases_cmd(&out, &cases, quick, &only, json, &yade_args)
         }
@@ -200,13 +202,23 @@ fn bench_cmd(
     Ok(Outcome::Pass)
 }
 
-fn run_cmd(case: &Path, engine: Engine, out: &Path, quiet: bool, yade_args: &YadeArgs) -> Result<Outcome, DemparError> {
+fn run_cmd(
+    case: &Path,
+    engine: Engine,
+    out: &Path,
+    quiet: bool,
+    threads: usize,
+    yade_args: &YadeArgs,
+) -> Result<Outcome, DemparError> {
     let mut cfg = yade_config(yade_args)?;
+    if threads == 0 {
+        return Err(DemparError::Input("--threads 0: expected at least one thread".into()));
+    }
     let c = dempar::case::load(case)?;
     dempar::fsutil::create_dir_all(out.parent().unwrap_or(Path::new(".")))?;
     cfg.progress = !quiet;
     match engine {
-        Engine::Rust => runs::run_ours(&c, out, quiet)?,
+        Engine::Rust => runs::run_ours(&c, out, &runs::RunOptions { quiet, threads })?,
         Engine::Yade => runs::run_yade(&cfg, &c, out)?,
     }
     match dempar::results::loading::read_summary(out) {

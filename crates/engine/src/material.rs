@@ -2,24 +2,58 @@
 //! derives from two of them (spec section 3.1).
 
 /// A sphere material with YADE's CohFrictMat meaning of each field.
+///
+/// With the `serde` feature this is also the schema of a case file's material (field names as
+/// in the case file, the friction angle in degrees there) and of the material the YADE script
+/// reads (written with YADE's attribute names, so that the script passes them on as they are:
+/// `CohFrictMat(**m)`). The defaults of both are YADE's, from `Default` below.
 #[derive(Clone, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct CohFrictMaterial {
+    /// The name cases refer to it by (YADE's `Material.label`).
+    #[cfg_attr(feature = "serde", serde(rename(serialize = "label", deserialize = "name")))]
+    pub label: String,
     pub young: f64,
     /// Used directly as the ratio ks/kn (spec 3.1): not a Poisson ratio.
     pub poisson: f64,
-    /// Radians.
+    /// Radians (degrees in a case file: `friction_angle_deg`).
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            rename(serialize = "frictionAngle", deserialize = "friction_angle_deg"),
+            deserialize_with = "serde_defaults::degrees"
+        )
+    )]
     pub friction_angle: f64,
     pub density: f64,
     /// Pa; multiplied by min(R)^2 to give the normal adhesion force.
+    #[cfg_attr(
+        feature = "serde",
+        serde(rename(serialize = "normalCohesion"), default = "serde_defaults::normal_cohesion")
+    )]
     pub normal_cohesion: f64,
+    #[cfg_attr(
+        feature = "serde",
+        serde(rename(serialize = "shearCohesion"), default = "serde_defaults::shear_cohesion")
+    )]
     pub shear_cohesion: f64,
+    #[cfg_attr(feature = "serde", serde(rename(serialize = "isCohesive"), default = "serde_defaults::is_cohesive"))]
     pub is_cohesive: bool,
+    #[cfg_attr(feature = "serde", serde(default = "serde_defaults::fragile"))]
     pub fragile: bool,
+    #[cfg_attr(
+        feature = "serde",
+        serde(rename(serialize = "momentRotationLaw"), default = "serde_defaults::moment_rotation_law")
+    )]
     pub moment_rotation_law: bool,
+    #[cfg_attr(feature = "serde", serde(rename(serialize = "alphaKr"), default = "serde_defaults::alpha_kr"))]
     pub alpha_kr: f64,
+    #[cfg_attr(feature = "serde", serde(rename(serialize = "alphaKtw"), default = "serde_defaults::alpha_ktw"))]
     pub alpha_ktw: f64,
+    #[cfg_attr(feature = "serde", serde(rename(serialize = "etaRoll"), default = "serde_defaults::eta_roll"))]
     pub eta_roll: f64,
+    #[cfg_attr(feature = "serde", serde(rename(serialize = "etaTwist"), default = "serde_defaults::eta_twist"))]
     pub eta_twist: f64,
 }
 
@@ -27,6 +61,7 @@ impl Default for CohFrictMaterial {
     /// YADE's defaults, including the cohesion of -1 that is *not* "no cohesion" (spec trap 2).
     fn default() -> Self {
         CohFrictMaterial {
+            label: String::new(),
             young: 1e9,
             poisson: 0.25,
             friction_angle: 0.5,
@@ -41,6 +76,49 @@ impl Default for CohFrictMaterial {
             eta_roll: -1.0,
             eta_twist: -1.0,
         }
+    }
+}
+
+/// The case file's defaults for the fields it may leave out: `Default`'s, read from there.
+#[cfg(feature = "serde")]
+mod serde_defaults {
+    use super::CohFrictMaterial;
+
+    fn d() -> CohFrictMaterial {
+        CohFrictMaterial::default()
+    }
+    pub fn normal_cohesion() -> f64 {
+        d().normal_cohesion
+    }
+    pub fn shear_cohesion() -> f64 {
+        d().shear_cohesion
+    }
+    pub fn is_cohesive() -> bool {
+        d().is_cohesive
+    }
+    pub fn fragile() -> bool {
+        d().fragile
+    }
+    pub fn moment_rotation_law() -> bool {
+        d().moment_rotation_law
+    }
+    pub fn alpha_kr() -> f64 {
+        d().alpha_kr
+    }
+    pub fn alpha_ktw() -> f64 {
+        d().alpha_ktw
+    }
+    pub fn eta_roll() -> f64 {
+        d().eta_roll
+    }
+    pub fn eta_twist() -> f64 {
+        d().eta_twist
+    }
+
+    /// A case file gives the friction angle in degrees; converted once here, so that both
+    /// engines get the same double.
+    pub fn degrees<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        <f64 as serde::Deserialize>::deserialize(d).map(f64::to_radians)
     }
 }
 
@@ -162,6 +240,7 @@ mod tests {
 
     fn p01_materials() -> (CohFrictMaterial, CohFrictMaterial) {
         let m1 = CohFrictMaterial {
+            label: "m1".into(),
             young: 3e7,
             poisson: 0.3,
             friction_angle: 30f64.to_radians(),
@@ -177,6 +256,7 @@ mod tests {
             is_cohesive: true,
         };
         let m2 = CohFrictMaterial {
+            label: "m2".into(),
             young: 5e7,
             poisson: 0.2,
             friction_angle: 20f64.to_radians(),

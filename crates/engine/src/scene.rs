@@ -29,6 +29,20 @@ impl BlockedDofs {
         Ok(BlockedDofs(bits))
     }
 
+    /// `parse`, with an error message, and a repeated letter rejected.
+    pub fn parse_strict(s: &str) -> Result<Self, String> {
+        let mut seen = BlockedDofs::NONE;
+        for c in s.chars() {
+            let one = BlockedDofs::parse(&c.to_string())
+                .map_err(|c| format!("{s:?}: {c:?} is not one of YADE's letters \"xyzXYZ\""))?;
+            if seen.0 & one.0 != 0 {
+                return Err(format!("{s:?}: the letter {c:?} is given twice"));
+            }
+            seen.0 |= one.0;
+        }
+        Ok(seen)
+    }
+
     #[inline]
     pub fn translation(self, axis: usize) -> bool {
         self.0 & (1 << axis) != 0
@@ -41,6 +55,27 @@ impl BlockedDofs {
 
     pub fn is_all(self) -> bool {
         self == Self::ALL
+    }
+
+    /// YADE's letters, in the order `xyzXYZ`.
+    pub fn letters(self) -> String {
+        "xyzXYZ".chars().enumerate().filter(|&(i, _)| self.0 & (1 << i) != 0).map(|(_, c)| c).collect()
+    }
+}
+
+/// Written and read as YADE's letters (`"zXY"`); a repeated letter is an error.
+#[cfg(feature = "serde")]
+impl serde::Serialize for BlockedDofs {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.letters())
+    }
+}
+
+#[cfg(feature = "serde")]
+impl<'de> serde::Deserialize<'de> for BlockedDofs {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        BlockedDofs::parse_strict(&s).map_err(serde::de::Error::custom)
     }
 }
 
@@ -207,5 +242,8 @@ mod tests {
         assert!(!b.translation(0) && !b.rotation(2));
         assert!(BlockedDofs::parse("xyzXYZ").unwrap().is_all());
         assert_eq!(BlockedDofs::parse("xq"), Err('q'));
+        assert_eq!(BlockedDofs::parse("Yzx").unwrap().letters(), "xzY");
+        assert!(BlockedDofs::parse_strict("xxyz").unwrap_err().contains("given twice"));
+        assert!(BlockedDofs::parse_strict("xq").unwrap_err().contains("'q'"));
     }
 }

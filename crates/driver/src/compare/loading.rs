@@ -6,7 +6,7 @@ use crate::case::schema::LoadingTest;
 use crate::case::tolerances::{bound, Bound};
 use crate::case::ResolvedLoading;
 use crate::error::DemparError;
-use crate::results::loading::{read_curve, read_events, read_summary, Event};
+use crate::results::loading::{read_curve, read_events, read_summary, CurveRow, Event};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -26,21 +26,21 @@ pub struct CurveVerdict {
 }
 
 /// Stress at `strain` by linear interpolation on the loading order of the records.
-fn stress_at(rows: &[[f64; 11]], strain: f64) -> Option<f64> {
-    rows.windows(2).find(|w| (w[0][2] <= strain && strain <= w[1][2]) || (w[1][2] <= strain && strain <= w[0][2])).map(
-        |w| {
-            let (e0, e1) = (w[0][2], w[1][2]);
+fn stress_at(rows: &[CurveRow], strain: f64) -> Option<f64> {
+    rows.windows(2)
+        .find(|w| (w[0].strain <= strain && strain <= w[1].strain) || (w[1].strain <= strain && strain <= w[0].strain))
+        .map(|w| {
+            let (e0, e1) = (w[0].strain, w[1].strain);
             if e1 == e0 {
-                w[0][3]
+                w[0].stress
             } else {
-                w[0][3] + (w[1][3] - w[0][3]) * (strain - e0) / (e1 - e0)
+                w[0].stress + (w[1].stress - w[0].stress) * (strain - e0) / (e1 - e0)
             }
-        },
-    )
+        })
 }
 
-/// RMS of the stress difference over `n` strains from `a` to `b`, over `scale`.
-pub fn curve_distance(r: &[[f64; 11]], y: &[[f64; 11]], a: f64, b: f64, scale: f64) -> f64 {
+/// RMS of the stress difference at 101 strains from `a` to `b`, over `scale`.
+pub fn curve_distance(r: &[CurveRow], y: &[CurveRow], a: f64, b: f64, scale: f64) -> f64 {
     let n = 100;
     let mut sum = 0.0;
     let mut count = 0;
@@ -58,13 +58,13 @@ pub fn curve_distance(r: &[[f64; 11]], y: &[[f64; 11]], a: f64, b: f64, scale: f
     }
 }
 
-fn area_until(rows: &[[f64; 11]], limit: f64) -> f64 {
+fn area_until(rows: &[CurveRow], limit: f64) -> f64 {
     let mut a = 0.0;
     for w in rows.windows(2) {
-        if w[1][2] > limit {
+        if w[1].strain > limit {
             break;
         }
-        a += 0.5 * (w[0][3] + w[1][3]) * (w[1][2] - w[0][2]);
+        a += 0.5 * (w[0].stress + w[1].stress) * (w[1].strain - w[0].strain);
     }
     a
 }
@@ -168,12 +168,13 @@ pub fn compare(
     let (er, ey) = (read_events(&rust.join("events.csv"))?, read_events(&yade.join("events.csv"))?);
     let mut m: BTreeMap<String, f64> = BTreeMap::new();
 
-    let first_break = |c: &[[f64; 11]]| c.iter().position(|r| r[7] > 0.0).unwrap_or(c.len());
+    let first_break = |c: &[CurveRow]| c.iter().position(|r| r.bonds_broken > 0).unwrap_or(c.len());
     let until = first_break(&cr).min(first_break(&cy)).min(cr.len()).min(cy.len());
     let mut before = 0.0f64;
     for k in 0..until {
-        if cr[k][0] == cy[k][0] && (cr[k][3].abs() > 1e-3 * sy.peak_stress || cy[k][3].abs() > 1e-3 * sy.peak_stress) {
-            before = before.max(rel_diff(cr[k][3], cy[k][3]));
+        let (a, b) = (cr[k].stress, cy[k].stress);
+        if cr[k].step == cy[k].step && (a.abs() > 1e-3 * sy.peak_stress || b.abs() > 1e-3 * sy.peak_stress) {
+            before = before.max(rel_diff(a, b));
         }
     }
     m.insert("stress_before_first_break_rel_diff".into(), before);
@@ -182,19 +183,17 @@ pub fn compare(
     m.insert("modulus_rel_err".into(), rel_diff(sr.initial_modulus, sy.initial_modulus));
     let scale = sy.peak_stress.abs();
     m.insert("curve_distance_pre_peak".into(), curve_distance(&cr, &cy, 0.0, sy.strain_at_peak, scale));
-    let end = cr.last().map(|r| r[2]).unwrap_or(0.0).min(cy.last().map(|r| r[2]).unwrap_or(0.0));
+    let end = cr.last().map(|r| r.strain).unwrap_or(0.0).min(cy.last().map(|r| r.strain).unwrap_or(0.0));
     m.insert("curve_distance_post_peak".into(), curve_distance(&cr, &cy, sy.strain_at_peak, end, scale));
     m.insert("energy_rel_err".into(), rel_diff(area_until(&cr, end), area_until(&cy, end)));
-    let at_peak = |c: &[[f64; 11]]| (0..c.len()).max_by(|&a, &b| c[a][3].total_cmp(&c[b][3])).unwrap_or(0);
-    let (pr, py) = (at_peak(&cr), at_peak(&cy));
-    let col = |c: &[[f64; 11]], k: usize, j: usize| c.get(k).map(|r| r[j]).unwrap_or(0.0);
-    m.insert("coordination_start_diff".into(), (col(&cr, 0, 5) - col(&cy, 0, 5)).abs());
-    m.insert("coordination_peak_diff".into(), (col(&cr, pr, 5) - col(&cy, py, 5)).abs());
-    m.insert(
-        "coordination_end_diff".into(),
-        (col(&cr, cr.len().saturating_sub(1), 5) - col(&cy, cy.len().saturating_sub(1), 5)).abs(),
-    );
-    m.insert("bonds_broken_at_peak_rel_diff".into(), rel_diff(col(&cr, pr, 7), col(&cy, py, 7)));
+    // The records nearest each run's peak step, and the first and last.
+    let at = |c: &[CurveRow], step: u64| c.iter().min_by_key(|r| r.step.abs_diff(step)).copied().unwrap_or_default();
+    let (pr, py) = (at(&cr, sr.meta.peak.step), at(&cy, sy.meta.peak.step));
+    let (first, last) = (|c: &[CurveRow]| c.first().copied().unwrap_or_default(), |c: &[CurveRow]| c.last().copied().unwrap_or_default());
+    m.insert("coordination_start_diff".into(), (first(&cr).coordination - first(&cy).coordination).abs());
+    m.insert("coordination_peak_diff".into(), (pr.coordination - py.coordination).abs());
+    m.insert("coordination_end_diff".into(), (last(&cr).coordination - last(&cy).coordination).abs());
+    m.insert("bonds_broken_at_peak_rel_diff".into(), rel_diff(pr.bonds_broken as f64, py.bonds_broken as f64));
     let share =
         |e: &[Event]| if e.is_empty() { 0.0 } else { e.iter().filter(|x| x.tension).count() as f64 / e.len() as f64 };
     m.insert("tension_share_diff".into(), (share(&er) - share(&ey)).abs());
@@ -230,33 +229,55 @@ pub fn compare(
 mod tests {
     use super::*;
 
+    fn line(stresses: &[f64], strain_step: f64) -> Vec<CurveRow> {
+        stresses
+            .iter()
+            .enumerate()
+            .map(|(k, &stress)| CurveRow { step: k as u64, strain: k as f64 * strain_step, stress, ..Default::default() })
+            .collect()
+    }
+
     #[test]
     fn interpolation_and_distances() {
-        let mut a = [[0.0; 11]; 3];
-        for (k, r) in a.iter_mut().enumerate() {
-            r[2] = k as f64 * 1e-3;
-            r[3] = k as f64 * 10.0;
-        }
+        let a = line(&[0.0, 10.0, 20.0], 1e-3);
         assert_eq!(stress_at(&a, 0.5e-3), Some(5.0));
         assert_eq!(curve_distance(&a, &a, 0.0, 2e-3, 20.0), 0.0);
-        let mut b = a;
-        for r in b.iter_mut() {
-            r[3] *= 1.1;
-        }
+        // 10% higher everywhere: the difference is 0.1 s(e) = 1000 e on e = 2e-3 k/100, k = 0..100,
+        // so the RMS over the scale 20 is 0.1 sqrt(sum k^2 / (101 100^2)) = 0.1 sqrt(201/600).
+        let b: Vec<CurveRow> = a.iter().map(|r| CurveRow { stress: r.stress * 1.1, ..*r }).collect();
         let d = curve_distance(&a, &b, 0.0, 2e-3, 20.0);
-        assert!(d > 0.0 && d < 0.1, "{d}");
+        assert!((d - 0.1 * (201.0f64 / 600.0).sqrt()).abs() < 1e-12, "{d}");
+        // Shifted by a constant 2: RMS 2 over the scale 20.
+        let c: Vec<CurveRow> = a.iter().map(|r| CurveRow { stress: r.stress + 2.0, ..*r }).collect();
+        assert!((curve_distance(&a, &c, 0.0, 2e-3, 20.0) - 0.1).abs() < 1e-12);
         assert!((area_until(&a, 2e-3) - 0.02).abs() < 1e-12);
+        assert!((area_until(&c, 2e-3) - 0.024).abs() < 1e-12);
     }
 
     #[test]
     fn crack_pattern_measures() {
         let ev = |x: f64, y: f64, ang: f64| Event { step: 0, x, y, nx: ang.cos(), ny: ang.sin(), tension: true };
         let a = vec![ev(0.0, 0.5, 1.5), ev(1.0, 0.5, 1.5), ev(0.5, 0.5, 1.6)];
-        let b = vec![ev(0.0, 0.5, 1.5), ev(1.0, 0.5, 1.5), ev(0.5, 0.5, 1.6)];
-        let (ma, mb) = density_maps(&a, &b, 4);
+        let (ma, mb) = density_maps(&a, &a, 4);
         assert_eq!(pearson(&ma, &mb), 1.0);
         let h = orientation_histogram(&a, 18);
         assert!((h.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        // The band with most breaks, 0.50-0.55 of the height, over the height: 0.525.
         assert!((main_crack(&a, true, 1.0) - 0.525).abs() < 1e-12);
+        // The same crack 0.2 higher: its band moves by 0.2.
+        let up: Vec<Event> = a.iter().map(|e| Event { y: e.y + 0.2, ..e.clone() }).collect();
+        assert!((main_crack(&up, true, 1.0) - main_crack(&a, true, 1.0) - 0.2).abs() < 1e-12);
+        // Breaks in two cells of a 2 x 2 grid against breaks in the other two: correlation -1.
+        let left = vec![ev(0.0, 0.0, 0.0), ev(0.0, 1.0, 0.0)];
+        let right = vec![ev(1.0, 0.0, 0.0), ev(1.0, 1.0, 0.0)];
+        let (ml, mr) = density_maps(&left, &right, 2);
+        assert!((pearson(&ml, &mr) + 1.0).abs() < 1e-12);
+        // Normals turned by 90 degrees fall in a bin 9 of 18 away: total variation 1.
+        let turned: Vec<Event> = a.iter().map(|e| Event { nx: -e.ny, ny: e.nx, ..e.clone() }).collect();
+        let (ha, ht) = (orientation_histogram(&a, 18), orientation_histogram(&turned, 18));
+        assert!((0.5 * ha.iter().zip(&ht).map(|(x, y)| (x - y).abs()).sum::<f64>() - 1.0).abs() < 1e-12);
+        // Compression: breaks along a line at 45 degrees give an inclination of 0.5 (of 90 degrees).
+        let diagonal: Vec<Event> = (0..5).map(|k| ev(k as f64, k as f64, 0.0)).collect();
+        assert!((main_crack(&diagonal, false, 1.0) - 0.5).abs() < 1e-12);
     }
 }

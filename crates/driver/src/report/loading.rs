@@ -4,7 +4,7 @@
 use super::maps::{events_until, read_snap, specimen_svg, Picture};
 use super::plots::{esc, line_plot, COLORS};
 use crate::compare::verdict::CaseReport;
-use crate::results::loading::read_curve;
+use crate::results::loading::{read_curve, CurveRow};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -13,12 +13,12 @@ pub(super) fn loading_section(out: &Path, case: &CaseReport, yade_dir: &Path) ->
     let engines = [("dempar", dir.join("rust")), ("YADE", yade_dir.to_path_buf())];
     let curves: Vec<_> =
         engines.iter().map(|(n, d)| (*n, read_curve(&d.join("curve.csv")).unwrap_or_default())).collect();
-    // Strain in per mille; `scale` the column's unit (1e-6 for MPa).
-    let series = |col: usize, scale: f64| -> Vec<(&str, &str, Vec<(f64, f64)>)> {
+    // Strain in per mille against one quantity of each record.
+    let series = |y: fn(&CurveRow) -> f64| -> Vec<(&str, &str, Vec<(f64, f64)>)> {
         curves
             .iter()
             .enumerate()
-            .map(|(k, (n, c))| (*n, COLORS[k], c.iter().map(|r| (r[2] * 1e3, r[col] * scale)).collect()))
+            .map(|(k, (n, c))| (*n, COLORS[k], c.iter().map(|r| (r.strain * 1e3, y(r))).collect()))
             .collect()
     };
     let mut s = format!("<h2 id=\"{0}\">{0}</h2>", esc(&case.name));
@@ -27,9 +27,9 @@ pub(super) fn loading_section(out: &Path, case: &CaseReport, yade_dir: &Path) ->
         "<p>{}</p><div class=\"row\">",
         if case.pass { "<b class=ok>pass</b>" } else { "<b class=fail>FAIL</b>" }
     );
-    s.push_str(&line_plot("Stress against strain", "strain (‰)", "stress (MPa)", &series(3, 1e-6)));
-    s.push_str(&line_plot("Coordination number", "strain (‰)", "coordination number", &series(5, 1.0)));
-    s.push_str(&line_plot("Broken bonds", "strain (‰)", "bonds broken", &series(7, 1.0)));
+    s.push_str(&line_plot("Stress against strain", "strain (‰)", "stress (MPa)", &series(|r| r.stress * 1e-6)));
+    s.push_str(&line_plot("Coordination number", "strain (‰)", "coordination number", &series(|r| r.coordination)));
+    s.push_str(&line_plot("Broken bonds", "strain (‰)", "bonds broken", &series(|r| r.bonds_broken as f64)));
     s.push_str("</div>");
     let pictures = [
         (Picture::Cracks, "Deformed specimen and broken bonds"),
@@ -46,7 +46,7 @@ pub(super) fn loading_section(out: &Path, case: &CaseReport, yade_dir: &Path) ->
                     "start" => 1.0,
                     "peak" => {
                         let c = read_curve(&d.join("curve.csv")).unwrap_or_default();
-                        c.iter().max_by(|a, b| a[3].total_cmp(&b[3])).map(|r| r[0]).unwrap_or(0.0)
+                        c.iter().max_by(|a, b| a.stress.total_cmp(&b.stress)).map(|r| r.step as f64).unwrap_or(0.0)
                     }
                     _ => f64::INFINITY,
                 };
@@ -73,7 +73,7 @@ pub(super) fn loading_section(out: &Path, case: &CaseReport, yade_dir: &Path) ->
         s.push_str("</table>");
     }
     if let Some(w) = &case.wall_s {
-        let steps = curves[0].1.last().map(|r| r[0]).unwrap_or(0.0);
+        let steps = curves[0].1.last().map(|r| r.step as f64).unwrap_or(0.0);
         let _ = write!(
             s,
             "<p>Wall time: dempar {:.2} s ({:.0} steps/s), YADE {:.2} s ({:.0} steps/s).</p>",

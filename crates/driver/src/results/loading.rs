@@ -4,11 +4,67 @@
 
 use crate::error::DemparError;
 use crate::fsutil::write_atomic;
+use crate::results::float::repr;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-pub const CURVE_HEADER: &str = "step,time,strain,stress,stress_bottom,coordination_number,bonds_intact,bonds_broken,kinetic_energy,elastic_energy,unbalanced_force";
+pub const CURVE_HEADER: &str = "step,time,strain,stress,stress_top,stress_bottom,coordination_number,bonds_intact,\
+bonds_broken,kinetic_energy,elastic_energy,unbalanced_force";
 pub const EVENTS_HEADER: &str = "step,id1,id2,x,y,z,nx,ny,nz,mode";
+
+/// One record of `curve.csv`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CurveRow {
+    /// Completed steps.
+    pub step: u64,
+    pub time: f64,
+    /// The platens' relative displacement over the height, positive in the test's sense.
+    pub strain: f64,
+    /// The mean of the two reactions over the loaded section, positive in the test's sense.
+    pub stress: f64,
+    pub stress_top: f64,
+    pub stress_bottom: f64,
+    pub coordination: f64,
+    pub bonds_intact: u64,
+    /// Initial bonds no longer intact.
+    pub bonds_broken: i64,
+    /// Of the bodies not driven by a platen.
+    pub kinetic_energy: f64,
+    /// Of the contacts: 1/2 |Fn|^2/kn + 1/2 |Fs|^2/ks.
+    pub elastic_energy: f64,
+    pub unbalanced_force: f64,
+}
+
+impl CurveRow {
+    /// The CSV line (with its newline), numbers as Python's repr writes them.
+    pub fn to_csv(&self) -> String {
+        let f = repr;
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            self.step,
+            f(self.time),
+            f(self.strain),
+            f(self.stress),
+            f(self.stress_top),
+            f(self.stress_bottom),
+            f(self.coordination),
+            self.bonds_intact,
+            self.bonds_broken,
+            f(self.kinetic_energy),
+            f(self.elastic_energy),
+            f(self.unbalanced_force)
+        )
+    }
+}
+
+/// The largest stress of a run, tracked at every step (not only at the records), by both engines
+/// with the same formula.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Peak {
+    pub step: u64,
+    pub strain: f64,
+    pub stress: f64,
+}
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct LoadMeta {
@@ -21,6 +77,8 @@ pub struct LoadMeta {
     pub steps: u64,
     pub wall_s: f64,
     pub stop_reason: StopReason,
+    /// The largest stress at any step.
+    pub peak: Peak,
     /// What made an unstable run stop, and where.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub detail: Option<String>,
@@ -56,12 +114,22 @@ pub struct Summary {
     #[serde(flatten)]
     pub meta: LoadMeta,
     pub steps_per_s: f64,
+    /// The largest stress at any step (`meta.peak`), and the strain there.
     pub peak_stress: f64,
     pub strain_at_peak: f64,
     /// Secant modulus at 30% of the peak (Pa).
     pub initial_modulus: f64,
+    /// Least-squares slope of stress against strain over the records of the loading branch
+    /// between 10% and 40% of the peak (Pa).
+    pub modulus: f64,
     pub final_stress: f64,
     pub bonds_broken: u64,
+    /// Initial bonds broken at the record nearest the peak.
+    pub bonds_broken_at_peak: u64,
+    pub coordination_start: f64,
+    /// The first strain after the peak at which the stress is down to half of it (None: the run
+    /// stopped earlier): the post-peak part of the curve, for ductility.
+    pub strain_at_half_peak_after: Option<f64>,
     /// Largest ratio of kinetic to elastic energy on the loading branch: the records before the
     /// peak with a stress from 10% to 90% of it (quasi-statics: small is good; the breaks at the
     /// peak itself release energy dynamically in any brittle test).
@@ -70,34 +138,63 @@ pub struct Summary {
     pub max_reaction_imbalance_before_peak: f64,
 }
 
+/// The least-squares slope of (x, y), or 0 with fewer than two distinct x.
+fn slope(pts: &[(f64, f64)]) -> f64 {
+    let n = pts.len() as f64;
+    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let (sxy, sxx) = pts.iter().fold((0.0, 0.0), |(a, b), p| (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx) * (p.0 - mx)));
+    if pts.len() < 2 || sxx == 0.0 {
+        0.0
+    } else {
+        sxy / sxx
+    }
+}
+
+/// The summary of curve rows and a run's meta (either engine's), with one piece of code.
+pub fn summary_of(meta: LoadMeta, rows: &[CurveRow]) -> Summary {
+    let peak = meta.peak.stress;
+    let strain_at_peak = meta.peak.strain;
+    // The loading branch: the records up to the peak's step.
+    let branch: Vec<&CurveRow> = rows.iter().take_while(|r| r.step <= meta.peak.step).collect();
+    let initial_modulus =
+        branch.iter().find(|r| r.stress >= 0.3 * peak && r.strain > 0.0).map(|r| r.stress / r.strain).unwrap_or(0.0);
+    let fit: Vec<(f64, f64)> =
+        branch.iter().filter(|r| r.stress >= 0.1 * peak && r.stress <= 0.4 * peak).map(|r| (r.strain, r.stress)).collect();
+    let before: Vec<&&CurveRow> = branch.iter().filter(|r| r.stress >= 0.1 * peak && r.stress <= 0.9 * peak).collect();
+    let ke_ratio =
+        before.iter().filter(|r| r.elastic_energy > 0.0).map(|r| r.kinetic_energy / r.elastic_energy).fold(0.0, f64::max);
+    let imbalance = if peak > 0.0 {
+        before.iter().map(|r| (r.stress_top - r.stress_bottom).abs() / peak).fold(0.0, f64::max)
+    } else {
+        0.0
+    };
+    let at_peak = rows.iter().min_by_key(|r| r.step.abs_diff(meta.peak.step));
+    let last = rows.last().copied().unwrap_or_default();
+    Summary {
+        steps_per_s: if meta.wall_s > 0.0 { meta.steps as f64 / meta.wall_s } else { 0.0 },
+        peak_stress: peak,
+        strain_at_peak,
+        initial_modulus,
+        modulus: slope(&fit),
+        final_stress: last.stress,
+        bonds_broken: last.bonds_broken.max(0) as u64,
+        bonds_broken_at_peak: at_peak.map(|r| r.bonds_broken.max(0) as u64).unwrap_or(0),
+        coordination_start: rows.first().map(|r| r.coordination).unwrap_or(0.0),
+        strain_at_half_peak_after: rows
+            .iter()
+            .find(|r| r.step > meta.peak.step && r.stress <= 0.5 * peak)
+            .map(|r| r.strain),
+        max_kinetic_over_elastic_before_peak: ke_ratio,
+        max_reaction_imbalance_before_peak: imbalance,
+        meta,
+    }
+}
+
 /// Reads curve.csv and meta.json in `dir` (either engine's) and writes summary.json.
 pub fn summarize(dir: &Path) -> Result<Summary, DemparError> {
     let meta: LoadMeta = read_json(&dir.join("meta.json"))?;
     let rows = read_curve(&dir.join("curve.csv"))?;
-    let ipk = (0..rows.len()).max_by(|&a, &b| rows[a][3].total_cmp(&rows[b][3])).unwrap_or(0);
-    let (peak, strain_at_peak) = rows.get(ipk).map(|r| (r[3], r[2])).unwrap_or((0.0, 0.0));
-    let modulus = rows[..=ipk.min(rows.len().saturating_sub(1))]
-        .iter()
-        .find(|r| r[3] >= 0.3 * peak && r[2] > 0.0)
-        .map(|r| r[3] / r[2])
-        .unwrap_or(0.0);
-    let before: Vec<&[f64; 11]> =
-        rows[..ipk.min(rows.len())].iter().filter(|r| r[3] >= 0.1 * peak && r[3] <= 0.9 * peak).collect();
-    let ke_ratio = before.iter().filter(|r| r[9] > 0.0).map(|r| r[8] / r[9]).fold(0.0, f64::max);
-    let imbalance =
-        if peak > 0.0 { before.iter().map(|r| (r[3] - r[4]).abs() / peak).fold(0.0, f64::max) } else { 0.0 };
-    let last = rows.last().copied().unwrap_or([0.0; 11]);
-    let s = Summary {
-        steps_per_s: if meta.wall_s > 0.0 { meta.steps as f64 / meta.wall_s } else { 0.0 },
-        meta,
-        peak_stress: peak,
-        strain_at_peak,
-        initial_modulus: modulus,
-        final_stress: last[3],
-        bonds_broken: last[7].max(0.0) as u64,
-        max_kinetic_over_elastic_before_peak: ke_ratio,
-        max_reaction_imbalance_before_peak: imbalance,
-    };
+    let s = summary_of(meta, &rows);
     write_atomic(&dir.join("summary.json"), serde_json::to_string_pretty(&s).unwrap().as_bytes())?;
     Ok(s)
 }
@@ -128,21 +225,28 @@ fn csv_fields(path: &Path, header: &str, columns: usize) -> Result<Vec<(usize, V
     Ok(out)
 }
 
-/// curve.csv rows as numbers, header checked.
-pub fn read_curve(path: &Path) -> Result<Vec<[f64; 11]>, DemparError> {
+/// curve.csv rows, header and every number checked.
+pub fn read_curve(path: &Path) -> Result<Vec<CurveRow>, DemparError> {
     let mut rows = Vec::new();
-    for (line, f) in csv_fields(path, CURVE_HEADER, 11)? {
-        let mut r = [0.0; 11];
-        for (i, x) in f.iter().enumerate() {
-            r[i] = x.parse().map_err(|_| {
-                DemparError::Engine(format!(
-                    "{}: line {line}: column {} = {x:?}: expected a number",
-                    path.display(),
-                    i + 1
-                ))
-            })?;
-        }
-        rows.push(r);
+    for (line, f) in csv_fields(path, CURVE_HEADER, 12)? {
+        let bad = |i: usize, what: &str| {
+            DemparError::Engine(format!("{}: line {line}: column {} = {:?}: expected {what}", path.display(), i + 1, f[i]))
+        };
+        let x = |i: usize| f[i].parse::<f64>().map_err(|_| bad(i, "a number"));
+        rows.push(CurveRow {
+            step: f[0].parse().map_err(|_| bad(0, "a step number"))?,
+            time: x(1)?,
+            strain: x(2)?,
+            stress: x(3)?,
+            stress_top: x(4)?,
+            stress_bottom: x(5)?,
+            coordination: x(6)?,
+            bonds_intact: f[7].parse().map_err(|_| bad(7, "an integer"))?,
+            bonds_broken: f[8].parse().map_err(|_| bad(8, "an integer"))?,
+            kinetic_energy: x(9)?,
+            elastic_energy: x(10)?,
+            unbalanced_force: x(11)?,
+        });
     }
     Ok(rows)
 }

@@ -2,6 +2,7 @@
 //! the per-step trace of a parity run, a loading test's curve, breaks, snapshots and summary,
 //! a sweep's table, and the recorded YADE references.
 
+pub mod float;
 pub mod loading;
 pub mod references;
 pub mod sweep;

@@ -1,14 +1,16 @@
 //! A uniaxial loading test in our engine: the same stages, records, stop criteria and files as
 //! `yade-scripts/loading.py.tmpl` (this kind's YADE template), each quantity measured with the
 //! same formula in the same summation order, so that the two engines' curves can be compared
-//! number for number.
+//! number for number. Between records the engine runs `run(n)` (on `--threads`), with the
+//! platens' stress tracked at every step for the peak.
 
-use super::{Comparison, RunKind, YadeSide};
+use super::{Comparison, RunKind, RunOptions, YadeSide};
 use crate::case::{build, ResolvedCase, ResolvedLoading};
 use crate::compare::verdict::WallTimes;
 use crate::error::DemparError;
 use crate::fsutil::write_atomic;
-use crate::results::loading::{summarize, LoadMeta, StopReason, CURVE_HEADER, EVENTS_HEADER};
+use crate::results::float::repr;
+use crate::results::loading::{summarize, CurveRow, LoadMeta, Peak, StopReason, CURVE_HEADER, EVENTS_HEADER};
 use crate::results::references;
 use crate::yade::template::py_str;
 use crate::yade::Template;
@@ -18,23 +20,63 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-/// Our engine's meta.json for a run that has reached `sim`.
-fn our_meta(sim: &Simulation, bonds_initial: usize, wall_s: f64, stop: StopReason, detail: Option<String>) -> LoadMeta {
-    LoadMeta {
-        engine: "rust".into(),
-        engine_version: format!("dempar-engine {}", crate::ENGINE_VERSION),
-        threads: sim.threads() as u32,
-        dt: sim.settings.dt,
-        spheres: sim.bodies.len(),
-        bonds_initial,
-        steps: sim.iter(),
-        wall_s,
-        stop_reason: stop,
-        complete: detail.is_none(),
-        detail,
+/// A uniaxial loading test, compared by its curve, its breaks and its cracks.
+pub struct Loading<'a>(pub &'a ResolvedLoading);
+
+impl RunKind for Loading<'_> {
+    fn name(&self) -> &'static str {
+        "loading"
+    }
+
+    fn template(&self) -> &'static Template {
+        &TEMPLATE
+    }
+
+    fn run_ours(&self, case: &ResolvedCase, dir: &Path, opts: &RunOptions) -> Result<(), DemparError> {
+        run_rust(case, self.0, dir, opts)?;
+        summarize(dir).map(drop)
+    }
+
+    fn check_yade(&self, case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
+        let s = summarize(dir)?;
+        if s.meta.stop_reason == StopReason::Unstable {
+            return Err(DemparError::Unstable(format!(
+                "{}: YADE went {}; the results so far are in {} (marked incomplete)",
+                case.name,
+                s.meta.detail.as_deref().unwrap_or("unstable"),
+                dir.display()
+            )));
+        }
+        Ok(())
+    }
+
+    fn compare(&self, case: &ResolvedCase, rust: &Path, yade: YadeSide<'_>) -> Result<Comparison, DemparError> {
+        let yade_dir = match yade {
+            YadeSide::Live(d) | YadeSide::Recorded(d) => d,
+        };
+        let v = crate::compare::loading::compare(rust, yade_dir, self.0, &case.compare.tolerances)?;
+        Ok(Comparison {
+            pass: v.pass,
+            failures: v.failures,
+            metrics: serde_json::to_value(&v.metrics).unwrap(),
+            wall_s: WallTimes { rust: super::wall_s(rust), yade: super::wall_s(yade_dir) },
+        })
+    }
+
+    fn record(&self, yade_dir: &Path, into: &Path) -> Result<(), DemparError> {
+        references::copy_loading_files(yade_dir, into)
     }
 }
 
+/// The YADE side of a loading test.
+pub const TEMPLATE: Template = Template {
+    name: "loading",
+    file: "loading.py.tmpl",
+    text: include_str!("../../../../yade-scripts/loading.py.tmpl"),
+    constants: || vec![("CURVE_HEADER", py_str(CURVE_HEADER)), ("EVENTS_HEADER", py_str(EVENTS_HEADER))],
+};
+
+/// What a loading test measures on the bodies, with the script's formulas and summation order.
 struct Probe<'a> {
     lt: &'a ResolvedLoading,
     sign: f64,
@@ -48,8 +90,20 @@ struct Probe<'a> {
 }
 
 impl Probe<'_> {
-    /// One curve row, in the order of CURVE_HEADER (integers as f64).
-    fn measure(&self, sim: &Simulation, bonds_initial: usize) -> [f64; 11] {
+    fn new<'a>(lt: &'a ResolvedLoading, sim: &Simulation, gravity: Vec3) -> Probe<'a> {
+        Probe {
+            lt,
+            sign: lt.test.sign(),
+            y0_top: sim.bodies.pos[lt.top[0]].y,
+            y0_bottom: sim.bodies.pos[lt.bottom[0]].y,
+            free: (0..sim.bodies.len()).filter(|&i| !sim.bodies.blocked[i].is_all()).collect(),
+            specimen: (0..sim.bodies.len()).filter(|i| !lt.top.contains(i) && !lt.bottom.contains(i)).collect(),
+            gravity,
+        }
+    }
+
+    /// The strain and the two reactions' stresses: what the peak is tracked on at every step.
+    fn platens(&self, sim: &Simulation) -> (f64, f64, f64) {
         let b = &sim.bodies;
         let mut s = 0.0;
         for &i in &self.lt.top {
@@ -62,6 +116,18 @@ impl Probe<'_> {
         let dy_top = b.pos[self.lt.top[0]].y - self.y0_top;
         let dy_bottom = b.pos[self.lt.bottom[0]].y - self.y0_bottom;
         let strain = -self.sign * (dy_top - dy_bottom) / self.lt.height;
+        (strain, self.sign * s / self.lt.area, -self.sign * sb / self.lt.area)
+    }
+
+    /// The mean of the two reactions.
+    fn stress(top: f64, bottom: f64) -> f64 {
+        0.5 * (top + bottom)
+    }
+
+    /// One curve row.
+    fn measure(&self, sim: &Simulation, bonds_initial: usize) -> CurveRow {
+        let b = &sim.bodies;
+        let (strain, stress_top, stress_bottom) = self.platens(sim);
         let mut ke = 0.0;
         for &i in &self.specimen {
             ke += 0.5 * b.mass[i] * b.vel[i].squared_norm() + 0.5 * b.inertia[i] * b.ang_vel[i].squared_norm();
@@ -90,19 +156,29 @@ impl Probe<'_> {
         if real > 0 && !self.free.is_empty() && fsum > 0.0 {
             unbalanced = (usum / self.free.len() as f64) / (fsum / real as f64);
         }
-        [
-            sim.iter() as f64,
-            sim.iter() as f64 * sim.settings.dt,
+        CurveRow {
+            step: sim.iter(),
+            time: sim.iter() as f64 * sim.settings.dt,
             strain,
-            self.sign * s / self.lt.area,
-            -self.sign * sb / self.lt.area,
-            2.0 * real as f64 / b.len() as f64,
-            intact as f64,
-            (bonds_initial as i64 - intact as i64) as f64,
-            ke,
-            elastic,
-            unbalanced,
-        ]
+            stress: Probe::stress(stress_top, stress_bottom),
+            stress_top,
+            stress_bottom,
+            coordination: 2.0 * real as f64 / b.len() as f64,
+            bonds_intact: intact as u64,
+            bonds_broken: bonds_initial as i64 - intact as i64,
+            kinetic_energy: ke,
+            elastic_energy: elastic,
+            unbalanced_force: unbalanced,
+        }
+    }
+}
+
+/// The largest stress seen at any step.
+fn track(peak: &mut Peak, probe: &Probe, sim: &Simulation) {
+    let (strain, top, bottom) = probe.platens(sim);
+    let stress = Probe::stress(top, bottom);
+    if stress > peak.stress {
+        *peak = Peak { step: sim.iter(), strain, stress };
     }
 }
 
@@ -146,174 +222,176 @@ fn write_snapshot(dir: &Path, label: &str, s: &Snapshot, start: &[Vec3], radius:
     let mut b = String::from("id,x,y,z,radius,dx,dy,dz\n");
     for (i, p) in s.pos.iter().enumerate() {
         let u = *p - start[i];
-        let _ = writeln!(b, "{i},{:e},{:e},{:e},{:e},{:e},{:e},{:e}", p.x, p.y, p.z, radius[i], u.x, u.y, u.z);
+        let v = [p.x, p.y, p.z, radius[i], u.x, u.y, u.z].map(repr);
+        let _ = writeln!(b, "{i},{}", v.join(","));
     }
     write_atomic(&d.join("bodies.csv"), b.as_bytes())?;
     let mut c = String::from("id1,id2,cpx,cpy,cpz,fn,cohesive\n");
     for (a, bb, cp, f, coh) in &s.contacts {
-        let _ = writeln!(c, "{a},{bb},{:e},{:e},{:e},{:e},{}", cp.x, cp.y, cp.z, f, *coh as u8);
+        let v = [cp.x, cp.y, cp.z, *f].map(repr);
+        let _ = writeln!(c, "{a},{bb},{},{}", v.join(","), *coh as u8);
     }
     write_atomic(&d.join("contacts.csv"), c.as_bytes())
 }
 
-fn row(v: &[f64; 11]) -> String {
-    let mut s = String::new();
-    for (k, x) in v.iter().enumerate() {
-        if k > 0 {
-            s.push(',');
-        }
-        // step, bonds_intact and bonds_broken are integers
-        if k == 0 || k == 6 || k == 7 {
-            let _ = write!(s, "{}", *x as i64);
-        } else {
-            let _ = write!(s, "{x:e}");
-        }
-    }
-    s.push('\n');
-    s
-}
-
-/// A uniaxial loading test, compared by its curve, its breaks and its cracks.
-pub struct Loading<'a>(pub &'a ResolvedLoading);
-
-impl RunKind for Loading<'_> {
-    fn name(&self) -> &'static str {
-        "loading"
-    }
-
-    fn template(&self) -> &'static Template {
-        &TEMPLATE
-    }
-
-    fn run_ours(&self, case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<(), DemparError> {
-        run_rust(case, self.0, dir, quiet)?;
-        summarize(dir).map(drop)
-    }
-
-    fn check_yade(&self, _case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
-        summarize(dir).map(drop)
-    }
-
-    fn compare(&self, case: &ResolvedCase, rust: &Path, yade: YadeSide<'_>) -> Result<Comparison, DemparError> {
-        let yade_dir = match yade {
-            YadeSide::Live(d) | YadeSide::Recorded(d) => d,
-        };
-        let v = crate::compare::loading::compare(rust, yade_dir, self.0, &case.compare.tolerances)?;
-        Ok(Comparison {
-            pass: v.pass,
-            failures: v.failures,
-            metrics: serde_json::to_value(&v.metrics).unwrap(),
-            wall_s: WallTimes { rust: super::wall_s(rust), yade: super::wall_s(yade_dir) },
-        })
-    }
-
-    fn record(&self, yade_dir: &Path, into: &Path) -> Result<(), DemparError> {
-        references::copy_loading_files(yade_dir, into)
-    }
-}
-
-/// The YADE side of a loading test.
-pub const TEMPLATE: Template = Template {
-    name: "loading",
-    file: "loading.py.tmpl",
-    text: include_str!("../../../../yade-scripts/loading.py.tmpl"),
-    constants: || vec![("CURVE_HEADER", py_str(CURVE_HEADER)), ("EVENTS_HEADER", py_str(EVENTS_HEADER))],
-};
-
 /// Runs the loading test of `case` in our engine, writing its files into `dir`.
-pub fn run_rust(case: &ResolvedCase, lt: &ResolvedLoading, dir: &Path, quiet: bool) -> Result<LoadMeta, DemparError> {
+pub fn run_rust(
+    case: &ResolvedCase,
+    lt: &ResolvedLoading,
+    dir: &Path,
+    opts: &RunOptions,
+) -> Result<LoadMeta, DemparError> {
     let mut sim = build::build(case);
+    sim.set_threads(opts.threads).map_err(|e| DemparError::Engine(format!("--threads {}: {e}", opts.threads)))?;
     // A loading run records no orientation, and without the moment law nothing else reads them.
     sim.settings.integrate_orientations = false;
-    let probe = Probe {
-        lt,
-        sign: lt.test.sign(),
-        y0_top: sim.bodies.pos[lt.top[0]].y,
-        y0_bottom: sim.bodies.pos[lt.bottom[0]].y,
-        free: (0..sim.bodies.len()).filter(|&i| !sim.bodies.blocked[i].is_all()).collect(),
-        specimen: (0..sim.bodies.len()).filter(|i| !lt.top.contains(i) && !lt.bottom.contains(i)).collect(),
-        gravity: Vec3::from_array(case.gravity),
-    };
+    let probe = Probe::new(lt, &sim, Vec3::from_array(case.gravity));
     let start_pos = sim.bodies.pos.clone();
-    let mut curve = format!("{CURVE_HEADER}\n");
-    let mut events = format!("{EVENTS_HEADER}\n");
+    let mut run = Recorder::new(lt, dir, opts.quiet);
     let t0 = Instant::now();
     build::bonding_step(case, &mut sim)?;
+    track(&mut run.peak, &probe, &sim);
     let mut previous = bond_state(&sim);
-    let bonds_initial = previous.len();
+    run.bonds_initial = previous.len();
     let snap_start = snapshot(&sim);
     let mut snap_peak = snap_start.clone();
-    let (mut peak, mut peak_strain) = (0.0, 0.0);
-    let mut stop_reason = StopReason::MaxSteps;
-    let mut last_progress = t0;
+    let mut best_record = f64::NEG_INFINITY;
     // The bonding step is recorded, then every record_interval-th step and the last.
-    let mut record = true;
-    loop {
-        if record {
-            if let Some(blow) = dempar_engine::stability::check_blow_up(&sim) {
-                // Keep what was recorded, marked incomplete, and stop with the place it broke.
-                write_atomic(&dir.join("curve.csv"), curve.as_bytes())?;
-                write_atomic(&dir.join("events.csv"), events.as_bytes())?;
-                let meta = our_meta(
-                    &sim,
-                    bonds_initial,
-                    t0.elapsed().as_secs_f64(),
-                    StopReason::Unstable,
-                    Some(blow.to_string()),
-                );
-                write_atomic(&dir.join("meta.json"), serde_json::to_string_pretty(&meta).unwrap().as_bytes())?;
-                return Err(DemparError::Unstable(format!(
-                    "{}: our engine went {blow}; the results so far are in {} (marked incomplete)",
-                    case.name,
-                    dir.display()
-                )));
-            }
-            let v = probe.measure(&sim, bonds_initial);
-            curve.push_str(&row(&v));
-            let now = bond_state(&sim);
-            log_breaks(&sim, &previous, &now, &mut events);
-            previous = now;
-            let (strain, stress) = (v[2], v[3]);
-            if stress > peak {
-                peak = stress;
-                peak_strain = strain;
-                snap_peak = snapshot(&sim);
-            }
-            if !quiet && last_progress.elapsed().as_secs_f64() > 2.0 {
-                last_progress = Instant::now();
-                let el = t0.elapsed().as_secs_f64();
-                let eta = if strain > 0.0 { el * (lt.max_strain / strain - 1.0).max(0.0) } else { f64::NAN };
-                eprintln!(
-                    "progress: step {} strain {strain:.4e} stress {stress:.4e} Pa elapsed {el:.0} s remaining <= {eta:.0} s",
-                    sim.iter()
-                );
-            }
-            // Past the peak: some bonds broken (so not a start-up oscillation) and the stress fallen.
-            if peak > 0.0 && v[7] > 0.0 && strain > peak_strain && stress < lt.post_peak_fraction * peak {
-                stop_reason = StopReason::PostPeak;
-                break;
-            }
-            if strain >= lt.max_strain {
-                stop_reason = StopReason::MaxStrain;
-                break;
-            }
+    let stop = loop {
+        if let Some(blow) = dempar_engine::stability::check_blow_up(&sim) {
+            // Keep what was recorded, marked incomplete, and stop with the place it broke.
+            run.write_curves()?;
+            run.write_meta(&sim, t0, StopReason::Unstable, Some(blow.to_string()))?;
+            return Err(DemparError::Unstable(format!(
+                "{}: our engine went {blow}; the results so far are in {} (marked incomplete)",
+                case.name,
+                dir.display()
+            )));
+        }
+        let row = probe.measure(&sim, run.bonds_initial);
+        run.curve.push_str(&row.to_csv());
+        let now = bond_state(&sim);
+        log_breaks(&sim, &previous, &now, &mut run.events);
+        previous = now;
+        if row.stress > best_record {
+            best_record = row.stress;
+            snap_peak = snapshot(&sim);
+        }
+        run.progress(&row, t0);
+        if let Some(stop) = run.stop_reason(&row) {
+            break stop;
         }
         if sim.iter() >= case.steps {
-            break;
+            break StopReason::MaxSteps;
         }
-        sim.step();
-        record = sim.iter() % lt.record_interval == 0 || sim.iter() == case.steps;
-    }
-    let wall = t0.elapsed().as_secs_f64();
-    write_atomic(&dir.join("curve.csv"), curve.as_bytes())?;
-    write_atomic(&dir.join("events.csv"), events.as_bytes())?;
+        let next = ((sim.iter() / lt.record_interval + 1) * lt.record_interval).min(case.steps);
+        let peak = &mut run.peak;
+        sim.run_observed(next - sim.iter(), |s| track(peak, &probe, s));
+    };
+    run.write_curves()?;
     let radius = &sim.bodies.radius;
     write_snapshot(dir, "start", &snap_start, &start_pos, radius)?;
     write_snapshot(dir, "peak", &snap_peak, &start_pos, radius)?;
     write_snapshot(dir, "post-peak", &snapshot(&sim), &start_pos, radius)?;
-    let meta = our_meta(&sim, bonds_initial, wall, stop_reason, None);
-    write_atomic(&dir.join("meta.json"), serde_json::to_string_pretty(&meta).unwrap().as_bytes())?;
+    let meta = run.write_meta(&sim, t0, stop, None)?;
+    if !opts.quiet {
+        eprintln!(
+            "{}: {} steps in {:.1} s: {:.0} steps/s on {} thread(s)",
+            case.name,
+            meta.steps,
+            meta.wall_s,
+            meta.steps as f64 / meta.wall_s.max(1e-9),
+            meta.threads
+        );
+    }
     Ok(meta)
+}
+
+/// What a loading run has written so far, and its stop criteria.
+struct Recorder<'a> {
+    lt: &'a ResolvedLoading,
+    dir: &'a Path,
+    quiet: bool,
+    curve: String,
+    events: String,
+    bonds_initial: usize,
+    peak: Peak,
+    last_progress: Instant,
+}
+
+impl<'a> Recorder<'a> {
+    fn new(lt: &'a ResolvedLoading, dir: &'a Path, quiet: bool) -> Self {
+        Recorder {
+            lt,
+            dir,
+            quiet,
+            curve: format!("{CURVE_HEADER}\n"),
+            events: format!("{EVENTS_HEADER}\n"),
+            bonds_initial: 0,
+            peak: Peak::default(),
+            last_progress: Instant::now(),
+        }
+    }
+
+    /// Past the peak: some bonds broken (so not a start-up oscillation) and the stress fallen
+    /// below its fraction of the peak; or the strain limit.
+    fn stop_reason(&self, row: &CurveRow) -> Option<StopReason> {
+        let p = &self.peak;
+        if p.stress > 0.0 && row.bonds_broken > 0 && row.step > p.step && row.stress < self.lt.post_peak_fraction * p.stress
+        {
+            Some(StopReason::PostPeak)
+        } else if row.strain >= self.lt.max_strain {
+            Some(StopReason::MaxStrain)
+        } else {
+            None
+        }
+    }
+
+    /// A progress line every 2 s: the remaining time is bounded by the strain still to go to
+    /// the strain limit (a run past its peak stops sooner).
+    fn progress(&mut self, row: &CurveRow, t0: Instant) {
+        if self.quiet || self.last_progress.elapsed().as_secs_f64() <= 2.0 {
+            return;
+        }
+        self.last_progress = Instant::now();
+        let el = t0.elapsed().as_secs_f64();
+        let eta = if row.strain > 0.0 { el * (self.lt.max_strain / row.strain - 1.0).max(0.0) } else { f64::NAN };
+        eprintln!(
+            "progress: step {} strain {:.4e} stress {:.4e} Pa (peak so far {:.4e}) elapsed {el:.0} s remaining <= {eta:.0} s",
+            row.step, row.strain, row.stress, self.peak.stress
+        );
+    }
+
+    fn write_curves(&self) -> Result<(), DemparError> {
+        write_atomic(&self.dir.join("curve.csv"), self.curve.as_bytes())?;
+        write_atomic(&self.dir.join("events.csv"), self.events.as_bytes())
+    }
+
+    /// Our engine's meta.json for a run that has reached `sim`.
+    fn write_meta(
+        &self,
+        sim: &Simulation,
+        t0: Instant,
+        stop: StopReason,
+        detail: Option<String>,
+    ) -> Result<LoadMeta, DemparError> {
+        let meta = LoadMeta {
+            engine: "rust".into(),
+            engine_version: format!("dempar-engine {}", crate::ENGINE_VERSION),
+            threads: sim.threads() as u32,
+            dt: sim.settings.dt,
+            spheres: sim.bodies.len(),
+            bonds_initial: self.bonds_initial,
+            steps: sim.iter(),
+            wall_s: t0.elapsed().as_secs_f64(),
+            stop_reason: stop,
+            peak: self.peak,
+            complete: detail.is_none(),
+            detail,
+        };
+        write_atomic(&self.dir.join("meta.json"), serde_json::to_string_pretty(&meta).unwrap().as_bytes())?;
+        Ok(meta)
+    }
 }
 
 /// Appends to `events` each bond of `previous` that is not in `now`: in shear if the pair is
@@ -333,18 +411,7 @@ fn log_breaks(
             Some(k) => ("shear", sim.interactions.contact_point[k], sim.interactions.normal[k]),
             None => ("tension", *cp0, *n0),
         };
-        let _ = writeln!(
-            events,
-            "{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{mode}",
-            sim.iter(),
-            pair.0,
-            pair.1,
-            cp.x,
-            cp.y,
-            cp.z,
-            n.x,
-            n.y,
-            n.z
-        );
+        let v = [cp.x, cp.y, cp.z, n.x, n.y, n.z].map(repr);
+        let _ = writeln!(events, "{},{},{},{},{mode}", sim.iter(), pair.0, pair.1, v.join(","));
     }
 }

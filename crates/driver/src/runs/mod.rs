@@ -36,6 +36,21 @@ pub struct Comparison {
     pub wall_s: WallTimes,
 }
 
+/// How our engine runs a case.
+#[derive(Debug, Clone, Copy)]
+pub struct RunOptions {
+    /// No progress lines.
+    pub quiet: bool,
+    /// Our engine's threads (the results do not depend on them).
+    pub threads: usize,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions { quiet: true, threads: 1 }
+    }
+}
+
 /// One kind of run: how our engine runs it, how YADE's output is read back, how the two are
 /// compared, and what a recorded reference keeps.
 pub trait RunKind {
@@ -43,7 +58,7 @@ pub trait RunKind {
     fn name(&self) -> &'static str;
     fn template(&self) -> &'static Template;
     /// Runs the case in our engine, writing its results into `dir`.
-    fn run_ours(&self, case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<(), DemparError>;
+    fn run_ours(&self, case: &ResolvedCase, dir: &Path, opts: &RunOptions) -> Result<(), DemparError>;
     /// Reads back what YADE wrote into `dir`: missing, truncated or garbled output is an error
     /// (exit 3), never a comparison.
     fn check_yade(&self, case: &ResolvedCase, dir: &Path) -> Result<(), DemparError>;
@@ -70,8 +85,8 @@ pub fn staged<T>(dir: &Path, f: impl FnOnce(&Path) -> Result<T, DemparError>) ->
 }
 
 /// Our engine on a case, into `dir` (atomically).
-pub fn run_ours(case: &ResolvedCase, dir: &Path, quiet: bool) -> Result<(), DemparError> {
-    staged(dir, |d| kind_of(case).run_ours(case, d, quiet))
+pub fn run_ours(case: &ResolvedCase, dir: &Path, opts: &RunOptions) -> Result<(), DemparError> {
+    staged(dir, |d| kind_of(case).run_ours(case, d, opts))
 }
 
 /// YADE on a case, into `dir` (atomically): the kind's script, run, and its output read back

@@ -1,7 +1,7 @@
 //! A parity run: the per-step trace of a case (`bodies.csv`, `interactions.csv`, `meta.json`),
 //! in our engine here and in YADE through `yade-scripts/parity.py.tmpl`.
 
-use super::{Comparison, RunKind, YadeSide};
+use super::{Comparison, RunKind, RunOptions, YadeSide};
 use crate::case::{build, ResolvedCase};
 use crate::compare::verdict::WallTimes;
 use crate::error::DemparError;
@@ -63,7 +63,7 @@ impl RunKind for Parity {
         &TEMPLATE
     }
 
-    fn run_ours(&self, case: &ResolvedCase, dir: &Path, _quiet: bool) -> Result<(), DemparError> {
+    fn run_ours(&self, case: &ResolvedCase, dir: &Path, _opts: &RunOptions) -> Result<(), DemparError> {
         run_rust(case, dir).map(drop)
     }
 

@@ -2,7 +2,7 @@
 //! compared by its kind's metrics, with a table on stdout and `verdict.json` and `report.html`
 //! in the output directory.
 
-use super::{kind_of, run_ours, run_yade, YadeSide};
+use super::{kind_of, run_ours, run_yade, RunOptions, YadeSide};
 use crate::case::{self, ResolvedCase};
 use crate::compare::verdict::{CaseReport, SweepVerdict, Verdict, YadeInfo};
 use crate::error::DemparError;
@@ -44,7 +44,7 @@ fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> CaseRepor
             YadeSource::Live(cfg) => {
                 let (r, y) = std::thread::scope(|s| {
                     let y = s.spawn(|| run_yade(cfg, case, &yade_dir));
-                    let r = run_ours(case, &rust_dir, true);
+                    let r = run_ours(case, &rust_dir, &RunOptions::default());
                     (r, y.join().unwrap_or_else(|_| Err(DemparError::Engine("YADE runner panicked".into()))))
                 });
                 r.and(y)?;
@@ -52,7 +52,7 @@ fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> CaseRepor
             }
             YadeSource::Recorded(root) => {
                 let (ref_dir, _) = crate::results::references::find(case, root)?;
-                run_ours(case, &rust_dir, true)?;
+                run_ours(case, &rust_dir, &RunOptions::default())?;
                 kind.compare(case, &rust_dir, YadeSide::Recorded(&ref_dir))?
             }
         };

@@ -2,8 +2,11 @@
 //! activated), interaction loop (geometry, physics, law per pair in container order), external
 //! loads, integrator, then `iter += 1`.
 
+mod bonding;
 mod contact_loop;
 mod threads;
+
+pub use bonding::BondStart;
 
 use contact_loop::{contact_pass, mask_of, set_bits, ContactWork};
 
@@ -12,12 +15,11 @@ use crate::contact::{self, ContactForces, PairState};
 use crate::integrate::{BodyRange, Leapfrog};
 use crate::interactions::Interactions;
 use crate::interactions::Slots;
-use crate::material::BondPhysics;
 use crate::material::CohFrictMaterial;
 use crate::math::Vec3;
 use crate::parallel::{run_parts, split_at_cuts};
 use crate::scene::{Bodies, ExternalLoad, ForceSums, Kinematics, SphereSpec};
-use crate::settings::{BondSettings, LawSettings, Settings};
+use crate::settings::{LawSettings, Settings};
 use crate::wall::{self, WallSpec, WallStiffness, WallView, Walls};
 
 /// How a bond ended.
@@ -36,15 +38,6 @@ impl BreakMode {
             BreakMode::Shear => "shear",
         }
     }
-}
-
-/// How an initial bond starts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BondStart {
-    /// Loaded by its initial overlap or gap (spec 1.6: no equilibrium offset).
-    AsLaid,
-    /// `unp` set to the initial overlap: every force starts at zero.
-    StressFree,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -396,104 +389,6 @@ impl Simulation {
         }
     }
 
-    /// Ip2.setCohesionNow = True: bonds every pair the physics functor visits in one iteration.
-    pub fn set_cohesion_now(&mut self) {
-        self.cohesion_now = CohesionLatch { set: true, iter: None };
-    }
-
-    /// YADE's `createInteraction(a, b)`: geometry and physics made now, at any distance, appended
-    /// to the container. Returns the slot. Spheres only (a wall's contacts come from the
-    /// collider).
-    pub fn create_interaction(&mut self, a: usize, b: usize) -> usize {
-        let k = match self.interactions.find(a as u32, b as u32) {
-            Some(k) => k,
-            None => self.interactions.push_potential(a as u32, b as u32),
-        };
-        let (i1, i2) = (self.interactions.id1[k] as usize, self.interactions.id2[k] as usize);
-        let p = PairState::gather(&self.bodies.kinematics(), i1, i2, true);
-        // The increment of a geometry made outside the loop is not used: the next step remakes it.
-        let _ = contact::update_geometry(
-            &mut self.interactions.slots(),
-            k,
-            &p,
-            self.settings.dt,
-            true,
-            self.track_rotations,
-        );
-        self.physics_functor(k, &p, false);
-        k
-    }
-
-    /// Sets the per-bond options on every real interaction (as a script does after bonding).
-    pub fn apply_bond_settings(&mut self, s: BondSettings) {
-        let ix = &mut self.interactions;
-        for k in 0..ix.len() {
-            if ix.real[k] {
-                ix.unp_max[k] = s.unp_max;
-                ix.cohesion_disables_friction[k] = s.cohesion_disables_friction;
-            }
-        }
-    }
-
-    /// Bonds each pair as a script does with `createInteraction` before step 0: geometry and
-    /// physics made now, at any distance. With `physics` (one per pair) each bond gets those
-    /// values and is cohesive at once, as a script setting `i.phys` does; without, it is marked
-    /// `initCohesion` and made cohesive from its materials in the next step (spec 3.2).
-    /// `StressFree` sets `unp` to the initial overlap, so that the bond starts unloaded. Then
-    /// `settings` go on every real interaction.
-    pub fn bond(
-        &mut self,
-        pairs: &[[usize; 2]],
-        physics: Option<&[BondPhysics]>,
-        start: BondStart,
-        settings: BondSettings,
-    ) {
-        for (n, &[a, b]) in pairs.iter().enumerate() {
-            let k = self.create_interaction(a, b);
-            let ix = &mut self.interactions;
-            match physics.map(|p| p[n]) {
-                Some(o) => {
-                    ix.kn[k] = o.kn;
-                    ix.ks[k] = o.ks;
-                    ix.tan_friction[k] = o.tan_friction;
-                    ix.normal_adhesion[k] = o.normal_adhesion;
-                    ix.shear_adhesion[k] = o.shear_adhesion;
-                    ix.fragile[k] = o.fragile;
-                    ix.cohesion_broken[k] = false;
-                }
-                None => ix.init_cohesion[k] = true,
-            }
-            if start == BondStart::StressFree {
-                ix.unp[k] = ix.un[k];
-            }
-        }
-        self.apply_bond_settings(settings);
-    }
-
-    /// Bonding by distance in the next step (spec 1.6): Ig2.interactionDetectionFactor =
-    /// Bo1.aabbEnlargeFactor = `factor` and setCohesionNow; `end_detection_bonding` after it.
-    pub fn begin_detection_bonding(&mut self, factor: f64) {
-        self.settings.detection_factor = factor;
-        self.settings.aabb_enlarge_factor = factor;
-        self.set_cohesion_now();
-    }
-
-    /// After the bonding step: both factors back to 1 (bonds made stay real; no new pair is
-    /// found at a distance), and `settings` on every bond.
-    pub fn end_detection_bonding(&mut self, settings: BondSettings) {
-        self.settings.detection_factor = 1.0;
-        self.settings.aabb_enlarge_factor = 1.0;
-        self.apply_bond_settings(settings);
-    }
-
-    /// The real interactions as (id1, id2), sorted.
-    pub fn real_pairs(&self) -> Vec<(u32, u32)> {
-        let ix = &self.interactions;
-        let mut v: Vec<(u32, u32)> = (0..ix.len()).filter(|&k| ix.real[k]).map(|k| (ix.id1[k], ix.id2[k])).collect();
-        v.sort_unstable();
-        v
-    }
-
     fn physics_functor(&mut self, k: usize, p: &PairState, was_real: bool) {
         let cohesion_now = self.cohesion_now.active(self.iter);
         let m = Materials { all: &self.materials, of_body: &self.bodies.material };
@@ -509,6 +404,19 @@ impl Simulation {
     pub fn run(&mut self, steps: u64) {
         self.planar_known = false;
         self.in_pool(|s| (0..steps).for_each(|_| s.step_here()));
+    }
+
+    /// `run(steps)` with `observe` shown the state after each step, as a YADE engine placed
+    /// after the integrator sees it (this step's forces, the moved bodies). It may only read, so
+    /// that the steps inside one run keep what `run` saves between them.
+    pub fn run_observed(&mut self, steps: u64, mut observe: impl FnMut(&Simulation) + Send) {
+        self.planar_known = false;
+        self.in_pool(|s| {
+            for _ in 0..steps {
+                s.step_here();
+                observe(s);
+            }
+        });
     }
 
     /// Runs `f` on a thread of the pool (if any), so that the step's parallel regions start

@@ -8,7 +8,7 @@ mod params;
 
 pub use params::{parse_engines, parse_param, Param, ParamSpec, PARAMS};
 
-use super::{run_ours, run_yade};
+use super::{run_ours, run_yade, RunOptions};
 use crate::case::schema::TimeStep;
 use crate::case::tolerances::default_tolerances;
 use crate::case::ResolvedLoading;
@@ -43,7 +43,7 @@ fn measure(p: &mut Point, run: &Path, reference: &Path, lt: &ResolvedLoading) ->
     p.curve_distance_pre_peak = metric("curve_distance_pre_peak");
     p.curve_distance_post_peak = metric("curve_distance_post_peak");
     let (c, cr) = (read_curve(&run.join("curve.csv"))?, read_curve(&reference.join("curve.csv"))?);
-    let end = c.last().map(|x| x[2]).unwrap_or(0.0).min(cr.last().map(|x| x[2]).unwrap_or(0.0));
+    let end = c.last().map(|x| x.strain).unwrap_or(0.0).min(cr.last().map(|x| x.strain).unwrap_or(0.0));
     p.curve_distance = finite(crate::compare::loading::curve_distance(&c, &cr, 0.0, end, r.peak_stress.abs()));
     p.curve_identical = Some(c == cr);
     Ok(())
@@ -255,7 +255,7 @@ fn run_point(
         let t = Instant::now();
         let run_dir = d.join("runs").join(&name);
         let r = match engine {
-            Engine::Rust => run_ours(&s.case, &run_dir, true),
+            Engine::Rust => run_ours(&s.case, &run_dir, &RunOptions::default()),
             Engine::Yade => run_yade(cfg, &s.case, &run_dir),
         };
         p.total_s = t.elapsed().as_secs_f64();

@@ -3,7 +3,7 @@ CARGO ?= cargo
 OUT ?= out
 DEMPAR := target/release/dempar
 
-.PHONY: build test validate yade specimen-table small sweep hard-cases bench report-shot clean
+.PHONY: build test validate yade specimen-table small sweep hard-cases bench paper paper-references report-shot clean
 
 build:
 	$(CARGO) build --release
@@ -26,6 +26,18 @@ validate: yade build sweep
 ## The paper's specimens: sphere counts and coordination numbers beside the paper's.
 specimen-table: build
 	$(DEMPAR) specimen-table fixtures/cases/paper --out $(OUT)/specimen-table
+
+## The paper's loading tests (fixtures/cases/paper): our engine on every case, YADE from the
+## recorded references (fixtures/reference/paper) where they are fresh, live where not;
+## out/paper/paper.json and report.html.
+paper: build
+	$(DEMPAR) paper fixtures/cases/paper --out $(OUT)/paper
+
+## The paper's YADE references, made through the matrix on Slurm (scripts/local-slurm.sh start
+## for a one-node cluster here; hours of YADE), then recorded from it.
+paper-references: yade build
+	$(DEMPAR) matrix fixtures/cases/paper --engines yade --backend slurm --wait --out $(OUT)/paper-references
+	$(DEMPAR) refresh-references --from-matrix $(OUT)/paper-references --references fixtures/reference/paper
 
 ## The small loading tests in both engines (each past its peak in about a minute of YADE time).
 small: yade build

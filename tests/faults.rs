@@ -217,14 +217,17 @@ fn a_garbled_yade_curve_exits_3_and_keeps_the_earlier_run() {
     };
     run().assert().code(0);
     let kept = read(&out.join("summary.json"));
-    let scripts =
-        edited_template(d.path(), "curve_out.close()\n", "curve_out.write('410,1.0,x\\n')\ncurve_out.close()\n");
+    let scripts = edited_template(
+        d.path(),
+        "    fh.write(''.join(Run.curve))\n",
+        "    fh.write(''.join(Run.curve) + '410,1.0,x\\n')\n",
+    );
     run()
         .arg("--yade-scripts")
         .arg(&scripts)
         .assert()
         .code(3)
-        .stderr(predicate::str::contains("curve.csv: line").and(predicate::str::contains("3 columns, expected 11")));
+        .stderr(predicate::str::contains("curve.csv: line").and(predicate::str::contains("3 columns, expected 12")));
     assert_eq!(read(&out.join("summary.json")), kept, "the earlier run was lost");
 }
 
@@ -255,4 +258,78 @@ fn a_truncated_yade_hard_case_result_is_an_error_not_a_verdict() {
     assert_eq!(r["cases"][0]["rust"]["status"], "stable");
     assert_eq!(read(&out.join("dt-0.9-critical/yade/hard-result.json")), kept, "the earlier result was lost");
     assert!(out.join("dt-0.9-critical/yade.partial/hard-result.json").is_file());
+}
+
+/// Runs `dempar run CASE --engine ENGINE --out OUT`, sends `sig` once `ready()` holds (and a
+/// little later), and returns the exit code.
+fn interrupted_run(case: &Path, engine: &str, out: &Path, sig: i32, ready: impl Fn() -> bool) -> i32 {
+    let exe = assert_cmd::cargo::cargo_bin("dempar");
+    let mut child = std::process::Command::new(exe)
+        .args(["run", case.to_str().unwrap(), "--engine", engine, "--quiet", "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while !ready() {
+        assert!(std::time::Instant::now() < until, "the run never got going");
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before the signal");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(child.id() as libc::pid_t, sig) };
+    child.wait().unwrap().code().unwrap_or(-1)
+}
+
+fn meta_of(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&read(&dir.join("meta.json"))).unwrap()
+}
+
+#[test]
+fn sigterm_stops_yade_too_and_keeps_the_partial_run_marked_incomplete() {
+    if !need_yade("sigterm_stops_yade_too_and_keeps_the_partial_run_marked_incomplete") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o3");
+    let partial = d.path().join("o3.partial");
+    let case = repo().join("fixtures/cases/small/compression-2d.json");
+    let code = interrupted_run(&case, "yade", &out, libc::SIGTERM, || partial.join("yade.stdout").is_file());
+    assert_eq!(code, 143);
+    assert!(!out.exists(), "an interrupted run is not a result");
+    let m = meta_of(&partial);
+    assert_eq!(m["complete"], false, "{m}");
+    assert_eq!(m["stop_reason"], "interrupted", "{m}");
+    assert!(m["detail"].as_str().unwrap().contains("SIGTERM"), "{m}");
+    // No YADE is left running on this run's script (it would write into the partial run later).
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    let ps = std::process::Command::new("ps").args(["-eo", "args"]).output().unwrap();
+    let orphans: Vec<String> = String::from_utf8_lossy(&ps.stdout)
+        .lines()
+        .filter(|l| l.contains(partial.to_str().unwrap()))
+        .map(str::to_string)
+        .collect();
+    assert!(orphans.is_empty(), "YADE still running: {orphans:?}");
+}
+
+#[test]
+fn sigint_stops_our_engine_and_keeps_what_it_wrote() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    let partial = d.path().join("o.partial");
+    // A case long enough to be running after two seconds: the small compression test at a slow rate.
+    let mut c: serde_json::Value =
+        serde_json::from_str(&read(&repo().join("fixtures/cases/small/compression-2d.json"))).unwrap();
+    c["loading"]["strain_rate"] = serde_json::json!(0.01);
+    c["steps"] = serde_json::json!(100_000_000u64);
+    let case = d.path().join("slow.json");
+    std::fs::write(&case, c.to_string()).unwrap();
+    let code = interrupted_run(&case, "rust", &out, libc::SIGINT, || partial.is_dir());
+    assert_eq!(code, 130);
+    assert!(!out.exists());
+    let m = meta_of(&partial);
+    assert_eq!((m["complete"].clone(), m["stop_reason"].clone()), (false.into(), "interrupted".into()), "{m}");
+    let curve = read(&partial.join("curve.csv"));
+    assert!(curve.lines().count() > 2, "the records so far are kept");
 }

@@ -19,11 +19,16 @@ fn paper_table_counts_and_coordination_numbers() {
         .code(0);
     let t = json_of(&a.get_output().stdout);
     let rows = t["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 18);
+    // The paper's eighteen specimens and the two three-phase (ITZ) ones of its section 3.4.
+    assert_eq!(rows.len(), 20);
     assert!(out.path().join("specimen-table.json").is_file());
     for r in rows {
         let name = r["case"].as_str().unwrap();
-        let ratio = r["spheres_ratio"].as_f64().unwrap();
+        // (The ITZ specimens are the d_min = 0.25 mm ones, for which the paper gives no count.)
+        let Some(ratio) = r["spheres_ratio"].as_f64() else {
+            assert!(name.contains("itz"), "{name}: no sphere count to compare");
+            continue;
+        };
         // The paper's tension d_min = 1 mm count (1071) is below its compression count (1356)
         // in a 23% larger area; no grading reproduces both (README), so that row is exempt.
         if name != "tension-2d-dmin1" {

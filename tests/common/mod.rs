@@ -8,13 +8,38 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
 }
 
+/// Whether YADE 2023.02a can be run: the executable (DEMPAR_YADE or `yade` on PATH) must answer
+/// `--version` with that version within 60 s, not merely exist. Asked once per test binary.
 pub fn yade_installed() -> bool {
-    let name = std::env::var_os("DEMPAR_YADE").unwrap_or_else(|| "yade".into());
-    let p = PathBuf::from(&name);
-    if p.components().count() > 1 {
-        return p.is_file();
-    }
-    std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default()).any(|d| d.join(&p).is_file())
+    static OK: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *OK.get_or_init(|| {
+        let name = std::env::var_os("DEMPAR_YADE").unwrap_or_else(|| "yade".into());
+        let Ok(mut child) = std::process::Command::new(&name)
+            .arg("--version")
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+        else {
+            return false;
+        };
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
+        while std::time::Instant::now() < until {
+            if let Ok(Some(_)) = child.try_wait() {
+                let mut out = String::new();
+                let _ = std::io::Read::read_to_string(child.stdout.as_mut().unwrap(), &mut out);
+                return out.lines().any(|l| l.trim() == "Yade version: 2023.02a");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        let _ = child.kill();
+        false
+    })
+}
+
+/// Whether an environment variable asks for a tool: any non-empty value but "0".
+pub fn required(var: &str) -> bool {
+    std::env::var(var).is_ok_and(|v| !v.is_empty() && v != "0")
 }
 
 /// True if YADE can be used; false (with a note) if not and it is not required.
@@ -22,10 +47,34 @@ pub fn need_yade(test: &str) -> bool {
     if yade_installed() {
         return true;
     }
-    if std::env::var("DEMPAR_REQUIRE_YADE").as_deref() == Ok("1") {
-        panic!("{test}: DEMPAR_REQUIRE_YADE=1 but YADE is not installed (apt-get install yade)");
+    if required("DEMPAR_REQUIRE_YADE") {
+        panic!("{test}: DEMPAR_REQUIRE_YADE is set but YADE 2023.02a cannot be run (apt-get install yade)");
     }
-    eprintln!("{test}: SKIPPED, YADE is not installed (set DEMPAR_REQUIRE_YADE=1 to make this a failure)");
+    eprintln!("{test}: SKIPPED, YADE 2023.02a is not installed (set DEMPAR_REQUIRE_YADE=1 to make this a failure)");
+    false
+}
+
+/// Whether a Slurm cluster takes jobs here: sbatch on PATH and a node that sinfo shows up.
+pub fn slurm_up() -> bool {
+    let Ok(o) = std::process::Command::new("sinfo").args(["-h", "-o", "%t"]).output() else {
+        return false;
+    };
+    let up = String::from_utf8_lossy(&o.stdout).lines().any(|l| matches!(l.trim(), "idle" | "mix" | "alloc" | "comp"));
+    up && std::process::Command::new("sbatch").arg("--version").output().is_ok_and(|o| o.status.success())
+}
+
+/// True if Slurm can be used; false (with a note) if not and DEMPAR_REQUIRE_SLURM does not ask
+/// for it (CI starts a one-node cluster with scripts/local-slurm.sh and sets it).
+pub fn need_slurm(test: &str) -> bool {
+    if slurm_up() {
+        return true;
+    }
+    if required("DEMPAR_REQUIRE_SLURM") {
+        panic!(
+            "{test}: DEMPAR_REQUIRE_SLURM is set but no Slurm cluster takes jobs (sudo scripts/local-slurm.sh start)"
+        );
+    }
+    eprintln!("{test}: SKIPPED, no Slurm cluster (sudo scripts/local-slurm.sh start; DEMPAR_REQUIRE_SLURM=1 makes this a failure)");
     false
 }
 

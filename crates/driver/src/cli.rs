@@ -1,6 +1,8 @@
 //! The command line: `dempar <verb> [CASE...] --out DIR`, as clap types. `main` runs them.
 
+use crate::case::schema::RelaxationEntry;
 use crate::results::Engine;
+use crate::runs::matrix::Backend;
 use crate::runs::validate::YadeMode;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -80,6 +82,9 @@ pub enum Cmd {
     SpecimenTable {
         #[arg(required = true)]
         cases: Vec<PathBuf>,
+        /// Pack every generated specimen with this relaxation instead of its own (legacy, jam).
+        #[arg(long, value_enum)]
+        relaxation: Option<RelaxationEntry>,
         #[arg(long)]
         out: Option<PathBuf>,
         #[arg(long)]
@@ -108,8 +113,11 @@ pub enum Cmd {
     /// Re-run each case in live YADE and record its results as the reference (with YADE's
     /// version and the case's hash); prints what changed.
     RefreshReferences {
-        #[arg(required = true)]
+        /// Case files or directories (run again in YADE); none with --from-matrix.
         cases: Vec<PathBuf>,
+        /// Record the YADE results of this finished matrix instead of running YADE again.
+        #[arg(long)]
+        from_matrix: Option<PathBuf>,
         /// Where the recorded YADE references are written.
         #[arg(long, default_value = "fixtures/reference")]
         references: PathBuf,
@@ -133,6 +141,87 @@ pub enum Cmd {
         #[command(flatten)]
         yade_args: YadeArgs,
     },
+    /// Run every case x engine x parameter value as one job, here (`--backend local`, N at a
+    /// time) or as one Slurm job array (`--backend slurm`); jobs whose results exist with the
+    /// same inputs are skipped. Once all have ended, writes DIR/verdict.json and report.html.
+    Matrix {
+        /// Case files, or directories of *.json case files.
+        #[arg(required = true)]
+        cases: Vec<PathBuf>,
+        /// rust, yade or rust,yade.
+        #[arg(long, default_value = "rust,yade")]
+        engines: String,
+        /// NAME=V1,V2,... (dt_factor, damping or d_min); repeat for a product of settings.
+        #[arg(long)]
+        param: Vec<String>,
+        #[arg(long, value_enum, default_value_t = Backend::Local)]
+        backend: Backend,
+        /// Jobs at a time on the local backend (default: the number of cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Slurm: follow the array until every task has ended, then build the verdict.
+        #[arg(long)]
+        wait: bool,
+        /// Run again the jobs that failed (they are listed, with their logs' ends, and skipped
+        /// otherwise).
+        #[arg(long)]
+        rerun_failed: bool,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+        /// Slurm partition.
+        #[arg(long)]
+        partition: Option<String>,
+        /// Slurm account.
+        #[arg(long)]
+        account: Option<String>,
+        /// Minutes per task (default: from the jobs' steps and interactions).
+        #[arg(long)]
+        time_limit: Option<u64>,
+        /// Memory per task, as sbatch takes it (e.g. 4G).
+        #[arg(long)]
+        mem: Option<String>,
+        /// At most this many array tasks at once.
+        #[arg(long)]
+        max_parallel: Option<usize>,
+        /// A further sbatch argument (repeatable), passed as it is.
+        #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
+        sbatch_args: Vec<String>,
+        #[command(flatten)]
+        yade_args: YadeArgs,
+    },
+    /// The paper's loading tests (default fixtures/cases/paper) in our engine and in YADE (live,
+    /// through the matrix, or recorded): DIR/paper.json (rows, the paper's trends, the engines'
+    /// agreement) and DIR/report.html (its Figures 3-10).
+    Paper {
+        cases: Vec<PathBuf>,
+        /// rust, yade or rust,yade.
+        #[arg(long, default_value = "rust,yade")]
+        engines: String,
+        #[arg(long, value_enum, default_value_t = YadeMode::Auto)]
+        yade: YadeMode,
+        /// Only these cases (repeatable).
+        #[arg(long)]
+        only: Vec<String>,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+        /// Where the recorded YADE references of the paper's cases live.
+        #[arg(long, default_value = "fixtures/reference/paper")]
+        references: PathBuf,
+        #[arg(long, value_enum, default_value_t = Backend::Local)]
+        backend: Backend,
+        /// Runs at a time on the local backend (default: the number of cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        #[command(flatten)]
+        yade_args: YadeArgs,
+    },
+    /// One job of a matrix (what a Slurm array task runs): `matrix-task DIR INDEX`.
+    #[command(hide = true)]
+    MatrixTask { dir: PathBuf, index: usize },
     /// Run the numerically hard cases (fixtures/cases/hard) in both engines, each judged stable
     /// or unstable by the same checks, with its energy balance; writes DIR/hard-cases.json.
     HardCases {

@@ -1,5 +1,5 @@
 //! Errors a user can cause, each with its exit code (0 ok, 1 verdict failed, 2 bad input or
-//! usage, 3 an engine failed).
+//! usage, 3 an engine failed, 128 + the signal when interrupted).
 
 use thiserror::Error;
 
@@ -17,6 +17,9 @@ pub enum DemparError {
     /// Results could not be written.
     #[error("{0}")]
     Output(String),
+    /// SIGINT or SIGTERM arrived: the run stopped where it was, its files kept as partial.
+    #[error("interrupted by {} while {what}; what was written is kept, marked incomplete", crate::interrupt::name(*signal))]
+    Interrupted { signal: i32, what: String },
 }
 
 impl DemparError {
@@ -25,6 +28,7 @@ impl DemparError {
             DemparError::Input(_) => 2,
             DemparError::Engine(_) | DemparError::Unstable(_) => 3,
             DemparError::Output(_) => 3,
+            DemparError::Interrupted { signal, .. } => 128 + signal,
         }
     }
 }

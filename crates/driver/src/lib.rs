@@ -7,6 +7,7 @@ pub mod cli;
 pub mod compare;
 pub mod error;
 pub mod fsutil;
+pub mod interrupt;
 pub mod report;
 pub mod results;
 pub mod runs;

@@ -5,7 +5,7 @@ use clap::Parser;
 use dempar::cli::{Cli, Cmd, YadeArgs};
 use dempar::error::DemparError;
 use dempar::results::Engine;
-use dempar::runs::{self, bench, hard_cases, specimen_table, sweep, validate};
+use dempar::runs::{self, bench, hard_cases, matrix, specimen_table, sweep, validate};
 use dempar::yade::YadeConfig;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -35,6 +35,7 @@ fn main() -> ExitCode {
 }
 
 fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
+    dempar::interrupt::install();
     match cli.command {
         Cmd::Validate { cases, out, yade, json, sweep, references, yade_args } => {
             validate_cmd(&cases, &out, yade, json, sweep.as_deref(), &references, &yade_args)
@@ -43,19 +44,91 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
             sweep_cmd(&case, &param, &out, &engines, reference_dt_factor, json, &yade_args)
         }
         Cmd::Specimen { case, out } => specimen_cmd(&case, &out),
-        Cmd::SpecimenTable { cases, out, json } => specimen_table_cmd(&cases, out.as_deref(), json),
+        Cmd::SpecimenTable { cases, relaxation, out, json } => {
+            specimen_table_cmd(&cases, relaxation, out.as_deref(), json)
+        }
         Cmd::Bench { case, steps, threads, savings, out, json, yade_args } => {
             bench_cmd(&case, steps, threads, savings, &out, json, &yade_args)
         }
-        Cmd::RefreshReferences { cases, references, yade_args } => {
-            let mut cfg = yade_config(&yade_args)?;
-            cfg.progress = true;
-            runs::refresh::refresh(&cfg, &cases, &references)?;
+        Cmd::RefreshReferences { cases, from_matrix, references, yade_args } => {
+            match (from_matrix, cases.is_empty()) {
+                (Some(m), true) => runs::refresh::record_from_matrix(&m, &references)?,
+                (Some(_), false) => {
+                    return Err(DemparError::Input("refresh-references: give cases or --from-matrix, not both".into()))
+                }
+                (None, true) => return Err(DemparError::Input("refresh-references: no cases given".into())),
+                (None, false) => {
+                    let mut cfg = yade_config(&yade_args)?;
+                    cfg.progress = true;
+                    runs::refresh::refresh(&cfg, &cases, &references)?
+                }
+            };
             Ok(Outcome::Pass)
         }
         Cmd::Run { case, engine, out, quiet, threads, yade_args } => {
             run_cmd(&case, engine, &out, quiet, threads, &yade_args)
         }
+        Cmd::Matrix {
+            cases,
+            engines,
+            param,
+            backend,
+            jobs,
+            wait,
+            rerun_failed,
+            out,
+            json,
+            partition,
+            account,
+            time_limit,
+            mem,
+            max_parallel,
+            sbatch_args,
+            yade_args,
+        } => {
+            let slurm = matrix::slurm::SlurmOptions {
+                partition,
+                account,
+                time_limit_min: time_limit,
+                mem,
+                extra: sbatch_args,
+                max_parallel,
+            };
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+            let o = matrix::Options { backend, jobs, wait, rerun_failed, slurm, progress: !json };
+            matrix_cmd(&cases, &engines, &param, &out, json, o, &yade_args)
+        }
+        Cmd::Paper { cases, engines, yade, only, out, json, references, backend, jobs, yade_args } => {
+            let cfg = yade_config(&yade_args)?;
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+            let req = runs::paper::Request {
+                cases,
+                engines: sweep::parse_engines(&engines)?,
+                yade,
+                only,
+                out: &out,
+                references,
+                backend,
+                jobs,
+                slurm: Default::default(),
+                progress: !json,
+            };
+            dempar::fsutil::create_dir_all(&out)?;
+            let p = runs::paper::paper(&cfg, &req)?;
+            if json {
+                print_json(&p);
+            } else {
+                runs::paper::print_table(&p);
+                println!("paper: {}", out.join("paper.json").display());
+                println!("report: {}", out.join("report.html").display());
+            }
+            Ok(if p.trends.iter().all(|t| t.holds) && p.agreement.iter().all(|a| a.pass) {
+                Outcome::Pass
+            } else {
+                Outcome::Failed
+            })
+        }
+        Cmd::MatrixTask { dir, index } => matrix::task::run_task(&dir, index).map(|_| Outcome::Pass),
         Cmd::HardCases { out, cases, quick, only, json, yade_args } => {
             hard_cases_cmd(&out, &cases, quick, &only, json, &yade_args)
         }
@@ -141,8 +214,13 @@ fn specimen_cmd(case: &Path, out: &Path) -> Result<Outcome, DemparError> {
     Ok(Outcome::Pass)
 }
 
-fn specimen_table_cmd(cases: &[PathBuf], out: Option<&Path>, json: bool) -> Result<Outcome, DemparError> {
-    let t = specimen_table::specimen_table(cases)?;
+fn specimen_table_cmd(
+    cases: &[PathBuf],
+    relaxation: Option<dempar::case::schema::RelaxationEntry>,
+    out: Option<&Path>,
+    json: bool,
+) -> Result<Outcome, DemparError> {
+    let t = specimen_table::specimen_table(cases, relaxation)?;
     let text = serde_json::to_string_pretty(&t).unwrap();
     if let Some(o) = out {
         dempar::fsutil::create_dir_all(o)?;
@@ -268,4 +346,66 @@ fn hard_cases_cmd(
             Outcome::Failed
         },
     )
+}
+
+fn matrix_cmd(
+    cases: &[PathBuf],
+    engines: &str,
+    params: &[String],
+    out: &Path,
+    json: bool,
+    o: matrix::Options,
+    yade_args: &YadeArgs,
+) -> Result<Outcome, DemparError> {
+    let cfg = yade_config(yade_args)?;
+    let engines = sweep::parse_engines(engines)?;
+    let params = params.iter().map(|p| sweep::parse_param(p)).collect::<Result<Vec<_>, _>>()?;
+    if o.jobs == 0 {
+        return Err(DemparError::Input("--jobs 0: expected at least one job at a time".into()));
+    }
+    let r = matrix::run(&cfg, &matrix::Request::product(cases, &engines, params, out)?, &o)?;
+    if json {
+        print_json(&r);
+    } else {
+        let t = &r.tally;
+        println!(
+            "matrix {}: {} jobs: {} done, {} running, {} failed, {} cancelled, {} not run; this submission ran {}",
+            out.display(),
+            r.jobs,
+            t.done,
+            t.running,
+            t.failed,
+            t.cancelled,
+            t.missing,
+            r.ran.len()
+        );
+        if let Some(s) = &r.slurm {
+            println!("slurm job {} ({} tasks)", s.job_id, s.indices.len());
+        }
+        for a in &r.accounting {
+            println!("  sacct {}: {} (exit {}, {})", a.task, a.state, a.exit_code, a.elapsed);
+        }
+        for f in &r.failed {
+            println!(
+                "  {:?}: job {} {} in {}: {}",
+                f.state,
+                f.index,
+                f.label,
+                f.engine,
+                f.message.as_deref().unwrap_or("")
+            );
+            for l in f.log_tail.lines() {
+                println!("      {l}");
+            }
+        }
+        if let Some(v) = &r.verdict {
+            validate::print_table(v);
+            println!("verdict: {}", out.join("verdict.json").display());
+        }
+    }
+    Ok(match &r.verdict {
+        _ if !r.failed.is_empty() => Outcome::EngineFailed,
+        Some(v) if !v.pass => Outcome::Failed,
+        _ => Outcome::Pass,
+    })
 }

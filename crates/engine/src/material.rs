@@ -202,6 +202,24 @@ pub struct BondPhysics {
     pub fragile: bool,
 }
 
+impl BondPhysics {
+    /// What Ip2 would give a bond between these materials at radii `ra` and `rb` (spec 3.1,
+    /// 3.2): for a bond whose radii are not the spheres' contact radii (a specimen whose contact
+    /// radii were shrunk keeps its bonds' nominal stiffness and strength).
+    pub fn from_materials(a: &CohFrictMaterial, ra: f64, b: &CohFrictMaterial, rb: f64) -> Self {
+        let k = PairStiffness::combine(a, ra, b, rb);
+        let c = PairCohesion::combine(a, ra, b, rb);
+        BondPhysics {
+            kn: k.kn,
+            ks: k.ks,
+            tan_friction: k.tan_friction,
+            normal_adhesion: c.normal_adhesion,
+            shear_adhesion: c.shear_adhesion,
+            fragile: c.fragile,
+        }
+    }
+}
+
 /// Bond parameters of one pair of phases, the paper's E_c, nu_c, friction angle, C and T. They
 /// cannot come from YADE's averaging of two materials, so each bond's physics is computed here
 /// and set on it (`BondPhysics`).

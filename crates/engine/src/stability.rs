@@ -7,11 +7,18 @@ use std::f64::consts::PI;
 /// `min r / sqrt(E / rho)` over the spheres, with rho recovered from each body's mass.
 /// 1.0 when there is no body, as in YADE.
 pub fn p_wave_time_step(bodies: &Bodies, materials: &[CohFrictMaterial]) -> f64 {
+    p_wave_time_step_of(
+        (0..bodies.len()).map(|b| (bodies.radius[b], bodies.mass[b], materials[bodies.material[b]].young)),
+    )
+}
+
+/// PWaveTimeStep over (radius, mass, young) of each sphere: for spheres that are not bodies, such
+/// as a specimen's nominal spheres when its contact radii are shrunk.
+pub fn p_wave_time_step_of(spheres: impl Iterator<Item = (f64, f64, f64)>) -> f64 {
     let mut dt = f64::INFINITY;
-    for b in 0..bodies.len() {
-        let r = bodies.radius[b];
-        let density = bodies.mass[b] / ((4.0 / 3.0) * PI * crate::math::c_pow(r, 3.0));
-        dt = dt.min(r / (materials[bodies.material[b]].young / density).sqrt());
+    for (r, mass, young) in spheres {
+        let density = mass / ((4.0 / 3.0) * PI * crate::math::c_pow(r, 3.0));
+        dt = dt.min(r / (young / density).sqrt());
     }
     if dt.is_finite() {
         dt

@@ -3,7 +3,9 @@
 
 use super::{BondMethod, ResolvedCase, TimeStepKind};
 use crate::error::DemparError;
-use dempar_engine::{BondStart, ExternalLoad, Settings, Simulation, SphereSpec, Vec3};
+use dempar_engine::{
+    BondStart, ExternalLoad, FrictMaterial, Settings, Simulation, SphereMass, SphereSpec, Vec3, WallSpec,
+};
 
 /// The engine's settings for a case (the time step is set by `build`, from the bodies).
 pub fn settings(case: &ResolvedCase) -> Settings {
@@ -29,10 +31,20 @@ pub fn build(case: &ResolvedCase) -> Simulation {
             blocked: s.blocked,
             vel: Vec3::from_array(s.velocity),
             ang_vel: Vec3::from_array(s.angular_velocity),
-            mass: None,
+            mass: s.mass.zip(s.inertia).map(|(mass, inertia)| SphereMass { mass, inertia }),
         })
         .collect();
     let mut sim = Simulation::new(case.materials.clone(), &spheres, settings(case));
+    for w in &case.walls {
+        let m = w.material;
+        sim.add_wall(&WallSpec {
+            position: w.position,
+            axis: w.axis,
+            sense: w.sense,
+            vel: Vec3::from_array(w.velocity),
+            material: FrictMaterial { young: m.young, poisson: m.poisson, friction_angle: m.friction_angle },
+        });
+    }
     sim.loads = case
         .loads
         .iter()
@@ -67,7 +79,10 @@ pub fn bonding_step(case: &ResolvedCase, sim: &mut Simulation) -> Result<(), Dem
     if !case.bonds.check_set {
         return Ok(());
     }
-    bond_set_difference(&sim.real_pairs(), &case.bonds.pairs).map_or(Ok(()), |e| {
+    // The bond list is of spheres; a wall's contacts are not bonds.
+    let n = case.spheres.len() as u32;
+    let spheres: Vec<(u32, u32)> = sim.real_pairs().into_iter().filter(|&(a, b)| a < n && b < n).collect();
+    bond_set_difference(&spheres, &case.bonds.pairs).map_or(Ok(()), |e| {
         Err(DemparError::Engine(format!(
             "{}: our engine's interactions after the bonding step differ from the bond list: {e}",
             case.name

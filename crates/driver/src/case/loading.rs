@@ -1,21 +1,24 @@
-//! The loading section: which spheres form the boundary layers, how they move, and what the
-//! stress is measured over.
+//! The loading section: which bodies are the platens (boundary layers of spheres, or two rigid
+//! walls), how they move, and what the stress is measured over. The box is the spheres' extent
+//! at their contact radii, wherever the specimen lies.
 
 use super::checker::Checker;
-use super::schema::{LoadingEntry, LoadingTest};
+use super::schema::{LoadingEntry, LoadingTest, PlatenKind};
 use super::specimen::BuiltSpecimen;
-use super::{ResolvedLoading, ResolvedSphere};
-use dempar_engine::BlockedDofs;
+use super::{ResolvedLoading, ResolvedSphere, ResolvedWall, WallMaterial};
+use dempar_engine::{BlockedDofs, CohFrictMaterial};
 
-/// Picks the boundary layers, blocks them in y and gives them their speeds.
+/// Picks the platens and gives them their speeds: layers are blocked in y (and in rotation if
+/// asked), walls are appended to `walls`.
 pub(super) fn resolve_loading(
     l: &LoadingEntry,
     b: &BuiltSpecimen,
+    materials: &[CohFrictMaterial],
     spheres: &mut [ResolvedSphere],
+    walls: &mut Vec<ResolvedWall>,
     c: &mut Checker,
 ) -> Option<ResolvedLoading> {
     c.positive("loading.strain_rate", l.strain_rate);
-    c.positive("loading.layer", l.layer);
     c.positive("loading.max_strain", l.max_strain);
     if !(l.post_peak_fraction.is_finite() && l.post_peak_fraction > 0.0 && l.post_peak_fraction < 1.0) {
         c.fail("loading.post_peak_fraction", l.post_peak_fraction, "a fraction of the peak in (0, 1)");
@@ -23,21 +26,12 @@ pub(super) fn resolve_loading(
     if l.record_interval == 0 {
         c.fail("loading.record_interval", 0, "at least 1");
     }
-    let s = &b.specimen;
-    let (height, section, depth) = match &b.shape {
-        Some(shape) => {
-            let neck = match shape {
-                dempar_engine::specimen::Shape::DogBone { neck, .. } => *neck,
-                _ => shape.width(),
-            };
-            (shape.height(), neck, shape.depth())
-        }
-        None => {
-            let hi = (0..s.len()).map(|i| s.pos[i].y + s.radius[i]).fold(0.0, f64::max);
-            let wide = (0..s.len()).map(|i| s.pos[i].x + s.radius[i]).fold(0.0, f64::max);
-            let deep = if b.is_2d { 0.0 } else { (0..s.len()).map(|i| s.pos[i].z + s.radius[i]).fold(0.0, f64::max) };
-            (hi, wide, deep)
-        }
+    let (lo, hi) = b.extent();
+    let height = hi.y - lo.y;
+    // The loaded section: the dog-bone's neck where it fails, else the extent across.
+    let section = match &b.shape {
+        Some(dempar_engine::specimen::Shape::DogBone { neck, .. }) => *neck,
+        _ => hi.x - lo.x,
     };
     let depth = if b.is_2d {
         match l.depth {
@@ -51,35 +45,98 @@ pub(super) fn resolve_loading(
             }
         }
     } else {
-        depth
+        hi.z - lo.z
     };
-    let top: Vec<usize> = (0..s.len()).filter(|&i| s.pos[i].y + s.radius[i] >= height - l.layer).collect();
-    let bottom: Vec<usize> = (0..s.len()).filter(|&i| s.pos[i].y - s.radius[i] <= l.layer).collect();
-    if top.is_empty() || bottom.is_empty() || top.iter().any(|i| bottom.contains(i)) {
-        c.fail("loading.layer", l.layer, "a thickness that gives separate, non-empty top and bottom layers");
-        return None;
-    }
     let speed = 0.5 * l.strain_rate * height;
     let top_velocity = match l.test {
         LoadingTest::Compression => -speed,
         LoadingTest::Tension => speed,
     };
-    let held_in_y = BlockedDofs::parse("y").unwrap();
-    for (ids, v) in [(&top, top_velocity), (&bottom, -top_velocity)] {
-        for &i in ids {
-            spheres[i].blocked.0 |= held_in_y.0;
-            spheres[i].velocity = [0.0, v, 0.0];
-        }
-    }
+    let (top, bottom) = match l.platens {
+        PlatenKind::Layers => layers(l, b, spheres, top_velocity, c)?,
+        PlatenKind::Walls => platen_walls(l, materials, spheres.len(), walls, (lo.y, hi.y), top_velocity, c)?,
+    };
     Some(ResolvedLoading {
         test: l.test,
+        platens: l.platens,
         top,
         bottom,
         top_velocity,
         height,
+        y_bottom: lo.y,
         area: section * depth,
         post_peak_fraction: l.post_peak_fraction,
         max_strain: l.max_strain,
         record_interval: l.record_interval,
     })
+}
+
+/// The spheres within `layer` of the top and of the bottom, blocked in y and moved.
+fn layers(
+    l: &LoadingEntry,
+    b: &BuiltSpecimen,
+    spheres: &mut [ResolvedSphere],
+    top_velocity: f64,
+    c: &mut Checker,
+) -> Option<(Vec<usize>, Vec<usize>)> {
+    if l.wall.is_some() {
+        c.fail("loading.wall", "{...}", "no `wall` with `platens: layers`");
+    }
+    let Some(layer) = l.layer else {
+        c.fail("loading.layer", "(missing)", "the thickness (m) of each boundary layer");
+        return None;
+    };
+    c.positive("loading.layer", layer);
+    let (lo, hi) = b.extent();
+    let s = &b.specimen;
+    let top: Vec<usize> = (0..s.len()).filter(|&i| s.pos[i].y + b.contact_radius(i) >= hi.y - layer).collect();
+    let bottom: Vec<usize> = (0..s.len()).filter(|&i| s.pos[i].y - b.contact_radius(i) <= lo.y + layer).collect();
+    if top.is_empty() || bottom.is_empty() || top.iter().any(|i| bottom.contains(i)) {
+        c.fail("loading.layer", layer, "a thickness that gives separate, non-empty top and bottom layers");
+        return None;
+    }
+    let held = BlockedDofs::parse(if l.clamp_rotation { "yXYZ" } else { "y" }).unwrap();
+    for (ids, v) in [(&top, top_velocity), (&bottom, -top_velocity)] {
+        for &i in ids {
+            spheres[i].blocked.0 |= held.0;
+            spheres[i].velocity = [0.0, v, 0.0];
+        }
+    }
+    Some((top, bottom))
+}
+
+/// Two walls touching the specimen's bottom and top, moved towards each other.
+fn platen_walls(
+    l: &LoadingEntry,
+    materials: &[CohFrictMaterial],
+    n_spheres: usize,
+    walls: &mut Vec<ResolvedWall>,
+    (y_lo, y_hi): (f64, f64),
+    top_velocity: f64,
+    c: &mut Checker,
+) -> Option<(Vec<usize>, Vec<usize>)> {
+    if l.test != LoadingTest::Compression {
+        c.fail("loading.platens", "\"walls\"", "\"layers\" for a tension test (a wall cannot pull)");
+        return None;
+    }
+    if l.layer.is_some() || l.clamp_rotation {
+        c.fail("loading.layer", "(given)", "no `layer` or `clamp_rotation` with `platens: walls`");
+    }
+    let w = l.wall.clone().unwrap_or(super::schema::WallEntry { young: None, poisson: None, friction_angle_deg: 0.0 });
+    let first = materials.first()?;
+    let material = WallMaterial {
+        young: w.young.unwrap_or(first.young),
+        poisson: w.poisson.unwrap_or(first.poisson),
+        friction_angle: w.friction_angle_deg.to_radians(),
+    };
+    c.positive("loading.wall.young", material.young);
+    if !(material.poisson.is_finite() && material.poisson >= 0.0) {
+        c.fail("loading.wall.poisson", material.poisson, "a finite number >= 0 (the ratio ks/kn)");
+    }
+    c.angle("loading.wall.friction_angle_deg", w.friction_angle_deg);
+    let bottom = n_spheres + walls.len();
+    walls.push(ResolvedWall { position: y_lo, axis: 1, sense: 1, velocity: [0.0, -top_velocity, 0.0], material });
+    let top = n_spheres + walls.len();
+    walls.push(ResolvedWall { position: y_hi, axis: 1, sense: -1, velocity: [0.0, top_velocity, 0.0], material });
+    Some((vec![top], vec![bottom]))
 }

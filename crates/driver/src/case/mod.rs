@@ -15,7 +15,7 @@ pub mod tolerances;
 use crate::error::DemparError;
 use dempar_engine::material::BondPhysics;
 use dempar_engine::{BlockedDofs, BondSettings, CohFrictMaterial, LawSettings};
-use schema::{Axis, CaseFile, LoadingTest, Reference, SpecimenEntry};
+use schema::{Axis, CaseFile, LoadingTest, PlatenKind, Reference, SpecimenEntry};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -45,6 +45,10 @@ pub struct ResolvedCase {
     /// Written with YADE's attribute names: the script makes each with `CohFrictMat(**m)`.
     pub materials: Vec<CohFrictMaterial>,
     pub spheres: Vec<ResolvedSphere>,
+    /// Rigid walls (YADE's `utils.wall`), appended after the spheres: body ids from
+    /// `spheres.len()` on.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub walls: Vec<ResolvedWall>,
     pub loads: Vec<ResolvedLoad>,
     pub gravity: [f64; 3],
     pub time_step: ResolvedTimeStep,
@@ -83,6 +87,33 @@ pub struct ResolvedSphere {
     pub blocked: BlockedDofs,
     pub velocity: [f64; 3],
     pub angular_velocity: [f64; 3],
+    /// Set when the contact radius is not the nominal one: the nominal sphere's mass and
+    /// inertia (YADE: `state.mass`, `state.inertia` after `utils.sphere`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mass: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inertia: Option<f64>,
+}
+
+/// A rigid wall: `utils.wall(position, axis, sense, material=FrictMat(...))`, fixed, moved at
+/// `velocity`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedWall {
+    pub position: f64,
+    pub axis: usize,
+    pub sense: i8,
+    pub velocity: [f64; 3],
+    /// Written with FrictMat's attribute names.
+    pub material: WallMaterial,
+}
+
+/// FrictMat of a wall, as the script makes it: `FrictMat(**material)`.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct WallMaterial {
+    pub young: f64,
+    pub poisson: f64,
+    #[serde(rename = "frictionAngle")]
+    pub friction_angle: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -130,11 +161,16 @@ pub struct ResolvedBonds {
 #[derive(Debug, Clone, Serialize)]
 pub struct ResolvedLoading {
     pub test: LoadingTest,
+    pub platens: PlatenKind,
+    /// The bodies that make the top platen and the bottom one: the layers' spheres, or one wall
+    /// each. Their y-forces are the reactions; the first one's y displacement is the platen's.
     pub top: Vec<usize>,
     pub bottom: Vec<usize>,
-    /// Velocity (m/s, along y) of the top layer; the bottom one moves at minus this.
+    /// Velocity (m/s, along y) of the top platen; the bottom one moves at minus this.
     pub top_velocity: f64,
+    /// The spheres' extent in y (at their contact radii): from `y_bottom` up `height`.
     pub height: f64,
+    pub y_bottom: f64,
     /// Loaded cross-section (m^2): the narrowest section width times the depth.
     pub area: f64,
     pub post_peak_fraction: f64,

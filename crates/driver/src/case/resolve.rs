@@ -10,7 +10,8 @@ use super::{
     ResolvedTimeStep, TimeStepKind,
 };
 use crate::error::DemparError;
-use dempar_engine::{BlockedDofs, CohFrictMaterial};
+use dempar_engine::material::BondPhysics;
+use dempar_engine::{BlockedDofs, CohFrictMaterial, SphereMass};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -40,12 +41,27 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
         }
     };
     let mut spheres = match (&built, &f.specimen) {
-        (Some(b), Some(sp)) => specimen_spheres(b, sp, &mat_index, &mut c),
+        (Some(b), Some(sp)) => specimen_spheres(b, sp, &f.materials, &mat_index, &mut c),
         _ => Vec::new(),
     };
     let loads = explicit_spheres(&f, &mat_index, &mut spheres, &mut c);
     c.finite3("gravity", f.gravity);
-    let time_step = time_step(f.time_step, &mut c);
+    let mut time_step = time_step(f.time_step, &mut c);
+    if let (Some(b), TimeStepKind::PWaveFactor) = (&built, time_step.kind) {
+        if b.contact_radii.is_some() && spheres.len() == b.specimen.len() {
+            // The nominal spheres' PWaveTimeStep: the shrunk ones would give a smaller one. Given
+            // to both engines as the absolute step it makes.
+            let s = &b.specimen;
+            let nominal = (0..s.len()).map(|i| {
+                let m = &f.materials[spheres[i].material];
+                (s.radius[i], SphereMass::of(s.radius[i], m.density).mass, m.young)
+            });
+            time_step = ResolvedTimeStep {
+                kind: TimeStepKind::Absolute,
+                value: time_step.value * dempar_engine::stability::p_wave_time_step_of(nominal),
+            };
+        }
+    }
     if !(f.damping.is_finite() && (0.0..1.0).contains(&f.damping)) {
         c.fail("damping", f.damping, "a number in [0, 1)");
     }
@@ -59,13 +75,14 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
     c.finite("bond_settings.unp_max", f.bond_settings.unp_max);
     c.finite("verlet_dist", f.verlet_dist);
     let compare = compare(&f.compare, spheres.len(), &mut c);
+    let mut walls = Vec::new();
     let loading = match (&f.loading, &built) {
         (None, _) => None,
         (Some(_), None) => {
             c.fail("loading", "{...}", "a `specimen` to load");
             None
         }
-        (Some(l), Some(b)) => super::loading::resolve_loading(l, b, &mut spheres, &mut c),
+        (Some(l), Some(b)) => super::loading::resolve_loading(l, b, &f.materials, &mut spheres, &mut walls, &mut c),
     };
     if !c.errors.is_empty() {
         return Err(DemparError::Input(c.errors.join("\n")));
@@ -76,6 +93,7 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
         compare,
         materials: f.materials,
         spheres,
+        walls,
         loads,
         gravity: f.gravity,
         time_step,
@@ -131,6 +149,7 @@ fn check_materials(materials: &[CohFrictMaterial], c: &mut Checker) {
 fn specimen_spheres(
     b: &BuiltSpecimen,
     sp: &super::schema::SpecimenEntry,
+    materials: &[CohFrictMaterial],
     mat_index: &HashMap<&str, usize>,
     c: &mut Checker,
 ) -> Vec<ResolvedSphere> {
@@ -158,13 +177,17 @@ fn specimen_spheres(
             );
             return Vec::new();
         };
+        // Shrunk contact radii keep the nominal sphere's mass and inertia.
+        let nominal = b.contact_radii.as_ref().map(|_| SphereMass::of(s.radius[i], materials[material].density));
         spheres.push(ResolvedSphere {
             pos: s.pos[i].to_array(),
-            radius: s.radius[i],
+            radius: b.contact_radius(i),
             material,
             blocked,
             velocity: [0.0; 3],
             angular_velocity: [0.0; 3],
+            mass: nominal.map(|m| m.mass),
+            inertia: nominal.map(|m| m.inertia),
         });
     }
     spheres
@@ -203,6 +226,8 @@ fn explicit_spheres(
             blocked: s.blocked,
             velocity: s.velocity,
             angular_velocity: s.angular_velocity,
+            mass: None,
+            inertia: None,
         });
     }
     loads
@@ -232,9 +257,26 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
             c.fail("bonds", "{...}", "no `bonds` when `specimen` is given: a specimen is bonded by its own list");
         }
         // A specimen is bonded by its list, stress-free, and the list must be the whole set.
-        let overrides = match &f.pair_table {
-            Some(table) => super::pair_table::bond_physics(table, b, &f.materials, spheres, c).unwrap_or_default(),
-            None => vec![],
+        // Each bond's physics is set when a pair table gives it, or when the contact radii are
+        // not the nominal ones (the bonds keep the nominal spheres' stiffness and strength).
+        let overrides = match (&f.pair_table, &b.contact_radii) {
+            (Some(table), _) => super::pair_table::bond_physics(table, b, &f.materials, spheres, c).unwrap_or_default(),
+            (None, Some(_)) if spheres.len() == b.specimen.len() => {
+                let (s, m) = (&b.specimen, &f.materials);
+                b.bonds
+                    .iter()
+                    .map(|&(i, j)| {
+                        let (i, j) = (i as usize, j as usize);
+                        BondPhysics::from_materials(
+                            &m[spheres[i].material],
+                            s.radius[i],
+                            &m[spheres[j].material],
+                            s.radius[j],
+                        )
+                    })
+                    .collect()
+            }
+            _ => vec![],
         };
         return ResolvedBonds {
             method: BondMethod::Explicit,

@@ -224,17 +224,55 @@ impl LoadingTest {
     }
 }
 
-/// Displacement control by boundary layers: the spheres within `layer` of the top and of the
-/// bottom are held in y and moved apart (tension) or together (compression) at equal and
-/// opposite speeds, free in x: smooth boundaries, no friction between them and the specimen.
+/// What moves the specimen's top and bottom.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlatenKind {
+    /// The spheres within `layer` of the top and of the bottom, held in y and moved.
+    #[default]
+    Layers,
+    /// Two rigid walls (YADE's `utils.wall`, FrictMat), touching the specimen's top and bottom
+    /// and moved towards each other: compression only (a wall cannot pull).
+    Walls,
+}
+
+fn default_wall_friction() -> f64 {
+    0.0
+}
+
+/// The walls' FrictMat; young and poisson default to the specimen's first material's.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallEntry {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub young: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub poisson: Option<f64>,
+    /// 0: smooth walls (no friction between them and the specimen).
+    #[serde(default = "default_wall_friction")]
+    pub friction_angle_deg: f64,
+}
+
+/// Displacement control, by boundary layers or by rigid walls, moved apart (tension) or
+/// together (compression) at equal and opposite speeds. Layers are held in y and free in x
+/// (smooth boundaries) and, unless `clamp_rotation`, in rotation.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LoadingEntry {
     pub test: LoadingTest,
-    /// Nominal strain rate (1/s): the two layers approach or separate at rate * height.
+    /// Nominal strain rate (1/s): the two platens approach or separate at rate * height.
     pub strain_rate: f64,
-    /// Thickness (m) of each boundary layer, measured from the specimen's top and bottom.
-    pub layer: f64,
+    #[serde(default)]
+    pub platens: PlatenKind,
+    /// Layers: thickness (m) of each boundary layer, measured from the specimen's top and bottom.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub layer: Option<f64>,
+    /// Layers: also block the layers' rotations.
+    #[serde(default)]
+    pub clamp_rotation: bool,
+    /// Walls: their material.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wall: Option<WallEntry>,
     /// For a one-layer specimen, the layer depth (m) in the loaded cross-section.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub depth: Option<f64>,
@@ -324,14 +362,46 @@ pub struct GenerateEntry {
     /// much, and the fill actually reached).
     #[serde(default)]
     pub remove_overlaps: bool,
+    /// How the packing is relaxed after sequential addition.
+    #[serde(default)]
+    pub relaxation: RelaxationEntry,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum RelaxationEntry {
+    /// Overlapping pairs pushed apart for `relax_sweeps` sweeps (the first specimens').
+    #[default]
+    Legacy,
+    /// All radii grown together to jamming, pushes split by radius: the smallest overlaps the
+    /// grading allows at the same spheres (see the README's specimen table).
+    Jam,
+}
+
+/// The spheres' contact radii.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactRadii {
+    /// The packing's radii.
+    #[default]
+    Nominal,
+    /// Each sphere's contact radius shrunk just enough that no two spheres overlap (each
+    /// overlap split between its two spheres in proportion to their radii, each sphere taking
+    /// the largest share any pair asks of it); the bonds made across the gaps stress-free; the
+    /// masses, the bonds' stiffness and strength and the time step those of the nominal
+    /// spheres. A broken bond re-contacts only once its gap has closed.
+    OverlapFree,
+}
+
+/// Which pairs of a specimen are bonded: those whose centres are closer than
+/// `factor (ri + rj) + gap` (on the nominal radii). With the defaults, surfaces closer than
+/// 0.115 mm; `{"factor": 1.05, "gap": 0}` is YADE's interactionDetectionFactor 1.05.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct BondRule {
     #[serde(default = "default_factor")]
     pub factor: f64,
-    /// Surfaces closer than this (m) are bonded.
+    /// Added to the reach (m), after the factor.
     #[serde(default = "default_gap")]
     pub gap: f64,
 }
@@ -364,6 +434,8 @@ pub struct SpecimenEntry {
     /// Blocked DOFs of every sphere; default "zXY" for a one-layer specimen, none in 3D.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub blocked: Option<BlockedDofs>,
+    #[serde(default)]
+    pub contact: ContactRadii,
 }
 
 /// Material names to their index in `materials`.

@@ -2,7 +2,7 @@
 //! YADE's `x y z r` text), map its phases to materials, list its initial bonds, and write it out
 //! (`specimen.csv` with a `specimen.json` sidecar, `bonds.csv`, `specimen.txt` for YADE).
 
-use super::schema::{BondRule, GenerateEntry, ShapeEntry, SpecimenEntry};
+use super::schema::{BondRule, ContactRadii, GenerateEntry, RelaxationEntry, ShapeEntry, SpecimenEntry};
 use crate::error::DemparError;
 use dempar_engine::specimen::{self, Grading, PackingStats, Phase, Shape, Specimen, SpecimenParams};
 use dempar_engine::Vec3;
@@ -21,7 +21,32 @@ pub struct BuiltSpecimen {
     pub shape: Option<Shape>,
     pub stats: Option<PackingStats>,
     pub params: Option<GenerateEntry>,
+    /// With `contact: overlap_free`, each sphere's contact radius (the specimen's radii stay the
+    /// nominal ones, which the masses, the bonds and the time step are made from).
+    pub contact_radii: Option<Vec<f64>>,
     pub seconds: f64,
+}
+
+impl BuiltSpecimen {
+    /// The radius sphere `i` touches others with.
+    pub fn contact_radius(&self, i: usize) -> f64 {
+        self.contact_radii.as_ref().map_or(self.specimen.radius[i], |c| c[i])
+    }
+
+    /// The extent of the spheres at their contact radii: (lowest, highest) corner.
+    pub fn extent(&self) -> (Vec3, Vec3) {
+        let s = &self.specimen;
+        let (mut lo, mut hi) = (
+            Vec3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY),
+            Vec3::new(f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
+        for i in 0..s.len() {
+            let (p, r) = (s.pos[i], self.contact_radius(i));
+            lo = Vec3::new(lo.x.min(p.x - r), lo.y.min(p.y - r), lo.z.min(p.z - r));
+            hi = Vec3::new(hi.x.max(p.x + r), hi.y.max(p.y + r), hi.z.max(p.z + r));
+        }
+        (lo, hi)
+    }
 }
 
 fn input(path: &Path, msg: String) -> DemparError {
@@ -46,6 +71,10 @@ pub fn to_params(g: &GenerateEntry) -> SpecimenParams {
     };
     p.aggregate_fraction = g.aggregate_fraction;
     p.relax_sweeps = g.relax_sweeps;
+    p.relaxation = match g.relaxation {
+        RelaxationEntry::Legacy => specimen::Relaxation::Legacy,
+        RelaxationEntry::Jam => specimen::Relaxation::jam(),
+    };
     if let Some(itz) = &g.itz {
         p.phase_split = itz.phase_split;
         p.itz_range = Some((itz.range[0], itz.range[1]));
@@ -97,6 +126,10 @@ pub fn build(entry: &SpecimenEntry, case_path: &Path) -> Result<BuiltSpecimen, D
     let is_2d = spec.pos.iter().all(|p| p.z == spec.pos.first().map(|q| q.z).unwrap_or(0.0));
     let bond_shape = shape.clone().unwrap_or_else(|| bounding_shape(&spec));
     let bonds = specimen::bond_pairs(&spec, &bond_shape, rule.factor, rule.gap);
+    let contact_radii = match entry.contact {
+        ContactRadii::Nominal => None,
+        ContactRadii::OverlapFree => Some(specimen::contact_radii(&spec)),
+    };
     Ok(BuiltSpecimen {
         specimen: spec,
         bonds,
@@ -104,11 +137,13 @@ pub fn build(entry: &SpecimenEntry, case_path: &Path) -> Result<BuiltSpecimen, D
         shape,
         stats,
         params: entry.generate.clone(),
+        contact_radii,
         seconds: t0.elapsed().as_secs_f64(),
     })
 }
 
-/// A box around an imported specimen, for the bond search grid.
+/// A box around an imported specimen, for the bond search grid (from the origin: spheres below
+/// it fall in the grid's first cells, which keeps the search exact).
 fn bounding_shape(s: &Specimen) -> Shape {
     let mut hi = Vec3::new(0.0, 0.0, 0.0);
     for (p, r) in s.pos.iter().zip(&s.radius) {
@@ -123,12 +158,6 @@ fn check_sphere(path: &Path, line: usize, p: Vec3, r: f64) -> Result<(), DemparE
     }
     if !(r.is_finite() && r > 0.0) {
         return Err(input(path, format!("line {line}: radius = {r}: expected a positive finite number")));
-    }
-    if p.x < -r || p.y < -r || p.z < -r {
-        return Err(input(
-            path,
-            format!("line {line}: sphere at {:?} is below the origin: specimens lie in x, y, z >= 0", p.to_array()),
-        ));
     }
     Ok(())
 }
@@ -310,6 +339,7 @@ mod tests {
             itz: None,
             relax_sweeps: 300,
             remove_overlaps: false,
+            relaxation: RelaxationEntry::Legacy,
         };
         let (s, _) = specimen::generate(&to_params(&entry)).unwrap();
         let b = BuiltSpecimen {
@@ -319,6 +349,7 @@ mod tests {
             shape: None,
             stats: None,
             params: Some(entry),
+            contact_radii: None,
             seconds: 0.0,
         };
         let d = tempfile::tempdir().unwrap();

@@ -128,30 +128,54 @@ fn orientation_histogram(ev: &[Event], bins: usize) -> Vec<f64> {
 
 /// Tension: the height (over the specimen height) of the band with most breaks. Compression: the
 /// inclination of the breaks' principal axis, over pi/2.
-fn main_crack(ev: &[Event], tension: bool, height: f64) -> f64 {
+/// The height of the band (of 20) with most breaks over the specimen height, from its bottom
+/// `y0`.
+fn main_band(ev: &[Event], y0: f64, height: f64) -> f64 {
+    let bins = 20;
+    let mut h = vec![0usize; bins];
+    for e in ev {
+        h[(((e.y - y0) / height) * bins as f64).floor().clamp(0.0, bins as f64 - 1.0) as usize] += 1;
+    }
+    let k = (0..bins).max_by_key(|&k| h[k]).unwrap_or(0);
+    (k as f64 + 0.5) / bins as f64
+}
+
+/// The inclination of the breaks' principal axis over 90 degrees (1: vertical).
+fn inclination(ev: &[Event]) -> f64 {
+    let n = ev.len() as f64;
+    let (mx, my) = (ev.iter().map(|e| e.x).sum::<f64>() / n, ev.iter().map(|e| e.y).sum::<f64>() / n);
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for e in ev {
+        sxx += (e.x - mx) * (e.x - mx);
+        syy += (e.y - my) * (e.y - my);
+        sxy += (e.x - mx) * (e.y - my);
+    }
+    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    angle.abs() / std::f64::consts::FRAC_PI_2
+}
+
+/// Tension: the height of the band with most breaks, over the height. Compression: the
+/// inclination of the breaks' principal axis, over 90 degrees.
+fn main_crack(ev: &[Event], tension: bool, y0: f64, height: f64) -> f64 {
     if ev.is_empty() {
-        return 0.0;
-    }
-    if tension {
-        let bins = 20;
-        let mut h = vec![0usize; bins];
-        for e in ev {
-            h[((e.y / height) * bins as f64).floor().clamp(0.0, bins as f64 - 1.0) as usize] += 1;
-        }
-        let k = (0..bins).max_by_key(|&k| h[k]).unwrap_or(0);
-        (k as f64 + 0.5) / bins as f64
+        0.0
+    } else if tension {
+        main_band(ev, y0, height)
     } else {
-        let n = ev.len() as f64;
-        let (mx, my) = (ev.iter().map(|e| e.x).sum::<f64>() / n, ev.iter().map(|e| e.y).sum::<f64>() / n);
-        let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-        for e in ev {
-            sxx += (e.x - mx) * (e.x - mx);
-            syy += (e.y - my) * (e.y - my);
-            sxy += (e.x - mx) * (e.y - my);
-        }
-        let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
-        angle.abs() / std::f64::consts::FRAC_PI_2
+        inclination(ev)
     }
+}
+
+/// The crack figures the paper's trends read: the breaks' inclination (over 90 degrees), the
+/// main band's height (over the height) and the share of the breaks within a tenth of the height
+/// of that band.
+pub fn crack_figures(ev: &[Event], lt: &ResolvedLoading) -> (f64, f64, f64) {
+    if ev.is_empty() {
+        return (0.0, 0.0, 0.0);
+    }
+    let band = main_band(ev, lt.y_bottom, lt.height);
+    let near = ev.iter().filter(|e| (((e.y - lt.y_bottom) / lt.height) - band).abs() <= 0.1).count();
+    (inclination(ev), band, near as f64 / ev.len() as f64)
 }
 
 /// Compares our run in `rust` with the reference run in `yade` (both loading-test directories).
@@ -189,7 +213,10 @@ pub fn compare(
     // The records nearest each run's peak step, and the first and last.
     let at = |c: &[CurveRow], step: u64| c.iter().min_by_key(|r| r.step.abs_diff(step)).copied().unwrap_or_default();
     let (pr, py) = (at(&cr, sr.meta.peak.step), at(&cy, sy.meta.peak.step));
-    let (first, last) = (|c: &[CurveRow]| c.first().copied().unwrap_or_default(), |c: &[CurveRow]| c.last().copied().unwrap_or_default());
+    let (first, last) = (
+        |c: &[CurveRow]| c.first().copied().unwrap_or_default(),
+        |c: &[CurveRow]| c.last().copied().unwrap_or_default(),
+    );
     m.insert("coordination_start_diff".into(), (first(&cr).coordination - first(&cy).coordination).abs());
     m.insert("coordination_peak_diff".into(), (pr.coordination - py.coordination).abs());
     m.insert("coordination_end_diff".into(), (last(&cr).coordination - last(&cy).coordination).abs());
@@ -206,7 +233,7 @@ pub fn compare(
     );
     m.insert(
         "main_crack_location_diff".into(),
-        (main_crack(&er, tension, height) - main_crack(&ey, tension, height)).abs(),
+        (main_crack(&er, tension, lt.y_bottom, height) - main_crack(&ey, tension, lt.y_bottom, height)).abs(),
     );
 
     let mut metrics = BTreeMap::new();
@@ -233,7 +260,12 @@ mod tests {
         stresses
             .iter()
             .enumerate()
-            .map(|(k, &stress)| CurveRow { step: k as u64, strain: k as f64 * strain_step, stress, ..Default::default() })
+            .map(|(k, &stress)| CurveRow {
+                step: k as u64,
+                strain: k as f64 * strain_step,
+                stress,
+                ..Default::default()
+            })
             .collect()
     }
 
@@ -263,10 +295,10 @@ mod tests {
         let h = orientation_histogram(&a, 18);
         assert!((h.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         // The band with most breaks, 0.50-0.55 of the height, over the height: 0.525.
-        assert!((main_crack(&a, true, 1.0) - 0.525).abs() < 1e-12);
+        assert!((main_crack(&a, true, 0.0, 1.0) - 0.525).abs() < 1e-12);
         // The same crack 0.2 higher: its band moves by 0.2.
         let up: Vec<Event> = a.iter().map(|e| Event { y: e.y + 0.2, ..e.clone() }).collect();
-        assert!((main_crack(&up, true, 1.0) - main_crack(&a, true, 1.0) - 0.2).abs() < 1e-12);
+        assert!((main_crack(&up, true, 0.0, 1.0) - main_crack(&a, true, 0.0, 1.0) - 0.2).abs() < 1e-12);
         // Breaks in two cells of a 2 x 2 grid against breaks in the other two: correlation -1.
         let left = vec![ev(0.0, 0.0, 0.0), ev(0.0, 1.0, 0.0)];
         let right = vec![ev(1.0, 0.0, 0.0), ev(1.0, 1.0, 0.0)];
@@ -278,6 +310,6 @@ mod tests {
         assert!((0.5 * ha.iter().zip(&ht).map(|(x, y)| (x - y).abs()).sum::<f64>() - 1.0).abs() < 1e-12);
         // Compression: breaks along a line at 45 degrees give an inclination of 0.5 (of 90 degrees).
         let diagonal: Vec<Event> = (0..5).map(|k| ev(k as f64, k as f64, 0.0)).collect();
-        assert!((main_crack(&diagonal, false, 1.0) - 0.5).abs() < 1e-12);
+        assert!((main_crack(&diagonal, false, 0.0, 1.0) - 0.5).abs() < 1e-12);
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod loading;
 pub mod parity;
+pub mod trends;
 pub mod verdict;
 
 /// `|a - b| / max(|a|, |b|)`, and 0 when the two are equal (so -0 and +0 agree).

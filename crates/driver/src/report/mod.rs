@@ -7,6 +7,7 @@
 
 mod loading;
 mod maps;
+pub mod paper;
 pub mod plots;
 pub mod sweep;
 

@@ -173,20 +173,41 @@ impl Frame {
 
 /// A line plot of several (name, colour, points) series with axes and a legend.
 pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[(&str, &str, Vec<(f64, f64)>)]) -> String {
-    let Some((x0, x1, y0, y1)) = bounds(series.iter().flat_map(|s| s.2.iter())) else {
+    let styled: Vec<Line> = series
+        .iter()
+        .enumerate()
+        .map(|(k, (name, color, points))| Line { name, color, dashed: k == 1, points })
+        .collect();
+    lines_plot(title, xlabel, ylabel, &styled)
+}
+
+/// One line of a plot: its legend, colour, dash and points.
+pub struct Line<'a> {
+    pub name: &'a str,
+    pub color: &'a str,
+    pub dashed: bool,
+    pub points: &'a [(f64, f64)],
+}
+
+/// Colours for up to eight lines told apart.
+pub const PALETTE: [&str; 8] = ["#1f5fbf", "#d9480f", "#2b8a3e", "#862e9c", "#e67700", "#0b7285", "#c2255c", "#495057"];
+
+/// A line plot of several styled lines, with axes and a legend.
+pub fn lines_plot(title: &str, xlabel: &str, ylabel: &str, lines: &[Line]) -> String {
+    let Some((x0, x1, y0, y1)) = bounds(lines.iter().flat_map(|l| l.points.iter())) else {
         return format!("<p>{}: no data</p>", esc(title));
     };
     let f = Frame::new(x0, x1, y0.min(0.0), y1);
     let mut s = f.open(title, xlabel, ylabel);
-    for (k, (name, color, data)) in series.iter().enumerate() {
+    for (k, l) in lines.iter().enumerate() {
         let mut path = String::new();
-        for (i, &(x, y)) in data.iter().enumerate() {
+        for (i, &(x, y)) in l.points.iter().enumerate() {
             let _ = write!(path, "{}{:.1},{:.1}", if i == 0 { "M" } else { " L" }, f.sx(x), f.sy(y));
         }
-        let dash = if k == 1 { r#" stroke-dasharray="5,3""# } else { "" };
-        let _ = write!(s, r#"<path d="{path}" fill="none" stroke="{color}" stroke-width="1.5"{dash}/>"#);
+        let dash = if l.dashed { r#" stroke-dasharray="5,3""# } else { "" };
+        let _ = write!(s, r#"<path d="{path}" fill="none" stroke="{}" stroke-width="1.5"{dash}/>"#, l.color);
         let (lx, ly) = f.legend_at(k);
-        let _ = write!(s, r#"<text x="{lx}" y="{ly}" font-size="11" fill="{color}">{}</text>"#, esc(name));
+        let _ = write!(s, r#"<text x="{lx}" y="{ly}" font-size="11" fill="{}">{}</text>"#, l.color, esc(l.name));
     }
     s.push_str("</svg>");
     s

@@ -95,6 +95,8 @@ pub enum StopReason {
     MaxSteps,
     /// The blow-up check stopped it (`detail` says where).
     Unstable,
+    /// A signal stopped it (`detail` says which).
+    Interrupted,
 }
 
 impl std::fmt::Display for StopReason {
@@ -104,6 +106,7 @@ impl std::fmt::Display for StopReason {
             StopReason::MaxStrain => "max_strain",
             StopReason::MaxSteps => "max_steps",
             StopReason::Unstable => "unstable",
+            StopReason::Interrupted => "interrupted",
         })
     }
 }
@@ -142,7 +145,8 @@ pub struct Summary {
 fn slope(pts: &[(f64, f64)]) -> f64 {
     let n = pts.len() as f64;
     let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-    let (sxy, sxx) = pts.iter().fold((0.0, 0.0), |(a, b), p| (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx) * (p.0 - mx)));
+    let (sxy, sxx) =
+        pts.iter().fold((0.0, 0.0), |(a, b), p| (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx) * (p.0 - mx)));
     if pts.len() < 2 || sxx == 0.0 {
         0.0
     } else {
@@ -158,11 +162,17 @@ pub fn summary_of(meta: LoadMeta, rows: &[CurveRow]) -> Summary {
     let branch: Vec<&CurveRow> = rows.iter().take_while(|r| r.step <= meta.peak.step).collect();
     let initial_modulus =
         branch.iter().find(|r| r.stress >= 0.3 * peak && r.strain > 0.0).map(|r| r.stress / r.strain).unwrap_or(0.0);
-    let fit: Vec<(f64, f64)> =
-        branch.iter().filter(|r| r.stress >= 0.1 * peak && r.stress <= 0.4 * peak).map(|r| (r.strain, r.stress)).collect();
+    let fit: Vec<(f64, f64)> = branch
+        .iter()
+        .filter(|r| r.stress >= 0.1 * peak && r.stress <= 0.4 * peak)
+        .map(|r| (r.strain, r.stress))
+        .collect();
     let before: Vec<&&CurveRow> = branch.iter().filter(|r| r.stress >= 0.1 * peak && r.stress <= 0.9 * peak).collect();
-    let ke_ratio =
-        before.iter().filter(|r| r.elastic_energy > 0.0).map(|r| r.kinetic_energy / r.elastic_energy).fold(0.0, f64::max);
+    let ke_ratio = before
+        .iter()
+        .filter(|r| r.elastic_energy > 0.0)
+        .map(|r| r.kinetic_energy / r.elastic_energy)
+        .fold(0.0, f64::max);
     let imbalance = if peak > 0.0 {
         before.iter().map(|r| (r.stress_top - r.stress_bottom).abs() / peak).fold(0.0, f64::max)
     } else {
@@ -230,7 +240,12 @@ pub fn read_curve(path: &Path) -> Result<Vec<CurveRow>, DemparError> {
     let mut rows = Vec::new();
     for (line, f) in csv_fields(path, CURVE_HEADER, 12)? {
         let bad = |i: usize, what: &str| {
-            DemparError::Engine(format!("{}: line {line}: column {} = {:?}: expected {what}", path.display(), i + 1, f[i]))
+            DemparError::Engine(format!(
+                "{}: line {line}: column {} = {:?}: expected {what}",
+                path.display(),
+                i + 1,
+                f[i]
+            ))
         };
         let x = |i: usize| f[i].parse::<f64>().map_err(|_| bad(i, "a number"));
         rows.push(CurveRow {

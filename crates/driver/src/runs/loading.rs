@@ -94,8 +94,8 @@ impl Probe<'_> {
         Probe {
             lt,
             sign: lt.test.sign(),
-            y0_top: sim.bodies.pos[lt.top[0]].y,
-            y0_bottom: sim.bodies.pos[lt.bottom[0]].y,
+            y0_top: y_of(sim, lt.top[0]),
+            y0_bottom: y_of(sim, lt.bottom[0]),
             free: (0..sim.bodies.len()).filter(|&i| !sim.bodies.blocked[i].is_all()).collect(),
             specimen: (0..sim.bodies.len()).filter(|i| !lt.top.contains(i) && !lt.bottom.contains(i)).collect(),
             gravity,
@@ -104,17 +104,16 @@ impl Probe<'_> {
 
     /// The strain and the two reactions' stresses: what the peak is tracked on at every step.
     fn platens(&self, sim: &Simulation) -> (f64, f64, f64) {
-        let b = &sim.bodies;
         let mut s = 0.0;
         for &i in &self.lt.top {
-            s += b.force[i].y;
+            s += sim.force_on(i).0.y;
         }
         let mut sb = 0.0;
         for &i in &self.lt.bottom {
-            sb += b.force[i].y;
+            sb += sim.force_on(i).0.y;
         }
-        let dy_top = b.pos[self.lt.top[0]].y - self.y0_top;
-        let dy_bottom = b.pos[self.lt.bottom[0]].y - self.y0_bottom;
+        let dy_top = y_of(sim, self.lt.top[0]) - self.y0_top;
+        let dy_bottom = y_of(sim, self.lt.bottom[0]) - self.y0_bottom;
         let strain = -self.sign * (dy_top - dy_bottom) / self.lt.height;
         (strain, self.sign * s / self.lt.area, -self.sign * sb / self.lt.area)
     }
@@ -163,13 +162,23 @@ impl Probe<'_> {
             stress: Probe::stress(stress_top, stress_bottom),
             stress_top,
             stress_bottom,
-            coordination: 2.0 * real as f64 / b.len() as f64,
+            // Over all bodies, walls included (spec 6.4).
+            coordination: 2.0 * real as f64 / (b.len() + sim.walls.len()) as f64,
             bonds_intact: intact as u64,
             bonds_broken: bonds_initial as i64 - intact as i64,
             kinetic_energy: ke,
             elastic_energy: elastic,
             unbalanced_force: unbalanced,
         }
+    }
+}
+
+/// The y coordinate of a platen body: a sphere's centre or a wall's plane.
+fn y_of(sim: &Simulation, id: usize) -> f64 {
+    if sim.walls.is_wall(id) {
+        sim.walls.pos[id - sim.walls.first].y
+    } else {
+        sim.bodies.pos[id].y
     }
 }
 
@@ -268,6 +277,11 @@ pub fn run_rust(
                 dir.display()
             )));
         }
+        if let Err(e) = crate::interrupt::check("our engine ran the loading test") {
+            run.write_curves()?;
+            run.write_meta(&sim, t0, StopReason::Interrupted, Some(e.to_string()))?;
+            return Err(e);
+        }
         let row = probe.measure(&sim, run.bonds_initial);
         run.curve.push_str(&row.to_csv());
         let now = bond_state(&sim);
@@ -337,7 +351,10 @@ impl<'a> Recorder<'a> {
     /// below its fraction of the peak; or the strain limit.
     fn stop_reason(&self, row: &CurveRow) -> Option<StopReason> {
         let p = &self.peak;
-        if p.stress > 0.0 && row.bonds_broken > 0 && row.step > p.step && row.stress < self.lt.post_peak_fraction * p.stress
+        if p.stress > 0.0
+            && row.bonds_broken > 0
+            && row.step > p.step
+            && row.stress < self.lt.post_peak_fraction * p.stress
         {
             Some(StopReason::PostPeak)
         } else if row.strain >= self.lt.max_strain {

@@ -6,6 +6,8 @@
 pub mod bench;
 pub mod hard_cases;
 pub mod loading;
+pub mod matrix;
+pub mod paper;
 pub mod parity;
 pub mod refresh;
 pub mod specimen_table;
@@ -79,9 +81,28 @@ pub fn kind_of(case: &ResolvedCase) -> Box<dyn RunKind + '_> {
 /// stays in `<dir>.partial`.
 pub fn staged<T>(dir: &Path, f: impl FnOnce(&Path) -> Result<T, DemparError>) -> Result<T, DemparError> {
     let stage = StagedDir::begin(dir)?;
-    let v = f(&stage.staging)?;
+    let v = f(&stage.staging).inspect_err(|e| {
+        if let DemparError::Interrupted { .. } = e {
+            mark_interrupted(&stage.staging, &e.to_string());
+        }
+    })?;
     stage.commit()?;
     Ok(v)
+}
+
+/// Marks a run stopped by a signal: its `meta.json` (written or not) says `complete: false`
+/// and why, so that nothing reads it as finished.
+fn mark_interrupted(dir: &Path, reason: &str) {
+    let p = dir.join("meta.json");
+    let mut meta = std::fs::read_to_string(&p)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .filter(|v| v.is_object())
+        .unwrap_or_else(|| serde_json::json!({}));
+    meta["complete"] = serde_json::Value::Bool(false);
+    meta["stop_reason"] = serde_json::Value::from("interrupted");
+    meta["detail"] = serde_json::Value::from(reason);
+    let _ = crate::fsutil::write_atomic(&p, serde_json::to_string_pretty(&meta).unwrap().as_bytes());
 }
 
 /// Our engine on a case, into `dir` (atomically).
@@ -129,6 +150,9 @@ fn check_yade_bonds(case: &ResolvedCase, d: &Path) -> Result<(), DemparError> {
             DemparError::Engine(format!("{}: line {}: {line:?}: expected id1,id2", p.display(), k + 1))
         })?);
     }
+    // The bond list is of spheres; a wall's contacts are not bonds.
+    let n = case.spheres.len() as u32;
+    real.retain(|&(a, b): &(u32, u32)| a < n && b < n);
     real.sort_unstable();
     match build::bond_set_difference(&real, &case.bonds.pairs) {
         None => Ok(()),

@@ -34,6 +34,9 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<Meta, DemparError> {
         if sim.iter() >= case.steps {
             break;
         }
+        if sim.iter() % 256 == 0 {
+            crate::interrupt::check("our engine ran the parity trace")?;
+        }
         sim.step();
     }
     let meta = Meta {

@@ -68,3 +68,37 @@ impl Recorded {
         }
     }
 }
+
+/// Records the YADE results of a finished matrix (`dempar matrix ... --engines yade`) as the
+/// references of their cases, without running anything again: for runs too long to make twice
+/// (the paper's, hours each in YADE).
+pub fn record_from_matrix(matrix_dir: &Path, root: &Path) -> Result<Vec<Refreshed>, DemparError> {
+    use super::matrix::{job_case, read_plan, state, JobState};
+    let plan = read_plan(matrix_dir)?;
+    let version = plan.yade.version.clone().ok_or_else(|| {
+        DemparError::Input(format!("{}: the matrix ran no YADE job", matrix_dir.join("plan.json").display()))
+    })?;
+    let mut out = Vec::new();
+    for job in plan.jobs.iter().filter(|j| j.engine == crate::results::Engine::Yade) {
+        if state(matrix_dir, job) != JobState::Done {
+            return Err(DemparError::Input(format!(
+                "{}: job {} ({}) has not finished: run the matrix to its end first",
+                matrix_dir.display(),
+                job.index,
+                job.label
+            )));
+        }
+        let c = job_case(&job.case_file, &job.params)?;
+        let before = references::find(&c, root).ok().map(|(dir, _)| Recorded::read(&dir));
+        let kind = kind_of(&c);
+        let from = matrix_dir.join(&job.dir);
+        let dir = references::record(&c, kind.name(), root, &version, |into| kind.record(&from, into))?;
+        let change = match before {
+            None => "new (or was stale)".to_string(),
+            Some(old) => old.change_to(&Recorded::read(&dir)),
+        };
+        println!("{}: {} ({change})", c.name, dir.display());
+        out.push(Refreshed { case: c.name.clone(), dir, change });
+    }
+    Ok(out)
+}

@@ -2,8 +2,10 @@
 //! and set their sphere counts and coordination numbers beside the paper's.
 
 use crate::case;
+use crate::case::schema::RelaxationEntry;
 use crate::case::specimen::{self, BuiltSpecimen};
 use crate::error::DemparError;
+use dempar_engine::specimen::OverlapStats;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -36,6 +38,9 @@ pub struct Row {
     pub spheres_ratio: Option<f64>,
     /// Ours minus the paper's.
     pub coordination_diff: Option<f64>,
+    /// The bonded pairs' nominal overlaps and what making the contact radii overlap-free asks:
+    /// the spheres' relative shrink and the bonded gaps it leaves (see `specimen.contact`).
+    pub overlap: OverlapStats,
 }
 
 #[derive(Debug, Serialize)]
@@ -43,11 +48,17 @@ pub struct Table {
     pub rows: Vec<Row>,
 }
 
-pub fn specimen_table(paths: &[PathBuf]) -> Result<Table, DemparError> {
+/// The table of the cases' specimens; `relaxation` replaces each generated specimen's own (to
+/// set the two packings side by side).
+pub fn specimen_table(paths: &[PathBuf], relaxation: Option<RelaxationEntry>) -> Result<Table, DemparError> {
     let files = crate::runs::collect_cases(paths)?;
     let mut rows = Vec::new();
     for f in files {
-        let c = case::load(&f)?;
+        let mut file = case::read_file(&f)?;
+        if let (Some(r), Some(g)) = (relaxation, file.specimen.as_mut().and_then(|s| s.generate.as_mut())) {
+            g.relaxation = r;
+        }
+        let c = case::load_file(file, &f)?;
         let Some(b) = &c.specimen else { continue };
         let r = c.reference.as_ref();
         let cn = specimen::coordination(b);
@@ -65,6 +76,11 @@ pub fn specimen_table(paths: &[PathBuf]) -> Result<Table, DemparError> {
             paper_coordination,
             spheres_ratio: paper_spheres.map(|p| b.specimen.len() as f64 / p as f64),
             coordination_diff: paper_coordination.map(|p| cn - p),
+            overlap: dempar_engine::specimen::overlap_stats(
+                &b.specimen,
+                &b.bonds,
+                &b.contact_radii.clone().unwrap_or_else(|| dempar_engine::specimen::contact_radii(&b.specimen)),
+            ),
         });
     }
     if rows.is_empty() {
@@ -75,13 +91,13 @@ pub fn specimen_table(paths: &[PathBuf]) -> Result<Table, DemparError> {
 
 pub fn print_table(t: &Table) {
     println!(
-        "{:<26} {:>7} {:>7} {:>6} {:>6} {:>7} {:>6} {:>7}",
-        "case", "spheres", "paper", "ratio", "CN", "paperCN", "diff", "seconds"
+        "{:<26} {:>7} {:>7} {:>6} {:>6} {:>7} {:>6} {:>9} {:>9} {:>7} {:>7}",
+        "case", "spheres", "paper", "ratio", "CN", "paperCN", "diff", "overlap", "shrink %", "gap", "seconds"
     );
     let opt = |v: Option<f64>, p: usize| v.map(|x| format!("{x:.p$}")).unwrap_or_else(|| "-".into());
     for r in &t.rows {
         println!(
-            "{:<26} {:>7} {:>7} {:>6} {:>6.2} {:>7} {:>6} {:>7.2}",
+            "{:<26} {:>7} {:>7} {:>6} {:>6.2} {:>7} {:>6} {:>9} {:>9} {:>7.3} {:>7.2}",
             r.case,
             r.spheres,
             r.paper_spheres.map(|p| p.to_string()).unwrap_or_else(|| "-".into()),
@@ -89,6 +105,9 @@ pub fn print_table(t: &Table) {
             r.coordination,
             opt(r.paper_coordination, 2),
             opt(r.coordination_diff, 2),
+            format!("{:.3}/{:.2}", r.overlap.overlap_mean, r.overlap.overlap_max),
+            format!("{:.1}/{:.1}", 100.0 * r.overlap.shrink_mean, 100.0 * r.overlap.shrink_max),
+            r.overlap.gap_mean,
             r.seconds
         );
     }

@@ -24,23 +24,42 @@ pub enum YadeSource {
     Recorded(PathBuf),
 }
 
-fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> CaseReport {
-    let dir = out.join(&case.name);
-    let kind = kind_of(case);
-    let mut report = CaseReport {
+/// A case's report with no result yet.
+pub fn empty_report(case: &ResolvedCase) -> CaseReport {
+    CaseReport {
         name: case.name.clone(),
         source: case.source.display().to_string(),
         pass: false,
-        kind: kind.name(),
+        kind: kind_of(case).name(),
         metrics: None,
         failures: vec![],
         wall_s: None,
         error: None,
-    };
+    }
+}
+
+/// Compares our run in `rust_dir` with YADE's side into `report`.
+pub fn judge(
+    case: &ResolvedCase,
+    rust_dir: &Path,
+    yade: YadeSide<'_>,
+    report: &mut CaseReport,
+) -> Result<(), DemparError> {
+    let c = kind_of(case).compare(case, rust_dir, yade)?;
+    report.pass = c.pass;
+    report.failures = c.failures;
+    report.metrics = Some(c.metrics);
+    report.wall_s = Some(c.wall_s);
+    Ok(())
+}
+
+fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> CaseReport {
+    let dir = out.join(&case.name);
+    let mut report = empty_report(case);
     let result = (|| -> Result<(), DemparError> {
         fsutil::create_dir_all(&dir)?;
         let (rust_dir, yade_dir) = (dir.join("rust"), dir.join("yade"));
-        let c = match src {
+        match src {
             YadeSource::Live(cfg) => {
                 let (r, y) = std::thread::scope(|s| {
                     let y = s.spawn(|| run_yade(cfg, case, &yade_dir));
@@ -48,19 +67,14 @@ fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> CaseRepor
                     (r, y.join().unwrap_or_else(|_| Err(DemparError::Engine("YADE runner panicked".into()))))
                 });
                 r.and(y)?;
-                kind.compare(case, &rust_dir, YadeSide::Live(&yade_dir))?
+                judge(case, &rust_dir, YadeSide::Live(&yade_dir), &mut report)
             }
             YadeSource::Recorded(root) => {
                 let (ref_dir, _) = crate::results::references::find(case, root)?;
                 run_ours(case, &rust_dir, &RunOptions::default())?;
-                kind.compare(case, &rust_dir, YadeSide::Recorded(&ref_dir))?
+                judge(case, &rust_dir, YadeSide::Recorded(&ref_dir), &mut report)
             }
-        };
-        report.pass = c.pass;
-        report.failures = c.failures;
-        report.metrics = Some(c.metrics);
-        report.wall_s = Some(c.wall_s);
-        Ok(())
+        }
     })();
     if let Err(e) = result {
         report.error = Some(e.to_string());
@@ -164,7 +178,12 @@ pub fn validate(
         (YadeSource::Recorded(references.to_path_buf()), version, "recorded")
     };
     fsutil::create_dir_all(out)?;
-    let reports: Vec<CaseReport> = cases.iter().map(|c| validate_case(&src, c, out)).collect();
+    let mut reports: Vec<CaseReport> = Vec::new();
+    for c in &cases {
+        reports.push(validate_case(&src, c, out));
+        // A signal stops the validation (the case it stopped is kept as partial).
+        crate::interrupt::check("validating the cases")?;
+    }
     let engine_failed = reports.iter().any(|r| r.error.is_some());
     let pass = reports.iter().all(|r| r.pass) && sweep.as_ref().is_none_or(|s| s.pass);
     let verdict = Verdict { yade: YadeInfo { version, mode: mode_name }, pass, cases: reports, sweep };

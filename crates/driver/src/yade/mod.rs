@@ -111,6 +111,14 @@ impl YadeConfig {
                         stderr_tail(dir)
                     )));
                 }
+                Ok(None) if crate::interrupt::received().is_some() => {
+                    let sig = crate::interrupt::received().unwrap();
+                    stop(&mut child);
+                    return Err(DemparError::Interrupted {
+                        signal: sig,
+                        what: format!("YADE ran {} (YADE stopped too)", script.display()),
+                    });
+                }
                 Ok(None) => {
                     if self.progress && last_echo.elapsed() > Duration::from_secs(2) {
                         last_echo = Instant::now();
@@ -127,6 +135,10 @@ impl YadeConfig {
             }
         };
         if !status.success() {
+            // A signal to the whole job (a cancelled Slurm task) may reach YADE before us.
+            if let Some(sig) = crate::interrupt::received() {
+                return Err(DemparError::Interrupted { signal: sig, what: format!("YADE ran {}", script.display()) });
+            }
             return Err(DemparError::Engine(format!(
                 "YADE failed ({}) running {}{}",
                 describe(status),
@@ -136,6 +148,23 @@ impl YadeConfig {
         }
         Ok(())
     }
+}
+
+/// Stops YADE: SIGTERM, then SIGKILL if it is still there after 5 s. Only the YADE process
+/// itself is signalled (it does not fork): procps-ng 4.0.2's `kill -KILL -PGID` killed every
+/// process of the machine when tried here.
+fn stop(child: &mut std::process::Child) {
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    let until = Instant::now() + Duration::from_secs(5);
+    while Instant::now() < until {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
 }
 
 fn describe(s: ExitStatus) -> String {

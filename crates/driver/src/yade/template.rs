@@ -33,6 +33,19 @@ impl YadeConfig {
         }
     }
 
+    /// A digest of the scene template and `t` as this configuration reads them: a YADE result
+    /// depends on the script, not on the rest of our binary.
+    pub fn template_fingerprint(&self, t: &Template) -> Result<String, DemparError> {
+        use sha2::{Digest, Sha256};
+        let mut h = Sha256::new();
+        h.update(self.template_text("scene.py.tmpl", SCENE)?);
+        h.update(self.template_text(t.file, t.text)?);
+        for (k, v) in (t.constants)() {
+            h.update(format!("{k}={v}"));
+        }
+        Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+    }
+
     /// Writes `case.json` and the script into `dir`. Returns the script's path.
     pub fn render(&self, case: &ResolvedCase, dir: &Path, t: &Template) -> Result<PathBuf, DemparError> {
         let case_path = dir.join("case.json");

@@ -736,6 +736,7 @@ fn bounding_prism(s: &Specimen) -> Shape {
 
 /// How much a packing overlaps, over a bond list, and what `contact_radii` makes of it.
 #[derive(Clone, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct OverlapStats {
     pub bonds: usize,
     /// Share of the bonded pairs whose nominal spheres overlap.

@@ -129,6 +129,9 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<EngineOutcome, Dempar
     let mut unstable: Option<String> = None;
     let t0 = Instant::now();
     for k in 0..case.steps {
+        if k % 256 == 0 {
+            crate::interrupt::check("our engine ran the hard case")?;
+        }
         let record = k == 0 || (k + 1) % interval == 0 || k + 1 == case.steps;
         let before = if record { Some((sim.bodies.vel.clone(), sim.bodies.ang_vel.clone())) } else { None };
         if k == 0 {

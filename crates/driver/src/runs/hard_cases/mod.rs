@@ -238,7 +238,7 @@ pub fn run_yade(cfg: &YadeConfig, case: &ResolvedCase, dir: &Path) -> Result<Eng
 fn outcome(r: Result<EngineOutcome, DemparError>) -> Result<EngineOutcome, DemparError> {
     match r {
         Ok(o) => Ok(o),
-        Err(e @ DemparError::Output(_)) => Err(e),
+        Err(e @ (DemparError::Output(_) | DemparError::Interrupted { .. })) => Err(e),
         Err(e) => Ok(EngineOutcome::error(&e)),
     }
 }

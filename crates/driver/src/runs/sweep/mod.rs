@@ -6,7 +6,7 @@
 
 mod params;
 
-pub use params::{parse_engines, parse_param, Param, ParamSpec, PARAMS};
+pub use params::{apply, parse_engines, parse_param, Param, ParamSpec, PARAMS};
 
 use super::{run_ours, run_yade, RunOptions};
 use crate::case::schema::TimeStep;

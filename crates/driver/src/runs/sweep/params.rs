@@ -31,7 +31,7 @@ impl Param {
         }
     }
 
-    fn parse(s: &str) -> Option<Param> {
+    pub fn parse(s: &str) -> Option<Param> {
         match s {
             "dt_factor" => Some(Param::DtFactor),
             "damping" => Some(Param::Damping),
@@ -114,7 +114,7 @@ pub fn parse_engines(arg: &str) -> Result<Vec<Engine>, DemparError> {
 
 /// The case with `param = value` applied. The step limit is raised as the time step falls
 /// (dt_factor, d_min), so each setting has at least the simulated time of the case.
-pub(super) fn apply(file: &mut CaseFile, param: Param, v: f64, source: &Path) -> Result<(), DemparError> {
+pub fn apply(file: &mut CaseFile, param: Param, v: f64, source: &Path) -> Result<(), DemparError> {
     let flag = |why: &str| DemparError::Input(format!("--param {}={}: {}: {why}", param.name(), v, source.display()));
     let old = match param {
         Param::DtFactor => match &mut file.time_step {

@@ -1,0 +1,59 @@
+//! SIGINT and SIGTERM (Ctrl-C, `kill`, a cancelled Slurm task): noted in a flag that the long
+//! loops look at, so that a run stops where it is, stops its YADE child too, keeps what it
+//! wrote in `DIR.partial` marked incomplete with the reason, and exits 130 or 143.
+
+use crate::error::DemparError;
+use std::sync::atomic::{AtomicI32, Ordering};
+use std::sync::Once;
+
+/// The signal received (0: none).
+static SIGNAL: AtomicI32 = AtomicI32::new(0);
+static INSTALL: Once = Once::new();
+
+extern "C" fn note(sig: libc::c_int) {
+    // Only an atomic store: all a signal handler may safely do.
+    SIGNAL.store(sig, Ordering::SeqCst);
+}
+
+/// Installs the handlers (once). After the first signal a second one of the same kind ends the
+/// process at once, as without dempar's handling.
+pub fn install() {
+    INSTALL.call_once(|| {
+        for sig in [libc::SIGINT, libc::SIGTERM] {
+            // SAFETY: `note` is async-signal-safe (one atomic store); SA_RESETHAND restores the
+            // default action after the first delivery, so a second signal terminates.
+            unsafe {
+                let mut act: libc::sigaction = std::mem::zeroed();
+                act.sa_sigaction = note as *const () as usize;
+                act.sa_flags = libc::SA_RESETHAND | libc::SA_RESTART;
+                libc::sigemptyset(&mut act.sa_mask);
+                libc::sigaction(sig, &act, std::ptr::null_mut());
+            }
+        }
+    });
+}
+
+/// The signal received so far, if any.
+pub fn received() -> Option<i32> {
+    match SIGNAL.load(Ordering::SeqCst) {
+        0 => None,
+        s => Some(s),
+    }
+}
+
+/// `Err(Interrupted)` once a signal has arrived: for loops to call between their steps.
+pub fn check(what: &str) -> Result<(), DemparError> {
+    match received() {
+        None => Ok(()),
+        Some(sig) => Err(DemparError::Interrupted { signal: sig, what: what.to_string() }),
+    }
+}
+
+/// The signal's name, for messages.
+pub fn name(sig: i32) -> &'static str {
+    match sig {
+        libc::SIGINT => "SIGINT",
+        libc::SIGTERM => "SIGTERM",
+        _ => "a signal",
+    }
+}

@@ -1,0 +1,175 @@
+//! The paper's report (`dempar paper`): its Figures 3-6 as plots, one per series with both
+//! engines overlaid (stress in MPa against strain in per mille); the maps of Figures 7-10 for
+//! one case of each test; the table of strengths, stiffnesses and strains per case and engine
+//! with both engines' wall times; how the two engines agree; and the trend verdicts.
+
+use super::maps::{events_until, read_snap, specimen_svg, Picture};
+use super::plots::{esc, lines_plot, Line, PALETTE};
+use crate::error::DemparError;
+use crate::results::loading::read_curve;
+use crate::results::Engine;
+use crate::runs::paper::Paper;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The paper's figures: number, what varies, and (case suffix, legend) for each curve.
+const FIGURES: [(u32, &str, &[(&str, &str)]); 4] = [
+    (
+        3,
+        "initial porosity p",
+        &[("2d-p90", "p=90%"), ("2d-p95", "p=95%"), ("2d-p100", "p=100%"), ("2d-p125", "p=125%")],
+    ),
+    (
+        4,
+        "minimum sphere diameter",
+        &[
+            ("2d-dmin1", "dmin 1"),
+            ("2d-dmin0.5", "dmin 0.5"),
+            ("2d-dmin0.25", "dmin 0.25"),
+            ("2d-dmin0.125", "dmin 0.125"),
+        ],
+    ),
+    (5, "3D against 2D (d_min 1 mm)", &[("3d", "3D"), ("2d-dmin1", "2D")]),
+    (6, "three phases (ITZ) against two (d_min 0.25 mm)", &[("2d-itz", "ITZ"), ("2d-dmin0.25", "two phases")]),
+];
+
+/// One figure's panel for one test: every case of it, ours solid and YADE's dashed.
+fn panel(
+    fig: u32,
+    what: &str,
+    test: &str,
+    cases: &[(&str, &str)],
+    dir: &dyn Fn(&str, Engine) -> Option<PathBuf>,
+) -> String {
+    let mut curves: Vec<(String, &str, bool, Vec<(f64, f64)>)> = Vec::new();
+    for (k, (suffix, legend)) in cases.iter().enumerate() {
+        let case = format!("{test}-{suffix}");
+        for (engine, dashed, who) in [(Engine::Rust, false, "ours"), (Engine::Yade, true, "YADE")] {
+            let Some(d) = dir(&case, engine) else { continue };
+            let Ok(c) = read_curve(&d.join("curve.csv")) else { continue };
+            let pts = c.iter().map(|r| (r.strain * 1e3, r.stress * 1e-6)).collect();
+            curves.push((format!("{legend} {who}"), PALETTE[k % PALETTE.len()], dashed, pts));
+        }
+    }
+    if curves.is_empty() {
+        return String::new();
+    }
+    let lines: Vec<Line> =
+        curves.iter().map(|(n, c, d, p)| Line { name: n, color: c, dashed: *d, points: p }).collect();
+    let panel = if test == "compression" { "A" } else { "B" };
+    lines_plot(&format!("Fig. {fig}{panel}: {test}, {what}"), "strain (‰)", "stress (MPa)", &lines)
+}
+
+/// The crack and force pictures of one case, for each engine, at the start, the peak and after.
+fn maps(case: &str, dir: &dyn Fn(&str, Engine) -> Option<PathBuf>) -> String {
+    let mut s = format!("<h3>{}</h3>", esc(case));
+    for (what, label) in
+        [(Picture::Cracks, "deformed specimen and broken bonds"), (Picture::Forces, "contact normal forces")]
+    {
+        let _ = write!(s, "<h4>{label}</h4><div class=\"row\">");
+        for (engine, who) in [(Engine::Rust, "dempar"), (Engine::Yade, "YADE")] {
+            let Some(d) = dir(case, engine) else { continue };
+            let curve = read_curve(&d.join("curve.csv")).unwrap_or_default();
+            let peak = curve.iter().max_by(|a, b| a.stress.total_cmp(&b.stress)).map(|r| r.step as f64).unwrap_or(0.0);
+            for (snap, until) in [("peak", peak), ("post-peak", f64::INFINITY)] {
+                if let Some(sn) = read_snap(&d.join("snapshots").join(snap)) {
+                    s.push_str(&specimen_svg(&sn, what, &events_until(&d, until), &format!("{who}, {snap}")));
+                }
+            }
+        }
+        s.push_str("</div>");
+    }
+    s
+}
+
+/// Writes `out/report.html` for the paper; `dir(case, engine)` says where a run's files are.
+pub fn write(out: &Path, p: &Paper, dir: &dyn Fn(&str, Engine) -> Option<PathBuf>) -> Result<PathBuf, DemparError> {
+    let mut b = String::new();
+    let _ = write!(
+        b,
+        "<h1>Nitka &amp; Tejchman in both engines</h1><p>YADE {}; our engine {}. Stress: the mean of the two \
+         platens' reactions over the loaded section; strain: their relative displacement over the height.</p>",
+        esc(p.yade_version.as_deref().unwrap_or("not run")),
+        crate::ENGINE_VERSION
+    );
+    for (fig, what, cases) in FIGURES {
+        b.push_str("<div class=\"row\">");
+        for test in ["compression", "tension"] {
+            b.push_str(&panel(fig, what, test, cases, dir));
+        }
+        b.push_str("</div>");
+    }
+    b.push_str(
+        "<h2>Strength, stiffness and strain at the peak</h2><table><tr><th>case</th><th>engine</th><th>spheres</th>\
+         <th>coordination</th><th>peak stress (MPa)</th><th>strain at peak (‰)</th><th>E (GPa, 10-40% of peak)</th>\
+         <th>ductility</th><th>bonds broken at peak</th><th>past the peak</th><th>steps</th><th>wall (s)</th></tr>",
+    );
+    for r in &p.rows {
+        let _ = write!(
+            b,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.2}</td><td>{:.3}</td><td>{:.3}</td><td>{:.2}</td><td>{}</td>\
+             <td>{}</td><td>{}</td><td>{}</td><td>{:.1}</td></tr>",
+            esc(&r.case),
+            r.engine,
+            r.spheres,
+            r.coordination_start,
+            r.peak_stress / 1e6,
+            r.strain_at_peak * 1e3,
+            r.modulus / 1e9,
+            r.ductility.map(|d| format!("{d:.3}")).unwrap_or_else(|| "-".into()),
+            r.broken_bonds_at_peak,
+            if r.post_peak_reached { "yes" } else { "<b class=fail>no</b>" },
+            r.steps,
+            r.wall_s
+        );
+    }
+    b.push_str("</table>");
+    if !p.agreement.is_empty() {
+        b.push_str("<h2>The two engines</h2><table><tr><th>case</th><th>peak-stress error</th><th>strain-at-peak error</th><th>curves</th><th>verdict</th></tr>");
+        for a in &p.agreement {
+            let _ = write!(
+                b,
+                "<tr><td>{}</td><td>{:.2e}</td><td>{:.2e}</td><td>{}</td><td class={}>{}</td></tr>",
+                esc(&a.case),
+                a.peak_stress_rel_err,
+                a.strain_at_peak_rel_err,
+                if a.curve_identical { "identical" } else { "differ" },
+                if a.pass { "ok" } else { "fail" },
+                if a.pass { "pass" } else { "FAIL" }
+            );
+        }
+        b.push_str("</table>");
+    }
+    b.push_str("<h2>The paper's trends</h2><table><tr><th>trend</th><th>engine</th><th></th><th>evidence</th></tr>");
+    for t in &p.trends {
+        let _ = write!(
+            b,
+            "<tr><td>{}</td><td>{}</td><td class={}>{}</td><td>{}</td></tr>",
+            esc(&t.name),
+            t.engine,
+            if t.holds { "ok" } else { "fail" },
+            if t.holds { "holds" } else { "does not hold" },
+            esc(&t.evidence)
+        );
+    }
+    b.push_str("</table><h2>Figures 7-10: cracks and forces</h2>");
+    for test in ["compression", "tension"] {
+        if let Some(r) = p
+            .rows
+            .iter()
+            .find(|r| r.case == format!("{test}-2d-p95"))
+            .or_else(|| p.rows.iter().find(|r| r.case.starts_with(test)))
+        {
+            b.push_str(&maps(&r.case, dir));
+        }
+    }
+    let html = format!(
+        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>dempar: the paper</title><style>\
+         body{{font-family:sans-serif;margin:16px;}} .row{{display:flex;flex-wrap:wrap;gap:8px;align-items:flex-start}}\
+         table{{border-collapse:collapse;margin:8px 0}} td,th{{border:1px solid #ccc;padding:2px 6px;font-size:12px}}\
+         .ok{{color:#2b8a3e}} .fail{{color:#c92a2a}} svg{{background:#fafafa}}</style></head><body>{b}</body></html>"
+    );
+    let path = out.join("report.html");
+    crate::fsutil::write_atomic(&path, html.as_bytes())?;
+    Ok(path)
+}

@@ -1,0 +1,60 @@
+//! The local backend: the jobs run here, `jobs` at a time, each as its own process
+//! (`dempar matrix-task DIR INDEX`, the same command a Slurm array task runs), its output in
+//! `DIR/logs/<index>.log`.
+
+use super::{log_path, progress_line, Plan};
+use crate::error::DemparError;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Runs the jobs `indices` of `plan` in `out`, `jobs` at a time; returns when all have ended.
+/// On SIGINT or SIGTERM the running tasks are sent SIGTERM and the error says so.
+pub fn run_local(out: &Path, plan: &Plan, indices: &[usize], jobs: usize, progress: bool) -> Result<(), DemparError> {
+    let exe = std::env::current_exe().map_err(|e| DemparError::Engine(format!("the dempar executable: {e}")))?;
+    let started = Instant::now();
+    let mut queue = indices.iter().copied();
+    let mut running: Vec<(usize, Child)> = Vec::new();
+    let mut last = Instant::now();
+    loop {
+        if let Some(sig) = crate::interrupt::received() {
+            for (_, c) in &mut running {
+                // SAFETY: kill(2) on our own child's pid, with SIGTERM.
+                unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGTERM) };
+            }
+            for (_, c) in &mut running {
+                let _ = c.wait();
+            }
+            return Err(DemparError::Interrupted { signal: sig, what: "running the matrix".into() });
+        }
+        while running.len() < jobs.max(1) {
+            let Some(k) = queue.next() else { break };
+            let log = std::fs::File::create(log_path(out, &plan.jobs[k]))
+                .map_err(|e| crate::fsutil::io_error(&log_path(out, &plan.jobs[k]), "cannot create", e))?;
+            let err = log.try_clone().map_err(|e| DemparError::Output(format!("log: {e}")))?;
+            let child = Command::new(&exe)
+                .arg("matrix-task")
+                .arg(out)
+                .arg(k.to_string())
+                .stdin(Stdio::null())
+                .stdout(log)
+                .stderr(err)
+                .spawn()
+                .map_err(|e| DemparError::Engine(format!("cannot start {}: {e}", exe.display())))?;
+            running.push((k, child));
+        }
+        running.retain_mut(|(_, c)| !matches!(c.try_wait(), Ok(Some(_))));
+        if running.is_empty() {
+            break;
+        }
+        if progress && last.elapsed() > Duration::from_secs(5) {
+            last = Instant::now();
+            eprintln!("{}", progress_line(out, plan, started));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    if progress {
+        eprintln!("{}", progress_line(out, plan, started));
+    }
+    Ok(())
+}

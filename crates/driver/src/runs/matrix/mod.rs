@@ -1,0 +1,510 @@
+//! `dempar matrix`: every case x engine x parameter value as one job, each one run writing its
+//! own result directory atomically, run here N at a time (`local`) or as one Slurm job array
+//! (`slurm`); then the same verdicts and report as `validate`, built from the collected results.
+//!
+//! The plan (`DIR/plan.json`) lists the jobs with a hash of all they depend on: the resolved
+//! case, the parameters, and the engine's version (our binary's SHA-256; YADE's version and
+//! the templates' text). A job is done when `DIR/<label>/<engine>/job.json` carries its hash,
+//! so submitting the same matrix again runs only what is missing, stale or was cancelled;
+//! failed jobs (deterministic: they would fail again) are rerun with `--rerun-failed`.
+
+mod local;
+pub mod slurm;
+pub mod task;
+
+use super::sweep::{apply, Param, ParamSpec};
+use crate::case::ResolvedCase;
+use crate::error::DemparError;
+use crate::fsutil;
+use crate::results::Engine;
+use crate::yade::YadeConfig;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+
+/// Where the YADE jobs find YADE and their templates.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct YadeSettings {
+    pub program: PathBuf,
+    pub scripts_dir: Option<PathBuf>,
+    pub timeout_s: f64,
+    pub version: Option<String>,
+}
+
+/// One job: one case, at one setting of the parameters, in one engine.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Job {
+    pub index: usize,
+    pub case_file: PathBuf,
+    /// The case's name with its parameter values: `compression-2d@dt_factor=0.5`.
+    pub label: String,
+    pub engine: Engine,
+    pub params: Vec<(String, f64)>,
+    /// Of everything the result depends on; equal hashes, equal results.
+    pub hash: String,
+    /// The result directory, relative to the matrix's: `<label>/<engine>`.
+    pub dir: PathBuf,
+    /// A generous bound on its run time (s), for a cluster's time limit.
+    pub estimate_s: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Plan {
+    pub dempar_version: String,
+    pub yade: YadeSettings,
+    pub jobs: Vec<Job>,
+}
+
+/// What the caller asks for: each case file in each of its engines, at every combination of
+/// the parameters' values.
+pub struct Request<'a> {
+    pub runs: Vec<(PathBuf, Vec<Engine>)>,
+    pub params: Vec<ParamSpec>,
+    pub out: &'a Path,
+}
+
+impl Request<'_> {
+    /// Every case of `cases` (files, or directories of *.json) in every one of `engines`.
+    pub fn product<'a>(
+        cases: &[PathBuf],
+        engines: &[Engine],
+        params: Vec<ParamSpec>,
+        out: &'a Path,
+    ) -> Result<Request<'a>, DemparError> {
+        let runs = super::collect_cases(cases)?.into_iter().map(|f| (f, engines.to_vec())).collect();
+        Ok(Request { runs, params, out })
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Our binary's SHA-256: what our engine's results depend on besides the case.
+fn exe_sha256() -> Result<String, DemparError> {
+    let exe = std::env::current_exe().map_err(|e| DemparError::Engine(format!("the dempar executable: {e}")))?;
+    let bytes = std::fs::read(&exe).map_err(|e| DemparError::Engine(format!("{}: {e}", exe.display())))?;
+    Ok(hex(&Sha256::digest(&bytes)))
+}
+
+/// The case file with the parameter values applied, resolved.
+pub fn job_case(case_file: &Path, params: &[(String, f64)]) -> Result<ResolvedCase, DemparError> {
+    let mut file = crate::case::read_file(case_file)?;
+    for (name, v) in params {
+        let p = Param::parse(name).ok_or_else(|| DemparError::Input(format!("--param {name}: unknown parameter")))?;
+        apply(&mut file, p, *v, case_file)?;
+    }
+    let mut case = crate::case::load_file(file, case_file)?;
+    case.name = label_of(&case.name, params);
+    Ok(case)
+}
+
+fn label_of(name: &str, params: &[(String, f64)]) -> String {
+    let mut s = name.to_string();
+    for (k, v) in params {
+        s.push_str(&format!("@{k}={v}"));
+    }
+    s
+}
+
+/// Every combination of the parameters' values (one empty combination without parameters).
+fn combinations(params: &[ParamSpec]) -> Vec<Vec<(String, f64)>> {
+    let mut out = vec![vec![]];
+    for p in params {
+        out = out
+            .into_iter()
+            .flat_map(|c| {
+                p.values.iter().map(move |&v| {
+                    let mut c = c.clone();
+                    c.push((p.param.name().to_string(), v));
+                    c
+                })
+            })
+            .collect();
+    }
+    out
+}
+
+/// A bound on a job's run time: its steps times its interactions at a slow cost per
+/// interaction-step (ours about 30-60 ns, YADE's 300-430 ns and its Python records: 200 ns and
+/// 2 us here, for a margin of about four).
+fn estimate_s(case: &ResolvedCase, engine: Engine) -> f64 {
+    let steps = match &case.loading {
+        Some(l) => {
+            let rate = 2.0 * l.top_velocity.abs() / l.height.max(1e-300);
+            let dt = case.time_step.value.min(1.0);
+            (case.steps as f64).min(l.max_strain / (rate * dt).max(1e-300))
+        }
+        None => case.steps as f64,
+    };
+    let interactions = case.bonds.pairs.len().max(2 * case.spheres.len()).max(1) as f64;
+    let cost = match engine {
+        Engine::Rust => 200e-9,
+        Engine::Yade => 2e-6,
+    };
+    30.0 + steps * interactions * cost
+}
+
+/// Expands cases x engines x parameter values into jobs; every case is resolved here, so that a
+/// bad case or value stops the matrix before anything runs.
+pub fn plan(req: &Request, cfg: &YadeConfig) -> Result<Plan, DemparError> {
+    if req.runs.iter().all(|(_, e)| e.is_empty()) {
+        return Err(DemparError::Input("the matrix is empty: give at least one case and one engine".into()));
+    }
+    let uses = |e: Engine| req.runs.iter().any(|(_, es)| es.contains(&e));
+    let rust_sha = if uses(Engine::Rust) { Some(exe_sha256()?) } else { None };
+    let yade_version = if uses(Engine::Yade) { Some(cfg.version()?) } else { None };
+    let mut jobs = Vec::new();
+    let mut labels = std::collections::HashSet::new();
+    for (f, engines) in &req.runs {
+        for params in combinations(&req.params) {
+            let case = job_case(f, &params).map_err(|e| match e {
+                DemparError::Input(m) if !params.is_empty() => DemparError::Input(format!("{m} (at {params:?})")),
+                e => e,
+            })?;
+            if !labels.insert(case.name.clone()) {
+                return Err(DemparError::Input(format!(
+                    "{}: case name {:?} is used by another case",
+                    f.display(),
+                    case.name
+                )));
+            }
+            let case_json = serde_json::to_string(&case).unwrap();
+            for &engine in engines {
+                let mut h = Sha256::new();
+                h.update(engine.name());
+                h.update(&case_json);
+                h.update(format!("{params:?}"));
+                match engine {
+                    Engine::Rust => h.update(rust_sha.as_deref().unwrap_or("")),
+                    Engine::Yade => {
+                        h.update(yade_version.as_deref().unwrap_or(""));
+                        h.update(cfg.template_fingerprint(crate::runs::kind_of(&case).template())?);
+                    }
+                }
+                jobs.push(Job {
+                    index: jobs.len(),
+                    case_file: std::fs::canonicalize(f).unwrap_or_else(|_| f.clone()),
+                    label: case.name.clone(),
+                    engine,
+                    params: params.clone(),
+                    hash: hex(&h.finalize()),
+                    dir: PathBuf::from(&case.name).join(engine.name()),
+                    estimate_s: estimate_s(&case, engine),
+                });
+            }
+        }
+    }
+    Ok(Plan {
+        dempar_version: crate::ENGINE_VERSION.into(),
+        yade: YadeSettings {
+            program: cfg.locate().unwrap_or_else(|_| cfg.program.clone()),
+            scripts_dir: cfg.scripts_dir.clone(),
+            timeout_s: cfg.timeout.as_secs_f64(),
+            version: yade_version,
+        },
+        jobs,
+    })
+}
+
+/// Where a job stands, from the files in the matrix directory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JobState {
+    /// Its result carries the plan's hash.
+    Done,
+    /// Not run, or its result is stale (another hash).
+    Missing,
+    Running,
+    /// The engine failed or went unstable (it would again: rerun on request).
+    Failed,
+    /// Interrupted: a signal, a cancelled or timed-out task (rerun when submitted again).
+    Cancelled,
+}
+
+/// A task's own account of its run, `DIR/logs/<index>.status.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TaskStatus {
+    pub state: JobState,
+    pub hash: String,
+    pub message: Option<String>,
+    pub wall_s: Option<f64>,
+}
+
+/// What `job.json` in a finished job's directory holds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct JobRecord {
+    pub hash: String,
+    pub label: String,
+    pub engine: Engine,
+    pub wall_s: f64,
+}
+
+pub fn status_path(out: &Path, job: &Job) -> PathBuf {
+    out.join("logs").join(format!("{}.status.json", job.index))
+}
+
+pub fn log_path(out: &Path, job: &Job) -> PathBuf {
+    out.join("logs").join(format!("{}.log", job.index))
+}
+
+/// The state of a job.
+pub fn state(out: &Path, job: &Job) -> JobState {
+    let done = std::fs::read_to_string(out.join(&job.dir).join("job.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<JobRecord>(&t).ok())
+        .is_some_and(|r| r.hash == job.hash);
+    if done {
+        return JobState::Done;
+    }
+    match std::fs::read_to_string(status_path(out, job)).ok().and_then(|t| serde_json::from_str::<TaskStatus>(&t).ok())
+    {
+        Some(s) if s.hash == job.hash && s.state != JobState::Done => s.state,
+        _ => JobState::Missing,
+    }
+}
+
+/// The last lines of a job's log.
+pub fn log_tail(out: &Path, job: &Job, lines: usize) -> String {
+    let text = std::fs::read_to_string(log_path(out, job)).unwrap_or_default();
+    let all: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    all[all.len().saturating_sub(lines)..].join("\n")
+}
+
+/// The jobs a submission runs: missing, stale or cancelled ones, and the failed ones if asked.
+pub fn to_run(out: &Path, plan: &Plan, rerun_failed: bool) -> Vec<usize> {
+    plan.jobs
+        .iter()
+        .filter(|j| match state(out, j) {
+            JobState::Done => false,
+            JobState::Failed => rerun_failed,
+            JobState::Missing | JobState::Cancelled | JobState::Running => true,
+        })
+        .map(|j| j.index)
+        .collect()
+}
+
+/// Writes the plan (atomically), after checking that the directory can hold it.
+pub fn write_plan(out: &Path, plan: &Plan) -> Result<(), DemparError> {
+    fsutil::create_dir_all(&out.join("logs"))?;
+    fsutil::write_atomic(&out.join("plan.json"), serde_json::to_string_pretty(plan).unwrap().as_bytes())
+}
+
+pub fn read_plan(out: &Path) -> Result<Plan, DemparError> {
+    let p = out.join("plan.json");
+    let t =
+        std::fs::read_to_string(&p).map_err(|e| DemparError::Input(format!("{}: cannot read: {e}", p.display())))?;
+    serde_json::from_str(&t).map_err(|e| DemparError::Input(format!("{}: malformed: {e}", p.display())))
+}
+
+/// The counts of the jobs' states.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Tally {
+    pub done: usize,
+    pub running: usize,
+    pub failed: usize,
+    pub cancelled: usize,
+    pub missing: usize,
+}
+
+pub fn tally(out: &Path, plan: &Plan) -> Tally {
+    let mut t = Tally::default();
+    for j in &plan.jobs {
+        match state(out, j) {
+            JobState::Done => t.done += 1,
+            JobState::Running => t.running += 1,
+            JobState::Failed => t.failed += 1,
+            JobState::Cancelled => t.cancelled += 1,
+            JobState::Missing => t.missing += 1,
+        }
+    }
+    t
+}
+
+/// A progress line: how many jobs are done, running, failed, the time so far and an estimate
+/// of what remains (from the finished jobs' times).
+pub fn progress_line(out: &Path, plan: &Plan, started: std::time::Instant) -> String {
+    let t = tally(out, plan);
+    let el = started.elapsed().as_secs_f64();
+    let left = plan.jobs.len() - t.done - t.failed;
+    // Elapsed time per finished job (the parallelism is in it already), times those left.
+    let eta = if t.done > 0 && left > 0 {
+        format!(", about {:.0} s left", el / t.done as f64 * left as f64)
+    } else {
+        String::new()
+    };
+    format!(
+        "matrix: {}/{} done, {} running, {} failed, {} cancelled, {:.0} s elapsed{eta}",
+        t.done,
+        plan.jobs.len(),
+        t.running,
+        t.failed,
+        t.cancelled,
+        el
+    )
+}
+
+pub use local::run_local;
+
+/// Where the jobs run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Backend {
+    /// Here, `--jobs` at a time.
+    Local,
+    /// As one Slurm job array.
+    Slurm,
+}
+
+pub struct Options {
+    pub backend: Backend,
+    pub jobs: usize,
+    /// Slurm: follow the array until it ends (local runs always do).
+    pub wait: bool,
+    pub rerun_failed: bool,
+    pub slurm: slurm::SlurmOptions,
+    pub progress: bool,
+}
+
+/// A job that failed and was not rerun, with the end of its log.
+#[derive(Debug, Clone, Serialize)]
+pub struct FailedJob {
+    pub index: usize,
+    pub label: String,
+    pub engine: Engine,
+    pub state: JobState,
+    pub message: Option<String>,
+    pub log_tail: String,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Outcome {
+    pub dir: PathBuf,
+    pub jobs: usize,
+    /// The jobs this submission ran (or submitted).
+    pub ran: Vec<usize>,
+    pub tally: Tally,
+    /// Failed or cancelled jobs after this submission, with their logs' ends.
+    pub failed: Vec<FailedJob>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slurm: Option<slurm::Submission>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub accounting: Vec<slurm::Accounted>,
+    /// The verdict of every case both engines ran (when the jobs are done).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub verdict: Option<crate::compare::verdict::Verdict>,
+}
+
+/// The jobs that failed or were cancelled, with their messages and logs.
+pub fn failures(out: &Path, plan: &Plan) -> Vec<FailedJob> {
+    plan.jobs
+        .iter()
+        .filter_map(|j| {
+            let st = state(out, j);
+            if !matches!(st, JobState::Failed | JobState::Cancelled) {
+                return None;
+            }
+            let message = std::fs::read_to_string(status_path(out, j))
+                .ok()
+                .and_then(|t| serde_json::from_str::<TaskStatus>(&t).ok())
+                .and_then(|s| s.message);
+            Some(FailedJob {
+                index: j.index,
+                label: j.label.clone(),
+                engine: j.engine,
+                state: st,
+                message,
+                log_tail: log_tail(out, j, 8),
+            })
+        })
+        .collect()
+}
+
+/// Plans the matrix, runs (or submits) what is missing, and once every job has ended builds the
+/// verdict of each case both engines ran, as `validate` does: `verdict.json`, `report.html`.
+pub fn run(cfg: &YadeConfig, req: &Request, o: &Options) -> Result<Outcome, DemparError> {
+    let plan = plan(req, cfg)?;
+    write_plan(req.out, &plan)?;
+    let indices = to_run(req.out, &plan, o.rerun_failed);
+    let mut out = Outcome {
+        dir: req.out.to_path_buf(),
+        jobs: plan.jobs.len(),
+        ran: indices.clone(),
+        tally: Tally::default(),
+        failed: vec![],
+        slurm: None,
+        accounting: vec![],
+        verdict: None,
+    };
+    let finished = match o.backend {
+        Backend::Local => {
+            run_local(req.out, &plan, &indices, o.jobs, o.progress)?;
+            true
+        }
+        Backend::Slurm if indices.is_empty() => true,
+        Backend::Slurm => {
+            let sub = slurm::submit(req.out, &plan, &indices, &o.slurm)?;
+            if o.progress {
+                eprintln!(
+                    "matrix: slurm job {} with {} tasks ({})",
+                    sub.job_id,
+                    indices.len(),
+                    req.out.join("matrix.sbatch").display()
+                );
+            }
+            if o.wait {
+                slurm::wait(req.out, &plan, &sub, o.progress)?;
+                out.accounting = slurm::accounting(&sub.job_id);
+            }
+            out.slurm = Some(sub);
+            o.wait
+        }
+    };
+    out.tally = tally(req.out, &plan);
+    out.failed = failures(req.out, &plan);
+    if finished {
+        out.verdict = collect(req.out, &plan)?;
+    }
+    Ok(out)
+}
+
+/// The verdict of every case both engines have run, from their result directories, with
+/// `verdict.json` and `report.html` written as `validate` writes them; None when no case is run
+/// in both engines (nothing to compare).
+pub fn collect(out: &Path, plan: &Plan) -> Result<Option<crate::compare::verdict::Verdict>, DemparError> {
+    use crate::compare::verdict::{Verdict, YadeInfo};
+    let mut reports = Vec::new();
+    let mut labels: Vec<&str> = plan.jobs.iter().map(|j| j.label.as_str()).collect();
+    labels.dedup();
+    for label in labels {
+        let jobs: Vec<&Job> = plan.jobs.iter().filter(|j| j.label == label).collect();
+        let (Some(r), Some(y)) =
+            (jobs.iter().find(|j| j.engine == Engine::Rust), jobs.iter().find(|j| j.engine == Engine::Yade))
+        else {
+            continue;
+        };
+        let case = job_case(&r.case_file, &r.params)?;
+        let mut report = crate::runs::validate::empty_report(&case);
+        match (state(out, r), state(out, y)) {
+            (JobState::Done, JobState::Done) => {
+                let (rd, yd) = (out.join(&r.dir), out.join(&y.dir));
+                if let Err(e) = crate::runs::validate::judge(&case, &rd, crate::runs::YadeSide::Live(&yd), &mut report)
+                {
+                    report.error = Some(e.to_string());
+                }
+            }
+            (a, b) => {
+                report.error = Some(format!("not both run: rust job {} {a:?}, yade job {} {b:?}", r.index, y.index))
+            }
+        }
+        reports.push(report);
+    }
+    if reports.is_empty() {
+        return Ok(None);
+    }
+    let pass = reports.iter().all(|r| r.pass);
+    let version = plan.yade.version.clone().unwrap_or_else(|| "-".into());
+    let v = Verdict { yade: YadeInfo { version, mode: "live" }, pass, cases: reports, sweep: None };
+    fsutil::write_atomic(&out.join("verdict.json"), serde_json::to_string_pretty(&v).unwrap().as_bytes())?;
+    crate::report::write(out, &v, &|name: &str| out.join(name).join("yade"))?;
+    Ok(Some(v))
+}

@@ -1,0 +1,64 @@
+//! One job of a matrix, as a Slurm array task or a local worker runs it:
+//! `dempar matrix-task DIR INDEX`. Its result directory appears whole with its `job.json`, or
+//! not at all; `logs/<index>.status.json` says how it ended (a signal: cancelled, to be rerun).
+
+use super::{job_case, read_plan, status_path, JobRecord, JobState, TaskStatus};
+use crate::error::DemparError;
+use crate::results::Engine;
+use crate::runs::{run_yade_here, staged, RunOptions};
+use crate::yade::YadeConfig;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+fn write_status(out: &Path, job: &super::Job, state: JobState, message: Option<String>, wall_s: Option<f64>) {
+    let s = TaskStatus { state, hash: job.hash.clone(), message, wall_s };
+    // A status that cannot be written leaves the job "missing": it is run again next time.
+    let _ = crate::fsutil::write_atomic(&status_path(out, job), serde_json::to_string_pretty(&s).unwrap().as_bytes());
+}
+
+/// Runs job `index` of the matrix in `out`.
+pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
+    crate::interrupt::install();
+    let plan = read_plan(out)?;
+    let job = plan.jobs.get(index).ok_or_else(|| {
+        DemparError::Input(format!(
+            "{}: no job {index} (the plan has {})",
+            out.join("plan.json").display(),
+            plan.jobs.len()
+        ))
+    })?;
+    eprintln!("matrix task {index}: {} in {}", job.label, job.engine);
+    write_status(out, job, JobState::Running, None, None);
+    let t0 = Instant::now();
+    let result = (|| {
+        let case = job_case(&job.case_file, &job.params)?;
+        staged(&out.join(&job.dir), |d| {
+            match job.engine {
+                Engine::Rust => crate::runs::kind_of(&case).run_ours(&case, d, &RunOptions::default())?,
+                Engine::Yade => {
+                    // The timeout grows with the job (a paper-scale YADE run takes hours).
+                    let timeout = plan.yade.timeout_s.max(3.0 * job.estimate_s);
+                    let mut cfg = YadeConfig::from_env(Duration::from_secs_f64(timeout), plan.yade.scripts_dir.clone());
+                    cfg.program = plan.yade.program.clone();
+                    run_yade_here(&cfg, &case, d)?
+                }
+            }
+            let record = JobRecord {
+                hash: job.hash.clone(),
+                label: job.label.clone(),
+                engine: job.engine,
+                wall_s: t0.elapsed().as_secs_f64(),
+            };
+            crate::fsutil::write_atomic(&d.join("job.json"), serde_json::to_string_pretty(&record).unwrap().as_bytes())
+        })
+    })();
+    let wall = Some(t0.elapsed().as_secs_f64());
+    match &result {
+        Ok(()) => write_status(out, job, JobState::Done, None, wall),
+        Err(e @ DemparError::Interrupted { .. }) => {
+            write_status(out, job, JobState::Cancelled, Some(e.to_string()), wall)
+        }
+        Err(e) => write_status(out, job, JobState::Failed, Some(e.to_string()), wall),
+    }
+    result
+}

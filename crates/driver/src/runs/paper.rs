@@ -1,0 +1,268 @@
+//! `dempar paper`: the loading tests of Nitka & Tejchman's study (fixtures/cases/paper) in our
+//! engine and in YADE (live through the matrix, or its recorded references), then one row per
+//! case and engine, the paper's trends for each engine, how the two engines agree, and the
+//! report: `DIR/paper.json`, `DIR/report.html`.
+
+use super::matrix::{self, Backend};
+use crate::case::{self, CaseKind, ResolvedCase};
+use crate::compare::trends::{trends, PaperRow, Trend};
+use crate::error::DemparError;
+use crate::fsutil;
+use crate::results::loading::{read_events, read_summary};
+use crate::results::references;
+use crate::results::Engine;
+use crate::runs::validate::YadeMode;
+use crate::yade::YadeConfig;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+pub struct Request<'a> {
+    pub cases: Vec<PathBuf>,
+    pub engines: Vec<Engine>,
+    pub yade: YadeMode,
+    pub only: Vec<String>,
+    pub out: &'a Path,
+    pub references: PathBuf,
+    pub backend: Backend,
+    pub jobs: usize,
+    pub slurm: matrix::slurm::SlurmOptions,
+    pub progress: bool,
+}
+
+/// How both engines agree on one case.
+#[derive(Debug, Clone, Serialize)]
+pub struct Agreement {
+    pub case: String,
+    pub peak_stress_rel_err: f64,
+    pub strain_at_peak_rel_err: f64,
+    pub curve_identical: bool,
+    /// The loading verdict of `validate` (every metric within its tolerance).
+    pub pass: bool,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Paper {
+    pub yade_version: Option<String>,
+    /// "live", "recorded" or "none", per case.
+    pub yade_source: Vec<(String, String)>,
+    pub rows: Vec<PaperRow>,
+    pub trends: Vec<Trend>,
+    pub agreement: Vec<Agreement>,
+    /// The matrix that ran the live jobs.
+    pub runs: PathBuf,
+}
+
+/// Where one case's YADE side comes from.
+enum YadeSideOf {
+    Live,
+    Recorded(PathBuf),
+    None,
+}
+
+/// The paper's cases, from the arguments (default: fixtures/cases/paper), keeping `only`.
+fn cases(req: &Request) -> Result<Vec<(PathBuf, ResolvedCase)>, DemparError> {
+    let paths = if req.cases.is_empty() { vec![PathBuf::from("fixtures/cases/paper")] } else { req.cases.clone() };
+    let mut out = Vec::new();
+    for f in super::collect_cases(&paths)? {
+        let c = case::load(&f)?;
+        if !matches!(c.kind(), CaseKind::Loading(_)) {
+            return Err(DemparError::Input(format!(
+                "{}: no `loading` section: dempar paper runs loading tests",
+                f.display()
+            )));
+        }
+        if req.only.is_empty() || req.only.contains(&c.name) {
+            out.push((f, c));
+        }
+    }
+    for n in &req.only {
+        if !out.iter().any(|(_, c)| &c.name == n) {
+            return Err(DemparError::Input(format!("--only {n}: not one of the paper's cases given")));
+        }
+    }
+    Ok(out)
+}
+
+/// One run's row, from its result directory.
+fn row(case: &ResolvedCase, engine: Engine, dir: &Path) -> Result<PaperRow, DemparError> {
+    let s = read_summary(dir)?;
+    let lt = case.loading.as_ref().expect("a loading case");
+    let events = read_events(&dir.join("events.csv"))?;
+    let (inclination, band, share) = crate::compare::loading::crack_figures(&events, lt);
+    Ok(PaperRow {
+        case: case.name.clone(),
+        engine: engine.name().into(),
+        spheres: s.meta.spheres,
+        bonds: s.meta.bonds_initial,
+        coordination_start: s.coordination_start,
+        peak_stress: s.peak_stress,
+        strain_at_peak: s.strain_at_peak,
+        modulus: s.modulus,
+        post_peak_reached: s.meta.stop_reason == crate::results::loading::StopReason::PostPeak,
+        broken_bonds_at_peak: s.bonds_broken_at_peak,
+        steps: s.meta.steps,
+        wall_s: s.meta.wall_s,
+        ductility: s.strain_at_half_peak_after.map(|e| (e - s.strain_at_peak) / s.strain_at_peak),
+        crack_inclination: inclination,
+        main_crack_height: band,
+        main_crack_share: share,
+    })
+}
+
+pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
+    let cases = cases(req)?;
+    let want_yade = req.engines.contains(&Engine::Yade);
+    let sides: Vec<YadeSideOf> = cases
+        .iter()
+        .map(|(_, c)| {
+            if !want_yade {
+                return Ok(YadeSideOf::None);
+            }
+            let recorded = references::find(c, &req.references).map(|(d, _)| d);
+            match (req.yade, recorded) {
+                (YadeMode::Live, _) => Ok(YadeSideOf::Live),
+                (YadeMode::Recorded, r) => r.map(YadeSideOf::Recorded),
+                (YadeMode::Auto, Ok(d)) => Ok(YadeSideOf::Recorded(d)),
+                (YadeMode::Auto, Err(_)) => Ok(YadeSideOf::Live),
+            }
+        })
+        .collect::<Result<_, DemparError>>()?;
+    // Our engine on every case, YADE on the live ones: one matrix, run as asked.
+    let runs_dir = req.out.join("runs");
+    let runs: Vec<(PathBuf, Vec<Engine>)> = cases
+        .iter()
+        .zip(&sides)
+        .map(|((f, _), side)| {
+            let mut e = Vec::new();
+            if req.engines.contains(&Engine::Rust) {
+                e.push(Engine::Rust);
+            }
+            if matches!(side, YadeSideOf::Live) {
+                e.push(Engine::Yade);
+            }
+            (f.clone(), e)
+        })
+        .collect();
+    let mut yade_version = None;
+    if runs.iter().any(|(_, e)| !e.is_empty()) {
+        let o = matrix::Options {
+            backend: req.backend,
+            jobs: req.jobs,
+            wait: true,
+            rerun_failed: false,
+            slurm: req.slurm.clone(),
+            progress: req.progress,
+        };
+        let m = matrix::run(cfg, &matrix::Request { runs, params: vec![], out: &runs_dir }, &o)?;
+        if let Some(f) = m.failed.first() {
+            return Err(DemparError::Engine(format!(
+                "{} of the paper's runs failed, the first: {} in {}: {}{}",
+                m.failed.len(),
+                f.label,
+                f.engine,
+                f.message.as_deref().unwrap_or(""),
+                if f.log_tail.is_empty() { String::new() } else { format!("\n{}", f.log_tail) }
+            )));
+        }
+        yade_version = matrix::read_plan(&runs_dir)?.yade.version;
+    }
+    let mut rows = Vec::new();
+    let mut agreement = Vec::new();
+    let mut yade_source = Vec::new();
+    for ((_, c), side) in cases.iter().zip(&sides) {
+        let rust_dir = runs_dir.join(&c.name).join("rust");
+        if req.engines.contains(&Engine::Rust) {
+            rows.push(row(c, Engine::Rust, &rust_dir)?);
+        }
+        let yade_dir = match side {
+            YadeSideOf::Live => Some(runs_dir.join(&c.name).join("yade")),
+            YadeSideOf::Recorded(d) => {
+                yade_version.get_or_insert_with(|| {
+                    references::find(c, &req.references).map(|r| r.1.yade_version).unwrap_or_default()
+                });
+                Some(d.clone())
+            }
+            YadeSideOf::None => None,
+        };
+        yade_source.push((
+            c.name.clone(),
+            match side {
+                YadeSideOf::Live => "live",
+                YadeSideOf::Recorded(_) => "recorded",
+                YadeSideOf::None => "none",
+            }
+            .to_string(),
+        ));
+        if let Some(y) = &yade_dir {
+            rows.push(row(c, Engine::Yade, y)?);
+            if req.engines.contains(&Engine::Rust) {
+                agreement.push(agree(c, &rust_dir, y)?);
+            }
+        }
+    }
+    let mut all_trends = Vec::new();
+    for e in &req.engines {
+        all_trends.extend(trends(&rows, e.name()));
+    }
+    let p = Paper { yade_version, yade_source, rows, trends: all_trends, agreement, runs: runs_dir };
+    fsutil::write_atomic(&req.out.join("paper.json"), serde_json::to_string_pretty(&p).unwrap().as_bytes())?;
+    let find_dir = |case: &str, engine: Engine| -> Option<PathBuf> {
+        let i = cases.iter().position(|(_, c)| c.name == case)?;
+        match (engine, &sides[i]) {
+            (Engine::Rust, _) => Some(p.runs.join(case).join("rust")),
+            (Engine::Yade, YadeSideOf::Live) => Some(p.runs.join(case).join("yade")),
+            (Engine::Yade, YadeSideOf::Recorded(d)) => Some(d.clone()),
+            (Engine::Yade, YadeSideOf::None) => None,
+        }
+    };
+    crate::report::paper::write(req.out, &p, &find_dir)?;
+    Ok(p)
+}
+
+fn agree(case: &ResolvedCase, rust: &Path, yade: &Path) -> Result<Agreement, DemparError> {
+    let lt = case.loading.as_ref().expect("a loading case");
+    let v = crate::compare::loading::compare(rust, yade, lt, &case.compare.tolerances)?;
+    let metric = |k: &str| v.metrics.get(k).map(|m| m.value).unwrap_or(f64::NAN);
+    let curve = |d: &Path| std::fs::read(d.join("curve.csv")).ok();
+    Ok(Agreement {
+        case: case.name.clone(),
+        peak_stress_rel_err: metric("peak_stress_rel_err"),
+        strain_at_peak_rel_err: metric("strain_at_peak_rel_err"),
+        curve_identical: curve(rust).is_some() && curve(rust) == curve(yade),
+        pass: v.pass,
+    })
+}
+
+pub fn print_table(p: &Paper) {
+    println!(
+        "{:<26} {:<5} {:>7} {:>6} {:>10} {:>10} {:>9} {:>9} {:>9} {:>8}",
+        "case", "eng", "spheres", "CN", "peak MPa", "strain", "E GPa", "ductil.", "steps", "wall s"
+    );
+    for r in &p.rows {
+        println!(
+            "{:<26} {:<5} {:>7} {:>6.2} {:>10.3} {:>10.3e} {:>9.2} {:>9} {:>9} {:>8.1}{}",
+            r.case,
+            r.engine,
+            r.spheres,
+            r.coordination_start,
+            r.peak_stress / 1e6,
+            r.strain_at_peak,
+            r.modulus / 1e9,
+            r.ductility.map(|d| format!("{d:.3}")).unwrap_or_else(|| "-".into()),
+            r.steps,
+            r.wall_s,
+            if r.post_peak_reached { "" } else { "  (not past the peak)" }
+        );
+    }
+    for a in &p.agreement {
+        println!(
+            "agreement {:<26} peak error {:.2e}, curves {}",
+            a.case,
+            a.peak_stress_rel_err,
+            if a.curve_identical { "identical" } else { "differ" }
+        );
+    }
+    for t in &p.trends {
+        println!("[{}] {} ({}): {}", if t.holds { "holds" } else { "FAILS" }, t.name, t.engine, t.evidence);
+    }
+}

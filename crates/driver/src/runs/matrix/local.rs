@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 pub fn run_local(out: &Path, plan: &Plan, indices: &[usize], jobs: usize, progress: bool) -> Result<(), DemparError> {
     let exe = std::env::current_exe().map_err(|e| DemparError::Engine(format!("the dempar executable: {e}")))?;
     let started = Instant::now();
-    let mut queue = indices.iter().copied();
+    let mut queue = indices.iter().copied().peekable();
     let mut running: Vec<(usize, Child)> = Vec::new();
     let mut last = Instant::now();
     loop {
@@ -44,8 +44,13 @@ pub fn run_local(out: &Path, plan: &Plan, indices: &[usize], jobs: usize, progre
             running.push((k, child));
         }
         running.retain_mut(|(_, c)| !matches!(c.try_wait(), Ok(Some(_))));
-        if running.is_empty() {
+        // Done when nothing runs and nothing waits: all the running tasks can end in one
+        // poll while jobs are still queued.
+        if running.is_empty() && queue.peek().is_none() {
             break;
+        }
+        if running.len() < jobs.max(1) && queue.peek().is_some() {
+            continue;
         }
         if progress && last.elapsed() > Duration::from_secs(5) {
             last = Instant::now();

@@ -63,3 +63,75 @@ proptest! {
         }
     }
 }
+
+/// Every leaf of a JSON value, as a path of keys and indices.
+fn leaves(v: &serde_json::Value, at: Vec<serde_json::Value>, out: &mut Vec<Vec<serde_json::Value>>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                let mut p = at.clone();
+                p.push(k.clone().into());
+                leaves(x, p, out);
+            }
+        }
+        serde_json::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                let mut p = at.clone();
+                p.push(i.into());
+                leaves(x, p, out);
+            }
+        }
+        _ => out.push(at),
+    }
+}
+
+fn at_path<'a>(v: &'a mut serde_json::Value, path: &[serde_json::Value]) -> &'a mut serde_json::Value {
+    path.iter().fold(v, |v, k| match k {
+        serde_json::Value::String(s) => &mut v[s.as_str()],
+        serde_json::Value::Number(n) => &mut v[n.as_u64().unwrap() as usize],
+        _ => unreachable!(),
+    })
+}
+
+/// Fixture cases, small enough to resolve many times (loading ones included).
+const FIXTURES: [&str; 5] = [
+    "fixtures/cases/unit/e-two-radii-two-materials.json",
+    "fixtures/cases/unit/i-explicit-stress-free-chain.json",
+    "fixtures/cases/small/compression-2d.json",
+    "fixtures/cases/small/tension-2d.json",
+    "fixtures/cases/small/compression-2d-itz.json",
+];
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(120))]
+
+    /// A fixture with one value replaced by anything (a bad number, a string, a negative,
+    /// null, an empty list, a huge count): resolved, or refused with exit 2; never a panic.
+    #[test]
+    fn a_mutated_fixture_resolves_or_is_refused_never_panics(
+        file in 0usize..FIXTURES.len(),
+        pick in any::<prop::sample::Index>(),
+        replacement in prop_oneof![
+            Just(serde_json::json!(0)),
+            Just(serde_json::json!(-1)),
+            Just(serde_json::json!(-0.001)),
+            Just(serde_json::json!(1e300)),
+            Just(serde_json::json!(18446744073709551615u64)),
+            Just(serde_json::json!("nosuch")),
+            Just(serde_json::json!(null)),
+            Just(serde_json::json!([])),
+            Just(serde_json::json!({})),
+            Just(serde_json::json!(true)),
+            Just(serde_json::json!(0.5)),
+        ],
+    ) {
+        let text = std::fs::read_to_string(common::repo().join(FIXTURES[file])).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let mut paths = Vec::new();
+        leaves(&v, vec![], &mut paths);
+        let path = pick.get(&paths).clone();
+        *at_path(&mut v, &path) = replacement;
+        let r = std::panic::catch_unwind(|| load(&v.to_string(), "mutated.json"));
+        prop_assert!(r.is_ok(), "a panic on {} with {path:?} replaced", FIXTURES[file]);
+    }
+}

@@ -44,6 +44,9 @@ pub enum Cmd {
         /// Where recorded YADE references live (for --yade recorded|auto).
         #[arg(long, default_value = "fixtures/reference")]
         references: PathBuf,
+        /// Refuse a case whose files would be larger than this (bytes, per engine).
+        #[arg(long, default_value_t = crate::runs::MAX_OUTPUT)]
+        max_output: f64,
         #[command(flatten)]
         yade_args: YadeArgs,
     },
@@ -138,6 +141,9 @@ pub enum Cmd {
         /// Our engine's threads (the results are the same on any number).
         #[arg(long, default_value_t = 1)]
         threads: usize,
+        /// Refuse a run whose files would be larger than this (bytes).
+        #[arg(long, default_value_t = crate::runs::MAX_OUTPUT)]
+        max_output: f64,
         #[command(flatten)]
         yade_args: YadeArgs,
     },

@@ -37,39 +37,102 @@ pub fn create_dir_all(path: &Path) -> Result<(), DemparError> {
 
 /// A results directory under construction at `<final>.partial`; `commit` swaps it in whole.
 /// If the run fails, the partial directory stays for inspection and `<final>` is untouched.
+/// While it is built, `<final>.lock` (holding our pid) keeps a second run out of it.
 pub struct StagedDir {
     pub staging: PathBuf,
     pub target: PathBuf,
+    lock: PathBuf,
+}
+
+/// `<dir>` with a suffix added to its last component.
+fn beside(target: &Path, suffix: &str) -> PathBuf {
+    let mut name = target.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(suffix);
+    target.with_file_name(name)
+}
+
+/// Whether process `pid` is alive (signal 0 checks without sending anything).
+fn alive(pid: i32) -> bool {
+    // SAFETY: kill(2) with signal 0 sends nothing.
+    pid > 0 && unsafe { libc::kill(pid, 0) } == 0
+}
+
+/// Takes `lock` for this process, or says who holds it; a lock whose process is gone is taken.
+fn take_lock(lock: &Path, target: &Path) -> Result<(), DemparError> {
+    for _ in 0..2 {
+        match std::fs::OpenOptions::new().write(true).create_new(true).open(lock) {
+            Ok(mut f) => {
+                use std::io::Write;
+                return write!(f, "{}", std::process::id()).map_err(|e| io_error(lock, "cannot write", e));
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                let pid = std::fs::read_to_string(lock).ok().and_then(|t| t.trim().parse::<i32>().ok()).unwrap_or(0);
+                if alive(pid) {
+                    return Err(DemparError::Input(format!(
+                        "{}: another run (process {pid}) is writing it ({} holds its lock): wait for it, or choose another --out",
+                        target.display(),
+                        lock.display()
+                    )));
+                }
+                let _ = std::fs::remove_file(lock);
+            }
+            Err(e) => return Err(io_error(lock, "cannot create", e)),
+        }
+    }
+    Err(DemparError::Output(format!("{}: cannot take the lock", lock.display())))
 }
 
 impl StagedDir {
     pub fn begin(target: &Path) -> Result<Self, DemparError> {
-        let mut name = target.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-        name.push(".partial");
-        let staging = target.with_file_name(name);
-        if staging.exists() {
-            std::fs::remove_dir_all(&staging)
-                .map_err(|e| DemparError::Output(format!("{}: cannot clear: {e}", staging.display())))?;
+        let plain = target.file_name().is_some_and(|n| n != "." && n != "..");
+        if !plain {
+            return Err(DemparError::Input(format!(
+                "{}: cannot be replaced as a whole (give a directory name, such as out/run)",
+                target.display()
+            )));
         }
-        create_dir_all(&staging)?;
-        Ok(StagedDir { staging, target: target.to_path_buf() })
+        if target.exists() && !target.is_dir() {
+            return Err(DemparError::Input(format!(
+                "{}: is a file, not a results directory (it is left as it is)",
+                target.display()
+            )));
+        }
+        if let Some(parent) = target.parent().filter(|p| !p.as_os_str().is_empty()) {
+            create_dir_all(parent)?;
+        }
+        let lock = beside(target, ".lock");
+        take_lock(&lock, target)?;
+        let staging = beside(target, ".partial");
+        let made = (|| {
+            if staging.exists() {
+                std::fs::remove_dir_all(&staging)
+                    .map_err(|e| DemparError::Output(format!("{}: cannot clear: {e}", staging.display())))?;
+            }
+            create_dir_all(&staging)
+        })();
+        let stage = StagedDir { staging, target: target.to_path_buf(), lock };
+        made.map(|_| stage)
     }
 
     pub fn commit(self) -> Result<PathBuf, DemparError> {
         let err = |p: &Path, e: std::io::Error| DemparError::Output(format!("{}: cannot replace: {e}", p.display()));
         if self.target.exists() {
-            let mut old = self.target.file_name().unwrap_or_default().to_os_string();
-            old.push(".old");
-            let old = self.target.with_file_name(old);
-            if old.exists() {
-                std::fs::remove_dir_all(&old).map_err(|e| err(&old, e))?;
-            }
+            // A name of our own for the swap: a user's DIR.old is never touched.
+            let nanos =
+                std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0);
+            let old = beside(&self.target, &format!(".dempar-old-{}-{nanos}", std::process::id()));
             std::fs::rename(&self.target, &old).map_err(|e| err(&self.target, e))?;
             std::fs::rename(&self.staging, &self.target).map_err(|e| err(&self.target, e))?;
             std::fs::remove_dir_all(&old).map_err(|e| err(&old, e))?;
         } else {
             std::fs::rename(&self.staging, &self.target).map_err(|e| err(&self.target, e))?;
         }
-        Ok(self.target)
+        Ok(self.target.clone())
+    }
+}
+
+impl Drop for StagedDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.lock);
     }
 }

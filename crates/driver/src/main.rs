@@ -37,8 +37,8 @@ fn main() -> ExitCode {
 fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
     dempar::interrupt::install();
     match cli.command {
-        Cmd::Validate { cases, out, yade, json, sweep, references, yade_args } => {
-            validate_cmd(&cases, &out, yade, json, sweep.as_deref(), &references, &yade_args)
+        Cmd::Validate { cases, out, yade, json, sweep, references, max_output, yade_args } => {
+            validate_cmd(&cases, &out, yade, json, sweep.as_deref(), &references, max_output, &yade_args)
         }
         Cmd::Sweep { case, param, out, engines, reference_dt_factor, json, yade_args } => {
             sweep_cmd(&case, &param, &out, &engines, reference_dt_factor, json, &yade_args)
@@ -65,8 +65,8 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
             };
             Ok(Outcome::Pass)
         }
-        Cmd::Run { case, engine, out, quiet, threads, yade_args } => {
-            run_cmd(&case, engine, &out, quiet, threads, &yade_args)
+        Cmd::Run { case, engine, out, quiet, threads, max_output, yade_args } => {
+            run_cmd(&case, engine, &out, quiet, threads, max_output, &yade_args)
         }
         Cmd::Matrix {
             cases,
@@ -136,19 +136,43 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
 }
 
 fn yade_config(a: &YadeArgs) -> Result<YadeConfig, DemparError> {
-    if !(a.yade_timeout.is_finite() && a.yade_timeout > 0.0) {
+    // (Up to a year: Duration would overflow on 1e30.)
+    if !(a.yade_timeout.is_finite() && a.yade_timeout > 0.0 && a.yade_timeout <= 3.2e7) {
         return Err(DemparError::Input(format!(
-            "--yade-timeout = {}: expected a positive number of seconds",
+            "--yade-timeout = {}: expected a positive number of seconds, at most a year (3.2e7)",
             a.yade_timeout
         )));
     }
+    if let Some(d) = &a.yade_scripts {
+        if !d.is_dir() {
+            return Err(DemparError::Input(format!(
+                "--yade-scripts {}: no such directory (it holds the YADE templates: scene.py.tmpl, parity.py.tmpl, ...)",
+                d.display()
+            )));
+        }
+    }
     Ok(YadeConfig::from_env(Duration::from_secs_f64(a.yade_timeout), a.yade_scripts.clone()))
+}
+
+/// `--threads`: at least one, and at most the cores (more only slows the run down: each step
+/// waits for every thread).
+fn threads_arg(threads: usize) -> Result<usize, DemparError> {
+    if threads == 0 {
+        return Err(DemparError::Input("--threads 0: expected at least one thread".into()));
+    }
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    if threads > cores {
+        eprintln!("dempar: warning: --threads {threads} is more than the {cores} cores here: using {cores}");
+        return Ok(cores);
+    }
+    Ok(threads)
 }
 
 fn print_json<T: serde::Serialize>(v: &T) {
     println!("{}", serde_json::to_string_pretty(v).unwrap());
 }
 
+#[allow(clippy::too_many_arguments)]
 fn validate_cmd(
     cases: &[PathBuf],
     out: &Path,
@@ -156,10 +180,11 @@ fn validate_cmd(
     json: bool,
     sweep: Option<&Path>,
     references: &Path,
+    max_output: f64,
     yade_args: &YadeArgs,
 ) -> Result<Outcome, DemparError> {
     let cfg = yade_config(yade_args)?;
-    let (verdict, engine_failed) = validate::validate(cases, out, mode, &cfg, references, sweep)?;
+    let (verdict, engine_failed) = validate::validate(cases, out, mode, &cfg, references, sweep, max_output)?;
     if json {
         print_json(&verdict);
     } else {
@@ -244,9 +269,7 @@ fn bench_cmd(
     yade_args: &YadeArgs,
 ) -> Result<Outcome, DemparError> {
     let cfg = yade_config(yade_args)?;
-    if threads == 0 {
-        return Err(DemparError::Input("--threads 0: expected at least one thread".into()));
-    }
+    let threads = threads_arg(threads as usize)? as u32;
     if steps == 0 {
         return Err(DemparError::Input("--steps 0: expected at least one step".into()));
     }
@@ -286,13 +309,13 @@ fn run_cmd(
     out: &Path,
     quiet: bool,
     threads: usize,
+    max_output: f64,
     yade_args: &YadeArgs,
 ) -> Result<Outcome, DemparError> {
     let mut cfg = yade_config(yade_args)?;
-    if threads == 0 {
-        return Err(DemparError::Input("--threads 0: expected at least one thread".into()));
-    }
+    let threads = threads_arg(threads)?;
     let c = dempar::case::load(case)?;
+    runs::check_output_size(&c, max_output)?;
     dempar::fsutil::create_dir_all(out.parent().unwrap_or(Path::new(".")))?;
     cfg.progress = !quiet;
     match engine {

@@ -71,6 +71,23 @@ pub enum CaseKind<'a> {
 }
 
 impl ResolvedCase {
+    /// About how many bytes one engine's run writes: for a trace, a row per body and per
+    /// contact at each record; for a loading test, its curve and three snapshots.
+    pub fn output_estimate(&self) -> f64 {
+        let bodies = (self.spheres.len() + self.walls.len()) as f64;
+        let contacts = (self.bonds.pairs.len() as f64).max(3.0 * self.spheres.len() as f64);
+        match &self.loading {
+            None => {
+                let records = (self.steps / self.output_interval) as f64 + 2.0;
+                records * (bodies * 21.0 + contacts * 24.0) * 24.0
+            }
+            Some(l) => {
+                let records = (self.steps / l.record_interval) as f64 + 2.0;
+                records * 12.0 * 24.0 + 3.0 * (bodies * 8.0 + contacts * 7.0) * 24.0
+            }
+        }
+    }
+
     pub fn kind(&self) -> CaseKind<'_> {
         match &self.loading {
             Some(l) => CaseKind::Loading(l),
@@ -200,7 +217,9 @@ pub struct BoundaryStress {
 pub fn read_file(path: &Path) -> Result<CaseFile, DemparError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| DemparError::Input(format!("{}: cannot read case file: {e}", path.display())))?;
-    let mut de = serde_json::Deserializer::from_str(&text);
+    // A UTF-8 byte order mark (some editors write one) is not JSON: skip it.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let mut de = serde_json::Deserializer::from_str(text);
     serde_path_to_error::deserialize(&mut de).map_err(|e| {
         // serde_json's message already ends with "at line L column C".
         let field = e.path().to_string();

@@ -44,7 +44,13 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
         (Some(b), Some(sp)) => specimen_spheres(b, sp, &f.materials, &mat_index, &mut c),
         _ => Vec::new(),
     };
+    if built.as_ref().is_some_and(|b| spheres.len() != b.specimen.len()) {
+        // A phase without a material: nothing further can be resolved (each part indexes the
+        // spheres by the specimen's ids).
+        return Err(DemparError::Input(c.errors.join("\n")));
+    }
     let loads = explicit_spheres(&f, &mat_index, &mut spheres, &mut c);
+    coincident_spheres(&spheres, built.is_some(), &mut c);
     c.finite3("gravity", f.gravity);
     let mut time_step = time_step(f.time_step, &mut c);
     if let (Some(b), TimeStepKind::PWaveFactor) = (&built, time_step.kind) {
@@ -193,6 +199,24 @@ fn specimen_spheres(
     spheres
 }
 
+/// Two spheres at the same position have no contact normal: reported with both ids.
+fn coincident_spheres(spheres: &[ResolvedSphere], from_specimen: bool, c: &mut Checker) {
+    let mut at = HashMap::new();
+    for (i, s) in spheres.iter().enumerate() {
+        // (+0.0 makes -0 and 0 the same key.)
+        let key = s.pos.map(|x| (x + 0.0).to_bits());
+        if let Some(j) = at.insert(key, i) {
+            let field = if from_specimen { "specimen".to_string() } else { format!("spheres[{i}].pos") };
+            c.fail(
+                &field,
+                format!("{:?}", s.pos),
+                &format!("a position of its own: spheres {j} and {i} are at the same place"),
+            );
+            return;
+        }
+    }
+}
+
 /// Appends the case's explicit spheres; returns their constant loads.
 fn explicit_spheres(
     f: &CaseFile,
@@ -299,12 +323,20 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
             none(BondMethod::DetectionFactor, factor)
         }
         Bonds::Explicit { pairs, stress_free, check_set } => {
+            let mut seen = HashMap::new();
             for (k, [a, b]) in pairs.iter().copied().enumerate() {
                 if a >= n || b >= n || a == b {
                     c.fail(
                         &format!("bonds.pairs[{k}]"),
                         format!("[{a}, {b}]"),
                         &format!("two different sphere indices below {n}"),
+                    );
+                } else if let Some(first) = seen.insert((a.min(b), a.max(b)), k) {
+                    // (YADE would stop: "Interaction #a+#b already exists".)
+                    c.fail(
+                        &format!("bonds.pairs[{k}]"),
+                        format!("[{a}, {b}]"),
+                        &format!("a pair not listed before (it is bonds.pairs[{first}])"),
                     );
                 }
             }

@@ -88,13 +88,33 @@ pub struct SphereEntry {
     pub torque: [f64; 3],
 }
 
-#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
 pub enum TimeStep {
     /// Seconds.
     Absolute(f64),
     /// A factor of PWaveTimeStep().
     PWaveFactor(f64),
+}
+
+/// `{"absolute": s}` or `{"p_wave_factor": f}`: exactly one key, with the allowed ones named.
+impl<'de> Deserialize<'de> for TimeStep {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Keys {
+            absolute: Option<f64>,
+            p_wave_factor: Option<f64>,
+        }
+        let k = Keys::deserialize(d)?;
+        match (k.absolute, k.p_wave_factor) {
+            (Some(v), None) => Ok(TimeStep::Absolute(v)),
+            (None, Some(v)) => Ok(TimeStep::PWaveFactor(v)),
+            _ => Err(serde::de::Error::custom(
+                "give exactly one of `absolute` (seconds) or `p_wave_factor` (a factor of PWaveTimeStep)",
+            )),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]

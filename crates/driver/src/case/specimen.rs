@@ -97,6 +97,15 @@ pub fn build(entry: &SpecimenEntry, case_path: &Path) -> Result<BuiltSpecimen, D
     if !(rule.gap.is_finite() && rule.gap >= 0.0) {
         return Err(input(case_path, format!("specimen.bonds.gap = {}: expected a gap >= 0 (m)", rule.gap)));
     }
+    if let Some(g) = &entry.generate {
+        // (A run of the packing per sweep: beyond this it would not end in any useful time.)
+        if g.relax_sweeps > 1_000_000 {
+            return Err(input(
+                case_path,
+                format!("specimen.generate.relax_sweeps = {}: expected at most 1000000", g.relax_sweeps),
+            ));
+        }
+    }
     let t0 = Instant::now();
     let base = case_path.parent().unwrap_or(Path::new("."));
     let (spec, stats, shape) = if let Some(g) = &entry.generate {

@@ -309,6 +309,7 @@ mod tests {
             steps: 2,
             wall_s: 0.0,
             complete: true,
+            detail: None,
         };
         let steps = (0..3)
             .map(|s| StepRecord {

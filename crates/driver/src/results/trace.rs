@@ -34,6 +34,9 @@ pub struct Meta {
     /// Seconds spent stepping (not start-up, not scene building).
     pub wall_s: f64,
     pub complete: bool,
+    /// Why an incomplete run stopped (a blow-up: where, and what).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detail: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -165,8 +168,36 @@ fn reader(path: &Path, header: &str) -> Result<csv::Reader<File>, DemparError> {
     Ok(r)
 }
 
-fn num<T: std::str::FromStr>(path: &Path, line: u64, col: &str, s: &str) -> Result<T, DemparError> {
-    s.parse().map_err(|_| parse_err(path, line, &format!("column {col} = {s:?}: expected a number")))
+fn num<T: std::str::FromStr + Finite>(path: &Path, line: u64, col: &str, s: &str) -> Result<T, DemparError> {
+    match s.parse::<T>() {
+        Ok(v) if v.finite() => Ok(v),
+        // Neither engine records a non-finite number (a blow-up stops the run first).
+        Ok(_) => Err(parse_err(path, line, &format!("column {col} = {s:?}: not a finite number"))),
+        Err(_) => Err(parse_err(path, line, &format!("column {col} = {s:?}: expected a number"))),
+    }
+}
+
+/// Whether a parsed number is finite (integers always are).
+trait Finite {
+    fn finite(&self) -> bool;
+}
+
+impl Finite for f64 {
+    fn finite(&self) -> bool {
+        self.is_finite()
+    }
+}
+
+impl Finite for u64 {
+    fn finite(&self) -> bool {
+        true
+    }
+}
+
+impl Finite for u32 {
+    fn finite(&self) -> bool {
+        true
+    }
 }
 
 impl Trace {
@@ -283,6 +314,7 @@ mod tests {
             steps: 1,
             wall_s: 0.0,
             complete: true,
+            detail: None,
         };
         w.finish(&meta).unwrap();
         let t = Trace::read(dir.path()).unwrap();

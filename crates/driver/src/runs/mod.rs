@@ -163,6 +163,27 @@ fn check_yade_bonds(case: &ResolvedCase, d: &Path) -> Result<(), DemparError> {
     }
 }
 
+/// The default `--max-output`: 2 GB a run.
+pub const MAX_OUTPUT: f64 = 2e9;
+
+/// Refuses, before anything runs, a case whose files would be larger than `max` bytes (a step
+/// count of 10^12 with a record at every step would fill the disk).
+pub fn check_output_size(case: &ResolvedCase, max: f64) -> Result<(), DemparError> {
+    let e = case.output_estimate();
+    if e > max {
+        return Err(DemparError::Input(format!(
+            "{}: the run would write about {:.1} GB ({} steps, a record every {}); raise --max-output (bytes, now {:.1e}) \
+             or record less often",
+            case.source.display(),
+            e / 1e9,
+            case.steps,
+            case.loading.as_ref().map_or(case.output_interval, |l| l.record_interval),
+            max
+        )));
+    }
+    Ok(())
+}
+
 /// Case files named by the arguments: files as given, directories' `*.json` in name order.
 pub fn collect_cases(paths: &[PathBuf]) -> Result<Vec<PathBuf>, DemparError> {
     let mut out = Vec::new();

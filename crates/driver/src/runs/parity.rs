@@ -20,15 +20,22 @@ pub const TEMPLATE: Template = Template {
     constants: || vec![("BODY_HEADER", py_str(BODY_HEADER)), ("IX_HEADER", py_str(IX_HEADER))],
 };
 
-/// Steps the case and writes `bodies.csv`, `interactions.csv` and `meta.json` into `dir`.
+/// Steps the case and writes `bodies.csv`, `interactions.csv` and `meta.json` into `dir`. The
+/// blow-up check runs at every record: a run that blows up stops there, its trace kept and
+/// marked incomplete, with exit 3 naming the step, the body and the quantity.
 pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<Meta, DemparError> {
     let mut sim = build::build(case);
     let mut w = TraceWriter::create(dir)?;
     w.record(&sim)?;
     let t0 = Instant::now();
     build::bonding_step(case, &mut sim)?;
+    let mut unstable = None;
     loop {
         if sim.iter() % case.output_interval == 0 || sim.iter() == case.steps {
+            if let Some(b) = dempar_engine::stability::check_blow_up(&sim) {
+                unstable = Some(b.to_string());
+                break;
+            }
             w.record(&sim)?;
         }
         if sim.iter() >= case.steps {
@@ -48,10 +55,18 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<Meta, DemparError> {
         inertia: sim.bodies.inertia.clone(),
         steps: sim.iter(),
         wall_s: t0.elapsed().as_secs_f64(),
-        complete: true,
+        complete: unstable.is_none(),
+        detail: unstable.clone(),
     };
     w.finish(&meta)?;
-    Ok(meta)
+    match unstable {
+        None => Ok(meta),
+        Some(u) => Err(DemparError::Unstable(format!(
+            "{}: our engine went {u}; the trace so far is in {} (marked incomplete)",
+            case.name,
+            dir.display()
+        ))),
+    }
 }
 
 /// A per-step trace, compared step by step (or with the recorded digests of YADE's trace).
@@ -70,8 +85,16 @@ impl RunKind for Parity {
         run_rust(case, dir).map(drop)
     }
 
-    fn check_yade(&self, _case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
-        Trace::read(dir).map(drop)
+    fn check_yade(&self, case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
+        let t = Trace::read(dir)?;
+        match (&t.meta.detail, t.meta.complete) {
+            (Some(u), false) => Err(DemparError::Unstable(format!(
+                "{}: YADE went {u}; the trace so far is in {} (marked incomplete)",
+                case.name,
+                dir.display()
+            ))),
+            _ => Ok(()),
+        }
     }
 
     fn compare(&self, case: &ResolvedCase, rust: &Path, yade: YadeSide<'_>) -> Result<Comparison, DemparError> {

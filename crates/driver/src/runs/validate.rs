@@ -53,7 +53,9 @@ pub fn judge(
     Ok(())
 }
 
-fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> CaseReport {
+/// One case in both engines and its comparison. An engine's failure is reported in the case;
+/// a failure to write results, or a signal, stops the validation (with the file that failed).
+fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> Result<CaseReport, DemparError> {
     let dir = out.join(&case.name);
     let mut report = empty_report(case);
     let result = (|| -> Result<(), DemparError> {
@@ -66,6 +68,20 @@ fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> CaseRepor
                     let r = run_ours(case, &rust_dir, &RunOptions::default());
                     (r, y.join().unwrap_or_else(|_| Err(DemparError::Engine("YADE runner panicked".into()))))
                 });
+                if let (Err(DemparError::Unstable(a)), Err(DemparError::Unstable(b))) = (&r, &y) {
+                    // Both blew up: the same verdict, not a divergence of NaN against NaN.
+                    let step = |m: &str| {
+                        m.split("unstable at step ").nth(1).and_then(|t| t.split(':').next()).map(str::to_string)
+                    };
+                    let at = match (step(a), step(b)) {
+                        (Some(x), Some(y)) if x == y => format!("at step {x}"),
+                        (x, y) => {
+                            format!("at step {} (ours) and {} (YADE)", x.unwrap_or_default(), y.unwrap_or_default())
+                        }
+                    };
+                    report.failures.push(format!("unstable in both engines {at}: ours: {a}; YADE: {b}"));
+                    return Ok(());
+                }
                 r.and(y)?;
                 judge(case, &rust_dir, YadeSide::Live(&yade_dir), &mut report)
             }
@@ -76,10 +92,12 @@ fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> CaseRepor
             }
         }
     })();
-    if let Err(e) = result {
-        report.error = Some(e.to_string());
+    match result {
+        Err(e @ (DemparError::Output(_) | DemparError::Interrupted { .. })) => return Err(e),
+        Err(e) => report.error = Some(e.to_string()),
+        Ok(()) => {}
     }
-    report
+    Ok(report)
 }
 
 fn fmt_opt(v: Option<u64>) -> String {
@@ -149,10 +167,14 @@ pub fn validate(
     cfg: &YadeConfig,
     references: &Path,
     sweep: Option<&Path>,
+    max_output: f64,
 ) -> Result<(Verdict, bool), DemparError> {
     let files = super::collect_cases(paths)?;
     let sweep = sweep.map(|d| crate::results::sweep::read(d).map(|s| SweepVerdict::of(d, &s))).transpose()?;
     let cases = files.iter().map(|f| case::load(f)).collect::<Result<Vec<_>, _>>()?;
+    for c in &cases {
+        super::check_output_size(c, max_output)?;
+    }
     let mut names = std::collections::HashSet::new();
     for c in &cases {
         if !names.insert(c.name.clone()) {
@@ -180,9 +202,7 @@ pub fn validate(
     fsutil::create_dir_all(out)?;
     let mut reports: Vec<CaseReport> = Vec::new();
     for c in &cases {
-        reports.push(validate_case(&src, c, out));
-        // A signal stops the validation (the case it stopped is kept as partial).
-        crate::interrupt::check("validating the cases")?;
+        reports.push(validate_case(&src, c, out)?);
     }
     let engine_failed = reports.iter().any(|r| r.error.is_some());
     let pass = reports.iter().all(|r| r.pass) && sweep.as_ref().is_none_or(|s| s.pass);

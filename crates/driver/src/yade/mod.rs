@@ -12,6 +12,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
+/// The YADE the spec was measured on and the references were recorded with.
+pub const SPEC_VERSION: &str = "2023.02a";
+
 pub const INSTALL_HINT: &str = "install YADE 2023.02a with `apt-get install yade` (Debian/Ubuntu), \
 or set DEMPAR_YADE to the yade executable";
 
@@ -60,22 +63,48 @@ impl YadeConfig {
     /// `yade --version`, e.g. "2023.02a".
     pub fn version(&self) -> Result<String, DemparError> {
         let exe = self.locate()?;
-        let out = Command::new(&exe)
+        // A YADE that hangs on `--version` would hang every command: it gets the timeout too
+        // (at most a minute: asking a version takes a second or two).
+        let limit = self.timeout.min(Duration::from_secs(60));
+        let mut child = Command::new(&exe)
             .arg("--version")
             .stdin(Stdio::null())
-            .output()
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
             .map_err(|e| DemparError::Engine(format!("cannot run {} --version: {e}", exe.display())))?;
-        let text = String::from_utf8_lossy(&out.stdout);
-        text.lines().find_map(|l| l.trim().strip_prefix("Yade version:").map(|v| v.trim().to_string())).ok_or_else(
-            || {
-                DemparError::Engine(format!(
-                    "{} --version printed no 'Yade version:' line (got {:?}, stderr {:?})",
+        let until = Instant::now() + limit;
+        while child.try_wait().map_err(|e| DemparError::Engine(format!("{} --version: {e}", exe.display())))?.is_none()
+        {
+            if Instant::now() >= until {
+                stop(&mut child);
+                return Err(DemparError::Engine(format!(
+                    "{} --version did not answer within {:.0} s and was stopped",
                     exe.display(),
-                    text.trim(),
-                    String::from_utf8_lossy(&out.stderr).trim()
-                ))
-            },
-        )
+                    limit.as_secs_f64()
+                )));
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let out =
+            child.wait_with_output().map_err(|e| DemparError::Engine(format!("{} --version: {e}", exe.display())))?;
+        let text = String::from_utf8_lossy(&out.stdout);
+        let version = text.lines().find_map(|l| l.trim().strip_prefix("Yade version:").map(|v| v.trim().to_string()));
+        let version = version.ok_or_else(|| {
+            DemparError::Engine(format!(
+                "{} --version printed no 'Yade version:' line (got {:?}, stderr {:?})",
+                exe.display(),
+                text.trim(),
+                String::from_utf8_lossy(&out.stderr).trim()
+            ))
+        })?;
+        if version != SPEC_VERSION {
+            eprintln!(
+                "dempar: warning: {} is YADE {version}; the spec and the recorded references are YADE {SPEC_VERSION}",
+                exe.display()
+            );
+        }
+        Ok(version)
     }
 
     /// Runs `yade -n -x script` in `dir`, with stdout and stderr to `yade.stdout`/`yade.stderr`.

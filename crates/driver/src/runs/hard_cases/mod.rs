@@ -261,6 +261,13 @@ pub fn run_suite(
     }
     let entries: Vec<&SuiteEntry> =
         SUITE.iter().filter(|e| (!quick || e.quick) && (only.is_empty() || only.iter().any(|n| n == e.name))).collect();
+    if let Some(n) = only.iter().find(|n| quick && !SUITE.iter().any(|e| e.quick && e.name == n.as_str())) {
+        let names: Vec<&str> = SUITE.iter().filter(|e| e.quick).map(|e| e.name).collect();
+        return Err(DemparError::Input(format!(
+            "--only {n}: not in the quick set (--quick runs {}); drop --quick to run it",
+            names.join(", ")
+        )));
+    }
     let mut loaded = Vec::new();
     for e in &entries {
         let p = cases_dir.join(format!("{}.json", e.name));

@@ -1,0 +1,315 @@
+//! What a careless user or a busy cluster node does to a run, and what dempar must do then: no
+//! silent NaN, output directories that never mix or lose results, YADE's problems told from the
+//! user's, no panic on bad input. (Signals are in faults.rs.)
+
+mod common;
+use common::*;
+use predicates::prelude::*;
+use std::path::{Path, PathBuf};
+
+const PAIR: &str = r#"{
+  "materials": [{"name": "m", "young": 1e8, "poisson": 0.25, "friction_angle_deg": 30, "density": 2600,
+                 "normal_cohesion": 1e6, "shear_cohesion": 1e6}],
+  "spheres": [{"pos": [0, 0, 0], "radius": 0.01, "material": "m", "blocked": "xyzXYZ"},
+              {"pos": [0.0199, 0, 0], "radius": 0.01, "material": "m", "velocity": [0.01, 0, 0]}],
+  "time_step": {"p_wave_factor": 0.5},
+  "steps": 200,
+  "bonds": {"method": "explicit", "pairs": [[0, 1]]}
+}"#;
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run(case: &Path, engine: &str, out: &Path) -> assert_cmd::Command {
+    let mut c = dempar();
+    c.args(["run", case.to_str().unwrap(), "--engine", engine, "--quiet", "--out", out.to_str().unwrap()]);
+    c
+}
+
+/// A stand-in for YADE: a shell script that answers `--version` with `version` and runs
+/// `body` for a script.
+fn fake_yade(dir: &Path, version: &str, body: &str) -> PathBuf {
+    let p = dir.join("yade");
+    std::fs::write(&p, format!("#!/bin/sh\nif [ \"$1\" = --version ]; then {version}; exit 0; fi\n{body}\n")).unwrap();
+    let mut perm = std::fs::metadata(&p).unwrap().permissions();
+    std::os::unix::fs::PermissionsExt::set_mode(&mut perm, 0o755);
+    std::fs::set_permissions(&p, perm).unwrap();
+    p
+}
+
+/// The pair bonded so strongly that nothing breaks, at eight times the critical step: the
+/// leapfrog scheme diverges, and the overlap grows past the radius in a few steps.
+fn unstable_pair() -> String {
+    PAIR.replace(r#""p_wave_factor": 0.5"#, r#""p_wave_factor": 8"#).replace("1e6", "1e20")
+}
+
+const VERSION_OK: &str = "echo 'Yade version: 2023.02a'";
+
+#[test]
+fn a_parity_run_that_blows_up_exits_3_naming_where_and_keeps_its_trace() {
+    let d = tempfile::tempdir().unwrap();
+    let case = write(d.path(), "fast.json", &unstable_pair());
+    let out = d.path().join("o");
+    run(&case, "rust", &out)
+        .assert()
+        .code(3)
+        .stderr(predicate::str::contains("unstable at step").and(predicate::str::contains("body 1")));
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("o.partial/meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["complete"], false);
+    assert!(meta["detail"].as_str().unwrap().starts_with("unstable at step"), "{meta}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_parity_blow_up_in_both_engines_is_one_verdict_not_nan_against_nan() {
+    if !need_yade("a_parity_blow_up_in_both_engines_is_one_verdict_not_nan_against_nan") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let case = write(d.path(), "fast.json", &unstable_pair());
+    let a = dempar()
+        .args(["validate", case.to_str().unwrap(), "--yade", "live", "--json", "--out"])
+        .arg(d.path().join("v"))
+        .assert()
+        .code(1);
+    let v: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
+    let f = v["cases"][0]["failures"][0].as_str().unwrap();
+    assert!(f.starts_with("unstable in both engines at step "), "{f}");
+    assert!(v["cases"][0]["error"].is_null(), "{v}");
+}
+
+#[test]
+fn coincident_spheres_are_refused_at_input_with_both_ids() {
+    let d = tempfile::tempdir().unwrap();
+    let case = write(d.path(), "same.json", &PAIR.replace("[0.0199, 0, 0]", "[0, 0, 0]"));
+    run(&case, "rust", &d.path().join("o")).assert().code(2).stderr(
+        predicate::str::contains("spheres[1].pos")
+            .and(predicate::str::contains("spheres 0 and 1 are at the same place")),
+    );
+    // A duplicated line in a sphere file is the same mistake.
+    write(d.path(), "s.txt", "0.01 0.01 0 0.001\n0.02 0.01 0 0.001\n0.02 0.01 0 0.001\n");
+    let imported = r#"{"materials": [{"name": "m", "young": 1e8, "poisson": 0.25, "friction_angle_deg": 30, "density": 2600}],
+      "specimen": {"yade_text": "s.txt", "phase_materials": {"aggregate": "m", "matrix": "m"}},
+      "time_step": {"absolute": 1e-6}, "steps": 10}"#;
+    let case = write(d.path(), "imported.json", imported);
+    run(&case, "rust", &d.path().join("o2"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("spheres 1 and 2 are at the same place"));
+}
+
+#[test]
+fn yade_that_writes_nothing_or_garbage_is_an_engine_failure_naming_the_file() {
+    let d = tempfile::tempdir().unwrap();
+    let case = write(d.path(), "pair.json", PAIR);
+    // Exits 0 having written nothing.
+    let silent = fake_yade(d.path(), VERSION_OK, "exit 0");
+    run(&case, "yade", &d.path().join("a"))
+        .env("DEMPAR_YADE", &silent)
+        .assert()
+        .code(3)
+        .stderr(predicate::str::contains("wrote no").and(predicate::str::contains("meta.json")));
+    assert!(!d.path().join("a").exists(), "not a complete result");
+    // Writes a trace with a NaN in it.
+    let nan = d.path().join("nan");
+    std::fs::create_dir(&nan).unwrap();
+    let garbled = fake_yade(
+        &nan,
+        VERSION_OK,
+        "printf 'step,id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz,fx,fy,fz,tx,ty,tz\\n0,0,nan,0,0,0,0,0,0,0,0,1,0,0,0,0,0,0,0,0,0\\n' > bodies.csv\n\
+         printf 'step,id1,id2,un,nx,ny,nz,cpx,cpy,cpz,fnx,fny,fnz,fsx,fsy,fsz,cohesive,unp,mtx,mty,mtz,mbx,mby,mbz\\n' > interactions.csv\n\
+         echo '{\"engine\":\"yade\",\"engine_version\":\"2023.02a\",\"threads\":1,\"dt\":1e-5,\"mass\":[1],\"inertia\":[1],\"steps\":1,\"wall_s\":0,\"complete\":true}' > meta.json",
+    );
+    run(&case, "yade", &d.path().join("b"))
+        .env("DEMPAR_YADE", &garbled)
+        .assert()
+        .code(3)
+        .stderr(predicate::str::contains("bodies.csv: line 2").and(predicate::str::contains("not a finite number")));
+}
+
+#[test]
+fn an_out_that_is_a_file_or_cannot_be_replaced_is_refused_before_any_work() {
+    let d = tempfile::tempdir().unwrap();
+    let case = write(d.path(), "pair.json", PAIR);
+    let f = write(d.path(), "results", "my notes");
+    run(&case, "rust", &f).assert().code(2).stderr(predicate::str::contains("is a file, not a results directory"));
+    assert_eq!(std::fs::read_to_string(&f).unwrap(), "my notes", "the file is left as it was");
+    assert!(!d.path().join("results.old").exists() && !d.path().join("results.partial").exists());
+    dempar()
+        .current_dir(d.path())
+        .args(["run", "pair.json", "--engine", "rust", "--out", "."])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("cannot be replaced as a whole"));
+}
+
+#[test]
+fn a_users_dir_old_is_never_touched() {
+    let d = tempfile::tempdir().unwrap();
+    let case = write(d.path(), "pair.json", PAIR);
+    let out = d.path().join("o");
+    run(&case, "rust", &out).assert().code(0);
+    let mine = d.path().join("o.old");
+    std::fs::create_dir(&mine).unwrap();
+    write(&mine, "keep.txt", "mine");
+    // The second run replaces o, through a name of its own.
+    run(&case, "rust", &out).assert().code(0);
+    assert_eq!(std::fs::read_to_string(mine.join("keep.txt")).unwrap(), "mine");
+    assert!(out.join("meta.json").is_file());
+}
+
+#[test]
+fn a_second_run_into_the_same_out_waits_for_nobody_and_says_who_holds_it() {
+    let d = tempfile::tempdir().unwrap();
+    let case = write(d.path(), "pair.json", PAIR);
+    let out = d.path().join("o");
+    // A lock held by a live process (this test's own): the run is refused, naming it.
+    write(d.path(), "o.lock", &std::process::id().to_string());
+    run(&case, "rust", &out).assert().code(2).stderr(
+        predicate::str::contains(format!("process {}", std::process::id())).and(predicate::str::contains("o.lock")),
+    );
+    assert!(!out.exists());
+    // A lock left by a process that is gone is taken over.
+    write(d.path(), "o.lock", "999999999");
+    run(&case, "rust", &out).assert().code(0);
+    assert!(!d.path().join("o.lock").exists(), "the lock goes with the run");
+}
+
+#[test]
+fn a_run_that_would_write_too_much_is_refused_with_the_estimate() {
+    let d = tempfile::tempdir().unwrap();
+    let case = write(d.path(), "long.json", &PAIR.replace(r#""steps": 200"#, r#""steps": 1000000000000"#));
+    run(&case, "rust", &d.path().join("o"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("would write about").and(predicate::str::contains("--max-output")));
+}
+
+#[test]
+fn a_duplicated_bond_pair_is_the_users_mistake() {
+    let d = tempfile::tempdir().unwrap();
+    let case = write(d.path(), "dup.json", &PAIR.replace("[[0, 1]]", "[[0, 1], [1, 0]]"));
+    run(&case, "rust", &d.path().join("o")).assert().code(2).stderr(
+        predicate::str::contains("bonds.pairs[1] = [1, 0]").and(predicate::str::contains("it is bonds.pairs[0]")),
+    );
+}
+
+#[test]
+fn yade_problems_are_yades_and_user_errors_the_users() {
+    let d = tempfile::tempdir().unwrap();
+    let case = write(d.path(), "pair.json", PAIR);
+    // `yade --version` that hangs: timed out, exit 3, in bounded time.
+    let hangs = fake_yade(d.path(), "sleep 600", "exit 0");
+    let t0 = std::time::Instant::now();
+    dempar()
+        .args(["validate", case.to_str().unwrap(), "--yade", "live", "--yade-timeout", "3", "--out"])
+        .arg(d.path().join("a"))
+        .env("DEMPAR_YADE", &hangs)
+        .assert()
+        .code(3)
+        .stderr(predicate::str::contains("--version did not answer"));
+    assert!(t0.elapsed().as_secs() < 60, "{:?}", t0.elapsed());
+    // A missing template directory is the user's.
+    run(&case, "yade", &d.path().join("b"))
+        .args(["--yade-scripts", "/nonexistent"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--yade-scripts /nonexistent: no such directory"));
+    // An absurd timeout is refused, not a panic.
+    run(&case, "rust", &d.path().join("c")).args(["--yade-timeout", "1e30"]).assert().code(2);
+    // Another YADE version is said.
+    let dir = d.path().join("other");
+    std::fs::create_dir(&dir).unwrap();
+    let other = fake_yade(&dir, "echo 'Yade version: 2022.01a'", "exit 1");
+    dempar()
+        .args(["refresh-references", case.to_str().unwrap(), "--references"])
+        .arg(d.path().join("refs"))
+        .env("DEMPAR_YADE", &other)
+        .assert()
+        .stderr(predicate::str::contains("is YADE 2022.01a").and(predicate::str::contains("2023.02a")));
+}
+
+#[test]
+fn a_bad_phase_material_in_a_loading_case_is_exit_2_not_a_panic() {
+    let d = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo().join("fixtures/cases/small/compression-2d.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["specimen"]["phase_materials"] = serde_json::json!({"aggregate": "concrete", "matrix": "nosuch"});
+    let case = write(d.path(), "bad.json", &v.to_string());
+    run(&case, "rust", &d.path().join("o"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("specimen.phase_materials.matrix"));
+    v["specimen"]["phase_materials"] = serde_json::json!({"aggregate": "concrete"});
+    let case = write(d.path(), "missing.json", &v.to_string());
+    run(&case, "rust", &d.path().join("o"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("a material for phase \"matrix\""));
+}
+
+#[test]
+fn small_things_a_user_meets() {
+    let d = tempfile::tempdir().unwrap();
+    // Far more threads than cores: capped, with a warning.
+    let case = write(d.path(), "pair.json", PAIR);
+    run(&case, "rust", &d.path().join("o"))
+        .args(["--threads", "1000"])
+        .assert()
+        .code(0)
+        .stderr(predicate::str::contains("more than the"));
+    // A case not in the quick set.
+    dempar()
+        .current_dir(repo())
+        .args(["hard-cases", "--quick", "--only", "undamped-pair-1e6", "--out"])
+        .arg(d.path().join("h"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("not in the quick set"));
+    // A repeated letter in blocked.
+    let case = write(d.path(), "xx.json", &PAIR.replace(r#""blocked": "xyzXYZ""#, r#""blocked": "xxyz""#));
+    run(&case, "rust", &d.path().join("o")).assert().code(2).stderr(predicate::str::contains("given twice"));
+    // A byte order mark is accepted.
+    let case = write(d.path(), "bom.json", &format!("\u{feff}{PAIR}"));
+    run(&case, "rust", &d.path().join("o")).assert().code(0);
+    // A time step with both keys, or none: the allowed keys are named.
+    for ts in [r#"{"absolute": 1e-5, "p_wave_factor": 0.5}"#, "{}"] {
+        let case = write(d.path(), "ts.json", &PAIR.replace(r#"{"p_wave_factor": 0.5}"#, ts));
+        run(&case, "rust", &d.path().join("o"))
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains("time_step").and(predicate::str::contains("exactly one of `absolute`")));
+    }
+}
+
+/// Our engine's side of "a failed run never touches the earlier results": a loading run that
+/// blows up (a time step 4 times PWaveTimeStep) into the directory of a good run exits 3, keeps
+/// what it wrote in DIR.partial marked incomplete, and leaves the good run's files as they were.
+#[test]
+fn a_blown_up_run_of_our_engine_keeps_the_earlier_results() {
+    let d = tempfile::tempdir().unwrap();
+    let mut c: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("fixtures/cases/small/compression-2d.json")).unwrap(),
+    )
+    .unwrap();
+    c["steps"] = serde_json::json!(400);
+    let good = write(d.path(), "good.json", &c.to_string());
+    c["time_step"] = serde_json::json!({"p_wave_factor": 4.0});
+    let bad = write(d.path(), "bad.json", &c.to_string());
+    let out = d.path().join("run");
+    run(&good, "rust", &out).assert().code(0);
+    let files = ["summary.json", "curve.csv", "events.csv", "meta.json"];
+    let kept: Vec<Vec<u8>> = files.iter().map(|f| std::fs::read(out.join(f)).unwrap()).collect();
+    run(&bad, "rust", &out).assert().code(3).stderr(predicate::str::contains("went unstable at step"));
+    for (f, k) in files.iter().zip(&kept) {
+        assert_eq!(&std::fs::read(out.join(f)).unwrap(), k, "{f} of the earlier run changed");
+    }
+    let partial = d.path().join("run.partial");
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(partial.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["complete"], false);
+}

@@ -177,14 +177,19 @@ fn bench_reports_both_engines_and_their_ratio() {
     }
     let a = dempar().arg("bench").arg(&case).args(["--steps", "200", "--json", "--out"]).arg(d.path()).assert().code(0);
     let b: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
+    let f = |e: &str, k: &str| b[e][k].as_f64().unwrap();
     for e in ["rust", "yade"] {
         assert_eq!(b[e]["steps"], 200);
         assert_eq!(b[e]["bodies"], 241);
-        assert!(b[e]["steps_per_s"].as_f64().unwrap() > 0.0);
-        assert!(b[e]["interactions"].as_u64().unwrap() > 500);
+        // Nothing moves in this specimen: its 584 contacts (as YADE 2023.02a counts them at the end
+        // of a 200-step run) stay.
+        assert_eq!(b[e]["interactions"], 584, "{e}");
+        // The rates are the steps over the measured wall time, not some other figure.
+        assert_eq!(f(e, "steps_per_s"), 200.0 / f(e, "wall_s"), "{e}");
+        assert!(f(e, "wall_s") > 0.0 && f(e, "cpu_s") > 0.0);
     }
-    assert_eq!(b["rust"]["interactions"], b["yade"]["interactions"]);
-    assert!(b["ratio_steps_per_s"].as_f64().unwrap() > 0.0);
+    assert_eq!(f("rust", "steps_per_s") / f("yade", "steps_per_s"), b["ratio_steps_per_s"].as_f64().unwrap());
+    assert_eq!(f("yade", "cpu_s") / f("rust", "cpu_s"), b["ratio_cpu"].as_f64().unwrap());
     assert!(d.path().join("bench.json").is_file());
 }
 

@@ -22,7 +22,7 @@ fn run(case_path: &str, steps: u64, threads: usize) -> (Vec<u64>, usize) {
 
 #[test]
 fn a_2d_compression_run_gives_the_same_bits_on_one_two_and_three_threads() {
-    // The small compression case up to its post-peak stop (31520 steps): 51 bonds fail.
+    // The small compression case up to its post-peak stop (31500 steps): 51 bonds fail.
     let c = "fixtures/cases/small/compression-2d.json";
     let (one, breaks) = run(c, 31520, 1);
     assert!(breaks > 30, "the run must include bond failures to test anything ({breaks})");
@@ -32,7 +32,12 @@ fn a_2d_compression_run_gives_the_same_bits_on_one_two_and_three_threads() {
 }
 
 #[test]
-fn a_3d_specimen_gives_the_same_bits_on_one_and_two_threads() {
-    let one = run("fixtures/cases/specimen/standstill-3d.json", 300, 1).0;
-    assert_eq!(one, run("fixtures/cases/specimen/standstill-3d.json", 300, 2).0);
+fn a_3d_compression_past_its_peak_gives_the_same_bits_on_one_two_and_three_threads() {
+    // A loaded 3D specimen through its first breaks to its post-peak stop (1100 steps, about
+    // 1300 bonds broken): the order of each body's force sum shows in every moving body.
+    let c = "fixtures/cases/determinism/compression-3d-fast.json";
+    let (one, breaks) = run(c, 1100, 1);
+    assert!(breaks > 500, "the run must include bond failures to test anything ({breaks})");
+    assert_eq!(one, run(c, 1100, 2).0, "two threads");
+    assert_eq!(one, run(c, 1100, 3).0, "three threads");
 }

@@ -19,14 +19,19 @@ fn run(case_path: &str, steps: u64, threads: usize) -> (Vec<u64>, usize) {
 #[test]
 fn the_baseline_and_v3_copies_give_the_same_bits() {
     if !isa::has_v3() {
-        eprintln!("this CPU has no x86-64-v3: only the baseline copies exist here");
+        // Without v3 the two copies are one: comparing them would prove nothing.
+        if common::required("DEMPAR_REQUIRE_V3") {
+            panic!("DEMPAR_REQUIRE_V3 is set but this CPU has no x86-64-v3");
+        }
+        eprintln!("the_baseline_and_v3_copies_give_the_same_bits: SKIPPED, this CPU has no x86-64-v3 (only the baseline copies exist)");
+        return;
     }
     // The small 2D compression case to its post-peak stop (bond failures: the law's rare
-    // branches), on one thread and on two; and a 3D specimen.
+    // branches), on one thread and on two; and a loaded 3D specimen past its peak.
     let cases = [
-        ("fixtures/cases/small/compression-2d.json", 31520, 1),
-        ("fixtures/cases/small/compression-2d.json", 31520, 2),
-        ("fixtures/cases/specimen/standstill-3d.json", 300, 1),
+        ("fixtures/cases/small/compression-2d.json", 31500, 1),
+        ("fixtures/cases/small/compression-2d.json", 31500, 2),
+        ("fixtures/cases/determinism/compression-3d-fast.json", 1100, 1),
     ];
     for (c, steps, threads) in cases {
         isa::set_baseline_only(false);
@@ -35,8 +40,6 @@ fn the_baseline_and_v3_copies_give_the_same_bits() {
         let (baseline, _) = run(c, steps, threads);
         isa::set_baseline_only(false);
         assert_eq!(v3, baseline, "{c} on {threads} threads");
-        if c.contains("compression") {
-            assert!(breaks > 30, "the run must include bond failures to test anything ({breaks})");
-        }
+        assert!(breaks > 30, "{c}: the run must include bond failures to test anything ({breaks})");
     }
 }

@@ -85,7 +85,11 @@ fn small_compression_and_tension_match_live_yade() {
         // bonding step (it exits 3 otherwise) and bonded as many.
         assert_eq!(sr["spheres"], sy["spheres"]);
         assert_eq!(sr["bonds_initial"], sy["bonds_initial"]);
-        assert_eq!(lines(&y.join("case.json")).len() > 10, true);
+        // The case YADE read holds that specimen, sphere for sphere.
+        let yc: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(y.join("case.json")).unwrap()).unwrap();
+        assert_eq!(yc["spheres"].as_array().unwrap().len() as u64, sy["spheres"].as_u64().unwrap());
+        assert_eq!(yc["name"], case);
         for f in ["curve.csv", "events.csv", "snapshots/peak/contacts.csv", "snapshots/post-peak/bodies.csv"] {
             same_table(&r.join(f), &y.join(f));
         }

@@ -119,3 +119,22 @@ fn recorded_references_still_match_a_fresh_yade_run() {
     }
     assert!(n >= 16 * 2, "{n} files compared");
 }
+
+/// The recorded YADE run the engine's p03 test reads (fixtures/yade-records/p03-shear) is what
+/// YADE 2023.02a prints for its script today, line for line.
+#[test]
+fn recorded_p03_run_is_what_yade_prints() {
+    if !need_yade("recorded_p03_run_is_what_yade_prints") {
+        return;
+    }
+    let dir = repo().join("fixtures/yade-records/p03-shear");
+    let yade = std::env::var_os("DEMPAR_YADE").unwrap_or_else(|| "yade".into());
+    let o = std::process::Command::new(yade).args(["-n", "-x", "p03.py"]).current_dir(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let printed: Vec<String> =
+        String::from_utf8_lossy(&o.stdout).lines().filter(|l| l.starts_with("iter")).map(str::to_string).collect();
+    let recorded: Vec<String> =
+        std::fs::read_to_string(dir.join("p03.out")).unwrap().lines().map(str::to_string).collect();
+    assert_eq!(printed.len(), 16);
+    assert_eq!(printed, recorded);
+}

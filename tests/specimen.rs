@@ -62,7 +62,17 @@ fn same_seed_same_specimen_files() {
     let side: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.path().join("a/specimen.json")).unwrap()).unwrap();
     assert_eq!(side["params"]["seed"], 1);
-    assert!(side["coordination"].as_f64().unwrap() > 4.0);
+    // The coordination is twice the bonds over the spheres, counted here from the two files.
+    let rows = |f: &str| std::fs::read_to_string(d.path().join("a").join(f)).unwrap().lines().count() - 1;
+    let (spheres, bonds) = (rows("specimen.csv"), rows("bonds.csv"));
+    assert_eq!(side["spheres"], spheres);
+    assert_eq!(side["bonds"], bonds);
+    let cn = side["coordination"].as_f64().unwrap();
+    assert_eq!(cn, 2.0 * bonds as f64 / spheres as f64);
+    // And near the paper's 4.51 for this specimen: the bond gap is fitted to the paper's 2D
+    // coordination numbers and leaves every 2D d_min case within 0.42 of them (README,
+    // specimen table); this one is 0.16 below.
+    assert!((cn - 4.51).abs() < 0.25, "coordination {cn}");
 }
 
 #[test]

@@ -152,17 +152,16 @@ fn dt_factor_sweep_both_engines_and_report() {
     assert_eq!((r4["is_reference_setting"].clone(), r8["is_reference_setting"].clone()), (true.into(), false.into()));
     // YADE at the reference setting is the reference run itself.
     assert_eq!(y4["dir"], "reference");
-    // The finest of our settings, equal to the reference's, has the smallest error: exactly 0.
-    for p in [r4, r8] {
-        assert!(num(r4, "peak_stress_rel_err") <= num(p, "peak_stress_rel_err"));
-        assert!(num(r4, "curve_distance") <= num(p, "curve_distance"));
-    }
+    // Our run at the reference's setting is bit-for-bit YADE's: its errors are exactly 0, and the
+    // doubled time step's are not.
+    assert_eq!(num(r4, "peak_stress_rel_err"), 0.0);
+    assert_eq!(num(r4, "curve_distance"), 0.0);
     assert!(num(r8, "curve_distance") > 0.0, "a doubled time step changes the curve");
+    assert!(num(r8, "peak_stress_rel_err") > 0.0, "a doubled time step changes the peak");
     // Our engine and YADE at the same (coarser) setting: the same numbers, so the same errors.
     for k in ["peak_stress", "peak_stress_rel_err", "curve_distance", "steps"] {
         assert_eq!(r8[k], y8[k], "{k}: rust {} yade {}", r8[k], y8[k]);
     }
-    assert!(num(y8, "wall_s") > num(r8, "wall_s"), "our engine is faster than YADE");
 
     // The report shows the plot and the table.
     let v = tmp.path().join("validate");

@@ -320,10 +320,27 @@ fn moment(ix: &mut Slots<'_>, k: usize, p: &PairState, inc: &ShearIncrement, dt:
 
 #[cfg(test)]
 mod cap_shortcut_tests {
-    /// The shortcut of `mohr_coulomb_cap`: whenever it skips the square root, the rounded root
-    /// is at most the cap, so YADE's `fs > max_fs` would have been false too.
+    use super::mohr_coulomb_cap;
+    use crate::interactions::Interactions;
+    use crate::math::Vec3;
+
+    /// Spec 4.3 as written, for an intact fragile bond with no friction: the norm, YADE's
+    /// comparison; past the cap the bond breaks and the shear force is scaled to the friction cap
+    /// max(0, Fn tan) = 0.
+    fn spec_cap(max_fs: f64, s: Vec3, fn_: f64, normal_force: Vec3) -> (Vec3, Vec3, bool) {
+        let fs = s.squared_norm().sqrt();
+        if !(fs > max_fs) {
+            return (s, normal_force, false);
+        }
+        (s * (0.0 / fs), if fn_ < 0.0 { Vec3::ZERO } else { normal_force }, true)
+    }
+
+    /// `mohr_coulomb_cap` itself, with its shortcut, against the spec's rule: for shear forces
+    /// just under, at and over the cap, over 300 orders of magnitude, the same forces and the
+    /// same decision to break, bit for bit. (With the margin's sign turned, `m2 * (1 + 1e-12)`,
+    /// the shortcut keeps forces just over the cap and this test fails.)
     #[test]
-    fn skipping_the_root_never_changes_the_decision() {
+    fn the_cap_decides_as_the_spec_does() {
         let mut x = 0x9e37_79b9_7f4a_7c15u64;
         let mut next = || {
             x ^= x << 13;
@@ -331,15 +348,36 @@ mod cap_shortcut_tests {
             x ^= x << 17;
             (x >> 11) as f64 / (1u64 << 53) as f64
         };
+        let mut ix = Interactions::default();
+        let k = ix.push_potential(0, 1);
+        let (mut kept, mut broken) = (0, 0);
         for _ in 0..200_000 {
+            // A cohesive fragile bond: cap = adhesion (no normal force, no friction).
             let m = 10f64.powf(next() * 300.0 - 150.0);
-            let m2 = m * m;
-            // Squared norms just under, at and over the threshold.
-            let q = m2 * (1.0 - 1e-12) * (1.0 + (next() - 0.5) * 4e-12);
-            let skipped = m2 > 1e-290 && q < m2 * (1.0 - 1e-12);
-            if skipped {
-                assert!(!(q.sqrt() > m), "m {m:e} q {q:e}");
+            let (a, b) = (next() - 0.5, next() - 0.5);
+            let dir = Vec3::new(a, b, next() - 0.5);
+            let unit = dir * (1.0 / dir.squared_norm().sqrt());
+            // Lengths just under, at and over the cap.
+            let s = unit * (m * (1.0 + (next() - 0.5) * 4e-12));
+            {
+                let sl = ix.slots();
+                sl.shear_adhesion[k] = m;
+                sl.tan_friction[k] = 0.0;
+                sl.fragile[k] = true;
+                sl.cohesion_broken[k] = false;
+                sl.cohesion_disables_friction[k] = false;
+            }
+            let nf = Vec3::new(0.0, 0.0, 0.0);
+            let got = mohr_coulomb_cap(&mut ix.slots(), k, 0.0, nf, s, s.squared_norm());
+            let want = spec_cap(m, s, 0.0, nf);
+            assert_eq!(got.0.to_array().map(f64::to_bits), want.0.to_array().map(f64::to_bits), "m {m:e} s {s:?}");
+            assert_eq!(ix.cohesion_broken[k], want.2, "m {m:e} s {s:?}");
+            if want.2 {
+                broken += 1;
+            } else {
+                kept += 1;
             }
         }
+        assert!(kept > 10_000 && broken > 10_000, "both sides of the cap are tried: {kept} kept, {broken} broken");
     }
 }

@@ -141,10 +141,11 @@ fn p02_non_cohesive_pair_opens() {
     assert!(sim.breaks.is_empty(), "never was a bond");
 }
 
-/// The spec's `Fn` column in 10.3 is `norm(normalForce)` (checked against YADE 2023.02a here:
-/// at iter 10, 11 and 16 it equals the norm, while `normalForce.x` is smaller once the normal
-/// tilts). At iter 2 the spec prints 9.997498749532433, but YADE 2023.02a gives a norm of
-/// 9.997498749532431 (and `kn*un` = 9.99749874953243) for this scene: we test YADE's value.
+/// The spec's `Fn` column in 10.3 is `norm(normalForce)`: at iter 10, 11 and 16 it equals the
+/// norm, while `normalForce.x` is smaller once the normal tilts. At iter 2 the spec prints
+/// 9.997498749532433; YADE 2023.02a, running this scene (fixtures/yade-records/p03-shear/p03.py,
+/// its output beside it), prints a norm of 9.997498749532431, 2 ulp less, and that recorded run
+/// is what we test against (the spec's figure is likely `kn*un`, rounded once less).
 fn scalar_fn(ix: &dempar_engine::interactions::Interactions) -> f64 {
     ix.normal_force[0].norm()
 }
@@ -169,8 +170,10 @@ fn p03_shear_of_a_fragile_bond() {
     assert_eq!(rows[0].0, 9.999999999999593);
     assert_eq!(rows[0].1, Vec3::new(0.0, -2.501250625312657, 0.0));
     assert_eq!(rows[0].3, Vec3::new(0.0, 0.0, 0.02500000000000001));
-    assert_eq!(rows[1].0, 9.997498749532431);
-    assert_eq!(sim_fn_x_at_iter2(), 9.997497498594697);
+    // Iter 2 against YADE's recorded run (see scalar_fn), not the spec's table.
+    let yade = p03_record(2);
+    assert_eq!(rows[1].0, yade["norm_fn"]);
+    assert_eq!(sim_fn_x_at_iter2(), yade["fn_x"]);
     assert_eq!(rows[1].1, Vec3::new(0.0025025012499993943, -5.0025003117179505, 0.0));
     assert_eq!(rows[1].1.norm(), 5.002500937656154);
     assert_eq!(rows[1].3, Vec3::new(0.0, 0.0, 0.05000000312812716));
@@ -192,7 +195,45 @@ fn p03_shear_of_a_fragile_bond() {
     assert_eq!((sim.breaks[0].mode, sim.breaks[0].step), (BreakMode::Shear, 10));
 }
 
-/// normalForce.x at iter 2 of the same scene, as YADE 2023.02a printed it.
+/// One line of YADE 2023.02a's output for the p03 scene: `iter N name value name value ...`.
+fn p03_record(iter: u32) -> std::collections::HashMap<String, f64> {
+    let text = include_str!("../../../fixtures/yade-records/p03-shear/p03.out");
+    let line = text.lines().find(|l| l.starts_with(&format!("iter {iter} "))).expect("iter in p03.out");
+    let words: Vec<&str> = line.split_whitespace().collect();
+    let mut m = std::collections::HashMap::new();
+    let mut k = 2;
+    while k < words.len() {
+        let n = match words[k] {
+            "fs" => 3,
+            _ => 1,
+        };
+        for j in 0..n {
+            if let Ok(v) = words[k + 1 + j].parse::<f64>() {
+                m.insert(if n == 1 { words[k].to_string() } else { format!("{}{j}", words[k]) }, v);
+            }
+        }
+        k += 1 + n;
+    }
+    m
+}
+
+/// Every recorded iter of the p03 run, not only the spec's rows: the norm of the normal force,
+/// the shear force and the torque, bit for bit.
+#[test]
+fn p03_every_iter_matches_yades_recorded_run() {
+    let mut sim = p03(true, 2e5);
+    for it in 1..=16 {
+        sim.step();
+        let ix = &sim.interactions;
+        let y = p03_record(it);
+        assert_eq!(ix.normal_force[0].norm(), y["norm_fn"], "iter {it}");
+        assert_eq!(ix.normal_force[0].x, y["fn_x"], "iter {it}");
+        assert_eq!(ix.shear_force[0], Vec3::new(y["fs0"], y["fs1"], y["fs2"]), "iter {it}");
+        assert_eq!(sim.bodies.torque[1].z, y["torque_z"], "iter {it}");
+    }
+}
+
+/// normalForce.x at iter 2 of the same scene.
 fn sim_fn_x_at_iter2() -> f64 {
     let mut sim = p03(true, 2e5);
     sim.step();

@@ -32,8 +32,29 @@ fn good_case_resolves_with_yade_defaults() {
     assert_eq!(c.materials[0].friction_angle, 30f64.to_radians());
     assert_eq!(c.bond_settings.unp_max, 0.0);
     assert_eq!(c.bonds.method, BondMethod::None);
-    let sim = build(&c);
-    assert_eq!(sim.settings.dt, 0.5 * dempar_engine::stability::p_wave_time_step(&sim.bodies, &sim.materials()));
+}
+
+/// The time step against the spec's measured PWaveTimeStep values (section 10.6): a sphere with
+/// r = 0.01, E = 5e7, rho = 2000 gives 6.324555320336758e-05, one with E = 3e7, rho = 2600
+/// 9.309493362512628e-05; the scene's is the smaller, times the factor (a halving is exact).
+#[test]
+fn p_wave_time_step_is_yades() {
+    let text = |young2: &str| {
+        format!(
+            r#"{{
+  "materials": [{{"name": "a", "young": 5e7, "poisson": 0.25, "friction_angle_deg": 30, "density": 2000}},
+                {{"name": "b", "young": {young2}, "poisson": 0.25, "friction_angle_deg": 30, "density": 2600}}],
+  "spheres": [{{"pos": [0, 0, 0], "radius": 0.01, "material": "a"}},
+              {{"pos": [0.05, 0, 0], "radius": 0.01, "material": "b"}}],
+  "time_step": {{"p_wave_factor": 0.5}},
+  "steps": 10
+}}"#
+        )
+    };
+    assert_eq!(build(&load_str(&text("3e7")).unwrap()).settings.dt, 0.5 * 6.324555320336758e-05);
+    // With a softened 100 times (its step 10 times longer), b's is the smaller.
+    let b_alone = text("3e7").replace(r#""young": 5e7"#, r#""young": 5e5"#);
+    assert_eq!(build(&load_str(&b_alone).unwrap()).settings.dt, 0.5 * 9.309493362512628e-05);
 }
 
 #[test]

@@ -126,8 +126,6 @@ fn orientation_histogram(ev: &[Event], bins: usize) -> Vec<f64> {
     h.iter().map(|x| x / n).collect()
 }
 
-/// Tension: the height (over the specimen height) of the band with most breaks. Compression: the
-/// inclination of the breaks' principal axis, over pi/2.
 /// The height of the band (of 20) with most breaks over the specimen height, from its bottom
 /// `y0`.
 fn main_band(ev: &[Event], y0: f64, height: f64) -> f64 {

@@ -183,9 +183,10 @@ AccountingStorageType=accounting_storage/slurmdbd
 AccountingStorageHost=localhost
 JobAcctGatherType=jobacct_gather/linux
 JobCompType=jobcomp/none
-# Low timeouts: a fresh start and a stop are quick, a lost daemon is noticed soon.
-SlurmctldTimeout=10
-SlurmdTimeout=10
+# Slurm's default timeouts: on a small machine busy with tests, a slurmd that answers a ping
+# late must not be marked DOWN (its running tasks would be killed, the rest left pending).
+SlurmctldTimeout=120
+SlurmdTimeout=300
 MessageTimeout=10
 KillWait=5
 InactiveLimit=0

@@ -14,6 +14,8 @@ fn matrix(out: &Path, extra: &[&str]) -> assert_cmd::Command {
     let mut c = dempar();
     c.current_dir(repo()).arg("matrix");
     c.args(extra).arg("--out").arg(out).arg("--json");
+    // A matrix that hangs (a task Slurm never starts) fails its test instead of stalling CI.
+    c.timeout(std::time::Duration::from_secs(600));
     c
 }
 
@@ -143,24 +145,25 @@ fn a_cancelled_slurm_task_is_the_only_one_run_again() {
     args.extend(["--engines", "yade", "--backend", "slurm", "--yade-scripts", scripts.to_str().unwrap()]);
     let first = json_of(&matrix(&out, &args).assert().code(0).get_output().stdout);
     let job = first["slurm"]["job_id"].as_str().unwrap().to_string();
-    // Wait until task 1 runs, then cancel it.
+    // Wait until task 1's dempar has started (its status says "running", written once its
+    // signal handlers are in place: Slurm's RUNNING comes before the batch script has exec'd
+    // dempar, and a signal then would kill the shell, not test dempar), then cancel it.
     let task = format!("{job}_1");
-    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
-    loop {
-        let q = std::process::Command::new("squeue").args(["-h", "-r", "-j", &job, "-o", "%i %T"]).output().unwrap();
-        if String::from_utf8_lossy(&q.stdout).lines().any(|l| l.trim() == format!("{task} RUNNING")) {
-            break;
-        }
+    let status_of = || -> Option<serde_json::Value> {
+        serde_json::from_str(&std::fs::read_to_string(out.join("logs/1.status.json")).ok()?).ok()
+    };
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(300);
+    while status_of().is_none_or(|s| s["state"] != "running") {
         assert!(std::time::Instant::now() < until, "task {task} never ran");
-        std::thread::sleep(std::time::Duration::from_millis(500));
+        std::thread::sleep(std::time::Duration::from_millis(200));
     }
-    std::thread::sleep(std::time::Duration::from_secs(2));
+    std::thread::sleep(std::time::Duration::from_secs(1));
     assert!(std::process::Command::new("scancel").arg(&task).status().unwrap().success());
     // Follow the array to its end: task 0 completes, task 1 is cancelled.
     let mut wait = args.clone();
     wait.push("--wait");
     // (Submitting again while task 0 still runs would submit it too: wait for the array first.)
-    let until = std::time::Instant::now() + std::time::Duration::from_secs(180);
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(300);
     loop {
         let q = std::process::Command::new("squeue").args(["-h", "-r", "-j", &job]).output().unwrap();
         if String::from_utf8_lossy(&q.stdout).trim().is_empty() {
@@ -169,12 +172,36 @@ fn a_cancelled_slurm_task_is_the_only_one_run_again() {
         assert!(std::time::Instant::now() < until, "the array did not end");
         std::thread::sleep(std::time::Duration::from_secs(1));
     }
-    let status: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("logs/1.status.json")).unwrap()).unwrap();
+    let status = status_of().expect("task 1's status");
     assert_eq!(status["state"], "cancelled", "{status}");
     let second = json_of(&matrix(&out, &wait).assert().code(0).get_output().stdout);
     assert_eq!(second["ran"], serde_json::json!([1]), "only the cancelled task runs again: {second}");
     assert_eq!(second["tally"]["done"], 2, "{second}");
+}
+
+/// A task Slurm never starts (here held at submission; on a cluster, a drained node or a
+/// partition that is down) ends `--wait` with exit 3 naming the task and the reason, after
+/// `--stuck-after` seconds, instead of waiting forever; the task stays queued.
+#[test]
+fn a_task_that_cannot_start_ends_the_wait_with_its_reason() {
+    if !need_slurm("a_task_that_cannot_start_ends_the_wait_with_its_reason") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("m");
+    let args =
+        [CASES[0], "--engines", "rust", "--backend", "slurm", "--wait", "--stuck-after", "3", "--sbatch-arg=--hold"];
+    let t0 = std::time::Instant::now();
+    let a = matrix(&out, &args).assert().code(3);
+    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    let sub: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("slurm-job.json")).unwrap()).unwrap();
+    let job = sub["job_id"].as_str().unwrap().to_string();
+    let q = std::process::Command::new("squeue").args(["-h", "-r", "-j", &job, "-o", "%T"]).output().unwrap();
+    let _ = std::process::Command::new("scancel").arg(&job).status();
+    assert!(err.contains(&format!("{job}_0 (JobHeldUser)")) && err.contains("could start for 3 s"), "{err}");
+    assert_eq!(String::from_utf8_lossy(&q.stdout).trim(), "PENDING", "the task stays queued");
+    assert!(t0.elapsed() < std::time::Duration::from_secs(60), "gave up in {:?}", t0.elapsed());
 }
 
 #[test]
@@ -190,4 +217,47 @@ fn an_option_sbatch_rejects_exits_2_with_its_message() {
     .assert()
     .code(2)
     .stderr(predicate::str::contains("sbatch rejected the matrix").and(predicate::str::contains("partition")));
+}
+
+/// `refresh-references --from-matrix`: the finished YADE jobs become the references (then a
+/// recorded verdict without YADE passes on them), an unfinished one is named and left out.
+#[test]
+fn references_are_recorded_from_a_matrix_as_far_as_it_has_run() {
+    if !need_yade("references_are_recorded_from_a_matrix_as_far_as_it_has_run") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let (out, refs) = (d.path().join("m"), d.path().join("refs"));
+    let mut args: Vec<&str> = CASES[..2].to_vec();
+    args.extend(["--engines", "yade", "--backend", "local"]);
+    matrix(&out, &args).assert().code(0);
+    let refresh = || {
+        let mut c = dempar();
+        c.current_dir(repo()).args(["refresh-references", "--from-matrix"]).arg(&out).arg("--references").arg(&refs);
+        c
+    };
+    // One job's result taken away: as if it had not run yet.
+    let job = out.join("b-bonded-tension-break/yade/job.json");
+    let kept = std::fs::read(&job).unwrap();
+    std::fs::remove_file(&job).unwrap();
+    refresh().assert().code(2).stderr(
+        predicate::str::contains("b-bonded-tension-break: job 1 not finished")
+            .and(predicate::str::contains("1 recorded, 1 not finished yet (b-bonded-tension-break)")),
+    );
+    assert!(refs.join("a-bonded-compression").is_dir());
+    assert!(!refs.join("b-bonded-tension-break").exists());
+    std::fs::write(&job, kept).unwrap();
+    refresh().assert().code(0);
+    let empty = tempfile::tempdir().unwrap();
+    let mut v = dempar();
+    v.current_dir(repo())
+        .arg("validate")
+        .args(&CASES[..2])
+        .args(["--yade", "recorded", "--references"])
+        .arg(&refs)
+        .arg("--out")
+        .arg(d.path().join("v"))
+        .env("PATH", empty.path())
+        .env_remove("DEMPAR_YADE");
+    v.assert().code(0);
 }

@@ -194,6 +194,10 @@ pub enum Cmd {
         /// A further sbatch argument (repeatable), passed as it is.
         #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
         sbatch_args: Vec<String>,
+        /// --wait gives up (exit 3; the tasks stay queued) once every remaining task has been
+        /// held or unable to start (node down or drained, partition down, ...) for this long.
+        #[arg(long, default_value_t = 300)]
+        stuck_after: u64,
         #[command(flatten)]
         yade_args: YadeArgs,
     },

@@ -52,7 +52,20 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
         }
         Cmd::RefreshReferences { cases, from_matrix, references, yade_args } => {
             match (from_matrix, cases.is_empty()) {
-                (Some(m), true) => runs::refresh::record_from_matrix(&m, &references)?,
+                (Some(m), true) => {
+                    let (done, unfinished) = runs::refresh::record_from_matrix(&m, &references)?;
+                    if !unfinished.is_empty() {
+                        // Recorded what had finished; the rest is not a pass.
+                        return Err(DemparError::Input(format!(
+                            "{}: {} recorded, {} not finished yet ({}): run the matrix to its end, then again",
+                            m.display(),
+                            done.len(),
+                            unfinished.len(),
+                            unfinished.join(", ")
+                        )));
+                    }
+                    done
+                }
                 (Some(_), false) => {
                     return Err(DemparError::Input("refresh-references: give cases or --from-matrix, not both".into()))
                 }
@@ -84,6 +97,7 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
             mem,
             max_parallel,
             sbatch_args,
+            stuck_after,
             yade_args,
         } => {
             let slurm = matrix::slurm::SlurmOptions {
@@ -93,6 +107,7 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
                 mem,
                 extra: sbatch_args,
                 max_parallel,
+                stuck_after_s: Some(stuck_after),
             };
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
             let o = matrix::Options { backend, jobs, wait, rerun_failed, slurm, progress: !json };

@@ -21,19 +21,29 @@ pub fn refresh(cfg: &YadeConfig, cases: &[PathBuf], root: &Path) -> Result<Vec<R
     let mut out = Vec::new();
     for f in files {
         let c = crate::case::load(&f)?;
-        let before = references::find(&c, root).ok().map(|(dir, _)| Recorded::read(&dir));
         let d = work.path().join(&c.name);
         run_yade(cfg, &c, &d)?;
-        let kind = kind_of(&c);
-        let dir = references::record(&c, kind.name(), root, &version, |into| kind.record(&d, into))?;
-        let change = match before {
-            None => "new (or was stale)".to_string(),
-            Some(old) => old.change_to(&Recorded::read(&dir)),
-        };
-        println!("{}: {} ({change})", c.name, dir.display());
-        out.push(Refreshed { case: c.name.clone(), dir, change });
+        out.push(record_one(&c, &d, root, &version)?);
     }
     Ok(out)
+}
+
+/// Records the YADE run in `from` as the reference of `c`, saying what changed.
+fn record_one(
+    c: &crate::case::ResolvedCase,
+    from: &Path,
+    root: &Path,
+    version: &str,
+) -> Result<Refreshed, DemparError> {
+    let before = references::find(c, root).ok().map(|(dir, _)| Recorded::read(&dir));
+    let kind = kind_of(c);
+    let dir = references::record(c, kind.name(), root, version, |into| kind.record(from, into))?;
+    let change = match before {
+        None => "new (or was stale)".to_string(),
+        Some(old) => old.change_to(&Recorded::read(&dir)),
+    };
+    println!("{}: {} ({change})", c.name, dir.display());
+    Ok(Refreshed { case: c.name.clone(), dir, change })
 }
 
 /// What a reference records, to tell what changed: a loading run's peak, or a trace's digests.
@@ -71,34 +81,25 @@ impl Recorded {
 
 /// Records the YADE results of a finished matrix (`dempar matrix ... --engines yade`) as the
 /// references of their cases, without running anything again: for runs too long to make twice
-/// (the paper's, hours each in YADE).
-pub fn record_from_matrix(matrix_dir: &Path, root: &Path) -> Result<Vec<Refreshed>, DemparError> {
+/// (the paper's, hours each in YADE). The finished jobs are recorded even while others run
+/// (a matrix of many hours can be recorded as it goes); the others are listed, their
+/// references left as they were, and the result says how many.
+pub fn record_from_matrix(matrix_dir: &Path, root: &Path) -> Result<(Vec<Refreshed>, Vec<String>), DemparError> {
     use super::matrix::{job_case, read_plan, state, JobState};
     let plan = read_plan(matrix_dir)?;
     let version = plan.yade.version.clone().ok_or_else(|| {
         DemparError::Input(format!("{}: the matrix ran no YADE job", matrix_dir.join("plan.json").display()))
     })?;
-    let mut out = Vec::new();
+    let (mut out, mut unfinished) = (Vec::new(), Vec::new());
     for job in plan.jobs.iter().filter(|j| j.engine == crate::results::Engine::Yade) {
-        if state(matrix_dir, job) != JobState::Done {
-            return Err(DemparError::Input(format!(
-                "{}: job {} ({}) has not finished: run the matrix to its end first",
-                matrix_dir.display(),
-                job.index,
-                job.label
-            )));
+        let st = state(matrix_dir, job);
+        if st != JobState::Done {
+            eprintln!("{}: job {} not finished ({st:?}): its reference is left as it was", job.label, job.index);
+            unfinished.push(job.label.clone());
+            continue;
         }
         let c = job_case(&job.case_file, &job.params)?;
-        let before = references::find(&c, root).ok().map(|(dir, _)| Recorded::read(&dir));
-        let kind = kind_of(&c);
-        let from = matrix_dir.join(&job.dir);
-        let dir = references::record(&c, kind.name(), root, &version, |into| kind.record(&from, into))?;
-        let change = match before {
-            None => "new (or was stale)".to_string(),
-            Some(old) => old.change_to(&Recorded::read(&dir)),
-        };
-        println!("{}: {} ({change})", c.name, dir.display());
-        out.push(Refreshed { case: c.name.clone(), dir, change });
+        out.push(record_one(&c, &matrix_dir.join(&job.dir), root, &version)?);
     }
-    Ok(out)
+    Ok((out, unfinished))
 }

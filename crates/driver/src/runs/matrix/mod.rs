@@ -452,8 +452,8 @@ pub fn run(cfg: &YadeConfig, req: &Request, o: &Options) -> Result<Outcome, Demp
                 );
             }
             if o.wait {
-                slurm::wait(req.out, &plan, &sub, o.progress)?;
-                out.accounting = slurm::accounting(&sub.job_id);
+                slurm::wait(req.out, &plan, &sub, &o.slurm, o.progress)?;
+                out.accounting = slurm::accounting(&sub);
             }
             out.slurm = Some(sub);
             o.wait

@@ -21,6 +21,8 @@ pub struct SlurmOptions {
     pub extra: Vec<String>,
     /// At most this many tasks at once (`--array=...%N`).
     pub max_parallel: Option<usize>,
+    /// `--wait` gives up after every remaining task has been stuck this long (None: 300 s).
+    pub stuck_after_s: Option<u64>,
 }
 
 /// A submitted array.
@@ -120,26 +122,62 @@ pub fn submit(out: &Path, plan: &Plan, indices: &[usize], o: &SlurmOptions) -> R
     Ok(sub)
 }
 
+/// A task that squeue still lists: its state and, when pending, why.
+struct Queued {
+    task: String,
+    state: String,
+    reason: String,
+}
+
+/// Pending reasons that do not clear by waiting for other jobs: a held task, a node that is
+/// down or drained, a partition that is down, a request the cluster cannot meet.
+fn cannot_start(q: &Queued) -> bool {
+    const STUCK: [&str; 9] = [
+        "Held",
+        "NotAvail",
+        "DOWN",
+        "DRAIN",
+        "PartitionDown",
+        "PartitionInactive",
+        "Invalid",
+        "BadConstraints",
+        "NeverSatisfied",
+    ];
+    q.state == "PENDING" && STUCK.iter().any(|s| q.reason.contains(s))
+}
+
 /// The array's tasks still queued or running, by squeue.
-fn queued(job_id: &str) -> Result<usize, DemparError> {
+fn queued(job_id: &str) -> Result<Vec<Queued>, DemparError> {
     let r = Command::new("squeue")
-        .args(["-h", "-r", "-j", job_id, "-o", "%i %T"])
+        .args(["-h", "-r", "-j", job_id, "-o", "%i|%T|%r"])
         .output()
         .map_err(|e| DemparError::Engine(format!("cannot run squeue: {e}")))?;
     if !r.status.success() {
         // squeue forgets a job some minutes after it ends: an unknown id means nothing is left.
         let err = String::from_utf8_lossy(&r.stderr);
         if err.contains("Invalid job id") {
-            return Ok(0);
+            return Ok(Vec::new());
         }
         return Err(DemparError::Engine(format!("squeue -j {job_id}: {}", err.trim())));
     }
-    Ok(String::from_utf8_lossy(&r.stdout).lines().filter(|l| !l.trim().is_empty()).count())
+    Ok(String::from_utf8_lossy(&r.stdout)
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let mut f = l.trim().splitn(3, '|');
+            let mut next = || f.next().unwrap_or("").to_string();
+            Queued { task: next(), state: next(), reason: next() }
+        })
+        .collect())
 }
 
-/// Follows the array until no task is queued or running, with a progress line every 5 s.
-pub fn wait(out: &Path, plan: &Plan, sub: &Submission, progress: bool) -> Result<(), DemparError> {
+/// Follows the array until no task is queued or running, with a progress line every 5 s. Gives
+/// up, naming the tasks and the reason, once every remaining task has been unable to start for
+/// `stuck_after_s`: a drained node or a held task would otherwise be waited for forever.
+pub fn wait(out: &Path, plan: &Plan, sub: &Submission, o: &SlurmOptions, progress: bool) -> Result<(), DemparError> {
     let started = Instant::now();
+    let stuck_after = Duration::from_secs(o.stuck_after_s.unwrap_or(300));
+    let mut stuck_since: Option<Instant> = None;
     let mut last = Instant::now();
     loop {
         crate::interrupt::check("waiting for the Slurm array (its tasks go on; submit again to collect)")?;
@@ -147,29 +185,47 @@ pub fn wait(out: &Path, plan: &Plan, sub: &Submission, progress: bool) -> Result
         if progress && last.elapsed() > Duration::from_secs(5) {
             last = Instant::now();
             eprintln!(
-                "{} (slurm job {}: {left} tasks queued or running)",
+                "{} (slurm job {}: {} tasks queued or running)",
                 progress_line(out, plan, started),
-                sub.job_id
+                sub.job_id,
+                left.len()
             );
         }
-        if left == 0 {
+        if left.is_empty() {
             return Ok(());
+        }
+        if left.iter().all(cannot_start) {
+            let since = *stuck_since.get_or_insert_with(Instant::now);
+            if since.elapsed() >= stuck_after {
+                let tasks: Vec<String> = left.iter().map(|q| format!("{} ({})", q.task, q.reason)).collect();
+                return Err(DemparError::Engine(format!(
+                    "slurm job {}: no remaining task could start for {} s: {}; see `sinfo -R` and `scontrol show job {}`. \
+                     The tasks stay queued: once they can run, submit the same matrix again to collect them, \
+                     or scancel {}",
+                    sub.job_id,
+                    stuck_after.as_secs(),
+                    tasks.join(", "),
+                    sub.job_id,
+                    sub.job_id
+                )));
+            }
+        } else {
+            stuck_since = None;
         }
         std::thread::sleep(Duration::from_secs(2));
     }
 }
 
-/// Every task of the array as sacct accounts for it (empty without accounting).
-pub fn accounting(job_id: &str) -> Vec<Accounted> {
-    if !on_path("sacct") {
-        return Vec::new();
+/// The array's records by sacct; None when there is no accounting to ask.
+fn sacct(job_id: &str) -> Option<Vec<Accounted>> {
+    let r = Command::new("sacct")
+        .args(["-j", job_id, "-n", "-P", "-X", "-o", "JobID,State,ExitCode,Elapsed"])
+        .output()
+        .ok()?;
+    if !r.status.success() {
+        return None;
     }
-    let Ok(r) =
-        Command::new("sacct").args(["-j", job_id, "-n", "-P", "-X", "-o", "JobID,State,ExitCode,Elapsed"]).output()
-    else {
-        return Vec::new();
-    };
-    String::from_utf8_lossy(&r.stdout)
+    let tasks = String::from_utf8_lossy(&r.stdout)
         .lines()
         .filter_map(|l| {
             let f: Vec<&str> = l.split('|').collect();
@@ -180,7 +236,28 @@ pub fn accounting(job_id: &str) -> Vec<Accounted> {
                 elapsed: f[3].into(),
             })
         })
-        .collect()
+        .collect();
+    Some(tasks)
+}
+
+/// Every task of the array as sacct accounts for it (empty without accounting). slurmctld
+/// hands the records to slurmdbd asynchronously, so right after the array ends the last tasks
+/// may be missing or still RUNNING there: ask again, for up to 30 s, until each task is there
+/// in a final state.
+pub fn accounting(sub: &Submission) -> Vec<Accounted> {
+    if !on_path("sacct") {
+        return Vec::new();
+    }
+    let until = Instant::now() + Duration::from_secs(30);
+    loop {
+        let Some(tasks) = sacct(&sub.job_id) else { return Vec::new() };
+        let settled = tasks.len() >= sub.indices.len()
+            && tasks.iter().all(|t| !matches!(t.state.as_str(), "PENDING" | "RUNNING" | "COMPLETING" | "REQUEUED"));
+        if settled || Instant::now() >= until {
+            return tasks;
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
 }
 
 #[cfg(test)]

@@ -137,7 +137,7 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
                 println!("paper: {}", out.join("paper.json").display());
                 println!("report: {}", out.join("report.html").display());
             }
-            Ok(if p.trends.iter().all(|t| t.holds) && p.agreement.iter().all(|a| a.pass) {
+            Ok(if p.trends.iter().all(|t| t.holds || !t.judged) && p.agreement.iter().all(|a| a.pass) {
                 Outcome::Pass
             } else {
                 Outcome::Failed

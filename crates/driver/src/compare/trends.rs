@@ -23,9 +23,9 @@ pub struct PaperRow {
     /// (strain at half the peak after it - strain at the peak) / strain at the peak: the
     /// post-peak part of the curve relative to the pre-peak one (small: brittle).
     pub ductility: Option<f64>,
-    /// Of the broken bonds: the inclination of their locations' principal axis over 90 degrees
-    /// (1: vertical, 0: horizontal).
-    pub crack_inclination: f64,
+    /// Of the broken bonds: the share whose crack (across the bond, perpendicular to its
+    /// normal) is steeper than 45 degrees (isotropic damage: 0.5).
+    pub steep_crack_share: f64,
     /// Of the broken bonds: the height of the band with most breaks over the specimen height,
     /// and the share of all breaks within a tenth of the height of it.
     pub main_crack_height: f64,
@@ -36,6 +36,10 @@ pub struct PaperRow {
 pub struct Trend {
     pub name: String,
     pub engine: String,
+    /// Every case the trend reads was run (`paper --only` a subset leaves some unjudged: they
+    /// neither hold nor fail the run).
+    pub judged: bool,
+    /// Judged, and it holds.
     pub holds: bool,
     pub evidence: String,
 }
@@ -71,8 +75,10 @@ fn series_trend(
         .collect::<Vec<_>>()
         .join(", ");
     let values: Vec<f64> = found.iter().filter_map(|(_, v)| *v).collect();
-    let holds = values.len() == found.len() && values.len() >= 2 && monotone(&values, rising);
-    Trend { name: name.into(), engine: engine.into(), holds, evidence }
+    // Run, but without the figure (a ductility not past half the peak): judged, and failed.
+    let judged = cases.iter().all(|(c, _)| find(rows, engine, c).is_some());
+    let holds = judged && values.len() == found.len() && values.len() >= 2 && monotone(&values, rising);
+    Trend { name: name.into(), engine: engine.into(), judged, holds, evidence }
 }
 
 const P_SERIES: [(&str, &str); 4] =
@@ -142,6 +148,7 @@ fn dmin_compression(rows: &[PaperRow], engine: &str) -> Trend {
     Trend {
         name: "compression: the peak stays within +-10% over the d_min series".into(),
         engine: engine.into(),
+        judged: values.len() == found.len(),
         holds: values.len() == found.len() && worst <= 0.10,
         evidence,
     }
@@ -152,8 +159,10 @@ fn dmin_compression(rows: &[PaperRow], engine: &str) -> Trend {
 fn three_d(rows: &[PaperRow], engine: &str) -> Trend {
     let mut parts = Vec::new();
     let mut holds = true;
+    let mut judged = true;
     for test in ["compression", "tension"] {
         let (a, b) = (find(rows, engine, &format!("{test}-3d")), find(rows, engine, &format!("{test}-2d-dmin1")));
+        judged &= a.is_some() && b.is_some();
         match (a.and_then(|r| r.ductility), b.and_then(|r| r.ductility)) {
             (Some(d3), Some(d2)) => {
                 holds &= d3 > d2;
@@ -165,7 +174,13 @@ fn three_d(rows: &[PaperRow], engine: &str) -> Trend {
             }
         }
     }
-    Trend { name: "3D is more ductile than 2D".into(), engine: engine.into(), holds, evidence: parts.join("; ") }
+    Trend {
+        name: "3D is more ductile than 2D".into(),
+        engine: engine.into(),
+        judged,
+        holds: judged && holds,
+        evidence: parts.join("; "),
+    }
 }
 
 /// The three-phase (ITZ) specimen differs from the two-phase one at the same d_min, and how.
@@ -199,30 +214,35 @@ fn itz(rows: &[PaperRow], engine: &str) -> Trend {
     Trend {
         name: "the three-phase (ITZ) specimen differs from the two-phase one (d_min 0.25 mm)".into(),
         engine: engine.into(),
+        judged: all,
         holds: all && differs,
         evidence: parts.join("; "),
     }
 }
 
-/// Compression cracks are vertical or inclined (the breaks' principal axis steeper than 30
+/// Compression cracks are vertical or inclined (most breaks open cracks steeper than 45
 /// degrees); tension gives one crack across the neck (at least half the breaks within a tenth of
 /// the height of the main band, which lies in the neck).
 fn cracks(rows: &[PaperRow], engine: &str) -> Trend {
     let mine: Vec<&PaperRow> = rows.iter().filter(|r| r.engine == engine).collect();
     let comp: Vec<&&PaperRow> = mine.iter().filter(|r| r.case.starts_with("compression")).collect();
     let tens: Vec<&&PaperRow> = mine.iter().filter(|r| r.case.starts_with("tension")).collect();
-    let steep = comp.iter().filter(|r| r.crack_inclination > 1.0 / 3.0).count();
+    let steep = comp.iter().filter(|r| r.steep_crack_share > 0.5).count();
     let one_crack =
         tens.iter().filter(|r| r.main_crack_share >= 0.5 && (0.2..=0.8).contains(&r.main_crack_height)).count();
     Trend {
         name: "compression cracks are vertical or inclined; tension gives one crack across the neck".into(),
         engine: engine.into(),
+        judged: !comp.is_empty() && !tens.is_empty(),
         holds: !comp.is_empty() && !tens.is_empty() && steep == comp.len() && one_crack == tens.len(),
         evidence: format!(
-            "compression: {steep} of {} cases with the breaks' axis steeper than 30 degrees ({}); tension: {one_crack} of {} \
+            "compression: {steep} of {} cases with most cracks steeper than 45 degrees ({}); tension: {one_crack} of {} \
              with one band across the neck ({})",
             comp.len(),
-            comp.iter().map(|r| format!("{} {:.0} deg", r.case, 90.0 * r.crack_inclination)).collect::<Vec<_>>().join(", "),
+            comp.iter()
+                .map(|r| format!("{} {:.0}%", r.case, 100.0 * r.steep_crack_share))
+                .collect::<Vec<_>>()
+                .join(", "),
             tens.len(),
             tens.iter()
                 .map(|r| format!("{} at {:.2} H, {:.0}% of breaks", r.case, r.main_crack_height, 100.0 * r.main_crack_share))
@@ -251,7 +271,7 @@ mod tests {
             steps: 1,
             wall_s: 0.0,
             ductility: Some(ductility),
-            crack_inclination: 0.8,
+            steep_crack_share: 0.8,
             main_crack_height: 0.5,
             main_crack_share: 0.7,
         }
@@ -271,9 +291,15 @@ mod tests {
         assert!(!s.holds && s.evidence.contains("p = 125%: 38.00 MPa"), "{s:?}");
         assert!(by("compression: stiffness rises with p").holds);
         assert!(by("compression: brittleness rises with p (ductility falls)").holds);
-        // The tension series was not run: its trends do not hold, and say so.
+        assert!(s.judged && !s.holds);
+        // The tension series was not run: its trends are not judged (and do not hold), and say so.
         let t = by("tension: strength rises with p");
-        assert!(!t.holds && t.evidence.contains("not run"));
+        assert!(!t.judged && !t.holds && t.evidence.contains("not run"), "{t:?}");
+        // Run without the figure (not past half the peak): judged, and it fails.
+        let mut rows = rows;
+        rows[3].ductility = None;
+        let b = trends(&rows, "rust").into_iter().find(|x| x.name.starts_with("compression: brittleness")).unwrap();
+        assert!(b.judged && !b.holds, "{b:?}");
     }
 
     #[test]

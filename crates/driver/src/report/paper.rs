@@ -147,8 +147,16 @@ pub fn write(out: &Path, p: &Paper, dir: &dyn Fn(&str, Engine) -> Option<PathBuf
             "<tr><td>{}</td><td>{}</td><td class={}>{}</td><td>{}</td></tr>",
             esc(&t.name),
             t.engine,
-            if t.holds { "ok" } else { "fail" },
-            if t.holds { "holds" } else { "does not hold" },
+            match (t.judged, t.holds) {
+                (false, _) => "",
+                (true, true) => "ok",
+                (true, false) => "fail",
+            },
+            match (t.judged, t.holds) {
+                (false, _) => "not judged (a case it needs was not run)",
+                (true, true) => "holds",
+                (true, false) => "does not hold",
+            },
             esc(&t.evidence)
         );
     }

@@ -81,12 +81,14 @@ fn copy_tree(from: &Path, to: &Path, files: &[&str]) -> Result<(), DemparError> 
     Ok(())
 }
 
-pub const LOADING_FILES: [&str; 11] = [
+/// What a loading reference keeps: what the verdict and the report read. Not the resolved
+/// case YADE was given (megabytes at paper scale): the fixture regenerates it, and the stamp's
+/// case_sha256 says whether it still does.
+pub const LOADING_FILES: [&str; 10] = [
     "curve.csv",
     "events.csv",
     "meta.json",
     "summary.json",
-    "case.json",
     "snapshots/start/bodies.csv",
     "snapshots/start/contacts.csv",
     "snapshots/peak/bodies.csv",

@@ -88,7 +88,7 @@ fn row(case: &ResolvedCase, engine: Engine, dir: &Path) -> Result<PaperRow, Demp
     let s = read_summary(dir)?;
     let lt = case.loading.as_ref().expect("a loading case");
     let events = read_events(&dir.join("events.csv"))?;
-    let (inclination, band, share) = crate::compare::loading::crack_figures(&events, lt);
+    let (steep, band, share) = crate::compare::loading::crack_figures(&events, lt);
     Ok(PaperRow {
         case: case.name.clone(),
         engine: engine.name().into(),
@@ -103,7 +103,7 @@ fn row(case: &ResolvedCase, engine: Engine, dir: &Path) -> Result<PaperRow, Demp
         steps: s.meta.steps,
         wall_s: s.meta.wall_s,
         ductility: s.strain_at_half_peak_after.map(|e| (e - s.strain_at_peak) / s.strain_at_peak),
-        crack_inclination: inclination,
+        steep_crack_share: steep,
         main_crack_height: band,
         main_crack_share: share,
     })
@@ -263,6 +263,11 @@ pub fn print_table(p: &Paper) {
         );
     }
     for t in &p.trends {
-        println!("[{}] {} ({}): {}", if t.holds { "holds" } else { "FAILS" }, t.name, t.engine, t.evidence);
+        let mark = match (t.judged, t.holds) {
+            (false, _) => "not judged",
+            (true, true) => "holds",
+            (true, false) => "FAILS",
+        };
+        println!("[{mark}] {} ({}): {}", t.name, t.engine, t.evidence);
     }
 }

@@ -12,7 +12,14 @@ use std::path::Path;
 const CASE: &str = "fixtures/cases/small/compression-2d.json";
 
 fn sweep(args: &[&str], out: &Path) -> Value {
-    let o = dempar().current_dir(repo()).args(["sweep", CASE, "--json", "--out"]).arg(out).args(args).output().unwrap();
+    let o = dempar()
+        .current_dir(repo())
+        .args(["sweep", CASE, "--json", "--out"])
+        .arg(out)
+        .args(args)
+        .timeout(std::time::Duration::from_secs(900))
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(0), "dempar sweep {args:?}: {stderr}");
     // One progress line per setting, the reference included.
@@ -208,6 +215,36 @@ fn d_min_and_damping_sweeps() {
         (true.into(), false.into())
     );
     assert!(num(&points[1], "curve_distance") > 0.0);
+}
+
+/// `sweep --backend slurm`: the same runs as one job array, the same sweep (every figure but
+/// the times).
+#[test]
+fn a_sweep_on_slurm_is_the_local_sweep() {
+    if !need_yade("a_sweep_on_slurm_is_the_local_sweep") || !need_slurm("a_sweep_on_slurm_is_the_local_sweep") {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let args = ["--param", "damping=0.2,0.4", "--reference-dt-factor", "0.5"];
+    let local = sweep(&args, &tmp.path().join("local"));
+    let mut on_slurm = args.to_vec();
+    on_slurm.extend(["--backend", "slurm"]);
+    let out = tmp.path().join("slurm");
+    let slurm = sweep(&on_slurm, &out);
+    check(&slurm, &out, "damping", 2);
+    let plan: Value = serde_json::from_str(&std::fs::read_to_string(out.join("jobs/plan.json")).unwrap()).unwrap();
+    assert_eq!(plan["jobs"].as_array().unwrap().len(), 3, "the reference and two settings: {plan}");
+    assert!(out.join("jobs/slurm-job.json").is_file(), "submitted as an array");
+    let figures = |sw: &Value| {
+        let mut points = sw["points"].clone();
+        for p in points.as_array_mut().unwrap() {
+            for k in ["wall_s", "total_s", "specimen_s", "pareto_peak", "pareto_curve"] {
+                p.as_object_mut().unwrap().remove(k);
+            }
+        }
+        (points, sw["reference"]["peak_stress"].clone(), sw["reference"]["steps"].clone())
+    };
+    assert_eq!(figures(&slurm), figures(&local));
 }
 
 /// Bad input exits 2 with a message naming the flag and the value, before anything runs.

@@ -24,6 +24,40 @@ pub struct YadeArgs {
     pub yade_scripts: Option<PathBuf>,
 }
 
+/// Where the runs of `matrix`, `paper` and `sweep` go: here, or to Slurm as one job array, with
+/// what a cluster needs passed through to sbatch.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RunnerArgs {
+    #[arg(long, value_enum, default_value_t = Backend::Local)]
+    pub backend: Backend,
+    /// Jobs at a time on the local backend (default: the number of cores; for `sweep` 1: a
+    /// sweep measures wall times, and runs side by side share the cores and memory bandwidth).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Slurm partition.
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// Slurm account.
+    #[arg(long)]
+    pub account: Option<String>,
+    /// Minutes per task (default: from the jobs' steps and interactions).
+    #[arg(long)]
+    pub time_limit: Option<u64>,
+    /// Memory per task, as sbatch takes it (e.g. 4G).
+    #[arg(long)]
+    pub mem: Option<String>,
+    /// At most this many array tasks at once.
+    #[arg(long)]
+    pub max_parallel: Option<usize>,
+    /// A further sbatch argument (repeatable), passed as it is.
+    #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
+    pub sbatch_args: Vec<String>,
+    /// Slurm --wait gives up (exit 3; the tasks stay queued) once every remaining task has been
+    /// held or unable to start (node down or drained, partition down, ...) for this long.
+    #[arg(long, default_value_t = 300)]
+    pub stuck_after: u64,
+}
+
 #[derive(Subcommand)]
 pub enum Cmd {
     /// Run each case in both engines and compare them step by step; writes DIR/verdict.json.
@@ -70,6 +104,8 @@ pub enum Cmd {
         /// Print sweep.json instead of a table.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        runner: RunnerArgs,
         #[command(flatten)]
         yade_args: YadeArgs,
     },
@@ -160,11 +196,6 @@ pub enum Cmd {
         /// NAME=V1,V2,... (dt_factor, damping or d_min); repeat for a product of settings.
         #[arg(long)]
         param: Vec<String>,
-        #[arg(long, value_enum, default_value_t = Backend::Local)]
-        backend: Backend,
-        /// Jobs at a time on the local backend (default: the number of cores).
-        #[arg(long)]
-        jobs: Option<usize>,
         /// Slurm: follow the array until every task has ended, then build the verdict.
         #[arg(long)]
         wait: bool,
@@ -176,28 +207,8 @@ pub enum Cmd {
         out: PathBuf,
         #[arg(long)]
         json: bool,
-        /// Slurm partition.
-        #[arg(long)]
-        partition: Option<String>,
-        /// Slurm account.
-        #[arg(long)]
-        account: Option<String>,
-        /// Minutes per task (default: from the jobs' steps and interactions).
-        #[arg(long)]
-        time_limit: Option<u64>,
-        /// Memory per task, as sbatch takes it (e.g. 4G).
-        #[arg(long)]
-        mem: Option<String>,
-        /// At most this many array tasks at once.
-        #[arg(long)]
-        max_parallel: Option<usize>,
-        /// A further sbatch argument (repeatable), passed as it is.
-        #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
-        sbatch_args: Vec<String>,
-        /// --wait gives up (exit 3; the tasks stay queued) once every remaining task has been
-        /// held or unable to start (node down or drained, partition down, ...) for this long.
-        #[arg(long, default_value_t = 300)]
-        stuck_after: u64,
+        #[command(flatten)]
+        runner: RunnerArgs,
         #[command(flatten)]
         yade_args: YadeArgs,
     },
@@ -221,11 +232,8 @@ pub enum Cmd {
         /// Where the recorded YADE references of the paper's cases live.
         #[arg(long, default_value = "fixtures/reference/paper")]
         references: PathBuf,
-        #[arg(long, value_enum, default_value_t = Backend::Local)]
-        backend: Backend,
-        /// Runs at a time on the local backend (default: the number of cores).
-        #[arg(long)]
-        jobs: Option<usize>,
+        #[command(flatten)]
+        runner: RunnerArgs,
         #[command(flatten)]
         yade_args: YadeArgs,
     },
@@ -252,4 +260,38 @@ pub enum Cmd {
         #[command(flatten)]
         yade_args: YadeArgs,
     },
+}
+
+impl RunnerArgs {
+    /// The matrix options these give, with `default_jobs` when --jobs is not given.
+    pub fn options(
+        &self,
+        default_jobs: usize,
+        wait: bool,
+        rerun_failed: bool,
+        progress: bool,
+    ) -> crate::runs::matrix::Options {
+        crate::runs::matrix::Options {
+            backend: self.backend,
+            jobs: self.jobs.unwrap_or(default_jobs).max(1),
+            wait,
+            rerun_failed,
+            slurm: crate::runs::matrix::slurm::SlurmOptions {
+                partition: self.partition.clone(),
+                account: self.account.clone(),
+                time_limit_min: self.time_limit,
+                mem: self.mem.clone(),
+                extra: self.sbatch_args.clone(),
+                max_parallel: self.max_parallel,
+                stuck_after_s: Some(self.stuck_after),
+            },
+            progress,
+            verdict: true,
+        }
+    }
+}
+
+/// This machine's cores: the local backend's default jobs at a time.
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
 }

@@ -51,6 +51,17 @@ fn beside(target: &Path, suffix: &str) -> PathBuf {
     target.with_file_name(name)
 }
 
+/// Where a failed run of the results directory `dir` is kept: `<dir>.partial`.
+pub fn partial_of(dir: &Path) -> PathBuf {
+    beside(dir, ".partial")
+}
+
+/// Moves a file or directory (on one file system), the error naming both paths.
+pub fn rename(from: &Path, to: &Path) -> Result<(), DemparError> {
+    std::fs::rename(from, to)
+        .map_err(|e| DemparError::Output(format!("{} -> {}: cannot move: {e}", from.display(), to.display())))
+}
+
 /// Whether process `pid` is alive (signal 0 checks without sending anything).
 fn alive(pid: i32) -> bool {
     // SAFETY: kill(2) with signal 0 sends nothing.

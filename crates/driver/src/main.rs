@@ -2,7 +2,7 @@
 //! `main` -> `try_main` -> one function per subcommand; the exit code is decided in `main`.
 
 use clap::Parser;
-use dempar::cli::{Cli, Cmd, YadeArgs};
+use dempar::cli::{self, Cli, Cmd, YadeArgs};
 use dempar::error::DemparError;
 use dempar::results::Engine;
 use dempar::runs::{self, bench, hard_cases, matrix, specimen_table, sweep, validate};
@@ -40,8 +40,9 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
         Cmd::Validate { cases, out, yade, json, sweep, references, max_output, yade_args } => {
             validate_cmd(&cases, &out, yade, json, sweep.as_deref(), &references, max_output, &yade_args)
         }
-        Cmd::Sweep { case, param, out, engines, reference_dt_factor, json, yade_args } => {
-            sweep_cmd(&case, &param, &out, &engines, reference_dt_factor, json, &yade_args)
+        Cmd::Sweep { case, param, out, engines, reference_dt_factor, json, runner, yade_args } => {
+            let run = runner.options(1, true, false, !json);
+            sweep_cmd(&case, &param, &out, &engines, reference_dt_factor, json, run, &yade_args)
         }
         Cmd::Specimen { case, out } => specimen_cmd(&case, &out),
         Cmd::SpecimenTable { cases, relaxation, out, json } => {
@@ -81,41 +82,12 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
         Cmd::Run { case, engine, out, quiet, threads, max_output, yade_args } => {
             run_cmd(&case, engine, &out, quiet, threads, max_output, &yade_args)
         }
-        Cmd::Matrix {
-            cases,
-            engines,
-            param,
-            backend,
-            jobs,
-            wait,
-            rerun_failed,
-            out,
-            json,
-            partition,
-            account,
-            time_limit,
-            mem,
-            max_parallel,
-            sbatch_args,
-            stuck_after,
-            yade_args,
-        } => {
-            let slurm = matrix::slurm::SlurmOptions {
-                partition,
-                account,
-                time_limit_min: time_limit,
-                mem,
-                extra: sbatch_args,
-                max_parallel,
-                stuck_after_s: Some(stuck_after),
-            };
-            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-            let o = matrix::Options { backend, jobs, wait, rerun_failed, slurm, progress: !json };
+        Cmd::Matrix { cases, engines, param, wait, rerun_failed, out, json, runner, yade_args } => {
+            let o = runner.options(cli::cores(), wait, rerun_failed, !json);
             matrix_cmd(&cases, &engines, &param, &out, json, o, &yade_args)
         }
-        Cmd::Paper { cases, engines, yade, only, out, json, references, backend, jobs, yade_args } => {
+        Cmd::Paper { cases, engines, yade, only, out, json, references, runner, yade_args } => {
             let cfg = yade_config(&yade_args)?;
-            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
             let req = runs::paper::Request {
                 cases,
                 engines: sweep::parse_engines(&engines)?,
@@ -123,10 +95,7 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
                 only,
                 out: &out,
                 references,
-                backend,
-                jobs,
-                slurm: Default::default(),
-                progress: !json,
+                run: runner.options(cli::cores(), true, false, !json),
             };
             dempar::fsutil::create_dir_all(&out)?;
             let p = runs::paper::paper(&cfg, &req)?;
@@ -224,13 +193,14 @@ fn sweep_cmd(
     engines: &str,
     reference_dt_factor: Option<f64>,
     json: bool,
+    run: matrix::Options,
     yade_args: &YadeArgs,
 ) -> Result<Outcome, DemparError> {
     let mut cfg = yade_config(yade_args)?;
     let spec = sweep::parse_param(param)?;
     let engines = sweep::parse_engines(engines)?;
     cfg.progress = !json;
-    let sw = sweep::sweep(&cfg, sweep::Request { case, spec, engines, reference_dt_factor, out })?;
+    let sw = sweep::sweep(&cfg, sweep::Request { case, spec, engines, reference_dt_factor, out, run })?;
     if json {
         print_json(&sw);
     } else {

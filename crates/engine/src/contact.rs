@@ -133,7 +133,13 @@ pub fn create_physics(
     p: &PairState,
     iter: u64,
 ) {
-    let s = PairStiffness::combine(ma, p.r1, mb, p.r2);
+    write_fresh_physics(ix, k, &PairStiffness::combine(ma, p.r1, mb, p.r2), iter);
+}
+
+/// Slot k's physics as a fresh unbonded contact with stiffnesses `s`, made real at `iter`: no
+/// cohesion (broken, fragile), no plastic state, no forces yet. Sphere-sphere and wall contacts
+/// alike.
+pub fn write_fresh_physics(ix: &mut Slots<'_>, k: usize, s: &PairStiffness, iter: u64) {
     ix.kn[k] = s.kn;
     ix.ks[k] = s.ks;
     ix.kr[k] = s.kr;

@@ -51,7 +51,7 @@
 
 use crate::contact::{rotate_to_new_plane, shear_increment, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::interactions::Slots;
-use crate::material::CohFrictMaterial;
+use crate::material::{CohFrictMaterial, PairStiffness};
 use crate::math::{Quat, Vec3};
 
 /// YADE's FrictMat, as far as a wall contact reads it.
@@ -222,28 +222,17 @@ impl WallStiffness {
 /// Ip2_FrictMat_FrictMat_FrictPhys on slot k, whose geometry succeeded for the first time: a
 /// frictional, non-cohesive contact with no moment law.
 pub fn create_physics(ix: &mut Slots<'_>, k: usize, s: &WallStiffness, iter: u64) {
-    ix.kn[k] = s.kn;
-    ix.ks[k] = s.ks;
-    ix.kr[k] = 0.0;
-    ix.ktw[k] = 0.0;
-    ix.tan_friction[k] = s.tan_friction;
-    ix.max_roll_pl[k] = 0.0;
-    ix.max_twist_pl[k] = 0.0;
-    ix.moment_rotation_law[k] = false;
-    ix.normal_adhesion[k] = 0.0;
-    ix.shear_adhesion[k] = 0.0;
-    ix.fragile[k] = true;
-    ix.cohesion_broken[k] = true;
-    ix.init_cohesion[k] = false;
-    ix.cohesion_disables_friction[k] = false;
-    ix.unp[k] = 0.0;
-    ix.unp_max[k] = 0.0;
-    ix.normal_force[k] = Vec3::ZERO;
-    ix.shear_force[k] = Vec3::ZERO;
-    ix.moment_twist[k] = Vec3::ZERO;
-    ix.moment_bending[k] = Vec3::ZERO;
-    ix.real[k] = true;
-    ix.iter_made_real[k] = iter;
+    let frictional = PairStiffness {
+        kn: s.kn,
+        ks: s.ks,
+        kr: 0.0,
+        ktw: 0.0,
+        tan_friction: s.tan_friction,
+        max_roll_pl: 0.0,
+        max_twist_pl: 0.0,
+        moment_rotation_law: false,
+    };
+    crate::contact::write_fresh_physics(ix, k, &frictional, iter);
 }
 
 /// Ig2_Wall_Sphere_ScGeom on real slot k (wall `axis`, `sense`): normal, overlap and contact

@@ -3,7 +3,7 @@
 //! case and engine, the paper's trends for each engine, how the two engines agree, and the
 //! report: `DIR/paper.json`, `DIR/report.html`.
 
-use super::matrix::{self, Backend};
+use super::matrix;
 use crate::case::{self, CaseKind, ResolvedCase};
 use crate::compare::trends::{trends, PaperRow, Trend};
 use crate::error::DemparError;
@@ -23,10 +23,8 @@ pub struct Request<'a> {
     pub only: Vec<String>,
     pub out: &'a Path,
     pub references: PathBuf,
-    pub backend: Backend,
-    pub jobs: usize,
-    pub slurm: matrix::slurm::SlurmOptions,
-    pub progress: bool,
+    /// How the runs are run (the matrix's backend and options); they are always waited for.
+    pub run: matrix::Options,
 }
 
 /// How both engines agree on one case.
@@ -129,7 +127,7 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
         .collect::<Result<_, DemparError>>()?;
     // Our engine on every case, YADE on the live ones: one matrix, run as asked.
     let runs_dir = req.out.join("runs");
-    let runs: Vec<(PathBuf, Vec<Engine>)> = cases
+    let runs: Vec<matrix::Run> = cases
         .iter()
         .zip(&sides)
         .map(|((f, _), side)| {
@@ -140,20 +138,13 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
             if matches!(side, YadeSideOf::Live) {
                 e.push(Engine::Yade);
             }
-            (f.clone(), e)
+            matrix::Run::plain(f.clone(), e)
         })
         .collect();
     let mut yade_version = None;
-    if runs.iter().any(|(_, e)| !e.is_empty()) {
-        let o = matrix::Options {
-            backend: req.backend,
-            jobs: req.jobs,
-            wait: true,
-            rerun_failed: false,
-            slurm: req.slurm.clone(),
-            progress: req.progress,
-        };
-        let m = matrix::run(cfg, &matrix::Request { runs, params: vec![], out: &runs_dir }, &o)?;
+    if runs.iter().any(|r| !r.engines.is_empty()) {
+        let o = matrix::Options { wait: true, rerun_failed: false, verdict: false, ..req.run.clone() };
+        let m = matrix::run(cfg, &matrix::Request { runs, out: &runs_dir }, &o)?;
         if let Some(f) = m.failed.first() {
             return Err(DemparError::Engine(format!(
                 "{} of the paper's runs failed, the first: {} in {}: {}{}",

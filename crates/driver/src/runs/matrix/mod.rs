@@ -55,24 +55,43 @@ pub struct Plan {
     pub jobs: Vec<Job>,
 }
 
-/// What the caller asks for: each case file in each of its engines, at every combination of
-/// the parameters' values.
+/// One case file, in each of `engines`, at each of `settings` (parameter values by name; one
+/// empty setting: the case as it is).
+pub struct Run {
+    pub case: PathBuf,
+    pub engines: Vec<Engine>,
+    pub settings: Vec<Vec<(String, f64)>>,
+}
+
+impl Run {
+    /// The case as it is, in `engines`.
+    pub fn plain(case: PathBuf, engines: Vec<Engine>) -> Run {
+        Run { case, engines, settings: vec![vec![]] }
+    }
+}
+
+/// What the caller asks for: the runs, each its own settings. A job asked for twice (the same
+/// case file, setting and engine) is planned once.
 pub struct Request<'a> {
-    pub runs: Vec<(PathBuf, Vec<Engine>)>,
-    pub params: Vec<ParamSpec>,
+    pub runs: Vec<Run>,
     pub out: &'a Path,
 }
 
 impl Request<'_> {
-    /// Every case of `cases` (files, or directories of *.json) in every one of `engines`.
+    /// Every case of `cases` (files, or directories of *.json) in every one of `engines`, at
+    /// every combination of the parameters' values.
     pub fn product<'a>(
         cases: &[PathBuf],
         engines: &[Engine],
         params: Vec<ParamSpec>,
         out: &'a Path,
     ) -> Result<Request<'a>, DemparError> {
-        let runs = super::collect_cases(cases)?.into_iter().map(|f| (f, engines.to_vec())).collect();
-        Ok(Request { runs, params, out })
+        let settings = combinations(&params);
+        let runs = super::collect_cases(cases)?
+            .into_iter()
+            .map(|f| Run { case: f, engines: engines.to_vec(), settings: settings.clone() })
+            .collect();
+        Ok(Request { runs, out })
     }
 }
 
@@ -148,29 +167,38 @@ fn estimate_s(case: &ResolvedCase, engine: Engine) -> f64 {
 /// Expands cases x engines x parameter values into jobs; every case is resolved here, so that a
 /// bad case or value stops the matrix before anything runs.
 pub fn plan(req: &Request, cfg: &YadeConfig) -> Result<Plan, DemparError> {
-    if req.runs.iter().all(|(_, e)| e.is_empty()) {
+    if req.runs.iter().all(|r| r.engines.is_empty() || r.settings.is_empty()) {
         return Err(DemparError::Input("the matrix is empty: give at least one case and one engine".into()));
     }
-    let uses = |e: Engine| req.runs.iter().any(|(_, es)| es.contains(&e));
+    let uses = |e: Engine| req.runs.iter().any(|r| r.engines.contains(&e));
     let rust_sha = if uses(Engine::Rust) { Some(exe_sha256()?) } else { None };
     let yade_version = if uses(Engine::Yade) { Some(cfg.version()?) } else { None };
     let mut jobs = Vec::new();
-    let mut labels = std::collections::HashSet::new();
-    for (f, engines) in &req.runs {
-        for params in combinations(&req.params) {
+    // Each label's case file, and the (label, engine) pairs planned.
+    let mut labels: std::collections::HashMap<String, PathBuf> = std::collections::HashMap::new();
+    let mut planned = std::collections::HashSet::new();
+    for Run { case: f, engines, settings } in &req.runs {
+        for params in settings {
+            let params = params.clone();
             let case = job_case(f, &params).map_err(|e| match e {
                 DemparError::Input(m) if !params.is_empty() => DemparError::Input(format!("{m} (at {params:?})")),
                 e => e,
             })?;
-            if !labels.insert(case.name.clone()) {
-                return Err(DemparError::Input(format!(
-                    "{}: case name {:?} is used by another case",
-                    f.display(),
-                    case.name
-                )));
-            }
+            match labels.get(&case.name) {
+                Some(other) if other != f => {
+                    return Err(DemparError::Input(format!(
+                        "{}: case name {:?} is used by another case",
+                        f.display(),
+                        case.name
+                    )))
+                }
+                _ => labels.insert(case.name.clone(), f.clone()),
+            };
             let case_json = serde_json::to_string(&case).unwrap();
             for &engine in engines {
+                if !planned.insert((case.name.clone(), engine)) {
+                    continue;
+                }
                 let mut h = Sha256::new();
                 h.update(engine.name());
                 h.update(&case_json);
@@ -229,6 +257,17 @@ pub struct TaskStatus {
     pub hash: String,
     pub message: Option<String>,
     pub wall_s: Option<f64>,
+    /// Failed because the run blew up (exit 3, "unstable"), not because an engine broke.
+    #[serde(default)]
+    pub unstable: bool,
+}
+
+/// A job's status file, if it has one for its current inputs.
+pub fn task_status(out: &Path, job: &Job) -> Option<TaskStatus> {
+    std::fs::read_to_string(status_path(out, job))
+        .ok()
+        .and_then(|t| serde_json::from_str::<TaskStatus>(&t).ok())
+        .filter(|s| s.hash == job.hash)
 }
 
 /// What `job.json` in a finished job's directory holds.
@@ -257,9 +296,8 @@ pub fn state(out: &Path, job: &Job) -> JobState {
     if done {
         return JobState::Done;
     }
-    match std::fs::read_to_string(status_path(out, job)).ok().and_then(|t| serde_json::from_str::<TaskStatus>(&t).ok())
-    {
-        Some(s) if s.hash == job.hash && s.state != JobState::Done => s.state,
+    match task_status(out, job) {
+        Some(s) if s.state != JobState::Done => s.state,
         _ => JobState::Missing,
     }
 }
@@ -355,6 +393,7 @@ pub enum Backend {
     Slurm,
 }
 
+#[derive(Debug, Clone)]
 pub struct Options {
     pub backend: Backend,
     pub jobs: usize,
@@ -363,6 +402,9 @@ pub struct Options {
     pub rerun_failed: bool,
     pub slurm: slurm::SlurmOptions,
     pub progress: bool,
+    /// Build the verdict and report once every job has ended (`matrix`); `paper` and `sweep`
+    /// measure their runs themselves.
+    pub verdict: bool,
 }
 
 /// A job that failed and was not rerun, with the end of its log.
@@ -403,10 +445,7 @@ pub fn failures(out: &Path, plan: &Plan) -> Vec<FailedJob> {
             if !matches!(st, JobState::Failed | JobState::Cancelled) {
                 return None;
             }
-            let message = std::fs::read_to_string(status_path(out, j))
-                .ok()
-                .and_then(|t| serde_json::from_str::<TaskStatus>(&t).ok())
-                .and_then(|s| s.message);
+            let message = task_status(out, j).and_then(|s| s.message);
             Some(FailedJob {
                 index: j.index,
                 label: j.label.clone(),
@@ -461,7 +500,7 @@ pub fn run(cfg: &YadeConfig, req: &Request, o: &Options) -> Result<Outcome, Demp
     };
     out.tally = tally(req.out, &plan);
     out.failed = failures(req.out, &plan);
-    if finished {
+    if finished && o.verdict {
         out.verdict = collect(req.out, &plan)?;
     }
     Ok(out)

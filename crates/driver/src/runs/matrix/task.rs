@@ -10,8 +10,9 @@ use crate::yade::YadeConfig;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-fn write_status(out: &Path, job: &super::Job, state: JobState, message: Option<String>, wall_s: Option<f64>) {
-    let s = TaskStatus { state, hash: job.hash.clone(), message, wall_s };
+fn write_status(out: &Path, job: &super::Job, state: JobState, err: Option<&DemparError>, wall_s: Option<f64>) {
+    let (message, unstable) = (err.map(|e| e.to_string()), matches!(err, Some(DemparError::Unstable(_))));
+    let s = TaskStatus { state, hash: job.hash.clone(), message, wall_s, unstable };
     // A status that cannot be written leaves the job "missing": it is run again next time.
     let _ = crate::fsutil::write_atomic(&status_path(out, job), serde_json::to_string_pretty(&s).unwrap().as_bytes());
 }
@@ -55,10 +56,8 @@ pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
     let wall = Some(t0.elapsed().as_secs_f64());
     match &result {
         Ok(()) => write_status(out, job, JobState::Done, None, wall),
-        Err(e @ DemparError::Interrupted { .. }) => {
-            write_status(out, job, JobState::Cancelled, Some(e.to_string()), wall)
-        }
-        Err(e) => write_status(out, job, JobState::Failed, Some(e.to_string()), wall),
+        Err(e @ DemparError::Interrupted { .. }) => write_status(out, job, JobState::Cancelled, Some(e), wall),
+        Err(e) => write_status(out, job, JobState::Failed, Some(e), wall),
     }
     result
 }

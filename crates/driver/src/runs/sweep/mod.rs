@@ -8,7 +8,7 @@ mod params;
 
 pub use params::{apply, parse_engines, parse_param, Param, ParamSpec, PARAMS};
 
-use super::{run_ours, run_yade, RunOptions};
+use super::matrix;
 use crate::case::schema::TimeStep;
 use crate::case::tolerances::default_tolerances;
 use crate::case::ResolvedLoading;
@@ -20,7 +20,6 @@ use crate::results::Engine;
 use crate::yade::YadeConfig;
 use params::{setting, Setting};
 use std::path::Path;
-use std::time::Instant;
 
 fn finite(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
@@ -79,6 +78,8 @@ pub struct Request<'a> {
     pub engines: Vec<Engine>,
     pub reference_dt_factor: Option<f64>,
     pub out: &'a Path,
+    /// How the runs are run (the matrix's backend and options); they are always waited for.
+    pub run: matrix::Options,
 }
 
 /// The reference's settings: YADE at a fine step. For a dt_factor sweep the finest step of the
@@ -154,16 +155,53 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
     let stage = StagedDir::begin(req.out)?;
     let d = &stage.staging;
     let n = 1 + req.engines.len() * settings.len();
-
-    // The reference first: without it nothing can be measured.
     fsutil::write_atomic(
         &d.join("reference-case.json"),
         serde_json::to_string_pretty(&reference.json).unwrap().as_bytes(),
     )?;
-    let t0 = Instant::now();
-    run_yade(cfg, &reference.case, &d.join("reference"))?;
-    let ref_total = t0.elapsed().as_secs_f64();
-    let rs = read_summary(&d.join("reference"))?;
+
+    // Every run is one job of a matrix in DIR/jobs, run as asked (here, or on Slurm): the
+    // reference, and each engine at each setting. YADE at the reference's own setting is the
+    // reference itself, not run twice.
+    let named = |changes: &[(Param, f64)]| changes.iter().map(|(p, v)| (p.name().to_string(), *v)).collect::<Vec<_>>();
+    let ref_setting = named(&ref_changes);
+    let mut runs = vec![matrix::Run {
+        case: req.case.to_path_buf(),
+        engines: vec![Engine::Yade],
+        settings: vec![ref_setting.clone()],
+    }];
+    for &engine in &req.engines {
+        let settings = settings
+            .iter()
+            .filter(|(_, s)| !(engine == Engine::Yade && s.json == reference.json))
+            .map(|(v, _)| named(&[(param, *v)]))
+            .collect();
+        runs.push(matrix::Run { case: req.case.to_path_buf(), engines: vec![engine], settings });
+    }
+    let jobs_dir = d.join("jobs");
+    let o = matrix::Options { wait: true, rerun_failed: false, verdict: false, ..req.run.clone() };
+    matrix::run(cfg, &matrix::Request { runs, out: &jobs_dir }, &o)?;
+    let plan = matrix::read_plan(&jobs_dir)?;
+    let job_of = |setting: &[(String, f64)], engine: Engine| {
+        plan.jobs.iter().find(|j| j.engine == engine && j.params == setting).expect("every run was planned")
+    };
+
+    // The reference first: without it nothing can be measured.
+    let ref_job = job_of(&ref_setting, Engine::Yade);
+    let ref_rel = format!("jobs/{}", ref_job.dir.display());
+    if matrix::state(&jobs_dir, ref_job) != matrix::JobState::Done {
+        let why =
+            matrix::task_status(&jobs_dir, ref_job).and_then(|s| s.message).unwrap_or_else(|| "did not run".into());
+        return Err(DemparError::Engine(format!(
+            "the sweep's YADE reference ({}) failed: {why}\n{}",
+            ref_job.label,
+            matrix::log_tail(&jobs_dir, ref_job, 8)
+        )));
+    }
+    // The runs keep their sweep names: reference/, runs/<engine>-<param>-<value>/.
+    let ref_dir = d.join("reference");
+    fsutil::rename(&d.join(&ref_rel), &ref_dir)?;
+    let rs = read_summary(&ref_dir)?;
     let ref_dt = ref_changes[0].1;
     eprintln!(
         "sweep [1/{n}] reference: yade dt_factor={ref_dt}{}: {} steps in {:.2} s ({}), peak {:.4e} Pa",
@@ -192,7 +230,21 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
     let mut points = Vec::new();
     for &engine in &req.engines {
         for (v, s) in &settings {
-            let p = run_point(cfg, d, engine, param, *v, s, &reference, ref_total)?;
+            let same = s.json == reference.json;
+            let p = if engine == Engine::Yade && same {
+                // The reference is this very run: measured, not run twice.
+                let mut p = point(d, &jobs_dir, ref_job, None, engine, *v, s, same, &ref_dir)?;
+                p.dir = "reference".into();
+                p
+            } else {
+                let name = format!("{engine}-{}-{}", param.name(), fmt_value(*v));
+                fsutil::create_dir_all(&d.join("runs"))?;
+                fsutil::write_atomic(
+                    &d.join("runs").join(format!("{name}.case.json")),
+                    serde_json::to_string_pretty(&s.json).unwrap().as_bytes(),
+                )?;
+                point(d, &jobs_dir, job_of(&named(&[(param, *v)]), engine), Some(&name), engine, *v, s, same, &ref_dir)?
+            };
             progress(points.len() + 2, n, &format!("{engine} {}={}", param.name(), fmt_value(*v)), &p);
             points.push(p);
         }
@@ -222,57 +274,59 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
     Ok(sw)
 }
 
-/// One engine at one setting: run (unless it is the reference itself) and measured against the
-/// reference. An engine's failure or blow-up is recorded in the point, not fatal.
+/// A job's run time, from its record (the whole job: specimen, run, files).
+fn job_wall(jobs_dir: &Path, job: &matrix::Job) -> f64 {
+    std::fs::read_to_string(jobs_dir.join(&job.dir).join("job.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<matrix::JobRecord>(&t).ok())
+        .map(|r| r.wall_s)
+        .or_else(|| matrix::task_status(jobs_dir, job).and_then(|s| s.wall_s))
+        .unwrap_or(f64::NAN)
+}
+
+/// One engine at one setting, as its job ended, measured against the reference. An engine's
+/// failure or blow-up is recorded in the point, not fatal.
 #[allow(clippy::too_many_arguments)]
-fn run_point(
-    cfg: &YadeConfig,
+fn point(
     d: &Path,
+    jobs_dir: &Path,
+    job: &matrix::Job,
+    name: Option<&str>,
     engine: Engine,
-    param: Param,
     v: f64,
     s: &Setting,
-    reference: &Setting,
-    ref_total: f64,
+    same: bool,
+    ref_dir: &Path,
 ) -> Result<Point, DemparError> {
-    let same = s.json == reference.json;
-    let name = format!("{engine}-{}-{}", param.name(), fmt_value(v));
-    let mut p = Point::new(engine, v, s.dt_factor, s.damping, s.d_min, format!("runs/{name}"));
+    // (The reference was checked done before it moved.)
+    let done = name.is_none() || matrix::state(jobs_dir, job) == matrix::JobState::Done;
+    // Moved to runs/<name> (the reference's job is measured where it was moved to).
+    let rel = match name {
+        Some(name) => {
+            let (from, rel) = if done {
+                (jobs_dir.join(&job.dir), format!("runs/{name}"))
+            } else {
+                (crate::fsutil::partial_of(&jobs_dir.join(&job.dir)), format!("runs/{name}.partial"))
+            };
+            if from.exists() {
+                fsutil::rename(&from, &d.join(&rel))?;
+            }
+            rel
+        }
+        None => "reference".into(),
+    };
+    let mut p = Point::new(engine, v, s.dt_factor, s.damping, s.d_min, rel.clone());
     p.is_reference_setting = same;
     p.spheres = Some(s.case.spheres.len());
     p.specimen_s = s.specimen_s;
-    let result = if engine == Engine::Yade && same {
-        // The reference is this very run: measure it rather than run it twice.
-        p.dir = "reference".into();
-        p.total_s = ref_total;
-        Ok(())
-    } else {
-        fsutil::create_dir_all(&d.join("runs"))?;
-        fsutil::write_atomic(
-            &d.join("runs").join(format!("{name}.case.json")),
-            serde_json::to_string_pretty(&s.json).unwrap().as_bytes(),
-        )?;
-        let t = Instant::now();
-        let run_dir = d.join("runs").join(&name);
-        let r = match engine {
-            Engine::Rust => run_ours(&s.case, &run_dir, &RunOptions::default()),
-            Engine::Yade => run_yade(cfg, &s.case, &run_dir),
-        };
-        p.total_s = t.elapsed().as_secs_f64();
-        r
-    };
+    p.total_s = job_wall(jobs_dir, job);
     let lt = s.case.loading.as_ref().expect("a sweep's settings are loading cases");
-    match result {
-        Ok(()) => {
-            let run = d.join(&p.dir);
-            measure(&mut p, &run, &d.join("reference"), lt)?
-        }
-        Err(e @ (DemparError::Unstable(_) | DemparError::Engine(_))) => {
-            p.status = if matches!(e, DemparError::Unstable(_)) { PointStatus::Unstable } else { PointStatus::Failed };
-            p.message = Some(e.to_string());
-            p.dir = format!("runs/{name}.partial");
-        }
-        Err(e) => return Err(e),
+    if done {
+        measure(&mut p, &d.join(&rel), ref_dir, lt)?;
+    } else {
+        let st = matrix::task_status(jobs_dir, job);
+        p.status = if st.as_ref().is_some_and(|s| s.unstable) { PointStatus::Unstable } else { PointStatus::Failed };
+        p.message = Some(st.and_then(|s| s.message).unwrap_or_else(|| "did not run".into()));
     }
     Ok(p)
 }

@@ -237,6 +237,22 @@ pub enum Cmd {
         #[command(flatten)]
         yade_args: YadeArgs,
     },
+    /// Two stress-strain curves compared by the loading metrics (peak, strain at peak, modulus,
+    /// curve distances), B the reference: each a dempar run directory, its curve.csv, or a CSV
+    /// of your own (comma- or whitespace-separated, YADE's saveDataTxt too); writes
+    /// DIR/compare.json and DIR/overlay.svg.
+    Compare {
+        a: PathBuf,
+        b: PathBuf,
+        /// For CSVs of your own: strain=COL,stress=COL[,strain_scale=F,stress_scale=F], or a
+        /// JSON file with those keys (default: columns named strain and stress, in dempar's units).
+        #[arg(long)]
+        columns: Option<String>,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
     /// One job of a matrix (what a Slurm array task runs): `matrix-task DIR INDEX`.
     #[command(hide = true)]
     MatrixTask { dir: PathBuf, index: usize },

@@ -112,6 +112,20 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
                 Outcome::Failed
             })
         }
+        Cmd::Compare { a, b, columns, out, json } => {
+            let cols = match columns {
+                Some(spec) => runs::compare::Columns::parse(&spec)?,
+                None => runs::compare::Columns::default(),
+            };
+            let c = runs::compare::compare(&a, &b, &cols, &out)?;
+            if json {
+                print_json(&c);
+            } else {
+                runs::compare::print_table(&c);
+                println!("compare: {} and {}", out.join("compare.json").display(), out.join("overlay.svg").display());
+            }
+            Ok(Outcome::Pass)
+        }
         Cmd::MatrixTask { dir, index } => matrix::task::run_task(&dir, index).map(|_| Outcome::Pass),
         Cmd::HardCases { out, cases, quick, only, json, yade_args } => {
             hard_cases_cmd(&out, &cases, quick, &only, json, &yade_args)

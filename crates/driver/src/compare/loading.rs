@@ -26,7 +26,7 @@ pub struct CurveVerdict {
 }
 
 /// Stress at `strain` by linear interpolation on the loading order of the records.
-fn stress_at(rows: &[CurveRow], strain: f64) -> Option<f64> {
+pub(crate) fn stress_at(rows: &[CurveRow], strain: f64) -> Option<f64> {
     rows.windows(2)
         .find(|w| (w[0].strain <= strain && strain <= w[1].strain) || (w[1].strain <= strain && strain <= w[0].strain))
         .map(|w| {
@@ -58,13 +58,21 @@ pub fn curve_distance(r: &[CurveRow], y: &[CurveRow], a: f64, b: f64, scale: f64
     }
 }
 
-fn area_until(rows: &[CurveRow], limit: f64) -> f64 {
+/// The area under the curve from its start to strain `limit`, the segment across `limit` cut
+/// there (linearly): two curves that end 1 ulp apart in strain have the same work.
+pub(crate) fn area_until(rows: &[CurveRow], limit: f64) -> f64 {
     let mut a = 0.0;
     for w in rows.windows(2) {
-        if w[1].strain > limit {
+        let (e0, e1) = (w[0].strain, w[1].strain);
+        if e0 >= limit {
             break;
         }
-        a += 0.5 * (w[0].stress + w[1].stress) * (w[1].strain - w[0].strain);
+        if e1 > limit {
+            let s = w[0].stress + (w[1].stress - w[0].stress) * (limit - e0) / (e1 - e0);
+            a += 0.5 * (w[0].stress + s) * (limit - e0);
+            break;
+        }
+        a += 0.5 * (w[0].stress + w[1].stress) * (e1 - e0);
     }
     a
 }
@@ -303,6 +311,8 @@ mod tests {
         assert!((curve_distance(&a, &c, 0.0, 2e-3, 20.0) - 0.1).abs() < 1e-12);
         assert!((area_until(&a, 2e-3) - 0.02).abs() < 1e-12);
         assert!((area_until(&c, 2e-3) - 0.024).abs() < 1e-12);
+        // Cut inside a segment: 0.5 * 10 * 1e-3 + 0.5 * (10 + 15) * 0.5e-3.
+        assert!((area_until(&a, 1.5e-3) - 0.01125).abs() < 1e-15, "{}", area_until(&a, 1.5e-3));
     }
 
     #[test]

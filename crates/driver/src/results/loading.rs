@@ -142,7 +142,7 @@ pub struct Summary {
 }
 
 /// The least-squares slope of (x, y), or 0 with fewer than two distinct x.
-fn slope(pts: &[(f64, f64)]) -> f64 {
+pub(crate) fn slope(pts: &[(f64, f64)]) -> f64 {
     let n = pts.len() as f64;
     let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
     let (sxy, sxx) =

@@ -4,6 +4,7 @@
 //! `specimen_table` orchestrate them.
 
 pub mod bench;
+pub mod compare;
 pub mod hard_cases;
 pub mod loading;
 pub mod matrix;

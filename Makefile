@@ -20,7 +20,7 @@ yade:
 ## Every unit case and the 45-sphere lattice, in our engine and in live YADE, compared step by step;
 ## the small loading cases judged by their metrics; and the speed-against-error sweep in the report.
 validate: yade build sweep
-	$(DEMPAR) validate fixtures/cases/unit fixtures/cases/multibody fixtures/cases/specimen fixtures/cases/small --yade live --sweep $(OUT)/sweep --out $(OUT)/validate
+	$(DEMPAR) validate fixtures/cases/unit fixtures/cases/closed-form fixtures/cases/multibody fixtures/cases/specimen fixtures/cases/small --yade live --sweep $(OUT)/sweep --out $(OUT)/validate
 	@echo "results: $(OUT)/validate (verdict.json, report.html, one directory per case)"
 
 ## The paper's specimens: sphere counts and coordination numbers beside the paper's.

@@ -202,6 +202,7 @@ pub struct ResolvedCompare {
     pub boundary_stress: Option<BoundaryStress>,
     /// Every loading metric's tolerance: the defaults with the case's overrides.
     pub tolerances: BTreeMap<String, f64>,
+    pub closed_form: Option<schema::ClosedFormEntry>,
 }
 
 #[derive(Debug, Clone)]

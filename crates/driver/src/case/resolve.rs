@@ -93,7 +93,7 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
     if !c.errors.is_empty() {
         return Err(DemparError::Input(c.errors.join("\n")));
     }
-    Ok(ResolvedCase {
+    let case = ResolvedCase {
         name,
         source: path.to_path_buf(),
         compare,
@@ -116,7 +116,16 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
         description: f.description,
         loading,
         bench_steps: None,
-    })
+    };
+    // A closed form holds for its own kind of scene only.
+    if let Err(needs) = crate::compare::closed_form::applies(&case) {
+        let check = serde_json::to_value(&case.compare.closed_form).ok();
+        let check = check.as_ref().and_then(|v| v["check"].as_str()).unwrap_or("?").to_string();
+        let mut c = Checker { file: path, errors: vec![] };
+        c.fail("compare.closed_form.check", check, &format!("a scene it holds for: {needs}"));
+        return Err(DemparError::Input(c.errors.join("\n")));
+    }
+    Ok(case)
 }
 
 fn check_materials(materials: &[CohFrictMaterial], c: &mut Checker) {
@@ -372,6 +381,7 @@ fn compare(f: &CompareEntry, n: usize, c: &mut Checker) -> ResolvedCompare {
         require_trajectory: f.require_trajectory,
         boundary_stress,
         tolerances,
+        closed_form: f.closed_form.clone(),
     }
 }
 

@@ -169,6 +169,9 @@ pub struct CompareEntry {
     /// Loading tests: tolerances that replace the defaults of `case::tolerances`.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub tolerances: BTreeMap<String, f64>,
+    /// A closed-form check of the run, besides the comparison of the two engines.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub closed_form: Option<ClosedFormEntry>,
 }
 
 impl Default for CompareEntry {
@@ -178,8 +181,25 @@ impl Default for CompareEntry {
             require_trajectory: true,
             boundary_stress: None,
             tolerances: Default::default(),
+            closed_form: None,
         }
     }
+}
+
+/// The closed forms a run is checked against. Each case states its formula in `formula`
+/// (the text is the documentation; the code computes it from the case's own parameters).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(tag = "check", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ClosedFormEntry {
+    /// Two unbonded spheres meeting head-on along the line of their centres, no damping:
+    /// contact time pi sqrt(m*/kn), largest overlap v0 sqrt(m*/kn), restitution 1.
+    HeadOnImpact { formula: String },
+    /// One sphere under gravity only, no damping: the integrator's x_n = x0 + n v0 dt +
+    /// g dt^2 n (n + 1) / 2, and x0 + v0 t + g t^2 / 2 within g dt t.
+    FreeFall { formula: String },
+    /// A bonded pair pulled apart at constant speed v (sphere 0 fixed, sphere 1 driven): the
+    /// bond breaks when kn times the elongation reaches T r_min^2, at t = T r_min^2 / (kn v).
+    BondedTensileBreak { formula: String },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]

@@ -2,6 +2,7 @@
 //! breaks and cracks for a loading test (`loading`), each metric against its tolerance; and the
 //! verdicts that `validate` writes and the report shows (`verdict`).
 
+pub mod closed_form;
 pub mod curves;
 pub mod loading;
 pub mod parity;

@@ -99,22 +99,36 @@ impl RunKind for Parity {
 
     fn compare(&self, case: &ResolvedCase, rust: &Path, yade: YadeSide<'_>) -> Result<Comparison, DemparError> {
         let r = Trace::read(rust)?;
-        let (verdict, yade_wall) = match yade {
+        let (verdict, yade_wall, yade_trace) = match yade {
             YadeSide::Live(d) => {
                 let y = Trace::read(d)?;
-                (crate::compare::parity::compare(&r, &y, &case.compare), y.meta.wall_s)
+                (crate::compare::parity::compare(&r, &y, &case.compare), y.meta.wall_s, Some(y))
             }
             YadeSide::Recorded(d) => {
                 let rec = references::read_trace_digests(d)?;
-                (crate::compare::parity::compare_digests(&r, &rec), rec.meta.wall_s)
+                (crate::compare::parity::compare_digests(&r, &rec), rec.meta.wall_s, None)
             }
         };
-        Ok(Comparison {
-            pass: verdict.pass,
-            failures: verdict.failures,
-            metrics: serde_json::to_value(&verdict.metrics).unwrap(),
-            wall_s: WallTimes { rust: r.meta.wall_s, yade: yade_wall },
-        })
+        let (mut pass, mut failures) = (verdict.pass, verdict.failures);
+        let mut metrics = serde_json::to_value(&verdict.metrics).unwrap();
+        // The closed form, on our run (bit for bit YADE's when the trajectories agree) and on
+        // a live YADE run's own trace.
+        let mut closed = serde_json::Map::new();
+        for (engine, t) in [("rust", Some(&r)), ("yade", yade_trace.as_ref())] {
+            let Some(cf) = t.and_then(|t| crate::compare::closed_form::evaluate(case, t)) else { continue };
+            for (name, f) in cf.figures.iter().filter(|(_, f)| !f.pass) {
+                failures.push(format!(
+                    "closed form {} ({engine}): {name} = {:e}, expected {:e} within {:e}",
+                    cf.check, f.value, f.expected, f.tolerance
+                ));
+            }
+            pass &= cf.pass;
+            closed.insert(engine.into(), serde_json::to_value(&cf).unwrap());
+        }
+        if !closed.is_empty() {
+            metrics["closed_form"] = serde_json::Value::Object(closed);
+        }
+        Ok(Comparison { pass, failures, metrics, wall_s: WallTimes { rust: r.meta.wall_s, yade: yade_wall } })
     }
 
     fn record(&self, yade_dir: &Path, into: &Path) -> Result<(), DemparError> {

@@ -117,12 +117,19 @@ pub fn print_table(v: &Verdict) {
         };
         let detail = match (&c.metrics, c.kind) {
             (Some(m), "parity") => format!(
-                "max_rel_F {:.3e}  max_rel_pos {:.3e}  first_div {}  first break ours/YADE {}/{}",
+                "max_rel_F {:.3e}  max_rel_pos {:.3e}  first_div {}  first break ours/YADE {}/{}{}",
                 m["max_rel_force_diff"].as_f64().unwrap_or(f64::NAN),
                 m["max_rel_position_diff"].as_f64().unwrap_or(f64::NAN),
                 fmt_opt(m["first_divergent_step"].as_u64()),
                 fmt_opt(m["first_break_step"]["rust"].as_u64()),
                 fmt_opt(m["first_break_step"]["yade"].as_u64()),
+                match m["closed_form"]["rust"]["check"].as_str() {
+                    Some(check) => format!(
+                        "  closed form {check}: {}",
+                        if m["closed_form"]["rust"]["pass"] == true { "ok" } else { "FAILS" }
+                    ),
+                    None => String::new(),
+                }
             ),
             (Some(m), _) => format!(
                 "peak_stress_rel_err {:.2e}  modulus_rel_err {:.2e}  crack_map_correlation {:.3}",

@@ -1,0 +1,103 @@
+//! Closed-form checks (fixtures/cases/closed-form): a head-on impact, a free fall and a bonded
+//! pair's tensile break, in both engines, each against its closed form computed here from the
+//! case's numbers; a spin the closed form leaves out fails it; a scene it does not hold for is
+//! rejected at input.
+
+mod common;
+use common::*;
+use predicates::prelude::*;
+use serde_json::Value;
+use std::f64::consts::PI;
+
+fn validate(case: &str, out: &std::path::Path, yade: &str) -> (i32, Value) {
+    let o = dempar()
+        .current_dir(repo())
+        .args(["validate", case, "--yade", yade, "--json", "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    let v = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&o.stderr)));
+    (o.status.code().unwrap(), v)
+}
+
+fn figure<'a>(case: &'a Value, engine: &str, name: &str) -> &'a Value {
+    &case["metrics"]["closed_form"][engine]["figures"][name]
+}
+
+#[test]
+fn both_engines_meet_the_closed_forms() {
+    if !need_yade("both_engines_meet_the_closed_forms") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let (code, v) = validate("fixtures/cases/closed-form", d.path(), "live");
+    assert_eq!(code, 0, "{v}");
+    let case = |n: &str| v["cases"].as_array().unwrap().iter().find(|c| c["name"] == n).unwrap().clone();
+    let value = |c: &Value, e: &str, f: &str| figure(c, e, f)["value"].as_f64().unwrap();
+    for engine in ["rust", "yade"] {
+        // Head-on: r = 0.01 m, rho = 2600, E = 1e9 Pa; kn = E r = 1e7 N/m, m* = m / 2,
+        // v0 = 1 m/s, dt = 1e-7 s.
+        let c = case("head-on-impact");
+        let m = 2600.0 * 4.0 / 3.0 * PI * 1e-6;
+        let omega = (1e7 / (m / 2.0)).sqrt();
+        assert!((value(&c, engine, "contact_time") - PI / omega).abs() <= 1e-7, "{c}");
+        assert!((value(&c, engine, "max_overlap") - 1.0 / omega).abs() <= 1e-7, "{c}");
+        assert!((value(&c, engine, "restitution") - 1.0).abs() <= 1e-7 * omega, "{c}");
+        // Free fall: the integrator's own recurrence to rounding.
+        let c = case("free-fall");
+        assert!(value(&c, engine, "discrete_path_error") < 1e-13, "{c}");
+        // Tensile break: T r^2 = 1e6 * 1e-4 = 100 N at kn = E r = 1e6 N/m, pulled at 0.05 m/s:
+        // 2 ms, at most two steps of 10 us late; the bond held 100 N less at most one step's
+        // increment kn v dt = 0.5 N.
+        let c = case("bonded-tensile-break");
+        let t = value(&c, engine, "break_time");
+        assert!((2e-3..=2e-3 + 2e-5).contains(&t), "{c}");
+        let f = value(&c, engine, "largest_bond_force");
+        assert!((99.5..=100.0).contains(&f), "{c}");
+    }
+}
+
+#[test]
+fn a_spin_the_closed_form_leaves_out_fails_it() {
+    if !need_yade("a_spin_the_closed_form_leaves_out_fails_it") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let mut c: Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("fixtures/cases/closed-form/head-on-impact.json")).unwrap(),
+    )
+    .unwrap();
+    // Friction turns the spin into sliding: the spheres leave faster than they came.
+    c["spheres"][0]["angular_velocity"] = serde_json::json!([0.0, 0.0, 50.0]);
+    let p = d.path().join("spinning.json");
+    std::fs::write(&p, c.to_string()).unwrap();
+    let (code, v) = validate(p.to_str().unwrap(), &d.path().join("out"), "live");
+    assert_eq!(code, 1, "{v}");
+    let failures = v["cases"][0]["failures"].as_array().unwrap();
+    assert!(failures.iter().any(|f| f.as_str().unwrap().contains("restitution")), "{failures:?}");
+    // The engines still agree bit for bit: the closed form is what fails.
+    assert_eq!(v["cases"][0]["metrics"]["max_rel_force_diff"], 0.0);
+}
+
+#[test]
+fn a_scene_the_closed_form_does_not_hold_for_exits_2() {
+    let d = tempfile::tempdir().unwrap();
+    let mut c: Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("fixtures/cases/closed-form/head-on-impact.json")).unwrap(),
+    )
+    .unwrap();
+    c["damping"] = serde_json::json!(0.2);
+    let p = d.path().join("damped.json");
+    std::fs::write(&p, c.to_string()).unwrap();
+    dempar()
+        .current_dir(repo())
+        .args(["run"])
+        .arg(&p)
+        .args(["--engine", "rust", "--out"])
+        .arg(d.path().join("never"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(
+            "compare.closed_form.check = head_on_impact: expected a scene it holds for: damping 0",
+        ));
+}

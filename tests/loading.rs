@@ -1,4 +1,5 @@
-//! Uniaxial compression and tension of the small specimens: each run ends past the peak and
+//! Uniaxial compression and tension of the small specimens (compression also between rigid
+//! walls): each run ends past the peak and
 //! writes the full output set; with live YADE, both engines write the same columns from the same
 //! specimen and bonds, and (as the engines agree bit for bit) the same numbers.
 
@@ -61,7 +62,7 @@ fn same_table(a: &Path, b: &Path) {
 #[test]
 fn small_compression_and_tension_end_past_the_peak_in_our_engine() {
     let d = tempfile::tempdir().unwrap();
-    for case in ["compression-2d", "tension-2d", "compression-2d-itz"] {
+    for case in ["compression-2d", "tension-2d", "compression-2d-itz", "compression-2d-walls"] {
         let s = run(case, "rust", &d.path().join(case));
         check_past_peak(&s, case);
         // Quasi-static: the kinetic energy of the specimen stays below 5% of its elastic energy
@@ -76,7 +77,9 @@ fn small_compression_and_tension_match_live_yade() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    for case in ["compression-2d", "tension-2d", "compression-2d-itz"] {
+    // compression-2d-walls: the same specimen between smooth rigid walls (utils.wall,
+    // Ig2_Wall_Sphere_ScGeom, FrictPhys, CundallStrack) instead of boundary layers.
+    for case in ["compression-2d", "tension-2d", "compression-2d-itz", "compression-2d-walls"] {
         let (r, y) = (d.path().join(case).join("rust"), d.path().join(case).join("yade"));
         let (sr, sy) = (run(case, "rust", &r), run(case, "yade", &y));
         check_past_peak(&sy, case);

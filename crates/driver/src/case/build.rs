@@ -60,7 +60,12 @@ pub fn build(case: &ResolvedCase) -> Simulation {
     match b.method {
         BondMethod::Explicit => {
             let physics = (!b.overrides.is_empty()).then_some(&b.overrides[..]);
-            let start = if b.stress_free { BondStart::StressFree } else { BondStart::AsLaid };
+            let start = match (b.stress_free, b.stress_free_radii, b.unp.is_empty()) {
+                (true, _, _) => BondStart::StressFree,
+                (_, true, _) => BondStart::RadiiMinusDistance,
+                (_, _, false) => BondStart::Given(&b.unp),
+                _ => BondStart::AsLaid,
+            };
             sim.bond(&b.pairs, physics, start, case.bond_settings);
         }
         BondMethod::DetectionFactor => sim.begin_detection_bonding(b.factor),

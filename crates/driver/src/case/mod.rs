@@ -168,7 +168,14 @@ pub struct ResolvedBonds {
     pub method: BondMethod,
     pub factor: f64,
     pub pairs: Vec<[usize; 2]>,
+    /// unp = penetrationDepth (the initial overlap) on every bond.
     pub stress_free: bool,
+    /// unp = -(x2 - x1).norm() + r1 + r2 on every bond instead.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub stress_free_radii: bool,
+    /// One unp per bond instead.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unp: Vec<f64>,
     pub check_set: bool,
     /// Per-bond physics from the pair table, one per pair (empty: from the materials).
     pub overrides: Vec<BondPhysics>,

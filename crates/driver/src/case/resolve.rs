@@ -2,7 +2,7 @@
 //! collected as `file: field = value: expected ...` and reported together.
 
 use super::checker::Checker;
-use super::schema::{material_index, Bonds, BoundaryStressEntry, CaseFile, CompareEntry, TimeStep};
+use super::schema::{material_index, Bonds, BoundaryStressEntry, CaseFile, CompareEntry, StressFreeRule, TimeStep};
 use super::specimen::{self, BuiltSpecimen};
 use super::tolerances::default_tolerances;
 use super::{
@@ -282,6 +282,8 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
         factor,
         pairs: vec![],
         stress_free: false,
+        stress_free_radii: false,
+        unp: vec![],
         check_set: false,
         overrides: vec![],
     };
@@ -316,6 +318,8 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
             factor: 1.0,
             pairs: b.bonds.iter().map(|&(i, j)| [i as usize, j as usize]).collect(),
             stress_free: true,
+            stress_free_radii: false,
+            unp: vec![],
             check_set: true,
             overrides,
         };
@@ -331,7 +335,7 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
             }
             none(BondMethod::DetectionFactor, factor)
         }
-        Bonds::Explicit { pairs, stress_free, check_set } => {
+        Bonds::Explicit { pairs, stress_free, unp, check_set } => {
             let mut seen = HashMap::new();
             for (k, [a, b]) in pairs.iter().copied().enumerate() {
                 if a >= n || b >= n || a == b {
@@ -349,11 +353,24 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
                     );
                 }
             }
+            let rule = stress_free.rule();
+            if !unp.is_empty() {
+                if rule.is_some() {
+                    c.fail("bonds.unp", "[...]", "no `unp` list with `stress_free` (one or the other)");
+                } else if unp.len() != pairs.len() {
+                    c.fail("bonds.unp", format!("{} values", unp.len()), &format!("one per pair ({})", pairs.len()));
+                }
+                for (k, v) in unp.iter().enumerate() {
+                    c.finite(&format!("bonds.unp[{k}]"), *v);
+                }
+            }
             ResolvedBonds {
                 method: BondMethod::Explicit,
                 factor: 1.0,
                 pairs: pairs.clone(),
-                stress_free: *stress_free,
+                stress_free: rule == Some(StressFreeRule::PenetrationDepth),
+                stress_free_radii: rule == Some(StressFreeRule::RadiiMinusDistance),
+                unp: unp.clone(),
                 check_set: *check_set,
                 overrides: vec![],
             }

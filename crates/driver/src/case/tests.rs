@@ -125,3 +125,26 @@ fn explicit_stress_free_bonds_start_unloaded() {
     assert!(sim.interactions.is_bond(0), "a stress-free bond across a gap holds");
     assert_eq!(sim.interactions.normal_force[0], dempar_engine::Vec3::ZERO);
 }
+
+#[test]
+fn a_bond_list_starts_unloaded_by_either_rule_or_by_given_unp() {
+    let bonds = |b: &str| {
+        with(r#""steps": 10"#, &format!(r#""steps": 10, "bonds": {{"method": "explicit", "pairs": [[0, 1]]{b}}}"#))
+    };
+    let c = load_str(&bonds(r#", "stress_free": "radii_minus_distance""#)).unwrap();
+    assert!(c.bonds.stress_free_radii && !c.bonds.stress_free);
+    let c = load_str(&bonds(r#", "stress_free": "penetration_depth""#)).unwrap();
+    assert!(c.bonds.stress_free && !c.bonds.stress_free_radii);
+    let c = load_str(&bonds(r#", "unp": [-1e-4]"#)).unwrap();
+    let sim = build(&c);
+    assert_eq!(sim.interactions.unp[0], -1e-4);
+    // The radii rule: -(x2 - x1).norm() + r1 + r2, here -0.02 + 0.01 + 0.01.
+    let sim = build(&load_str(&bonds(r#", "stress_free": "radii_minus_distance""#)).unwrap());
+    assert_eq!(sim.interactions.unp[0], -0.02 + 0.01 + 0.01);
+    let e = load_str(&bonds(r#", "stress_free": true, "unp": [0.0]"#)).unwrap_err();
+    assert!(e.contains("bonds.unp") && e.contains("one or the other"), "{e}");
+    let e = load_str(&bonds(r#", "unp": [0.0, 1.0]"#)).unwrap_err();
+    assert!(e.contains("bonds.unp = 2 values: expected one per pair (1)"), "{e}");
+    let e = load_str(&bonds(r#", "stress_free": "halfway""#)).unwrap_err();
+    assert!(e.contains("stress_free = \"halfway\": expected true, false, \"penetration_depth\""), "{e}");
+}

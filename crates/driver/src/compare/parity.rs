@@ -327,6 +327,7 @@ mod tests {
             require_trajectory: true,
             boundary_stress: None,
             tolerances: Default::default(),
+            closed_form: None,
         }
     }
 

@@ -8,12 +8,17 @@ use crate::material::BondPhysics;
 use crate::settings::BondSettings;
 
 /// How an initial bond starts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BondStart {
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BondStart<'a> {
     /// Loaded by its initial overlap or gap (spec 1.6: no equilibrium offset).
     AsLaid,
-    /// `unp` set to the initial overlap: every force starts at zero.
+    /// `unp` set to the initial overlap (`penetrationDepth`): every force starts at zero.
     StressFree,
+    /// `unp = -(x2 - x1).norm() + r1 + r2`, as scripts often write it: the same overlap by
+    /// another sum, which can differ from `penetrationDepth` in its last bit.
+    RadiiMinusDistance,
+    /// One `unp` per pair, as given.
+    Given(&'a [f64]),
 }
 
 impl Simulation {
@@ -66,7 +71,7 @@ impl Simulation {
         &mut self,
         pairs: &[[usize; 2]],
         physics: Option<&[BondPhysics]>,
-        start: BondStart,
+        start: BondStart<'_>,
         settings: BondSettings,
     ) {
         for (n, &[a, b]) in pairs.iter().enumerate() {
@@ -84,8 +89,15 @@ impl Simulation {
                 }
                 None => ix.init_cohesion[k] = true,
             }
-            if start == BondStart::StressFree {
-                ix.unp[k] = ix.un[k];
+            match start {
+                BondStart::AsLaid => {}
+                BondStart::StressFree => ix.unp[k] = ix.un[k],
+                BondStart::RadiiMinusDistance => {
+                    let (p1, p2) = (self.bodies.pos[a], self.bodies.pos[b]);
+                    // Python's left-to-right: (-(d.norm()) + r1) + r2.
+                    ix.unp[k] = -(p2 - p1).norm() + self.bodies.radius[a] + self.bodies.radius[b];
+                }
+                BondStart::Given(unp) => ix.unp[k] = unp[n],
             }
         }
         self.apply_bond_settings(settings);

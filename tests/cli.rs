@@ -238,3 +238,20 @@ fn an_unstable_time_step_stops_with_exit_3_and_keeps_the_partial_results() {
     assert!(meta["stop_reason"].as_str().unwrap().starts_with("unstable"));
     assert!(std::fs::read_to_string(d.path().join("run.partial/curve.csv")).unwrap().lines().count() >= 2);
 }
+
+/// docs/case-fields.md is `dempar case-fields`: the field table is generated from the schema,
+/// so it cannot drift from what a case file may hold. (After a schema change:
+/// `dempar case-fields > docs/case-fields.md`.)
+#[test]
+fn the_case_field_table_is_current() {
+    let out = dempar().current_dir(repo()).arg("case-fields").output().unwrap();
+    assert!(out.status.success());
+    let table = String::from_utf8(out.stdout).unwrap();
+    let committed = std::fs::read_to_string(repo().join("docs/case-fields.md")).unwrap();
+    assert!(table == committed, "docs/case-fields.md is stale: run `dempar case-fields > docs/case-fields.md`");
+    // Every top-level field of a case file is in it, with its default or `required`.
+    for f in ["`materials` | [CohFrictMaterial] | required", "`damping` | number | `0.2` | NewtonIntegrator.damping."] {
+        assert!(table.contains(f), "{f}");
+    }
+    assert!(table.contains("`normal_cohesion` | number | `-1.0` | Pa (YADE: `normalCohesion`, T)"));
+}

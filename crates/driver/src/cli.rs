@@ -253,6 +253,9 @@ pub enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Print the table of every case-file field (type, default, unit, YADE attribute),
+    /// generated from the schema (docs/case-fields.md is this output).
+    CaseFields,
     /// One job of a matrix (what a Slurm array task runs): `matrix-task DIR INDEX`.
     #[command(hide = true)]
     MatrixTask { dir: PathBuf, index: usize },

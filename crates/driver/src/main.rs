@@ -126,6 +126,10 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
             }
             Ok(Outcome::Pass)
         }
+        Cmd::CaseFields => {
+            print!("{}", dempar::case::fields::table());
+            Ok(Outcome::Pass)
+        }
         Cmd::MatrixTask { dir, index } => matrix::task::run_task(&dir, index).map(|_| Outcome::Pass),
         Cmd::HardCases { out, cases, quick, only, json, yade_args } => {
             hard_cases_cmd(&out, &cases, quick, &only, json, &yade_args)

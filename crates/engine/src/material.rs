@@ -9,15 +9,17 @@
 /// `CohFrictMat(**m)`). The defaults of both are YADE's, from `Default` below.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct CohFrictMaterial {
     /// The name cases refer to it by (YADE's `Material.label`).
     #[cfg_attr(feature = "serde", serde(rename(serialize = "label", deserialize = "name")))]
     pub label: String,
+    /// Pa (YADE: `young`); with the radius it gives kn (kn = E r for equal materials).
     pub young: f64,
-    /// Used directly as the ratio ks/kn (spec 3.1): not a Poisson ratio.
+    /// YADE: `poisson`, used directly as the ratio ks/kn (spec 3.1): not a Poisson ratio.
     pub poisson: f64,
-    /// Radians (degrees in a case file: `friction_angle_deg`).
+    /// Degrees in a case file (`friction_angle_deg`), radians here (YADE: `frictionAngle`).
     #[cfg_attr(
         feature = "serde",
         serde(
@@ -26,33 +28,42 @@ pub struct CohFrictMaterial {
         )
     )]
     pub friction_angle: f64,
+    /// kg/m^3 (YADE: `density`).
     pub density: f64,
-    /// Pa; multiplied by min(R)^2 to give the normal adhesion force.
+    /// Pa (YADE: `normalCohesion`, T); times min(R)^2 gives the normal adhesion force.
     #[cfg_attr(
         feature = "serde",
         serde(rename(serialize = "normalCohesion"), default = "serde_defaults::normal_cohesion")
     )]
     pub normal_cohesion: f64,
+    /// Pa (YADE: `shearCohesion`, C); times min(R)^2 gives the shear adhesion force.
     #[cfg_attr(
         feature = "serde",
         serde(rename(serialize = "shearCohesion"), default = "serde_defaults::shear_cohesion")
     )]
     pub shear_cohesion: f64,
+    /// YADE: `isCohesive` (false: contacts of this material never bond).
     #[cfg_attr(feature = "serde", serde(rename(serialize = "isCohesive"), default = "serde_defaults::is_cohesive"))]
     pub is_cohesive: bool,
+    /// YADE: `fragile` (true: a bond breaks at its strength; false: plastic, up to unpMax).
     #[cfg_attr(feature = "serde", serde(default = "serde_defaults::fragile"))]
     pub fragile: bool,
+    /// YADE: `momentRotationLaw` (bending and twisting moments on bonds).
     #[cfg_attr(
         feature = "serde",
         serde(rename(serialize = "momentRotationLaw"), default = "serde_defaults::moment_rotation_law")
     )]
     pub moment_rotation_law: bool,
+    /// YADE: `alphaKr`, the rolling stiffness over ks r1 r2.
     #[cfg_attr(feature = "serde", serde(rename(serialize = "alphaKr"), default = "serde_defaults::alpha_kr"))]
     pub alpha_kr: f64,
+    /// YADE: `alphaKtw`, the twisting stiffness over ks r1 r2.
     #[cfg_attr(feature = "serde", serde(rename(serialize = "alphaKtw"), default = "serde_defaults::alpha_ktw"))]
     pub alpha_ktw: f64,
+    /// YADE: `etaRoll`, the rolling strength over the radius (negative: unlimited).
     #[cfg_attr(feature = "serde", serde(rename(serialize = "etaRoll"), default = "serde_defaults::eta_roll"))]
     pub eta_roll: f64,
+    /// YADE: `etaTwist`, the twisting strength over the radius (negative: unlimited).
     #[cfg_attr(feature = "serde", serde(rename(serialize = "etaTwist"), default = "serde_defaults::eta_twist"))]
     pub eta_twist: f64,
 }
@@ -193,6 +204,7 @@ impl PairCohesion {
 /// script sets `i.phys` after `createInteraction`. The bond is then cohesive at once.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct BondPhysics {
     pub kn: f64,
     pub ks: f64,

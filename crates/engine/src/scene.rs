@@ -72,6 +72,16 @@ impl serde::Serialize for BlockedDofs {
 }
 
 #[cfg(feature = "serde")]
+#[cfg(feature = "schema")]
+impl schemars::JsonSchema for BlockedDofs {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "BlockedDofs".into()
+    }
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({"type": "string", "description": "YADE's blockedDOFs letters: x, y, z (translations), X, Y, Z (rotations), e.g. \"xyzXYZ\""})
+    }
+}
+
 impl<'de> serde::Deserialize<'de> for BlockedDofs {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let s = String::deserialize(d)?;

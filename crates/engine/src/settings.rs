@@ -48,6 +48,7 @@ impl Default for Settings {
 /// Options of the contact law and of the physics functor, named after YADE's attributes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct LawSettings {
     /// Law2.always_use_moment_law.
@@ -61,6 +62,7 @@ pub struct LawSettings {
 /// Per-bond options that YADE can only set on a physics after it exists.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct BondSettings {
     /// unpMax: 0 by default (spec trap 3), which erases a non-fragile bond at its first yield.

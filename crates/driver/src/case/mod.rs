@@ -5,6 +5,7 @@
 
 pub mod build;
 mod checker;
+pub mod fields;
 mod loading;
 mod pair_table;
 mod resolve;

@@ -20,12 +20,13 @@ fn default_interval() -> u64 {
     1
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CaseFile {
     /// Defaults to the file name without `.json`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
+    /// Free text, shown in reports.
     #[serde(default)]
     pub description: String,
     /// CohFrictMat, with YADE's defaults (cohesions of -1 included: spec trap 2).
@@ -40,15 +41,21 @@ pub struct CaseFile {
     /// materials cannot express them).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pair_table: Option<Vec<PairEntry>>,
+    /// m/s^2: NewtonIntegrator.gravity.
     #[serde(default)]
     pub gravity: [f64; 3],
+    /// O.dt: `{"absolute": seconds}` or `{"p_wave_factor": f}` (f times utils.PWaveTimeStep()).
     pub time_step: TimeStep,
     /// NewtonIntegrator.damping.
     #[serde(default = "default_damping")]
     pub damping: f64,
+    /// Steps to run (O.run(steps)); a loading test's upper bound.
     pub steps: u64,
+    /// A parity trace records every this many steps.
     #[serde(default = "default_interval")]
     pub output_interval: u64,
+    /// How an explicit sphere list is bonded before step 0 (`method`: none, detection_factor,
+    /// explicit).
     #[serde(default)]
     pub bonds: Bonds,
     #[serde(default)]
@@ -68,27 +75,33 @@ pub struct CaseFile {
     pub loading: Option<LoadingEntry>,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SphereEntry {
+    /// Centre (m): `utils.sphere(center, ...)`, state.pos.
     pub pos: [f64; 3],
+    /// m: `utils.sphere(..., radius)`, shape.radius.
     pub radius: f64,
+    /// A material's `name` (YADE: the sphere's material, by label).
     pub material: String,
     /// YADE's blockedDOFs letters, e.g. "xyzXYZ" (moved only by its prescribed velocity) or "zXY".
     #[serde(default)]
     pub blocked: BlockedDofs,
+    /// m/s: state.vel at the start (kept for a blocked sphere: prescribed motion).
     #[serde(default)]
     pub velocity: [f64; 3],
+    /// rad/s: state.angVel at the start.
     #[serde(default)]
     pub angular_velocity: [f64; 3],
-    /// Constant external force and torque (ForceEngine / TorqueEngine).
+    /// Constant external force (N) on the sphere (ForceEngine).
     #[serde(default)]
     pub force: [f64; 3],
+    /// Constant external torque (N m) on the sphere (TorqueEngine).
     #[serde(default)]
     pub torque: [f64; 3],
 }
 
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Serialize, PartialEq, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum TimeStep {
     /// Seconds.
@@ -117,7 +130,7 @@ impl<'de> Deserialize<'de> for TimeStep {
     }
 }
 
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Default, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, tag = "method", rename_all = "snake_case")]
 pub enum Bonds {
     /// No bonding step; contacts are frictional unless `law.cohesion_on_new_contacts`.
@@ -144,7 +157,7 @@ pub enum Bonds {
 }
 
 /// How an explicit bond list starts unloaded: not at all (`false`), or by one of two rules.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum StressFree {
     Flag(bool),
@@ -175,7 +188,7 @@ impl Default for StressFree {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum StressFreeRule {
     PenetrationDepth,
@@ -194,7 +207,7 @@ impl StressFree {
 }
 
 /// Bond parameters of one pair of phases (the paper's E_c, nu_c, friction angle, C and T).
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PairEntry {
     /// Two phase names ("aggregate", "matrix", "itz") or "*" for any.
@@ -209,7 +222,7 @@ pub struct PairEntry {
 }
 
 /// How the two engines' traces are judged.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CompareEntry {
     /// Largest relative difference allowed in any traced quantity (0: bit for bit).
@@ -243,7 +256,7 @@ impl Default for CompareEntry {
 
 /// The closed forms a run is checked against. Each case states its formula in `formula`
 /// (the text is the documentation; the code computes it from the case's own parameters).
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(tag = "check", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ClosedFormEntry {
     /// Two unbonded spheres meeting head-on along the line of their centres, no damping:
@@ -257,7 +270,7 @@ pub enum ClosedFormEntry {
     BondedTensileBreak { formula: String },
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Axis {
     X,
@@ -275,7 +288,7 @@ impl Axis {
     }
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BoundaryStressEntry {
     pub bodies: Vec<usize>,
@@ -287,7 +300,7 @@ pub struct BoundaryStressEntry {
     pub until_first_break: bool,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Reference {
     pub source: String,
@@ -302,7 +315,7 @@ fn default_record_interval() -> u64 {
     10
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum LoadingTest {
     Compression,
@@ -320,7 +333,7 @@ impl LoadingTest {
 }
 
 /// What moves the specimen's top and bottom.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PlatenKind {
     /// The spheres within `layer` of the top and of the bottom, held in y and moved.
@@ -336,7 +349,7 @@ fn default_wall_friction() -> f64 {
 }
 
 /// The walls' FrictMat; young and poisson default to the specimen's first material's.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WallEntry {
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -351,7 +364,7 @@ pub struct WallEntry {
 /// Displacement control, by boundary layers or by rigid walls, moved apart (tension) or
 /// together (compression) at equal and opposite speeds. Layers are held in y and free in x
 /// (smooth boundaries) and, unless `clamp_rotation`, in rotation.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LoadingEntry {
     pub test: LoadingTest,
@@ -409,7 +422,7 @@ fn default_relax_sweeps() -> usize {
     300
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
 pub enum ShapeEntry {
     /// Width x height (m); with `depth` a 3D box, without it one layer (2D).
@@ -419,7 +432,7 @@ pub enum ShapeEntry {
     DogBone { width: f64, depth: Option<f64> },
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ItzEntry {
     /// Spheres larger than this (m) are aggregate, the rest matrix (1 mm in the paper).
@@ -428,7 +441,7 @@ pub struct ItzEntry {
     pub range: [f64; 2],
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GenerateEntry {
     pub shape: ShapeEntry,
@@ -462,7 +475,7 @@ pub struct GenerateEntry {
     pub relaxation: RelaxationEntry,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize, clap::ValueEnum, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RelaxationEntry {
     /// Overlapping pairs pushed apart for `relax_sweeps` sweeps (the first specimens').
@@ -474,7 +487,7 @@ pub enum RelaxationEntry {
 }
 
 /// The spheres' contact radii.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactRadii {
     /// The packing's radii.
@@ -491,7 +504,7 @@ pub enum ContactRadii {
 /// Which pairs of a specimen are bonded: those whose centres are closer than
 /// `factor (ri + rj) + gap` (on the nominal radii). With the defaults, surfaces closer than
 /// 0.115 mm; `{"factor": 1.05, "gap": 0}` is YADE's interactionDetectionFactor 1.05.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BondRule {
     #[serde(default = "default_factor")]
@@ -507,7 +520,7 @@ impl Default for BondRule {
     }
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SpecimenEntry {
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -335,7 +335,7 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
             }
             none(BondMethod::DetectionFactor, factor)
         }
-        Bonds::Explicit { pairs, stress_free, unp, check_set } => {
+        Bonds::Explicit { pairs, stress_free, unp, physics, check_set } => {
             let mut seen = HashMap::new();
             for (k, [a, b]) in pairs.iter().copied().enumerate() {
                 if a >= n || b >= n || a == b {
@@ -364,6 +364,25 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
                     c.finite(&format!("bonds.unp[{k}]"), *v);
                 }
             }
+            if !physics.is_empty() && physics.len() != pairs.len() {
+                c.fail(
+                    "bonds.physics",
+                    format!("{} entries", physics.len()),
+                    &format!("one per pair ({})", pairs.len()),
+                );
+            }
+            for (k, p) in physics.iter().enumerate() {
+                let at = |f: &str| format!("bonds.physics[{k}].{f}");
+                c.positive(&at("kn"), p.kn);
+                if !(p.ks.is_finite() && p.ks >= 0.0) {
+                    c.fail(&at("ks"), p.ks, "a finite number >= 0");
+                }
+                if !(p.tan_friction.is_finite() && p.tan_friction >= 0.0) {
+                    c.fail(&at("tan_friction"), p.tan_friction, "a finite number >= 0 (tan of the friction angle)");
+                }
+                c.finite(&at("normal_adhesion"), p.normal_adhesion);
+                c.finite(&at("shear_adhesion"), p.shear_adhesion);
+            }
             ResolvedBonds {
                 method: BondMethod::Explicit,
                 factor: 1.0,
@@ -372,7 +391,7 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
                 stress_free_radii: rule == Some(StressFreeRule::RadiiMinusDistance),
                 unp: unp.clone(),
                 check_set: *check_set,
-                overrides: vec![],
+                overrides: physics.clone(),
             }
         }
     }

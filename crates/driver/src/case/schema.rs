@@ -150,6 +150,12 @@ pub enum Bonds {
         stress_free: StressFree,
         #[serde(default, skip_serializing_if = "Vec::is_empty")]
         unp: Vec<f64>,
+        /// One physics per pair, set on `i.phys` after `createInteraction` (kn, ks in N/m,
+        /// tan_friction, normal_adhesion and shear_adhesion in N, fragile): the bond is then
+        /// cohesive at once, as in a script that sets them. Without: initCohesion, from the
+        /// two materials (Ip2).
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        physics: Vec<dempar_engine::material::BondPhysics>,
         /// After the bonding step, the real interactions must be exactly these pairs.
         #[serde(default)]
         check_set: bool,

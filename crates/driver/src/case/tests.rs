@@ -145,6 +145,12 @@ fn a_bond_list_starts_unloaded_by_either_rule_or_by_given_unp() {
     assert!(e.contains("bonds.unp") && e.contains("one or the other"), "{e}");
     let e = load_str(&bonds(r#", "unp": [0.0, 1.0]"#)).unwrap_err();
     assert!(e.contains("bonds.unp = 2 values: expected one per pair (1)"), "{e}");
+    // Per-bond physics, set as a script sets i.phys: cohesive at once.
+    let phys = r#"{"kn": 1e6, "ks": 2e5, "tan_friction": 0.5, "normal_adhesion": 10.0, "shear_adhesion": 20.0, "fragile": true}"#;
+    let sim = build(&load_str(&bonds(&format!(r#", "physics": [{phys}]"#))).unwrap());
+    assert!(sim.interactions.is_bond(0) && sim.interactions.kn[0] == 1e6 && sim.interactions.shear_adhesion[0] == 20.0);
+    let e = load_str(&bonds(&format!(r#", "physics": [{phys}, {phys}]"#))).unwrap_err();
+    assert!(e.contains("bonds.physics = 2 entries: expected one per pair (1)"), "{e}");
     let e = load_str(&bonds(r#", "stress_free": "halfway""#)).unwrap_err();
     assert!(e.contains("stress_free = \"halfway\": expected true, false, \"penetration_depth\""), "{e}");
 }

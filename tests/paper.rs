@@ -63,7 +63,6 @@ fn paper_scale_compression_and_tension_match_live_yade() {
     // gives today, and `--engines yade --yade recorded` builds the same rows from them alone,
     // with no YADE: DEMPAR_YADE points nowhere.
     let r = tempfile::tempdir().unwrap();
-    let t0 = std::time::Instant::now();
     let a = paper(
         r.path(),
         &["--engines", "yade", "--yade", "recorded", "--only", "compression-2d-dmin1", "--only", "tension-2d-dmin1"],
@@ -89,5 +88,6 @@ fn paper_scale_compression_and_tension_match_live_yade() {
     };
     assert_eq!(yade_rows(&rec), yade_rows(&p));
     assert!(rec["yade_source"].as_array().unwrap().iter().all(|s| s[1] == "recorded"), "{rec}");
-    assert!(t0.elapsed() < std::time::Duration::from_secs(60), "recorded rows in {:?}", t0.elapsed());
+    // Nothing ran: no run directory at all (the rows are the references').
+    assert!(!r.path().join("runs").exists(), "an engine ran");
 }

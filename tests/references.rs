@@ -5,8 +5,25 @@ mod common;
 use common::*;
 use predicates::prelude::*;
 
-const ALL: [&str; 4] =
-    ["fixtures/cases/unit", "fixtures/cases/multibody", "fixtures/cases/specimen", "fixtures/cases/small"];
+const ALL: [&str; 5] = [
+    "fixtures/cases/unit",
+    "fixtures/cases/closed-form",
+    "fixtures/cases/multibody",
+    "fixtures/cases/specimen",
+    "fixtures/cases/small",
+];
+
+/// The case files in ALL: every one has a recorded reference and is in the verdict.
+fn all_cases() -> usize {
+    ALL.iter()
+        .map(|d| {
+            std::fs::read_dir(repo().join(d))
+                .unwrap()
+                .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "json"))
+                .count()
+        })
+        .sum()
+}
 
 /// A PATH with no yade on it.
 fn no_yade_path() -> tempfile::TempDir {
@@ -33,7 +50,8 @@ fn recorded_mode_passes_every_ci_case_without_yade() {
         assert_eq!(v["yade"]["version"], "2023.02a");
         assert_eq!(v["pass"], true);
         let cases = v["cases"].as_array().unwrap();
-        assert_eq!(cases.len(), 16);
+        assert_eq!(cases.len(), all_cases());
+        assert!(cases.len() >= 23, "{} cases", cases.len());
         let html = std::fs::read_to_string(out.path().join(mode).join("report.html")).unwrap();
         assert!(html.matches("<svg").count() >= 6 * 3, "report.html has {} plots", html.matches("<svg").count());
         assert!(
@@ -117,7 +135,7 @@ fn recorded_references_still_match_a_fresh_yade_run() {
             }
         }
     }
-    assert!(n >= 16 * 2, "{n} files compared");
+    assert!(n >= all_cases() * 2, "{n} files compared");
 }
 
 /// The recorded YADE run the engine's p03 test reads (fixtures/yade-records/p03-shear) is what

@@ -261,3 +261,31 @@ fn references_are_recorded_from_a_matrix_as_far_as_it_has_run() {
         .env_remove("DEMPAR_YADE");
     v.assert().code(0);
 }
+
+/// `--threads`: each job of our engine runs on that many threads (its meta says so), with the
+/// same results as on one (no job hash depends on it: the second matrix finds nothing to run).
+#[test]
+fn matrix_jobs_take_threads_and_give_the_same_results() {
+    let d = tempfile::tempdir().unwrap();
+    let case = "fixtures/cases/small/compression-2d.json";
+    let (one, two) = (d.path().join("one"), d.path().join("two"));
+    matrix(&one, &[case, "--engines", "rust", "--backend", "local"]).assert().code(0);
+    matrix(&two, &[case, "--engines", "rust", "--backend", "local", "--threads", "2"]).assert().code(0);
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(two.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(plan["threads"], 2);
+    let meta = |m: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(m.join("compression-2d/rust/meta.json")).unwrap()).unwrap()
+    };
+    assert_eq!((meta(&one)["threads"].clone(), meta(&two)["threads"].clone()), (1.into(), 2.into()));
+    let curve = |m: &Path| std::fs::read(m.join("compression-2d/rust/curve.csv")).unwrap();
+    assert!(curve(&one) == curve(&two), "the same curve on two threads");
+    let again = json_of(
+        &matrix(&two, &[case, "--engines", "rust", "--backend", "local", "--threads", "1"])
+            .assert()
+            .code(0)
+            .get_output()
+            .stdout,
+    );
+    assert_eq!(again["ran"].as_array().unwrap().len(), 0, "{again}");
+}

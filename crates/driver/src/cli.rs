@@ -34,6 +34,10 @@ pub struct RunnerArgs {
     /// sweep measures wall times, and runs side by side share the cores and memory bandwidth).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Our engine's threads in each job (the results are the same on any number; YADE -j1).
+    /// On Slurm, also the task's --cpus-per-task.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
     /// Slurm partition.
     #[arg(long)]
     pub partition: Option<String>,
@@ -81,6 +85,9 @@ pub enum Cmd {
         /// Refuse a case whose files would be larger than this (bytes, per engine).
         #[arg(long, default_value_t = crate::runs::MAX_OUTPUT)]
         max_output: f64,
+        /// Our engine's threads (the results are the same on any number; YADE -j1).
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
         #[command(flatten)]
         yade_args: YadeArgs,
     },
@@ -306,6 +313,7 @@ impl RunnerArgs {
             },
             progress,
             verdict: true,
+            threads: self.threads.max(1),
         }
     }
 }

@@ -37,8 +37,8 @@ fn main() -> ExitCode {
 fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
     dempar::interrupt::install();
     match cli.command {
-        Cmd::Validate { cases, out, yade, json, sweep, references, max_output, yade_args } => {
-            validate_cmd(&cases, &out, yade, json, sweep.as_deref(), &references, max_output, &yade_args)
+        Cmd::Validate { cases, out, yade, json, sweep, references, max_output, threads, yade_args } => {
+            validate_cmd(&cases, &out, yade, json, sweep.as_deref(), &references, max_output, threads, &yade_args)
         }
         Cmd::Sweep { case, param, out, engines, reference_dt_factor, json, runner, yade_args } => {
             let run = runner.options(1, true, false, !json);
@@ -183,10 +183,11 @@ fn validate_cmd(
     sweep: Option<&Path>,
     references: &Path,
     max_output: f64,
+    threads: usize,
     yade_args: &YadeArgs,
 ) -> Result<Outcome, DemparError> {
     let cfg = yade_config(yade_args)?;
-    let (verdict, engine_failed) = validate::validate(cases, out, mode, &cfg, references, sweep, max_output)?;
+    let (verdict, engine_failed) = validate::validate(cases, out, mode, &cfg, references, sweep, max_output, threads)?;
     if json {
         print_json(&verdict);
     } else {

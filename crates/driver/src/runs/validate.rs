@@ -55,7 +55,12 @@ pub fn judge(
 
 /// One case in both engines and its comparison. An engine's failure is reported in the case;
 /// a failure to write results, or a signal, stops the validation (with the file that failed).
-fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> Result<CaseReport, DemparError> {
+fn validate_case(
+    src: &YadeSource,
+    case: &ResolvedCase,
+    out: &Path,
+    ours: &RunOptions,
+) -> Result<CaseReport, DemparError> {
     let dir = out.join(&case.name);
     let mut report = empty_report(case);
     let result = (|| -> Result<(), DemparError> {
@@ -65,7 +70,7 @@ fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> Result<Ca
             YadeSource::Live(cfg) => {
                 let (r, y) = std::thread::scope(|s| {
                     let y = s.spawn(|| run_yade(cfg, case, &yade_dir));
-                    let r = run_ours(case, &rust_dir, &RunOptions::default());
+                    let r = run_ours(case, &rust_dir, ours);
                     (r, y.join().unwrap_or_else(|_| Err(DemparError::Engine("YADE runner panicked".into()))))
                 });
                 if let (Err(DemparError::Unstable(a)), Err(DemparError::Unstable(b))) = (&r, &y) {
@@ -87,7 +92,7 @@ fn validate_case(src: &YadeSource, case: &ResolvedCase, out: &Path) -> Result<Ca
             }
             YadeSource::Recorded(root) => {
                 let (ref_dir, _) = crate::results::references::find(case, root)?;
-                run_ours(case, &rust_dir, &RunOptions::default())?;
+                run_ours(case, &rust_dir, ours)?;
                 judge(case, &rust_dir, YadeSide::Recorded(&ref_dir), &mut report)
             }
         }
@@ -167,6 +172,8 @@ pub fn print_table(v: &Verdict) {
 }
 
 /// Returns the verdict and whether an engine failed (exit 3) as opposed to a verdict (exit 1).
+/// `threads`: our engine's (the results are the same on any number).
+#[allow(clippy::too_many_arguments)]
 pub fn validate(
     paths: &[PathBuf],
     out: &Path,
@@ -175,7 +182,9 @@ pub fn validate(
     references: &Path,
     sweep: Option<&Path>,
     max_output: f64,
+    threads: usize,
 ) -> Result<(Verdict, bool), DemparError> {
+    let ours = RunOptions { threads: threads.max(1), ..RunOptions::default() };
     let files = super::collect_cases(paths)?;
     let sweep = sweep.map(|d| crate::results::sweep::read(d).map(|s| SweepVerdict::of(d, &s))).transpose()?;
     let cases = files.iter().map(|f| case::load(f)).collect::<Result<Vec<_>, _>>()?;
@@ -209,7 +218,7 @@ pub fn validate(
     fsutil::create_dir_all(out)?;
     let mut reports: Vec<CaseReport> = Vec::new();
     for c in &cases {
-        reports.push(validate_case(&src, c, out)?);
+        reports.push(validate_case(&src, c, out, &ours)?);
     }
     let engine_failed = reports.iter().any(|r| r.error.is_some());
     let pass = reports.iter().all(|r| r.pass) && sweep.as_ref().is_none_or(|s| s.pass);

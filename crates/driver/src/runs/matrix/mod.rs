@@ -57,6 +57,14 @@ pub struct Plan {
     pub dempar_version: String,
     pub yade: YadeSettings,
     pub jobs: Vec<Job>,
+    /// Our engine's threads in each job (its results are the same on any number, so no
+    /// job's hash depends on it; YADE runs -j1, the reference).
+    #[serde(default = "one_thread")]
+    pub threads: usize,
+}
+
+fn one_thread() -> usize {
+    1
 }
 
 /// One case file, in each of `engines`, at each of `settings` (parameter values by name; one
@@ -236,6 +244,7 @@ pub fn plan(req: &Request, cfg: &YadeConfig) -> Result<Plan, DemparError> {
             version: yade_version,
         },
         jobs,
+        threads: 1,
     })
 }
 
@@ -260,6 +269,8 @@ pub struct Options {
     /// Build the verdict and report once every job has ended (`matrix`); `paper` and `sweep`
     /// measure their runs themselves.
     pub verdict: bool,
+    /// Our engine's threads in each job.
+    pub threads: usize,
 }
 
 #[derive(Debug, Serialize)]
@@ -283,7 +294,7 @@ pub struct Outcome {
 /// Plans the matrix, runs (or submits) what is missing, and once every job has ended builds the
 /// verdict of each case both engines ran, as `validate` does: `verdict.json`, `report.html`.
 pub fn run(cfg: &YadeConfig, req: &Request, o: &Options) -> Result<Outcome, DemparError> {
-    let plan = plan(req, cfg)?;
+    let plan = Plan { threads: o.threads.max(1), ..plan(req, cfg)? };
     write_plan(req.out, &plan)?;
     let indices = to_run(req.out, &plan, o.rerun_failed);
     let mut out = Outcome {

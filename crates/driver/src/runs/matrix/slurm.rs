@@ -78,7 +78,10 @@ pub fn script(out: &Path, plan: &Plan, indices: &[usize], o: &SlurmOptions) -> R
     let throttle = o.max_parallel.map(|n| format!("%{n}")).unwrap_or_default();
     s.push_str(&format!("#SBATCH --job-name=dempar-matrix\n#SBATCH --array={}{throttle}\n", ranges(indices)));
     s.push_str(&format!("#SBATCH --output={}\n", out.join("logs").join("%a.log").display()));
-    s.push_str(&format!("#SBATCH --time={minutes}\n#SBATCH --ntasks=1\n#SBATCH --cpus-per-task=1\n"));
+    s.push_str(&format!(
+        "#SBATCH --time={minutes}\n#SBATCH --ntasks=1\n#SBATCH --cpus-per-task={}\n",
+        plan.threads.max(1)
+    ));
     if let Some(p) = &o.partition {
         s.push_str(&format!("#SBATCH --partition={p}\n"));
     }

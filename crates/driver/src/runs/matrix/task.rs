@@ -35,7 +35,10 @@ pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
         let case = job_case(&job.case_file, &job.params)?;
         staged(&out.join(&job.dir), |d| {
             match job.engine {
-                Engine::Rust => crate::runs::kind_of(&case).run_ours(&case, d, &RunOptions::default())?,
+                Engine::Rust => {
+                    let o = RunOptions { threads: plan.threads, ..RunOptions::default() };
+                    crate::runs::kind_of(&case).run_ours(&case, d, &o)?
+                }
                 Engine::Yade => {
                     // The timeout grows with the job (a paper-scale YADE run takes hours).
                     let timeout = plan.yade.timeout_s.max(3.0 * job.estimate_s);

@@ -1,5 +1,5 @@
-//! Closed-form checks (fixtures/cases/closed-form): a head-on impact, a free fall and a bonded
-//! pair's tensile break, in both engines, each against its closed form computed here from the
+//! Closed-form checks (fixtures/cases/closed-form): a head-on impact, a free fall, a bonded
+//! pair's tensile break and YADE's local damping on an oscillator, in both engines, each against its closed form computed here from the
 //! case's numbers; a spin the closed form leaves out fails it; a scene it does not hold for is
 //! rejected at input.
 
@@ -54,6 +54,14 @@ fn both_engines_meet_the_closed_forms() {
         assert!((2e-3..=2e-3 + 2e-5).contains(&t), "{c}");
         let f = value(&c, engine, "largest_bond_force");
         assert!((99.5..=100.0).contains(&f), "{c}");
+        // Local damping 0.2 on kn = 1e6 N/m, m as above, v0 = 0.01 m/s, dt = 1e-6 s: half
+        // cycles shrink by sqrt(0.8 / 1.2); the first excursion is v0 sqrt(m / (1.2 kn)).
+        let c = case("local-damping");
+        let w = (1e6 / m).sqrt() * 1e-6;
+        assert!((value(&c, engine, "decay_per_half_cycle") - (0.8f64 / 1.2).sqrt()).abs() <= w, "{c}");
+        let first = 0.01 * (m / 1.2e6).sqrt();
+        assert!((value(&c, engine, "first_amplitude") - first).abs() <= w * first, "{c}");
+        assert!(value(&c, engine, "half_cycles") >= 4.0, "{c}");
     }
 }
 

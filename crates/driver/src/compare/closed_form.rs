@@ -37,7 +37,11 @@ pub fn applies(case: &ResolvedCase) -> Result<(), String> {
     let Some(cf) = &case.compare.closed_form else { return Ok(()) };
     let n = case.spheres.len();
     let need = |ok: bool, what: &str| if ok { Ok(()) } else { Err(what.to_string()) };
-    need(case.damping == 0.0, "damping 0 (the closed forms are undamped)")?;
+    if matches!(cf, ClosedFormEntry::LocalDamping { .. }) {
+        need(case.damping > 0.0, "damping above 0 (the closed form is of the damped oscillator)")?;
+    } else {
+        need(case.damping == 0.0, "damping 0 (the closed forms are undamped)")?;
+    }
     need(case.loading.is_none() && case.walls.is_empty() && case.loads.is_empty(), "no loading, walls or loads")?;
     match cf {
         ClosedFormEntry::HeadOnImpact { .. } => {
@@ -55,6 +59,23 @@ pub fn applies(case: &ResolvedCase) -> Result<(), String> {
         ClosedFormEntry::FreeFall { .. } => {
             need(n == 1 && case.gravity != [0.0; 3], "one sphere under gravity")?;
             need(case.spheres[0].blocked == BlockedDofs::NONE, "a free sphere")
+        }
+        ClosedFormEntry::LocalDamping { .. } => {
+            need(n == 2 && case.bonds.pairs.len() <= 1 && case.gravity == [0.0; 3], "two spheres, bonded, no gravity")?;
+            need(case.output_interval == 1, "output_interval 1 (the extremes are found step by step)")?;
+            let (a, b) = (&case.spheres[0], &case.spheres[1]);
+            need(a.blocked == BlockedDofs::ALL && a.velocity == [0.0; 3], "sphere 0 fixed (blocked xyzXYZ, at rest)")?;
+            let free_x = BlockedDofs::parse("yzXYZ").expect("valid letters");
+            need(b.blocked == free_x, "sphere 1 free along x only (blocked yzXYZ)")?;
+            let d = sub(b.pos, a.pos);
+            need(
+                d[1] == 0.0 && d[2] == 0.0 && b.velocity[1] == 0.0 && b.velocity[2] == 0.0,
+                "the centres and the velocity along x",
+            )?;
+            need(
+                (norm(d) - a.radius - b.radius).abs() <= 1e-12 * norm(d),
+                "the spheres touching (a stress-free bond at zero overlap)",
+            )
         }
         ClosedFormEntry::BondedTensileBreak { .. } => {
             // (A bond found by the detection factor is made at the first step: not listed here.)
@@ -150,6 +171,42 @@ pub fn evaluate(case: &ResolvedCase, trace: &Trace) -> Option<ClosedForm> {
             figures.insert("discrete_path_error", figure(worst_discrete, 0.0, 1e-12 * scale));
             figures.insert("continuous_path_error", figure(worst_continuous, 0.0, bound));
             ("free_fall", formula)
+        }
+        ClosedFormEntry::LocalDamping { formula } => {
+            let (a, b) = (&case.spheres[0], &case.spheres[1]);
+            let (ma, mb) = (&case.materials[a.material], &case.materials[b.material]);
+            let kn = case
+                .bonds
+                .overrides
+                .first()
+                .map(|o| o.kn)
+                .unwrap_or_else(|| PairStiffness::combine(ma, a.radius, mb, b.radius).kn);
+            let (m, d, v0) = (trace.meta.mass[1], case.damping, b.velocity[0].abs());
+            // The excursions: |x - x0| where the velocity changes sign.
+            let x: Vec<(f64, f64)> = (0..trace.steps.len())
+                .map(|k| {
+                    let (p, v) = pos_vel(trace, k, 1);
+                    (p[0] - b.pos[0], v[0])
+                })
+                .collect();
+            let amplitudes: Vec<f64> = x
+                .windows(2)
+                .filter(|w| w[0].1 != 0.0 && w[0].1.signum() != w[1].1.signum())
+                .map(|w| w[1].0.abs())
+                .collect();
+            let ratios: Vec<f64> = amplitudes.windows(2).map(|w| w[1] / w[0]).collect();
+            let mean = ratios.iter().sum::<f64>() / ratios.len().max(1) as f64;
+            let w = (kn / m).sqrt() * dt;
+            let first = v0 * (m / ((1.0 + d) * kn)).sqrt();
+            // Each extreme is seen at a step (within omega dt of it), and the explicit scheme's
+            // first-order error: omega dt, relative.
+            figures.insert("first_amplitude", figure(amplitudes.first().copied().unwrap_or(0.0), first, w * first));
+            figures.insert(
+                "decay_per_half_cycle",
+                figure(if ratios.is_empty() { 0.0 } else { mean }, ((1.0 - d) / (1.0 + d)).sqrt(), w),
+            );
+            figures.insert("half_cycles", figure(ratios.len() as f64, ratios.len().max(4) as f64, 0.0));
+            ("local_damping", formula)
         }
         ClosedFormEntry::BondedTensileBreak { formula } => {
             let (a, b) = (&case.spheres[0], &case.spheres[1]);

@@ -53,6 +53,12 @@ pub enum ClosedFormEntry {
     /// A bonded pair pulled apart at constant speed v (sphere 0 fixed, sphere 1 driven): the
     /// bond breaks when kn times the elongation reaches T r_min^2, at t = T r_min^2 / (kn v).
     BondedTensileBreak { formula: String },
+    /// A bonded pair, sphere 0 fixed and sphere 1 free along the line of centres, set moving
+    /// at v0 with YADE's local (non-viscous) damping d: the force is scaled by (1 - d) while
+    /// the sphere speeds up and by (1 + d) while it slows down, so its first excursion is
+    /// v0 sqrt(m / ((1 + d) kn)) and each half cycle's amplitude is sqrt((1 - d) / (1 + d)) of
+    /// the one before.
+    LocalDamping { formula: String },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, schemars::JsonSchema)]

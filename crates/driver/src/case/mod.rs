@@ -56,6 +56,9 @@ pub struct ResolvedCase {
     pub damping: f64,
     pub steps: u64,
     pub output_interval: u64,
+    /// Further steps to record at (sorted, no repeats).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub output_steps: Vec<u64>,
     pub bonds: ResolvedBonds,
     pub bond_settings: BondSettings,
     pub law: LawSettings,
@@ -79,7 +82,7 @@ impl ResolvedCase {
         let contacts = (self.bonds.pairs.len() as f64).max(3.0 * self.spheres.len() as f64);
         match &self.loading {
             None => {
-                let records = (self.steps / self.output_interval) as f64 + 2.0;
+                let records = (self.steps / self.output_interval) as f64 + 2.0 + self.output_steps.len() as f64;
                 records * (bodies * 21.0 + contacts * 24.0) * 24.0
             }
             Some(l) => {

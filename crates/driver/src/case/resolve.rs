@@ -77,6 +77,14 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
     if f.output_interval == 0 {
         c.fail("output_interval", 0, "at least 1");
     }
+    for (k, &n) in f.output_steps.iter().enumerate() {
+        if n == 0 || n > f.steps {
+            c.fail(&format!("output_steps[{k}]"), n, &format!("a step in 1..={}", f.steps));
+        }
+    }
+    let mut output_steps = f.output_steps.clone();
+    output_steps.sort_unstable();
+    output_steps.dedup();
     let bonds = bonds(&f, built.as_ref(), &spheres, &mut c);
     c.finite("bond_settings.unp_max", f.bond_settings.unp_max);
     c.finite("verlet_dist", f.verlet_dist);
@@ -106,6 +114,7 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
         damping: f.damping,
         steps: f.steps,
         output_interval: f.output_interval,
+        output_steps,
         bonds,
         bond_settings: f.bond_settings,
         law: f.law,

@@ -154,3 +154,11 @@ fn a_bond_list_starts_unloaded_by_either_rule_or_by_given_unp() {
     let e = load_str(&bonds(r#", "stress_free": "halfway""#)).unwrap_err();
     assert!(e.contains("stress_free = \"halfway\": expected true, false, \"penetration_depth\""), "{e}");
 }
+
+#[test]
+fn listed_output_steps_are_checked_and_sorted() {
+    let c = load_str(&with(r#""steps": 10"#, r#""steps": 10, "output_steps": [7, 2, 7]"#)).unwrap();
+    assert_eq!(c.output_steps, vec![2, 7]);
+    let e = load_str(&with(r#""steps": 10"#, r#""steps": 10, "output_steps": [3, 11]"#)).unwrap_err();
+    assert!(e.contains("output_steps[1] = 11: expected a step in 1..=10"), "{e}");
+}

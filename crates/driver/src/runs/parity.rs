@@ -31,7 +31,8 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<Meta, DemparError> {
     build::bonding_step(case, &mut sim)?;
     let mut unstable = None;
     loop {
-        if sim.iter() % case.output_interval == 0 || sim.iter() == case.steps {
+        let it = sim.iter();
+        if it % case.output_interval == 0 || it == case.steps || case.output_steps.binary_search(&it).is_ok() {
             if let Some(b) = dempar_engine::stability::check_blow_up(&sim) {
                 unstable = Some(b.to_string());
                 break;

@@ -59,6 +59,10 @@ pub struct CaseFile {
     /// A parity trace records every this many steps.
     #[serde(default = "default_interval")]
     pub output_interval: u64,
+    /// And at each of these steps (give an `output_interval` above `steps` to record at these
+    /// only); the start and the last step are always recorded.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub output_steps: Vec<u64>,
     /// How an explicit sphere list is bonded before step 0 (`method`: none, detection_factor,
     /// explicit).
     #[serde(default)]

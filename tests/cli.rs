@@ -255,3 +255,39 @@ fn the_case_field_table_is_current() {
     }
     assert!(table.contains("`normal_cohesion` | number | `-1.0` | Pa (YADE: `normalCohesion`, T)"));
 }
+
+/// `bench --end-to-end`: a loading case whole in both engines (the same test, bit for bit:
+/// the same curve and steps), each with its wall time, CPU time and peak memory; a parity case
+/// has no stop to run to (exit 2).
+#[test]
+fn bench_end_to_end_runs_a_loading_case_whole_in_both_engines() {
+    if !need_yade("bench_end_to_end_runs_a_loading_case_whole_in_both_engines") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let a = dempar()
+        .current_dir(repo())
+        .args(["bench", "fixtures/cases/small/tension-2d.json", "--end-to-end", "--json", "--out"])
+        .arg(d.path())
+        .assert()
+        .code(0);
+    let e: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
+    assert_eq!(e["same_curve"], true, "{e}");
+    assert_eq!(e["rust"]["steps"], e["yade"]["steps"]);
+    assert_eq!(e["rust"]["peak_stress"], e["yade"]["peak_stress"]);
+    for engine in ["rust", "yade"] {
+        assert_eq!(e[engine]["stop_reason"], "post_peak", "{e}");
+        // A process that ran has used memory and time; YADE's RSS is its own (a child's).
+        for k in ["wall_s", "cpu_s", "max_rss_mb"] {
+            assert!(e[engine][k].as_f64().unwrap() > 0.0, "{engine} {k}: {e}");
+        }
+    }
+    assert!(d.path().join("bench.json").is_file() && d.path().join("yade/curve.csv").is_file());
+    dempar()
+        .current_dir(repo())
+        .args(["bench", "fixtures/cases/unit/a-bonded-compression.json", "--end-to-end", "--out"])
+        .arg(d.path().join("p"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--end-to-end times a loading test"));
+}

@@ -141,8 +141,12 @@ pub enum Cmd {
     /// of steps per second.
     Bench {
         case: PathBuf,
+        /// Steps to time (the stepping only); not with --end-to-end.
+        #[arg(long, required_unless_present = "end_to_end", conflicts_with = "end_to_end")]
+        steps: Option<u64>,
+        /// Time a loading case whole, to its stop, in both engines (wall, CPU, peak memory).
         #[arg(long)]
-        steps: u64,
+        end_to_end: bool,
         /// Our engine's threads, and YADE's -j.
         #[arg(long, default_value_t = 1)]
         threads: u32,

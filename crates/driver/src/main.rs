@@ -48,8 +48,32 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
         Cmd::SpecimenTable { cases, relaxation, out, json } => {
             specimen_table_cmd(&cases, relaxation, out.as_deref(), json)
         }
-        Cmd::Bench { case, steps, threads, savings, out, json, yade_args } => {
-            bench_cmd(&case, steps, threads, savings, &out, json, &yade_args)
+        Cmd::Bench { case, end_to_end: true, threads, out, json, yade_args, .. } => {
+            let cfg = yade_config(&yade_args)?;
+            let threads = threads_arg(threads as usize)?;
+            let c = dempar::case::load(&case)?;
+            dempar::fsutil::create_dir_all(&out)?;
+            let e = runs::bench_end_to_end::end_to_end(&cfg, &c, threads, &out)?;
+            if json {
+                print_json(&e);
+            } else {
+                for r in [&e.rust, &e.yade] {
+                    println!(
+                        "{:<5} {} threads: {} steps ({}), peak {:.4e} Pa, {:.2} s wall, {:.2} s CPU, {:.0} MB peak RSS",
+                        r.engine, r.threads, r.steps, r.stop_reason, r.peak_stress, r.wall_s, r.cpu_s, r.max_rss_mb
+                    );
+                }
+                println!(
+                    "YADE over ours: {:.2} in wall time, {:.2} in CPU time; curves {}",
+                    e.ratio_wall,
+                    e.ratio_cpu,
+                    if e.same_curve { "identical" } else { "differ" }
+                );
+            }
+            Ok(Outcome::Pass)
+        }
+        Cmd::Bench { case, steps, threads, savings, out, json, yade_args, .. } => {
+            bench_cmd(&case, steps.unwrap_or(0), threads, savings, &out, json, &yade_args)
         }
         Cmd::RefreshReferences { cases, from_matrix, references, yade_args } => {
             match (from_matrix, cases.is_empty()) {

@@ -4,6 +4,7 @@
 //! `specimen_table` orchestrate them.
 
 pub mod bench;
+pub mod bench_end_to_end;
 pub mod compare;
 pub mod hard_cases;
 pub mod loading;

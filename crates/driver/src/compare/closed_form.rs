@@ -6,7 +6,7 @@
 use crate::case::schema::ClosedFormEntry;
 use crate::case::ResolvedCase;
 use crate::results::trace::Trace;
-use dempar_engine::material::{PairCohesion, PairStiffness};
+use dempar_engine::material::{BondPhysics, PairStiffness};
 use dempar_engine::BlockedDofs;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -110,6 +110,15 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
+/// The physics of the bond between spheres 0 and 1: as set on it, or as Ip2 makes it from the
+/// two materials.
+fn bond_of(case: &ResolvedCase) -> BondPhysics {
+    let (a, b) = (&case.spheres[0], &case.spheres[1]);
+    case.bonds.overrides.first().copied().unwrap_or_else(|| {
+        BondPhysics::from_materials(&case.materials[a.material], a.radius, &case.materials[b.material], b.radius)
+    })
+}
+
 /// A body's position and velocity at a record.
 fn pos_vel(t: &Trace, k: usize, id: u32) -> ([f64; 3], [f64; 3]) {
     let b = t.steps[k].bodies.iter().find(|b| b.id == id).expect("every body is traced");
@@ -173,14 +182,8 @@ pub fn evaluate(case: &ResolvedCase, trace: &Trace) -> Option<ClosedForm> {
             ("free_fall", formula)
         }
         ClosedFormEntry::LocalDamping { formula } => {
-            let (a, b) = (&case.spheres[0], &case.spheres[1]);
-            let (ma, mb) = (&case.materials[a.material], &case.materials[b.material]);
-            let kn = case
-                .bonds
-                .overrides
-                .first()
-                .map(|o| o.kn)
-                .unwrap_or_else(|| PairStiffness::combine(ma, a.radius, mb, b.radius).kn);
+            let b = &case.spheres[1];
+            let kn = bond_of(case).kn;
             let (m, d, v0) = (trace.meta.mass[1], case.damping, b.velocity[0].abs());
             // The excursions: |x - x0| where the velocity changes sign.
             let x: Vec<(f64, f64)> = (0..trace.steps.len())
@@ -209,20 +212,9 @@ pub fn evaluate(case: &ResolvedCase, trace: &Trace) -> Option<ClosedForm> {
             ("local_damping", formula)
         }
         ClosedFormEntry::BondedTensileBreak { formula } => {
-            let (a, b) = (&case.spheres[0], &case.spheres[1]);
-            let (ma, mb) = (&case.materials[a.material], &case.materials[b.material]);
-            let kn = case
-                .bonds
-                .overrides
-                .first()
-                .map(|o| o.kn)
-                .unwrap_or_else(|| PairStiffness::combine(ma, a.radius, mb, b.radius).kn);
-            let adhesion = case
-                .bonds
-                .overrides
-                .first()
-                .map(|o| o.normal_adhesion)
-                .unwrap_or_else(|| PairCohesion::combine(ma, a.radius, mb, b.radius).normal_adhesion);
+            let b = &case.spheres[1];
+            let bond = bond_of(case);
+            let (kn, adhesion) = (bond.kn, bond.normal_adhesion);
             let v = norm(b.velocity);
             // The first record without the bond, and the largest normal force the bond held.
             let bonded = |s: &crate::results::trace::StepRecord| s.interactions.iter().any(|i| i.cohesive);

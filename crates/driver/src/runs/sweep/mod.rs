@@ -274,14 +274,10 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
     Ok(sw)
 }
 
-/// A job's run time, from its record (the whole job: specimen, run, files).
+/// A job's run time (the whole job: specimen, run, files), from its task status, which stays
+/// in DIR/jobs/logs when the run's directory is moved to its sweep name.
 fn job_wall(jobs_dir: &Path, job: &matrix::Job) -> f64 {
-    std::fs::read_to_string(jobs_dir.join(&job.dir).join("job.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<matrix::JobRecord>(&t).ok())
-        .map(|r| r.wall_s)
-        .or_else(|| matrix::task_status(jobs_dir, job).and_then(|s| s.wall_s))
-        .unwrap_or(f64::NAN)
+    matrix::task_status(jobs_dir, job).and_then(|s| s.wall_s).unwrap_or(f64::NAN)
 }
 
 /// One engine at one setting, as its job ended, measured against the reference. An engine's

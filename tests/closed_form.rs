@@ -1,7 +1,9 @@
 //! Closed-form checks (fixtures/cases/closed-form): a head-on impact, a free fall, a bonded
-//! pair's tensile break and YADE's local damping on an oscillator, in both engines, each against its closed form computed here from the
-//! case's numbers; a spin the closed form leaves out fails it; a scene it does not hold for is
-//! rejected at input.
+//! pair's tensile and shear breaks, YADE's local damping on an oscillator, the friction onset
+//! with the ratchetting factor and a static bonded chain, in both engines, each against its
+//! closed form computed here from the case's numbers; physics the closed form leaves out (a
+//! spin, friction switched off while bonded) fails it; a scene it does not hold for is rejected
+//! at input.
 
 mod common;
 use common::*;
@@ -62,7 +64,46 @@ fn both_engines_meet_the_closed_forms() {
         let first = 0.01 * (m / 1.2e6).sqrt();
         assert!((value(&c, engine, "first_amplitude") - first).abs() <= w * first, "{c}");
         assert!(value(&c, engine, "half_cycles") >= 4.0, "{c}");
+        // Friction onset: ks = kn = 1e6 N/m, overlap 1e-5 m (Fn = 10 N), v = 0.01 m/s, dt = 1e-6 s.
+        // The first increment is ks v dt times the ratchetting factor 0.02 / (0.02 - 1e-5).
+        let c = case("friction-onset");
+        let alpha = 0.02 / (0.02 - 1e-5);
+        assert!((value(&c, engine, "ratchetting_factor") - alpha).abs() <= 1e-12, "{c}");
+        let onset = 10.0 * (PI / 6.0).tan() / (1e6 * 0.01 * alpha);
+        assert!((value(&c, engine, "onset_time") - onset).abs() <= 2e-6, "{c}");
+        assert!(value(&c, engine, "sliding_force_error") <= 1e-12, "{c}");
+        // Shear break: C r^2 = 1e5 * 1e-4 = 10 N, plus Fn tan(30 deg) = 5.77 N, grown by 0.01 N a step.
+        let c = case("bonded-shear-break");
+        let cap = 10.0 + 10.0 * (PI / 6.0).tan();
+        assert!((value(&c, engine, "largest_bond_shear") - cap).abs() <= 0.02, "{c}");
+        assert!((value(&c, engine, "break_time") - cap / (1e6 * 0.01 * alpha)).abs() <= 3e-6, "{c}");
+        assert!(value(&c, engine, "sliding_after_break_error") <= 1e-12, "{c}");
+        // Static chain: four bonds of kn = 1e6 N/m in series under 5 N: 20 um, each bond 5 N.
+        let c = case("static-chain");
+        assert!((value(&c, engine, "end_displacement") - 2e-5).abs() <= 2e-14, "{c}");
+        assert!(value(&c, engine, "bond_force_error") <= 1e-9, "{c}");
     }
+}
+
+#[test]
+fn friction_the_bond_switches_off_fails_the_shear_break() {
+    if !need_yade("friction_the_bond_switches_off_fails_the_shear_break") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let mut c: Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("fixtures/cases/closed-form/bonded-shear-break.json")).unwrap(),
+    )
+    .unwrap();
+    // cohesionDisablesFriction: the intact bond holds C r^2 alone, not C r^2 + Fn tan(phi).
+    c["bond_settings"] = serde_json::json!({"cohesion_disables_friction": true});
+    let p = d.path().join("no-friction-while-bonded.json");
+    std::fs::write(&p, c.to_string()).unwrap();
+    let (code, v) = validate(p.to_str().unwrap(), &d.path().join("out"), "live");
+    assert_eq!(code, 1, "{v}");
+    let failures = v["cases"][0]["failures"].as_array().unwrap();
+    assert!(failures.iter().any(|f| f.as_str().unwrap().contains("largest_bond_shear")), "{failures:?}");
+    assert_eq!(v["cases"][0]["metrics"]["max_rel_force_diff"], 0.0);
 }
 
 #[test]
@@ -108,4 +149,21 @@ fn a_scene_the_closed_form_does_not_hold_for_exits_2() {
         .stderr(predicate::str::contains(
             "compare.closed_form.check = head_on_impact: expected a scene it holds for: damping 0",
         ));
+    // A chain without damping never comes to rest: the static closed form is refused.
+    let mut c: Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("fixtures/cases/closed-form/static-chain.json")).unwrap(),
+    )
+    .unwrap();
+    c["damping"] = serde_json::json!(0.0);
+    let p = d.path().join("undamped-chain.json");
+    std::fs::write(&p, c.to_string()).unwrap();
+    dempar()
+        .current_dir(repo())
+        .args(["run"])
+        .arg(&p)
+        .args(["--engine", "rust", "--out"])
+        .arg(d.path().join("never"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("static_chain: expected a scene it holds for: damping above 0"));
 }

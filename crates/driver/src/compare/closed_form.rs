@@ -4,7 +4,7 @@
 //! with the tolerance's reason.
 
 use crate::case::schema::ClosedFormEntry;
-use crate::case::ResolvedCase;
+use crate::case::{BondMethod, ResolvedCase};
 use crate::results::trace::Trace;
 use dempar_engine::material::{BondPhysics, PairStiffness};
 use dempar_engine::BlockedDofs;
@@ -37,12 +37,17 @@ pub fn applies(case: &ResolvedCase) -> Result<(), String> {
     let Some(cf) = &case.compare.closed_form else { return Ok(()) };
     let n = case.spheres.len();
     let need = |ok: bool, what: &str| if ok { Ok(()) } else { Err(what.to_string()) };
-    if matches!(cf, ClosedFormEntry::LocalDamping { .. }) {
-        need(case.damping > 0.0, "damping above 0 (the closed form is of the damped oscillator)")?;
-    } else {
-        need(case.damping == 0.0, "damping 0 (the closed forms are undamped)")?;
+    match cf {
+        ClosedFormEntry::LocalDamping { .. } => {
+            need(case.damping > 0.0, "damping above 0 (the closed form is of the damped oscillator)")?
+        }
+        ClosedFormEntry::StaticChain { .. } => {
+            need(case.damping > 0.0, "damping above 0 (local damping brings the chain to rest)")?
+        }
+        _ => need(case.damping == 0.0, "damping 0 (the closed forms are undamped)")?,
     }
-    need(case.loading.is_none() && case.walls.is_empty() && case.loads.is_empty(), "no loading, walls or loads")?;
+    let loads_ok = case.loads.is_empty() || matches!(cf, ClosedFormEntry::StaticChain { .. });
+    need(case.loading.is_none() && case.walls.is_empty() && loads_ok, "no loading, walls or loads")?;
     match cf {
         ClosedFormEntry::HeadOnImpact { .. } => {
             need(n == 2 && case.bonds.pairs.is_empty(), "two spheres and no bonds")?;
@@ -94,7 +99,63 @@ pub fn applies(case: &ResolvedCase) -> Result<(), String> {
                 "the spheres touching (a stress-free bond at zero overlap)",
             )
         }
+        ClosedFormEntry::FrictionOnset { .. } => {
+            need(case.bonds.method == BondMethod::None && !case.law.cohesion_on_new_contacts, "no bonds")?;
+            driven_across(case)
+        }
+        ClosedFormEntry::BondedShearBreak { .. } => {
+            need(
+                case.bonds.method == BondMethod::DetectionFactor || case.bonds.pairs.len() == 1,
+                "one bond between the two spheres",
+            )?;
+            driven_across(case)
+        }
+        ClosedFormEntry::StaticChain { .. } => {
+            need(n >= 2 && case.gravity == [0.0; 3], "two spheres or more, no gravity")?;
+            let chain: Vec<[usize; 2]> = (0..n - 1).map(|k| [k, k + 1]).collect();
+            need(
+                case.bonds.method == BondMethod::Explicit && case.bonds.pairs == chain,
+                "bonds [k, k + 1] along the list",
+            )?;
+            let s0 = &case.spheres[0];
+            need(s0.blocked == BlockedDofs::ALL, "sphere 0 fixed (blocked xyzXYZ)")?;
+            let free_x = BlockedDofs::parse("yzXYZ").expect("valid letters");
+            for (k, s) in case.spheres.iter().enumerate() {
+                need(
+                    s.pos[1] == s0.pos[1]
+                        && s.pos[2] == s0.pos[2]
+                        && s.velocity == [0.0; 3]
+                        && s.angular_velocity == [0.0; 3],
+                    "the spheres on one line along x, at rest",
+                )?;
+                need(k == 0 || s.blocked == free_x, "every sphere but the first free along x only (blocked yzXYZ)")?;
+            }
+            let last = n - 1;
+            need(
+                case.loads.len() == 1
+                    && case.loads[0].body == last
+                    && case.loads[0].force[0] != 0.0
+                    && case.loads[0].force[1..] == [0.0, 0.0]
+                    && case.loads[0].torque == [0.0; 3],
+                "one force, along x, on the last sphere",
+            )
+        }
     }
+}
+
+/// The friction scenes: sphere 0 fixed, sphere 1 overlapping it and driven across the line of
+/// centres (blocked, with a velocity), both without spin.
+fn driven_across(case: &ResolvedCase) -> Result<(), String> {
+    let need = |ok: bool, what: &str| if ok { Ok(()) } else { Err(what.to_string()) };
+    need(case.spheres.len() == 2 && case.gravity == [0.0; 3], "two spheres, no gravity")?;
+    need(case.output_interval == 1, "output_interval 1 (the onset is found step by step)")?;
+    let (a, b) = (&case.spheres[0], &case.spheres[1]);
+    need(a.blocked == BlockedDofs::ALL && a.velocity == [0.0; 3], "sphere 0 fixed (blocked xyzXYZ, at rest)")?;
+    need(b.blocked == BlockedDofs::ALL && norm(b.velocity) > 0.0, "sphere 1 driven (blocked xyzXYZ, with a velocity)")?;
+    need(a.angular_velocity == [0.0; 3] && b.angular_velocity == [0.0; 3], "no spin")?;
+    let d = sub(b.pos, a.pos);
+    need(dot(d, b.velocity).abs() <= 1e-12 * norm(d) * norm(b.velocity), "sphere 1 moving across the line of centres")?;
+    need(norm(d) < a.radius + b.radius, "the spheres overlapping (a normal force for friction)")
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -113,16 +174,43 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 /// The physics of the bond between spheres 0 and 1: as set on it, or as Ip2 makes it from the
 /// two materials.
 fn bond_of(case: &ResolvedCase) -> BondPhysics {
-    let (a, b) = (&case.spheres[0], &case.spheres[1]);
-    case.bonds.overrides.first().copied().unwrap_or_else(|| {
+    bond_n(case, 0, [0, 1])
+}
+
+/// The physics of bond `n` (between spheres `pair`): as set on it, or from the materials.
+fn bond_n(case: &ResolvedCase, n: usize, pair: [usize; 2]) -> BondPhysics {
+    let (a, b) = (&case.spheres[pair[0]], &case.spheres[pair[1]]);
+    case.bonds.overrides.get(n).copied().unwrap_or_else(|| {
         BondPhysics::from_materials(&case.materials[a.material], a.radius, &case.materials[b.material], b.radius)
     })
 }
 
-/// A body's position and velocity at a record.
+/// A body's position and velocity at a record (NaN if the trace lacks it, which fails every
+/// figure made from it).
 fn pos_vel(t: &Trace, k: usize, id: u32) -> ([f64; 3], [f64; 3]) {
-    let b = t.steps[k].bodies.iter().find(|b| b.id == id).expect("every body is traced");
-    ([b.v[0], b.v[1], b.v[2]], [b.v[3], b.v[4], b.v[5]])
+    match t.steps[k].bodies.iter().find(|b| b.id == id) {
+        Some(b) => ([b.v[0], b.v[1], b.v[2]], [b.v[3], b.v[4], b.v[5]]),
+        None => ([f64::NAN; 3], [f64::NAN; 3]),
+    }
+}
+
+/// The contact of spheres 0 and 1 at a record: (overlap, |Fn|, |Fs|, cohesive), if real.
+fn contact(rec: &crate::results::trace::StepRecord) -> Option<(f64, f64, f64, bool)> {
+    let i = rec.interactions.iter().find(|i| i.id1 == 0 && i.id2 == 1)?;
+    Some((i.v[0], norm([i.v[7], i.v[8], i.v[9]]), norm([i.v[10], i.v[11], i.v[12]]), i.cohesive))
+}
+
+/// The largest | |Fs| / (Fn tan(phi)) - 1 | over `records` (NaN if there are none or the
+/// contact is gone from one: a sliding contact must stay).
+fn sliding_error(records: &[crate::results::trace::StepRecord], tan_phi: f64) -> f64 {
+    let mut worst = if records.is_empty() { f64::NAN } else { 0.0f64 };
+    for r in records {
+        match contact(r) {
+            Some((_, fn_, fs, _)) => worst = worst.max((fs / (fn_ * tan_phi) - 1.0).abs()),
+            None => return f64::NAN,
+        }
+    }
+    worst
 }
 
 /// Checks `trace` (a run of `case`) against the case's closed form, if it has one.
@@ -230,6 +318,73 @@ pub fn evaluate(case: &ResolvedCase, trace: &Trace) -> Option<ClosedForm> {
             figures.insert("break_time", figure(t_break, adhesion / (kn * v), 2.0 * dt));
             figures.insert("largest_bond_force", figure(held, adhesion, kn * v * dt));
             ("bonded_tensile_break", formula)
+        }
+        ClosedFormEntry::FrictionOnset { formula } => {
+            let (a, b) = (&case.spheres[0], &case.spheres[1]);
+            let k =
+                PairStiffness::combine(&case.materials[a.material], a.radius, &case.materials[b.material], b.radius);
+            let inc = k.ks * norm(b.velocity) * dt;
+            let ratchet = |un: f64| (a.radius + b.radius) / (a.radius + b.radius - un);
+            let first = trace.steps.iter().find_map(contact);
+            // The first step's shear force over ks v dt: the ratchetting factor, to rounding.
+            let (alpha, got) = first.map(|(un, _, fs, _)| (ratchet(un), fs / inc)).unwrap_or((f64::NAN, f64::NAN));
+            figures.insert("ratchetting_factor", figure(got, alpha, 1e-12 * alpha));
+            // Onset: the first record whose shear force reached the cap Fn tan(phi).
+            let onset = trace
+                .steps
+                .iter()
+                .position(|r| contact(r).is_some_and(|(_, fn_, fs, _)| fs >= fn_ * k.tan_friction * (1.0 - 1e-12)));
+            let (t, expected) = match onset.and_then(|o| contact(&trace.steps[o]).map(|c| (o, c))) {
+                Some((o, (un, fn_, _, _))) => {
+                    (trace.steps[o].step as f64 * dt, fn_ * k.tan_friction / (inc / dt * ratchet(un)))
+                }
+                None => (f64::INFINITY, f64::NAN),
+            };
+            // Within a step: the cap is reached between two records.
+            figures.insert("onset_time", figure(t, expected, dt));
+            let sliding = onset.map(|o| sliding_error(&trace.steps[o..], k.tan_friction)).unwrap_or(f64::NAN);
+            figures.insert("sliding_force_error", figure(sliding, 0.0, 1e-12));
+            ("friction_onset", formula)
+        }
+        ClosedFormEntry::BondedShearBreak { formula } => {
+            let b = &case.spheres[1];
+            let bond = bond_of(case);
+            let ratchet = |un: f64| (case.spheres[0].radius + b.radius) / (case.spheres[0].radius + b.radius - un);
+            let inc = |un: f64| bond.ks * norm(b.velocity) * dt * ratchet(un);
+            let bonded_until = trace.steps.iter().rposition(|r| contact(r).is_some_and(|c| c.3));
+            let (held, cap, un_last) = match bonded_until.and_then(|k| contact(&trace.steps[k])) {
+                Some((un, fn_, fs, _)) => (fs, bond.shear_adhesion + fn_ * bond.tan_friction, un),
+                None => (f64::NAN, f64::NAN, 0.0),
+            };
+            // The last bonded step held the cap less at most one increment.
+            figures.insert("largest_bond_shear", figure(held, cap, inc(un_last)));
+            let broken = bonded_until.map(|k| k + 1).filter(|&k| k < trace.steps.len());
+            let t = broken.map(|k| trace.steps[k].step as f64 * dt).unwrap_or(f64::INFINITY);
+            // The shear force grows by one increment a step; the break is seen at the step after.
+            figures.insert("break_time", figure(t, cap / (inc(un_last) / dt), 2.0 * dt));
+            let sliding = broken.map(|k| sliding_error(&trace.steps[k..], bond.tan_friction)).unwrap_or(f64::NAN);
+            figures.insert("sliding_after_break_error", figure(sliding, 0.0, 1e-12));
+            ("bonded_shear_break", formula)
+        }
+        ClosedFormEntry::StaticChain { formula } => {
+            let load = &case.loads[0];
+            let (last, f) = (load.body, load.force[0]);
+            let compliance: f64 = case.bonds.pairs.iter().enumerate().map(|(n, &p)| 1.0 / bond_n(case, n, p).kn).sum();
+            let end = trace.steps.len() - 1;
+            let moved = pos_vel(trace, end, last as u32).0[0] - case.spheres[last].pos[0];
+            // At rest to 1e-9: local damping takes the chain there within the case's steps.
+            figures.insert("end_displacement", figure(moved, f * compliance, 1e-9 * (f * compliance).abs()));
+            let rec = &trace.steps[end];
+            let worst = if rec.interactions.len() == case.bonds.pairs.len() {
+                rec.interactions
+                    .iter()
+                    .map(|i| (norm([i.v[7], i.v[8], i.v[9]]) / f.abs() - 1.0).abs())
+                    .fold(0.0, f64::max)
+            } else {
+                f64::NAN
+            };
+            figures.insert("bond_force_error", figure(worst, 0.0, 1e-9));
+            ("static_chain", formula)
         }
     };
     let pass = figures.values().all(|f| f.pass);

@@ -3,6 +3,7 @@
 //! YADE 2023.02a, agree bit for bit at every step. For the specimens that also means the same
 //! bond list in both (each engine checks its interaction set after the bonding step and fails
 //! otherwise), and that both stand still: zero kinetic energy, no bond lost, for 1000 steps.
+//! Their trace files are the same text, byte for byte.
 
 mod common;
 use common::*;
@@ -43,6 +44,16 @@ fn unit_and_multibody_cases_agree_bit_for_bit_with_live_yade() {
         assert_eq!(m["max_rel_force_diff"], 0.0, "{}", c["name"]);
         assert_eq!(m["max_rel_position_diff"], 0.0, "{}", c["name"]);
         assert!(m["first_divergent_step"].is_null(), "{}", c["name"]);
+        // The same numbers are the same text: both engines write Python's repr, zeros unsigned.
+        let dir = out.path().join(c["name"].as_str().unwrap());
+        for file in ["bodies.csv", "interactions.csv"] {
+            let (ours, yade) = (dir.join("rust").join(file), dir.join("yade").join(file));
+            assert!(
+                std::fs::read(&ours).unwrap() == std::fs::read(&yade).unwrap(),
+                "{}: {file} differs as text from YADE's",
+                c["name"]
+            );
+        }
     }
     let lattice = cases.iter().find(|c| c["name"] == "lattice-45").unwrap();
     assert_eq!(lattice["metrics"]["first_break_step"]["yade"], 164);

@@ -59,6 +59,29 @@ pub struct Collider {
     pub run_requested: bool,
     /// How many times the collider has run (for tests and diagnostics).
     pub runs: u64,
+    /// Body groupMask and the collider's avoidSelfInteractionMask; None when every body may
+    /// meet every other (all masks 1, no avoidance: the test is skipped).
+    masks: Option<CollisionMasks>,
+}
+
+/// YADE's collision masks, as measured in 2023.02a: two bodies' boxes make a pair only if their
+/// group masks share a bit and they are not equal masks sharing a bit with
+/// avoidSelfInteractionMask. Only the collider tests them: `createInteraction` makes a pair
+/// whatever the masks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CollisionMasks {
+    /// One per body id (bodies beyond the list, such as walls, have 1).
+    pub group: Vec<u32>,
+    pub avoid_self_interaction: u32,
+}
+
+impl CollisionMasks {
+    #[inline]
+    pub fn may_collide(&self, a: usize, b: usize) -> bool {
+        let mask = |k: usize| self.group.get(k).copied().unwrap_or(1);
+        let (ga, gb) = (mask(a), mask(b));
+        ga & gb != 0 && !(ga == gb && ga & self.avoid_self_interaction != 0)
+    }
 }
 
 /// Whether a body at `pos` has left its sweep margin `sweep` around `reference`: the largest
@@ -91,11 +114,17 @@ impl Default for Collider {
             first_wall: None,
             run_requested: false,
             runs: 0,
+            masks: None,
         }
     }
 }
 
 impl Collider {
+    /// Sets the collision masks (None, or masks that let every pair meet: no test).
+    pub fn set_masks(&mut self, masks: Option<CollisionMasks>) {
+        self.masks = masks.filter(|m| !(m.avoid_self_interaction == 0 && m.group.iter().all(|&g| g == 1)));
+    }
+
     pub fn must_run(&self, n_bodies: usize) -> bool {
         self.run_requested || self.bodies_at_last_run != Some(n_bodies) || self.verlet_dist == 0.0
     }
@@ -177,7 +206,8 @@ impl Collider {
     /// A new potential pair of boxes that overlap, stored `(min id, max id)`; a wall–sphere
     /// pair with the wall first (see `wall`).
     fn handle_inversion(&self, a: u32, b: u32, ix: &mut Interactions) {
-        if a != b && self.overlap(a as usize, b as usize) && ix.find(a, b).is_none() {
+        let allowed = || self.masks.as_ref().is_none_or(|m| m.may_collide(a as usize, b as usize));
+        if a != b && self.overlap(a as usize, b as usize) && allowed() && ix.find(a, b).is_none() {
             let (lo, hi) = (a.min(b), a.max(b));
             if self.first_wall.is_some_and(|w| hi >= w && lo < w) {
                 ix.push_potential_ordered(hi, lo);
@@ -290,6 +320,27 @@ impl Collider {
 #[cfg(test)]
 mod margin_tests {
     use super::*;
+
+    /// The nine mask combinations measured in YADE 2023.02a (two overlapping spheres, one
+    /// step): (mask a, mask b, avoidSelfInteractionMask, a pair made).
+    #[test]
+    fn collision_masks_as_yade_measured_them() {
+        let measured = [
+            (1, 1, 0, true),
+            (1, 2, 0, false),
+            (3, 2, 0, true),
+            (2, 2, 2, false),
+            (3, 2, 2, true),
+            (3, 3, 1, false),
+            (3, 3, 4, true),
+            (6, 5, 4, true),
+            (5, 5, 4, false),
+        ];
+        for (a, b, avoid, pair) in measured {
+            let m = CollisionMasks { group: vec![a, b], avoid_self_interaction: avoid };
+            assert_eq!(m.may_collide(0, 1), pair, "masks {a}, {b}, avoid {avoid}");
+        }
+    }
 
     /// `beyond_margin` decides as the plain definition does, NaN and zero sweeps included.
     #[test]

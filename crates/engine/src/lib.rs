@@ -26,5 +26,5 @@ pub use material::CohFrictMaterial;
 pub use math::{Quat, Vec3};
 pub use scene::{BlockedDofs, ExternalLoad, SphereMass, SphereSpec};
 pub use settings::{BondSettings, LawSettings, Settings};
-pub use simulation::{BondBreak, BondStart, BreakMode, Simulation};
+pub use simulation::{BondBreak, BondCohesion, BondStart, BreakMode, Simulation};
 pub use wall::{FrictMaterial, WallSpec, Walls};

@@ -71,7 +71,6 @@ impl serde::Serialize for BlockedDofs {
     }
 }
 
-#[cfg(feature = "serde")]
 #[cfg(feature = "schema")]
 impl schemars::JsonSchema for BlockedDofs {
     fn schema_name() -> std::borrow::Cow<'static, str> {
@@ -82,6 +81,7 @@ impl schemars::JsonSchema for BlockedDofs {
     }
 }
 
+#[cfg(feature = "serde")]
 impl<'de> serde::Deserialize<'de> for BlockedDofs {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let s = String::deserialize(d)?;

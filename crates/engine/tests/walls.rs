@@ -189,7 +189,7 @@ fn build(r: &Recorded, threads: usize) -> Simulation {
         assert_eq!(sim.add_wall(w), *id);
     }
     if !r.bonds.is_empty() {
-        sim.bond(&r.bonds, None, BondStart::StressFree, BondSettings::default());
+        sim.bond(&r.bonds, BondCohesion::InitCohesion, BondStart::StressFree, BondSettings::default(), None);
     }
     sim.set_threads(threads).unwrap();
     sim

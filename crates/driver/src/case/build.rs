@@ -4,7 +4,7 @@
 use super::{BondMethod, ResolvedCase, TimeStepKind};
 use crate::error::DemparError;
 use dempar_engine::{
-    BondStart, ExternalLoad, FrictMaterial, Settings, Simulation, SphereMass, SphereSpec, Vec3, WallSpec,
+    BondCohesion, BondStart, ExternalLoad, FrictMaterial, Settings, Simulation, SphereMass, SphereSpec, Vec3, WallSpec,
 };
 
 /// The engine's settings for a case (the time step is set by `build`, from the bodies).
@@ -56,17 +56,26 @@ pub fn build(case: &ResolvedCase) -> Simulation {
             case.time_step.value * dempar_engine::stability::p_wave_time_step(&sim.bodies, sim.materials())
         }
     };
+    let masks: Vec<u32> = case.spheres.iter().map(|s| s.group_mask).collect();
+    if case.avoid_self_interaction_mask != 0 || masks.iter().any(|&m| m != 1) {
+        sim.set_collision_masks(masks, case.avoid_self_interaction_mask);
+    }
     let b = &case.bonds;
     match b.method {
         BondMethod::Explicit => {
-            let physics = (!b.overrides.is_empty()).then_some(&b.overrides[..]);
+            let cohesion = match (b.overrides.is_empty(), b.set_cohesion_now) {
+                (false, _) => BondCohesion::Physics(&b.overrides),
+                (true, true) => BondCohesion::SetCohesionNow,
+                (true, false) => BondCohesion::InitCohesion,
+            };
             let start = match (b.stress_free, b.stress_free_radii, b.unp.is_empty()) {
                 (true, _, _) => BondStart::StressFree,
                 (_, true, _) => BondStart::RadiiMinusDistance,
                 (_, _, false) => BondStart::Given(&b.unp),
                 _ => BondStart::AsLaid,
             };
-            sim.bond(&b.pairs, physics, start, case.bond_settings);
+            let unp_max = (!b.unp_max.is_empty()).then_some(&b.unp_max[..]);
+            sim.bond(&b.pairs, cohesion, start, case.bond_settings, unp_max);
         }
         BondMethod::DetectionFactor => sim.begin_detection_bonding(b.factor),
         BondMethod::None => {}

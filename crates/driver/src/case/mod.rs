@@ -63,6 +63,8 @@ pub struct ResolvedCase {
     pub bond_settings: BondSettings,
     pub law: LawSettings,
     pub verlet_dist: f64,
+    #[serde(skip_serializing_if = "is_zero")]
+    pub avoid_self_interaction_mask: u32,
 }
 
 /// What kind of run a case makes: decided here once, for every runner.
@@ -114,6 +116,17 @@ pub struct ResolvedSphere {
     pub mass: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub inertia: Option<f64>,
+    /// Body.groupMask (written when not YADE's default 1).
+    #[serde(skip_serializing_if = "is_one")]
+    pub group_mask: u32,
+}
+
+fn is_one(m: &u32) -> bool {
+    *m == 1
+}
+
+fn is_zero(m: &u32) -> bool {
+    *m == 0
 }
 
 /// A rigid wall: `utils.wall(position, axis, sense, material=FrictMat(...))`, fixed, moved at
@@ -183,6 +196,12 @@ pub struct ResolvedBonds {
     pub check_set: bool,
     /// Per-bond physics from the pair table, one per pair (empty: from the materials).
     pub overrides: Vec<BondPhysics>,
+    /// One unpMax per bond, after the bond settings (empty: the settings' one).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unp_max: Vec<f64>,
+    /// Ip2.setCohesionNow once the list is made, instead of initCohesion on each.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub set_cohesion_now: bool,
 }
 
 /// The loading test as both engines run it.

@@ -2,7 +2,9 @@
 //! collected as `file: field = value: expected ...` and reported together.
 
 use super::checker::Checker;
-use super::schema::{material_index, Bonds, BoundaryStressEntry, CaseFile, CompareEntry, StressFreeRule, TimeStep};
+use super::schema::{
+    material_index, BondCohesionRule, Bonds, BoundaryStressEntry, CaseFile, CompareEntry, StressFreeRule, TimeStep,
+};
 use super::specimen::{self, BuiltSpecimen};
 use super::tolerances::default_tolerances;
 use super::{
@@ -119,6 +121,7 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
         bond_settings: f.bond_settings,
         law: f.law,
         verlet_dist: f.verlet_dist,
+        avoid_self_interaction_mask: f.avoid_self_interaction_mask,
         specimen: built,
         specimen_entry: f.specimen,
         reference: f.reference,
@@ -212,6 +215,7 @@ fn specimen_spheres(
             angular_velocity: [0.0; 3],
             mass: nominal.map(|m| m.mass),
             inertia: nominal.map(|m| m.inertia),
+            group_mask: 1,
         });
     }
     spheres
@@ -270,7 +274,11 @@ fn explicit_spheres(
             angular_velocity: s.angular_velocity,
             mass: None,
             inertia: None,
+            group_mask: s.group_mask,
         });
+        if s.group_mask > i32::MAX as u32 {
+            c.fail(&at("group_mask"), s.group_mask, "a mask from 0 to 2147483647 (YADE's int)");
+        }
     }
     loads
 }
@@ -295,6 +303,8 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
         unp: vec![],
         check_set: false,
         overrides: vec![],
+        unp_max: vec![],
+        set_cohesion_now: false,
     };
     if let Some(b) = built {
         if !matches!(f.bonds, Bonds::None) {
@@ -331,6 +341,8 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
             unp: vec![],
             check_set: true,
             overrides,
+            unp_max: vec![],
+            set_cohesion_now: false,
         };
     }
     if f.pair_table.is_some() {
@@ -344,7 +356,7 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
             }
             none(BondMethod::DetectionFactor, factor)
         }
-        Bonds::Explicit { pairs, stress_free, unp, physics, check_set } => {
+        Bonds::Explicit { pairs, stress_free, unp, physics, unp_max, cohesion, check_set } => {
             let mut seen = HashMap::new();
             for (k, [a, b]) in pairs.iter().copied().enumerate() {
                 if a >= n || b >= n || a == b {
@@ -380,6 +392,24 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
                     &format!("one per pair ({})", pairs.len()),
                 );
             }
+            if !unp_max.is_empty() && unp_max.len() != pairs.len() {
+                c.fail(
+                    "bonds.unp_max",
+                    format!("{} values", unp_max.len()),
+                    &format!("one per pair ({})", pairs.len()),
+                );
+            }
+            for (k, v) in unp_max.iter().enumerate() {
+                c.finite(&format!("bonds.unp_max[{k}]"), *v);
+            }
+            let set_cohesion_now = *cohesion == BondCohesionRule::SetCohesionNow;
+            if set_cohesion_now && !physics.is_empty() {
+                c.fail(
+                    "bonds.cohesion",
+                    "\"set_cohesion_now\"",
+                    "no `physics` with it (bonds given their physics are cohesive at once)",
+                );
+            }
             for (k, p) in physics.iter().enumerate() {
                 let at = |f: &str| format!("bonds.physics[{k}].{f}");
                 c.positive(&at("kn"), p.kn);
@@ -401,6 +431,8 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
                 unp: unp.clone(),
                 check_set: *check_set,
                 overrides: physics.clone(),
+                unp_max: unp_max.clone(),
+                set_cohesion_now,
             }
         }
     }

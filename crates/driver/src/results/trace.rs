@@ -125,7 +125,8 @@ impl TraceWriter {
             line.pop();
             line.push_str(if ix.cohesion_broken[k] { ",0" } else { ",1" });
             for x in [ix.unp[k], mt.x, mt.y, mt.z, mb.x, mb.y, mb.z] {
-                line.push_str(&format!(",{x:e}"));
+                line.push(',');
+                line.push_str(&trace_number(x));
             }
             line.push('\n');
             self.interactions.write_all(line.as_bytes()).map_err(|e| out_err(&self.dir.join("interactions.csv"), e))?;
@@ -140,6 +141,13 @@ impl TraceWriter {
     }
 }
 
+/// A traced number as YADE's script writes it (Python's repr), zeros without their sign: the
+/// planar kernel computes no out-of-plane components (zeros of either sign in YADE, equal as
+/// IEEE numbers), so the two engines' files diff as text.
+fn trace_number(x: f64) -> String {
+    super::float::repr(x + 0.0)
+}
+
 fn push_row(line: &mut String, ints: &[u64], floats: &[f64]) {
     use std::fmt::Write as _;
     for (k, i) in ints.iter().enumerate() {
@@ -148,8 +156,9 @@ fn push_row(line: &mut String, ints: &[u64], floats: &[f64]) {
         }
         let _ = write!(line, "{i}");
     }
-    for x in floats {
-        let _ = write!(line, ",{x:e}");
+    for &x in floats {
+        line.push(',');
+        line.push_str(&trace_number(x));
     }
     line.push('\n');
 }

@@ -21,6 +21,18 @@ pub enum BondStart<'a> {
     Given(&'a [f64]),
 }
 
+/// How an initial bond list becomes cohesive.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BondCohesion<'a> {
+    /// One physics per pair, set on `i.phys` right after `createInteraction`: cohesive at once.
+    Physics(&'a [BondPhysics]),
+    /// `i.phys.initCohesion = True` on each: made cohesive from the materials in the next step.
+    InitCohesion,
+    /// `Ip2.setCohesionNow = True` after the list is made: the next step bonds every pair the
+    /// physics functor visits, the listed ones and any other contact found then (spec 3.2).
+    SetCohesionNow,
+}
+
 impl Simulation {
     /// Ip2.setCohesionNow = True: bonds every pair the physics functor visits in one iteration.
     pub fn set_cohesion_now(&mut self) {
@@ -62,23 +74,28 @@ impl Simulation {
     }
 
     /// Bonds each pair as a script does with `createInteraction` before step 0: geometry and
-    /// physics made now, at any distance. With `physics` (one per pair) each bond gets those
-    /// values and is cohesive at once, as a script setting `i.phys` does; without, it is marked
-    /// `initCohesion` and made cohesive from its materials in the next step (spec 3.2).
+    /// physics made now, at any distance, and made cohesive as `cohesion` says (spec 3.2).
     /// `StressFree` sets `unp` to the initial overlap, so that the bond starts unloaded. Then
-    /// `settings` go on every real interaction.
+    /// `settings` go on every real interaction, and `unp_max` (one per pair, if given) on each
+    /// bond, as a script setting `i.phys.unpMax` pair by pair.
     pub fn bond(
         &mut self,
         pairs: &[[usize; 2]],
-        physics: Option<&[BondPhysics]>,
+        cohesion: BondCohesion<'_>,
         start: BondStart<'_>,
         settings: BondSettings,
+        unp_max: Option<&[f64]>,
     ) {
+        let mut slots = Vec::with_capacity(if unp_max.is_some() { pairs.len() } else { 0 });
         for (n, &[a, b]) in pairs.iter().enumerate() {
             let k = self.create_interaction(a, b);
+            if unp_max.is_some() {
+                slots.push(k);
+            }
             let ix = &mut self.interactions;
-            match physics.map(|p| p[n]) {
-                Some(o) => {
+            match cohesion {
+                BondCohesion::Physics(p) => {
+                    let o = p[n];
                     ix.kn[k] = o.kn;
                     ix.ks[k] = o.ks;
                     ix.tan_friction[k] = o.tan_friction;
@@ -87,7 +104,8 @@ impl Simulation {
                     ix.fragile[k] = o.fragile;
                     ix.cohesion_broken[k] = false;
                 }
-                None => ix.init_cohesion[k] = true,
+                BondCohesion::InitCohesion => ix.init_cohesion[k] = true,
+                BondCohesion::SetCohesionNow => {}
             }
             match start {
                 BondStart::AsLaid => {}
@@ -101,6 +119,15 @@ impl Simulation {
             }
         }
         self.apply_bond_settings(settings);
+        if let Some(u) = unp_max {
+            // (A slot stays where it is until an erase: nothing has been erased yet.)
+            for (&k, &v) in slots.iter().zip(u) {
+                self.interactions.unp_max[k] = v;
+            }
+        }
+        if cohesion == BondCohesion::SetCohesionNow {
+            self.set_cohesion_now();
+        }
     }
 
     /// Bonding by distance in the next step (spec 1.6): Ig2.interactionDetectionFactor =
@@ -117,6 +144,11 @@ impl Simulation {
         self.settings.detection_factor = 1.0;
         self.settings.aabb_enlarge_factor = 1.0;
         self.apply_bond_settings(settings);
+    }
+
+    /// Body groupMask (one per sphere) and InsertionSortCollider.avoidSelfInteractionMask.
+    pub fn set_collision_masks(&mut self, group: Vec<u32>, avoid_self_interaction: u32) {
+        self.collider.set_masks(Some(crate::collide::CollisionMasks { group, avoid_self_interaction }));
     }
 
     /// The real interactions as (id1, id2), sorted.

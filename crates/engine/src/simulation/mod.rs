@@ -7,7 +7,7 @@ mod contact_loop;
 mod physics;
 mod threads;
 
-pub use bonding::BondStart;
+pub use bonding::{BondCohesion, BondStart};
 
 use contact_loop::{contact_pass, ContactWork};
 use physics::{CohesionLatch, Materials, SlotPhysics};

@@ -28,10 +28,28 @@ pub enum Bonds {
         /// two materials (Ip2).
         #[serde(default, skip_serializing_if = "Vec::is_empty")]
         physics: Vec<dempar_engine::material::BondPhysics>,
+        /// One unpMax per pair, set on `i.phys.unpMax` after `bond_settings` (m; negative: no
+        /// limit; 0, YADE's default: a non-fragile bond is erased at its first tensile yield).
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        unp_max: Vec<f64>,
+        /// How the listed pairs become cohesive without `physics`: `"init_cohesion"` (the
+        /// default: `i.phys.initCohesion = True` on each) or `"set_cohesion_now"`
+        /// (`Ip2.setCohesionNow = True` once the list is made: step 0 bonds every contact the
+        /// physics functor visits, listed or found by the collider then).
+        #[serde(default)]
+        cohesion: BondCohesionRule,
         /// After the bonding step, the real interactions must be exactly these pairs.
         #[serde(default)]
         check_set: bool,
     },
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum BondCohesionRule {
+    #[default]
+    InitCohesion,
+    SetCohesionNow,
 }
 
 /// How an explicit bond list starts unloaded: not at all (`false`), or by one of two rules.

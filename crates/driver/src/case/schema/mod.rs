@@ -74,6 +74,10 @@ pub struct CaseFile {
     /// InsertionSortCollider.verletDist (negative: that factor of the smallest radius).
     #[serde(default = "default_verlet")]
     pub verlet_dist: f64,
+    /// InsertionSortCollider.avoidSelfInteractionMask: spheres of equal `group_mask` sharing a
+    /// bit with it never meet (0: none avoided).
+    #[serde(default)]
+    pub avoid_self_interaction_mask: u32,
     #[serde(default)]
     pub compare: CompareEntry,
     /// What the paper reports for this specimen, for the specimen table.
@@ -108,6 +112,15 @@ pub struct SphereEntry {
     /// Constant external torque (N m) on the sphere (TorqueEngine).
     #[serde(default)]
     pub torque: [f64; 3],
+    /// Body.groupMask (0 to 2^31 - 1): the collider pairs two spheres only if their masks
+    /// share a bit (and see `avoid_self_interaction_mask`); explicit bonds ignore it, as
+    /// `createInteraction` does.
+    #[serde(default = "default_group_mask")]
+    pub group_mask: u32,
+}
+
+fn default_group_mask() -> u32 {
+    1
 }
 
 #[derive(Debug, Clone, Copy, Serialize, PartialEq, schemars::JsonSchema)]

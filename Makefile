@@ -3,7 +3,7 @@ CARGO ?= cargo
 OUT ?= out
 DEMPAR := target/release/dempar
 
-.PHONY: build test validate yade specimen-table small sweep hard-cases bench paper paper-references report-shot clean
+.PHONY: build test validate yade specimen-table small sweep hard-cases bench paper paper-references report-shot case-fields clean
 
 build:
 	$(CARGO) build --release
@@ -73,6 +73,11 @@ report-shot: build
 	  --user-data-dir=$$(mktemp -d) --window-size=1400,2400 \
 	  --screenshot=$(OUT)/report.png file://$$(pwd)/$(OUT)/report/report.html
 	@echo "screenshot: $(OUT)/report.png"
+
+## The case-field table, after a schema change: docs/case-fields.md and the README's copy.
+case-fields: build
+	$(DEMPAR) case-fields > docs/case-fields.md
+	python3 -c 'import re,sys; t=open("docs/case-fields.md").read().split("\n",1)[1].lstrip("\n"); r=open("README.md").read(); b="<!-- case-fields: begin (generated; tests/cli.rs checks it) -->\n"; e="<!-- case-fields: end -->"; i=r.index(b)+len(b); open("README.md","w").write(r[:i]+t+r[r.index(e):])'
 
 clean:
 	rm -rf $(OUT)

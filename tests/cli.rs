@@ -241,14 +241,23 @@ fn an_unstable_time_step_stops_with_exit_3_and_keeps_the_partial_results() {
 
 /// docs/case-fields.md is `dempar case-fields`: the field table is generated from the schema,
 /// so it cannot drift from what a case file may hold. (After a schema change:
-/// `dempar case-fields > docs/case-fields.md`.)
+/// `make case-fields`, which also updates the README's copy.)
 #[test]
 fn the_case_field_table_is_current() {
     let out = dempar().current_dir(repo()).arg("case-fields").output().unwrap();
     assert!(out.status.success());
     let table = String::from_utf8(out.stdout).unwrap();
     let committed = std::fs::read_to_string(repo().join("docs/case-fields.md")).unwrap();
-    assert!(table == committed, "docs/case-fields.md is stale: run `dempar case-fields > docs/case-fields.md`");
+    assert!(table == committed, "docs/case-fields.md is stale: run `make case-fields`");
+    // The README holds the same table (without the file's title).
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    let block = readme
+        .split_once("<!-- case-fields: begin (generated; tests/cli.rs checks it) -->\n")
+        .and_then(|(_, rest)| rest.split_once("<!-- case-fields: end -->"))
+        .map(|(b, _)| b)
+        .expect("README.md has the case-fields block");
+    let body = table.split_once('\n').unwrap().1.trim_start_matches('\n');
+    assert!(block == body, "README.md's field table is stale: run `make case-fields`");
     // Every top-level field of a case file is in it, with its default or `required`.
     for f in ["`materials` | [CohFrictMaterial] | required", "`damping` | number | `0.2` | NewtonIntegrator.damping."] {
         assert!(table.contains(f), "{f}");

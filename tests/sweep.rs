@@ -193,8 +193,8 @@ fn dt_factor_sweep_both_engines_and_report() {
 /// d_min: a new specimen per setting; damping: the case's value is the reference's. A coarse
 /// reference step (--reference-dt-factor 0.5, the case's own) keeps the test short.
 #[test]
-fn d_min_and_damping_sweeps() {
-    if !need_yade("d_min_and_damping_sweeps") {
+fn d_min_damping_and_strain_rate_sweeps() {
+    if !need_yade("d_min_damping_and_strain_rate_sweeps") {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
@@ -215,6 +215,16 @@ fn d_min_and_damping_sweeps() {
         (true.into(), false.into())
     );
     assert!(num(&points[1], "curve_distance") > 0.0);
+
+    // The case's rate (1/s) and twice it: the reference is the slower, at the case's step.
+    let out = tmp.path().join("rate");
+    let sw = sweep(&["--param", "strain_rate=1,2"], &out);
+    let points = check(&sw, &out, "strain_rate", 2);
+    assert_eq!(num(&sw["reference"], "param_value"), 1.0);
+    assert_eq!(num(&sw["reference"], "dt_factor"), num(&points[0], "dt_factor"));
+    assert_eq!(points[0]["is_reference_setting"], true);
+    assert!(num(&points[1], "steps") < num(&points[0], "steps"), "a faster test reaches its stop sooner");
+    assert!(num(&points[1], "peak_stress_rel_err") > 0.0, "a faster test, another peak");
 }
 
 /// `sweep --backend slurm`: the same runs as one job array, the same sweep (every figure but

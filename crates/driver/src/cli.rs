@@ -91,13 +91,13 @@ pub enum Cmd {
         #[command(flatten)]
         yade_args: YadeArgs,
     },
-    /// Run a loading case at several settings of one parameter (dt_factor, damping or d_min), in
+    /// Run a loading case at several settings of one parameter (dt_factor, damping, d_min or strain_rate), in
     /// our engine and optionally YADE, each against a fine-step YADE reference; writes
     /// DIR/sweep.json, DIR/sweep.csv and the Pareto plot DIR/pareto.svg.
     Sweep {
         case: PathBuf,
-        /// NAME=V1,V2,... with NAME dt_factor (time_step.p_wave_factor), damping or d_min
-        /// (specimen.generate.d_min, m).
+        /// NAME=V1,V2,... with NAME dt_factor (time_step.p_wave_factor), damping, d_min
+        /// (specimen.generate.d_min, m) or strain_rate (loading.strain_rate, 1/s).
         #[arg(long)]
         param: String,
         #[arg(long)]
@@ -105,7 +105,7 @@ pub enum Cmd {
         /// rust, yade or rust,yade.
         #[arg(long, default_value = "rust")]
         engines: String,
-        /// The reference's dt_factor (default: the smallest of a dt_factor list, else 0.1).
+        /// The reference's dt_factor (default: the smallest of a dt_factor list; the case's for a strain_rate sweep; else 0.1).
         #[arg(long)]
         reference_dt_factor: Option<f64>,
         /// Print sweep.json instead of a table.
@@ -204,7 +204,7 @@ pub enum Cmd {
         /// rust, yade or rust,yade.
         #[arg(long, default_value = "rust,yade")]
         engines: String,
-        /// NAME=V1,V2,... (dt_factor, damping or d_min); repeat for a product of settings.
+        /// NAME=V1,V2,... (dt_factor, damping, d_min or strain_rate); repeat for a product of settings.
         #[arg(long)]
         param: Vec<String>,
         /// Slurm: follow the array until every task has ended, then build the verdict.

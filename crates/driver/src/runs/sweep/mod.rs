@@ -99,6 +99,10 @@ fn reference_plan(req: &Request, case_dt: f64, case_damping: f64) -> (Vec<(Param
                  what its larger step costs, and our engine at {min} must reproduce the reference exactly"
             ),
         ),
+        (None, Param::StrainRate) => (
+            case_dt,
+            format!("dt_factor {case_dt}, the case's (the dt sweep measures the step's error; this one the rate's)"),
+        ),
         (None, _) => {
             let f = case_dt.min(0.1);
             (f, format!("dt_factor {f}: a fine step (0.1, or the case's own if finer)"))
@@ -115,6 +119,10 @@ fn reference_plan(req: &Request, case_dt: f64, case_damping: f64) -> (Vec<(Param
         Param::DMin => {
             changes.push((Param::DMin, min));
             (changes, min, format!("{why}; d_min {min}, the finest specimen of the list"))
+        }
+        Param::StrainRate => {
+            changes.push((Param::StrainRate, min));
+            (changes, min, format!("{why}; strain_rate {min}, the slowest of the list (the most nearly quasi-static)"))
         }
     }
 }

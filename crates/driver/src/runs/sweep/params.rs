@@ -18,9 +18,11 @@ pub enum Param {
     Damping,
     /// `specimen.generate.d_min`: the smallest sphere diameter (m); a new specimen per setting.
     DMin,
+    /// `loading.strain_rate` (1/s): how fast the platens move (the quasi-static error).
+    StrainRate,
 }
 
-pub const PARAMS: &str = "dt_factor, damping or d_min";
+pub const PARAMS: &str = "dt_factor, damping, d_min or strain_rate";
 
 impl Param {
     pub fn name(self) -> &'static str {
@@ -28,6 +30,7 @@ impl Param {
             Param::DtFactor => "dt_factor",
             Param::Damping => "damping",
             Param::DMin => "d_min",
+            Param::StrainRate => "strain_rate",
         }
     }
 
@@ -36,6 +39,7 @@ impl Param {
             "dt_factor" => Some(Param::DtFactor),
             "damping" => Some(Param::Damping),
             "d_min" => Some(Param::DMin),
+            "strain_rate" => Some(Param::StrainRate),
             _ => None,
         }
     }
@@ -45,7 +49,7 @@ impl Param {
         let ok = match self {
             Param::DtFactor => v > 0.0 && v <= 1.0,
             Param::Damping => (0.0..1.0).contains(&v),
-            Param::DMin => v > 0.0 && v.is_finite(),
+            Param::DMin | Param::StrainRate => v > 0.0 && v.is_finite(),
         };
         if ok {
             return Ok(());
@@ -56,6 +60,7 @@ impl Param {
             }
             Param::Damping => "damping must be in [0, 1)",
             Param::DMin => "d_min must be a positive diameter in metres (and below the case's d_max)",
+            Param::StrainRate => "strain_rate must be a positive rate (1/s)",
         })
     }
 }
@@ -112,8 +117,9 @@ pub fn parse_engines(arg: &str) -> Result<Vec<Engine>, DemparError> {
     Ok(out)
 }
 
-/// The case with `param = value` applied. The step limit is raised as the time step falls
-/// (dt_factor, d_min), so each setting has at least the simulated time of the case.
+/// The case with `param = value` applied. The step limit is raised as the time step or the rate
+/// falls (dt_factor, d_min, strain_rate), so each setting has at least the strain of the case;
+/// a strain rate also scales the record interval, so that records fall at the same strains.
 pub fn apply(file: &mut CaseFile, param: Param, v: f64, source: &Path) -> Result<(), DemparError> {
     let flag = |why: &str| DemparError::Input(format!("--param {}={}: {}: {why}", param.name(), v, source.display()));
     let old = match param {
@@ -132,6 +138,14 @@ pub fn apply(file: &mut CaseFile, param: Param, v: f64, source: &Path) -> Result
         Param::DMin => match file.specimen.as_mut().and_then(|s| s.generate.as_mut()) {
             Some(g) => std::mem::replace(&mut g.d_min, v),
             None => return Err(flag("the case has no specimen.generate.d_min (its specimen is not generated)")),
+        },
+        Param::StrainRate => match file.loading.as_mut() {
+            Some(l) => {
+                let old = std::mem::replace(&mut l.strain_rate, v);
+                l.record_interval = ((l.record_interval as f64 * old / v).round() as u64).max(1);
+                old
+            }
+            None => return Err(flag("the case has no loading.strain_rate (it is not a loading test)")),
         },
     };
     let ratio = old / v;
@@ -188,6 +202,8 @@ mod tests {
         assert_eq!((p.param, p.values), (Param::DtFactor, vec![0.1, 0.2, 0.5]));
         assert_eq!(parse_param("d_min=0.0005").unwrap().param, Param::DMin);
         assert_eq!(parse_param("damping=0,0.4").unwrap().values, vec![0.0, 0.4]);
+        assert_eq!(parse_param("strain_rate=0.25,2").unwrap().param, Param::StrainRate);
+        assert!(msg("strain_rate=0").contains("strain_rate must be a positive rate"));
         assert!(msg("dt_factor").contains("expected NAME=V1,V2"));
         assert!(msg("speed=1").contains("unknown parameter \"speed\""));
         assert!(msg("dt_factor=0.1,x").contains("\"x\" is not a number"));

@@ -300,3 +300,29 @@ fn bench_end_to_end_runs_a_loading_case_whole_in_both_engines() {
         .code(2)
         .stderr(predicate::str::contains("--end-to-end times a loading test"));
 }
+
+/// `--threads 0` is an input error (exit 2, with what was expected) in every command that
+/// takes it, not silently one thread.
+#[test]
+fn zero_threads_is_an_input_error_everywhere() {
+    let d = tempfile::tempdir().unwrap();
+    let case = "fixtures/cases/unit/a-bonded-compression.json";
+    let small = "fixtures/cases/small/compression-2d.json";
+    let out = d.path().join("x");
+    let out = out.to_str().unwrap();
+    for args in [
+        vec!["validate", case, "--threads", "0", "--out", out],
+        vec!["matrix", case, "--threads", "0", "--out", out],
+        vec!["paper", small, "--threads", "0", "--out", out],
+        vec!["sweep", small, "--param", "damping=0.2", "--threads", "0", "--out", out],
+        vec!["run", case, "--engine", "rust", "--threads", "0", "--out", out],
+    ] {
+        dempar()
+            .current_dir(repo())
+            .args(&args)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains("at least one thread").or(predicate::str::contains("at least 1")));
+    }
+    assert!(!d.path().join("x").exists(), "nothing written");
+}

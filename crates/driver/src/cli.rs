@@ -36,7 +36,7 @@ pub struct RunnerArgs {
     pub jobs: Option<usize>,
     /// Our engine's threads in each job (the results are the same on any number; YADE -j1).
     /// On Slurm, also the task's --cpus-per-task.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = at_least_one_thread)]
     pub threads: usize,
     /// Slurm partition.
     #[arg(long)]
@@ -86,7 +86,7 @@ pub enum Cmd {
         #[arg(long, default_value_t = crate::runs::MAX_OUTPUT)]
         max_output: f64,
         /// Our engine's threads (the results are the same on any number; YADE -j1).
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, value_parser = at_least_one_thread)]
         threads: usize,
         #[command(flatten)]
         yade_args: YadeArgs,
@@ -317,8 +317,17 @@ impl RunnerArgs {
             },
             progress,
             verdict: true,
-            threads: self.threads.max(1),
+            threads: self.threads,
         }
+    }
+}
+
+/// `--threads N` of the runners: a whole number from 1 (clap exits 2 with this message).
+fn at_least_one_thread(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("expected at least one thread".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(format!("{e}: expected a whole number of threads, at least 1")),
     }
 }
 

@@ -154,31 +154,30 @@ fn dmin_compression(rows: &[PaperRow], engine: &str) -> Trend {
     }
 }
 
-/// 3D is more ductile than 2D (the 5 cm cube and the half-size dog-bone against the 2D
-/// specimens of the same grading, d_min = 1 mm).
+/// 3D is more ductile than 2D in compression (the 5 cm cube against the 2D prism of the same
+/// grading, d_min = 1 mm): the paper's "the material indicated more ductility" (sec. 3.3). Its
+/// 3D tension is not claimed more ductile ("the calculated ductility is too small", against the
+/// laboratory), so the dog-bones' ductilities are given as evidence, not judged.
 fn three_d(rows: &[PaperRow], engine: &str) -> Trend {
-    let mut parts = Vec::new();
-    let mut holds = true;
-    let mut judged = true;
-    for test in ["compression", "tension"] {
+    let pair = |test: &str| {
         let (a, b) = (find(rows, engine, &format!("{test}-3d")), find(rows, engine, &format!("{test}-2d-dmin1")));
-        judged &= a.is_some() && b.is_some();
-        match (a.and_then(|r| r.ductility), b.and_then(|r| r.ductility)) {
-            (Some(d3), Some(d2)) => {
-                holds &= d3 > d2;
-                parts.push(format!("{test}: ductility 3D {d3:.3}, 2D {d2:.3}"));
-            }
-            _ => {
-                holds = false;
-                parts.push(format!("{test}: not run, or not past half the peak"));
-            }
-        }
+        (a.is_some() && b.is_some(), a.and_then(|r| r.ductility).zip(b.and_then(|r| r.ductility)))
+    };
+    let (judged, compression) = pair("compression");
+    let mut parts = vec![match compression {
+        Some((d3, d2)) => format!("compression: ductility 3D {d3:.3}, 2D {d2:.3}"),
+        None => "compression: not run, or not past half the peak".into(),
+    }];
+    if let (_, Some((d3, d2))) = pair("tension") {
+        parts.push(format!(
+            "tension (not judged: the paper finds it too brittle in 3D): ductility 3D {d3:.3}, 2D {d2:.3}"
+        ));
     }
     Trend {
-        name: "3D is more ductile than 2D".into(),
+        name: "3D is more ductile than 2D in compression".into(),
         engine: engine.into(),
         judged,
-        holds: judged && holds,
+        holds: judged && compression.is_some_and(|(d3, d2)| d3 > d2),
         evidence: parts.join("; "),
     }
 }
@@ -314,5 +313,24 @@ mod tests {
         // Mean 40: 44 is 10% above it.
         assert!(dmin_compression(&mk([44e6, 40e6, 38e6, 38e6]), "rust").holds);
         assert!(!dmin_compression(&mk([46e6, 40e6, 37e6, 37e6]), "rust").holds);
+    }
+
+    /// Judged on compression alone; tension is evidence only (the paper calls 3D tension too
+    /// brittle against the laboratory, not more ductile than 2D).
+    #[test]
+    fn three_d_ductility_is_judged_on_compression() {
+        let mut rows = vec![
+            row("compression-3d", 1.0, 1.0, 0.9),
+            row("compression-2d-dmin1", 1.0, 1.0, 0.7),
+            row("tension-3d", 1.0, 1.0, 0.1),
+            row("tension-2d-dmin1", 1.0, 1.0, 0.7),
+        ];
+        let t = three_d(&rows, "rust");
+        assert!(t.judged && t.holds, "{t:?}");
+        assert!(t.evidence.contains("tension (not judged"), "{t:?}");
+        rows[0].ductility = Some(0.5);
+        assert!(!three_d(&rows, "rust").holds);
+        let t = three_d(&rows[2..], "rust");
+        assert!(!t.judged && !t.holds, "{t:?}");
     }
 }

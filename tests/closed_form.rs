@@ -22,6 +22,11 @@ fn validate(case: &str, out: &std::path::Path, yade: &str) -> (i32, Value) {
     (o.status.code().unwrap(), v)
 }
 
+fn closed_form_case(name: &str) -> Value {
+    let path = repo().join("fixtures/cases/closed-form").join(format!("{name}.json"));
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 fn figure<'a>(case: &'a Value, engine: &str, name: &str) -> &'a Value {
     &case["metrics"]["closed_form"][engine]["figures"][name]
 }
@@ -91,10 +96,7 @@ fn friction_the_bond_switches_off_fails_the_shear_break() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    let mut c: Value = serde_json::from_str(
-        &std::fs::read_to_string(repo().join("fixtures/cases/closed-form/bonded-shear-break.json")).unwrap(),
-    )
-    .unwrap();
+    let mut c = closed_form_case("bonded-shear-break");
     // cohesionDisablesFriction: the intact bond holds C r^2 alone, not C r^2 + Fn tan(phi).
     c["bond_settings"] = serde_json::json!({"cohesion_disables_friction": true});
     let p = d.path().join("no-friction-while-bonded.json");
@@ -112,10 +114,7 @@ fn a_spin_the_closed_form_leaves_out_fails_it() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    let mut c: Value = serde_json::from_str(
-        &std::fs::read_to_string(repo().join("fixtures/cases/closed-form/head-on-impact.json")).unwrap(),
-    )
-    .unwrap();
+    let mut c = closed_form_case("head-on-impact");
     // Friction turns the spin into sliding: the spheres leave faster than they came.
     c["spheres"][0]["angular_velocity"] = serde_json::json!([0.0, 0.0, 50.0]);
     let p = d.path().join("spinning.json");
@@ -128,42 +127,34 @@ fn a_spin_the_closed_form_leaves_out_fails_it() {
     assert_eq!(v["cases"][0]["metrics"]["max_rel_force_diff"], 0.0);
 }
 
+/// `dempar run` of `c` (written to `dir/name`) is refused at input, naming `message`.
+fn rejected(dir: &std::path::Path, c: &Value, name: &str, message: &str) {
+    let p = dir.join(name);
+    std::fs::write(&p, c.to_string()).unwrap();
+    dempar()
+        .current_dir(repo())
+        .args(["run"])
+        .arg(&p)
+        .args(["--engine", "rust", "--out"])
+        .arg(dir.join("never"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(message));
+}
+
 #[test]
 fn a_scene_the_closed_form_does_not_hold_for_exits_2() {
     let d = tempfile::tempdir().unwrap();
-    let mut c: Value = serde_json::from_str(
-        &std::fs::read_to_string(repo().join("fixtures/cases/closed-form/head-on-impact.json")).unwrap(),
-    )
-    .unwrap();
+    let mut c = closed_form_case("head-on-impact");
     c["damping"] = serde_json::json!(0.2);
-    let p = d.path().join("damped.json");
-    std::fs::write(&p, c.to_string()).unwrap();
-    dempar()
-        .current_dir(repo())
-        .args(["run"])
-        .arg(&p)
-        .args(["--engine", "rust", "--out"])
-        .arg(d.path().join("never"))
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains(
-            "compare.closed_form.check = head_on_impact: expected a scene it holds for: damping 0",
-        ));
+    rejected(
+        d.path(),
+        &c,
+        "damped.json",
+        "compare.closed_form.check = head_on_impact: expected a scene it holds for: damping 0",
+    );
     // A chain without damping never comes to rest: the static closed form is refused.
-    let mut c: Value = serde_json::from_str(
-        &std::fs::read_to_string(repo().join("fixtures/cases/closed-form/static-chain.json")).unwrap(),
-    )
-    .unwrap();
+    let mut c = closed_form_case("static-chain");
     c["damping"] = serde_json::json!(0.0);
-    let p = d.path().join("undamped-chain.json");
-    std::fs::write(&p, c.to_string()).unwrap();
-    dempar()
-        .current_dir(repo())
-        .args(["run"])
-        .arg(&p)
-        .args(["--engine", "rust", "--out"])
-        .arg(d.path().join("never"))
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains("static_chain: expected a scene it holds for: damping above 0"));
+    rejected(d.path(), &c, "undamped-chain.json", "static_chain: expected a scene it holds for: damping above 0");
 }

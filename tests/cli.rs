@@ -326,3 +326,25 @@ fn zero_threads_is_an_input_error_everywhere() {
     }
     assert!(!d.path().join("x").exists(), "nothing written");
 }
+
+/// `dempar run` of a parity case says what it did (steps, steps/s) and, for a closed-form case,
+/// each figure with its verdict, also kept in summary.json.
+#[test]
+fn run_prints_a_summary_of_a_trace_run() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("impact");
+    let o = dempar()
+        .current_dir(repo())
+        .args(["run", "fixtures/cases/closed-form/head-on-impact.json", "--engine", "rust", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("rust engine, 1000 steps in") && text.contains("steps/s)"), "{text}");
+    assert!(text.contains("closed form head_on_impact: contact_time = ") && text.contains(": ok"), "{text}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["closed_form"]["check"], "head_on_impact");
+    assert_eq!(s["closed_form"]["pass"], true);
+}

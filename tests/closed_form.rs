@@ -41,6 +41,15 @@ fn both_engines_meet_the_closed_forms() {
     assert_eq!(code, 0, "{v}");
     let case = |n: &str| v["cases"].as_array().unwrap().iter().find(|c| c["name"] == n).unwrap().clone();
     let value = |c: &Value, e: &str, f: &str| figure(c, e, f)["value"].as_f64().unwrap();
+    // Each engine's run keeps its derived outputs and verdict in summary.json, as in the verdict.
+    for c in v["cases"].as_array().unwrap() {
+        for engine in ["rust", "yade"] {
+            let path = d.path().join(c["name"].as_str().unwrap()).join(engine).join("summary.json");
+            let s: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            assert_eq!(s["closed_form"], c["metrics"]["closed_form"][engine], "{}", path.display());
+            assert_eq!(s["engine"], engine);
+        }
+    }
     for engine in ["rust", "yade"] {
         // Head-on: r = 0.01 m, rho = 2600, E = 1e9 Pa; kn = E r = 1e7 N/m, m* = m / 2,
         // v0 = 1 m/s, dt = 1e-7 s.

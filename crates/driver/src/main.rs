@@ -363,9 +363,37 @@ fn run_cmd(
             s.final_stress,
             s.bonds_broken
         ),
-        _ => println!("{}", out.display()),
+        _ => print_trace_summary(out)?,
     }
     Ok(Outcome::Pass)
+}
+
+/// What a parity run did: steps and speed from its meta.json, and a closed form's figures.
+fn print_trace_summary(out: &Path) -> Result<(), DemparError> {
+    let meta: dempar::results::trace::Meta = dempar::results::loading::read_json(&out.join("meta.json"))?;
+    println!(
+        "{}: {} engine, {} steps in {:.3} s ({:.0} steps/s){}",
+        out.display(),
+        meta.engine,
+        meta.steps,
+        meta.wall_s,
+        meta.steps as f64 / meta.wall_s.max(1e-9),
+        if meta.complete { "" } else { ", incomplete" }
+    );
+    if let Ok(s) = dempar::results::loading::read_json::<serde_json::Value>(&out.join("summary.json")) {
+        let cf = &s["closed_form"];
+        for (name, f) in cf["figures"].as_object().into_iter().flatten() {
+            println!(
+                "  closed form {}: {name} = {:e}, expected {:e} within {:e}: {}",
+                cf["check"].as_str().unwrap_or(""),
+                f["value"].as_f64().unwrap_or(f64::NAN),
+                f["expected"].as_f64().unwrap_or(f64::NAN),
+                f["tolerance"].as_f64().unwrap_or(f64::NAN),
+                if f["pass"] == true { "ok" } else { "FAILS" }
+            );
+        }
+    }
+    Ok(())
 }
 
 fn hard_cases_cmd(

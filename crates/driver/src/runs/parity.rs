@@ -70,6 +70,23 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<Meta, DemparError> {
     }
 }
 
+/// A closed-form case's derived outputs (contact time, largest overlap, restitution, ...), the
+/// expected values and the verdict, in `dir/summary.json` beside the trace of either engine.
+fn write_closed_form_summary(case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
+    if case.compare.closed_form.is_none() {
+        return Ok(());
+    }
+    let t = Trace::read(dir)?;
+    let Some(cf) = crate::compare::closed_form::evaluate(case, &t) else { return Ok(()) };
+    let summary = serde_json::json!({
+        "engine": t.meta.engine,
+        "steps": t.meta.steps,
+        "wall_s": t.meta.wall_s,
+        "closed_form": cf,
+    });
+    crate::fsutil::write_atomic(&dir.join("summary.json"), serde_json::to_string_pretty(&summary).unwrap().as_bytes())
+}
+
 /// A per-step trace, compared step by step (or with the recorded digests of YADE's trace).
 pub struct Parity;
 
@@ -83,7 +100,8 @@ impl RunKind for Parity {
     }
 
     fn run_ours(&self, case: &ResolvedCase, dir: &Path, _opts: &RunOptions) -> Result<(), DemparError> {
-        run_rust(case, dir).map(drop)
+        run_rust(case, dir)?;
+        write_closed_form_summary(case, dir)
     }
 
     fn check_yade(&self, case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
@@ -94,7 +112,7 @@ impl RunKind for Parity {
                 case.name,
                 dir.display()
             ))),
-            _ => Ok(()),
+            _ => write_closed_form_summary(case, dir),
         }
     }
 

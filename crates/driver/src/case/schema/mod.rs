@@ -97,7 +97,8 @@ pub struct SphereEntry {
     pub radius: f64,
     /// A material's `name` (YADE: the sphere's material, by label).
     pub material: String,
-    /// YADE's blockedDOFs letters, e.g. "xyzXYZ" (moved only by its prescribed velocity) or "zXY".
+    /// YADE's blockedDOFs letters, e.g. "xyzXYZ" (moved only by its prescribed velocity: what a
+    /// script's `b.dynamic = False` does) or "zXY".
     #[serde(default)]
     pub blocked: BlockedDofs,
     /// m/s: state.vel at the start (kept for a blocked sphere: prescribed motion).

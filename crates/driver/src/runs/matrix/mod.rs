@@ -118,8 +118,24 @@ fn exe_sha256() -> Result<String, DemparError> {
     Ok(hex(&Sha256::digest(&bytes)))
 }
 
-/// The case file with the parameter values applied, resolved.
+/// The case file with the parameter values applied, resolved. Kept for the rest of the
+/// process: a sweep checks its settings, the plan hashes them and the verdict reads them again,
+/// and a paper-scale specimen takes seconds to build.
 pub fn job_case(case_file: &Path, params: &[(String, f64)]) -> Result<ResolvedCase, DemparError> {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static RESOLVED: OnceLock<Mutex<HashMap<String, ResolvedCase>>> = OnceLock::new();
+    let key = format!("{}\u{0}{params:?}", case_file.display());
+    let cache = RESOLVED.get_or_init(Default::default);
+    if let Some(c) = cache.lock().unwrap_or_else(|p| p.into_inner()).get(&key) {
+        return Ok(c.clone());
+    }
+    let case = resolve_job_case(case_file, params)?;
+    cache.lock().unwrap_or_else(|p| p.into_inner()).insert(key, case.clone());
+    Ok(case)
+}
+
+fn resolve_job_case(case_file: &Path, params: &[(String, f64)]) -> Result<ResolvedCase, DemparError> {
     let mut file = crate::case::read_file(case_file)?;
     for (name, v) in params {
         let p = Param::parse(name).ok_or_else(|| DemparError::Input(format!("--param {name}: unknown parameter")))?;

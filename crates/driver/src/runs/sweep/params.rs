@@ -177,7 +177,9 @@ pub(super) fn setting(base: &CaseFile, source: &Path, changes: &[(Param, f64)]) 
     let d_min = file.specimen.as_ref().and_then(|s| s.generate.as_ref()).map(|g| g.d_min);
     let json = serde_json::to_value(&file).expect("a case file serializes");
     let t0 = Instant::now();
-    let case = crate::case::load_file(file, source).map_err(|e| match (e, changes.last()) {
+    // Through the matrix's resolver, which keeps it for the plan that hashes it next.
+    let named: Vec<(String, f64)> = changes.iter().map(|(p, v)| (p.name().to_string(), *v)).collect();
+    let case = crate::runs::matrix::job_case(source, &named).map_err(|e| match (e, changes.last()) {
         (DemparError::Input(m), Some((p, v))) => DemparError::Input(format!("--param {}={v}: {m}", p.name())),
         (e, _) => e,
     })?;

@@ -60,6 +60,11 @@ fn panel(
     lines_plot(&format!("Fig. {fig}{panel}: {test}, {what}"), "strain (‰)", "stress (MPa)", &lines)
 }
 
+/// The cases whose crack and force maps the report draws (Figs. 7-10): p = 95% in each test.
+pub fn draws_maps(case: &str) -> bool {
+    case.ends_with("-2d-p95")
+}
+
 /// The crack and force pictures of one case, for each engine, at the start, the peak and after.
 fn maps(case: &str, dir: &dyn Fn(&str, Engine) -> Option<PathBuf>) -> String {
     let mut s = format!("<h3>{}</h3>", esc(case));
@@ -165,7 +170,7 @@ pub fn write(out: &Path, p: &Paper, dir: &dyn Fn(&str, Engine) -> Option<PathBuf
         if let Some(r) = p
             .rows
             .iter()
-            .find(|r| r.case == format!("{test}-2d-p95"))
+            .find(|r| r.case.starts_with(test) && draws_maps(&r.case))
             .or_else(|| p.rows.iter().find(|r| r.case.starts_with(test)))
         {
             b.push_str(&maps(&r.case, dir));

@@ -97,9 +97,11 @@ pub const LOADING_FILES: [&str; 10] = [
     "snapshots/post-peak/contacts.csv",
 ];
 
-/// Copies a loading run's files (as YADE wrote them) into a reference directory.
-pub fn copy_loading_files(yade_dir: &Path, into: &Path) -> Result<(), DemparError> {
-    copy_tree(yade_dir, into, &LOADING_FILES)
+/// Copies a loading run's files (as YADE wrote them) into a reference directory, its snapshots
+/// (only the report's pictures read them) if asked.
+pub fn copy_loading_files(yade_dir: &Path, into: &Path, snapshots: bool) -> Result<(), DemparError> {
+    let files: Vec<&str> = LOADING_FILES.into_iter().filter(|f| snapshots || !f.starts_with("snapshots/")).collect();
+    copy_tree(yade_dir, into, &files)
 }
 
 /// Writes a parity trace's digests (one per recorded step) into a reference directory.

@@ -63,8 +63,10 @@ impl RunKind for Loading<'_> {
         })
     }
 
-    fn record(&self, yade_dir: &Path, into: &Path) -> Result<(), DemparError> {
-        references::copy_loading_files(yade_dir, into)
+    fn record(&self, case: &ResolvedCase, yade_dir: &Path, into: &Path) -> Result<(), DemparError> {
+        // A paper case's snapshots are megabytes (tens in 3D) and drawn only for the map cases.
+        let snapshots = case.reference.is_none() || crate::report::paper::draws_maps(&case.name);
+        references::copy_loading_files(yade_dir, into, snapshots)
     }
 }
 

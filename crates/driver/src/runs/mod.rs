@@ -68,7 +68,7 @@ pub trait RunKind {
     fn check_yade(&self, case: &ResolvedCase, dir: &Path) -> Result<(), DemparError>;
     fn compare(&self, case: &ResolvedCase, rust: &Path, yade: YadeSide<'_>) -> Result<Comparison, DemparError>;
     /// Writes the recorded reference of YADE's run in `yade_dir` into `into`.
-    fn record(&self, yade_dir: &Path, into: &Path) -> Result<(), DemparError>;
+    fn record(&self, case: &ResolvedCase, yade_dir: &Path, into: &Path) -> Result<(), DemparError>;
 }
 
 /// The kind of run a case makes: the one place that decides it.

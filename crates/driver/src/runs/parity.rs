@@ -150,7 +150,7 @@ impl RunKind for Parity {
         Ok(Comparison { pass, failures, metrics, wall_s: WallTimes { rust: r.meta.wall_s, yade: yade_wall } })
     }
 
-    fn record(&self, yade_dir: &Path, into: &Path) -> Result<(), DemparError> {
+    fn record(&self, _case: &ResolvedCase, yade_dir: &Path, into: &Path) -> Result<(), DemparError> {
         references::write_trace_digests(yade_dir, into)
     }
 }

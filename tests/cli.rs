@@ -327,8 +327,8 @@ fn zero_threads_is_an_input_error_everywhere() {
     assert!(!d.path().join("x").exists(), "nothing written");
 }
 
-/// `dempar run` of a parity case says what it did (steps, steps/s) and, for a closed-form case,
-/// each figure with its verdict, also kept in summary.json.
+/// `dempar run` says what it did: steps and steps/s, and for a closed-form case each figure with
+/// its verdict (also kept in summary.json), for a loading case how it stopped and its peak.
 #[test]
 fn run_prints_a_summary_of_a_trace_run() {
     let d = tempfile::tempdir().unwrap();
@@ -347,4 +347,13 @@ fn run_prints_a_summary_of_a_trace_run() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["closed_form"]["check"], "head_on_impact");
     assert_eq!(s["closed_form"]["pass"], true);
+    // A loading run: steps, steps/s, how it stopped, the peak.
+    let o = dempar()
+        .current_dir(repo())
+        .args(["run", "fixtures/cases/small/tension-2d.json", "--engine", "rust", "--quiet", "--out"])
+        .arg(d.path().join("tension"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("steps/s, post_peak), peak ") && text.contains("bonds broken"), "{text}");
 }

@@ -352,11 +352,12 @@ fn run_cmd(
     }
     match dempar::results::loading::read_summary(out) {
         Ok(s) => println!(
-            "{}: {} engine, {} steps in {:.1} s ({}), peak {:.4e} Pa at strain {:.4e}, final {:.4e} Pa, {} bonds broken",
+            "{}: {} engine, {} steps in {:.1} s ({:.0} steps/s, {}), peak {:.4e} Pa at strain {:.4e}, final {:.4e} Pa, {} bonds broken",
             out.display(),
             s.meta.engine,
             s.meta.steps,
             s.meta.wall_s,
+            s.meta.steps as f64 / s.meta.wall_s.max(1e-9),
             s.meta.stop_reason,
             s.peak_stress,
             s.strain_at_peak,

@@ -51,6 +51,20 @@ fn paper_scale_compression_and_tension_match_live_yade() {
         }
     }
     assert!(d.path().join("report.html").is_file());
+    // paper.md: the same rows and trends as Markdown.
+    let md = std::fs::read_to_string(d.path().join("paper.md")).unwrap();
+    for r in rows {
+        let line = format!(
+            "| {} | {} | {} | {} | ",
+            r["case"].as_str().unwrap(),
+            r["engine"].as_str().unwrap(),
+            r["spheres"],
+            r["bonds"]
+        );
+        assert!(md.contains(&line), "{line} in {md}");
+    }
+    assert!(md.contains("| compression-2d-dmin1 | 0.00e0 | 0.00e0 | yes | pass |"), "{md}");
+    assert!(md.contains("## The paper's trends") && md.contains("compression cracks are vertical"), "{md}");
     // With two cases, only the crack trend has all it reads; the series are not judged.
     let trends = p["trends"].as_array().unwrap();
     let judged: Vec<&str> =

@@ -186,3 +186,55 @@ pub fn write(out: &Path, p: &Paper, dir: &dyn Fn(&str, Engine) -> Option<PathBuf
     crate::fsutil::write_atomic(&path, html.as_bytes())?;
     Ok(path)
 }
+
+/// `DIR/paper.md`: the table, the agreement and the trends as Markdown, to paste into a README
+/// or a validation report.
+pub fn markdown(p: &Paper) -> String {
+    let mut s = String::from("# Nitka & Tejchman in both engines\n\n");
+    let _ = writeln!(s, "YADE: {}.\n", p.yade_version.as_deref().unwrap_or("not run"));
+    s.push_str(
+        "| case | engine | spheres | bonds | peak (MPa) | strain at peak | E 10-40% (GPa) | ductility | \
+         past half the peak | steps | wall (s) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in &p.rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {:.3} | {:.3e} | {:.1} | {} | {} | {} | {:.1} |",
+            r.case,
+            r.engine,
+            r.spheres,
+            r.bonds,
+            r.peak_stress / 1e6,
+            r.strain_at_peak,
+            r.modulus / 1e9,
+            r.ductility.map(|d| format!("{d:.2}")).unwrap_or_else(|| "-".into()),
+            if r.post_peak_reached { "yes" } else { "no" },
+            r.steps,
+            r.wall_s
+        );
+    }
+    if !p.agreement.is_empty() {
+        s.push_str("\n## How the engines agree\n\n| case | peak error | strain-at-peak error | same curve | verdict |\n|---|---|---|---|---|\n");
+        for a in &p.agreement {
+            let _ = writeln!(
+                s,
+                "| {} | {:.2e} | {:.2e} | {} | {} |",
+                a.case,
+                a.peak_stress_rel_err,
+                a.strain_at_peak_rel_err,
+                if a.curve_identical { "yes" } else { "no" },
+                if a.pass { "pass" } else { "FAIL" }
+            );
+        }
+    }
+    s.push_str("\n## The paper's trends\n\n");
+    for t in &p.trends {
+        let verdict = match (t.judged, t.holds) {
+            (false, _) => "not judged",
+            (true, true) => "holds",
+            (true, false) => "**does not hold**",
+        };
+        let _ = writeln!(s, "- {} ({}): {verdict}. {}", t.name, t.engine, t.evidence);
+    }
+    s
+}

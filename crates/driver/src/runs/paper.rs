@@ -1,10 +1,10 @@
 //! `dempar paper`: the loading tests of Nitka & Tejchman's study (fixtures/cases/paper) in our
 //! engine and in YADE (live through the matrix, or its recorded references), then one row per
 //! case and engine, the paper's trends for each engine, how the two engines agree, and the
-//! report: `DIR/paper.json`, `DIR/report.html`.
+//! report: `DIR/paper.json`, `DIR/paper.md` (the same as Markdown), `DIR/report.html`.
 
 use super::matrix;
-use crate::case::{self, CaseKind, ResolvedCase};
+use crate::case::{CaseKind, ResolvedCase};
 use crate::compare::trends::{trends, PaperRow, Trend};
 use crate::error::DemparError;
 use crate::fsutil;
@@ -62,7 +62,8 @@ fn cases(req: &Request) -> Result<Vec<(PathBuf, ResolvedCase)>, DemparError> {
     let paths = if req.cases.is_empty() { vec![PathBuf::from("fixtures/cases/paper")] } else { req.cases.clone() };
     let mut out = Vec::new();
     for f in super::collect_cases(&paths)? {
-        let c = case::load(&f)?;
+        // Through the matrix's resolver, which keeps it for the plan that hashes it next.
+        let c = matrix::job_case(&f, &[])?;
         if !matches!(c.kind(), CaseKind::Loading(_)) {
             return Err(DemparError::Input(format!(
                 "{}: no `loading` section: dempar paper runs loading tests",
@@ -197,6 +198,7 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
     }
     let p = Paper { yade_version, yade_source, rows, trends: all_trends, agreement, runs: runs_dir };
     fsutil::write_atomic(&req.out.join("paper.json"), serde_json::to_string_pretty(&p).unwrap().as_bytes())?;
+    fsutil::write_atomic(&req.out.join("paper.md"), crate::report::paper::markdown(&p).as_bytes())?;
     let find_dir = |case: &str, engine: Engine| -> Option<PathBuf> {
         let i = cases.iter().position(|(_, c)| c.name == case)?;
         match (engine, &sides[i]) {

@@ -120,9 +120,66 @@ pub struct Tally {
 }
 
 pub fn tally(out: &Path, plan: &Plan) -> Tally {
+    tally_of(&plan.jobs.iter().map(|j| state(out, j)).collect::<Vec<_>>())
+}
+
+/// A submission's progress: when it started and which jobs were done before it. A job found
+/// done (cached from an earlier submission) took no time here, so it must not count as finished
+/// work when the time left is estimated: with 19 of 20 cached, that made one hour-long job look
+/// a second from the end.
+pub struct Progress {
+    started: std::time::Instant,
+    done_before: Vec<bool>,
+}
+
+impl Progress {
+    pub fn start(out: &Path, plan: &Plan) -> Self {
+        let done_before = plan.jobs.iter().map(|j| state(out, j) == JobState::Done).collect();
+        Progress { started: std::time::Instant::now(), done_before }
+    }
+
+    /// A progress line: how many jobs are done, running, failed, the time so far and an
+    /// estimate of what remains.
+    pub fn line(&self, out: &Path, plan: &Plan) -> String {
+        let states: Vec<JobState> = plan.jobs.iter().map(|j| state(out, j)).collect();
+        let t = tally_of(&states);
+        let el = self.started.elapsed().as_secs_f64();
+        let estimates: Vec<f64> = plan.jobs.iter().map(|j| j.estimate_s).collect();
+        let eta = match time_left_s(el, &self.done_before, &states, &estimates) {
+            Some(s) => format!(", about {s:.0} s left"),
+            None => String::new(),
+        };
+        format!(
+            "matrix: {}/{} done, {} running, {} failed, {} cancelled, {:.0} s elapsed{eta}",
+            t.done,
+            plan.jobs.len(),
+            t.running,
+            t.failed,
+            t.cancelled,
+            el
+        )
+    }
+}
+
+/// The time left, from the jobs finished in this submission: their planned estimates against the
+/// time they took (the parallelism is in the elapsed time), applied to the estimates of the jobs
+/// still to finish. None until one job has finished here, or when nothing is left.
+pub fn time_left_s(elapsed_s: f64, done_before: &[bool], states: &[JobState], estimates: &[f64]) -> Option<f64> {
+    let (mut finished, mut left) = (0.0, 0.0);
+    for ((&before, st), &e) in done_before.iter().zip(states).zip(estimates) {
+        match st {
+            JobState::Done if !before => finished += e,
+            JobState::Done | JobState::Failed => {}
+            _ => left += e,
+        }
+    }
+    (finished > 0.0 && left > 0.0).then(|| elapsed_s / finished * left)
+}
+
+fn tally_of(states: &[JobState]) -> Tally {
     let mut t = Tally::default();
-    for j in &plan.jobs {
-        match state(out, j) {
+    for st in states {
+        match st {
             JobState::Done => t.done += 1,
             JobState::Running => t.running += 1,
             JobState::Failed => t.failed += 1,
@@ -131,29 +188,6 @@ pub fn tally(out: &Path, plan: &Plan) -> Tally {
         }
     }
     t
-}
-
-/// A progress line: how many jobs are done, running, failed, the time so far and an estimate
-/// of what remains (from the finished jobs' times).
-pub fn progress_line(out: &Path, plan: &Plan, started: std::time::Instant) -> String {
-    let t = tally(out, plan);
-    let el = started.elapsed().as_secs_f64();
-    let left = plan.jobs.len() - t.done - t.failed;
-    // Elapsed time per finished job (the parallelism is in it already), times those left.
-    let eta = if t.done > 0 && left > 0 {
-        format!(", about {:.0} s left", el / t.done as f64 * left as f64)
-    } else {
-        String::new()
-    };
-    format!(
-        "matrix: {}/{} done, {} running, {} failed, {} cancelled, {:.0} s elapsed{eta}",
-        t.done,
-        plan.jobs.len(),
-        t.running,
-        t.failed,
-        t.cancelled,
-        el
-    )
 }
 
 /// A job that failed and was not rerun, with the end of its log.
@@ -187,4 +221,29 @@ pub fn failures(out: &Path, plan: &Plan) -> Vec<FailedJob> {
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{time_left_s, JobState::*};
+
+    #[test]
+    fn jobs_cached_before_the_submission_do_not_shorten_the_estimate() {
+        // 19 cached, one running: no estimate yet (it used to say "about 1 s left").
+        let mut before = vec![true; 19];
+        before.push(false);
+        let mut states = vec![Done; 19];
+        states.push(Running);
+        assert_eq!(time_left_s(600.0, &before, &states, &[100.0; 20]), None);
+    }
+
+    #[test]
+    fn the_estimate_scales_the_plans_bounds_by_the_time_finished_jobs_took() {
+        // Job 1 (bound 10 s) took 5 s here: job 2's bound of 30 s becomes 15 s.
+        let before = [true, false, false, false];
+        let states = [Done, Done, Missing, Failed];
+        let left = time_left_s(5.0, &before, &states, &[1000.0, 10.0, 30.0, 50.0]).unwrap();
+        assert!((left - 15.0).abs() < 1e-12, "{left}");
+        assert_eq!(time_left_s(5.0, &before, &[Done, Done, Done, Failed], &[1.0; 4]), None);
+    }
 }

@@ -2,7 +2,7 @@
 //! (`dempar matrix-task DIR INDEX`, the same command a Slurm array task runs), its output in
 //! `DIR/logs/<index>.log`.
 
-use super::{log_path, progress_line, Plan};
+use super::{log_path, Plan, Progress};
 use crate::error::DemparError;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 /// On SIGINT or SIGTERM the running tasks are sent SIGTERM and the error says so.
 pub fn run_local(out: &Path, plan: &Plan, indices: &[usize], jobs: usize, progress: bool) -> Result<(), DemparError> {
     let exe = std::env::current_exe().map_err(|e| DemparError::Engine(format!("the dempar executable: {e}")))?;
-    let started = Instant::now();
+    let tracker = Progress::start(out, plan);
     let mut queue = indices.iter().copied().peekable();
     let mut running: Vec<(usize, Child)> = Vec::new();
     let mut last = Instant::now();
@@ -54,12 +54,12 @@ pub fn run_local(out: &Path, plan: &Plan, indices: &[usize], jobs: usize, progre
         }
         if progress && last.elapsed() > Duration::from_secs(5) {
             last = Instant::now();
-            eprintln!("{}", progress_line(out, plan, started));
+            eprintln!("{}", tracker.line(out, plan));
         }
         std::thread::sleep(Duration::from_millis(100));
     }
     if progress {
-        eprintln!("{}", progress_line(out, plan, started));
+        eprintln!("{}", tracker.line(out, plan));
     }
     Ok(())
 }

@@ -2,7 +2,7 @@
 //! the same binary (`dempar matrix-task DIR K`), results on the shared file system; `--wait`
 //! follows it with `squeue` and accounts for every task with `sacct`.
 
-use super::{progress_line, Plan};
+use super::{Plan, Progress};
 use crate::error::DemparError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -178,7 +178,7 @@ fn queued(job_id: &str) -> Result<Vec<Queued>, DemparError> {
 /// up, naming the tasks and the reason, once every remaining task has been unable to start for
 /// `stuck_after_s`: a drained node or a held task would otherwise be waited for forever.
 pub fn wait(out: &Path, plan: &Plan, sub: &Submission, o: &SlurmOptions, progress: bool) -> Result<(), DemparError> {
-    let started = Instant::now();
+    let tracker = Progress::start(out, plan);
     let stuck_after = Duration::from_secs(o.stuck_after_s.unwrap_or(300));
     let mut stuck_since: Option<Instant> = None;
     let mut last = Instant::now();
@@ -189,7 +189,7 @@ pub fn wait(out: &Path, plan: &Plan, sub: &Submission, o: &SlurmOptions, progres
             last = Instant::now();
             eprintln!(
                 "{} (slurm job {}: {} tasks queued or running)",
-                progress_line(out, plan, started),
+                tracker.line(out, plan),
                 sub.job_id,
                 left.len()
             );

@@ -12,6 +12,8 @@ build:
 ## DEMPAR_REQUIRE_YADE=1, as in CI).
 test:
 	$(CARGO) test --workspace
+# The benches are not built by `cargo test`; a changed engine API must not leave them broken.
+	$(CARGO) check --workspace --benches
 
 ## Make sure YADE is installed (installs Debian's package when run as root).
 yade:

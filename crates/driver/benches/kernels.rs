@@ -67,14 +67,14 @@ fn collider(cr: &mut Criterion) {
     g.bench_function("full_sort_and_sweep", |b| {
         b.iter_batched(
             || (Collider::default(), dempar_engine::interactions::Interactions::default()),
-            |(mut c, mut ix)| c.run(&sim.bodies, &mut ix, -1.0, 0),
+            |(mut c, mut ix)| c.run(&sim.bodies, &sim.walls, &mut ix, &sim.settings, 0),
             BatchSize::LargeInput,
         )
     });
     let mut c = Collider::default();
     let mut ix = dempar_engine::interactions::Interactions::default();
-    c.run(&sim.bodies, &mut ix, -1.0, 0);
-    g.bench_function("incremental_insertion_sort", |b| b.iter(|| c.run(&sim.bodies, &mut ix, -1.0, 1)));
+    c.run(&sim.bodies, &sim.walls, &mut ix, &sim.settings, 0);
+    g.bench_function("incremental_insertion_sort", |b| b.iter(|| c.run(&sim.bodies, &sim.walls, &mut ix, &sim.settings, 1)));
     g.finish();
 }
 

@@ -75,6 +75,22 @@ fn a_local_matrix_runs_each_job_once() {
 }
 
 #[test]
+fn a_tasks_log_tells_how_far_its_loading_run_is() {
+    if !need_yade("a_tasks_log_tells_how_far_its_loading_run_is") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("m");
+    let args = ["fixtures/cases/small/compression-2d.json", "--engines", "rust,yade", "--backend", "local"];
+    matrix(&out, &args).env("DEMPAR_TASK_PROGRESS_S", "0").assert().code(0);
+    for (k, engine) in [(0, "rust"), (1, "yade")] {
+        let log = std::fs::read_to_string(out.join(format!("logs/{k}.log"))).unwrap();
+        let lines = log.lines().filter(|l| l.contains("progress: step ") && l.contains(" strain ")).count();
+        assert!(lines >= 2, "{engine}: {lines} progress lines in\n{log}");
+    }
+}
+
+#[test]
 fn bad_matrix_input_exits_2_before_anything_runs() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("m");

@@ -347,7 +347,7 @@ fn run_cmd(
     dempar::fsutil::create_dir_all(out.parent().unwrap_or(Path::new(".")))?;
     cfg.progress = !quiet;
     match engine {
-        Engine::Rust => runs::run_ours(&c, out, &runs::RunOptions { quiet, threads })?,
+        Engine::Rust => runs::run_ours(&c, out, &runs::RunOptions { quiet, threads, ..Default::default() })?,
         Engine::Yade => runs::run_yade(&cfg, &c, out)?,
     }
     match dempar::results::loading::read_summary(out) {

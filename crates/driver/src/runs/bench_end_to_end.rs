@@ -79,7 +79,7 @@ pub fn end_to_end(cfg: &YadeConfig, case: &ResolvedCase, threads: usize, out: &P
     }
     let (rd, yd) = (out.join("rust"), out.join("yade"));
     let (c0, t0) = (usage(libc::RUSAGE_SELF).0, Instant::now());
-    run_ours(case, &rd, &RunOptions { quiet: true, threads })?;
+    run_ours(case, &rd, &RunOptions { threads, ..RunOptions::default() })?;
     let (wall, (c1, rss)) = (t0.elapsed().as_secs_f64(), usage(libc::RUSAGE_SELF));
     let rust = whole("rust", threads, &rd, wall, c1 - c0, rss)?;
     let (y0, t0) = (usage(libc::RUSAGE_CHILDREN).0, Instant::now());

@@ -258,7 +258,7 @@ pub fn run_rust(
     sim.settings.integrate_orientations = false;
     let probe = Probe::new(lt, &sim, Vec3::from_array(case.gravity));
     let start_pos = sim.bodies.pos.clone();
-    let mut run = Recorder::new(lt, dir, opts.quiet);
+    let mut run = Recorder::new(lt, dir, opts);
     let t0 = Instant::now();
     build::bonding_step(case, &mut sim)?;
     track(&mut run.peak, &probe, &sim);
@@ -328,6 +328,7 @@ struct Recorder<'a> {
     lt: &'a ResolvedLoading,
     dir: &'a Path,
     quiet: bool,
+    progress_every: std::time::Duration,
     curve: String,
     events: String,
     bonds_initial: usize,
@@ -336,11 +337,12 @@ struct Recorder<'a> {
 }
 
 impl<'a> Recorder<'a> {
-    fn new(lt: &'a ResolvedLoading, dir: &'a Path, quiet: bool) -> Self {
+    fn new(lt: &'a ResolvedLoading, dir: &'a Path, opts: &RunOptions) -> Self {
         Recorder {
             lt,
             dir,
-            quiet,
+            quiet: opts.quiet,
+            progress_every: opts.progress_every,
             curve: format!("{CURVE_HEADER}\n"),
             events: format!("{EVENTS_HEADER}\n"),
             bonds_initial: 0,
@@ -369,7 +371,7 @@ impl<'a> Recorder<'a> {
     /// A progress line every 2 s: the remaining time is bounded by the strain still to go to
     /// the strain limit (a run past its peak stops sooner).
     fn progress(&mut self, row: &CurveRow, t0: Instant) {
-        if self.quiet || self.last_progress.elapsed().as_secs_f64() <= 2.0 {
+        if self.quiet || self.last_progress.elapsed() <= self.progress_every {
             return;
         }
         self.last_progress = Instant::now();

@@ -45,13 +45,15 @@ pub struct Comparison {
 pub struct RunOptions {
     /// No progress lines.
     pub quiet: bool,
+    /// How often a progress line is printed.
+    pub progress_every: std::time::Duration,
     /// Our engine's threads (the results do not depend on them).
     pub threads: usize,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { quiet: true, threads: 1 }
+        RunOptions { quiet: true, progress_every: std::time::Duration::from_secs(2), threads: 1 }
     }
 }
 

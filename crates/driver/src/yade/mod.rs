@@ -25,6 +25,8 @@ pub struct YadeConfig {
     pub timeout: Duration,
     /// Echo the script's `progress:` lines to stderr while it runs.
     pub progress: bool,
+    /// How often to echo one (the latest) of them.
+    pub progress_every: Duration,
     /// YADE's `-j`: 1 (the default) is the only run-to-run reproducible setting; more only for
     /// timing (`dempar bench --threads`).
     pub threads: u32,
@@ -35,7 +37,14 @@ impl YadeConfig {
     pub fn from_env(timeout: Duration, scripts_dir: Option<PathBuf>) -> Self {
         let program = std::env::var_os("DEMPAR_YADE").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("yade"));
         let scripts_dir = scripts_dir.or_else(|| std::env::var_os("DEMPAR_YADE_SCRIPTS").map(PathBuf::from));
-        YadeConfig { program, scripts_dir, timeout, progress: false, threads: 1 }
+        YadeConfig {
+            program,
+            scripts_dir,
+            timeout,
+            progress: false,
+            progress_every: Duration::from_secs(2),
+            threads: 1,
+        }
     }
 
     /// The executable's full path, or an error saying how to install YADE.
@@ -149,7 +158,7 @@ impl YadeConfig {
                     });
                 }
                 Ok(None) => {
-                    if self.progress && last_echo.elapsed() > Duration::from_secs(2) {
+                    if self.progress && last_echo.elapsed() > self.progress_every {
                         last_echo = Instant::now();
                         if let Some(line) = last_progress_line(&dir.join("yade.stdout")) {
                             if line != echoed {

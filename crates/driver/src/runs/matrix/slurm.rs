@@ -187,12 +187,7 @@ pub fn wait(out: &Path, plan: &Plan, sub: &Submission, o: &SlurmOptions, progres
         let left = queued(&sub.job_id)?;
         if progress && last.elapsed() > Duration::from_secs(5) {
             last = Instant::now();
-            eprintln!(
-                "{} (slurm job {}: {} tasks queued or running)",
-                tracker.line(out, plan),
-                sub.job_id,
-                left.len()
-            );
+            eprintln!("{} (slurm job {}: {} tasks queued or running)", tracker.line(out, plan), sub.job_id, left.len());
         }
         if left.is_empty() {
             return Ok(());

@@ -30,13 +30,14 @@ pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
     })?;
     eprintln!("matrix task {index}: {} in {}", job.label, job.engine);
     write_status(out, job, JobState::Running, None, None);
+    let progress_every = task_progress_every();
     let t0 = Instant::now();
     let result = (|| {
         let case = job_case(&job.case_file, &job.params)?;
         staged(&out.join(&job.dir), |d| {
             match job.engine {
                 Engine::Rust => {
-                    let o = RunOptions { threads: plan.threads, ..RunOptions::default() };
+                    let o = RunOptions { quiet: false, progress_every, threads: plan.threads };
                     crate::runs::kind_of(&case).run_ours(&case, d, &o)?
                 }
                 Engine::Yade => {
@@ -44,6 +45,7 @@ pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
                     let timeout = plan.yade.timeout_s.max(3.0 * job.estimate_s);
                     let mut cfg = YadeConfig::from_env(Duration::from_secs_f64(timeout), plan.yade.scripts_dir.clone());
                     cfg.program = plan.yade.program.clone();
+                    (cfg.progress, cfg.progress_every) = (true, progress_every);
                     run_yade_here(&cfg, &case, d)?
                 }
             }
@@ -63,4 +65,15 @@ pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
         Err(e) => write_status(out, job, JobState::Failed, Some(e), wall),
     }
     result
+}
+
+/// How often a task's log gets a progress line (step, strain, stress and the time left, from
+/// either engine), so that `tail logs/N.log` tells how far an hours-long job is:
+/// `DEMPAR_TASK_PROGRESS_S` seconds, 60 by default.
+fn task_progress_every() -> Duration {
+    std::env::var("DEMPAR_TASK_PROGRESS_S")
+        .ok()
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|s| s.is_finite() && *s >= 0.0)
+        .map_or(Duration::from_secs(60), Duration::from_secs_f64)
 }

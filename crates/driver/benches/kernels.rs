@@ -74,9 +74,60 @@ fn collider(cr: &mut Criterion) {
     let mut c = Collider::default();
     let mut ix = dempar_engine::interactions::Interactions::default();
     c.run(&sim.bodies, &sim.walls, &mut ix, &sim.settings, 0);
-    g.bench_function("incremental_insertion_sort", |b| b.iter(|| c.run(&sim.bodies, &sim.walls, &mut ix, &sim.settings, 1)));
+    g.bench_function("incremental_insertion_sort", |b| {
+        b.iter(|| c.run(&sim.bodies, &sim.walls, &mut ix, &sim.settings, 1))
+    });
     g.finish();
 }
 
-criterion_group!(benches, contact_kernel, whole_step, collider);
+/// What nalgebra would cost in the kernels (issue 15 asked, keeping the columns if slower): the
+/// 3D contact geometry's vector part (branch vector, distance, normal, overlap, relative
+/// velocity at the contact point) over the bench cube's real contacts, from Vec3 columns in
+/// Eigen's association and from nalgebra `Vector3` columns with its own `norm` and `cross`.
+fn vector_types(cr: &mut Criterion) {
+    use dempar_engine::nalgebra::Vector3;
+    use dempar_engine::Vec3;
+    let (_, sim) = bonded("fixtures/cases/bench/compression-3d.json");
+    let ix = &sim.interactions;
+    let pairs: Vec<(usize, usize)> =
+        (0..ix.len()).filter(|&k| ix.real[k]).map(|k| (ix.id1[k] as usize, ix.id2[k] as usize)).collect();
+    let b = &sim.bodies;
+    let na = |c: &[Vec3]| c.iter().map(|&v| Vector3::from(v)).collect::<Vec<Vector3<f64>>>();
+    let (npos, nvel, nang) = (na(&b.pos), na(&b.vel), na(&b.ang_vel));
+    let mut g = cr.benchmark_group("vector_types/contact_geometry-3d");
+    g.throughput(Throughput::Elements(pairs.len() as u64));
+    g.bench_function("vec3_eigen_order", |bench| {
+        bench.iter(|| {
+            let mut acc = Vec3::ZERO;
+            for &(i, j) in &pairs {
+                let d = b.pos[j] - b.pos[i];
+                let dist = d.norm();
+                let n = d / dist;
+                let un = b.radius[i] + b.radius[j] - dist;
+                let c = b.pos[i] + n * (b.radius[i] - 0.5 * un);
+                let rel = (b.vel[j] + b.ang_vel[j].cross(c - b.pos[j])) - (b.vel[i] + b.ang_vel[i].cross(c - b.pos[i]));
+                acc += rel - n * n.dot(rel);
+            }
+            std::hint::black_box(acc)
+        })
+    });
+    g.bench_function("nalgebra", |bench| {
+        bench.iter(|| {
+            let mut acc = Vector3::zeros();
+            for &(i, j) in &pairs {
+                let d = npos[j] - npos[i];
+                let dist = d.norm();
+                let n = d / dist;
+                let un = b.radius[i] + b.radius[j] - dist;
+                let c = npos[i] + n * (b.radius[i] - 0.5 * un);
+                let rel = (nvel[j] + nang[j].cross(&(c - npos[j]))) - (nvel[i] + nang[i].cross(&(c - npos[i])));
+                acc += rel - n * n.dot(&rel);
+            }
+            std::hint::black_box(acc)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, contact_kernel, whole_step, collider, vector_types);
 criterion_main!(benches);

@@ -24,7 +24,9 @@ pub mod wall;
 
 pub use material::CohFrictMaterial;
 pub use math::{Quat, Vec3};
+/// The linear-algebra crate of the public API, re-exported so that callers use the same version.
+pub use nalgebra;
 pub use scene::{BlockedDofs, ExternalLoad, SphereMass, SphereSpec};
 pub use settings::{BondSettings, LawSettings, Settings};
-pub use simulation::{BondBreak, BondCohesion, BondStart, BreakMode, Simulation};
+pub use simulation::{BodyState, BondBreak, BondCohesion, BondStart, BreakMode, Simulation};
 pub use wall::{FrictMaterial, WallSpec, Walls};

@@ -1,6 +1,9 @@
 //! 3-vectors and quaternions whose every operation is evaluated in the order YADE's Eigen build
-//! uses (spec section 0). A general linear-algebra crate is not used here on purpose: bit-for-bit
-//! parity depends on the exact association of each sum, which such crates do not promise.
+//! uses (spec section 0). The engine's public API speaks nalgebra (`Vector3<f64>`,
+//! `UnitQuaternion<f64>`: the conversions below copy components, so they are exact), but the
+//! columns and kernels keep these types: bit-for-bit parity depends on the association of each
+//! sum, and nalgebra's `dot` associates a 3-vector's products left to right where Eigen's
+//! unrolled reduction adds the last two first (`nalgebra_dot_is_not_eigens` below).
 
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
@@ -233,6 +236,43 @@ impl Mul for Quat {
     }
 }
 
+impl From<nalgebra::Vector3<f64>> for Vec3 {
+    #[inline]
+    fn from(v: nalgebra::Vector3<f64>) -> Vec3 {
+        Vec3::new(v.x, v.y, v.z)
+    }
+}
+
+impl From<Vec3> for nalgebra::Vector3<f64> {
+    #[inline]
+    fn from(v: Vec3) -> nalgebra::Vector3<f64> {
+        nalgebra::Vector3::new(v.x, v.y, v.z)
+    }
+}
+
+impl From<[f64; 3]> for Vec3 {
+    #[inline]
+    fn from(a: [f64; 3]) -> Vec3 {
+        Vec3::from_array(a)
+    }
+}
+
+impl From<nalgebra::UnitQuaternion<f64>> for Quat {
+    #[inline]
+    fn from(q: nalgebra::UnitQuaternion<f64>) -> Quat {
+        Quat::new(q.w, q.i, q.j, q.k)
+    }
+}
+
+impl From<Quat> for nalgebra::UnitQuaternion<f64> {
+    /// Unchecked: the integrator keeps orientations normalised in YADE's arithmetic, and
+    /// renormalising here in nalgebra's would change their last bits.
+    #[inline]
+    fn from(q: Quat) -> nalgebra::UnitQuaternion<f64> {
+        nalgebra::UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(q.w, q.x, q.y, q.z))
+    }
+}
+
 /// C's `pow`, as Python's `**` calls it. The exponent is hidden from the optimizer, which would
 /// otherwise turn `powf(x, 2.0)` into `x * x`: glibc's pow(x, 2) is not always the correctly
 /// rounded square (for r = 0.001153130379927686 it is one ulp above r*r, which changed a
@@ -265,6 +305,25 @@ mod tests {
         let left_to_right = (1.0 + 1e-16) + 1e-16;
         assert_eq!(left_to_right, 1.0);
         assert_eq!(a.dot(Vec3::new(1.0, 1.0, 1.0)), 1.0 + 2e-16);
+    }
+
+    #[test]
+    fn nalgebra_dot_is_not_eigens() {
+        // Why the kernels keep Vec3: the same values as above, summed left to right by nalgebra.
+        let (a, b) = (nalgebra::Vector3::new(1.0, 1e-16, 1e-16), nalgebra::Vector3::new(1.0, 1.0, 1.0));
+        assert_eq!(a.dot(&b), 1.0);
+        assert_eq!(Vec3::from(a).dot(Vec3::from(b)), 1.0 + 2e-16);
+    }
+
+    #[test]
+    fn nalgebra_conversions_are_exact() {
+        let v = Vec3::new(0.1, -2.5e-17, f64::MIN_POSITIVE);
+        let n: nalgebra::Vector3<f64> = v.into();
+        assert_eq!(Vec3::from(n), v);
+        let q = Quat::from_angle_axis(0.3, Vec3::new(0.6, 0.0, 0.8)).normalized();
+        let u: nalgebra::UnitQuaternion<f64> = q.into();
+        assert_eq!(Quat::from(u), q);
+        assert!((u.angle() - 0.3).abs() < 1e-15, "the same rotation in nalgebra's terms");
     }
 
     #[test]

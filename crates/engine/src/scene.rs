@@ -181,6 +181,22 @@ pub struct SphereSpec {
     pub mass: Option<SphereMass>,
 }
 
+impl SphereSpec {
+    /// A free sphere at rest with its material's density: `pos` as nalgebra's `Vector3<f64>`,
+    /// a `Vec3` or `[x, y, z]`.
+    pub fn at(pos: impl Into<Vec3>, radius: f64, material: usize) -> Self {
+        SphereSpec {
+            pos: pos.into(),
+            radius,
+            material,
+            blocked: BlockedDofs::NONE,
+            vel: Vec3::ZERO,
+            ang_vel: Vec3::ZERO,
+            mass: None,
+        }
+    }
+}
+
 impl Bodies {
     pub fn len(&self) -> usize {
         self.pos.len()

@@ -52,6 +52,17 @@ pub struct BondBreak {
     pub mode: BreakMode,
 }
 
+/// One sphere's state, as `Simulation::body` gives it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyState {
+    pub pos: nalgebra::Vector3<f64>,
+    pub vel: nalgebra::Vector3<f64>,
+    pub ang_vel: nalgebra::Vector3<f64>,
+    pub ori: nalgebra::UnitQuaternion<f64>,
+    pub force: nalgebra::Vector3<f64>,
+    pub torque: nalgebra::Vector3<f64>,
+}
+
 pub struct Simulation {
     /// What the scene is run with (YADE's attributes); the caller may change them between steps.
     pub settings: Settings,
@@ -223,6 +234,20 @@ impl Simulation {
             (self.walls.force[w], self.walls.torque[w])
         } else {
             (self.bodies.force[id], self.bodies.torque[id])
+        }
+    }
+
+    /// Sphere `id`'s state in nalgebra's types, for callers of the engine (copied out of the
+    /// columns, exactly). Its force and torque are those of the last step's contacts and loads.
+    pub fn body(&self, id: usize) -> BodyState {
+        let b = &self.bodies;
+        BodyState {
+            pos: b.pos[id].into(),
+            vel: b.vel[id].into(),
+            ang_vel: b.ang_vel[id].into(),
+            ori: b.ori[id].into(),
+            force: b.force[id].into(),
+            torque: b.torque[id].into(),
         }
     }
 

@@ -194,6 +194,48 @@ fn bench_reports_both_engines_and_their_ratio() {
 }
 
 #[test]
+fn bench_savings_turn_each_stage_off_alone_and_keep_the_bits() {
+    if !need_yade("bench_savings_turn_each_stage_off_alone_and_keep_the_bits") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    // A loading run (one layer, no moment law), so that spheres move, contacts come and go and
+    // the collider has work to skip.
+    let case = repo().join("fixtures/cases/small/compression-2d.json");
+    let a = dempar()
+        .arg("bench")
+        .arg(&case)
+        .args(["--steps", "400", "--savings", "--json", "--out"])
+        .arg(d.path())
+        .assert()
+        .code(0);
+    let b: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
+    let s = b["savings"].as_array().unwrap();
+    let stages: Vec<&str> = s.iter().map(|x| x["stage"].as_str().unwrap()).collect();
+    assert_eq!(
+        stages,
+        [
+            "planar kernel (one-layer scene)",
+            "no orientation integration (no moment law)",
+            "collider skip (Verlet distance)"
+        ]
+    );
+    for x in s {
+        // Each run without one saving ends in the very state of the run with all of them.
+        assert_eq!(x["same_result"], true, "{x}");
+        assert_eq!(x["steps_per_s_with"], b["rust"]["steps_per_s"]);
+        let (with, without) = (x["steps_per_s_with"].as_f64().unwrap(), x["steps_per_s_without"].as_f64().unwrap());
+        assert_eq!(x["speedup"].as_f64().unwrap(), with / without, "{x}");
+    }
+    // The collider skip is real: with it the collider ran in few of the steps (none here: no
+    // sphere moves by the Verlet distance in 400 steps), without it in every one.
+    let runs = b["rust"]["collider_runs"].as_u64().unwrap();
+    assert!(runs < 100, "{runs} collider runs in 400 steps");
+    assert_eq!(s[2]["collider_runs_without"], 400);
+    assert_eq!(s[0]["collider_runs_without"], runs);
+}
+
+#[test]
 fn bench_on_two_threads_runs_both_engines_on_two_threads() {
     if !need_yade("bench_on_two_threads_runs_both_engines_on_two_threads") {
         return;

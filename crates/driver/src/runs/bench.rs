@@ -38,6 +38,9 @@ pub struct EngineBench {
     /// equal digests mean bit-identical runs.
     #[serde(skip)]
     pub state_digest: u64,
+    /// How many times our collider ran during the timed steps (ours only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collider_runs: Option<u64>,
 }
 
 impl EngineBench {
@@ -70,10 +73,13 @@ pub struct Stages {
     pub planar_kernel: bool,
     /// No orientation integration when nothing reads orientations (no moment law).
     pub skip_orientations: bool,
+    /// The collider run only when a body has moved by more than the Verlet distance (YADE's
+    /// `verletDist`); without it, every step (`verletDist = 0`), with exact bounding boxes.
+    pub collider_skip: bool,
 }
 
 impl Stages {
-    pub const ALL_SAVINGS: Stages = Stages { planar_kernel: true, skip_orientations: true };
+    pub const ALL_SAVINGS: Stages = Stages { planar_kernel: true, skip_orientations: true, collider_skip: true };
 }
 
 #[derive(Debug, Serialize)]
@@ -83,7 +89,11 @@ pub struct Saving {
     pub steps_per_s_with: f64,
     pub steps_per_s_without: f64,
     pub speedup: f64,
-    /// Whether the run without it ended in the same state, bit for bit (it must).
+    /// Our collider's runs during the steps without this saving (with it: `rust.collider_runs`).
+    pub collider_runs_without: Option<u64>,
+    /// Whether the run without it ended in the same state, bit for bit: it must for the
+    /// planar kernel and the orientation skip; the collider run every step finds the same
+    /// contacts but may store them in another order, and the forces' sums follow that order.
     pub same_result: bool,
 }
 
@@ -102,7 +112,11 @@ pub fn bench_rust_with(
     // Without the moment law nothing reads orientations, and the bench records none.
     sim.settings.integrate_orientations = !stages.skip_orientations;
     sim.settings.planar_kernel = stages.planar_kernel;
+    if !stages.collider_skip {
+        sim.settings.verlet_dist = 0.0;
+    }
     build::bonding_step(case, &mut sim)?;
+    let runs0 = sim.collider().runs;
     let (t0, c0) = (Instant::now(), process_cpu_s());
     sim.run(steps);
     let (wall, cpu) = (t0.elapsed().as_secs_f64(), process_cpu_s() - c0);
@@ -118,6 +132,7 @@ pub fn bench_rust_with(
         ns_per_interaction_step: 0.0,
         cpu_s: cpu,
         state_digest: state_digest(&sim),
+        collider_runs: Some(sim.collider().runs - runs0),
     }
     .finish())
 }
@@ -167,6 +182,7 @@ pub fn savings(
     for (stage, without) in [
         ("planar kernel (one-layer scene)", Stages { planar_kernel: false, ..all }),
         ("no orientation integration (no moment law)", Stages { skip_orientations: false, ..all }),
+        ("collider skip (Verlet distance)", Stages { collider_skip: false, ..all }),
     ] {
         let b = bench_rust_with(case, steps, threads, without)?;
         out.push(Saving {
@@ -174,6 +190,7 @@ pub fn savings(
             steps_per_s_with: with.steps_per_s,
             steps_per_s_without: b.steps_per_s,
             speedup: with.steps_per_s / b.steps_per_s,
+            collider_runs_without: b.collider_runs,
             same_result: b.state_digest == with.state_digest,
         });
     }

@@ -178,7 +178,8 @@ fn a_cancelled_slurm_task_is_the_only_one_run_again() {
     // Follow the array to its end: task 0 completes, task 1 is cancelled.
     let mut wait = args.clone();
     wait.push("--wait");
-    // (Submitting again while task 0 still runs would submit it too: wait for the array first.)
+    // (Submitting again while task 0 still runs would follow it; this test wants the tasks' end
+    // states first.)
     let until = std::time::Instant::now() + std::time::Duration::from_secs(300);
     loop {
         let q = std::process::Command::new("squeue").args(["-h", "-r", "-j", &job]).output().unwrap();
@@ -218,6 +219,37 @@ fn a_task_that_cannot_start_ends_the_wait_with_its_reason() {
     assert!(err.contains(&format!("{job}_0 (JobHeldUser)")) && err.contains("could start for 3 s"), "{err}");
     assert_eq!(String::from_utf8_lossy(&q.stdout).trim(), "PENDING", "the task stays queued");
     assert!(t0.elapsed() < std::time::Duration::from_secs(60), "gave up in {:?}", t0.elapsed());
+}
+
+/// Submitting a matrix again while an earlier array still has its tasks queued or running
+/// follows those tasks instead of submitting them twice.
+#[test]
+fn a_second_submission_follows_the_tasks_still_queued_instead_of_submitting_them_again() {
+    if !need_slurm("a_second_submission_follows_the_tasks_still_queued") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("m");
+    let args = [CASES[0], "--engines", "rust", "--backend", "slurm", "--sbatch-arg=--hold"];
+    let first = json_of(&matrix(&out, &args).assert().code(0).get_output().stdout);
+    let job = first["slurm"]["job_id"].as_str().unwrap().to_string();
+    assert_eq!(first["ran"], serde_json::json!([0]));
+    let again = matrix(&out, &args).assert().code(0);
+    let second = json_of(&again.get_output().stdout);
+    let released = std::process::Command::new("scontrol").args(["release", &job]).status().unwrap().success();
+    assert_eq!(second["ran"], serde_json::json!([]), "nothing submitted twice: {second}");
+    assert_eq!(second["slurm"]["job_id"], job.as_str(), "{second}");
+    assert_eq!(second["followed"], serde_json::json!([job]), "{second}");
+    let subs: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("slurm-submissions.json")).unwrap()).unwrap();
+    assert_eq!(subs.as_array().unwrap().len(), 1, "one array submitted in all: {subs}");
+    assert!(released);
+    // Released, the same command with --wait follows the first array to its end.
+    let mut wait = args.to_vec();
+    wait.push("--wait");
+    let third = json_of(&matrix(&out, &wait).assert().code(0).get_output().stdout);
+    assert_eq!(third["ran"], serde_json::json!([]), "{third}");
+    assert_eq!(third["tally"]["done"], 1, "{third}");
 }
 
 #[test]

@@ -300,6 +300,9 @@ pub struct Outcome {
     pub failed: Vec<FailedJob>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub slurm: Option<slurm::Submission>,
+    /// Earlier arrays whose tasks were still queued or running: followed, not submitted again.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub followed: Vec<String>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub accounting: Vec<slurm::Accounted>,
     /// The verdict of every case both engines ran (when the jobs are done).
@@ -320,6 +323,7 @@ pub fn run(cfg: &YadeConfig, req: &Request, o: &Options) -> Result<Outcome, Demp
         tally: Tally::default(),
         failed: vec![],
         slurm: None,
+        followed: vec![],
         accounting: vec![],
         verdict: None,
     };
@@ -330,20 +334,41 @@ pub fn run(cfg: &YadeConfig, req: &Request, o: &Options) -> Result<Outcome, Demp
         }
         Backend::Slurm if indices.is_empty() => true,
         Backend::Slurm => {
-            let sub = slurm::submit(req.out, &plan, &indices, &o.slurm)?;
-            if o.progress {
-                eprintln!(
-                    "matrix: slurm job {} with {} tasks ({})",
-                    sub.job_id,
-                    indices.len(),
-                    req.out.join("matrix.sbatch").display()
-                );
+            // Tasks of an earlier submission still queued or running are followed, not
+            // submitted again.
+            let mut subs = Vec::new();
+            for (prev, busy) in slurm::in_flight(req.out)? {
+                if o.progress {
+                    eprintln!(
+                        "matrix: slurm job {} (an earlier submission) still has {} tasks queued or running: \
+                         following them, not submitting them again",
+                        prev.job_id,
+                        busy.len()
+                    );
+                }
+                out.ran.retain(|k| !busy.contains(k));
+                out.followed.push(prev.job_id.clone());
+                subs.push(prev);
+            }
+            if !out.ran.is_empty() {
+                let sub = slurm::submit(req.out, &plan, &out.ran, &o.slurm)?;
+                if o.progress {
+                    eprintln!(
+                        "matrix: slurm job {} with {} tasks ({})",
+                        sub.job_id,
+                        out.ran.len(),
+                        req.out.join("matrix.sbatch").display()
+                    );
+                }
+                subs.push(sub);
             }
             if o.wait {
-                slurm::wait(req.out, &plan, &sub, &o.slurm, o.progress)?;
-                out.accounting = slurm::accounting(&sub);
+                for sub in &subs {
+                    slurm::wait(req.out, &plan, sub, &o.slurm, o.progress)?;
+                    out.accounting.extend(slurm::accounting(sub));
+                }
             }
-            out.slurm = Some(sub);
+            out.slurm = subs.pop();
             o.wait
         }
     };

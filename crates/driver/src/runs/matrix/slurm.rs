@@ -122,7 +122,35 @@ pub fn submit(out: &Path, plan: &Plan, indices: &[usize], o: &SlurmOptions) -> R
     }
     let sub = Submission { job_id: id, indices: indices.to_vec() };
     crate::fsutil::write_atomic(&out.join("slurm-job.json"), serde_json::to_string_pretty(&sub).unwrap().as_bytes())?;
+    let mut all = submissions(out);
+    all.push(sub.clone());
+    crate::fsutil::write_atomic(&out.join(SUBMISSIONS), serde_json::to_string_pretty(&all).unwrap().as_bytes())?;
     Ok(sub)
+}
+
+/// Every array submitted for this directory, oldest first (`slurm-job.json` is the latest).
+const SUBMISSIONS: &str = "slurm-submissions.json";
+
+fn submissions(out: &Path) -> Vec<Submission> {
+    std::fs::read_to_string(out.join(SUBMISSIONS)).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default()
+}
+
+/// The earlier submissions for this directory that still have tasks queued or running, with
+/// those tasks' job indices (task K runs job K). A new submission must not run them twice: a
+/// pending task is "missing" and a running one may be a dead one's status, so the files alone
+/// cannot tell; squeue can.
+pub fn in_flight(out: &Path) -> Result<Vec<(Submission, Vec<usize>)>, DemparError> {
+    let mut found = Vec::new();
+    for sub in submissions(out) {
+        let busy: Vec<usize> = queued(&sub.job_id)?
+            .iter()
+            .filter_map(|q| q.task.rsplit_once('_').and_then(|(_, k)| k.parse().ok()))
+            .collect();
+        if !busy.is_empty() {
+            found.push((sub, busy));
+        }
+    }
+    Ok(found)
 }
 
 /// A task that squeue still lists: its state and, when pending, why.

@@ -199,8 +199,8 @@ fn bench_savings_turn_each_stage_off_alone_and_keep_the_bits() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    // A loading run (one layer, no moment law), so that spheres move, contacts come and go and
-    // the collider has work to skip.
+    // A loading run (one layer, no moment law), so that spheres move and the planar kernel and
+    // the orientation skip apply.
     let case = repo().join("fixtures/cases/small/compression-2d.json");
     let a = dempar()
         .arg("bench")
@@ -221,7 +221,8 @@ fn bench_savings_turn_each_stage_off_alone_and_keep_the_bits() {
         ]
     );
     for x in s {
-        // Each run without one saving ends in the very state of the run with all of them.
+        // Each run without one saving ends in the very state of the run with all of them (the
+        // collider's too here, where no new contact comes within reach in 400 steps).
         assert_eq!(x["same_result"], true, "{x}");
         assert_eq!(x["steps_per_s_with"], b["rust"]["steps_per_s"]);
         let (with, without) = (x["steps_per_s_with"].as_f64().unwrap(), x["steps_per_s_without"].as_f64().unwrap());

@@ -243,6 +243,13 @@ fn a_second_submission_follows_the_tasks_still_queued_instead_of_submitting_them
     let subs: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("slurm-submissions.json")).unwrap()).unwrap();
     assert_eq!(subs.as_array().unwrap().len(), 1, "one array submitted in all: {subs}");
+    // The same job with other inputs while its task is still queued: that task would run the
+    // new plan with the old binary, so nothing is written or submitted.
+    let changed = [CASES[0], "--engines", "rust", "--backend", "slurm", "--param", "damping=0.3"];
+    matrix(&out, &changed)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(format!("slurm job {job} still has task 0 queued or running")));
     assert!(released);
     // Released, the same command with --wait follows the first array to its end.
     let mut wait = args.to_vec();

@@ -35,7 +35,14 @@ fn a_scene_made_of_nalgebra_vectors_runs_as_one_made_of_vec3() {
     let from_vec3 = run(vec![a2, b2], 200);
 
     for id in 0..2 {
-        assert_eq!(from_nalgebra.body(id), from_vec3.body(id), "sphere {id}");
+        let (a, b) = (from_nalgebra.body(id), from_vec3.body(id));
+        assert_eq!(
+            (a.pos, a.vel, a.ang_vel, a.force, a.torque),
+            (b.pos, b.vel, b.ang_vel, b.force, b.torque),
+            "sphere {id}"
+        );
+        // (nalgebra's UnitQuaternion == takes q and -q as equal: compare the components.)
+        assert_eq!(Quat::from(a.ori), Quat::from(b.ori), "sphere {id}");
     }
     let s = from_nalgebra.body(1);
     let bodies = &from_nalgebra.bodies;

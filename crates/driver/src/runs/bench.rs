@@ -93,7 +93,8 @@ pub struct Saving {
     pub collider_runs_without: Option<u64>,
     /// Whether the run without it ended in the same state, bit for bit: it must for the
     /// planar kernel and the orientation skip; the collider run every step finds the same
-    /// contacts but may store them in another order, and the forces' sums follow that order.
+    /// contacts, but where new ones come within reach it may store them in another order, and
+    /// the forces' sums follow that order.
     pub same_result: bool,
 }
 

@@ -123,29 +123,79 @@ pub fn tally(out: &Path, plan: &Plan) -> Tally {
     tally_of(&plan.jobs.iter().map(|j| state(out, j)).collect::<Vec<_>>())
 }
 
-/// A submission's progress: when it started and which jobs were done before it. A job found
-/// done (cached from an earlier submission) took no time here, so it must not count as finished
-/// work when the time left is estimated: with 19 of 20 cached, that made one hour-long job look
-/// a second from the end.
+/// A submission's progress: when it started and, for each job it runs or follows, where that
+/// job stood then. Only a job that had not started then and has finished since tells how fast
+/// the work goes: a job found done (cached) took no time here, and one already running had been
+/// running for an unknown time (with 19 of 20 cached, counting them made an hour-long job look a
+/// second from the end).
 pub struct Progress {
     started: std::time::Instant,
-    done_before: Vec<bool>,
+    tracked: Vec<Tracked>,
+}
+
+struct Tracked {
+    index: usize,
+    running_at_start: bool,
+    /// Its status file's text at the start: a failed or cancelled job has ended in this
+    /// submission once the file says something else.
+    status_at_start: Option<String>,
+}
+
+/// Where one tracked job stands for the estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Course {
+    /// Not ended yet.
+    Pending,
+    /// Ended in this submission, done, having not yet started at its start: its estimate and
+    /// the elapsed time measure the pace.
+    Measured,
+    /// Ended otherwise (failed, cancelled, or done after it was already running).
+    Ended,
 }
 
 impl Progress {
-    pub fn start(out: &Path, plan: &Plan) -> Self {
-        let done_before = plan.jobs.iter().map(|j| state(out, j) == JobState::Done).collect();
-        Progress { started: std::time::Instant::now(), done_before }
+    /// `tracked`: the jobs this submission runs or follows.
+    pub fn start(out: &Path, plan: &Plan, tracked: &[usize]) -> Self {
+        let tracked = tracked
+            .iter()
+            .map(|&k| {
+                let j = &plan.jobs[k];
+                Tracked {
+                    index: k,
+                    running_at_start: state(out, j) == JobState::Running,
+                    status_at_start: std::fs::read_to_string(status_path(out, j)).ok(),
+                }
+            })
+            .collect();
+        Progress { started: std::time::Instant::now(), tracked }
+    }
+
+    fn courses(&self, out: &Path, plan: &Plan) -> Vec<(f64, Course)> {
+        self.tracked
+            .iter()
+            .map(|t| {
+                let j = &plan.jobs[t.index];
+                let course = match state(out, j) {
+                    JobState::Done if t.running_at_start => Course::Ended,
+                    JobState::Done => Course::Measured,
+                    JobState::Failed | JobState::Cancelled
+                        if std::fs::read_to_string(status_path(out, j)).ok() != t.status_at_start =>
+                    {
+                        Course::Ended
+                    }
+                    _ => Course::Pending,
+                };
+                (j.estimate_s, course)
+            })
+            .collect()
     }
 
     /// A progress line: how many jobs are done, running, failed, the time so far and an
     /// estimate of what remains.
     pub fn line(&self, out: &Path, plan: &Plan) -> String {
-        let states: Vec<JobState> = plan.jobs.iter().map(|j| state(out, j)).collect();
-        let t = tally_of(&states);
+        let t = tally(out, plan);
         let el = self.started.elapsed().as_secs_f64();
-        let estimates: Vec<f64> = plan.jobs.iter().map(|j| j.estimate_s).collect();
-        let eta = match time_left_s(el, &self.done_before, &states, &estimates) {
+        let eta = match time_left_s(el, &self.courses(out, plan)) {
             Some(s) => format!(", about {s:.0} s left"),
             None => String::new(),
         };
@@ -161,19 +211,13 @@ impl Progress {
     }
 }
 
-/// The time left, from the jobs finished in this submission: their planned estimates against the
-/// time they took (the parallelism is in the elapsed time), applied to the estimates of the jobs
-/// still to finish. None until one job has finished here, or when nothing is left.
-pub fn time_left_s(elapsed_s: f64, done_before: &[bool], states: &[JobState], estimates: &[f64]) -> Option<f64> {
-    let (mut finished, mut left) = (0.0, 0.0);
-    for ((&before, st), &e) in done_before.iter().zip(states).zip(estimates) {
-        match st {
-            JobState::Done if !before => finished += e,
-            JobState::Done | JobState::Failed => {}
-            _ => left += e,
-        }
-    }
-    (finished > 0.0 && left > 0.0).then(|| elapsed_s / finished * left)
+/// The time left: the estimates of the jobs measured in this submission against the time they
+/// took (the parallelism is in the elapsed time), applied to the estimates of the jobs pending.
+/// None until one job has been measured, or when nothing is pending.
+pub fn time_left_s(elapsed_s: f64, jobs: &[(f64, Course)]) -> Option<f64> {
+    let sum = |c: Course| jobs.iter().filter(|j| j.1 == c).map(|j| j.0).sum::<f64>();
+    let (measured, pending) = (sum(Course::Measured), sum(Course::Pending));
+    (measured > 0.0 && pending > 0.0).then(|| elapsed_s / measured * pending)
 }
 
 fn tally_of(states: &[JobState]) -> Tally {
@@ -225,25 +269,22 @@ pub fn failures(out: &Path, plan: &Plan) -> Vec<FailedJob> {
 
 #[cfg(test)]
 mod tests {
-    use super::{time_left_s, JobState::*};
+    use super::{time_left_s, Course::*};
 
     #[test]
-    fn jobs_cached_before_the_submission_do_not_shorten_the_estimate() {
-        // 19 cached, one running: no estimate yet (it used to say "about 1 s left").
-        let mut before = vec![true; 19];
-        before.push(false);
-        let mut states = vec![Done; 19];
-        states.push(Running);
-        assert_eq!(time_left_s(600.0, &before, &states, &[100.0; 20]), None);
+    fn jobs_cached_or_already_running_do_not_measure_the_pace() {
+        // 19 cached (not tracked), one running: no estimate yet (it used to say "about 1 s left").
+        assert_eq!(time_left_s(600.0, &[(100.0, Pending)]), None);
+        // A followed job that was running before and has ended does not count either.
+        assert_eq!(time_left_s(10.0, &[(3000.0, Ended), (100.0, Pending)]), None);
     }
 
     #[test]
-    fn the_estimate_scales_the_plans_bounds_by_the_time_finished_jobs_took() {
-        // Job 1 (bound 10 s) took 5 s here: job 2's bound of 30 s becomes 15 s.
-        let before = [true, false, false, false];
-        let states = [Done, Done, Missing, Failed];
-        let left = time_left_s(5.0, &before, &states, &[1000.0, 10.0, 30.0, 50.0]).unwrap();
+    fn the_estimate_scales_the_plans_bounds_by_the_time_measured_jobs_took() {
+        // Job 1 (bound 10 s) took 5 s here: job 2's bound of 30 s becomes 15 s; a job that
+        // failed or was cancelled in this submission is not waited for.
+        let left = time_left_s(5.0, &[(10.0, Measured), (30.0, Pending), (50.0, Ended)]).unwrap();
         assert!((left - 15.0).abs() < 1e-12, "{left}");
-        assert_eq!(time_left_s(5.0, &before, &[Done, Done, Done, Failed], &[1.0; 4]), None);
+        assert_eq!(time_left_s(5.0, &[(1.0, Measured), (1.0, Ended)]), None);
     }
 }

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 /// On SIGINT or SIGTERM the running tasks are sent SIGTERM and the error says so.
 pub fn run_local(out: &Path, plan: &Plan, indices: &[usize], jobs: usize, progress: bool) -> Result<(), DemparError> {
     let exe = std::env::current_exe().map_err(|e| DemparError::Engine(format!("the dempar executable: {e}")))?;
-    let tracker = Progress::start(out, plan);
+    let tracker = Progress::start(out, plan, indices);
     let mut queue = indices.iter().copied().peekable();
     let mut running: Vec<(usize, Child)> = Vec::new();
     let mut last = Instant::now();

@@ -314,6 +314,13 @@ pub struct Outcome {
 /// verdict of each case both engines ran, as `validate` does: `verdict.json`, `report.html`.
 pub fn run(cfg: &YadeConfig, req: &Request, o: &Options) -> Result<Outcome, DemparError> {
     let plan = Plan { threads: o.threads.max(1), ..plan(req, cfg)? };
+    // Earlier arrays' tasks still queued or running, checked before the new plan is written
+    // (a queued task reads plan.json when it starts).
+    let in_flight = match o.backend {
+        Backend::Slurm => slurm::in_flight(req.out)?,
+        Backend::Local => Vec::new(),
+    };
+    slurm::check_followable(&plan, &in_flight)?;
     write_plan(req.out, &plan)?;
     let indices = to_run(req.out, &plan, o.rerun_failed);
     let mut out = Outcome {
@@ -337,7 +344,8 @@ pub fn run(cfg: &YadeConfig, req: &Request, o: &Options) -> Result<Outcome, Demp
             // Tasks of an earlier submission still queued or running are followed, not
             // submitted again.
             let mut subs = Vec::new();
-            for (prev, busy) in slurm::in_flight(req.out)? {
+            let mut tracked = indices.clone();
+            for (prev, busy) in in_flight {
                 if o.progress {
                     eprintln!(
                         "matrix: slurm job {} (an earlier submission) still has {} tasks queued or running: \
@@ -363,8 +371,11 @@ pub fn run(cfg: &YadeConfig, req: &Request, o: &Options) -> Result<Outcome, Demp
                 subs.push(sub);
             }
             if o.wait {
+                tracked.sort_unstable();
+                tracked.dedup();
+                let tracker = Progress::start(req.out, &plan, &tracked);
                 for sub in &subs {
-                    slurm::wait(req.out, &plan, sub, &o.slurm, o.progress)?;
+                    slurm::wait(req.out, &plan, sub, &o.slurm, o.progress.then_some(&tracker))?;
                     out.accounting.extend(slurm::accounting(sub));
                 }
             }

@@ -30,6 +30,10 @@ pub struct SlurmOptions {
 pub struct Submission {
     pub job_id: String,
     pub indices: Vec<usize>,
+    /// The hash of each job in `indices` when submitted (empty for arrays submitted before
+    /// dempar recorded them): a task still queued must not run a changed plan's job.
+    #[serde(default)]
+    pub hashes: Vec<String>,
 }
 
 /// A task as sacct accounts for it.
@@ -120,10 +124,11 @@ pub fn submit(out: &Path, plan: &Plan, indices: &[usize], o: &SlurmOptions) -> R
     if id.is_empty() || !id.chars().all(|c| c.is_ascii_digit()) {
         return Err(DemparError::Engine(format!("sbatch printed no job id: {:?}", String::from_utf8_lossy(&r.stdout))));
     }
-    let sub = Submission { job_id: id, indices: indices.to_vec() };
-    crate::fsutil::write_atomic(&out.join("slurm-job.json"), serde_json::to_string_pretty(&sub).unwrap().as_bytes())?;
+    let hashes = indices.iter().map(|&k| plan.jobs[k].hash.clone()).collect();
+    let sub = Submission { job_id: id, indices: indices.to_vec(), hashes };
     let mut all = submissions(out);
     all.push(sub.clone());
+    crate::fsutil::write_atomic(&out.join("slurm-job.json"), serde_json::to_string_pretty(&sub).unwrap().as_bytes())?;
     crate::fsutil::write_atomic(&out.join(SUBMISSIONS), serde_json::to_string_pretty(&all).unwrap().as_bytes())?;
     Ok(sub)
 }
@@ -131,26 +136,67 @@ pub fn submit(out: &Path, plan: &Plan, indices: &[usize], o: &SlurmOptions) -> R
 /// Every array submitted for this directory, oldest first (`slurm-job.json` is the latest).
 const SUBMISSIONS: &str = "slurm-submissions.json";
 
+/// (A directory from before the history was kept has only `slurm-job.json`.)
 fn submissions(out: &Path) -> Vec<Submission> {
-    std::fs::read_to_string(out.join(SUBMISSIONS)).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default()
+    let read = |name: &str| std::fs::read_to_string(out.join(name)).ok();
+    if let Some(t) = read(SUBMISSIONS) {
+        if let Ok(all) = serde_json::from_str(&t) {
+            return all;
+        }
+    }
+    read("slurm-job.json").and_then(|t| serde_json::from_str(&t).ok()).into_iter().collect()
 }
 
 /// The earlier submissions for this directory that still have tasks queued or running, with
 /// those tasks' job indices (task K runs job K). A new submission must not run them twice: a
 /// pending task is "missing" and a running one may be a dead one's status, so the files alone
 /// cannot tell; squeue can.
+/// A task listed in a form other than `JOB_K` (a range such as `JOB_[1-4%1]`, which `squeue -r`
+/// should not print) counts all the array's jobs as busy.
 pub fn in_flight(out: &Path) -> Result<Vec<(Submission, Vec<usize>)>, DemparError> {
     let mut found = Vec::new();
     for sub in submissions(out) {
-        let busy: Vec<usize> = queued(&sub.job_id)?
-            .iter()
-            .filter_map(|q| q.task.rsplit_once('_').and_then(|(_, k)| k.parse().ok()))
-            .collect();
+        let listed = queued(&sub.job_id)?;
+        let mut busy: Vec<usize> = Vec::new();
+        for q in &listed {
+            match q.task.rsplit_once('_').and_then(|(_, k)| k.parse::<usize>().ok()) {
+                Some(k) if sub.indices.contains(&k) => busy.push(k),
+                Some(_) => {}
+                None => busy.clone_from(&sub.indices),
+            }
+        }
+        busy.sort_unstable();
+        busy.dedup();
         if !busy.is_empty() {
             found.push((sub, busy));
         }
     }
     Ok(found)
+}
+
+/// Stops before anything is written when an earlier array still has a task queued or running
+/// for a job whose inputs have changed since: that task would run the new plan's job with the
+/// binary it was submitted with.
+pub fn check_followable(plan: &Plan, in_flight: &[(Submission, Vec<usize>)]) -> Result<(), DemparError> {
+    for (sub, busy) in in_flight {
+        for &k in busy {
+            let then = sub.indices.iter().position(|&i| i == k).and_then(|p| sub.hashes.get(p));
+            let changed = match (then, plan.jobs.get(k)) {
+                (Some(h), Some(j)) => *h != j.hash,
+                (None, _) => false,
+                (_, None) => true,
+            };
+            if changed {
+                return Err(DemparError::Input(format!(
+                    "slurm job {} still has task {k} queued or running for an earlier version of job {k} \
+                     (its case, parameters or engine changed since): wait for the array to end or `scancel {}`, \
+                     then submit again",
+                    sub.job_id, sub.job_id
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A task that squeue still lists: its state and, when pending, why.
@@ -205,15 +251,20 @@ fn queued(job_id: &str) -> Result<Vec<Queued>, DemparError> {
 /// Follows the array until no task is queued or running, with a progress line every 5 s. Gives
 /// up, naming the tasks and the reason, once every remaining task has been unable to start for
 /// `stuck_after_s`: a drained node or a held task would otherwise be waited for forever.
-pub fn wait(out: &Path, plan: &Plan, sub: &Submission, o: &SlurmOptions, progress: bool) -> Result<(), DemparError> {
-    let tracker = Progress::start(out, plan);
+pub fn wait(
+    out: &Path,
+    plan: &Plan,
+    sub: &Submission,
+    o: &SlurmOptions,
+    tracker: Option<&Progress>,
+) -> Result<(), DemparError> {
     let stuck_after = Duration::from_secs(o.stuck_after_s.unwrap_or(300));
     let mut stuck_since: Option<Instant> = None;
     let mut last = Instant::now();
     loop {
         crate::interrupt::check("waiting for the Slurm array (its tasks go on; submit again to collect)")?;
         let left = queued(&sub.job_id)?;
-        if progress && last.elapsed() > Duration::from_secs(5) {
+        if let Some(tracker) = tracker.filter(|_| last.elapsed() > Duration::from_secs(5)) {
             last = Instant::now();
             eprintln!("{} (slurm job {}: {} tasks queued or running)", tracker.line(out, plan), sub.job_id, left.len());
         }

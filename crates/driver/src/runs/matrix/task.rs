@@ -74,6 +74,6 @@ fn task_progress_every() -> Duration {
     std::env::var("DEMPAR_TASK_PROGRESS_S")
         .ok()
         .and_then(|v| v.trim().parse::<f64>().ok())
-        .filter(|s| s.is_finite() && *s >= 0.0)
-        .map_or(Duration::from_secs(60), Duration::from_secs_f64)
+        .and_then(|s| Duration::try_from_secs_f64(s).ok())
+        .unwrap_or(Duration::from_secs(60))
 }

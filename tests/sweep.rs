@@ -257,6 +257,37 @@ fn a_sweep_on_slurm_is_the_local_sweep() {
     assert_eq!(figures(&slurm), figures(&local));
 }
 
+/// A sweep whose wait gave up (here, its array held until `--stuck-after`) keeps its matrix:
+/// submitted again, it follows the same array to its end instead of starting over.
+#[test]
+fn a_sweep_submitted_again_keeps_the_array_of_the_attempt_that_stopped() {
+    if !need_yade("a_sweep_submitted_again_keeps_the_array") || !need_slurm("a_sweep_submitted_again_keeps_the_array") {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sw");
+    let args = ["--param", "damping=0.2,0.4", "--reference-dt-factor", "0.5", "--backend", "slurm"];
+    let held = dempar()
+        .current_dir(repo())
+        .args(["sweep", CASE, "--json", "--out"])
+        .arg(&out)
+        .args(args)
+        .args(["--sbatch-arg=--hold", "--stuck-after", "2"])
+        .timeout(std::time::Duration::from_secs(300))
+        .output()
+        .unwrap();
+    assert_eq!(held.status.code(), Some(3), "{}", String::from_utf8_lossy(&held.stderr));
+    let job_of = |dir: &Path| -> String {
+        let t = std::fs::read_to_string(dir.join("slurm-job.json")).unwrap();
+        serde_json::from_str::<Value>(&t).unwrap()["job_id"].as_str().unwrap().to_string()
+    };
+    let first = job_of(&tmp.path().join("sw.partial/jobs"));
+    assert!(std::process::Command::new("scontrol").args(["release", &first]).status().unwrap().success());
+    let sw = sweep(&args, &out);
+    check(&sw, &out, "damping", 2);
+    assert_eq!(job_of(&out.join("jobs")), first, "the first array was followed, not submitted again");
+}
+
 /// Bad input exits 2 with a message naming the flag and the value, before anything runs.
 #[test]
 fn bad_param_input_exits_2() {

@@ -95,6 +95,12 @@ fn take_lock(lock: &Path, target: &Path) -> Result<(), DemparError> {
 
 impl StagedDir {
     pub fn begin(target: &Path) -> Result<Self, DemparError> {
+        Self::begin_keeping(target, &[])
+    }
+
+    /// As `begin`, but the entries `keep` of a failed or interrupted attempt's staging (its
+    /// matrix of finished jobs, say) are carried into the fresh staging instead of cleared.
+    pub fn begin_keeping(target: &Path, keep: &[&str]) -> Result<Self, DemparError> {
         let plain = target.file_name().is_some_and(|n| n != "." && n != "..");
         if !plain {
             return Err(DemparError::Input(format!(
@@ -114,12 +120,23 @@ impl StagedDir {
         let lock = beside(target, ".lock");
         take_lock(&lock, target)?;
         let staging = beside(target, ".partial");
+        let carried = beside(target, ".carried");
         let made = (|| {
+            let _ = std::fs::remove_dir_all(&carried);
+            for name in keep.iter().filter(|n| staging.join(n).exists()) {
+                create_dir_all(&carried)?;
+                rename(&staging.join(name), &carried.join(name))?;
+            }
             if staging.exists() {
                 std::fs::remove_dir_all(&staging)
                     .map_err(|e| DemparError::Output(format!("{}: cannot clear: {e}", staging.display())))?;
             }
-            create_dir_all(&staging)
+            create_dir_all(&staging)?;
+            for name in keep.iter().filter(|n| carried.join(n).exists()) {
+                rename(&carried.join(name), &staging.join(name))?;
+            }
+            let _ = std::fs::remove_dir_all(&carried);
+            Ok(())
         })();
         let stage = StagedDir { staging, target: target.to_path_buf(), lock };
         made.map(|_| stage)

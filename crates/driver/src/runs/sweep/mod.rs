@@ -160,7 +160,9 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
     if let Some(parent) = req.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         fsutil::create_dir_all(parent)?;
     }
-    let stage = StagedDir::begin(req.out)?;
+    // The matrix of the sweep's runs outlives an attempt that stopped (interrupted, or an array
+    // whose wait gave up): its finished jobs are kept and its queued tasks followed.
+    let stage = StagedDir::begin_keeping(req.out, &["jobs"])?;
     let d = &stage.staging;
     let n = 1 + req.engines.len() * settings.len();
     fsutil::write_atomic(

@@ -100,3 +100,67 @@ fn small_compression_and_tension_match_live_yade() {
         assert_eq!(sr["steps"], sy["steps"]);
     }
 }
+
+fn csv_rows(p: &Path) -> Vec<Vec<f64>> {
+    lines(p).iter().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect()).collect()
+}
+
+/// `bonds_within_layers: false` leaves out exactly the generator's bonds whose two spheres lie in
+/// the same boundary layer (the layers' spheres found as the loading finds them: within `layer`
+/// of the top or bottom); the bonds that tie a layer to the prism stay. YADE is given the same
+/// list, and the two curves are the same numbers.
+#[test]
+fn boundary_layers_left_unbonded_within_themselves_keep_only_the_other_bonds() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = d.path().join("specimen");
+    dempar()
+        .current_dir(repo())
+        .args(["specimen", "fixtures/cases/small/compression-2d-cut-layers.json", "--out"])
+        .arg(&spec)
+        .assert()
+        .code(0);
+    let spheres = csv_rows(&spec.join("specimen.csv")); // id,x,y,z,radius,phase
+    let (lo, hi) = spheres.iter().fold((f64::MAX, f64::MIN), |(lo, hi), s| (lo.min(s[2] - s[4]), hi.max(s[2] + s[4])));
+    let layer = 0.002;
+    let layer_of = |i: usize| {
+        let s = &spheres[i];
+        if s[2] + s[4] >= hi - layer {
+            1
+        } else if s[2] - s[4] <= lo + layer {
+            2
+        } else {
+            0
+        }
+    };
+    let all: Vec<(usize, usize)> =
+        csv_rows(&spec.join("bonds.csv")).iter().map(|r| (r[0] as usize, r[1] as usize)).collect();
+    let mut kept: Vec<(usize, usize)> =
+        all.iter().copied().filter(|&(i, j)| layer_of(i) == 0 || layer_of(i) != layer_of(j)).collect();
+    kept.sort_unstable();
+    let cut = all.len() - kept.len();
+    let tying = kept.iter().filter(|&&(i, j)| (layer_of(i) == 0) != (layer_of(j) == 0)).count();
+    assert!(cut > 10 && tying > 10, "the test specimen must have bonds within its layers ({cut}) and across ({tying})");
+
+    let case = "compression-2d-cut-layers";
+    let r = d.path().join("rust");
+    let s = run(case, "rust", &r);
+    check_past_peak(&s, case);
+    assert_eq!(s["bonds_initial"].as_u64().unwrap() as usize, kept.len(), "{s}");
+    let mut bonded: Vec<(usize, usize)> = csv_rows(&r.join("snapshots/start/contacts.csv"))
+        .iter()
+        .filter(|c| c[6] == 1.0)
+        .map(|c| ((c[0] as usize).min(c[1] as usize), (c[0] as usize).max(c[1] as usize)))
+        .collect();
+    bonded.sort_unstable();
+    assert_eq!(bonded, kept, "the bonds at the start are the generator's less those within a layer");
+
+    if !need_yade("boundary_layers_left_unbonded_within_themselves_keep_only_the_other_bonds") {
+        return;
+    }
+    let y = d.path().join("yade");
+    let sy = run(case, "yade", &y);
+    assert_eq!(sy["bonds_initial"], s["bonds_initial"]);
+    for f in ["curve.csv", "events.csv", "snapshots/peak/contacts.csv"] {
+        same_table(&r.join(f), &y.join(f));
+    }
+}

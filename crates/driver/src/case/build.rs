@@ -95,7 +95,10 @@ pub fn bonding_step(case: &ResolvedCase, sim: &mut Simulation) -> Result<(), Dem
     }
     // The bond list is of spheres; a wall's contacts are not bonds.
     let n = case.spheres.len() as u32;
-    let spheres: Vec<(u32, u32)> = sim.real_pairs().into_iter().filter(|&(a, b)| a < n && b < n).collect();
+    let cut = &case.bonds.cut;
+    let spheres: Vec<(u32, u32)> = (sim.real_pairs().into_iter())
+        .filter(|&(a, b)| a < n && b < n && cut.binary_search(&(a.min(b), a.max(b))).is_err())
+        .collect();
     bond_set_difference(&spheres, &case.bonds.pairs).map_or(Ok(()), |e| {
         Err(DemparError::Engine(format!(
             "{}: our engine's interactions after the bonding step differ from the bond list: {e}",

@@ -5,7 +5,7 @@
 use super::checker::Checker;
 use super::schema::{LoadingEntry, LoadingTest, PlatenKind};
 use super::specimen::BuiltSpecimen;
-use super::{ResolvedLoading, ResolvedSphere, ResolvedWall, WallMaterial};
+use super::{ResolvedBonds, ResolvedLoading, ResolvedSphere, ResolvedWall, WallMaterial};
 use dempar_engine::{BlockedDofs, CohFrictMaterial};
 
 /// Picks the platens and gives them their speeds: layers are blocked in y (and in rotation if
@@ -119,8 +119,8 @@ fn platen_walls(
         c.fail("loading.platens", "\"walls\"", "\"layers\" for a tension test (a wall cannot pull)");
         return None;
     }
-    if l.layer.is_some() || l.clamp_rotation {
-        c.fail("loading.layer", "(given)", "no `layer` or `clamp_rotation` with `platens: walls`");
+    if l.layer.is_some() || l.clamp_rotation || !l.bonds_within_layers {
+        c.fail("loading.layer", "(given)", "no `layer`, `clamp_rotation` or `bonds_within_layers` with `platens: walls`");
     }
     let w = l.wall.clone().unwrap_or(super::schema::WallEntry { young: None, poisson: None, friction_angle_deg: 0.0 });
     let first = materials.first()?;
@@ -139,4 +139,38 @@ fn platen_walls(
     let top = n_spheres + walls.len();
     walls.push(ResolvedWall { position: y_hi, axis: 1, sense: -1, velocity: [0.0, top_velocity, 0.0], material });
     Some((vec![top], vec![bottom]))
+}
+
+/// Drops the bonds whose two spheres lie in the same boundary layer (`bonds_within_layers:
+/// false`), with their per-bond values; the bonds that tie a layer to the specimen stay. Both
+/// engines are given the list that is left.
+pub(super) fn cut_bonds_within_layers(bonds: &mut ResolvedBonds, loading: &ResolvedLoading) {
+    let n = loading.top.iter().chain(&loading.bottom).copied().max().map_or(0, |m| m + 1);
+    let mut layer_of = vec![0u8; n];
+    for &i in &loading.top {
+        layer_of[i] = 1;
+    }
+    for &i in &loading.bottom {
+        layer_of[i] = 2;
+    }
+    let within = |[i, j]: [usize; 2]| {
+        let (a, b) = (layer_of.get(i).copied().unwrap_or(0), layer_of.get(j).copied().unwrap_or(0));
+        a != 0 && a == b
+    };
+    let keep: Vec<bool> = bonds.pairs.iter().map(|&p| !within(p)).collect();
+    fn retain_kept<T>(v: &mut Vec<T>, keep: &[bool]) {
+        if v.len() == keep.len() {
+            let mut k = keep.iter();
+            v.retain(|_| *k.next().unwrap());
+        }
+    }
+    retain_kept(&mut bonds.overrides, &keep);
+    retain_kept(&mut bonds.unp, &keep);
+    retain_kept(&mut bonds.unp_max, &keep);
+    bonds.cut = (bonds.pairs.iter().zip(&keep))
+        .filter(|(_, &k)| !k)
+        .map(|(&[a, b], _)| (a.min(b) as u32, a.max(b) as u32))
+        .collect();
+    bonds.cut.sort_unstable();
+    retain_kept(&mut bonds.pairs, &keep);
 }

@@ -202,6 +202,10 @@ pub struct ResolvedBonds {
     /// Ip2.setCohesionNow once the list is made, instead of initCohesion on each.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub set_cohesion_now: bool,
+    /// The specimen's pairs left out of `pairs` (`bonds_within_layers: false`), sorted, each
+    /// (low, high): they may touch at the bonding step, as frictional contacts, not bonds.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cut: Vec<(u32, u32)>,
 }
 
 /// The loading test as both engines run it.

@@ -87,7 +87,7 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
     let mut output_steps = f.output_steps.clone();
     output_steps.sort_unstable();
     output_steps.dedup();
-    let bonds = bonds(&f, built.as_ref(), &spheres, &mut c);
+    let mut bonds = bonds(&f, built.as_ref(), &spheres, &mut c);
     c.finite("bond_settings.unp_max", f.bond_settings.unp_max);
     c.finite("verlet_dist", f.verlet_dist);
     let compare = compare(&f.compare, spheres.len(), &mut c);
@@ -100,6 +100,11 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
         }
         (Some(l), Some(b)) => super::loading::resolve_loading(l, b, &f.materials, &mut spheres, &mut walls, &mut c),
     };
+    if let (Some(l), Some(resolved)) = (&f.loading, &loading) {
+        if !l.bonds_within_layers {
+            super::loading::cut_bonds_within_layers(&mut bonds, resolved);
+        }
+    }
     if !c.errors.is_empty() {
         return Err(DemparError::Input(c.errors.join("\n")));
     }
@@ -305,6 +310,7 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
         overrides: vec![],
         unp_max: vec![],
         set_cohesion_now: false,
+        cut: vec![],
     };
     if let Some(b) = built {
         if !matches!(f.bonds, Bonds::None) {
@@ -343,6 +349,7 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
             overrides,
             unp_max: vec![],
             set_cohesion_now: false,
+            cut: vec![],
         };
     }
     if f.pair_table.is_some() {
@@ -433,6 +440,7 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
                 overrides: physics.clone(),
                 unp_max: unp_max.clone(),
                 set_cohesion_now,
+                cut: vec![],
             }
         }
     }

@@ -156,7 +156,8 @@ fn check_yade_bonds(case: &ResolvedCase, d: &Path) -> Result<(), DemparError> {
     }
     // The bond list is of spheres; a wall's contacts are not bonds.
     let n = case.spheres.len() as u32;
-    real.retain(|&(a, b): &(u32, u32)| a < n && b < n);
+    // A pair cut from the list (in one boundary layer) may touch: a contact, not a bond.
+    real.retain(|&(a, b): &(u32, u32)| a < n && b < n && case.bonds.cut.binary_search(&(a.min(b), a.max(b))).is_err());
     real.sort_unstable();
     match build::bond_set_difference(&real, &case.bonds.pairs) {
         None => Ok(()),

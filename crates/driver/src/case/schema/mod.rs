@@ -231,6 +231,12 @@ pub struct LoadingEntry {
     /// Layers: also block the layers' rotations.
     #[serde(default)]
     pub clamp_rotation: bool,
+    /// Layers: keep the bonds between two spheres of the same layer (the default). Without
+    /// them a layer pushes each of its spheres along y but does not hold the specimen's end
+    /// together across: a bonded layer is a stiff slab that restrains the end's lateral
+    /// expansion, like a rough platen.
+    #[serde(default = "default_true")]
+    pub bonds_within_layers: bool,
     /// Walls: their material.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub wall: Option<WallEntry>,

@@ -103,6 +103,10 @@ fn bad_matrix_input_exits_2_before_anything_runs() {
         .code(2)
         .stderr(predicate::str::contains("unknown engine"));
     matrix(&out, &["fixtures/cases/nosuch", "--engines", "rust"]).assert().code(2);
+    // The tasks' progress interval, read from the environment they inherit.
+    matrix(&out, &[CASES[0], "--engines", "rust"]).env("DEMPAR_TASK_PROGRESS_S", "1m").assert().code(2).stderr(
+        predicate::str::contains("DEMPAR_TASK_PROGRESS_S = \"1m\"").and(predicate::str::contains("a number >= 0")),
+    );
     // An empty directory is an empty matrix.
     let empty = d.path().join("empty");
     std::fs::create_dir(&empty).unwrap();

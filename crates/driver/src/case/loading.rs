@@ -120,7 +120,11 @@ fn platen_walls(
         return None;
     }
     if l.layer.is_some() || l.clamp_rotation || !l.bonds_within_layers {
-        c.fail("loading.layer", "(given)", "no `layer`, `clamp_rotation` or `bonds_within_layers` with `platens: walls`");
+        c.fail(
+            "loading.layer",
+            "(given)",
+            "no `layer`, `clamp_rotation` or `bonds_within_layers` with `platens: walls`",
+        );
     }
     let w = l.wall.clone().unwrap_or(super::schema::WallEntry { young: None, poisson: None, friction_angle_deg: 0.0 });
     let first = materials.first()?;

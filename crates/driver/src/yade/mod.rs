@@ -216,9 +216,20 @@ fn describe(s: ExitStatus) -> String {
     format!("exit code {}", s.code().unwrap_or(-1))
 }
 
+/// The last `progress:` line of YADE's stdout, read from its last 64 KiB only: an hours-long
+/// run's stdout grows without end, and this is read every few seconds.
 fn last_progress_line(path: &Path) -> Option<String> {
-    let text = std::fs::read_to_string(path).ok()?;
-    text.lines().rev().find(|l| l.starts_with("progress:")).map(str::to_string)
+    use std::io::{Seek, SeekFrom};
+    const TAIL: u64 = 64 * 1024;
+    let mut f = std::fs::File::open(path).ok()?;
+    let len = f.metadata().ok()?.len();
+    f.seek(SeekFrom::Start(len.saturating_sub(TAIL))).ok()?;
+    let mut bytes = Vec::new();
+    f.read_to_end(&mut bytes).ok()?;
+    let text = String::from_utf8_lossy(&bytes);
+    // The first line may be cut: a progress line is whole only after a newline (or at the start).
+    let whole = if len > TAIL { text.split_once('\n').map_or("", |(_, rest)| rest) } else { &text };
+    whole.lines().rev().find(|l| l.starts_with("progress:")).map(str::to_string)
 }
 
 /// The last lines of YADE's stderr, for error messages.
@@ -233,4 +244,24 @@ pub fn stderr_tail(dir: &Path) -> String {
     }
     let tail = &lines[lines.len().saturating_sub(15)..];
     format!("; last lines of YADE's stderr ({}):\n  {}", dir.join("yade.stderr").display(), tail.join("\n  "))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_last_progress_line_is_found_in_a_long_stdout() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("yade.stdout");
+        let mut text = String::from("progress: step 1 first\n");
+        while text.len() < 200_000 {
+            text.push_str("some other output of YADE's, line after line\n");
+        }
+        text.push_str("progress: step 9 strain 1e-4\nlast line\n");
+        std::fs::write(&p, &text).unwrap();
+        assert_eq!(super::last_progress_line(&p).as_deref(), Some("progress: step 9 strain 1e-4"));
+        std::fs::write(&p, "progress: step 1 first\nno more\n").unwrap();
+        assert_eq!(super::last_progress_line(&p).as_deref(), Some("progress: step 1 first"));
+        std::fs::write(&p, "no progress yet\n").unwrap();
+        assert_eq!(super::last_progress_line(&p), None);
+    }
 }

@@ -313,6 +313,8 @@ pub struct Outcome {
 /// Plans the matrix, runs (or submits) what is missing, and once every job has ended builds the
 /// verdict of each case both engines ran, as `validate` does: `verdict.json`, `report.html`.
 pub fn run(cfg: &YadeConfig, req: &Request, o: &Options) -> Result<Outcome, DemparError> {
+    // The tasks read it from the environment they inherit: a bad value fails here, not in each.
+    task::task_progress_every()?;
     let plan = Plan { threads: o.threads.max(1), ..plan(req, cfg)? };
     // Earlier arrays' tasks still queued or running, checked before the new plan is written
     // (a queued task reads plan.json when it starts).

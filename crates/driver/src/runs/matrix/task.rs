@@ -30,9 +30,9 @@ pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
     })?;
     eprintln!("matrix task {index}: {} in {}", job.label, job.engine);
     write_status(out, job, JobState::Running, None, None);
-    let progress_every = task_progress_every();
     let t0 = Instant::now();
     let result = (|| {
+        let progress_every = task_progress_every()?;
         let case = job_case(&job.case_file, &job.params)?;
         staged(&out.join(&job.dir), |d| {
             match job.engine {
@@ -69,11 +69,15 @@ pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
 
 /// How often a task's log gets a progress line (step, strain, stress and the time left, from
 /// either engine), so that `tail logs/N.log` tells how far an hours-long job is:
-/// `DEMPAR_TASK_PROGRESS_S` seconds, 60 by default.
-fn task_progress_every() -> Duration {
-    std::env::var("DEMPAR_TASK_PROGRESS_S")
-        .ok()
-        .and_then(|v| v.trim().parse::<f64>().ok())
-        .and_then(|s| Duration::try_from_secs_f64(s).ok())
-        .unwrap_or(Duration::from_secs(60))
+/// `DEMPAR_TASK_PROGRESS_S` seconds, 60 by default; anything but a number of seconds >= 0 is
+/// an error, not a silent 60.
+pub(super) fn task_progress_every() -> Result<Duration, DemparError> {
+    let Ok(v) = std::env::var("DEMPAR_TASK_PROGRESS_S") else {
+        return Ok(Duration::from_secs(60));
+    };
+    v.trim().parse::<f64>().ok().and_then(|s| Duration::try_from_secs_f64(s).ok()).ok_or_else(|| {
+        DemparError::Input(format!(
+            "DEMPAR_TASK_PROGRESS_S = {v:?}: expected the seconds between a matrix task's progress lines (a number >= 0)"
+        ))
+    })
 }

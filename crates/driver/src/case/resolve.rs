@@ -212,7 +212,7 @@ fn specimen_spheres(
         // Shrunk contact radii keep the nominal sphere's mass and inertia.
         let nominal = b.contact_radii.as_ref().map(|_| SphereMass::of(s.radius[i], materials[material].density));
         spheres.push(ResolvedSphere {
-            pos: s.pos[i].to_array(),
+            pos: s.pos[i].into(),
             radius: b.contact_radius(i),
             material,
             blocked,

@@ -4,8 +4,8 @@
 
 use super::schema::{BondRule, ContactRadii, GenerateEntry, RelaxationEntry, ShapeEntry, SpecimenEntry};
 use crate::error::DemparError;
+use dempar_engine::specimen::Point;
 use dempar_engine::specimen::{self, Grading, PackingStats, Phase, Shape, Specimen, SpecimenParams};
-use dempar_engine::Vec3;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
@@ -34,16 +34,16 @@ impl BuiltSpecimen {
     }
 
     /// The extent of the spheres at their contact radii: (lowest, highest) corner.
-    pub fn extent(&self) -> (Vec3, Vec3) {
+    pub fn extent(&self) -> (Point, Point) {
         let s = &self.specimen;
         let (mut lo, mut hi) = (
-            Vec3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY),
-            Vec3::new(f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY),
+            Point::new(f64::INFINITY, f64::INFINITY, f64::INFINITY),
+            Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY),
         );
         for i in 0..s.len() {
             let (p, r) = (s.pos[i], self.contact_radius(i));
-            lo = Vec3::new(lo.x.min(p.x - r), lo.y.min(p.y - r), lo.z.min(p.z - r));
-            hi = Vec3::new(hi.x.max(p.x + r), hi.y.max(p.y + r), hi.z.max(p.z + r));
+            lo = Point::new(lo.x.min(p.x - r), lo.y.min(p.y - r), lo.z.min(p.z - r));
+            hi = Point::new(hi.x.max(p.x + r), hi.y.max(p.y + r), hi.z.max(p.z + r));
         }
         (lo, hi)
     }
@@ -154,16 +154,19 @@ pub fn build(entry: &SpecimenEntry, case_path: &Path) -> Result<BuiltSpecimen, D
 /// A box around an imported specimen, for the bond search grid (from the origin: spheres below
 /// it fall in the grid's first cells, which keeps the search exact).
 fn bounding_shape(s: &Specimen) -> Shape {
-    let mut hi = Vec3::new(0.0, 0.0, 0.0);
+    let mut hi = Point::new(0.0, 0.0, 0.0);
     for (p, r) in s.pos.iter().zip(&s.radius) {
-        hi = Vec3::new(hi.x.max(p.x + r), hi.y.max(p.y + r), hi.z.max(p.z + r));
+        hi = Point::new(hi.x.max(p.x + r), hi.y.max(p.y + r), hi.z.max(p.z + r));
     }
     Shape::Prism { width: hi.x.max(1e-9), height: hi.y.max(1e-9), depth: hi.z.max(0.0) }
 }
 
-fn check_sphere(path: &Path, line: usize, p: Vec3, r: f64) -> Result<(), DemparError> {
-    if !p.is_finite() {
-        return Err(input(path, format!("line {line}: position {:?}: expected finite coordinates", p.to_array())));
+fn check_sphere(path: &Path, line: usize, p: Point, r: f64) -> Result<(), DemparError> {
+    if !p.iter().all(|c| c.is_finite()) {
+        return Err(input(
+            path,
+            format!("line {line}: position {:?}: expected finite coordinates", <[f64; 3]>::from(p)),
+        ));
     }
     if !(r.is_finite() && r > 0.0) {
         return Err(input(path, format!("line {line}: radius = {r}: expected a positive finite number")));
@@ -204,7 +207,7 @@ pub fn read_csv(path: &Path) -> Result<Specimen, DemparError> {
         if id != s.len() {
             return Err(input(path, format!("line {line}: id = {id}: expected {} (ids in order from 0)", s.len())));
         }
-        let p = Vec3::new(num(1, "x")?, num(2, "y")?, num(3, "z")?);
+        let p = Point::new(num(1, "x")?, num(2, "y")?, num(3, "z")?);
         let r = num(4, "radius")?;
         check_sphere(path, line, p, r)?;
         let phase = Phase::parse(f[5]).ok_or_else(|| {
@@ -240,7 +243,7 @@ pub fn read_yade_text(path: &Path, phase_split: f64) -> Result<Specimen, DemparE
                 .parse()
                 .map_err(|_| input(path, format!("line {line}: {name} = {:?}: expected a number", f[i])))?;
         }
-        let p = Vec3::new(v[0], v[1], v[2]);
+        let p = Point::new(v[0], v[1], v[2]);
         check_sphere(path, line, p, v[3])?;
         s.pos.push(p);
         s.radius.push(v[3]);

@@ -7,6 +7,7 @@ use crate::case::tolerances::{bound, Bound};
 use crate::case::ResolvedLoading;
 use crate::error::DemparError;
 use crate::results::loading::{read_curve, read_events, read_summary, CurveRow, Event};
+use dempar_engine::nalgebra::{Matrix2, Vector2};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -97,21 +98,17 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
 
 /// Broken-bond density on a grid over the box of both engines' breaks.
 fn density_maps(r: &[Event], y: &[Event], cells: usize) -> (Vec<f64>, Vec<f64>) {
-    let all = r.iter().chain(y);
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-    for e in all {
-        x0 = x0.min(e.x);
-        x1 = x1.max(e.x);
-        y0 = y0.min(e.y);
-        y1 = y1.max(e.y);
+    let (mut lo, mut hi) = (Vector2::repeat(f64::INFINITY), Vector2::repeat(f64::NEG_INFINITY));
+    for e in r.iter().chain(y) {
+        (lo, hi) = (lo.inf(&e.at), hi.sup(&e.at));
     }
+    let size = (hi - lo).map(|s| s.max(1e-12));
     let map = |ev: &[Event]| {
         let mut m = vec![0.0; cells * cells];
         for e in ev {
-            let i =
-                (((e.x - x0) / (x1 - x0).max(1e-12)) * cells as f64).floor().clamp(0.0, cells as f64 - 1.0) as usize;
-            let j =
-                (((e.y - y0) / (y1 - y0).max(1e-12)) * cells as f64).floor().clamp(0.0, cells as f64 - 1.0) as usize;
+            let [i, j] = [0, 1].map(|a| {
+                (((e.at[a] - lo[a]) / size[a]) * cells as f64).floor().clamp(0.0, cells as f64 - 1.0) as usize
+            });
             m[j * cells + i] += 1.0;
         }
         m
@@ -123,7 +120,7 @@ fn density_maps(r: &[Event], y: &[Event], cells: usize) -> (Vec<f64>, Vec<f64>) 
 fn orientation_histogram(ev: &[Event], bins: usize) -> Vec<f64> {
     let mut h = vec![0.0; bins];
     for e in ev {
-        let mut a = e.ny.atan2(e.nx);
+        let mut a = e.normal.y.atan2(e.normal.x);
         if a < 0.0 {
             a += std::f64::consts::PI;
         }
@@ -140,23 +137,21 @@ fn main_band(ev: &[Event], y0: f64, height: f64) -> f64 {
     let bins = 20;
     let mut h = vec![0usize; bins];
     for e in ev {
-        h[(((e.y - y0) / height) * bins as f64).floor().clamp(0.0, bins as f64 - 1.0) as usize] += 1;
+        h[(((e.at.y - y0) / height) * bins as f64).floor().clamp(0.0, bins as f64 - 1.0) as usize] += 1;
     }
     let k = (0..bins).max_by_key(|&k| h[k]).unwrap_or(0);
     (k as f64 + 0.5) / bins as f64
 }
 
-/// The inclination of the breaks' principal axis over 90 degrees (1: vertical).
+/// The inclination of the breaks' principal axis over 90 degrees (1: vertical): the angle of
+/// the covariance matrix's principal direction, in closed form for a 2 x 2.
 fn inclination(ev: &[Event]) -> f64 {
-    let n = ev.len() as f64;
-    let (mx, my) = (ev.iter().map(|e| e.x).sum::<f64>() / n, ev.iter().map(|e| e.y).sum::<f64>() / n);
-    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-    for e in ev {
-        sxx += (e.x - mx) * (e.x - mx);
-        syy += (e.y - my) * (e.y - my);
-        sxy += (e.x - mx) * (e.y - my);
-    }
-    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let mean = ev.iter().fold(Vector2::zeros(), |m, e| m + e.at) / ev.len() as f64;
+    let cov: Matrix2<f64> = ev.iter().fold(Matrix2::zeros(), |c, e| {
+        let d = e.at - mean;
+        c + d * d.transpose()
+    });
+    let angle = 0.5 * (2.0 * cov[(0, 1)]).atan2(cov[(0, 0)] - cov[(1, 1)]);
     angle.abs() / std::f64::consts::FRAC_PI_2
 }
 
@@ -177,7 +172,7 @@ fn main_crack(ev: &[Event], tension: bool, y0: f64, height: f64) -> f64 {
 /// horizontal (isotropic damage gives one half). The breaks' positions are no guide: spread
 /// over a compressed prism they have no principal axis to speak of.
 fn steep_crack_share(ev: &[Event]) -> f64 {
-    let steep = ev.iter().filter(|e| e.nx.abs() > e.ny.abs()).count();
+    let steep = ev.iter().filter(|e| e.normal.x.abs() > e.normal.y.abs()).count();
     steep as f64 / ev.len().max(1) as f64
 }
 
@@ -189,7 +184,7 @@ pub fn crack_figures(ev: &[Event], lt: &ResolvedLoading) -> (f64, f64, f64) {
         return (0.0, 0.0, 0.0);
     }
     let band = main_band(ev, lt.y_bottom, lt.height);
-    let near = ev.iter().filter(|e| (((e.y - lt.y_bottom) / lt.height) - band).abs() <= 0.1).count();
+    let near = ev.iter().filter(|e| (((e.at.y - lt.y_bottom) / lt.height) - band).abs() <= 0.1).count();
     (steep_crack_share(ev), band, near as f64 / ev.len() as f64)
 }
 
@@ -286,7 +281,8 @@ mod tests {
 
     #[test]
     fn a_crack_runs_across_its_broken_bond() {
-        let ev = |nx: f64, ny: f64| Event { step: 0, x: 0.0, y: 0.0, nx, ny, tension: true };
+        let ev =
+            |nx: f64, ny: f64| Event { step: 0, at: Vector2::zeros(), normal: Vector2::new(nx, ny), tension: true };
         // Horizontal bonds break into vertical cracks (compression), vertical ones into a
         // horizontal crack (tension); 3 of these 4 open cracks steeper than 45 degrees.
         let (a, b) = (30f64.to_radians(), 80f64.to_radians());
@@ -317,7 +313,12 @@ mod tests {
 
     #[test]
     fn crack_pattern_measures() {
-        let ev = |x: f64, y: f64, ang: f64| Event { step: 0, x, y, nx: ang.cos(), ny: ang.sin(), tension: true };
+        let ev = |x: f64, y: f64, ang: f64| Event {
+            step: 0,
+            at: Vector2::new(x, y),
+            normal: Vector2::new(ang.cos(), ang.sin()),
+            tension: true,
+        };
         let a = vec![ev(0.0, 0.5, 1.5), ev(1.0, 0.5, 1.5), ev(0.5, 0.5, 1.6)];
         let (ma, mb) = density_maps(&a, &a, 4);
         assert_eq!(pearson(&ma, &mb), 1.0);
@@ -326,7 +327,7 @@ mod tests {
         // The band with most breaks, 0.50-0.55 of the height, over the height: 0.525.
         assert!((main_crack(&a, true, 0.0, 1.0) - 0.525).abs() < 1e-12);
         // The same crack 0.2 higher: its band moves by 0.2.
-        let up: Vec<Event> = a.iter().map(|e| Event { y: e.y + 0.2, ..e.clone() }).collect();
+        let up: Vec<Event> = a.iter().map(|e| Event { at: e.at + Vector2::new(0.0, 0.2), ..e.clone() }).collect();
         assert!((main_crack(&up, true, 0.0, 1.0) - main_crack(&a, true, 0.0, 1.0) - 0.2).abs() < 1e-12);
         // Breaks in two cells of a 2 x 2 grid against breaks in the other two: correlation -1.
         let left = vec![ev(0.0, 0.0, 0.0), ev(0.0, 1.0, 0.0)];
@@ -334,7 +335,8 @@ mod tests {
         let (ml, mr) = density_maps(&left, &right, 2);
         assert!((pearson(&ml, &mr) + 1.0).abs() < 1e-12);
         // Normals turned by 90 degrees fall in a bin 9 of 18 away: total variation 1.
-        let turned: Vec<Event> = a.iter().map(|e| Event { nx: -e.ny, ny: e.nx, ..e.clone() }).collect();
+        let turned: Vec<Event> =
+            a.iter().map(|e| Event { normal: Vector2::new(-e.normal.y, e.normal.x), ..e.clone() }).collect();
         let (ha, ht) = (orientation_histogram(&a, 18), orientation_histogram(&turned, 18));
         assert!((0.5 * ha.iter().zip(&ht).map(|(x, y)| (x - y).abs()).sum::<f64>() - 1.0).abs() < 1e-12);
         // Compression: breaks along a line at 45 degrees give an inclination of 0.5 (of 90 degrees).

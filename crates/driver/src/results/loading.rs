@@ -5,6 +5,7 @@
 use crate::error::DemparError;
 use crate::fsutil::write_atomic;
 use crate::results::float::repr;
+use dempar_engine::nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -266,14 +267,13 @@ pub fn read_curve(path: &Path) -> Result<Vec<CurveRow>, DemparError> {
     Ok(rows)
 }
 
-/// One broken bond of `events.csv`: where (contact point) and how (normal, mode).
+/// One broken bond of `events.csv`: where (contact point) and how (normal, mode), both in the
+/// loading plane (x across, y along the load), which is all the crack figures read.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Event {
     pub step: u64,
-    pub x: f64,
-    pub y: f64,
-    pub nx: f64,
-    pub ny: f64,
+    pub at: Vector2<f64>,
+    pub normal: Vector2<f64>,
     pub tension: bool,
 }
 
@@ -299,7 +299,7 @@ pub fn read_events(path: &Path) -> Result<Vec<Event>, DemparError> {
         let step = f[0].parse().map_err(|_| {
             DemparError::Engine(format!("{}: line {line}: step = {:?}: expected an integer", path.display(), f[0]))
         })?;
-        out.push(Event { step, x: num(3)?, y: num(4)?, nx: num(6)?, ny: num(7)?, tension });
+        out.push(Event { step, at: Vector2::new(num(3)?, num(4)?), normal: Vector2::new(num(6)?, num(7)?), tension });
     }
     Ok(out)
 }

@@ -4,7 +4,7 @@
 use super::grid::Grid;
 use super::pack::Specimen;
 use super::shape::Shape;
-use crate::math::Vec3;
+use super::{norm, squared_norm, Point};
 
 /// Shrinks radii until no two spheres overlap: each overlapping pair (in sorted order) gives up
 /// its overlap in proportion to the radii, and a radius only ever shrinks, so pairs already
@@ -16,7 +16,7 @@ pub fn remove_overlaps(s: &mut Specimen, shape: &Shape) -> f64 {
     let original = s.radius.clone();
     for (i, j) in pairs {
         let (i, j) = (i as usize, j as usize);
-        let d = (s.pos[j] - s.pos[i]).norm();
+        let d = norm(&(s.pos[j] - s.pos[i]));
         let o = s.radius[i] + s.radius[j] - d;
         if o > 0.0 {
             // A hair more than the overlap, so that rounding cannot leave them touching.
@@ -50,7 +50,7 @@ pub fn contact_radii(s: &Specimen) -> Vec<f64> {
     for &(i, j) in &pairs {
         let (i, j) = (i as usize, j as usize);
         let (ri, rj) = (s.radius[i], s.radius[j]);
-        let o = ri + rj - (s.pos[j] - s.pos[i]).norm();
+        let o = ri + rj - norm(&(s.pos[j] - s.pos[i]));
         if o > 0.0 {
             let f = o / (ri + rj);
             c[i] = c[i].min(ri - f * ri);
@@ -62,7 +62,7 @@ pub fn contact_radii(s: &Specimen) -> Vec<f64> {
         let mut clean = true;
         for &(i, j) in &pairs {
             let (i, j) = (i as usize, j as usize);
-            let excess = c[i] + c[j] - (s.pos[j] - s.pos[i]).norm();
+            let excess = c[i] + c[j] - norm(&(s.pos[j] - s.pos[i]));
             if excess > 0.0 {
                 clean = false;
                 let t = excess + 4.0 * f64::EPSILON * (c[i] + c[j]);
@@ -80,9 +80,9 @@ pub fn contact_radii(s: &Specimen) -> Vec<f64> {
 
 /// A box around the spheres, for the pair search grid.
 pub(super) fn bounding_prism(s: &Specimen) -> Shape {
-    let mut hi = Vec3::ZERO;
+    let mut hi = Point::zeros();
     for (p, r) in s.pos.iter().zip(&s.radius) {
-        hi = Vec3::new(hi.x.max(p.x + r), hi.y.max(p.y + r), hi.z.max(p.z + r));
+        hi = Point::new(hi.x.max(p.x + r), hi.y.max(p.y + r), hi.z.max(p.z + r));
     }
     let flat = s.pos.iter().all(|p| p.z == 0.0);
     Shape::Prism { width: hi.x.max(1e-9), height: hi.y.max(1e-9), depth: if flat { 0.0 } else { hi.z.max(1e-9) } }
@@ -124,7 +124,7 @@ pub fn overlap_stats(s: &Specimen, bonds: &[(u32, u32)], contact: &[f64]) -> Ove
     let (mut n_over, mut gap) = (0usize, 0.0);
     for &(i, j) in bonds {
         let (i, j) = (i as usize, j as usize);
-        let d = (s.pos[j] - s.pos[i]).norm();
+        let d = norm(&(s.pos[j] - s.pos[i]));
         let rmin = s.radius[i].min(s.radius[j]);
         let o = s.radius[i] + s.radius[j] - d;
         if o > 0.0 {
@@ -172,7 +172,7 @@ pub fn bond_pairs(s: &Specimen, shape: &Shape, factor: f64, gap: f64) -> Vec<(u3
             let j = j as usize;
             if j > i {
                 let reach = factor * (ri + s.radius[j]) + gap;
-                if (s.pos[j] - pi).squared_norm() <= reach * reach {
+                if squared_norm(&(s.pos[j] - pi)) <= reach * reach {
                     pairs.push((i as u32, j as u32));
                 }
             }

@@ -1,11 +1,11 @@
 //! The packer's uniform cell grid, for finding the spheres near a sphere.
 
 use super::shape::Shape;
-use crate::math::Vec3;
+use super::{norm, Point};
 
 /// A uniform grid of cells; each sphere is listed in every cell its box touches.
 pub(super) struct Grid {
-    origin: Vec3,
+    origin: Point,
     cell: f64,
     dims: [usize; 3],
     cells: Vec<Vec<u32>>,
@@ -15,18 +15,18 @@ impl Grid {
     pub(super) fn new(shape: &Shape, cell: f64) -> Self {
         let ext = [shape.width(), shape.height(), shape.depth()];
         let dims = [0, 1, 2].map(|a| ((ext[a] / cell).ceil() as usize).max(1));
-        Grid { origin: Vec3::ZERO, cell, dims, cells: vec![Vec::new(); dims[0] * dims[1] * dims[2]] }
+        Grid { origin: Point::zeros(), cell, dims, cells: vec![Vec::new(); dims[0] * dims[1] * dims[2]] }
     }
 
-    fn range(&self, p: Vec3, r: f64) -> [(usize, usize); 3] {
+    fn range(&self, p: Point, r: f64) -> [(usize, usize); 3] {
         [0, 1, 2].map(|a| {
-            let lo = ((p.get(a) - r - self.origin.get(a)) / self.cell).floor().max(0.0) as usize;
-            let hi = ((p.get(a) + r - self.origin.get(a)) / self.cell).floor().max(0.0) as usize;
+            let lo = ((p[a] - r - self.origin[a]) / self.cell).floor().max(0.0) as usize;
+            let hi = ((p[a] + r - self.origin[a]) / self.cell).floor().max(0.0) as usize;
             (lo.min(self.dims[a] - 1), hi.min(self.dims[a] - 1))
         })
     }
 
-    pub(super) fn insert(&mut self, id: u32, p: Vec3, r: f64) {
+    pub(super) fn insert(&mut self, id: u32, p: Point, r: f64) {
         let [(x0, x1), (y0, y1), (z0, z1)] = self.range(p, r);
         for z in z0..=z1 {
             for y in y0..=y1 {
@@ -44,7 +44,7 @@ impl Grid {
     }
 
     /// Calls `f(j)` once for every sphere listed near the box of (p, r).
-    pub(super) fn for_each_near(&self, p: Vec3, r: f64, stamp: &mut [u32], mark: u32, mut f: impl FnMut(u32)) {
+    pub(super) fn for_each_near(&self, p: Point, r: f64, stamp: &mut [u32], mark: u32, mut f: impl FnMut(u32)) {
         let [(x0, x1), (y0, y1), (z0, z1)] = self.range(p, r);
         for z in z0..=z1 {
             for y in y0..=y1 {
@@ -61,7 +61,7 @@ impl Grid {
     }
 }
 
-pub(super) fn overlap(a: Vec3, ra: f64, b: Vec3, rb: f64) -> f64 {
-    let d = (b - a).norm();
+pub(super) fn overlap(a: Point, ra: f64, b: Point, rb: f64) -> f64 {
+    let d = norm(&(b - a));
     ra + rb - d
 }

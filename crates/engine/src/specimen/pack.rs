@@ -10,7 +10,7 @@ use super::grid::{overlap, Grid};
 use super::relax::{max_overlap_ratio, relax, relax_jam};
 use super::rng::Rng;
 use super::shape::Shape;
-use crate::math::Vec3;
+use super::Point;
 use std::f64::consts::PI;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -106,7 +106,7 @@ impl SpecimenParams {
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Specimen {
-    pub pos: Vec<Vec3>,
+    pub pos: Vec<Point>,
     pub radius: Vec<f64>,
     pub phase: Vec<Phase>,
 }
@@ -293,10 +293,10 @@ pub fn generate(p: &SpecimenParams) -> Result<(Specimen, PackingStats), Specimen
     } else {
         (0.5 / p.fill).cbrt()
     };
-    let mut pos: Vec<Vec3> = Vec::with_capacity(n);
+    let mut pos: Vec<Point> = Vec::with_capacity(n);
     for (i, &r0) in radii.iter().enumerate() {
         let r = r0 * start_scale;
-        let mut best = (f64::INFINITY, Vec3::ZERO);
+        let mut best = (f64::INFINITY, Point::zeros());
         for t in 0..p.placement_tries {
             let c = p.shape.sample(&mut rng, r);
             let mut worst = 0.0f64;

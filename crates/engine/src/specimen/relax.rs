@@ -5,13 +5,13 @@ use super::contacts::bond_pairs;
 use super::grid::{overlap, Grid};
 use super::pack::Specimen;
 use super::shape::Shape;
-use crate::math::Vec3;
+use super::{norm, squared_norm, Point};
 
 /// Pushes overlapping pairs apart for up to `sweeps` sweeps (Jacobi: displacements from the
 /// positions at the start of each sweep, the lighter sphere moving more). Returns the sweeps done
 /// and the largest overlap over the smaller radius seen in the last one.
 pub(super) fn relax(
-    pos: &mut [Vec3],
+    pos: &mut [Point],
     radii: &[f64],
     shape: &Shape,
     grid: &mut Grid,
@@ -19,7 +19,7 @@ pub(super) fn relax(
     sweeps: usize,
 ) -> (usize, f64) {
     let n = pos.len();
-    let mut disp = vec![Vec3::ZERO; n];
+    let mut disp = vec![Point::zeros(); n];
     let mut max_ratio = 0.0;
     for sweep in 0..sweeps {
         grid.clear();
@@ -28,7 +28,7 @@ pub(super) fn relax(
         }
         stamp.iter_mut().for_each(|s| *s = u32::MAX);
         max_ratio = 0.0f64;
-        disp.iter_mut().for_each(|d| *d = Vec3::ZERO);
+        disp.iter_mut().for_each(|d| *d = Point::zeros());
         for i in 0..n {
             let (pi, ri) = (pos[i], radii[i]);
             grid.for_each_near(pi, ri, stamp, i as u32, |j| {
@@ -37,13 +37,13 @@ pub(super) fn relax(
                     return;
                 }
                 let d = pos[j] - pi;
-                let dist = d.norm();
+                let dist = norm(&d);
                 let o = ri + radii[j] - dist;
                 if o <= 0.0 {
                     return;
                 }
                 max_ratio = max_ratio.max(o / ri.min(radii[j]));
-                let nrm = if dist > 0.0 { d / dist } else { Vec3::new(1.0, 0.0, 0.0) };
+                let nrm = if dist > 0.0 { d / dist } else { Point::new(1.0, 0.0, 0.0) };
                 // Weights by cross-section (r^2) in 2D and 3D alike: the lighter sphere moves more.
                 let (wi, wj) = (ri * ri, radii[j] * radii[j]);
                 // 0.6 damps the overshoot of simultaneous pushes.
@@ -85,7 +85,7 @@ const JAM_HEADROOM: f64 = 0.02;
 /// when they stall, the increase is halved, and below `JAM_MIN_STEP` the packing is jammed.
 /// Ends with the last separated state. Returns (sweeps, its scale).
 pub(super) fn relax_jam(
-    pos_out: &mut [Vec3],
+    pos_out: &mut [Point],
     radii_in: &[f64],
     shape: &Shape,
     scale: f64,
@@ -98,18 +98,18 @@ pub(super) fn relax_jam(
     // by their lower id, touch memory in order; the result goes back in the caller's order.
     let rmax = radii_in.iter().cloned().fold(0.0, f64::max);
     let cell = rmax / 3.0;
-    let key = |p: Vec3| ((p.x / cell).floor() as i64, if is_2d { 0 } else { (p.y / cell).floor() as i64 });
+    let key = |p: Point| ((p.x / cell).floor() as i64, if is_2d { 0 } else { (p.y / cell).floor() as i64 });
     let mut perm: Vec<usize> = (0..n).collect();
     perm.sort_by(|&a, &b| {
         let (pa, pb) = (pos_out[a], pos_out[b]);
         let last = if is_2d { pa.y.total_cmp(&pb.y) } else { pa.z.total_cmp(&pb.z) };
         key(pa).cmp(&key(pb)).then(last).then(a.cmp(&b))
     });
-    let mut pos: Vec<Vec3> = perm.iter().map(|&k| pos_out[k]).collect();
+    let mut pos: Vec<Point> = perm.iter().map(|&k| pos_out[k]).collect();
     let radii: Vec<f64> = perm.iter().map(|&k| radii_in[k]).collect();
     let skin = JAM_SKIN * radii.iter().cloned().fold(f64::INFINITY, f64::min);
     let mut list: Vec<(u32, u32)> = Vec::new();
-    let mut list_pos: Vec<Vec3> = Vec::new();
+    let mut list_pos: Vec<Point> = Vec::new();
     let mut list_lam = f64::NEG_INFINITY;
     // Spheres within the skin of the boundary when the list was built: the only ones the
     // boundary can reach until the next build.
@@ -125,7 +125,7 @@ pub(super) fn relax_jam(
         for t in 0..JAM_ATTEMPT {
             // The list holds every pair that can overlap while the spheres moved less than half
             // the skin and the scale stays within the headroom it was built with.
-            let moved = pos.iter().zip(&list_pos).map(|(a, b)| (*a - *b).squared_norm()).fold(0.0, f64::max);
+            let moved = pos.iter().zip(&list_pos).map(|(a, b)| squared_norm(&(*a - *b))).fold(0.0, f64::max);
             if list_pos.len() != n || 4.0 * moved > skin * skin || try_lam > list_lam + JAM_HEADROOM {
                 list_lam = try_lam;
                 let s = Specimen { pos: pos.clone(), radius: radii.clone(), phase: Vec::new() };
@@ -140,14 +140,14 @@ pub(super) fn relax_jam(
                 let d = pos[b] - pos[a];
                 let (ra, rb) = (radii[a], radii[b]);
                 let target = try_lam * (ra + rb);
-                let d2 = d.squared_norm();
+                let d2 = squared_norm(&d);
                 if d2 >= target * target {
                     continue;
                 }
                 let dist = d2.sqrt();
                 let o = target - dist;
                 worst = worst.max(o / target);
-                let nrm = if dist > 0.0 { d / dist } else { Vec3::new(1.0, 0.0, 0.0) };
+                let nrm = if dist > 0.0 { d / dist } else { Point::new(1.0, 0.0, 0.0) };
                 let corr = o / (ra + rb);
                 pos[a] -= (corr * rb) * nrm;
                 pos[b] += (corr * ra) * nrm;
@@ -189,7 +189,7 @@ pub(super) fn relax_jam(
 }
 
 /// Largest overlap over the smaller radius of the pair.
-pub(super) fn max_overlap_ratio(pos: &[Vec3], radii: &[f64], shape: &Shape) -> f64 {
+pub(super) fn max_overlap_ratio(pos: &[Point], radii: &[f64], shape: &Shape) -> f64 {
     let s = Specimen { pos: pos.to_vec(), radius: radii.to_vec(), phase: Vec::new() };
     bond_pairs(&s, shape, 1.0, 0.0)
         .iter()

@@ -7,7 +7,7 @@
 //! 122.5 cm^2, which is also the ratio 1.23 of the paper's tension to compression sphere counts).
 
 use super::rng::Rng;
-use crate::math::Vec3;
+use super::Point;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
@@ -101,9 +101,9 @@ impl Shape {
     }
 
     /// Moves a centre so that a sphere of radius r lies inside the shape.
-    pub fn confine(&self, p: Vec3, r: f64) -> Vec3 {
+    pub fn confine(&self, p: Point, r: f64) -> Point {
         let (w, h) = (self.width(), self.height());
-        let mut q = Vec3::new(clamp(p.x, r, w - r), clamp(p.y, r, h - r), p.z);
+        let mut q = Point::new(clamp(p.x, r, w - r), clamp(p.y, r, h - r), p.z);
         q.z = if self.is_2d() { 0.0 } else { clamp(p.z, r, self.depth() - r) };
         if let Some((offset, _, arc_r)) = self.arcs() {
             let cy = 0.5 * h;
@@ -127,16 +127,16 @@ impl Shape {
         q
     }
 
-    pub fn contains(&self, p: Vec3, r: f64) -> bool {
+    pub fn contains(&self, p: Point, r: f64) -> bool {
         let q = self.confine(p, r);
-        (q - p).max_abs() <= 1e-12 * self.width()
+        (q - p).amax() <= 1e-12 * self.width()
     }
 
     /// A uniform random centre for a sphere of radius r inside the shape.
-    pub fn sample(&self, rng: &mut Rng, r: f64) -> Vec3 {
+    pub fn sample(&self, rng: &mut Rng, r: f64) -> Point {
         let (w, h, d) = (self.width(), self.height(), self.depth());
         for _ in 0..1000 {
-            let p = Vec3::new(
+            let p = Point::new(
                 rng.range(r, (w - r).max(r)),
                 rng.range(r, (h - r).max(r)),
                 if self.is_2d() { 0.0 } else { rng.range(r, (d - r).max(r)) },
@@ -145,7 +145,7 @@ impl Shape {
                 return p;
             }
         }
-        self.confine(Vec3::new(0.5 * w, 0.5 * h, 0.5 * d), r)
+        self.confine(Point::new(0.5 * w, 0.5 * h, 0.5 * d), r)
     }
 }
 
@@ -169,16 +169,16 @@ mod tests {
         assert!((s.area() - 0.012250).abs() < 2e-5, "{}", s.area());
         // the arcs span the middle 10 cm
         assert!((s.section_width(0.025 + 1e-9) - 0.1).abs() < 1e-5);
-        assert!(s.contains(Vec3::new(0.05, 0.075, 0.0), 0.029));
-        assert!(!s.contains(Vec3::new(0.05, 0.075, 0.0), 0.031));
-        assert!(!s.contains(Vec3::new(0.005, 0.075, 0.0), 0.001));
+        assert!(s.contains(Point::new(0.05, 0.075, 0.0), 0.029));
+        assert!(!s.contains(Point::new(0.05, 0.075, 0.0), 0.031));
+        assert!(!s.contains(Point::new(0.005, 0.075, 0.0), 0.001));
     }
 
     #[test]
     fn confined_centres_keep_spheres_inside() {
         let s = Shape::Prism { width: 0.05, height: 0.05, depth: 0.05 };
-        let q = s.confine(Vec3::new(-1.0, 0.02, 0.07), 0.003);
-        assert_eq!(q, Vec3::new(0.003, 0.02, 0.047));
+        let q = s.confine(Point::new(-1.0, 0.02, 0.07), 0.003);
+        assert_eq!(q, Point::new(0.003, 0.02, 0.047));
         let mut rng = Rng::new(1);
         let b = Shape::dog_bone(0.1, 0.0);
         for _ in 0..1000 {

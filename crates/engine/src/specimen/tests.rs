@@ -4,7 +4,7 @@ use super::contacts::*;
 use super::grid::overlap;
 use super::pack::*;
 use super::shape::Shape;
-use crate::math::Vec3;
+use super::{norm, squared_norm, Point};
 
 fn small(fill: f64, seed: u64) -> SpecimenParams {
     let mut p = SpecimenParams::paper(Shape::prism_2d(0.04, 0.04), 0.001, fill, seed);
@@ -67,10 +67,10 @@ fn contact_radii_follow_the_rule_on_three_discs() {
     // and 1: shares 0.4 and 0.2); 3 touches nothing.
     let s = Specimen {
         pos: vec![
-            Vec3::new(1.0, 5.0, 0.0),
-            Vec3::new(3.7, 5.0, 0.0),
-            Vec3::new(6.1, 5.0, 0.0),
-            Vec3::new(9.0, 9.0, 0.0),
+            Point::new(1.0, 5.0, 0.0),
+            Point::new(3.7, 5.0, 0.0),
+            Point::new(6.1, 5.0, 0.0),
+            Point::new(9.0, 9.0, 0.0),
         ],
         radius: vec![1.0, 2.0, 1.0, 0.5],
         phase: vec![Phase::Matrix; 4],
@@ -97,7 +97,7 @@ fn contact_radii_leave_no_overlap_and_shrink_no_more_than_a_pair_asks() {
         let mut overlapping = 0;
         for i in 0..s.len() {
             for j in i + 1..s.len() {
-                let d = (s.pos[j] - s.pos[i]).norm();
+                let d = norm(&(s.pos[j] - s.pos[i]));
                 assert!(c[i] + c[j] <= d, "({i}, {j}) overlap by {}", c[i] + c[j] - d);
                 let (ri, rj) = (s.radius[i], s.radius[j]);
                 let o = ri + rj - d;
@@ -168,7 +168,7 @@ fn jam_separates_the_spheres_at_its_scale_and_shrinks_less() {
     // Every pair at least (1 - tol) of lam (r_i + r_j) apart.
     for i in 0..s.len() {
         for k in i + 1..s.len() {
-            let d = (s.pos[k] - s.pos[i]).norm();
+            let d = norm(&(s.pos[k] - s.pos[i]));
             assert!(d >= lam * (1.0 - 1e-3) * (s.radius[i] + s.radius[k]) * (1.0 - 1e-12), "({i}, {k})");
         }
     }
@@ -202,7 +202,7 @@ fn bond_pairs_match_an_all_pairs_search() {
         for i in 0..s.len() {
             for j in i + 1..s.len() {
                 let reach = factor * (s.radius[i] + s.radius[j]) + gap;
-                if (s.pos[j] - s.pos[i]).squared_norm() <= reach * reach {
+                if squared_norm(&(s.pos[j] - s.pos[i])) <= reach * reach {
                     slow.push((i as u32, j as u32));
                 }
             }

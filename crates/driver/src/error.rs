@@ -18,7 +18,7 @@ pub enum DemparError {
     #[error("{0}")]
     Output(String),
     /// SIGINT or SIGTERM arrived: the run stopped where it was, its files kept as partial.
-    #[error("interrupted by {} while {what}; what was written is kept, marked incomplete", crate::interrupt::name(*signal))]
+    #[error("interrupted by {} while {what}; what was written is kept, marked incomplete", signal_name(*signal))]
     Interrupted { signal: i32, what: String },
 }
 
@@ -30,5 +30,14 @@ impl DemparError {
             DemparError::Output(_) => 3,
             DemparError::Interrupted { signal, .. } => 128 + signal,
         }
+    }
+}
+
+/// The signal's name, for messages.
+pub fn signal_name(sig: i32) -> &'static str {
+    match sig {
+        libc::SIGINT => "SIGINT",
+        libc::SIGTERM => "SIGTERM",
+        _ => "a signal",
     }
 }

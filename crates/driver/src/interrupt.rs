@@ -48,12 +48,3 @@ pub fn check(what: &str) -> Result<(), DemparError> {
         Some(sig) => Err(DemparError::Interrupted { signal: sig, what: what.to_string() }),
     }
 }
-
-/// The signal's name, for messages.
-pub fn name(sig: i32) -> &'static str {
-    match sig {
-        libc::SIGINT => "SIGINT",
-        libc::SIGTERM => "SIGTERM",
-        _ => "a signal",
-    }
-}

@@ -5,6 +5,7 @@
 
 pub mod build;
 mod checker;
+mod closed_form_scope;
 pub mod fields;
 mod loading;
 mod pair_table;

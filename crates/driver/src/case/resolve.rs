@@ -135,7 +135,7 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
         bench_steps: None,
     };
     // A closed form holds for its own kind of scene only.
-    if let Err(needs) = crate::compare::closed_form::applies(&case) {
+    if let Err(needs) = super::closed_form_scope::applies(&case) {
         let check = serde_json::to_value(&case.compare.closed_form).ok();
         let check = check.as_ref().and_then(|v| v["check"].as_str()).unwrap_or("?").to_string();
         let mut c = Checker { file: path, errors: vec![] };

@@ -5,6 +5,7 @@
 pub mod closed_form;
 pub mod curves;
 pub mod loading;
+pub mod paper;
 pub mod parity;
 pub mod trends;
 pub mod verdict;

@@ -5,10 +5,10 @@
 
 use super::maps::{events_until, read_snap, specimen_svg, Picture};
 use super::plots::{esc, lines_plot, Line, PALETTE};
+use crate::compare::paper::Paper;
 use crate::error::DemparError;
 use crate::results::loading::read_curve;
 use crate::results::Engine;
-use crate::runs::paper::Paper;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 

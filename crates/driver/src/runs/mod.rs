@@ -10,6 +10,7 @@ pub mod hard_cases;
 pub mod loading;
 pub mod matrix;
 pub mod paper;
+pub mod params;
 pub mod parity;
 pub mod refresh;
 pub mod specimen_table;

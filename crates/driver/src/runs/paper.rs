@@ -5,7 +5,8 @@
 
 use super::matrix;
 use crate::case::{CaseKind, ResolvedCase};
-use crate::compare::trends::{trends, PaperRow, Trend};
+pub use crate::compare::paper::{Agreement, Paper};
+use crate::compare::trends::{trends, PaperRow};
 use crate::error::DemparError;
 use crate::fsutil;
 use crate::results::loading::{read_events, read_summary};
@@ -13,7 +14,6 @@ use crate::results::references;
 use crate::results::Engine;
 use crate::runs::validate::YadeMode;
 use crate::yade::YadeConfig;
-use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 pub struct Request<'a> {
@@ -25,29 +25,6 @@ pub struct Request<'a> {
     pub references: PathBuf,
     /// How the runs are run (the matrix's backend and options); they are always waited for.
     pub run: matrix::Options,
-}
-
-/// How both engines agree on one case.
-#[derive(Debug, Clone, Serialize)]
-pub struct Agreement {
-    pub case: String,
-    pub peak_stress_rel_err: f64,
-    pub strain_at_peak_rel_err: f64,
-    pub curve_identical: bool,
-    /// The loading verdict of `validate` (every metric within its tolerance).
-    pub pass: bool,
-}
-
-#[derive(Debug, Serialize)]
-pub struct Paper {
-    pub yade_version: Option<String>,
-    /// "live", "recorded" or "none", per case.
-    pub yade_source: Vec<(String, String)>,
-    pub rows: Vec<PaperRow>,
-    pub trends: Vec<Trend>,
-    pub agreement: Vec<Agreement>,
-    /// The matrix that ran the live jobs.
-    pub runs: PathBuf,
 }
 
 /// Where one case's YADE side comes from.

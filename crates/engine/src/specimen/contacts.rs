@@ -2,9 +2,8 @@
 //! the packing overlaps.
 
 use super::grid::Grid;
-use super::pack::Specimen;
 use super::shape::Shape;
-use super::{norm, squared_norm, Point};
+use super::{norm, squared_norm, Point, Specimen};
 
 /// Shrinks radii until no two spheres overlap: each overlapping pair (in sorted order) gives up
 /// its overlap in proportion to the radii, and a radius only ever shrinks, so pairs already

@@ -11,7 +11,7 @@ pub mod shape;
 
 pub use contacts::{bond_pairs, contact_radii, overlap_stats, remove_overlaps, OverlapStats};
 pub use grading::Grading;
-pub use pack::{estimate_count, generate, PackingStats, Phase, Relaxation, Specimen, SpecimenError, SpecimenParams};
+pub use pack::{estimate_count, generate, PackingStats, Relaxation, SpecimenError, SpecimenParams};
 pub use shape::Shape;
 
 /// A point or displacement of the specimen code: nalgebra's vector. Its norms are taken by
@@ -34,3 +34,47 @@ pub fn norm(v: &Point) -> f64 {
 
 #[cfg(test)]
 mod tests;
+
+/// A packing: each sphere's centre, radius and phase (the generator's output, in columns).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Specimen {
+    pub pos: Vec<Point>,
+    pub radius: Vec<f64>,
+    pub phase: Vec<Phase>,
+}
+
+impl Specimen {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+}
+
+/// What a sphere is in the three-phase model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Phase {
+    Aggregate,
+    Matrix,
+    /// Aggregate carrying a one-layer interfacial transitional zone (the zone acts in its
+    /// contacts with the matrix).
+    Itz,
+}
+
+impl Phase {
+    pub const ALL: [Phase; 3] = [Phase::Aggregate, Phase::Matrix, Phase::Itz];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Aggregate => "aggregate",
+            Phase::Matrix => "matrix",
+            Phase::Itz => "itz",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Phase> {
+        Phase::ALL.into_iter().find(|p| p.name() == s)
+    }
+}

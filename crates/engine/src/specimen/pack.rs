@@ -10,33 +10,8 @@ use super::grid::{overlap, Grid};
 use super::relax::{max_overlap_ratio, relax, relax_jam};
 use super::rng::Rng;
 use super::shape::Shape;
-use super::Point;
+use super::{Phase, Point, Specimen};
 use std::f64::consts::PI;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Phase {
-    Aggregate,
-    Matrix,
-    /// Aggregate carrying a one-layer interfacial transitional zone (the zone acts in its
-    /// contacts with the matrix).
-    Itz,
-}
-
-impl Phase {
-    pub const ALL: [Phase; 3] = [Phase::Aggregate, Phase::Matrix, Phase::Itz];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Phase::Aggregate => "aggregate",
-            Phase::Matrix => "matrix",
-            Phase::Itz => "itz",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Phase> {
-        Phase::ALL.into_iter().find(|p| p.name() == s)
-    }
-}
 
 /// How the placed spheres are grown to full size and relaxed.
 #[derive(Clone, Debug, PartialEq)]
@@ -101,23 +76,6 @@ impl SpecimenParams {
             placement_tries: 30,
             max_spheres: 3_000_000,
         }
-    }
-}
-
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Specimen {
-    pub pos: Vec<Point>,
-    pub radius: Vec<f64>,
-    pub phase: Vec<Phase>,
-}
-
-impl Specimen {
-    pub fn len(&self) -> usize {
-        self.pos.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.pos.is_empty()
     }
 }
 

@@ -3,9 +3,8 @@
 
 use super::contacts::bond_pairs;
 use super::grid::{overlap, Grid};
-use super::pack::Specimen;
 use super::shape::Shape;
-use super::{norm, squared_norm, Point};
+use super::{norm, squared_norm, Point, Specimen};
 
 /// Pushes overlapping pairs apart for up to `sweeps` sweeps (Jacobi: displacements from the
 /// positions at the start of each sweep, the lighter sphere moving more). Returns the sweeps done

@@ -4,7 +4,7 @@ use super::contacts::*;
 use super::grid::overlap;
 use super::pack::*;
 use super::shape::Shape;
-use super::{norm, squared_norm, Point};
+use super::{norm, squared_norm, Phase, Point, Specimen};
 
 fn small(fill: f64, seed: u64) -> SpecimenParams {
     let mut p = SpecimenParams::paper(Shape::prism_2d(0.04, 0.04), 0.001, fill, seed);

@@ -16,7 +16,8 @@ pub mod task;
 pub use jobs::*;
 pub use local::run_local;
 
-use super::sweep::{apply, Param, ParamSpec};
+pub use super::params::job_case;
+use super::params::ParamSpec;
 use crate::case::ResolvedCase;
 use crate::error::DemparError;
 use crate::fsutil;
@@ -116,42 +117,6 @@ fn exe_sha256() -> Result<String, DemparError> {
     let exe = std::env::current_exe().map_err(|e| DemparError::Engine(format!("the dempar executable: {e}")))?;
     let bytes = std::fs::read(&exe).map_err(|e| DemparError::Engine(format!("{}: {e}", exe.display())))?;
     Ok(hex(&Sha256::digest(&bytes)))
-}
-
-/// The case file with the parameter values applied, resolved. Kept for the rest of the
-/// process: a sweep checks its settings, the plan hashes them and the verdict reads them again,
-/// and a paper-scale specimen takes seconds to build.
-pub fn job_case(case_file: &Path, params: &[(String, f64)]) -> Result<ResolvedCase, DemparError> {
-    use std::collections::HashMap;
-    use std::sync::{Mutex, OnceLock};
-    static RESOLVED: OnceLock<Mutex<HashMap<String, ResolvedCase>>> = OnceLock::new();
-    let key = format!("{}\u{0}{params:?}", case_file.display());
-    let cache = RESOLVED.get_or_init(Default::default);
-    if let Some(c) = cache.lock().unwrap_or_else(|p| p.into_inner()).get(&key) {
-        return Ok(c.clone());
-    }
-    let case = resolve_job_case(case_file, params)?;
-    cache.lock().unwrap_or_else(|p| p.into_inner()).insert(key, case.clone());
-    Ok(case)
-}
-
-fn resolve_job_case(case_file: &Path, params: &[(String, f64)]) -> Result<ResolvedCase, DemparError> {
-    let mut file = crate::case::read_file(case_file)?;
-    for (name, v) in params {
-        let p = Param::parse(name).ok_or_else(|| DemparError::Input(format!("--param {name}: unknown parameter")))?;
-        apply(&mut file, p, *v, case_file)?;
-    }
-    let mut case = crate::case::load_file(file, case_file)?;
-    case.name = label_of(&case.name, params);
-    Ok(case)
-}
-
-fn label_of(name: &str, params: &[(String, f64)]) -> String {
-    let mut s = name.to_string();
-    for (k, v) in params {
-        s.push_str(&format!("@{k}={v}"));
-    }
-    s
 }
 
 /// Every combination of the parameters' values (one empty combination without parameters).

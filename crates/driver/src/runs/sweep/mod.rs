@@ -4,11 +4,10 @@
 //! curve distance (the metrics of `compare`), written to `sweep.json` and `sweep.csv`, with a
 //! Pareto plot of wall time against each error (`pareto.svg`) for the validation report.
 
-mod params;
-
-pub use params::{apply, parse_engines, parse_param, Param, ParamSpec, PARAMS};
+pub use super::params::{apply, parse_engines, parse_param, Param, ParamSpec, PARAMS};
 
 use super::matrix;
+use super::params::{setting, Setting};
 use crate::case::schema::TimeStep;
 use crate::case::tolerances::default_tolerances;
 use crate::case::ResolvedLoading;
@@ -18,7 +17,6 @@ use crate::results::loading::{read_curve, read_summary};
 use crate::results::sweep::{csv, fmt_value, mark_fronts, Point, PointStatus, Reference, Sweep};
 use crate::results::Engine;
 use crate::yade::YadeConfig;
-use params::{setting, Setting};
 use std::path::Path;
 
 fn finite(x: f64) -> Option<f64> {

@@ -1,5 +1,6 @@
-//! What a sweep varies: `--param NAME=V1,V2,...` and `--engines`, parsed with errors that name
-//! the flag and the value; and each setting as a case file with the change applied, resolved.
+//! What a matrix or a sweep varies: `--param NAME=V1,V2,...` and `--engines`, parsed with errors that name
+//! the flag and the value; and each setting as a case file with the change applied, resolved
+//! (`job_case`, which every matrix job is made from).
 
 use crate::case::schema::{CaseFile, TimeStep};
 use crate::case::ResolvedCase;
@@ -179,12 +180,48 @@ pub(super) fn setting(base: &CaseFile, source: &Path, changes: &[(Param, f64)]) 
     let t0 = Instant::now();
     // Through the matrix's resolver, which keeps it for the plan that hashes it next.
     let named: Vec<(String, f64)> = changes.iter().map(|(p, v)| (p.name().to_string(), *v)).collect();
-    let case = crate::runs::matrix::job_case(source, &named).map_err(|e| match (e, changes.last()) {
+    let case = job_case(source, &named).map_err(|e| match (e, changes.last()) {
         (DemparError::Input(m), Some((p, v))) => DemparError::Input(format!("--param {}={v}: {m}", p.name())),
         (e, _) => e,
     })?;
     let specimen_s = t0.elapsed().as_secs_f64();
     Ok(Setting { dt_factor, damping: case.damping, d_min, json, case, specimen_s })
+}
+
+/// The case file with the parameter values applied, resolved. Kept for the rest of the
+/// process: a sweep checks its settings, the plan hashes them and the verdict reads them again,
+/// and a paper-scale specimen takes seconds to build.
+pub fn job_case(case_file: &Path, params: &[(String, f64)]) -> Result<ResolvedCase, DemparError> {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static RESOLVED: OnceLock<Mutex<HashMap<String, ResolvedCase>>> = OnceLock::new();
+    let key = format!("{}\u{0}{params:?}", case_file.display());
+    let cache = RESOLVED.get_or_init(Default::default);
+    if let Some(c) = cache.lock().unwrap_or_else(|p| p.into_inner()).get(&key) {
+        return Ok(c.clone());
+    }
+    let case = resolve_job_case(case_file, params)?;
+    cache.lock().unwrap_or_else(|p| p.into_inner()).insert(key, case.clone());
+    Ok(case)
+}
+
+fn resolve_job_case(case_file: &Path, params: &[(String, f64)]) -> Result<ResolvedCase, DemparError> {
+    let mut file = crate::case::read_file(case_file)?;
+    for (name, v) in params {
+        let p = Param::parse(name).ok_or_else(|| DemparError::Input(format!("--param {name}: unknown parameter")))?;
+        apply(&mut file, p, *v, case_file)?;
+    }
+    let mut case = crate::case::load_file(file, case_file)?;
+    case.name = label_of(&case.name, params);
+    Ok(case)
+}
+
+fn label_of(name: &str, params: &[(String, f64)]) -> String {
+    let mut s = name.to_string();
+    for (k, v) in params {
+        s.push_str(&format!("@{k}={v}"));
+    }
+    s
 }
 
 #[cfg(test)]

@@ -49,59 +49,13 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
             specimen_table_cmd(&cases, relaxation, out.as_deref(), json)
         }
         Cmd::Bench { case, end_to_end: true, threads, out, json, yade_args, .. } => {
-            let cfg = yade_config(&yade_args)?;
-            let threads = threads_arg(threads as usize)?;
-            let c = dempar::case::load(&case)?;
-            dempar::fsutil::create_dir_all(&out)?;
-            let e = runs::bench_end_to_end::end_to_end(&cfg, &c, threads, &out)?;
-            if json {
-                print_json(&e);
-            } else {
-                for r in [&e.rust, &e.yade] {
-                    println!(
-                        "{:<5} {} threads: {} steps ({}), peak {:.4e} Pa, {:.2} s wall, {:.2} s CPU, {:.0} MB peak RSS",
-                        r.engine, r.threads, r.steps, r.stop_reason, r.peak_stress, r.wall_s, r.cpu_s, r.max_rss_mb
-                    );
-                }
-                println!(
-                    "YADE over ours: {:.2} in wall time, {:.2} in CPU time; curves {}",
-                    e.ratio_wall,
-                    e.ratio_cpu,
-                    if e.same_curve { "identical" } else { "differ" }
-                );
-            }
-            Ok(Outcome::Pass)
+            end_to_end_cmd(&case, threads, &out, json, &yade_args)
         }
         Cmd::Bench { case, steps, threads, savings, out, json, yade_args, .. } => {
             bench_cmd(&case, steps.unwrap_or(0), threads, savings, &out, json, &yade_args)
         }
         Cmd::RefreshReferences { cases, from_matrix, references, yade_args } => {
-            match (from_matrix, cases.is_empty()) {
-                (Some(m), true) => {
-                    let (done, unfinished) = runs::refresh::record_from_matrix(&m, &references)?;
-                    if !unfinished.is_empty() {
-                        // Recorded what had finished; the rest is not a pass.
-                        return Err(DemparError::Input(format!(
-                            "{}: {} recorded, {} not finished yet ({}): run the matrix to its end, then again",
-                            m.display(),
-                            done.len(),
-                            unfinished.len(),
-                            unfinished.join(", ")
-                        )));
-                    }
-                    done
-                }
-                (Some(_), false) => {
-                    return Err(DemparError::Input("refresh-references: give cases or --from-matrix, not both".into()))
-                }
-                (None, true) => return Err(DemparError::Input("refresh-references: no cases given".into())),
-                (None, false) => {
-                    let mut cfg = yade_config(&yade_args)?;
-                    cfg.progress = true;
-                    runs::refresh::refresh(&cfg, &cases, &references)?
-                }
-            };
-            Ok(Outcome::Pass)
+            refresh_cmd(&cases, from_matrix.as_deref(), &references, &yade_args)
         }
         Cmd::Run { case, engine, out, quiet, threads, max_output, yade_args } => {
             run_cmd(&case, engine, &out, quiet, threads, max_output, &yade_args)
@@ -111,45 +65,10 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
             matrix_cmd(&cases, &engines, &param, &out, json, o, &yade_args)
         }
         Cmd::Paper { cases, engines, yade, only, out, json, references, runner, yade_args } => {
-            let cfg = yade_config(&yade_args)?;
-            let req = runs::paper::Request {
-                cases,
-                engines: sweep::parse_engines(&engines)?,
-                yade,
-                only,
-                out: &out,
-                references,
-                run: runner.options(cli::cores(), true, false, !json),
-            };
-            dempar::fsutil::create_dir_all(&out)?;
-            let p = runs::paper::paper(&cfg, &req)?;
-            if json {
-                print_json(&p);
-            } else {
-                runs::paper::print_table(&p);
-                println!("paper: {}", out.join("paper.json").display());
-                println!("report: {}", out.join("report.html").display());
-            }
-            Ok(if p.trends.iter().all(|t| t.holds || !t.judged) && p.agreement.iter().all(|a| a.pass) {
-                Outcome::Pass
-            } else {
-                Outcome::Failed
-            })
+            let run = runner.options(cli::cores(), true, false, !json);
+            paper_cmd(cases, &engines, yade, only, &out, json, references, run, &yade_args)
         }
-        Cmd::Compare { a, b, columns, out, json } => {
-            let cols = match columns {
-                Some(spec) => runs::compare::Columns::parse(&spec)?,
-                None => runs::compare::Columns::default(),
-            };
-            let c = runs::compare::compare(&a, &b, &cols, &out)?;
-            if json {
-                print_json(&c);
-            } else {
-                runs::compare::print_table(&c);
-                println!("compare: {} and {}", out.join("compare.json").display(), out.join("overlay.svg").display());
-            }
-            Ok(Outcome::Pass)
-        }
+        Cmd::Compare { a, b, columns, out, json } => compare_cmd(&a, &b, columns.as_deref(), &out, json),
         Cmd::CaseFields => {
             print!("{}", dempar::case::fields::table());
             Ok(Outcome::Pass)
@@ -159,6 +78,120 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
             hard_cases_cmd(&out, &cases, quick, &only, json, &yade_args)
         }
     }
+}
+
+/// `bench --end-to-end`: a whole loading run in both engines.
+fn end_to_end_cmd(
+    case: &Path,
+    threads: u32,
+    out: &Path,
+    json: bool,
+    yade_args: &YadeArgs,
+) -> Result<Outcome, DemparError> {
+    let cfg = yade_config(yade_args)?;
+    let threads = threads_arg(threads as usize)?;
+    let c = dempar::case::load(case)?;
+    dempar::fsutil::create_dir_all(out)?;
+    let e = runs::bench_end_to_end::end_to_end(&cfg, &c, threads, out)?;
+    if json {
+        print_json(&e);
+    } else {
+        for r in [&e.rust, &e.yade] {
+            println!(
+                "{:<5} {} threads: {} steps ({}), peak {:.4e} Pa, {:.2} s wall, {:.2} s CPU, {:.0} MB peak RSS",
+                r.engine, r.threads, r.steps, r.stop_reason, r.peak_stress, r.wall_s, r.cpu_s, r.max_rss_mb
+            );
+        }
+        println!(
+            "YADE over ours: {:.2} in wall time, {:.2} in CPU time; curves {}",
+            e.ratio_wall,
+            e.ratio_cpu,
+            if e.same_curve { "identical" } else { "differ" }
+        );
+    }
+    Ok(Outcome::Pass)
+}
+
+/// `refresh-references`: record YADE's results, live or from a finished matrix.
+fn refresh_cmd(
+    cases: &[PathBuf],
+    from_matrix: Option<&Path>,
+    references: &Path,
+    yade_args: &YadeArgs,
+) -> Result<Outcome, DemparError> {
+    match (from_matrix, cases.is_empty()) {
+        (Some(m), true) => {
+            let (done, unfinished) = runs::refresh::record_from_matrix(m, references)?;
+            if !unfinished.is_empty() {
+                // Recorded what had finished; the rest is not a pass.
+                return Err(DemparError::Input(format!(
+                    "{}: {} recorded, {} not finished yet ({}): run the matrix to its end, then again",
+                    m.display(),
+                    done.len(),
+                    unfinished.len(),
+                    unfinished.join(", ")
+                )));
+            }
+            done
+        }
+        (Some(_), false) => {
+            return Err(DemparError::Input("refresh-references: give cases or --from-matrix, not both".into()))
+        }
+        (None, true) => return Err(DemparError::Input("refresh-references: no cases given".into())),
+        (None, false) => {
+            let mut cfg = yade_config(yade_args)?;
+            cfg.progress = true;
+            runs::refresh::refresh(&cfg, cases, references)?
+        }
+    };
+    Ok(Outcome::Pass)
+}
+
+/// `paper`: the paper's loading tests, their trends and the report.
+#[allow(clippy::too_many_arguments)]
+fn paper_cmd(
+    cases: Vec<PathBuf>,
+    engines: &str,
+    yade: dempar::runs::validate::YadeMode,
+    only: Vec<String>,
+    out: &Path,
+    json: bool,
+    references: PathBuf,
+    run: matrix::Options,
+    yade_args: &YadeArgs,
+) -> Result<Outcome, DemparError> {
+    let cfg = yade_config(yade_args)?;
+    let req = runs::paper::Request { cases, engines: sweep::parse_engines(engines)?, yade, only, out, references, run };
+    dempar::fsutil::create_dir_all(out)?;
+    let p = runs::paper::paper(&cfg, &req)?;
+    if json {
+        print_json(&p);
+    } else {
+        runs::paper::print_table(&p);
+        println!("paper: {}", out.join("paper.json").display());
+        println!("report: {}", out.join("report.html").display());
+    }
+    Ok(if p.trends.iter().all(|t| t.holds || !t.judged) && p.agreement.iter().all(|a| a.pass) {
+        Outcome::Pass
+    } else {
+        Outcome::Failed
+    })
+}
+
+/// `compare`: two stress-strain curves by the loading metrics.
+fn compare_cmd(a: &Path, b: &Path, columns: Option<&str>, out: &Path, json: bool) -> Result<Outcome, DemparError> {
+    let cols = match columns {
+        Some(spec) => runs::compare::Columns::parse(spec)?,
+        None => runs::compare::Columns::default(),
+    };
+    let c = runs::compare::compare(a, b, &cols, out)?;
+    if json {
+        print_json(&c);
+    } else {
+        runs::compare::print_table(&c);
+        println!("compare: {} and {}", out.join("compare.json").display(), out.join("overlay.svg").display());
+    }
+    Ok(Outcome::Pass)
 }
 
 fn yade_config(a: &YadeArgs) -> Result<YadeConfig, DemparError> {

@@ -54,39 +54,11 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
     let loads = explicit_spheres(&f, &mat_index, &mut spheres, &mut c);
     coincident_spheres(&spheres, built.is_some(), &mut c);
     c.finite3("gravity", f.gravity);
-    let mut time_step = time_step(f.time_step, &mut c);
-    if let (Some(b), TimeStepKind::PWaveFactor) = (&built, time_step.kind) {
-        if b.contact_radii.is_some() && spheres.len() == b.specimen.len() {
-            // The nominal spheres' PWaveTimeStep: the shrunk ones would give a smaller one. Given
-            // to both engines as the absolute step it makes.
-            let s = &b.specimen;
-            let nominal = (0..s.len()).map(|i| {
-                let m = &f.materials[spheres[i].material];
-                (s.radius[i], SphereMass::of(s.radius[i], m.density).mass, m.young)
-            });
-            time_step = ResolvedTimeStep {
-                kind: TimeStepKind::Absolute,
-                value: time_step.value * dempar_engine::stability::p_wave_time_step_of(nominal),
-            };
-        }
-    }
+    let time_step = nominal_time_step(time_step(f.time_step, &mut c), built.as_ref(), &f, &spheres);
     if !(f.damping.is_finite() && (0.0..1.0).contains(&f.damping)) {
         c.fail("damping", f.damping, "a number in [0, 1)");
     }
-    if f.steps == 0 {
-        c.fail("steps", 0, "at least 1");
-    }
-    if f.output_interval == 0 {
-        c.fail("output_interval", 0, "at least 1");
-    }
-    for (k, &n) in f.output_steps.iter().enumerate() {
-        if n == 0 || n > f.steps {
-            c.fail(&format!("output_steps[{k}]"), n, &format!("a step in 1..={}", f.steps));
-        }
-    }
-    let mut output_steps = f.output_steps.clone();
-    output_steps.sort_unstable();
-    output_steps.dedup();
+    let output_steps = run_length(&f, &mut c);
     let mut bonds = bonds(&f, built.as_ref(), &spheres, &mut c);
     c.finite("bond_settings.unp_max", f.bond_settings.unp_max);
     c.finite("verlet_dist", f.verlet_dist);
@@ -143,6 +115,50 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
         return Err(DemparError::Input(c.errors.join("\n")));
     }
     Ok(case)
+}
+
+/// With contact radii shrunk below the nominal ones, the nominal spheres' PWaveTimeStep (the
+/// shrunk ones would give a smaller one), given to both engines as the absolute step it makes.
+fn nominal_time_step(
+    t: ResolvedTimeStep,
+    built: Option<&BuiltSpecimen>,
+    f: &CaseFile,
+    spheres: &[ResolvedSphere],
+) -> ResolvedTimeStep {
+    match (built, t.kind) {
+        (Some(b), TimeStepKind::PWaveFactor) if b.contact_radii.is_some() && spheres.len() == b.specimen.len() => {
+            let s = &b.specimen;
+            let nominal = (0..s.len()).map(|i| {
+                let m = &f.materials[spheres[i].material];
+                (s.radius[i], SphereMass::of(s.radius[i], m.density).mass, m.young)
+            });
+            ResolvedTimeStep {
+                kind: TimeStepKind::Absolute,
+                value: t.value * dempar_engine::stability::p_wave_time_step_of(nominal),
+            }
+        }
+        _ => t,
+    }
+}
+
+/// The steps, the output interval and the further steps to record at, checked; those steps
+/// sorted, without repeats.
+fn run_length(f: &CaseFile, c: &mut Checker) -> Vec<u64> {
+    if f.steps == 0 {
+        c.fail("steps", 0, "at least 1");
+    }
+    if f.output_interval == 0 {
+        c.fail("output_interval", 0, "at least 1");
+    }
+    for (k, &n) in f.output_steps.iter().enumerate() {
+        if n == 0 || n > f.steps {
+            c.fail(&format!("output_steps[{k}]"), n, &format!("a step in 1..={}", f.steps));
+        }
+    }
+    let mut output_steps = f.output_steps.clone();
+    output_steps.sort_unstable();
+    output_steps.dedup();
+    output_steps
 }
 
 fn check_materials(materials: &[CohFrictMaterial], c: &mut Checker) {
@@ -313,44 +329,7 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
         cut: vec![],
     };
     if let Some(b) = built {
-        if !matches!(f.bonds, Bonds::None) {
-            c.fail("bonds", "{...}", "no `bonds` when `specimen` is given: a specimen is bonded by its own list");
-        }
-        // A specimen is bonded by its list, stress-free, and the list must be the whole set.
-        // Each bond's physics is set when a pair table gives it, or when the contact radii are
-        // not the nominal ones (the bonds keep the nominal spheres' stiffness and strength).
-        let overrides = match (&f.pair_table, &b.contact_radii) {
-            (Some(table), _) => super::pair_table::bond_physics(table, b, &f.materials, spheres, c).unwrap_or_default(),
-            (None, Some(_)) if spheres.len() == b.specimen.len() => {
-                let (s, m) = (&b.specimen, &f.materials);
-                b.bonds
-                    .iter()
-                    .map(|&(i, j)| {
-                        let (i, j) = (i as usize, j as usize);
-                        BondPhysics::from_materials(
-                            &m[spheres[i].material],
-                            s.radius[i],
-                            &m[spheres[j].material],
-                            s.radius[j],
-                        )
-                    })
-                    .collect()
-            }
-            _ => vec![],
-        };
-        return ResolvedBonds {
-            method: BondMethod::Explicit,
-            factor: 1.0,
-            pairs: b.bonds.iter().map(|&(i, j)| [i as usize, j as usize]).collect(),
-            stress_free: true,
-            stress_free_radii: false,
-            unp: vec![],
-            check_set: true,
-            overrides,
-            unp_max: vec![],
-            set_cohesion_now: false,
-            cut: vec![],
-        };
+        return specimen_bonds(f, b, spheres, c);
     }
     if f.pair_table.is_some() {
         c.fail("pair_table", "[...]", "a `specimen` (the table is looked up by phase)");
@@ -363,86 +342,125 @@ fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere]
             }
             none(BondMethod::DetectionFactor, factor)
         }
-        Bonds::Explicit { pairs, stress_free, unp, physics, unp_max, cohesion, check_set } => {
-            let mut seen = HashMap::new();
-            for (k, [a, b]) in pairs.iter().copied().enumerate() {
-                if a >= n || b >= n || a == b {
-                    c.fail(
-                        &format!("bonds.pairs[{k}]"),
-                        format!("[{a}, {b}]"),
-                        &format!("two different sphere indices below {n}"),
-                    );
-                } else if let Some(first) = seen.insert((a.min(b), a.max(b)), k) {
-                    // (YADE would stop: "Interaction #a+#b already exists".)
-                    c.fail(
-                        &format!("bonds.pairs[{k}]"),
-                        format!("[{a}, {b}]"),
-                        &format!("a pair not listed before (it is bonds.pairs[{first}])"),
-                    );
-                }
-            }
-            let rule = stress_free.rule();
-            if !unp.is_empty() {
-                if rule.is_some() {
-                    c.fail("bonds.unp", "[...]", "no `unp` list with `stress_free` (one or the other)");
-                } else if unp.len() != pairs.len() {
-                    c.fail("bonds.unp", format!("{} values", unp.len()), &format!("one per pair ({})", pairs.len()));
-                }
-                for (k, v) in unp.iter().enumerate() {
-                    c.finite(&format!("bonds.unp[{k}]"), *v);
-                }
-            }
-            if !physics.is_empty() && physics.len() != pairs.len() {
-                c.fail(
-                    "bonds.physics",
-                    format!("{} entries", physics.len()),
-                    &format!("one per pair ({})", pairs.len()),
-                );
-            }
-            if !unp_max.is_empty() && unp_max.len() != pairs.len() {
-                c.fail(
-                    "bonds.unp_max",
-                    format!("{} values", unp_max.len()),
-                    &format!("one per pair ({})", pairs.len()),
-                );
-            }
-            for (k, v) in unp_max.iter().enumerate() {
-                c.finite(&format!("bonds.unp_max[{k}]"), *v);
-            }
-            let set_cohesion_now = *cohesion == BondCohesionRule::SetCohesionNow;
-            if set_cohesion_now && !physics.is_empty() {
-                c.fail(
-                    "bonds.cohesion",
-                    "\"set_cohesion_now\"",
-                    "no `physics` with it (bonds given their physics are cohesive at once)",
-                );
-            }
-            for (k, p) in physics.iter().enumerate() {
-                let at = |f: &str| format!("bonds.physics[{k}].{f}");
-                c.positive(&at("kn"), p.kn);
-                if !(p.ks.is_finite() && p.ks >= 0.0) {
-                    c.fail(&at("ks"), p.ks, "a finite number >= 0");
-                }
-                if !(p.tan_friction.is_finite() && p.tan_friction >= 0.0) {
-                    c.fail(&at("tan_friction"), p.tan_friction, "a finite number >= 0 (tan of the friction angle)");
-                }
-                c.finite(&at("normal_adhesion"), p.normal_adhesion);
-                c.finite(&at("shear_adhesion"), p.shear_adhesion);
-            }
-            ResolvedBonds {
-                method: BondMethod::Explicit,
-                factor: 1.0,
-                pairs: pairs.clone(),
-                stress_free: rule == Some(StressFreeRule::PenetrationDepth),
-                stress_free_radii: rule == Some(StressFreeRule::RadiiMinusDistance),
-                unp: unp.clone(),
-                check_set: *check_set,
-                overrides: physics.clone(),
-                unp_max: unp_max.clone(),
-                set_cohesion_now,
-                cut: vec![],
-            }
+        explicit @ Bonds::Explicit { .. } => explicit_bonds(explicit, n, c),
+    }
+}
+
+/// A specimen is bonded by its list, stress-free, and the list must be the whole set. Each
+/// bond's physics is set when a pair table gives it, or when the contact radii are not the
+/// nominal ones (the bonds keep the nominal spheres' stiffness and strength).
+fn specimen_bonds(f: &CaseFile, b: &BuiltSpecimen, spheres: &[ResolvedSphere], c: &mut Checker) -> ResolvedBonds {
+    if !matches!(f.bonds, Bonds::None) {
+        c.fail("bonds", "{...}", "no `bonds` when `specimen` is given: a specimen is bonded by its own list");
+    }
+    let overrides = match (&f.pair_table, &b.contact_radii) {
+        (Some(table), _) => super::pair_table::bond_physics(table, b, &f.materials, spheres, c).unwrap_or_default(),
+        (None, Some(_)) if spheres.len() == b.specimen.len() => {
+            let (s, m) = (&b.specimen, &f.materials);
+            b.bonds
+                .iter()
+                .map(|&(i, j)| {
+                    let (i, j) = (i as usize, j as usize);
+                    BondPhysics::from_materials(
+                        &m[spheres[i].material],
+                        s.radius[i],
+                        &m[spheres[j].material],
+                        s.radius[j],
+                    )
+                })
+                .collect()
         }
+        _ => vec![],
+    };
+    ResolvedBonds {
+        method: BondMethod::Explicit,
+        factor: 1.0,
+        pairs: b.bonds.iter().map(|&(i, j)| [i as usize, j as usize]).collect(),
+        stress_free: true,
+        stress_free_radii: false,
+        unp: vec![],
+        check_set: true,
+        overrides,
+        unp_max: vec![],
+        set_cohesion_now: false,
+        cut: vec![],
+    }
+}
+
+/// A case's own bond list (`bonds.pairs`), checked pair by pair and field by field.
+fn explicit_bonds(bonds: &Bonds, n: usize, c: &mut Checker) -> ResolvedBonds {
+    let Bonds::Explicit { pairs, stress_free, unp, physics, unp_max, cohesion, check_set } = bonds else {
+        unreachable!("called for the explicit list only")
+    };
+    let mut seen = HashMap::new();
+    for (k, [a, b]) in pairs.iter().copied().enumerate() {
+        if a >= n || b >= n || a == b {
+            c.fail(
+                &format!("bonds.pairs[{k}]"),
+                format!("[{a}, {b}]"),
+                &format!("two different sphere indices below {n}"),
+            );
+        } else if let Some(first) = seen.insert((a.min(b), a.max(b)), k) {
+            // (YADE would stop: "Interaction #a+#b already exists".)
+            c.fail(
+                &format!("bonds.pairs[{k}]"),
+                format!("[{a}, {b}]"),
+                &format!("a pair not listed before (it is bonds.pairs[{first}])"),
+            );
+        }
+    }
+    let rule = stress_free.rule();
+    if !unp.is_empty() {
+        if rule.is_some() {
+            c.fail("bonds.unp", "[...]", "no `unp` list with `stress_free` (one or the other)");
+        } else if unp.len() != pairs.len() {
+            c.fail("bonds.unp", format!("{} values", unp.len()), &format!("one per pair ({})", pairs.len()));
+        }
+        for (k, v) in unp.iter().enumerate() {
+            c.finite(&format!("bonds.unp[{k}]"), *v);
+        }
+    }
+    if !physics.is_empty() && physics.len() != pairs.len() {
+        c.fail("bonds.physics", format!("{} entries", physics.len()), &format!("one per pair ({})", pairs.len()));
+    }
+    if !unp_max.is_empty() && unp_max.len() != pairs.len() {
+        c.fail("bonds.unp_max", format!("{} values", unp_max.len()), &format!("one per pair ({})", pairs.len()));
+    }
+    for (k, v) in unp_max.iter().enumerate() {
+        c.finite(&format!("bonds.unp_max[{k}]"), *v);
+    }
+    let set_cohesion_now = *cohesion == BondCohesionRule::SetCohesionNow;
+    if set_cohesion_now && !physics.is_empty() {
+        c.fail(
+            "bonds.cohesion",
+            "\"set_cohesion_now\"",
+            "no `physics` with it (bonds given their physics are cohesive at once)",
+        );
+    }
+    for (k, p) in physics.iter().enumerate() {
+        let at = |f: &str| format!("bonds.physics[{k}].{f}");
+        c.positive(&at("kn"), p.kn);
+        if !(p.ks.is_finite() && p.ks >= 0.0) {
+            c.fail(&at("ks"), p.ks, "a finite number >= 0");
+        }
+        if !(p.tan_friction.is_finite() && p.tan_friction >= 0.0) {
+            c.fail(&at("tan_friction"), p.tan_friction, "a finite number >= 0 (tan of the friction angle)");
+        }
+        c.finite(&at("normal_adhesion"), p.normal_adhesion);
+        c.finite(&at("shear_adhesion"), p.shear_adhesion);
+    }
+    ResolvedBonds {
+        method: BondMethod::Explicit,
+        factor: 1.0,
+        pairs: pairs.clone(),
+        stress_free: rule == Some(StressFreeRule::PenetrationDepth),
+        stress_free_radii: rule == Some(StressFreeRule::RadiiMinusDistance),
+        unp: unp.clone(),
+        check_set: *check_set,
+        overrides: physics.clone(),
+        unp_max: unp_max.clone(),
+        set_cohesion_now,
+        cut: vec![],
     }
 }
 

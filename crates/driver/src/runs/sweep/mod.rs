@@ -8,16 +8,16 @@ pub use super::params::{apply, parse_engines, parse_param, Param, ParamSpec, PAR
 
 use super::matrix;
 use super::params::{setting, Setting};
-use crate::case::schema::TimeStep;
+use crate::case::schema::{CaseFile, TimeStep};
 use crate::case::tolerances::default_tolerances;
-use crate::case::ResolvedLoading;
+use crate::case::{ResolvedCase, ResolvedLoading};
 use crate::error::DemparError;
 use crate::fsutil::{self, StagedDir};
 use crate::results::loading::{read_curve, read_summary};
 use crate::results::sweep::{csv, fmt_value, mark_fronts, Point, PointStatus, Reference, Sweep};
 use crate::results::Engine;
 use crate::yade::YadeConfig;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 fn finite(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
@@ -126,7 +126,54 @@ fn reference_plan(req: &Request, case_dt: f64, case_damping: f64) -> (Vec<(Param
 }
 
 /// Runs the sweep into `out` (built in `out.partial` and swapped in whole).
-pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
+/// The finished reference job's run moved to DIR/reference (the runs keep their sweep names:
+/// reference/, runs/<engine>-<param>-<value>/); an error if it did not finish, since without
+/// it nothing can be measured.
+fn move_reference(d: &Path, jobs_dir: &Path, ref_job: &matrix::Job) -> Result<PathBuf, DemparError> {
+    if matrix::state(jobs_dir, ref_job) != matrix::JobState::Done {
+        let why =
+            matrix::task_status(jobs_dir, ref_job).and_then(|s| s.message).unwrap_or_else(|| "did not run".into());
+        return Err(DemparError::Engine(format!(
+            "the sweep's YADE reference ({}) failed: {why}\n{}",
+            ref_job.label,
+            matrix::log_tail(jobs_dir, ref_job, 8)
+        )));
+    }
+    let ref_dir = d.join("reference");
+    fsutil::rename(&d.join(format!("jobs/{}", ref_job.dir.display())), &ref_dir)?;
+    Ok(ref_dir)
+}
+
+/// What sweep.json says of its reference run.
+fn reference_info(
+    rs: &crate::results::loading::Summary,
+    yade_version: String,
+    dt_factor: f64,
+    reference: &Setting,
+    param_value: f64,
+    why: String,
+) -> Reference {
+    Reference {
+        engine: Engine::Yade,
+        yade_version,
+        dt_factor,
+        damping: reference.damping,
+        d_min: reference.d_min,
+        param_value,
+        why,
+        dir: "reference".into(),
+        dt: rs.meta.dt,
+        steps: rs.meta.steps,
+        stop_reason: rs.meta.stop_reason.to_string(),
+        wall_s: rs.meta.wall_s,
+        peak_stress: rs.peak_stress,
+        strain_at_peak: rs.strain_at_peak,
+    }
+}
+
+/// The case a sweep is of, checked: a loading test with a PWave time step (its fine-step
+/// reference is a smaller factor); its file, and that factor.
+fn sweep_base(req: &Request) -> Result<(ResolvedCase, CaseFile, f64), DemparError> {
     let base = crate::case::load(req.case)?;
     if base.loading.is_none() {
         return Err(DemparError::Input(format!(
@@ -146,6 +193,42 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
             req.case.display()
         )));
     };
+    Ok((base, file, case_dt))
+}
+
+/// The sweep's changes as a matrix job's parameters.
+fn named(changes: &[(Param, f64)]) -> Vec<(String, f64)> {
+    changes.iter().map(|(p, v)| (p.name().to_string(), *v)).collect()
+}
+
+/// Every run is one job of a matrix in DIR/jobs, run as asked (here, or on Slurm): the
+/// reference, and each engine at each setting. YADE at the reference's own setting is the
+/// reference itself, not run twice.
+fn sweep_runs(
+    req: &Request,
+    settings: &[(f64, Setting)],
+    reference: &Setting,
+    ref_setting: &[(String, f64)],
+) -> Vec<matrix::Run> {
+    let param = req.spec.param;
+    let mut runs = vec![matrix::Run {
+        case: req.case.to_path_buf(),
+        engines: vec![Engine::Yade],
+        settings: vec![ref_setting.to_vec()],
+    }];
+    for &engine in &req.engines {
+        let settings = settings
+            .iter()
+            .filter(|(_, s)| !(engine == Engine::Yade && s.json == reference.json))
+            .map(|(v, _)| named(&[(param, *v)]))
+            .collect();
+        runs.push(matrix::Run { case: req.case.to_path_buf(), engines: vec![engine], settings });
+    }
+    runs
+}
+
+pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
+    let (base, file, case_dt) = sweep_base(&req)?;
     let param = req.spec.param;
     let (ref_changes, ref_value, why) = reference_plan(&req, case_dt, base.damping);
     // Resolve every setting before running anything: bad values stop the sweep at once.
@@ -168,24 +251,8 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
         serde_json::to_string_pretty(&reference.json).unwrap().as_bytes(),
     )?;
 
-    // Every run is one job of a matrix in DIR/jobs, run as asked (here, or on Slurm): the
-    // reference, and each engine at each setting. YADE at the reference's own setting is the
-    // reference itself, not run twice.
-    let named = |changes: &[(Param, f64)]| changes.iter().map(|(p, v)| (p.name().to_string(), *v)).collect::<Vec<_>>();
     let ref_setting = named(&ref_changes);
-    let mut runs = vec![matrix::Run {
-        case: req.case.to_path_buf(),
-        engines: vec![Engine::Yade],
-        settings: vec![ref_setting.clone()],
-    }];
-    for &engine in &req.engines {
-        let settings = settings
-            .iter()
-            .filter(|(_, s)| !(engine == Engine::Yade && s.json == reference.json))
-            .map(|(v, _)| named(&[(param, *v)]))
-            .collect();
-        runs.push(matrix::Run { case: req.case.to_path_buf(), engines: vec![engine], settings });
-    }
+    let runs = sweep_runs(&req, &settings, &reference, &ref_setting);
     let jobs_dir = d.join("jobs");
     let o = matrix::Options { wait: true, rerun_failed: false, verdict: false, ..req.run.clone() };
     matrix::run(cfg, &matrix::Request { runs, out: &jobs_dir }, &o)?;
@@ -196,19 +263,7 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
 
     // The reference first: without it nothing can be measured.
     let ref_job = job_of(&ref_setting, Engine::Yade);
-    let ref_rel = format!("jobs/{}", ref_job.dir.display());
-    if matrix::state(&jobs_dir, ref_job) != matrix::JobState::Done {
-        let why =
-            matrix::task_status(&jobs_dir, ref_job).and_then(|s| s.message).unwrap_or_else(|| "did not run".into());
-        return Err(DemparError::Engine(format!(
-            "the sweep's YADE reference ({}) failed: {why}\n{}",
-            ref_job.label,
-            matrix::log_tail(&jobs_dir, ref_job, 8)
-        )));
-    }
-    // The runs keep their sweep names: reference/, runs/<engine>-<param>-<value>/.
-    let ref_dir = d.join("reference");
-    fsutil::rename(&d.join(&ref_rel), &ref_dir)?;
+    let ref_dir = move_reference(d, &jobs_dir, ref_job)?;
     let rs = read_summary(&ref_dir)?;
     let ref_dt = ref_changes[0].1;
     eprintln!(
@@ -219,22 +274,7 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
         rs.meta.stop_reason,
         rs.peak_stress
     );
-    let reference_info = Reference {
-        engine: Engine::Yade,
-        yade_version: version,
-        dt_factor: ref_dt,
-        damping: reference.damping,
-        d_min: reference.d_min,
-        param_value: ref_value,
-        why,
-        dir: "reference".into(),
-        dt: rs.meta.dt,
-        steps: rs.meta.steps,
-        stop_reason: rs.meta.stop_reason.to_string(),
-        wall_s: rs.meta.wall_s,
-        peak_stress: rs.peak_stress,
-        strain_at_peak: rs.strain_at_peak,
-    };
+    let reference_info = reference_info(&rs, version, ref_dt, &reference, ref_value, why);
     let mut points = Vec::new();
     for &engine in &req.engines {
         for (v, s) in &settings {

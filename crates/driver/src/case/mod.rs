@@ -12,6 +12,7 @@ mod pair_table;
 mod resolve;
 pub mod schema;
 pub mod specimen;
+mod steps;
 pub mod tolerances;
 
 use crate::error::DemparError;

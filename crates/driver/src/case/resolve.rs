@@ -3,14 +3,12 @@
 
 use super::checker::Checker;
 use super::schema::{
-    material_index, BondCohesionRule, Bonds, BoundaryStressEntry, CaseFile, CompareEntry, StressFreeRule, TimeStep,
+    material_index, BondCohesionRule, Bonds, BoundaryStressEntry, CaseFile, CompareEntry, StressFreeRule,
 };
 use super::specimen::{self, BuiltSpecimen};
+use super::steps;
 use super::tolerances::default_tolerances;
-use super::{
-    BondMethod, BoundaryStress, ResolvedBonds, ResolvedCase, ResolvedCompare, ResolvedLoad, ResolvedSphere,
-    ResolvedTimeStep, TimeStepKind,
-};
+use super::{BondMethod, BoundaryStress, ResolvedBonds, ResolvedCase, ResolvedCompare, ResolvedLoad, ResolvedSphere};
 use crate::error::DemparError;
 use dempar_engine::material::BondPhysics;
 use dempar_engine::{BlockedDofs, CohFrictMaterial, SphereMass};
@@ -54,11 +52,11 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
     let loads = explicit_spheres(&f, &mat_index, &mut spheres, &mut c);
     coincident_spheres(&spheres, built.is_some(), &mut c);
     c.finite3("gravity", f.gravity);
-    let time_step = nominal_time_step(time_step(f.time_step, &mut c), built.as_ref(), &f, &spheres);
+    let time_step = steps::nominal_time_step(steps::time_step(f.time_step, &mut c), built.as_ref(), &f, &spheres);
     if !(f.damping.is_finite() && (0.0..1.0).contains(&f.damping)) {
         c.fail("damping", f.damping, "a number in [0, 1)");
     }
-    let output_steps = run_length(&f, &mut c);
+    let output_steps = steps::run_length(&f, &mut c);
     let mut bonds = bonds(&f, built.as_ref(), &spheres, &mut c);
     c.finite("bond_settings.unp_max", f.bond_settings.unp_max);
     c.finite("verlet_dist", f.verlet_dist);
@@ -115,50 +113,6 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
         return Err(DemparError::Input(c.errors.join("\n")));
     }
     Ok(case)
-}
-
-/// With contact radii shrunk below the nominal ones, the nominal spheres' PWaveTimeStep (the
-/// shrunk ones would give a smaller one), given to both engines as the absolute step it makes.
-fn nominal_time_step(
-    t: ResolvedTimeStep,
-    built: Option<&BuiltSpecimen>,
-    f: &CaseFile,
-    spheres: &[ResolvedSphere],
-) -> ResolvedTimeStep {
-    match (built, t.kind) {
-        (Some(b), TimeStepKind::PWaveFactor) if b.contact_radii.is_some() && spheres.len() == b.specimen.len() => {
-            let s = &b.specimen;
-            let nominal = (0..s.len()).map(|i| {
-                let m = &f.materials[spheres[i].material];
-                (s.radius[i], SphereMass::of(s.radius[i], m.density).mass, m.young)
-            });
-            ResolvedTimeStep {
-                kind: TimeStepKind::Absolute,
-                value: t.value * dempar_engine::stability::p_wave_time_step_of(nominal),
-            }
-        }
-        _ => t,
-    }
-}
-
-/// The steps, the output interval and the further steps to record at, checked; those steps
-/// sorted, without repeats.
-fn run_length(f: &CaseFile, c: &mut Checker) -> Vec<u64> {
-    if f.steps == 0 {
-        c.fail("steps", 0, "at least 1");
-    }
-    if f.output_interval == 0 {
-        c.fail("output_interval", 0, "at least 1");
-    }
-    for (k, &n) in f.output_steps.iter().enumerate() {
-        if n == 0 || n > f.steps {
-            c.fail(&format!("output_steps[{k}]"), n, &format!("a step in 1..={}", f.steps));
-        }
-    }
-    let mut output_steps = f.output_steps.clone();
-    output_steps.sort_unstable();
-    output_steps.dedup();
-    output_steps
 }
 
 fn check_materials(materials: &[CohFrictMaterial], c: &mut Checker) {
@@ -302,15 +256,6 @@ fn explicit_spheres(
         }
     }
     loads
-}
-
-fn time_step(t: TimeStep, c: &mut Checker) -> ResolvedTimeStep {
-    let (kind, value, field) = match t {
-        TimeStep::Absolute(v) => (TimeStepKind::Absolute, v, "time_step.absolute"),
-        TimeStep::PWaveFactor(v) => (TimeStepKind::PWaveFactor, v, "time_step.p_wave_factor"),
-    };
-    c.positive(field, value);
-    ResolvedTimeStep { kind, value }
 }
 
 fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere], c: &mut Checker) -> ResolvedBonds {

@@ -167,6 +167,12 @@ pub fn validate(p: &SpecimenParams) -> Result<(), SpecimenError> {
     if !(smallest.is_finite() && smallest > 0.0) {
         return bad("shape", "expected positive dimensions".into());
     }
+    // Every dimension finite, the dog-bone's width too (a width of 1e300 made an area of NaN,
+    // and no sphere was drawn to fill it).
+    let measure = s.measure();
+    if !(measure.is_finite() && measure > 0.0 && s.width().is_finite()) {
+        return bad("shape", format!("an area (or volume) of {measure}: expected finite, positive dimensions"));
+    }
     if g.d_max > smallest {
         return bad(
             "grading.d_max",
@@ -237,6 +243,12 @@ pub fn generate(p: &SpecimenParams) -> Result<(Specimen, PackingStats), Specimen
     }
     radii.sort_by(|a, b| b.total_cmp(a));
     let n = radii.len();
+    if n == 0 {
+        return Err(SpecimenError::Invalid(
+            "fill",
+            format!("{}: no sphere of the grading is drawn to fill the shape", p.fill),
+        ));
+    }
 
     // Cells about twice the median diameter: small spheres meet few others per cell.
     let median = radii[n / 2];

@@ -227,3 +227,17 @@ fn bad_parameters_are_refused_with_the_field() {
     p.grading.d_split = 0.002;
     assert!(matches!(validate(&p), Err(SpecimenError::Invalid("grading.d_min", m)) if m.contains("cannot fill")));
 }
+
+/// Found by tests/parser_properties.rs: a dog-bone 1e300 m wide (its area NaN) drew no sphere
+/// and the packer indexed an empty list. It is refused, naming the shape.
+#[test]
+fn a_dog_bone_of_unbounded_width_is_refused_not_packed() {
+    let mut p = SpecimenParams::paper(Shape::dog_bone(0.1, 0.0), 0.001, 0.9, 1);
+    if let Shape::DogBone { width, .. } = &mut p.shape {
+        *width = 1e300;
+    }
+    match generate(&p) {
+        Err(SpecimenError::Invalid(field, _)) => assert_eq!(field, "shape"),
+        other => panic!("expected the shape refused, got {:?}", other.map(|(s, _)| s.len())),
+    }
+}

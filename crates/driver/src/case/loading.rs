@@ -119,12 +119,15 @@ fn platen_walls(
         c.fail("loading.platens", "\"walls\"", "\"layers\" for a tension test (a wall cannot pull)");
         return None;
     }
-    if l.layer.is_some() || l.clamp_rotation || !l.bonds_within_layers {
-        c.fail(
-            "loading.layer",
-            "(given)",
-            "no `layer`, `clamp_rotation` or `bonds_within_layers` with `platens: walls`",
-        );
+    // Each layer-only field named by itself.
+    for (field, given) in [
+        ("loading.layer", l.layer.is_some()),
+        ("loading.clamp_rotation", l.clamp_rotation),
+        ("loading.bonds_within_layers", !l.bonds_within_layers),
+    ] {
+        if given {
+            c.fail(field, "(given)", "nothing: it is for `platens: layers`, not `walls`");
+        }
     }
     let w = l.wall.clone().unwrap_or(super::schema::WallEntry { young: None, poisson: None, friction_angle_deg: 0.0 });
     let first = materials.first()?;

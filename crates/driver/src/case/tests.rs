@@ -162,3 +162,29 @@ fn listed_output_steps_are_checked_and_sorted() {
     let e = load_str(&with(r#""steps": 10"#, r#""steps": 10, "output_steps": [3, 11]"#)).unwrap_err();
     assert!(e.contains("output_steps[1] = 11: expected a step in 1..=10"), "{e}");
 }
+
+#[test]
+fn with_walls_each_layer_only_field_is_named_by_itself() {
+    let walls = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fixtures/cases/small/compression-2d-walls.json"
+    ))
+    .unwrap();
+    assert!(load_str(&walls).is_ok());
+    for (field, text) in [
+        ("loading.layer", r#""layer": 0.004"#),
+        ("loading.clamp_rotation", r#""clamp_rotation": true"#),
+        ("loading.bonds_within_layers", r#""bonds_within_layers": false"#),
+    ] {
+        let e = load_str(&walls.replacen(r#""platens": "walls","#, &format!(r#""platens": "walls", {text},"#), 1))
+            .unwrap_err();
+        assert!(
+            e.contains(&format!("{field} = (given): expected nothing: it is for `platens: layers`, not `walls`")),
+            "{e}"
+        );
+        // Only that field: the others were not given.
+        for other in ["loading.layer", "loading.clamp_rotation", "loading.bonds_within_layers"] {
+            assert!(other == field || !e.contains(&format!("{other} = ")), "{field}: {e}");
+        }
+    }
+}

@@ -313,3 +313,77 @@ fn a_blown_up_run_of_our_engine_keeps_the_earlier_results() {
         serde_json::from_str(&std::fs::read_to_string(partial.join("meta.json")).unwrap()).unwrap();
     assert_eq!(meta["complete"], false);
 }
+
+/// The lines of `dir`'s `name`.
+fn read(dir: &Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("{}: {e}", dir.join(name).display()))
+}
+
+#[test]
+fn a_yade_loading_run_stopped_by_its_timeout_resumes_from_its_checkpoint() {
+    if !need_yade("a_yade_loading_run_stopped_by_its_timeout_resumes_from_its_checkpoint") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let (case, reference) = (
+        repo().join("fixtures/cases/small/compression-2d-walls.json"),
+        repo().join("fixtures/reference/compression-2d-walls"),
+    );
+    let out = d.path().join("r");
+    // Checkpoints every second; killed at 12 s, about a third of the way (YADE needs over 30 s).
+    run(&case, "yade", &out)
+        .args(["--yade-timeout", "12"])
+        .env("DEMPAR_CHECKPOINT_S", "1")
+        .assert()
+        .code(3)
+        .stderr(predicate::str::contains("YADE timed out"));
+    let partial = d.path().join("r.partial");
+    assert!(partial.join("checkpoint/run.pickle").is_file() && partial.join("checkpoint/scene.yade.gz").is_file());
+    assert!(read(&partial, "yade.stdout").contains("checkpoint: step "));
+    // The checkpoint belongs to its case: another case run into a directory holding it starts
+    // from step 0 (stopped at once: only its first lines matter).
+    let other = d.path().join("t.partial/checkpoint");
+    std::fs::create_dir_all(&other).unwrap();
+    for f in ["run.pickle", "scene.yade.gz"] {
+        std::fs::copy(partial.join("checkpoint").join(f), other.join(f)).unwrap();
+    }
+    run(&repo().join("fixtures/cases/small/tension-2d.json"), "yade", &d.path().join("t"))
+        .args(["--yade-timeout", "6"])
+        .env("DEMPAR_CHECKPOINT_S", "0")
+        .assert()
+        .code(3);
+    let t = read(&d.path().join("t.partial"), "yade.stdout");
+    assert!(t.contains("is of another script or case; starting from step 0") && !t.contains("resumed at"), "{t}");
+    // Run again: it resumes, and ends as the reference, recorded in one go, ends.
+    run(&case, "yade", &out).env("DEMPAR_CHECKPOINT_S", "1").assert().code(0);
+    assert!(read(&out, "yade.stdout").contains("checkpoint: resumed at step "));
+    let meta: serde_json::Value = serde_json::from_str(&read(&out, "meta.json")).unwrap();
+    let at = meta["resumed"][0].as_u64().unwrap_or(0);
+    assert!(at > 1000 && at < meta["steps"].as_u64().unwrap(), "{meta}");
+    assert_eq!(
+        meta["steps"],
+        serde_json::from_str::<serde_json::Value>(&read(&reference, "meta.json")).unwrap()["steps"]
+    );
+    // The same breaks, at the same steps.
+    assert!(read(&out, "events.csv") == read(&reference, "events.csv"), "events.csv differs from the reference's");
+    // The curve: byte for byte up to the resume. After it, YADE's force sums may differ in their
+    // last bits: O.save keeps only the real interactions, so the collider makes the potential
+    // ones again in another order, and a contact that becomes real later is summed in another
+    // place (measured here: the top wall's reaction in 4 records, by 2 units in the 17th digit).
+    let (ours, theirs) = (read(&out, "curve.csv"), read(&reference, "curve.csv"));
+    let (ours, theirs): (Vec<&str>, Vec<&str>) = (ours.lines().collect(), theirs.lines().collect());
+    assert_eq!(ours.len(), theirs.len());
+    for (a, b) in ours.iter().zip(&theirs) {
+        let step = a.split(',').next().unwrap().parse::<u64>().unwrap_or(0);
+        if step <= at {
+            assert_eq!(a, b, "before the resume at step {at}");
+            continue;
+        }
+        for (x, y) in a.split(',').zip(b.split(',')) {
+            let (x, y) = (x.parse::<f64>().unwrap(), y.parse::<f64>().unwrap());
+            assert!((x - y).abs() <= 1e-13 * x.abs().max(y.abs()), "step {step}: {x} against {y}");
+        }
+    }
+    // Finished, the run keeps no checkpoint.
+    assert!(!out.join("checkpoint").exists() && !d.path().join("r.partial").exists());
+}

@@ -210,7 +210,9 @@ fn yade_config(a: &YadeArgs) -> Result<YadeConfig, DemparError> {
             )));
         }
     }
-    Ok(YadeConfig::from_env(Duration::from_secs_f64(a.yade_timeout), a.yade_scripts.clone()))
+    let mut cfg = YadeConfig::from_env(Duration::from_secs_f64(a.yade_timeout), a.yade_scripts.clone());
+    cfg.checkpoint_every = dempar::yade::checkpoint_every_from_env()?;
+    Ok(cfg)
 }
 
 /// `--threads`: at least one, and at most the cores (more only slows the run down: each step
@@ -384,7 +386,22 @@ fn run_cmd(
         Engine::Yade => runs::run_yade(&cfg, &c, out)?,
     }
     match dempar::results::loading::read_summary(out) {
-        Ok(s) => println!(
+        Ok(s) if !s.meta.resumed.is_empty() => {
+            print_loading_summary(out, &s);
+            println!(
+                "{}: YADE resumed from a checkpoint at step {}: from there on its force sums can differ from a run made in one go in their last bits",
+                out.display(),
+                s.meta.resumed.iter().map(u64::to_string).collect::<Vec<_>>().join(", ")
+            );
+        }
+        Ok(s) => print_loading_summary(out, &s),
+        _ => print_trace_summary(out)?,
+    }
+    Ok(Outcome::Pass)
+}
+
+fn print_loading_summary(out: &Path, s: &dempar::results::loading::Summary) {
+    println!(
             "{}: {} engine, {} steps in {:.1} s ({:.0} steps/s, {}), peak {:.4e} Pa at strain {:.4e}, final {:.4e} Pa, {} bonds broken",
             out.display(),
             s.meta.engine,
@@ -396,10 +413,7 @@ fn run_cmd(
             s.strain_at_peak,
             s.final_stress,
             s.bonds_broken
-        ),
-        _ => print_trace_summary(out)?,
-    }
-    Ok(Outcome::Pass)
+        );
 }
 
 /// What a parity run did: steps and speed from its meta.json, and a closed form's figures.

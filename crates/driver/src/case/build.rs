@@ -93,18 +93,27 @@ pub fn bonding_step(case: &ResolvedCase, sim: &mut Simulation) -> Result<(), Dem
     if !case.bonds.check_set {
         return Ok(());
     }
-    // The bond list is of spheres; a wall's contacts are not bonds.
-    let n = case.spheres.len() as u32;
-    let cut = &case.bonds.cut;
-    let spheres: Vec<(u32, u32)> = (sim.real_pairs().into_iter())
-        .filter(|&(a, b)| a < n && b < n && cut.binary_search(&(a.min(b), a.max(b))).is_err())
-        .collect();
-    bond_set_difference(&spheres, &case.bonds.pairs).map_or(Ok(()), |e| {
+    let real = bond_candidates(case, sim.real_pairs());
+    bond_set_difference(&real, &case.bonds.pairs).map_or(Ok(()), |e| {
         Err(DemparError::Engine(format!(
             "{}: our engine's interactions after the bonding step differ from the bond list: {e}",
             case.name
         )))
     })
+}
+
+/// The real interactions after the bonding step that should be exactly the bond list, as
+/// sorted (smaller id, larger id) pairs: the bond list is of spheres (a wall's contacts are not
+/// bonds), and a pair cut from the list (within one boundary layer) may touch: a contact, not a
+/// bond. Used for both engines' runs.
+pub fn bond_candidates(case: &ResolvedCase, real: impl IntoIterator<Item = (u32, u32)>) -> Vec<(u32, u32)> {
+    let n = case.spheres.len() as u32;
+    let mut pairs: Vec<(u32, u32)> = (real.into_iter())
+        .map(|(a, b)| (a.min(b), a.max(b)))
+        .filter(|&(a, b)| b < n && case.bonds.cut.binary_search(&(a, b)).is_err())
+        .collect();
+    pairs.sort_unstable();
+    pairs
 }
 
 /// The first pair in which the real interactions after the bonding step (sorted) differ from

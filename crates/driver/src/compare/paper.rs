@@ -14,6 +14,24 @@ pub struct Agreement {
     pub curve_identical: bool,
     /// The loading verdict of `validate` (every metric within its tolerance).
     pub pass: bool,
+    /// The steps YADE's run resumed at from a checkpoint: its force sums can differ in their last
+    /// bits from there on (yade-scripts/loading.py.tmpl), so its curve need not be ours byte for byte.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub yade_resumed_at: Vec<u64>,
+}
+
+impl Agreement {
+    /// `same` or `differ` for the curves, and where YADE resumed if it did.
+    pub fn curves(&self, same: &str, differ: &str) -> String {
+        let word = if self.curve_identical { same } else { differ };
+        match self.yade_resumed_at.as_slice() {
+            [] => word.to_string(),
+            at => format!(
+                "{word} (YADE resumed at step {})",
+                at.iter().map(u64::to_string).collect::<Vec<_>>().join(", ")
+            ),
+        }
+    }
 }
 
 #[derive(Debug, Serialize)]

@@ -138,7 +138,7 @@ pub fn write(out: &Path, p: &Paper, dir: &dyn Fn(&str, Engine) -> Option<PathBuf
                 esc(&a.case),
                 a.peak_stress_rel_err,
                 a.strain_at_peak_rel_err,
-                if a.curve_identical { "identical" } else { "differ" },
+                esc(&a.curves("identical", "differ")),
                 if a.pass { "ok" } else { "fail" },
                 if a.pass { "pass" } else { "FAIL" }
             );
@@ -222,7 +222,7 @@ pub fn markdown(p: &Paper) -> String {
                 a.case,
                 a.peak_stress_rel_err,
                 a.strain_at_peak_rel_err,
-                if a.curve_identical { "yes" } else { "no" },
+                a.curves("yes", "no"),
                 if a.pass { "pass" } else { "FAIL" }
             );
         }

@@ -84,6 +84,9 @@ pub struct LoadMeta {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub detail: Option<String>,
     pub complete: bool,
+    /// The steps a YADE run resumed at from its checkpoint (none for a run made in one go).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub resumed: Vec<u64>,
 }
 
 /// Why a loading run stopped.

@@ -3,7 +3,7 @@
 //! PyRunner records, -j1), each timed whole: wall time, CPU time and peak memory (RSS). Unlike
 //! `bench`, this includes what a user waits for: the specimen, the bonding step, the records.
 
-use super::{run_ours, run_yade, RunOptions};
+use super::{run_ours, run_yade_here, staged, RunOptions};
 use crate::case::ResolvedCase;
 use crate::error::DemparError;
 use crate::results::loading::read_summary;
@@ -83,7 +83,9 @@ pub fn end_to_end(cfg: &YadeConfig, case: &ResolvedCase, threads: usize, out: &P
     let (wall, (c1, rss)) = (t0.elapsed().as_secs_f64(), usage(libc::RUSAGE_SELF));
     let rust = whole("rust", threads, &rd, wall, c1 - c0, rss)?;
     let (y0, t0) = (usage(libc::RUSAGE_CHILDREN).0, Instant::now());
-    run_yade(cfg, case, &yd)?;
+    // Timed whole: no checkpoints saved, and none of an earlier attempt resumed from.
+    let cfg = YadeConfig { checkpoint_every: None, ..cfg.clone() };
+    staged(&yd, |d| run_yade_here(&cfg, case, d))?;
     let (wall, (y1, yrss)) = (t0.elapsed().as_secs_f64(), usage(libc::RUSAGE_CHILDREN));
     let yade = whole("yade", 1, &yd, wall, y1 - y0, yrss)?;
     let curve = |d: &Path| std::fs::read(d.join("curve.csv")).ok();

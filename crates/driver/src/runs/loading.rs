@@ -409,6 +409,7 @@ impl<'a> Recorder<'a> {
             peak: self.peak,
             complete: detail.is_none(),
             detail,
+            resumed: Vec::new(),
         };
         write_atomic(&self.dir.join("meta.json"), serde_json::to_string_pretty(&meta).unwrap().as_bytes())?;
         Ok(meta)

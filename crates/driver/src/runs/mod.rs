@@ -85,7 +85,20 @@ pub fn kind_of(case: &ResolvedCase) -> Box<dyn RunKind + '_> {
 /// Runs `f` into `dir` atomically: the directory appears whole or not at all, and a failed run
 /// stays in `<dir>.partial`.
 pub fn staged<T>(dir: &Path, f: impl FnOnce(&Path) -> Result<T, DemparError>) -> Result<T, DemparError> {
-    let stage = StagedDir::begin(dir)?;
+    staged_keeping(dir, &[], f)
+}
+
+/// What a stopped YADE run leaves for the next attempt in its `<dir>.partial`: the loading
+/// script's checkpoints (yade-scripts/loading.py.tmpl), which it resumes from.
+pub const YADE_CHECKPOINTS: &[&str] = &["checkpoint", "checkpoint.old"];
+
+/// `staged`, carrying the entries `keep` of a failed or stopped attempt into the new one.
+pub fn staged_keeping<T>(
+    dir: &Path,
+    keep: &[&str],
+    f: impl FnOnce(&Path) -> Result<T, DemparError>,
+) -> Result<T, DemparError> {
+    let stage = StagedDir::begin_keeping(dir, keep)?;
     let v = f(&stage.staging).inspect_err(|e| {
         if let DemparError::Interrupted { .. } = e {
             mark_interrupted(&stage.staging, &e.to_string());
@@ -118,7 +131,7 @@ pub fn run_ours(case: &ResolvedCase, dir: &Path, opts: &RunOptions) -> Result<()
 /// YADE on a case, into `dir` (atomically): the kind's script, run, and its output read back
 /// before it replaces earlier results.
 pub fn run_yade(cfg: &YadeConfig, case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
-    staged(dir, |d| run_yade_here(cfg, case, d))
+    staged_keeping(dir, YADE_CHECKPOINTS, |d| run_yade_here(cfg, case, d))
 }
 
 /// `run_yade` into `dir` as it is (not staged).
@@ -148,19 +161,14 @@ fn check_yade_bonds(case: &ResolvedCase, d: &Path) -> Result<(), DemparError> {
     let text = std::fs::read_to_string(&p).map_err(|e| {
         DemparError::Engine(format!("{}: missing or unreadable ({e}): the script did not finish", p.display()))
     })?;
-    let mut real = Vec::new();
+    let mut real: Vec<(u32, u32)> = Vec::new();
     for (k, line) in text.lines().enumerate().skip(1) {
         let pair = line.split_once(',').and_then(|(a, b)| Some((a.trim().parse().ok()?, b.trim().parse().ok()?)));
         real.push(pair.ok_or_else(|| {
             DemparError::Engine(format!("{}: line {}: {line:?}: expected id1,id2", p.display(), k + 1))
         })?);
     }
-    // The bond list is of spheres; a wall's contacts are not bonds.
-    let n = case.spheres.len() as u32;
-    // A pair cut from the list (in one boundary layer) may touch: a contact, not a bond.
-    real.retain(|&(a, b): &(u32, u32)| a < n && b < n && case.bonds.cut.binary_search(&(a.min(b), a.max(b))).is_err());
-    real.sort_unstable();
-    match build::bond_set_difference(&real, &case.bonds.pairs) {
+    match build::bond_set_difference(&build::bond_candidates(case, real), &case.bonds.pairs) {
         None => Ok(()),
         Some(e) => Err(DemparError::Engine(format!(
             "{}: YADE's interactions after the bonding step differ from the bond list: {e}",

@@ -200,6 +200,11 @@ fn agree(case: &ResolvedCase, rust: &Path, yade: &Path) -> Result<Agreement, Dem
         strain_at_peak_rel_err: metric("strain_at_peak_rel_err"),
         curve_identical: curve(rust).is_some() && curve(rust) == curve(yade),
         pass: v.pass,
+        yade_resumed_at: std::fs::read_to_string(yade.join("meta.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<crate::results::loading::LoadMeta>(&t).ok())
+            .map(|m| m.resumed)
+            .unwrap_or_default(),
     })
 }
 
@@ -229,7 +234,7 @@ pub fn print_table(p: &Paper) {
             "agreement {:<26} peak error {:.2e}, curves {}",
             a.case,
             a.peak_stress_rel_err,
-            if a.curve_identical { "identical" } else { "differ" }
+            a.curves("identical", "differ")
         );
     }
     for t in &p.trends {

@@ -30,6 +30,27 @@ pub struct YadeConfig {
     /// YADE's `-j`: 1 (the default) is the only run-to-run reproducible setting; more only for
     /// timing (`dempar bench --threads`).
     pub threads: u32,
+    /// How often a loading run saves a checkpoint to resume from if it is stopped
+    /// (`DEMPAR_CHECKPOINT_S`); `None` for none (a timed run).
+    pub checkpoint_every: Option<Duration>,
+}
+
+/// A loading run's checkpoint interval unless `DEMPAR_CHECKPOINT_S` says otherwise: ten
+/// minutes, so that a stopped run of hours loses at most that, for about a second of saving.
+pub const CHECKPOINT_EVERY: Duration = Duration::from_secs(600);
+
+/// `DEMPAR_CHECKPOINT_S`: seconds between checkpoints, 0 for none; unset, `CHECKPOINT_EVERY`.
+/// Anything but a number of seconds >= 0 is an error, not a silent default.
+pub fn checkpoint_every_from_env() -> Result<Option<Duration>, DemparError> {
+    let Ok(v) = std::env::var("DEMPAR_CHECKPOINT_S") else {
+        return Ok(Some(CHECKPOINT_EVERY));
+    };
+    let every = v.trim().parse::<f64>().ok().and_then(|s| Duration::try_from_secs_f64(s).ok()).ok_or_else(|| {
+        DemparError::Input(format!(
+            "DEMPAR_CHECKPOINT_S = {v:?}: expected the seconds between a YADE loading run's checkpoints (a number >= 0; 0 for none)"
+        ))
+    })?;
+    Ok(Some(every).filter(|d| !d.is_zero()))
 }
 
 impl YadeConfig {
@@ -44,6 +65,7 @@ impl YadeConfig {
             progress: false,
             progress_every: Duration::from_secs(2),
             threads: 1,
+            checkpoint_every: Some(CHECKPOINT_EVERY),
         }
     }
 
@@ -130,6 +152,8 @@ impl YadeConfig {
         cmd.stdout(open("yade.stdout")?).stderr(open("yade.stderr")?);
         // One thread unless asked: the only reproducible setting (spec 5.5).
         cmd.env("OMP_NUM_THREADS", threads.to_string());
+        // Read by the loading script (0: no checkpoints).
+        cmd.env("DEMPAR_CHECKPOINT_S", self.checkpoint_every.map_or(0.0, |d| d.as_secs_f64()).to_string());
         let mut child = cmd.spawn().map_err(|e| DemparError::Engine(format!("cannot start {}: {e}", exe.display())))?;
         let deadline = Instant::now() + self.timeout;
         let (mut last_echo, mut echoed) = (Instant::now(), String::new());

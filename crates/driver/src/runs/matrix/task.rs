@@ -5,7 +5,7 @@
 use super::{job_case, read_plan, status_path, JobRecord, JobState, TaskStatus};
 use crate::error::DemparError;
 use crate::results::Engine;
-use crate::runs::{run_yade_here, staged, RunOptions};
+use crate::runs::{run_yade_here, staged_keeping, RunOptions};
 use crate::yade::YadeConfig;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -34,7 +34,9 @@ pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
     let result = (|| {
         let progress_every = task_progress_every()?;
         let case = job_case(&job.case_file, &job.params)?;
-        staged(&out.join(&job.dir), |d| {
+        // A YADE job stopped before (a timeout, a cancelled task) resumes from its checkpoint.
+        let keep = if job.engine == Engine::Yade { crate::runs::YADE_CHECKPOINTS } else { &[] };
+        staged_keeping(&out.join(&job.dir), keep, |d| {
             match job.engine {
                 Engine::Rust => {
                     let o = RunOptions { quiet: false, progress_every, threads: plan.threads };
@@ -46,6 +48,7 @@ pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
                     let mut cfg = YadeConfig::from_env(Duration::from_secs_f64(timeout), plan.yade.scripts_dir.clone());
                     cfg.program = plan.yade.program.clone();
                     (cfg.progress, cfg.progress_every) = (true, progress_every);
+                    cfg.checkpoint_every = crate::yade::checkpoint_every_from_env()?;
                     run_yade_here(&cfg, &case, d)?
                 }
             }

@@ -387,3 +387,16 @@ fn a_yade_loading_run_stopped_by_its_timeout_resumes_from_its_checkpoint() {
     // Finished, the run keeps no checkpoint.
     assert!(!out.join("checkpoint").exists() && !d.path().join("r.partial").exists());
 }
+
+#[test]
+fn a_bad_checkpoint_interval_is_the_users_mistake_named() {
+    let d = tempfile::tempdir().unwrap();
+    let case = write(d.path(), "pair.json", PAIR);
+    for bad in ["soon", "-5", "1e400"] {
+        run(&case, "yade", &d.path().join("o"))
+            .env("DEMPAR_CHECKPOINT_S", bad)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(format!("DEMPAR_CHECKPOINT_S = {bad:?}: expected the seconds")));
+    }
+}

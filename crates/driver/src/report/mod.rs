@@ -5,6 +5,7 @@
 //! the peak and after it, the metrics table and the wall times; a table of parity cases; and
 //! the sweep's speed against error.
 
+pub mod console;
 mod loading;
 mod maps;
 pub mod paper;

@@ -1,0 +1,66 @@
+//! What `dempar run` prints when a run has finished: a loading test's summary line (and where
+//! YADE resumed, if it did), or a parity run's steps, speed and closed-form figures.
+
+use crate::error::DemparError;
+use std::path::Path;
+
+/// The summary of the run in `out`, either kind.
+pub fn print_run(out: &Path) -> Result<(), DemparError> {
+    match crate::results::loading::read_summary(out) {
+        Ok(s) if !s.meta.resumed.is_empty() => {
+            print_loading_summary(out, &s);
+            println!(
+                "{}: YADE resumed from a checkpoint at step {}: from there on its force sums can differ from a run made in one go in their last bits",
+                out.display(),
+                s.meta.resumed.iter().map(u64::to_string).collect::<Vec<_>>().join(", ")
+            );
+        }
+        Ok(s) => print_loading_summary(out, &s),
+        _ => print_trace_summary(out)?,
+    }
+    Ok(())
+}
+
+fn print_loading_summary(out: &Path, s: &crate::results::loading::Summary) {
+    println!(
+            "{}: {} engine, {} steps in {:.1} s ({:.0} steps/s, {}), peak {:.4e} Pa at strain {:.4e}, final {:.4e} Pa, {} bonds broken",
+            out.display(),
+            s.meta.engine,
+            s.meta.steps,
+            s.meta.wall_s,
+            s.meta.steps as f64 / s.meta.wall_s.max(1e-9),
+            s.meta.stop_reason,
+            s.peak_stress,
+            s.strain_at_peak,
+            s.final_stress,
+            s.bonds_broken
+        );
+}
+
+/// What a parity run did: steps and speed from its meta.json, and a closed form's figures.
+fn print_trace_summary(out: &Path) -> Result<(), DemparError> {
+    let meta: crate::results::trace::Meta = crate::results::loading::read_json(&out.join("meta.json"))?;
+    println!(
+        "{}: {} engine, {} steps in {:.3} s ({:.0} steps/s){}",
+        out.display(),
+        meta.engine,
+        meta.steps,
+        meta.wall_s,
+        meta.steps as f64 / meta.wall_s.max(1e-9),
+        if meta.complete { "" } else { ", incomplete" }
+    );
+    if let Ok(s) = crate::results::loading::read_json::<serde_json::Value>(&out.join("summary.json")) {
+        let cf = &s["closed_form"];
+        for (name, f) in cf["figures"].as_object().into_iter().flatten() {
+            println!(
+                "  closed form {}: {name} = {:e}, expected {:e} within {:e}: {}",
+                cf["check"].as_str().unwrap_or(""),
+                f["value"].as_f64().unwrap_or(f64::NAN),
+                f["expected"].as_f64().unwrap_or(f64::NAN),
+                f["tolerance"].as_f64().unwrap_or(f64::NAN),
+                if f["pass"] == true { "ok" } else { "FAILS" }
+            );
+        }
+    }
+    Ok(())
+}

@@ -41,3 +41,50 @@ fn a_3d_compression_past_its_peak_gives_the_same_bits_on_one_two_and_three_threa
     assert_eq!(one, run(c, 1100, 2).0, "two threads");
     assert_eq!(one, run(c, 1100, 3).0, "three threads");
 }
+
+/// Each slot of the interaction container, potential ones included, in container order.
+fn container(sim: &Simulation) -> Vec<(u32, u32, bool)> {
+    let ix = &sim.interactions;
+    (0..ix.len()).map(|k| (ix.id1[k], ix.id2[k], ix.real[k])).collect()
+}
+
+#[test]
+fn a_run_resumed_from_its_checkpoint_gives_the_same_bits_container_and_collider() {
+    // The 3D specimen of the test above, saved at step 400 (through the checkpoint's encoding),
+    // read back into a simulation built afresh from the case, and run to step 1100.
+    let c = case::load(&repo().join("fixtures/cases/determinism/compression-3d-fast.json")).unwrap();
+    let mut straight: Simulation = case::build::build(&c);
+    case::build::bonding_step(&c, &mut straight).unwrap();
+    for _ in 1..400 {
+        straight.step();
+    }
+    let mut bytes = Vec::new();
+    ciborium::into_writer(&straight.state(), &mut bytes).unwrap();
+    for _ in 400..1100 {
+        straight.step();
+    }
+    let mut resumed: Simulation = case::build::build(&c);
+    let state: dempar_engine::simulation::checkpoint::State = ciborium::from_reader(bytes.as_slice()).unwrap();
+    resumed.resume(state).unwrap();
+    assert_eq!(resumed.iter(), 400);
+    for _ in 400..1100 {
+        resumed.step();
+    }
+    let (bits, breaks) = common::state_bits(&straight);
+    assert!(breaks > 500, "the run must include bond failures to test anything ({breaks})");
+    assert_eq!(bits, common::state_bits(&resumed).0);
+    let (a, b) = (container(&straight), container(&resumed));
+    let first = (0..a.len().max(b.len())).find(|&k| a.get(k) != b.get(k));
+    assert!(
+        first.is_none(),
+        "the container differs first at slot {first:?}: {:?} against {:?}",
+        first.map(|k| a.get(k)),
+        first.map(|k| b.get(k))
+    );
+    assert_eq!(straight.collider().runs, resumed.collider().runs, "the collider ran as often");
+    // Another scene's state is refused.
+    let other = case::load(&repo().join("fixtures/cases/small/compression-2d.json")).unwrap();
+    let state: dempar_engine::simulation::checkpoint::State = ciborium::from_reader(bytes.as_slice()).unwrap();
+    let e = case::build::build(&other).resume(state).unwrap_err();
+    assert!(e.contains("spheres"), "{e}");
+}

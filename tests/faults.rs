@@ -333,3 +333,76 @@ fn sigint_stops_our_engine_and_keeps_what_it_wrote() {
     let curve = read(&partial.join("curve.csv"));
     assert!(curve.lines().count() > 2, "the records so far are kept");
 }
+
+#[test]
+fn a_run_of_ours_stopped_by_sigterm_resumes_from_its_checkpoint_bit_for_bit() {
+    let d = tempfile::tempdir().unwrap();
+    // The small compression test at a slow rate, cut at a step count: long enough to be stopped
+    // after a checkpoint, and ending at the same step whichever way it is run.
+    let mut c: serde_json::Value =
+        serde_json::from_str(&read(&repo().join("fixtures/cases/small/compression-2d.json"))).unwrap();
+    c["loading"]["strain_rate"] = serde_json::json!(0.02);
+    c["steps"] = serde_json::json!(30_000u64);
+    let case = d.path().join("slow.json");
+    std::fs::write(&case, c.to_string()).unwrap();
+    let run = |out: &Path, every: &str| {
+        let mut cmd = std::process::Command::new(assert_cmd::cargo::cargo_bin("dempar"));
+        cmd.args(["run", case.to_str().unwrap(), "--engine", "rust", "--out", out.to_str().unwrap()])
+            .env("DEMPAR_CHECKPOINT_S", every)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped());
+        cmd
+    };
+    let straight = d.path().join("straight");
+    assert!(run(&straight, "0").status().unwrap().success());
+    // Checkpoints every 0.2 s; SIGTERM once the first is there.
+    let out = d.path().join("o");
+    let saved = d.path().join("o.partial/checkpoint/ours.cbor");
+    let mut child = run(&out, "0.2").spawn().unwrap();
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(300);
+    while !saved.is_file() {
+        assert!(std::time::Instant::now() < until, "no checkpoint was written");
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before the signal");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    assert_eq!(child.wait().unwrap().code(), Some(143));
+    assert!(saved.is_file(), "the checkpoint is kept for the next attempt");
+    // Another case is not resumed from it: the same specimen for 200 steps, into a directory
+    // holding that checkpoint, starts from step 0.
+    let mut short = c.clone();
+    short["steps"] = serde_json::json!(200u64);
+    let other_case = d.path().join("short.json");
+    std::fs::write(&other_case, short.to_string()).unwrap();
+    let other = d.path().join("p");
+    std::fs::create_dir_all(d.path().join("p.partial/checkpoint")).unwrap();
+    std::fs::copy(&saved, d.path().join("p.partial/checkpoint/ours.cbor")).unwrap();
+    let o = dempar()
+        .args(["run", other_case.to_str().unwrap(), "--engine", "rust", "--out", other.to_str().unwrap()])
+        .env("DEMPAR_CHECKPOINT_S", "0")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && err.contains("is of another case or dempar binary; starting from step 0"), "{err}");
+    assert!(meta_of(&other).get("resumed").is_none());
+    // Run again: it resumes, and writes what the run made in one go wrote, byte for byte.
+    let again = run(&out, "0.2").output().unwrap();
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("checkpoint: resumed at step "));
+    let (m, ms) = (meta_of(&out), meta_of(&straight));
+    let at = m["resumed"][0].as_u64().unwrap_or(0);
+    assert!(at > 0 && at < 30_000 && ms.get("resumed").is_none(), "{m}");
+    assert_eq!(m["steps"], 30_000);
+    for f in [
+        "curve.csv",
+        "events.csv",
+        "snapshots/start/bodies.csv",
+        "snapshots/peak/contacts.csv",
+        "snapshots/post-peak/bodies.csv",
+        "snapshots/post-peak/contacts.csv",
+    ] {
+        assert!(read(&out.join(f)) == read(&straight.join(f)), "{f} differs from the run made in one go");
+    }
+    assert!(!out.join("checkpoint").exists(), "a finished run keeps no checkpoint");
+}

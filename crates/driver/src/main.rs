@@ -382,7 +382,11 @@ fn run_cmd(
     dempar::fsutil::create_dir_all(out.parent().unwrap_or(Path::new(".")))?;
     cfg.progress = !quiet;
     match engine {
-        Engine::Rust => runs::run_ours(&c, out, &runs::RunOptions { quiet, threads, ..Default::default() })?,
+        Engine::Rust => {
+            let opts =
+                runs::RunOptions { quiet, threads, checkpoint_every: cfg.checkpoint_every, ..Default::default() };
+            runs::run_ours(&c, out, &opts)?
+        }
         Engine::Yade => runs::run_yade(&cfg, &c, out)?,
     }
     dempar::report::console::print_run(out)?;

@@ -12,6 +12,7 @@ use crate::settings::Settings;
 use crate::stdsort::std_sort;
 use crate::wall::Walls;
 
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug)]
 struct Bound {
     coord: f64,
@@ -40,6 +41,7 @@ impl Bound {
     }
 }
 
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Debug)]
 pub struct Collider {
     pub target_interval: f64,
@@ -68,6 +70,7 @@ pub struct Collider {
 /// group masks share a bit and they are not equal masks sharing a bit with
 /// avoidSelfInteractionMask. Only the collider tests them: `createInteraction` makes a pair
 /// whatever the masks.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Debug, PartialEq)]
 pub struct CollisionMasks {
     /// One per body id (bodies beyond the list, such as walls, have 1).

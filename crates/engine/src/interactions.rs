@@ -12,8 +12,11 @@ use std::collections::HashMap;
 macro_rules! interaction_columns {
     ($($(#[$doc:meta])* $name:ident: $ty:ty = $default:expr,)*) => {
         #[derive(Clone, Debug, Default)]
+        #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
         pub struct Interactions {
             $($(#[$doc])* pub $name: Vec<$ty>,)*
+            /// Rebuilt from the columns after a checkpoint is read (`rebuild_index`).
+            #[cfg_attr(feature = "serde", serde(skip))]
             index: HashMap<(u32, u32), usize>,
         }
 
@@ -105,6 +108,11 @@ impl Interactions {
 
     pub fn is_empty(&self) -> bool {
         self.id1.is_empty()
+    }
+
+    /// The pair index from the columns (after they were read back whole).
+    pub fn rebuild_index(&mut self) {
+        self.index = (0..self.len()).map(|k| (Self::key(self.id1[k], self.id2[k]), k)).collect();
     }
 
     pub fn find(&self, a: u32, b: u32) -> Option<usize> {

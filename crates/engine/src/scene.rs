@@ -116,6 +116,7 @@ impl SphereMass {
 }
 
 /// Every body is a sphere; each field is one array indexed by body id.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Debug, Default)]
 pub struct Bodies {
     pub pos: Vec<Vec3>,
@@ -243,6 +244,7 @@ impl Bodies {
 
 /// A constant force and torque added to one body every step after the contacts (YADE's
 /// ForceEngine / TorqueEngine, one per body, in list order). On spheres only: a wall is fixed.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug)]
 pub struct ExternalLoad {
     pub body: usize,

@@ -7,6 +7,7 @@
 use crate::math::Vec3;
 
 /// The scene-wide settings of one simulation.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Settings {
     /// `O.dt` (s).

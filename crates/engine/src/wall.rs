@@ -87,6 +87,7 @@ pub struct WallSpec {
 }
 
 /// The walls of a scene, one entry per wall; wall `w` is body `first + w`.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Debug, Default)]
 pub struct Walls {
     /// Body id of the first wall (the number of spheres).

@@ -3,7 +3,7 @@
 //! PyRunner records, -j1), each timed whole: wall time, CPU time and peak memory (RSS). Unlike
 //! `bench`, this includes what a user waits for: the specimen, the bonding step, the records.
 
-use super::{run_ours, run_yade_here, staged, RunOptions};
+use super::{run_yade_here, staged, RunOptions};
 use crate::case::ResolvedCase;
 use crate::error::DemparError;
 use crate::results::loading::read_summary;
@@ -79,7 +79,8 @@ pub fn end_to_end(cfg: &YadeConfig, case: &ResolvedCase, threads: usize, out: &P
     }
     let (rd, yd) = (out.join("rust"), out.join("yade"));
     let (c0, t0) = (usage(libc::RUSAGE_SELF).0, Instant::now());
-    run_ours(case, &rd, &RunOptions { threads, ..RunOptions::default() })?;
+    let opts = RunOptions { threads, ..RunOptions::default() };
+    staged(&rd, |d| super::kind_of(case).run_ours(case, d, &opts))?;
     let (wall, (c1, rss)) = (t0.elapsed().as_secs_f64(), usage(libc::RUSAGE_SELF));
     let rust = whole("rust", threads, &rd, wall, c1 - c0, rss)?;
     let (y0, t0) = (usage(libc::RUSAGE_CHILDREN).0, Instant::now());

@@ -4,6 +4,7 @@
 //! number for number. Between records the engine runs `run(n)` (on `--threads`), with the
 //! platens' stress tracked at every step for the peak.
 
+use super::checkpoint;
 use super::{Comparison, RunKind, RunOptions, YadeSide};
 use crate::case::{build, ResolvedCase, ResolvedLoading};
 use crate::compare::verdict::WallTimes;
@@ -202,7 +203,7 @@ fn bond_state(sim: &Simulation) -> BTreeMap<(u32, u32), (Vec3, Vec3)> {
         .collect()
 }
 
-#[derive(Clone)]
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 struct Snapshot {
     pos: Vec<Vec3>,
     contacts: Vec<(u32, u32, Vec3, f64, bool)>,
@@ -260,15 +261,39 @@ pub fn run_rust(
     let start_pos = sim.bodies.pos.clone();
     let mut run = Recorder::new(lt, dir, opts);
     let t0 = Instant::now();
-    build::bonding_step(case, &mut sim)?;
-    track(&mut run.peak, &probe, &sim);
+    let digest = checkpoint::digest(case)?;
+    let (snap_start, mut snap_peak, mut best_record);
+    // From the checkpoint of a stopped attempt, straight to the next steps; else the bonding step.
+    let mut resumed = match checkpoint::resume::<Snapshot>(dir, &digest, &mut sim, !opts.quiet)? {
+        Some(r) => {
+            (run.curve, run.events, run.bonds_initial, run.peak) = (r.curve, r.events, r.bonds_initial, r.peak);
+            (run.elapsed_before, run.resumed) = (r.elapsed_s, r.resumed);
+            run.resumed.push(sim.iter());
+            (snap_start, snap_peak, best_record) = (r.snap_start, r.snap_peak, r.best_record);
+            true
+        }
+        None => {
+            build::bonding_step(case, &mut sim)?;
+            track(&mut run.peak, &probe, &sim);
+            snap_start = snapshot(&sim);
+            (snap_peak, best_record) = (snap_start.clone(), f64::NEG_INFINITY);
+            false
+        }
+    };
     let mut previous = bond_state(&sim);
-    run.bonds_initial = previous.len();
-    let snap_start = snapshot(&sim);
-    let mut snap_peak = snap_start.clone();
-    let mut best_record = f64::NEG_INFINITY;
+    if !resumed {
+        run.bonds_initial = previous.len();
+    }
+    let mut last_checkpoint = Instant::now();
     // The bonding step is recorded, then every record_interval-th step and the last.
     let stop = loop {
+        if std::mem::take(&mut resumed) {
+            // The checkpoint was made after this step's record.
+            let next = ((sim.iter() / lt.record_interval + 1) * lt.record_interval).min(case.steps);
+            let peak = &mut run.peak;
+            sim.run_observed(next - sim.iter(), |s| track(peak, &probe, s));
+            continue;
+        }
         if let Some(blow) = dempar_engine::stability::check_blow_up(&sim) {
             // Keep what was recorded, marked incomplete, and stop with the place it broke.
             run.write_curves()?;
@@ -300,6 +325,25 @@ pub fn run_rust(
         if sim.iter() >= case.steps {
             break StopReason::MaxSteps;
         }
+        if opts.checkpoint_every.is_some_and(|every| last_checkpoint.elapsed() >= every) {
+            let t = Instant::now();
+            let recorded = checkpoint::Recorded {
+                curve: run.curve.clone(),
+                events: run.events.clone(),
+                bonds_initial: run.bonds_initial,
+                peak: run.peak,
+                best_record,
+                snap_start: snap_start.clone(),
+                snap_peak: snap_peak.clone(),
+                elapsed_s: run.elapsed(t0),
+                resumed: run.resumed.clone(),
+            };
+            checkpoint::save(dir, &digest, &sim, &recorded)?;
+            last_checkpoint = Instant::now();
+            if !opts.quiet {
+                eprintln!("checkpoint: step {}, saved in {:.2} s", sim.iter(), t.elapsed().as_secs_f64());
+            }
+        }
         let next = ((sim.iter() / lt.record_interval + 1) * lt.record_interval).min(case.steps);
         let peak = &mut run.peak;
         sim.run_observed(next - sim.iter(), |s| track(peak, &probe, s));
@@ -310,6 +354,8 @@ pub fn run_rust(
     write_snapshot(dir, "peak", &snap_peak, &start_pos, radius)?;
     write_snapshot(dir, "post-peak", &snapshot(&sim), &start_pos, radius)?;
     let meta = run.write_meta(&sim, t0, stop, None)?;
+    // Finished: the checkpoint is of no more use.
+    let _ = std::fs::remove_dir_all(dir.join("checkpoint"));
     if !opts.quiet {
         eprintln!(
             "{}: {} steps in {:.1} s: {:.0} steps/s on {} thread(s)",
@@ -334,6 +380,9 @@ struct Recorder<'a> {
     bonds_initial: usize,
     peak: Peak,
     last_progress: Instant,
+    /// The wall time of the earlier attempts' kept work, and the steps they resumed at.
+    elapsed_before: f64,
+    resumed: Vec<u64>,
 }
 
 impl<'a> Recorder<'a> {
@@ -348,7 +397,14 @@ impl<'a> Recorder<'a> {
             bonds_initial: 0,
             peak: Peak::default(),
             last_progress: Instant::now(),
+            elapsed_before: 0.0,
+            resumed: Vec::new(),
         }
+    }
+
+    /// The run's wall time so far, earlier attempts included.
+    fn elapsed(&self, t0: Instant) -> f64 {
+        self.elapsed_before + t0.elapsed().as_secs_f64()
     }
 
     /// Past the peak: some bonds broken (so not a start-up oscillation) and the stress fallen
@@ -375,7 +431,7 @@ impl<'a> Recorder<'a> {
             return;
         }
         self.last_progress = Instant::now();
-        let el = t0.elapsed().as_secs_f64();
+        let el = self.elapsed(t0);
         let eta = if row.strain > 0.0 { el * (self.lt.max_strain / row.strain - 1.0).max(0.0) } else { f64::NAN };
         eprintln!(
             "progress: step {} strain {:.4e} stress {:.4e} Pa (peak so far {:.4e}) elapsed {el:.0} s remaining <= {eta:.0} s",
@@ -404,12 +460,12 @@ impl<'a> Recorder<'a> {
             spheres: sim.bodies.len(),
             bonds_initial: self.bonds_initial,
             steps: sim.iter(),
-            wall_s: t0.elapsed().as_secs_f64(),
+            wall_s: self.elapsed(t0),
             stop_reason: stop,
             peak: self.peak,
             complete: detail.is_none(),
             detail,
-            resumed: Vec::new(),
+            resumed: self.resumed.clone(),
         };
         write_atomic(&self.dir.join("meta.json"), serde_json::to_string_pretty(&meta).unwrap().as_bytes())?;
         Ok(meta)

@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod bench_end_to_end;
+pub mod checkpoint;
 pub mod compare;
 pub mod hard_cases;
 pub mod loading;
@@ -50,11 +51,19 @@ pub struct RunOptions {
     pub progress_every: std::time::Duration,
     /// Our engine's threads (the results do not depend on them).
     pub threads: usize,
+    /// How often a loading run of ours saves a checkpoint (`checkpoint`); None: never (a
+    /// timed run, a test's).
+    pub checkpoint_every: Option<std::time::Duration>,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { quiet: true, progress_every: std::time::Duration::from_secs(2), threads: 1 }
+        RunOptions {
+            quiet: true,
+            progress_every: std::time::Duration::from_secs(2),
+            threads: 1,
+            checkpoint_every: None,
+        }
     }
 }
 
@@ -88,9 +97,9 @@ pub fn staged<T>(dir: &Path, f: impl FnOnce(&Path) -> Result<T, DemparError>) ->
     staged_keeping(dir, &[], f)
 }
 
-/// What a stopped YADE run leaves for the next attempt in its `<dir>.partial`: the loading
-/// script's checkpoints (yade-scripts/loading.py.tmpl), which it resumes from.
-pub const YADE_CHECKPOINTS: &[&str] = &["checkpoint", "checkpoint.old"];
+/// What a stopped loading run leaves for the next attempt in its `<dir>.partial`: its
+/// checkpoints (ours: `checkpoint`; YADE's: yade-scripts/loading.py.tmpl), which it resumes from.
+pub const CHECKPOINTS: &[&str] = &["checkpoint", "checkpoint.old"];
 
 /// `staged`, carrying the entries `keep` of a failed or stopped attempt into the new one.
 pub fn staged_keeping<T>(
@@ -125,13 +134,13 @@ fn mark_interrupted(dir: &Path, reason: &str) {
 
 /// Our engine on a case, into `dir` (atomically).
 pub fn run_ours(case: &ResolvedCase, dir: &Path, opts: &RunOptions) -> Result<(), DemparError> {
-    staged(dir, |d| kind_of(case).run_ours(case, d, opts))
+    staged_keeping(dir, CHECKPOINTS, |d| kind_of(case).run_ours(case, d, opts))
 }
 
 /// YADE on a case, into `dir` (atomically): the kind's script, run, and its output read back
 /// before it replaces earlier results.
 pub fn run_yade(cfg: &YadeConfig, case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
-    staged_keeping(dir, YADE_CHECKPOINTS, |d| run_yade_here(cfg, case, d))
+    staged_keeping(dir, CHECKPOINTS, |d| run_yade_here(cfg, case, d))
 }
 
 /// `run_yade` into `dir` as it is (not staged).

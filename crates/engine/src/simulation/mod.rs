@@ -3,6 +3,8 @@
 //! loads, integrator, then `iter += 1`.
 
 mod bonding;
+#[cfg(feature = "serde")]
+pub mod checkpoint;
 mod contact_loop;
 mod physics;
 mod threads;
@@ -24,6 +26,7 @@ use crate::settings::{LawSettings, Settings};
 use crate::wall::{WallSpec, WallView, Walls};
 
 /// How a bond ended.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BreakMode {
     /// Erased by the tensile criterion.
@@ -41,6 +44,7 @@ impl BreakMode {
     }
 }
 
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug)]
 pub struct BondBreak {
     /// The step (0-based iteration) in which it broke.

@@ -20,6 +20,7 @@ pub(super) struct Materials<'a> {
 }
 
 /// The one-iteration latch of Ip2.setCohesionNow (spec 3.2), evaluated at each physics call.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct CohesionLatch {
     pub(super) set: bool,

@@ -34,12 +34,12 @@ pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
     let result = (|| {
         let progress_every = task_progress_every()?;
         let case = job_case(&job.case_file, &job.params)?;
-        // A YADE job stopped before (a timeout, a cancelled task) resumes from its checkpoint.
-        let keep = if job.engine == Engine::Yade { crate::runs::YADE_CHECKPOINTS } else { &[] };
-        staged_keeping(&out.join(&job.dir), keep, |d| {
+        // A job stopped before (a timeout, a cancelled task) resumes from its checkpoint.
+        let checkpoint_every = crate::yade::checkpoint_every_from_env()?;
+        staged_keeping(&out.join(&job.dir), crate::runs::CHECKPOINTS, |d| {
             match job.engine {
                 Engine::Rust => {
-                    let o = RunOptions { quiet: false, progress_every, threads: plan.threads };
+                    let o = RunOptions { quiet: false, progress_every, threads: plan.threads, checkpoint_every };
                     crate::runs::kind_of(&case).run_ours(&case, d, &o)?
                 }
                 Engine::Yade => {
@@ -48,7 +48,7 @@ pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
                     let mut cfg = YadeConfig::from_env(Duration::from_secs_f64(timeout), plan.yade.scripts_dir.clone());
                     cfg.program = plan.yade.program.clone();
                     (cfg.progress, cfg.progress_every) = (true, progress_every);
-                    cfg.checkpoint_every = crate::yade::checkpoint_every_from_env()?;
+                    cfg.checkpoint_every = checkpoint_every;
                     run_yade_here(&cfg, &case, d)?
                 }
             }

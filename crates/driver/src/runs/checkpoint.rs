@@ -1,0 +1,109 @@
+//! Our engine's checkpoints of a loading run: every `RunOptions::checkpoint_every` of wall time
+//! the whole simulation state and what the run has recorded go to `checkpoint/ours.cbor`
+//! (written whole, then renamed), so that a run stopped by a signal, a Slurm cancel or the
+//! machine going down resumes at its last checkpoint, bit for bit, instead of at step 0. A
+//! checkpoint belongs to one case and one dempar binary (their digest); any other is
+//! discarded. The YADE side's are the loading script's own (yade-scripts/loading.py.tmpl).
+
+use crate::case::ResolvedCase;
+use crate::error::DemparError;
+use crate::results::loading::Peak;
+use dempar_engine::simulation::checkpoint::{State, StateRef};
+use dempar_engine::Simulation;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// What a loading run has recorded up to its checkpoint (the rest it recomputes).
+#[derive(Serialize, Deserialize)]
+pub struct Recorded<S> {
+    pub curve: String,
+    pub events: String,
+    pub bonds_initial: usize,
+    pub peak: Peak,
+    pub best_record: f64,
+    pub snap_start: S,
+    pub snap_peak: S,
+    /// Wall time of the work kept so far (earlier attempts included).
+    pub elapsed_s: f64,
+    pub resumed: Vec<u64>,
+}
+
+#[derive(Serialize)]
+struct Out<'a, S> {
+    digest: &'a str,
+    recorded: &'a Recorded<S>,
+    sim: StateRef<'a>,
+}
+
+#[derive(Deserialize)]
+struct In<S> {
+    digest: String,
+    recorded: Recorded<S>,
+    sim: State,
+}
+
+pub fn file(dir: &Path) -> PathBuf {
+    dir.join("checkpoint").join("ours.cbor")
+}
+
+/// The case and the binary a checkpoint belongs to.
+pub fn digest(case: &ResolvedCase) -> Result<String, DemparError> {
+    use sha2::{Digest, Sha256};
+    let exe = std::env::current_exe().map_err(|e| DemparError::Engine(format!("the dempar executable: {e}")))?;
+    let bin = std::fs::read(&exe).map_err(|e| DemparError::Engine(format!("{}: {e}", exe.display())))?;
+    let mut h = Sha256::new();
+    h.update(Sha256::digest(&bin));
+    h.update(serde_json::to_string(case).unwrap());
+    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// Writes the checkpoint of `sim` and `recorded` into `dir` (replacing the previous one whole).
+pub fn save<S: Serialize>(
+    dir: &Path,
+    digest: &str,
+    sim: &Simulation,
+    recorded: &Recorded<S>,
+) -> Result<(), DemparError> {
+    let p = file(dir);
+    crate::fsutil::create_dir_all(p.parent().unwrap())?;
+    let mut bytes = Vec::new();
+    ciborium::into_writer(&Out { digest, recorded, sim: sim.state() }, &mut bytes)
+        .map_err(|e| DemparError::Output(format!("{}: cannot encode the checkpoint: {e}", p.display())))?;
+    crate::fsutil::write_atomic(&p, &bytes)
+}
+
+/// The checkpoint in `dir`, if there is one of this case and binary, given to `sim` (built
+/// from the case); its recorded part is returned. Another's is removed, and said.
+pub fn resume<S: for<'de> Deserialize<'de>>(
+    dir: &Path,
+    digest: &str,
+    sim: &mut Simulation,
+    say: bool,
+) -> Result<Option<Recorded<S>>, DemparError> {
+    let p = file(dir);
+    let Ok(bytes) = std::fs::read(&p) else {
+        return Ok(None);
+    };
+    let discard = |why: String| {
+        if say {
+            eprintln!("checkpoint: {} {why}; starting from step 0", p.display());
+        }
+        let _ = std::fs::remove_dir_all(p.parent().unwrap());
+        Ok(None)
+    };
+    let c: In<S> = match ciborium::from_reader(bytes.as_slice()) {
+        Ok(c) => c,
+        Err(e) => return discard(format!("cannot be read ({e})")),
+    };
+    if c.digest != digest {
+        return discard("is of another case or dempar binary".into());
+    }
+    let at = c.sim.iter();
+    if let Err(e) = sim.resume(c.sim) {
+        return discard(format!("does not fit the scene: {e}"));
+    }
+    if say {
+        eprintln!("checkpoint: resumed at step {at} ({:.0} s of earlier runs)", c.recorded.elapsed_s);
+    }
+    Ok(Some(c.recorded))
+}

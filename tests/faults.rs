@@ -282,6 +282,17 @@ fn interrupted_run(case: &Path, engine: &str, out: &Path, sig: i32, ready: impl 
     child.wait().unwrap().code().unwrap_or(-1)
 }
 
+/// The small compression test at `strain_rate`, stopped at `steps` at most, written into `dir`.
+fn slow_compression(dir: &Path, strain_rate: f64, steps: u64) -> (serde_json::Value, PathBuf) {
+    let mut c: serde_json::Value =
+        serde_json::from_str(&read(&repo().join("fixtures/cases/small/compression-2d.json"))).unwrap();
+    c["loading"]["strain_rate"] = serde_json::json!(strain_rate);
+    c["steps"] = serde_json::json!(steps);
+    let case = dir.join("slow.json");
+    std::fs::write(&case, c.to_string()).unwrap();
+    (c, case)
+}
+
 fn meta_of(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&read(&dir.join("meta.json"))).unwrap()
 }
@@ -318,13 +329,8 @@ fn sigint_stops_our_engine_and_keeps_what_it_wrote() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("o");
     let partial = d.path().join("o.partial");
-    // A case long enough to be running after two seconds: the small compression test at a slow rate.
-    let mut c: serde_json::Value =
-        serde_json::from_str(&read(&repo().join("fixtures/cases/small/compression-2d.json"))).unwrap();
-    c["loading"]["strain_rate"] = serde_json::json!(0.01);
-    c["steps"] = serde_json::json!(100_000_000u64);
-    let case = d.path().join("slow.json");
-    std::fs::write(&case, c.to_string()).unwrap();
+    // A case long enough to be running after two seconds.
+    let (_, case) = slow_compression(d.path(), 0.01, 100_000_000);
     let code = interrupted_run(&case, "rust", &out, libc::SIGINT, || partial.is_dir());
     assert_eq!(code, 130);
     assert!(!out.exists());
@@ -337,14 +343,9 @@ fn sigint_stops_our_engine_and_keeps_what_it_wrote() {
 #[test]
 fn a_run_of_ours_stopped_by_sigterm_resumes_from_its_checkpoint_bit_for_bit() {
     let d = tempfile::tempdir().unwrap();
-    // The small compression test at a slow rate, cut at a step count: long enough to be stopped
-    // after a checkpoint, and ending at the same step whichever way it is run.
-    let mut c: serde_json::Value =
-        serde_json::from_str(&read(&repo().join("fixtures/cases/small/compression-2d.json"))).unwrap();
-    c["loading"]["strain_rate"] = serde_json::json!(0.02);
-    c["steps"] = serde_json::json!(30_000u64);
-    let case = d.path().join("slow.json");
-    std::fs::write(&case, c.to_string()).unwrap();
+    // Cut at a step count: long enough to be stopped after a checkpoint, and ending at the same
+    // step whichever way it is run.
+    let (c, case) = slow_compression(d.path(), 0.02, 30_000);
     let run = |out: &Path, every: &str| {
         let mut cmd = std::process::Command::new(assert_cmd::cargo::cargo_bin("dempar"));
         cmd.args(["run", case.to_str().unwrap(), "--engine", "rust", "--out", out.to_str().unwrap()])

@@ -49,10 +49,8 @@ pub fn file(dir: &Path) -> PathBuf {
 /// The case and the binary a checkpoint belongs to.
 pub fn digest(case: &ResolvedCase) -> Result<String, DemparError> {
     use sha2::{Digest, Sha256};
-    let exe = std::env::current_exe().map_err(|e| DemparError::Engine(format!("the dempar executable: {e}")))?;
-    let bin = std::fs::read(&exe).map_err(|e| DemparError::Engine(format!("{}: {e}", exe.display())))?;
     let mut h = Sha256::new();
-    h.update(Sha256::digest(&bin));
+    h.update(super::matrix::exe_sha256()?);
     h.update(serde_json::to_string(case).unwrap());
     Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }
@@ -76,7 +74,7 @@ pub fn save<S: Serialize>(
 /// from the case); its recorded part is returned. Another's is removed, and said.
 pub fn resume<S: for<'de> Deserialize<'de>>(
     dir: &Path,
-    digest: &str,
+    case: &ResolvedCase,
     sim: &mut Simulation,
     say: bool,
 ) -> Result<Option<Recorded<S>>, DemparError> {
@@ -84,6 +82,7 @@ pub fn resume<S: for<'de> Deserialize<'de>>(
     let Ok(bytes) = std::fs::read(&p) else {
         return Ok(None);
     };
+    let digest = digest(case)?;
     let discard = |why: String| {
         if say {
             eprintln!("checkpoint: {} {why}; starting from step 0", p.display());

@@ -261,10 +261,11 @@ pub fn run_rust(
     let start_pos = sim.bodies.pos.clone();
     let mut run = Recorder::new(lt, dir, opts);
     let t0 = Instant::now();
-    let digest = checkpoint::digest(case)?;
+    // The checkpoints' digest, computed when one is first saved (it hashes our binary).
+    let mut digest = None;
     let (snap_start, mut snap_peak, mut best_record);
     // From the checkpoint of a stopped attempt, straight to the next steps; else the bonding step.
-    let mut resumed = match checkpoint::resume::<Snapshot>(dir, &digest, &mut sim, !opts.quiet)? {
+    let mut resumed = match checkpoint::resume::<Snapshot>(dir, case, &mut sim, !opts.quiet)? {
         Some(r) => {
             (run.curve, run.events, run.bonds_initial, run.peak) = (r.curve, r.events, r.bonds_initial, r.peak);
             (run.elapsed_before, run.resumed) = (r.elapsed_s, r.resumed);
@@ -338,7 +339,10 @@ pub fn run_rust(
                 elapsed_s: run.elapsed(t0),
                 resumed: run.resumed.clone(),
             };
-            checkpoint::save(dir, &digest, &sim, &recorded)?;
+            if digest.is_none() {
+                digest = Some(checkpoint::digest(case)?);
+            }
+            checkpoint::save(dir, digest.as_deref().unwrap(), &sim, &recorded)?;
             last_checkpoint = Instant::now();
             if !opts.quiet {
                 eprintln!("checkpoint: step {}, saved in {:.2} s", sim.iter(), t.elapsed().as_secs_f64());

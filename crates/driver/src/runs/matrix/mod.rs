@@ -112,11 +112,16 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// Our binary's SHA-256: what our engine's results depend on besides the case.
-fn exe_sha256() -> Result<String, DemparError> {
+/// Our binary's SHA-256: what our engine's results depend on besides the case. Read and
+/// hashed once a process (the matrix's plan and our checkpoints both ask).
+pub fn exe_sha256() -> Result<String, DemparError> {
+    static SHA: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    if let Some(s) = SHA.get() {
+        return Ok(s.clone());
+    }
     let exe = std::env::current_exe().map_err(|e| DemparError::Engine(format!("the dempar executable: {e}")))?;
     let bytes = std::fs::read(&exe).map_err(|e| DemparError::Engine(format!("{}: {e}", exe.display())))?;
-    Ok(hex(&Sha256::digest(&bytes)))
+    Ok(SHA.get_or_init(|| hex(&Sha256::digest(&bytes))).clone())
 }
 
 /// Every combination of the parameters' values (one empty combination without parameters).

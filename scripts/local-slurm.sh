@@ -197,9 +197,33 @@ PartitionName=debug Nodes=$NODE Default=YES MaxTime=INFINITE State=UP
 EOF
 }
 
+# Jobs Slurm still lists as running whose processes are gone: the machine's processes ended (a
+# restart, or a session's end) while the Slurm state on disk survived. The recovered controller
+# would count them as running until their time limit, holding the node's CPUs, so nothing else
+# (CI's test jobs included) could start. Each such job is cancelled and named; `dempar matrix`
+# resubmits its tasks, and a loading task resumes from its checkpoint. A job younger than 10 s
+# may not have its slurmstepd yet, so it is left alone.
+cancel_lost_jobs() {
+  local id shown start now lost=()
+  now=$(date +%s)
+  while read -r id shown start; do
+    [[ $id =~ ^[0-9]+$ ]] || continue
+    start=$(date -d "$start" +%s 2>/dev/null) || continue
+    ((now - start >= 10)) || continue
+    pgrep -f "^slurmstepd: \[$id\." >/dev/null 2>&1 && continue
+    lost+=("$id"); say "job $shown is listed as running but none of its processes exists: cancelling it"
+  done < <(squeue -h -t RUNNING,COMPLETING,SUSPENDED,CONFIGURING -o '%A %i %S' 2>/dev/null)
+  ((${#lost[@]})) || return 0
+  scancel "${lost[@]}" || say "scancel failed for ${lost[*]}"
+  # Cancelled jobs pass through COMPLETING; the node takes jobs again once they are gone.
+  wait_for 60 bash -c "! squeue -h -t RUNNING,COMPLETING -j $(IFS=,; echo "${lost[*]}") | grep -q ."
+  local pending; pending=$(squeue -h -t PENDING -o '%i' 2>/dev/null | tr '\n' ' ')
+  [[ -z $pending ]] || say "still queued, and ahead of any new job: $pending"
+}
+
 cmd_start() {
   if healthy; then
-    if cmp -s <(slurm_conf_text) "$CONF"; then say "already running and healthy"; sinfo >&2; return 0; fi
+    if cmp -s <(slurm_conf_text) "$CONF"; then say "already running and healthy"; cancel_lost_jobs; sinfo >&2; return 0; fi
     [[ $(id -u) == 0 ]] || { say "running, but $CONF is outdated: run as root to apply it"; return 0; }
   fi
   install_missing
@@ -217,7 +241,10 @@ cmd_start() {
   local state='' i
   for ((i = 0; i < 60; i++)); do
     state=$(node_state)
-    [[ $state =~ ^(idle|mix|alloc|comp)$ ]] && { say "cluster '$CLUSTER' is up ($((SECONDS))s)"; sinfo >&2; return 0; }
+    if [[ $state =~ ^(idle|mix|alloc|comp)$ ]]; then
+      cancel_lost_jobs
+      say "cluster '$CLUSTER' is up ($((SECONDS))s)"; sinfo >&2; return 0
+    fi
     sleep 1
   done
   scontrol show node "$NODE" 2>/dev/null | grep -i reason >&2 || true

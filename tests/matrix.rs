@@ -4,7 +4,7 @@
 mod common;
 use common::*;
 use predicates::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 fn json_of(out: &[u8]) -> serde_json::Value {
     serde_json::from_slice(out).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(out)))
@@ -17,6 +17,38 @@ fn matrix(out: &Path, extra: &[&str]) -> assert_cmd::Command {
     // A matrix that hangs (a task Slurm never starts) fails its test instead of stalling CI.
     c.timeout(std::time::Duration::from_secs(600));
     c
+}
+
+/// Cancels, when its test ends (passing or panicking), every Slurm array submitted into a matrix
+/// directory: a failed test must not leave tasks queued ahead of the next run's tests.
+struct CancelOnDrop(PathBuf);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        let Ok(text) = std::fs::read_to_string(self.0.join("slurm-submissions.json")) else { return };
+        let Ok(subs) = serde_json::from_str::<serde_json::Value>(&text) else { return };
+        for job in subs.as_array().into_iter().flatten().filter_map(|s| s["job_id"].as_str()) {
+            let _ = std::process::Command::new("scancel").arg(job).status();
+        }
+    }
+}
+
+/// The whole queue, for a failure message: a task that never starts is most often one that
+/// waits behind other jobs holding the node's CPUs.
+fn queue() -> String {
+    std::process::Command::new("squeue")
+        .args(["-a", "-r", "-o", "%i %T %M %R"])
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+        .unwrap_or_else(|e| format!("squeue: {e}"))
+}
+
+/// Runs a matrix that goes through Slurm and must succeed; its JSON. A failure shows the queue.
+fn slurm_ok(mut c: assert_cmd::Command) -> serde_json::Value {
+    match c.ok() {
+        Ok(out) => json_of(&out.stdout),
+        Err(e) => panic!("{e}\nthe queue then:\n{}", queue()),
+    }
 }
 
 /// Each case's pass and metrics, by name.
@@ -142,7 +174,8 @@ fn a_slurm_matrix_gives_the_local_verdict_and_every_task_is_accounted_for() {
     };
     let mut a = args.clone();
     a.extend(["--backend", "slurm", "--wait"]);
-    let slurm = json_of(&matrix(&d.path().join("slurm"), &a).assert().code(0).get_output().stdout);
+    let _cancel = CancelOnDrop(d.path().join("slurm"));
+    let slurm = slurm_ok(matrix(&d.path().join("slurm"), &a));
     assert_eq!(verdicts(&slurm), verdicts(&local));
     let tasks = slurm["accounting"].as_array().unwrap();
     assert_eq!(tasks.len(), 6, "sacct lists every task: {tasks:?}");
@@ -163,7 +196,8 @@ fn a_cancelled_slurm_task_is_the_only_one_run_again() {
         edited_template(d.path(), "CASE_PATH = @CASE_JSON_PATH@\n", "CASE_PATH = @CASE_JSON_PATH@\ntime.sleep(20)\n");
     let mut args: Vec<&str> = CASES[..2].to_vec();
     args.extend(["--engines", "yade", "--backend", "slurm", "--yade-scripts", scripts.to_str().unwrap()]);
-    let first = json_of(&matrix(&out, &args).assert().code(0).get_output().stdout);
+    let _cancel = CancelOnDrop(out.clone());
+    let first = slurm_ok(matrix(&out, &args));
     let job = first["slurm"]["job_id"].as_str().unwrap().to_string();
     // Wait until task 1's dempar has started (its status says "running", written once its
     // signal handlers are in place: Slurm's RUNNING comes before the batch script has exec'd
@@ -174,7 +208,7 @@ fn a_cancelled_slurm_task_is_the_only_one_run_again() {
     };
     let until = std::time::Instant::now() + std::time::Duration::from_secs(300);
     while status_of().is_none_or(|s| s["state"] != "running") {
-        assert!(std::time::Instant::now() < until, "task {task} never ran");
+        assert!(std::time::Instant::now() < until, "task {task} never ran; the queue:\n{}", queue());
         std::thread::sleep(std::time::Duration::from_millis(200));
     }
     std::thread::sleep(std::time::Duration::from_secs(1));
@@ -190,12 +224,12 @@ fn a_cancelled_slurm_task_is_the_only_one_run_again() {
         if String::from_utf8_lossy(&q.stdout).trim().is_empty() {
             break;
         }
-        assert!(std::time::Instant::now() < until, "the array did not end");
+        assert!(std::time::Instant::now() < until, "the array did not end; the queue:\n{}", queue());
         std::thread::sleep(std::time::Duration::from_secs(1));
     }
     let status = status_of().expect("task 1's status");
     assert_eq!(status["state"], "cancelled", "{status}");
-    let second = json_of(&matrix(&out, &wait).assert().code(0).get_output().stdout);
+    let second = slurm_ok(matrix(&out, &wait));
     assert_eq!(second["ran"], serde_json::json!([1]), "only the cancelled task runs again: {second}");
     assert_eq!(second["tally"]["done"], 2, "{second}");
 }
@@ -212,6 +246,7 @@ fn a_task_that_cannot_start_ends_the_wait_with_its_reason() {
     let out = d.path().join("m");
     let args =
         [CASES[0], "--engines", "rust", "--backend", "slurm", "--wait", "--stuck-after", "3", "--sbatch-arg=--hold"];
+    let _cancel = CancelOnDrop(out.clone());
     let t0 = std::time::Instant::now();
     let a = matrix(&out, &args).assert().code(3);
     let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
@@ -235,7 +270,8 @@ fn a_second_submission_follows_the_tasks_still_queued_instead_of_submitting_them
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("m");
     let args = [CASES[0], "--engines", "rust", "--backend", "slurm", "--sbatch-arg=--hold"];
-    let first = json_of(&matrix(&out, &args).assert().code(0).get_output().stdout);
+    let _cancel = CancelOnDrop(out.clone());
+    let first = slurm_ok(matrix(&out, &args));
     let job = first["slurm"]["job_id"].as_str().unwrap().to_string();
     assert_eq!(first["ran"], serde_json::json!([0]));
     let again = matrix(&out, &args).assert().code(0);
@@ -258,7 +294,7 @@ fn a_second_submission_follows_the_tasks_still_queued_instead_of_submitting_them
     // Released, the same command with --wait follows the first array to its end.
     let mut wait = args.to_vec();
     wait.push("--wait");
-    let third = json_of(&matrix(&out, &wait).assert().code(0).get_output().stdout);
+    let third = slurm_ok(matrix(&out, &wait));
     assert_eq!(third["ran"], serde_json::json!([]), "{third}");
     assert_eq!(third["tally"]["done"], 1, "{third}");
 }

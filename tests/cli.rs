@@ -370,6 +370,35 @@ fn zero_threads_is_an_input_error_everywhere() {
     assert!(!d.path().join("x").exists(), "nothing written");
 }
 
+/// `--as-yade-resumed-at` takes only what a YADE run can resume at: our engine, a loading test,
+/// a record point within the run; anything else is exit 2 naming the step and the rule.
+#[test]
+fn as_yade_resumed_at_takes_only_a_record_point_of_a_loading_run_of_ours() {
+    let d = tempfile::tempdir().unwrap();
+    let small = "fixtures/cases/small/compression-2d.json";
+    let out = d.path().join("x");
+    let out = out.to_str().unwrap();
+    let interval: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(repo().join(small)).unwrap()).unwrap();
+    let interval = interval["loading"]["record_interval"].as_u64().unwrap();
+    let off = (interval + 1).to_string();
+    for (args, says) in [
+        (vec!["run", small, "--engine", "yade"], "(--engine rust)"),
+        (vec!["run", "fixtures/cases/closed-form/head-on-impact.json", "--engine", "rust"], "has no loading test"),
+        (vec!["run", small, "--engine", "rust", "--as-yade-resumed-at", &off], "only at a record point"),
+        (vec!["run", small, "--engine", "rust", "--as-yade-resumed-at", "0"], "between 1 and its"),
+        (vec!["run", small, "--engine", "rust", "--as-yade-resumed-at", "soon"], "invalid value 'soon'"),
+    ] {
+        let mut a = args.clone();
+        if !a.contains(&"--as-yade-resumed-at") {
+            a.extend(["--as-yade-resumed-at", "8"]);
+        }
+        a.extend(["--out", out]);
+        dempar().current_dir(repo()).args(&a).assert().code(2).stderr(predicate::str::contains(says));
+    }
+    assert!(!d.path().join("x").exists(), "nothing written");
+}
+
 /// `dempar run` says what it did: steps and steps/s, and for a closed-form case each figure with
 /// its verdict (also kept in summary.json), for a loading case how it stopped and its peak.
 #[test]

@@ -387,6 +387,17 @@ fn a_yade_loading_run_stopped_by_its_timeout_resumes_from_its_checkpoint() {
     }
     // Finished, the run keeps no checkpoint.
     assert!(!out.join("checkpoint").exists() && !d.path().join("r.partial").exists());
+    // Our engine, told to drop at that step what O.save/O.load drops (the potential
+    // interactions; the collider's sorted bounds, each body keeping its sweep), gives the resumed
+    // run's files byte for byte: the resume's whole effect, accounted for.
+    let emulated = d.path().join("ours");
+    run(&case, "rust", &emulated).args(["--as-yade-resumed-at", &at.to_string()]).assert().code(0);
+    for f in ["curve.csv", "events.csv"] {
+        assert!(
+            read(&emulated, f) == read(&out, f),
+            "{f}: ours as resumed at step {at} differs from YADE's resumed run"
+        );
+    }
 }
 
 #[test]

@@ -191,6 +191,11 @@ pub enum Cmd {
         /// Refuse a run whose files would be larger than this (bytes).
         #[arg(long, default_value_t = crate::runs::MAX_OUTPUT)]
         max_output: f64,
+        /// Our engine: at these steps, drop what YADE's O.save/O.load drops (the potential
+        /// interactions, the collider's sorted state), to compare with a YADE run that resumed
+        /// from its checkpoints there (its meta.json's `resumed`).
+        #[arg(long, value_delimiter = ',', value_name = "STEP,...")]
+        as_yade_resumed_at: Vec<u64>,
         #[command(flatten)]
         yade_args: YadeArgs,
     },

@@ -57,8 +57,9 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
         Cmd::RefreshReferences { cases, from_matrix, references, yade_args } => {
             refresh_cmd(&cases, from_matrix.as_deref(), &references, &yade_args)
         }
-        Cmd::Run { case, engine, out, quiet, threads, max_output, yade_args } => {
-            run_cmd(&case, engine, &out, quiet, threads, max_output, &yade_args)
+        Cmd::Run { case, engine, out, quiet, threads, max_output, as_yade_resumed_at, yade_args } => {
+            let ours = RunFlags { quiet, threads, max_output, as_yade_resumed_at };
+            run_cmd(&case, engine, &out, ours, &yade_args)
         }
         Cmd::Matrix { cases, engines, param, wait, rerun_failed, out, json, runner, yade_args } => {
             let o = runner.options(cli::cores(), wait, rerun_failed, !json);
@@ -366,25 +367,58 @@ fn bench_cmd(
     Ok(Outcome::Pass)
 }
 
+/// `dempar run`'s own flags.
+struct RunFlags {
+    quiet: bool,
+    threads: usize,
+    max_output: f64,
+    as_yade_resumed_at: Vec<u64>,
+}
+
+/// `--as-yade-resumed-at`: for our engine's loading runs, at steps a YADE run can resume at (its
+/// checkpoints are made at record points), else exit 2 saying why.
+fn check_resumes(c: &dempar::case::ResolvedCase, engine: Engine, steps: &[u64]) -> Result<(), DemparError> {
+    let Some(&first) = steps.first() else { return Ok(()) };
+    let bad = |why: String| Err(DemparError::Input(format!("--as-yade-resumed-at {first}: {why}")));
+    if engine != Engine::Rust {
+        return bad("it tells our engine what a YADE resume did (--engine rust)".into());
+    }
+    let Some(l) = &c.loading else { return bad(format!("{} has no loading test to resume", c.name)) };
+    match steps.iter().find(|&&s| s % l.record_interval != 0 || s == 0 || s >= c.steps) {
+        Some(s) => Err(DemparError::Input(format!(
+            "--as-yade-resumed-at {s}: YADE resumes only at a record point of {} (a multiple of its \
+             record_interval, {}, between 1 and its {} steps)",
+            c.name, l.record_interval, c.steps
+        ))),
+        None => Ok(()),
+    }
+}
+
 fn run_cmd(
     case: &Path,
     engine: Engine,
     out: &Path,
-    quiet: bool,
-    threads: usize,
-    max_output: f64,
+    flags: RunFlags,
     yade_args: &YadeArgs,
 ) -> Result<Outcome, DemparError> {
+    let RunFlags { quiet, threads, max_output, as_yade_resumed_at } = flags;
     let mut cfg = yade_config(yade_args)?;
     let threads = threads_arg(threads)?;
+
     let c = dempar::case::load(case)?;
+    check_resumes(&c, engine, &as_yade_resumed_at)?;
     runs::check_output_size(&c, max_output)?;
     dempar::fsutil::create_dir_all(out.parent().unwrap_or(Path::new(".")))?;
     cfg.progress = !quiet;
     match engine {
         Engine::Rust => {
-            let opts =
-                runs::RunOptions { quiet, threads, checkpoint_every: cfg.checkpoint_every, ..Default::default() };
+            let opts = runs::RunOptions {
+                quiet,
+                threads,
+                checkpoint_every: cfg.checkpoint_every,
+                as_yade_resumed_at,
+                ..Default::default()
+            };
             runs::run_ours(&c, out, &opts)?
         }
         Engine::Yade => runs::run_yade(&cfg, &c, out)?,

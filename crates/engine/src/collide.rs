@@ -64,6 +64,9 @@ pub struct Collider {
     /// Body groupMask and the collider's avoidSelfInteractionMask; None when every body may
     /// meet every other (all masks 1, no avoidance: the test is skipped).
     masks: Option<CollisionMasks>,
+    /// Set by `restart`: the next full run keeps the bodies' sweep history.
+    #[cfg_attr(feature = "serde", serde(default))]
+    keep_sweeps: bool,
 }
 
 /// YADE's collision masks, as measured in 2023.02a: two bodies' boxes make a pair only if their
@@ -118,6 +121,7 @@ impl Default for Collider {
             run_requested: false,
             runs: 0,
             masks: None,
+            keep_sweeps: false,
         }
     }
 }
@@ -126,6 +130,13 @@ impl Collider {
     /// Sets the collision masks (None, or masks that let every pair meet: no test).
     pub fn set_masks(&mut self, masks: Option<CollisionMasks>) {
         self.masks = masks.filter(|m| !(m.avoid_self_interaction == 0 && m.group.iter().all(|&g| g == 1)));
+    }
+
+    /// Forgets the sorted bounds: the next run is a full sort and sweep, as the first one is,
+    /// but each body keeps its sweep history (YADE saves a body's bound with it).
+    pub fn restart(&mut self) {
+        self.bodies_at_last_run = None;
+        self.keep_sweeps = true;
     }
 
     pub fn must_run(&self, n_bodies: usize) -> bool {
@@ -242,7 +253,9 @@ impl Collider {
             let rmin = bodies.radius.iter().copied().fold(f64::INFINITY, f64::min);
             let setting = settings.verlet_dist;
             self.verlet_dist = if setting < 0.0 { -setting * rmin } else { setting };
-            self.updated_once.clear();
+            if !std::mem::take(&mut self.keep_sweeps) {
+                self.updated_once.clear();
+            }
         }
         self.update_boxes(bodies, walls, aabb_enlarge_factor, iter);
         // Erase potential pairs whose boxes separated; re-examine the slot after each swap.

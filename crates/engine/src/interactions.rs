@@ -35,6 +35,17 @@ macro_rules! interaction_columns {
                 $(self.$name.swap_remove(k);)*
             }
 
+            /// Keeps the slots whose `keep` is true, in their order.
+            fn retain_columns(&mut self, keep: &[bool]) {
+                $({
+                    let mut k = 0;
+                    self.$name.retain(|_| {
+                        k += 1;
+                        keep[k - 1]
+                    });
+                })*
+            }
+
             /// Every slot, as one range.
             pub fn slots(&mut self) -> Slots<'_> {
                 Slots { $($name: &mut self.$name[..],)* }
@@ -162,6 +173,13 @@ impl Interactions {
         (a.min(b), a.max(b))
     }
 
+    /// Drops every potential slot; the real ones keep their order (what YADE's `O.save` keeps).
+    pub fn keep_only_real(&mut self) {
+        let keep = self.real.clone();
+        self.retain_columns(&keep);
+        self.rebuild_index();
+    }
+
     pub fn count_real(&self) -> usize {
         self.real.iter().filter(|r| **r).count()
     }
@@ -188,5 +206,22 @@ mod tests {
         assert_eq!(pairs, vec![(0, 1), (3, 4), (2, 3)]);
         assert_eq!(c.find(4, 3), Some(1));
         assert_eq!(c.find(1, 2), None);
+    }
+
+    #[test]
+    fn keeping_only_the_real_slots_keeps_their_order_and_every_column() {
+        let mut c = Interactions::default();
+        for (a, b) in [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5)] {
+            c.push_potential(a, b);
+        }
+        for k in [0, 2, 3] {
+            c.real[k] = true;
+            c.unp[k] = k as f64;
+        }
+        c.keep_only_real();
+        let slots: Vec<_> = (0..c.len()).map(|k| (c.id1[k], c.id2[k], c.real[k], c.unp[k])).collect();
+        assert_eq!(slots, vec![(0, 1, true, 0.0), (2, 3, true, 2.0), (3, 4, true, 3.0)]);
+        assert_eq!((c.find(3, 2), c.find(4, 3), c.find(1, 2)), (Some(1), Some(2), None));
+        assert_eq!(c.kn.len(), 3);
     }
 }

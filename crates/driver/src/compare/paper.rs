@@ -15,7 +15,8 @@ pub struct Agreement {
     /// The loading verdict of `validate` (every metric within its tolerance).
     pub pass: bool,
     /// The steps YADE's run resumed at from a checkpoint: its force sums can differ in their last
-    /// bits from there on (yade-scripts/loading.py.tmpl), so its curve need not be ours byte for byte.
+    /// bits from there on (yade-scripts/loading.py.tmpl), so its curve need not be ours byte for
+    /// byte; ours run with `--as-yade-resumed-at` those steps is (`RESUMED_NOTE`).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub yade_resumed_at: Vec<u64>,
 }
@@ -33,6 +34,13 @@ impl Agreement {
         }
     }
 }
+
+/// Under an agreement table with a resumed YADE run: how to check that run to the last bit.
+pub const RESUMED_NOTE: &str =
+    "A YADE run that resumed from a checkpoint is YADE's run bit for bit only up to its first \
+resume: O.save keeps only the real interactions, and the collider sorts again from scratch. \
+`dempar run CASE --engine rust --as-yade-resumed-at STEP,...` does the same in our engine at those steps, \
+and gives the resumed run's curve byte for byte (tests/reliability.rs).";
 
 #[derive(Debug, Serialize)]
 pub struct Paper {

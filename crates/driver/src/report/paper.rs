@@ -144,6 +144,9 @@ pub fn write(out: &Path, p: &Paper, dir: &dyn Fn(&str, Engine) -> Option<PathBuf
             );
         }
         b.push_str("</table>");
+        if p.agreement.iter().any(|a| !a.yade_resumed_at.is_empty()) {
+            let _ = write!(b, "<p>{}</p>", esc(crate::compare::paper::RESUMED_NOTE));
+        }
     }
     b.push_str("<h2>The paper's trends</h2><table><tr><th>trend</th><th>engine</th><th></th><th>evidence</th></tr>");
     for t in &p.trends {
@@ -225,6 +228,9 @@ pub fn markdown(p: &Paper) -> String {
                 a.curves("yes", "no"),
                 if a.pass { "pass" } else { "FAIL" }
             );
+        }
+        if p.agreement.iter().any(|a| !a.yade_resumed_at.is_empty()) {
+            let _ = writeln!(s, "\n{}", crate::compare::paper::RESUMED_NOTE);
         }
     }
     s.push_str("\n## The paper's trends\n\n");

@@ -348,6 +348,9 @@ pub fn run_rust(
                 eprintln!("checkpoint: step {}, saved in {:.2} s", sim.iter(), t.elapsed().as_secs_f64());
             }
         }
+        if opts.as_yade_resumed_at.contains(&sim.iter()) {
+            sim.reload_as_yade();
+        }
         let next = ((sim.iter() / lt.record_interval + 1) * lt.record_interval).min(case.steps);
         let peak = &mut run.peak;
         sim.run_observed(next - sim.iter(), |s| track(peak, &probe, s));

@@ -43,7 +43,7 @@ pub struct Comparison {
 }
 
 /// How our engine runs a case.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct RunOptions {
     /// No progress lines.
     pub quiet: bool,
@@ -54,6 +54,9 @@ pub struct RunOptions {
     /// How often a loading run of ours saves a checkpoint (`checkpoint`); None: never (a
     /// timed run, a test's).
     pub checkpoint_every: Option<std::time::Duration>,
+    /// Steps after whose record a loading run of ours does what a YADE resume does
+    /// (`Simulation::reload_as_yade`), to be compared with a YADE run resumed there.
+    pub as_yade_resumed_at: Vec<u64>,
 }
 
 impl Default for RunOptions {
@@ -63,6 +66,7 @@ impl Default for RunOptions {
             progress_every: std::time::Duration::from_secs(2),
             threads: 1,
             checkpoint_every: None,
+            as_yade_resumed_at: Vec::new(),
         }
     }
 }

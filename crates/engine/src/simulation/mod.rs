@@ -466,4 +466,14 @@ impl Simulation {
     pub fn bonds_intact(&self) -> usize {
         (0..self.interactions.len()).filter(|&k| self.interactions.is_bond(k)).count()
     }
+
+    /// What YADE 2023.02a's `O.save` then `O.load` leave of a simulation, as measured on its
+    /// checkpoints: only the real interactions, in their container order (the potential ones
+    /// are not saved), and a collider that starts again with a full sort and sweep at the next
+    /// step, as at step 0. Applied at the steps where a YADE run resumed, it keeps our run
+    /// comparable with that run bit for bit past the resume.
+    pub fn reload_as_yade(&mut self) {
+        self.interactions.keep_only_real();
+        self.collider.restart();
+    }
 }

@@ -39,7 +39,13 @@ pub fn run_task(out: &Path, index: usize) -> Result<(), DemparError> {
         staged_keeping(&out.join(&job.dir), crate::runs::CHECKPOINTS, |d| {
             match job.engine {
                 Engine::Rust => {
-                    let o = RunOptions { quiet: false, progress_every, threads: plan.threads, checkpoint_every };
+                    let o = RunOptions {
+                        quiet: false,
+                        progress_every,
+                        threads: plan.threads,
+                        checkpoint_every,
+                        ..Default::default()
+                    };
                     crate::runs::kind_of(&case).run_ours(&case, d, &o)?
                 }
                 Engine::Yade => {

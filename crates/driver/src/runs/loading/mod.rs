@@ -1,0 +1,196 @@
+//! A uniaxial loading test in our engine: the same stages, records, stop criteria and files as
+//! `yade-scripts/loading.py.tmpl` (this kind's YADE template), each quantity measured with the
+//! same formula in the same summation order, so that the two engines' curves can be compared
+//! number for number. Between records the engine runs `run(n)` (on `--threads`), with the
+//! platens' stress tracked at every step for the peak.
+
+mod probe;
+mod recorder;
+
+use super::checkpoint;
+use super::{Comparison, RunKind, RunOptions, YadeSide};
+use crate::case::{build, ResolvedCase, ResolvedLoading};
+use crate::compare::verdict::WallTimes;
+use crate::error::DemparError;
+use crate::results::loading::{summarize, LoadMeta, StopReason, CURVE_HEADER, EVENTS_HEADER};
+use crate::results::references;
+use crate::yade::template::py_str;
+use crate::yade::Template;
+use dempar_engine::Vec3;
+use probe::*;
+use recorder::*;
+use std::path::Path;
+use std::time::Instant;
+
+/// A uniaxial loading test, compared by its curve, its breaks and its cracks.
+pub struct Loading<'a>(pub &'a ResolvedLoading);
+
+impl RunKind for Loading<'_> {
+    fn name(&self) -> &'static str {
+        "loading"
+    }
+
+    fn template(&self) -> &'static Template {
+        &TEMPLATE
+    }
+
+    fn run_ours(&self, case: &ResolvedCase, dir: &Path, opts: &RunOptions) -> Result<(), DemparError> {
+        run_rust(case, self.0, dir, opts)?;
+        summarize(dir).map(drop)
+    }
+
+    fn check_yade(&self, case: &ResolvedCase, dir: &Path) -> Result<(), DemparError> {
+        let s = summarize(dir)?;
+        if s.meta.stop_reason == StopReason::Unstable {
+            return Err(DemparError::Unstable(format!(
+                "{}: YADE went {}; the results so far are in {} (marked incomplete)",
+                case.name,
+                s.meta.detail.as_deref().unwrap_or("unstable"),
+                dir.display()
+            )));
+        }
+        Ok(())
+    }
+
+    fn compare(&self, case: &ResolvedCase, rust: &Path, yade: YadeSide<'_>) -> Result<Comparison, DemparError> {
+        let yade_dir = match yade {
+            YadeSide::Live(d) | YadeSide::Recorded(d) => d,
+        };
+        let v = crate::compare::loading::compare(rust, yade_dir, self.0, &case.compare.tolerances)?;
+        Ok(Comparison {
+            pass: v.pass,
+            failures: v.failures,
+            metrics: serde_json::to_value(&v.metrics).unwrap(),
+            wall_s: WallTimes { rust: super::wall_s(rust), yade: super::wall_s(yade_dir) },
+        })
+    }
+
+    fn record(&self, case: &ResolvedCase, yade_dir: &Path, into: &Path) -> Result<(), DemparError> {
+        // A paper case's snapshots are megabytes (tens in 3D) and drawn only for the map cases.
+        let snapshots = case.reference.is_none() || crate::report::paper::draws_maps(&case.name);
+        references::copy_loading_files(yade_dir, into, snapshots)
+    }
+}
+
+/// The YADE side of a loading test.
+pub const TEMPLATE: Template = Template {
+    name: "loading",
+    file: "loading.py.tmpl",
+    text: include_str!("../../../../../yade-scripts/loading.py.tmpl"),
+    constants: || vec![("CURVE_HEADER", py_str(CURVE_HEADER)), ("EVENTS_HEADER", py_str(EVENTS_HEADER))],
+};
+
+/// Runs the loading test of `case` in our engine, writing its files into `dir`.
+pub fn run_rust(
+    case: &ResolvedCase,
+    lt: &ResolvedLoading,
+    dir: &Path,
+    opts: &RunOptions,
+) -> Result<LoadMeta, DemparError> {
+    let mut sim = build::build(case);
+    sim.set_threads(opts.threads).map_err(|e| DemparError::Engine(format!("--threads {}: {e}", opts.threads)))?;
+    // A loading run records no orientation, and without the moment law nothing else reads them.
+    sim.settings.integrate_orientations = false;
+    let probe = Probe::new(lt, &sim, Vec3::from_array(case.gravity));
+    let start_pos = sim.bodies.pos.clone();
+    let mut run = Recorder::new(lt, dir, opts);
+    let t0 = Instant::now();
+    // The checkpoints' digest, computed when one is first saved (it hashes our binary).
+    let mut digest = None;
+    // From the checkpoint of a stopped attempt, straight to the next steps; else the bonding step.
+    let mut resumed = match checkpoint::resume::<Snapshot>(dir, case, &mut sim, !opts.quiet)? {
+        Some(r) => {
+            run.restore(r, sim.iter());
+            true
+        }
+        None => {
+            build::bonding_step(case, &mut sim)?;
+            track(&mut run.peak, &probe, &sim);
+            run.snap_start = snapshot(&sim);
+            run.snap_peak = run.snap_start.clone();
+            false
+        }
+    };
+    let mut previous = bond_state(&sim);
+    if !resumed {
+        run.bonds_initial = previous.len();
+    }
+    let mut last_checkpoint = Instant::now();
+    // The bonding step is recorded, then every record_interval-th step and the last.
+    let stop = loop {
+        if std::mem::take(&mut resumed) {
+            // The checkpoint was made after this step's record.
+            let next = ((sim.iter() / lt.record_interval + 1) * lt.record_interval).min(case.steps);
+            let peak = &mut run.peak;
+            sim.run_observed(next - sim.iter(), |s| track(peak, &probe, s));
+            continue;
+        }
+        if let Some(blow) = dempar_engine::stability::check_blow_up(&sim) {
+            // Keep what was recorded, marked incomplete, and stop with the place it broke.
+            run.write_curves()?;
+            run.write_meta(&sim, t0, StopReason::Unstable, Some(blow.to_string()))?;
+            return Err(DemparError::Unstable(format!(
+                "{}: our engine went {blow}; the results so far are in {} (marked incomplete)",
+                case.name,
+                dir.display()
+            )));
+        }
+        if let Err(e) = crate::interrupt::check("our engine ran the loading test") {
+            run.write_curves()?;
+            run.write_meta(&sim, t0, StopReason::Interrupted, Some(e.to_string()))?;
+            return Err(e);
+        }
+        let row = probe.measure(&sim, run.bonds_initial);
+        run.curve.push_str(&row.to_csv());
+        let now = bond_state(&sim);
+        log_breaks(&sim, &previous, &now, &mut run.events);
+        previous = now;
+        if row.stress > run.best_record {
+            run.best_record = row.stress;
+            run.snap_peak = snapshot(&sim);
+        }
+        run.progress(&row, t0);
+        if let Some(stop) = run.stop_reason(&row) {
+            break stop;
+        }
+        if sim.iter() >= case.steps {
+            break StopReason::MaxSteps;
+        }
+        if opts.checkpoint_every.is_some_and(|every| last_checkpoint.elapsed() >= every) {
+            let t = Instant::now();
+            if digest.is_none() {
+                digest = Some(checkpoint::digest(case)?);
+            }
+            checkpoint::save(dir, digest.as_deref().unwrap(), &sim, &run.recorded(t0))?;
+            last_checkpoint = Instant::now();
+            if !opts.quiet {
+                eprintln!("checkpoint: step {}, saved in {:.2} s", sim.iter(), t.elapsed().as_secs_f64());
+            }
+        }
+        if opts.as_yade_resumed_at.contains(&sim.iter()) {
+            sim.reload_as_yade();
+        }
+        let next = ((sim.iter() / lt.record_interval + 1) * lt.record_interval).min(case.steps);
+        let peak = &mut run.peak;
+        sim.run_observed(next - sim.iter(), |s| track(peak, &probe, s));
+    };
+    run.write_curves()?;
+    let radius = &sim.bodies.radius;
+    write_snapshot(dir, "start", &run.snap_start, &start_pos, radius)?;
+    write_snapshot(dir, "peak", &run.snap_peak, &start_pos, radius)?;
+    write_snapshot(dir, "post-peak", &snapshot(&sim), &start_pos, radius)?;
+    let meta = run.write_meta(&sim, t0, stop, None)?;
+    // Finished: the checkpoint is of no more use.
+    let _ = std::fs::remove_dir_all(dir.join("checkpoint"));
+    if !opts.quiet {
+        eprintln!(
+            "{}: {} steps in {:.1} s: {:.0} steps/s on {} thread(s)",
+            case.name,
+            meta.steps,
+            meta.wall_s,
+            meta.steps as f64 / meta.wall_s.max(1e-9),
+            meta.threads
+        );
+    }
+    Ok(meta)
+}

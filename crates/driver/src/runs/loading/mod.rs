@@ -149,7 +149,7 @@ pub fn run_rust(
             run.best_record = row.stress;
             run.snap_peak = snapshot(&sim);
         }
-        run.progress(&row, t0);
+        run.progress(&row, t0, sim.collider().runs);
         if let Some(stop) = run.stop_reason(&row) {
             break stop;
         }

@@ -149,7 +149,9 @@ impl<'a> Recorder<'a> {
 
     /// A progress line every 2 s: the remaining time is bounded by the strain still to go to
     /// the strain limit (a run past its peak stops sooner).
-    pub(super) fn progress(&mut self, row: &CurveRow, t0: Instant) {
+    /// A progress line, at most every `progress_every`; `collider_runs` so far says how often the
+    /// collider had to run (every step in the worst case; see the Verlet distance).
+    pub(super) fn progress(&mut self, row: &CurveRow, t0: Instant, collider_runs: u64) {
         if self.quiet || self.last_progress.elapsed() <= self.progress_every {
             return;
         }
@@ -157,7 +159,7 @@ impl<'a> Recorder<'a> {
         let el = self.elapsed(t0);
         let eta = if row.strain > 0.0 { el * (self.lt.max_strain / row.strain - 1.0).max(0.0) } else { f64::NAN };
         eprintln!(
-            "progress: step {} strain {:.4e} stress {:.4e} Pa (peak so far {:.4e}) elapsed {el:.0} s remaining <= {eta:.0} s",
+            "progress: step {} strain {:.4e} stress {:.4e} Pa (peak so far {:.4e}) elapsed {el:.0} s remaining <= {eta:.0} s, collider runs {collider_runs}",
             row.step, row.strain, row.stress, self.peak.stress
         );
     }

@@ -4,6 +4,8 @@
 #   scripts/local-slurm.sh start    install what is missing (root only), start every daemon, wait for the node
 #   scripts/local-slurm.sh stop     stop slurmd, slurmctld, slurmdbd, MariaDB and munged
 #   scripts/local-slurm.sh status   show the daemons and sinfo; exit 0 only if the cluster can take jobs
+#   scripts/local-slurm.sh cancel-lost   cancel the jobs listed as running whose processes are gone
+#                                        (start does it too)
 # Daemons are started directly (no systemd needed: works in containers and VMs without an init).
 # Logs: /var/log/slurm/{slurmctld,slurmd,slurmdbd,mariadb}.log and /var/log/munge/munged.log.
 set -euo pipefail
@@ -279,5 +281,6 @@ case ${1:-} in
   start) cmd_start ;;
   stop) cmd_stop ;;
   status) cmd_status ;;
-  *) echo "usage: $0 start|stop|status" >&2; exit 2 ;;
+  cancel-lost) cancel_lost_jobs ;;
+  *) echo "usage: $0 start|stop|status|cancel-lost" >&2; exit 2 ;;
 esac

@@ -384,3 +384,43 @@ fn matrix_jobs_take_threads_and_give_the_same_results() {
     );
     assert_eq!(again["ran"].as_array().unwrap().len(), 0, "{again}");
 }
+
+/// scripts/local-slurm.sh (which CI runs first) cancels a job Slurm lists as running whose
+/// processes are gone: when a machine's processes end and the Slurm state survives, such jobs
+/// hold the node's CPUs until their time limit, and a CI run's test tasks never started. A job
+/// whose slurmstepd is there, or one started seconds ago (its step may not exist yet), is left
+/// alone. Slurm's commands are stand-ins here, so the real cluster is not touched.
+#[cfg(unix)]
+#[test]
+fn the_local_cluster_script_cancels_only_the_jobs_whose_processes_are_gone() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = tempfile::tempdir().unwrap();
+    let bin = d.path().join("bin");
+    std::fs::create_dir(&bin).unwrap();
+    let log = d.path().join("scancel.log");
+    let tool = |name: &str, body: &str| {
+        let f = bin.join(name);
+        std::fs::write(&f, format!("#!/bin/sh\n{body}\n")).unwrap();
+        std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o755)).unwrap();
+    };
+    tool(
+        "squeue",
+        r#"case "$*" in *"%A %i %S"*)
+  echo "41 41_0 2026-01-01T00:00:00"; echo "42 42_3 2026-01-01T00:00:00"; echo "43 43_0 $(date +%Y-%m-%dT%H:%M:%S)";;
+esac"#,
+    );
+    tool("pgrep", r#"case "$*" in *"slurmstepd: "*42*) exit 0;; esac; exit 1"#);
+    tool("scancel", &format!("echo \"$@\" >> {}", log.display()));
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
+    let out = std::process::Command::new("bash")
+        .arg(repo().join("scripts/local-slurm.sh"))
+        .arg("cancel-lost")
+        .env("PATH", path)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert_eq!(std::fs::read_to_string(&log).unwrap_or_default(), "41\n", "only job 41 cancelled: {err}");
+    assert!(err.contains("job 41_0 is listed as running but none of its processes exists"), "{err}");
+    assert!(!err.contains("42_3") && !err.contains("43_0"), "{err}");
+}

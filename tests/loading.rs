@@ -1,7 +1,8 @@
 //! Uniaxial compression and tension of the small specimens (compression also between rigid
-//! walls): each run ends past the peak and
-//! writes the full output set; with live YADE, both engines write the same columns from the same
-//! specimen and bonds, and (as the engines agree bit for bit) the same numbers.
+//! walls): each run ends past the peak and writes the full output set, with the same columns from
+//! the same specimen and bonds as YADE's recorded runs, and (as the engines agree bit for bit) the
+//! same numbers. Those recorded runs are YADE's today: tests/references.rs records every CI case
+//! again with live YADE and compares the files, so that ours = recorded = live YADE.
 
 mod common;
 use common::*;
@@ -59,45 +60,31 @@ fn same_table(a: &Path, b: &Path) {
     }
 }
 
+/// compression-2d-walls: the same specimen between smooth rigid walls (utils.wall,
+/// Ig2_Wall_Sphere_ScGeom, FrictPhys, CundallStrack) instead of boundary layers.
 #[test]
-fn small_compression_and_tension_end_past_the_peak_in_our_engine() {
+fn small_compression_and_tension_end_past_the_peak_with_yades_numbers() {
     let d = tempfile::tempdir().unwrap();
     for case in ["compression-2d", "tension-2d", "compression-2d-itz", "compression-2d-walls"] {
-        let s = run(case, "rust", &d.path().join(case));
+        let r = d.path().join(case);
+        let s = run(case, "rust", &r);
         check_past_peak(&s, case);
         // Quasi-static: the kinetic energy of the specimen stays below 5% of its elastic energy
         // while it is loaded to the peak (the README's criterion).
         assert!(s["max_kinetic_over_elastic_before_peak"].as_f64().unwrap() < 0.05, "{case}: not quasi-static: {s}");
-    }
-}
-
-#[test]
-fn small_compression_and_tension_match_live_yade() {
-    if !need_yade("small_compression_and_tension_match_live_yade") {
-        return;
-    }
-    let d = tempfile::tempdir().unwrap();
-    // compression-2d-walls: the same specimen between smooth rigid walls (utils.wall,
-    // Ig2_Wall_Sphere_ScGeom, FrictPhys, CundallStrack) instead of boundary layers.
-    for case in ["compression-2d", "tension-2d", "compression-2d-itz", "compression-2d-walls"] {
-        let (r, y) = (d.path().join(case).join("rust"), d.path().join(case).join("yade"));
-        let (sr, sy) = (run(case, "rust", &r), run(case, "yade", &y));
-        check_past_peak(&sy, case);
+        let y = repo().join("fixtures/reference").join(case);
+        let sy: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(y.join("summary.json")).unwrap()).unwrap();
+        check_past_peak(&sy, &format!("YADE's {case}"));
         assert_eq!(sy["engine_version"], "2023.02a");
-        // The same specimen and bonds: YADE checked its interactions against the list after the
-        // bonding step (it exits 3 otherwise) and bonded as many.
-        assert_eq!(sr["spheres"], sy["spheres"]);
-        assert_eq!(sr["bonds_initial"], sy["bonds_initial"]);
-        // The case YADE read holds that specimen, sphere for sphere.
-        let yc: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(y.join("case.json")).unwrap()).unwrap();
-        assert_eq!(yc["spheres"].as_array().unwrap().len() as u64, sy["spheres"].as_u64().unwrap());
-        assert_eq!(yc["name"], case);
+        // The same specimen and bonds (YADE checks its interactions against the list after the
+        // bonding step, and exits 3 otherwise), the same numbers.
+        for k in ["spheres", "bonds_initial", "peak_stress", "steps"] {
+            assert_eq!(s[k], sy[k], "{case}: {k}");
+        }
         for f in ["curve.csv", "events.csv", "snapshots/peak/contacts.csv", "snapshots/post-peak/bodies.csv"] {
             same_table(&r.join(f), &y.join(f));
         }
-        assert_eq!(sr["peak_stress"], sy["peak_stress"]);
-        assert_eq!(sr["steps"], sy["steps"]);
     }
 }
 

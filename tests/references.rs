@@ -116,7 +116,14 @@ fn recorded_references_still_match_a_fresh_yade_run() {
     for e in std::fs::read_dir(fresh.path()).unwrap() {
         let name = e.unwrap().file_name();
         let (a, b) = (fresh.path().join(&name), committed.join(&name));
-        for f in ["stamp.json", "trace-digests.json", "curve.csv", "events.csv", "snapshots/post-peak/bodies.csv"] {
+        for f in [
+            "stamp.json",
+            "trace-digests.json",
+            "curve.csv",
+            "events.csv",
+            "snapshots/peak/contacts.csv",
+            "snapshots/post-peak/bodies.csv",
+        ] {
             if a.join(f).exists() {
                 let mut x = std::fs::read_to_string(a.join(f)).unwrap();
                 let mut y = std::fs::read_to_string(b.join(f)).unwrap_or_default();

@@ -375,25 +375,6 @@ struct RunFlags {
     as_yade_resumed_at: Vec<u64>,
 }
 
-/// `--as-yade-resumed-at`: for our engine's loading runs, at steps a YADE run can resume at (its
-/// checkpoints are made at record points), else exit 2 saying why.
-fn check_resumes(c: &dempar::case::ResolvedCase, engine: Engine, steps: &[u64]) -> Result<(), DemparError> {
-    let Some(&first) = steps.first() else { return Ok(()) };
-    let bad = |why: String| Err(DemparError::Input(format!("--as-yade-resumed-at {first}: {why}")));
-    if engine != Engine::Rust {
-        return bad("it tells our engine what a YADE resume did (--engine rust)".into());
-    }
-    let Some(l) = &c.loading else { return bad(format!("{} has no loading test to resume", c.name)) };
-    match steps.iter().find(|&&s| s % l.record_interval != 0 || s == 0 || s >= c.steps) {
-        Some(s) => Err(DemparError::Input(format!(
-            "--as-yade-resumed-at {s}: YADE resumes only at a record point of {} (a multiple of its \
-             record_interval, {}, between 1 and its {} steps)",
-            c.name, l.record_interval, c.steps
-        ))),
-        None => Ok(()),
-    }
-}
-
 fn run_cmd(
     case: &Path,
     engine: Engine,
@@ -406,7 +387,7 @@ fn run_cmd(
     let threads = threads_arg(threads)?;
 
     let c = dempar::case::load(case)?;
-    check_resumes(&c, engine, &as_yade_resumed_at)?;
+    runs::check_yade_resumes(&c, engine, &as_yade_resumed_at)?;
     runs::check_output_size(&c, max_output)?;
     dempar::fsutil::create_dir_all(out.parent().unwrap_or(Path::new(".")))?;
     cfg.progress = !quiet;

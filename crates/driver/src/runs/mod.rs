@@ -193,6 +193,25 @@ fn check_yade_bonds(case: &ResolvedCase, d: &Path) -> Result<(), DemparError> {
 /// The default `--max-output`: 2 GB a run.
 pub const MAX_OUTPUT: f64 = 2e9;
 
+/// `--as-yade-resumed-at`: for our engine's loading runs, at steps a YADE run can resume at (its
+/// checkpoints are made at record points), else exit 2 saying why.
+pub fn check_yade_resumes(c: &ResolvedCase, engine: crate::results::Engine, steps: &[u64]) -> Result<(), DemparError> {
+    let Some(&first) = steps.first() else { return Ok(()) };
+    let bad = |why: String| Err(DemparError::Input(format!("--as-yade-resumed-at {first}: {why}")));
+    if engine != crate::results::Engine::Rust {
+        return bad("it tells our engine what a YADE resume did (--engine rust)".into());
+    }
+    let Some(l) = &c.loading else { return bad(format!("{} has no loading test to resume", c.name)) };
+    match steps.iter().find(|&&s| s % l.record_interval != 0 || s == 0 || s >= c.steps) {
+        Some(s) => Err(DemparError::Input(format!(
+            "--as-yade-resumed-at {s}: YADE resumes only at a record point of {} (a multiple of its \
+             record_interval, {}, between 1 and its {} steps)",
+            c.name, l.record_interval, c.steps
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// Refuses, before anything runs, a case whose files would be larger than `max` bytes (a step
 /// count of 10^12 with a record at every step would fill the disk).
 pub fn check_output_size(case: &ResolvedCase, max: f64) -> Result<(), DemparError> {

@@ -218,7 +218,8 @@ cancel_lost_jobs() {
   ((${#lost[@]})) || return 0
   scancel "${lost[@]}" || say "scancel failed for ${lost[*]}"
   # Cancelled jobs pass through COMPLETING; the node takes jobs again once they are gone.
-  wait_for 60 bash -c "! squeue -h -t RUNNING,COMPLETING -j $(IFS=,; echo "${lost[*]}") | grep -q ."
+  wait_for 60 bash -c "! squeue -h -t RUNNING,COMPLETING -j $(IFS=,; echo "${lost[*]}") | grep -q ." ||
+    say "after 60 s Slurm still lists ${lost[*]} as running or completing"
   local pending; pending=$(squeue -h -t PENDING -o '%i' 2>/dev/null | tr '\n' ' ')
   [[ -z $pending ]] || say "still queued, and ahead of any new job: $pending"
 }

@@ -385,8 +385,18 @@ fn a_run_of_ours_stopped_by_sigterm_resumes_from_its_checkpoint_bit_for_bit() {
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success() && err.contains("is of another case or dempar binary; starting from step 0"), "{err}");
+    let discarded = "is of another case, dempar binary or --as-yade-resumed-at; starting from step 0";
+    assert!(o.status.success() && err.contains(discarded), "{err}");
     assert!(meta_of(&other).get("resumed").is_none());
+    // Nor is the same case told of a YADE resume (it would step otherwise from there on).
+    let every = c["loading"]["record_interval"].as_u64().unwrap().to_string();
+    let told = d.path().join("q");
+    std::fs::create_dir_all(d.path().join("q.partial/checkpoint")).unwrap();
+    std::fs::copy(&saved, d.path().join("q.partial/checkpoint/ours.cbor")).unwrap();
+    let o = run(&told, "0").args(["--as-yade-resumed-at", &every]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && err.contains(discarded), "{err}");
+    assert!(meta_of(&told).get("resumed").is_none());
     // Run again: it resumes, and writes what the run made in one go wrote, byte for byte.
     let again = run(&out, "0.2").output().unwrap();
     assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));

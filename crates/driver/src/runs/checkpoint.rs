@@ -46,12 +46,16 @@ pub fn file(dir: &Path) -> PathBuf {
     dir.join("checkpoint").join("ours.cbor")
 }
 
-/// The case and the binary a checkpoint belongs to.
-pub fn digest(case: &ResolvedCase) -> Result<String, DemparError> {
+/// The case, the binary and the emulated YADE resumes (`--as-yade-resumed-at`) a checkpoint
+/// belongs to: a run told of other resumes takes other steps.
+pub fn digest(case: &ResolvedCase, yade_resumes: &[u64]) -> Result<String, DemparError> {
     use sha2::{Digest, Sha256};
     let mut h = Sha256::new();
     h.update(super::matrix::exe_sha256()?);
     h.update(serde_json::to_string(case).unwrap());
+    if !yade_resumes.is_empty() {
+        h.update(format!("as YADE resumed at {yade_resumes:?}"));
+    }
     Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }
 
@@ -75,6 +79,7 @@ pub fn save<S: Serialize>(
 pub fn resume<S: for<'de> Deserialize<'de>>(
     dir: &Path,
     case: &ResolvedCase,
+    yade_resumes: &[u64],
     sim: &mut Simulation,
     say: bool,
 ) -> Result<Option<Recorded<S>>, DemparError> {
@@ -82,7 +87,7 @@ pub fn resume<S: for<'de> Deserialize<'de>>(
     let Ok(bytes) = std::fs::read(&p) else {
         return Ok(None);
     };
-    let digest = digest(case)?;
+    let digest = digest(case, yade_resumes)?;
     let discard = |why: String| {
         if say {
             eprintln!("checkpoint: {} {why}; starting from step 0", p.display());
@@ -95,7 +100,7 @@ pub fn resume<S: for<'de> Deserialize<'de>>(
         Err(e) => return discard(format!("cannot be read ({e})")),
     };
     if c.digest != digest {
-        return discard("is of another case or dempar binary".into());
+        return discard("is of another case, dempar binary or --as-yade-resumed-at".into());
     }
     let at = c.sim.iter();
     if let Err(e) = sim.resume(c.sim) {

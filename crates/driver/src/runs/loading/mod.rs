@@ -98,7 +98,8 @@ pub fn run_rust(
     // The checkpoints' digest, computed when one is first saved (it hashes our binary).
     let mut digest = None;
     // From the checkpoint of a stopped attempt, straight to the next steps; else the bonding step.
-    let mut resumed = match checkpoint::resume::<Snapshot>(dir, case, &mut sim, !opts.quiet)? {
+    let mut resumed = match checkpoint::resume::<Snapshot>(dir, case, &opts.as_yade_resumed_at, &mut sim, !opts.quiet)?
+    {
         Some(r) => {
             run.restore(r, sim.iter());
             true
@@ -156,19 +157,21 @@ pub fn run_rust(
         if sim.iter() >= case.steps {
             break StopReason::MaxSteps;
         }
+        // Before a checkpoint: one saved here holds the state after the reload, as a run made in
+        // one go has it when it steps on.
+        if opts.as_yade_resumed_at.contains(&sim.iter()) {
+            sim.reload_as_yade();
+        }
         if opts.checkpoint_every.is_some_and(|every| last_checkpoint.elapsed() >= every) {
             let t = Instant::now();
             if digest.is_none() {
-                digest = Some(checkpoint::digest(case)?);
+                digest = Some(checkpoint::digest(case, &opts.as_yade_resumed_at)?);
             }
             checkpoint::save(dir, digest.as_deref().unwrap(), &sim, &run.recorded(t0))?;
             last_checkpoint = Instant::now();
             if !opts.quiet {
                 eprintln!("checkpoint: step {}, saved in {:.2} s", sim.iter(), t.elapsed().as_secs_f64());
             }
-        }
-        if opts.as_yade_resumed_at.contains(&sim.iter()) {
-            sim.reload_as_yade();
         }
         let next = ((sim.iter() / lt.record_interval + 1) * lt.record_interval).min(case.steps);
         let peak = &mut run.peak;

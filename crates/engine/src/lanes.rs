@@ -121,31 +121,219 @@ impl Neg for F4 {
     }
 }
 
+/// Four lanes in one AVX register, for the code compiled for x86-64-v3 (`isa`): one `vdivpd` or
+/// `vsqrtpd` for four contacts where `F4` needs two. Same IEEE operations per lane as `F4` and
+/// the scalar code, so the same bits.
+///
+/// Only the v3 copies of the hot passes may make or use one: its methods are AVX instructions,
+/// inlined into their caller, and run only where `isa::has_v3()` has said the CPU has AVX.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+pub struct F4x(__m256d);
+
+/// An AVX intrinsic, in code that only the v3 copies reach (see `F4x`).
+#[cfg(target_arch = "x86_64")]
+macro_rules! avx {
+    ($e:expr) => {{
+        // SAFETY: `F4x` exists only in the v3 copies, which run only on a CPU with AVX.
+        #[allow(unused_unsafe)]
+        unsafe {
+            $e
+        }
+    }};
+}
+
+#[cfg(target_arch = "x86_64")]
+impl F4x {
+    #[inline(always)]
+    pub fn new(l: [f64; 4]) -> Self {
+        avx!(F4x(_mm256_set_pd(l[3], l[2], l[1], l[0])))
+    }
+
+    #[inline(always)]
+    pub fn lanes(self) -> [f64; 4] {
+        let mut a = [0.0; 4];
+        // SAFETY: the store writes the four f64 of a local array (and see `F4x`).
+        unsafe { _mm256_storeu_pd(a.as_mut_ptr(), self.0) };
+        a
+    }
+
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        avx!(F4x(_mm256_sqrt_pd(self.0)))
+    }
+
+    #[inline(always)]
+    pub fn splat(x: f64) -> Self {
+        avx!(F4x(_mm256_set1_pd(x)))
+    }
+
+    /// Lane l is `f(l)` (a gather).
+    #[inline(always)]
+    pub fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+        F4x::new([f(0), f(1), f(2), f(3)])
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+macro_rules! avx_op {
+    ($tr:ident, $f:ident, $avx:ident) => {
+        impl $tr for F4x {
+            type Output = F4x;
+            #[inline(always)]
+            fn $f(self, o: F4x) -> F4x {
+                avx!(F4x($avx(self.0, o.0)))
+            }
+        }
+    };
+}
+#[cfg(target_arch = "x86_64")]
+avx_op!(Add, add, _mm256_add_pd);
+#[cfg(target_arch = "x86_64")]
+avx_op!(Sub, sub, _mm256_sub_pd);
+#[cfg(target_arch = "x86_64")]
+avx_op!(Mul, mul, _mm256_mul_pd);
+#[cfg(target_arch = "x86_64")]
+avx_op!(Div, div, _mm256_div_pd);
+
+#[cfg(target_arch = "x86_64")]
+impl Neg for F4x {
+    type Output = F4x;
+    /// IEEE negation is a flip of the sign bit, as the scalar `-x` compiles to.
+    #[inline(always)]
+    fn neg(self) -> F4x {
+        avx!(F4x(_mm256_xor_pd(self.0, _mm256_set1_pd(-0.0))))
+    }
+}
+
+/// A number type the geometry kernels run on: one contact (`f64`) or four (`F4`, `F4x`), with
+/// the same IEEE operations either way.
+pub trait Lane:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    fn splat(x: f64) -> Self;
+    fn sqrt(self) -> Self;
+    /// From `f(l)` for each lane l.
+    fn gather(f: impl Fn(usize) -> f64) -> Self;
+}
+
+impl Lane for f64 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn gather(f: impl Fn(usize) -> f64) -> Self {
+        f(0)
+    }
+}
+
+impl Lane for F4 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        F4::splat(x)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        F4::sqrt(self)
+    }
+    #[inline(always)]
+    fn gather(f: impl Fn(usize) -> f64) -> Self {
+        F4::from_fn(f)
+    }
+}
+
+/// Four lanes: `F4` (two SSE2 pairs, the baseline) or, in the v3 copies, `F4x` (one AVX
+/// register). The contact pass takes the one its copy is compiled for.
+pub trait Wide: Lane {
+    /// The four lanes, lane 0 first.
+    fn to_lanes(self) -> [f64; 4];
+}
+
+impl Wide for F4 {
+    #[inline(always)]
+    fn to_lanes(self) -> [f64; 4] {
+        self.lanes()
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Lane for F4x {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        F4x::splat(x)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        F4x::sqrt(self)
+    }
+    #[inline(always)]
+    fn gather(f: impl Fn(usize) -> f64) -> Self {
+        F4x::from_fn(f)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Wide for F4x {
+    #[inline(always)]
+    fn to_lanes(self) -> [f64; 4] {
+        self.lanes()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::F4;
 
+    macro_rules! check_lanes {
+        ($t:ident) => {{
+            let vals = [1.5, -0.0, 0.0, f64::NAN, f64::INFINITY, -3.25e-300, 7.0e300, 1.0 / 3.0];
+            for &a in &vals {
+                for &b in &vals {
+                    let (xl, yl) = ([a, b, a, b], [b, a, a, b]);
+                    let (x, y) = ($t::new(xl), $t::new(yl));
+                    let same = |l: $t, f: &dyn Fn(f64, f64) -> f64| {
+                        for (i, got) in l.lanes().into_iter().enumerate() {
+                            let s = f(xl[i], yl[i]);
+                            assert!(got.to_bits() == s.to_bits() || (got.is_nan() && s.is_nan()), "{a} {b}");
+                        }
+                    };
+                    same(x + y, &|p, q| p + q);
+                    same(x - y, &|p, q| p - q);
+                    same(x * y, &|p, q| p * q);
+                    same(x / y, &|p, q| p / q);
+                    same(x.sqrt(), &|p, _| p.sqrt());
+                    same(-x, &|p, _| -p);
+                    same($t::splat(a), &|_, _| a);
+                    same($t::from_fn(|l| yl[l]), &|_, q| q);
+                    // A sign-bit flip, NaN's payload too, as the scalar negation.
+                    for (got, want) in (-x).lanes().into_iter().zip(xl) {
+                        assert_eq!(got.to_bits(), (-want).to_bits());
+                    }
+                }
+            }
+        }};
+    }
+
     /// Every lane equals the scalar operation, NaN, infinities, zeros of both signs included.
     #[test]
     fn lanes_are_the_scalar_operations() {
-        let vals = [1.5, -0.0, 0.0, f64::NAN, f64::INFINITY, -3.25e-300, 7.0e300, 1.0 / 3.0];
-        for &a in &vals {
-            for &b in &vals {
-                let (xl, yl) = ([a, b, a, b], [b, a, a, b]);
-                let (x, y) = (F4::new(xl), F4::new(yl));
-                let same = |l: F4, f: &dyn Fn(f64, f64) -> f64| {
-                    for (i, got) in l.lanes().into_iter().enumerate() {
-                        let s = f(xl[i], yl[i]);
-                        assert!(got.to_bits() == s.to_bits() || (got.is_nan() && s.is_nan()), "{a} {b}");
-                    }
-                };
-                same(x + y, &|p, q| p + q);
-                same(x - y, &|p, q| p - q);
-                same(x * y, &|p, q| p * q);
-                same(x / y, &|p, q| p / q);
-                same(x.sqrt(), &|p, _| p.sqrt());
-                same(-x, &|p, _| -p);
-            }
+        check_lanes!(F4);
+    }
+
+    /// The same for the AVX lanes, on a CPU that has them (the only place they run).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx_lanes_are_the_scalar_operations() {
+        use super::F4x;
+        if !crate::isa::has_v3() {
+            eprintln!("this CPU has no AVX2: the AVX lanes never run here");
+            return;
         }
+        check_lanes!(F4x);
     }
 }

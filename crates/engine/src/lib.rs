@@ -6,6 +6,7 @@
 
 pub mod collide;
 pub mod contact;
+pub mod geometry4;
 pub mod integrate;
 pub mod interactions;
 pub mod isa;

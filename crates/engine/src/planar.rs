@@ -7,10 +7,9 @@
 
 use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::interactions::Slots;
-use crate::lanes::F4;
+use crate::lanes::{Lane, Wide};
 use crate::math::Vec3;
 use crate::scene::{Bodies, Kinematics};
-use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// True when `bodies` are planar in the sense above. Only the start-of-step state matters (the
 /// forces of a step come from it), so this is checked at the start of every step: a load or
@@ -57,47 +56,6 @@ impl<T: Lane> PlanarPair<T> {
             r1: T::gather(|l| b.radius[i1(l)]),
             r2: T::gather(|l| b.radius[i2(l)]),
         }
-    }
-}
-
-/// A number type the planar geometry runs on: one contact (`f64`) or four (`F4`), with the
-/// same IEEE operations either way.
-trait Lane:
-    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
-{
-    fn splat(x: f64) -> Self;
-    fn sqrt(self) -> Self;
-    /// From `f(l)` for each lane l.
-    fn gather(f: impl Fn(usize) -> f64) -> Self;
-}
-
-impl Lane for f64 {
-    #[inline(always)]
-    fn splat(x: f64) -> Self {
-        x
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        f64::sqrt(self)
-    }
-    #[inline(always)]
-    fn gather(f: impl Fn(usize) -> f64) -> Self {
-        f(0)
-    }
-}
-
-impl Lane for F4 {
-    #[inline(always)]
-    fn splat(x: f64) -> Self {
-        F4::splat(x)
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        F4::sqrt(self)
-    }
-    #[inline(always)]
-    fn gather(f: impl Fn(usize) -> f64) -> Self {
-        F4::from_fn(f)
     }
 }
 
@@ -220,7 +178,7 @@ pub fn law(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, inc: &PlanarIn
 /// `geometry` of four real slots that are not fresh, `base + js[l]`, lane by lane the same
 /// operations; each increment goes to `incs[js[l]]`.
 #[inline(always)]
-pub fn geometry4(
+pub fn geometry4<W: Wide>(
     ix: &mut Slots<'_>,
     base: usize,
     js: [usize; 4],
@@ -231,12 +189,12 @@ pub fn geometry4(
     let ks = js.map(|j| base + j);
     let i1: [usize; 4] = ks.map(|k| ix.id1[k] as usize);
     let i2: [usize; 4] = ks.map(|k| ix.id2[k] as usize);
-    let p = PlanarPair::<F4>::gather(b, |l| i1[l], |l| i2[l]);
-    let n_old = (F4::from_fn(|l| ix.normal[ks[l]].x), F4::from_fn(|l| ix.normal[ks[l]].y));
-    let g = planar_geometry(&p, n_old, F4::splat(dt));
-    let (cx, cy) = (g.contact_point.0.lanes(), g.contact_point.1.lanes());
-    let (nx, ny, un) = (g.normal.0.lanes(), g.normal.1.lanes(), g.un.lanes());
-    let (sx, sy, oz) = (g.shear.0.lanes(), g.shear.1.lanes(), g.oz.lanes());
+    let p = PlanarPair::<W>::gather(b, |l| i1[l], |l| i2[l]);
+    let n_old = (W::gather(|l| ix.normal[ks[l]].x), W::gather(|l| ix.normal[ks[l]].y));
+    let g = planar_geometry(&p, n_old, W::splat(dt));
+    let (cx, cy) = (g.contact_point.0.to_lanes(), g.contact_point.1.to_lanes());
+    let (nx, ny, un) = (g.normal.0.to_lanes(), g.normal.1.to_lanes(), g.un.to_lanes());
+    let (sx, sy, oz) = (g.shear.0.to_lanes(), g.shear.1.to_lanes(), g.oz.to_lanes());
     for l in 0..4 {
         let k = ks[l];
         ix.contact_point[k] = Vec3::new(cx[l], cy[l], b.pos[i1[l]].z);

@@ -4,6 +4,10 @@
 use super::{Materials, SlotPhysics, StepContext, BOTH_ENDS, END1, END2, ERASED, HAS_MOMENT, IDLE, KEPT, WAS_BOND};
 use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::interactions::Slots;
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::F4x;
+use crate::lanes::Wide;
+use crate::lanes::F4;
 use crate::math::Vec3;
 use crate::planar::PlanarIncrement;
 use crate::scene::{ForceSums, Kinematics};
@@ -196,18 +200,39 @@ fn contact_pass_walls<const WALLS: bool>(
     }
 }
 
-crate::isa::two_isa_copies! {
-    fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
-        w: &mut ContactWork<'_>,
-        bodies: &Kinematics<'_>,
-        sums: &mut ForceSums<'_>,
-        wall_sums: &mut ForceSums<'_>,
-        ctx: &StepContext,
-    ) -> usize = contact_loop_body;
+/// The contact loop for the baseline x86-64, or for x86-64-v3 where the CPU has it (as
+/// `isa::two_isa_copies`, by hand: the v3 copy also takes the AVX lanes, `F4x`).
+#[inline(never)]
+fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
+    w: &mut ContactWork<'_>,
+    bodies: &Kinematics<'_>,
+    sums: &mut ForceSums<'_>,
+    wall_sums: &mut ForceSums<'_>,
+    ctx: &StepContext,
+) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if crate::isa::has_v3() {
+        // SAFETY: the CPU has every feature v3 was compiled for (checked just now).
+        return unsafe { contact_loop_v3::<PLANAR, PHYSICS_HERE, THREADED, WALLS>(w, bodies, sums, wall_sums, ctx) };
+    }
+    contact_loop_body::<PLANAR, PHYSICS_HERE, THREADED, WALLS, F4>(w, bodies, sums, wall_sums, ctx)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline(never)]
+#[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+fn contact_loop_v3<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
+    w: &mut ContactWork<'_>,
+    bodies: &Kinematics<'_>,
+    sums: &mut ForceSums<'_>,
+    wall_sums: &mut ForceSums<'_>,
+    ctx: &StepContext,
+) -> usize {
+    contact_loop_body::<PLANAR, PHYSICS_HERE, THREADED, WALLS, F4x>(w, bodies, sums, wall_sums, ctx)
 }
 
 #[inline(always)]
-fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
+fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool, W: Wide>(
     w: &mut ContactWork<'_>,
     bodies: &Kinematics<'_>,
     sums: &mut ForceSums<'_>,
@@ -223,11 +248,11 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
         // to hold BLOCK slots, and no index in it needs a check (4-6% here). On several threads
         // the same view measured 3% slower, so there the block is indexed from its start.
         events += if THREADED {
-            contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS>(
+            contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS, W>(
                 w, start, len, bodies, sums, wall_sums, ctx, &mut incs,
             )
         } else {
-            contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS>(
+            contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS, W>(
                 &mut w.sub(start, len),
                 0,
                 len,
@@ -253,7 +278,7 @@ struct Increments {
 /// Geometry, then law, of the real slots `base..base + len` of `w` (at most `BLOCK`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
+fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool, W: Wide>(
     w: &mut ContactWork<'_>,
     base: usize,
     len: usize,
@@ -277,16 +302,20 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     let fresh = if PHYSICS_HERE { mask_of(&fresh_here[..len]) } else { mask_of(&w.fresh[base..base + len]) };
     let walls = if WALLS { real & ctx.walls.mask(&w.ix.id1[base..base + len]) } else { 0 };
     let spheres = real & !walls;
-    let mut one_by_one = spheres;
-    if PLANAR {
-        // Four at a time where it can; the rest (fresh ones, and up to three) one by one.
-        let mut rest = spheres & !fresh;
-        while rest.count_ones() >= 4 {
-            let js = take4(&mut rest);
-            crate::planar::geometry4(&mut w.ix, base, js, bodies, ctx.dt, &mut incs.planar);
+    // Four at a time where it can; the rest (fresh ones, those whose twist and bending are
+    // tracked, and up to three) one by one.
+    let rotations =
+        if !PLANAR && ctx.track_rotations { mask_of(&w.ix.moment_rotation_law[base..base + len]) } else { 0 };
+    let mut rest = spheres & !fresh & !rotations;
+    while rest.count_ones() >= 4 {
+        let js = take4(&mut rest);
+        if PLANAR {
+            crate::planar::geometry4::<W>(&mut w.ix, base, js, bodies, ctx.dt, &mut incs.planar);
+        } else {
+            crate::geometry4::geometry4::<W>(&mut w.ix, base, js, bodies, ctx.dt, &mut incs.full);
         }
-        one_by_one = rest | (spheres & fresh);
     }
+    let one_by_one = rest | (spheres & (fresh | rotations));
     for j in set_bits(one_by_one) {
         let k = base + j;
         let fresh = fresh & (1 << j) != 0;

@@ -398,6 +398,41 @@ fn a_yade_loading_run_stopped_by_its_timeout_resumes_from_its_checkpoint() {
             "{f}: ours as resumed at step {at} differs from YADE's resumed run"
         );
     }
+    let emulated_meta: serde_json::Value = serde_json::from_str(&read(&emulated, "meta.json")).unwrap();
+    assert_eq!(emulated_meta["as_yade_resumed_at"], serde_json::json!([at]));
+    // `dempar paper` makes that check itself: the resumed run recorded as the case's reference
+    // (with the reference's stamp: the same case), the paper's agreement says that our plain run
+    // differs from it, and that ours run as YADE resumed does not.
+    let refs = d.path().join("refs");
+    let recorded = refs.join("compression-2d-walls");
+    for f in ["curve.csv", "events.csv", "meta.json", "summary.json"].map(String::from).into_iter().chain(
+        ["start", "peak", "post-peak"]
+            .iter()
+            .flat_map(|s| ["bodies.csv", "contacts.csv"].map(|f| format!("snapshots/{s}/{f}"))),
+    ) {
+        std::fs::create_dir_all(recorded.join(&f).parent().unwrap()).unwrap();
+        std::fs::copy(out.join(&f), recorded.join(&f)).unwrap();
+    }
+    std::fs::copy(reference.join("stamp.json"), recorded.join("stamp.json")).unwrap();
+    let paper = d.path().join("paper");
+    assert_cmd::Command::cargo_bin("dempar")
+        .unwrap()
+        .current_dir(repo())
+        .args(["paper", case.to_str().unwrap(), "--engines", "rust,yade", "--yade", "recorded", "--json"])
+        .arg("--references")
+        .arg(&refs)
+        .arg("--out")
+        .arg(&paper)
+        .assert()
+        .success();
+    let p: serde_json::Value = serde_json::from_str(&read(&paper, "paper.json")).unwrap();
+    let a = &p["agreement"][0];
+    assert_eq!(a["yade_resumed_at"], serde_json::json!([at]), "{a}");
+    assert_eq!(a["curve_identical"], false, "{a}");
+    assert_eq!(a["as_yade_resumed_identical"], true, "{a}");
+    let checked = paper.join("runs/compression-2d-walls/rust-as-yade-resumed");
+    assert_eq!(read(&checked, "curve.csv"), read(&out, "curve.csv"));
+    assert!(read(&paper, "paper.md").contains("ours run as YADE resumed: "), "{}", read(&paper, "paper.md"));
 }
 
 #[test]

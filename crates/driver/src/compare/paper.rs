@@ -19,6 +19,10 @@ pub struct Agreement {
     /// byte; ours run with `--as-yade-resumed-at` those steps is (`RESUMED_NOTE`).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub yade_resumed_at: Vec<u64>,
+    /// With `yade_resumed_at`: whether ours, run as YADE resumed there, gave YADE's curve.csv
+    /// and events.csv byte for byte (`runs/CASE/rust-as-yade-resumed`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub as_yade_resumed_identical: Option<bool>,
 }
 
 impl Agreement {
@@ -28,8 +32,13 @@ impl Agreement {
         match self.yade_resumed_at.as_slice() {
             [] => word.to_string(),
             at => format!(
-                "{word} (YADE resumed at step {})",
-                at.iter().map(u64::to_string).collect::<Vec<_>>().join(", ")
+                "{word} (YADE resumed at step {}{})",
+                at.iter().map(u64::to_string).collect::<Vec<_>>().join(", "),
+                match self.as_yade_resumed_identical {
+                    Some(true) => format!("; ours run as YADE resumed: {same}"),
+                    Some(false) => format!("; ours run as YADE resumed: {differ}"),
+                    None => String::new(),
+                }
             ),
         }
     }
@@ -40,7 +49,8 @@ pub const RESUMED_NOTE: &str =
     "A YADE run that resumed from a checkpoint is YADE's run bit for bit only up to its first \
 resume: O.save keeps only the real interactions, and the collider sorts again from scratch. \
 `dempar run CASE --engine rust --as-yade-resumed-at STEP,...` does the same in our engine at those steps, \
-and gives the resumed run's curve byte for byte (tests/reliability.rs).";
+and gives the resumed run's curve byte for byte (tests/reliability.rs). dempar paper runs that check itself for \
+each resumed YADE run (in runs/CASE/rust-as-yade-resumed), and says after the resume steps whether it held.";
 
 #[derive(Debug, Serialize)]
 pub struct Paper {

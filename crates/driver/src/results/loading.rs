@@ -87,6 +87,10 @@ pub struct LoadMeta {
     /// The steps a YADE run resumed at from its checkpoint (none for a run made in one go).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub resumed: Vec<u64>,
+    /// Our engine's run only: the steps at which it did what a YADE resume does
+    /// (`--as-yade-resumed-at`), to be compared with a YADE run that resumed there.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub as_yade_resumed_at: Vec<u64>,
 }
 
 /// Why a loading run stopped.

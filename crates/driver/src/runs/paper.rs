@@ -165,7 +165,12 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
         if let Some(y) = &yade_dir {
             rows.push(row(c, Engine::Yade, y)?);
             if req.engines.contains(&Engine::Rust) {
-                agreement.push(agree(c, &rust_dir, y)?);
+                let mut a = agree(c, &rust_dir, y)?;
+                if !a.yade_resumed_at.is_empty() {
+                    a.as_yade_resumed_identical =
+                        Some(as_yade_resumed(cfg, c, y, &a.yade_resumed_at, &runs_dir, &req.run)?);
+                }
+                agreement.push(a);
             }
         }
     }
@@ -189,6 +194,45 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
     Ok(p)
 }
 
+/// Ours again, doing at YADE's resume steps what its resumes did (`--as-yade-resumed-at`), in
+/// `runs/CASE/rust-as-yade-resumed`; whether it gives YADE's curve.csv and events.csv byte for
+/// byte. A finished run for the same case, resumes and binary is taken as it is.
+fn as_yade_resumed(
+    cfg: &YadeConfig,
+    case: &ResolvedCase,
+    yade: &Path,
+    resumes: &[u64],
+    runs_dir: &Path,
+    o: &matrix::Options,
+) -> Result<bool, DemparError> {
+    let dir = runs_dir.join(&case.name).join("rust-as-yade-resumed");
+    let digest = crate::runs::checkpoint::digest(case, resumes)?;
+    let marker = dir.join("inputs.sha256");
+    let done = std::fs::read_to_string(&marker).is_ok_and(|d| d == digest) && dir.join("summary.json").exists();
+    if !done {
+        crate::runs::check_yade_resumes(case, Engine::Rust, resumes)?;
+        if o.progress {
+            let at = resumes.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
+            println!("paper: {}: YADE's run resumed at step {at}; ours again, as YADE resumed, to check it", case.name);
+        }
+        fsutil::create_dir_all(dir.parent().unwrap())?;
+        let opts = crate::runs::RunOptions {
+            quiet: !o.progress,
+            threads: o.threads,
+            checkpoint_every: cfg.checkpoint_every,
+            as_yade_resumed_at: resumes.to_vec(),
+            ..Default::default()
+        };
+        crate::runs::run_ours(case, &dir, &opts)?;
+        fsutil::write_atomic(&marker, digest.as_bytes())?;
+    }
+    let same = |f: &str| match (std::fs::read(dir.join(f)), std::fs::read(yade.join(f))) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    Ok(same("curve.csv") && same("events.csv"))
+}
+
 fn agree(case: &ResolvedCase, rust: &Path, yade: &Path) -> Result<Agreement, DemparError> {
     let lt = case.loading.as_ref().expect("a loading case");
     let v = crate::compare::loading::compare(rust, yade, lt, &case.compare.tolerances)?;
@@ -205,6 +249,7 @@ fn agree(case: &ResolvedCase, rust: &Path, yade: &Path) -> Result<Agreement, Dem
             .and_then(|t| serde_json::from_str::<crate::results::loading::LoadMeta>(&t).ok())
             .map(|m| m.resumed)
             .unwrap_or_default(),
+        as_yade_resumed_identical: None,
     })
 }
 

@@ -76,6 +76,8 @@ pub(super) struct Recorder<'a> {
     /// The wall time of the earlier attempts' kept work, and the steps they resumed at.
     pub(super) elapsed_before: f64,
     pub(super) resumed: Vec<u64>,
+    /// `RunOptions::as_yade_resumed_at`, for meta.json.
+    pub(super) as_yade_resumed_at: Vec<u64>,
     /// Every sphere and contact after the bonding step, and at the highest record so far.
     pub(super) snap_start: Snapshot,
     pub(super) snap_peak: Snapshot,
@@ -96,6 +98,7 @@ impl<'a> Recorder<'a> {
             last_progress: Instant::now(),
             elapsed_before: 0.0,
             resumed: Vec::new(),
+            as_yade_resumed_at: opts.as_yade_resumed_at.clone(),
             snap_start: Snapshot::default(),
             snap_peak: Snapshot::default(),
             best_record: f64::NEG_INFINITY,
@@ -191,6 +194,7 @@ impl<'a> Recorder<'a> {
             complete: detail.is_none(),
             detail,
             resumed: self.resumed.clone(),
+            as_yade_resumed_at: self.as_yade_resumed_at.clone(),
         };
         write_atomic(&self.dir.join("meta.json"), serde_json::to_string_pretty(&meta).unwrap().as_bytes())?;
         Ok(meta)

@@ -294,7 +294,7 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
         let m = Materials { all, of_body: bodies.material };
         let physics =
             SlotPhysics { bodies, materials: &m, iter: ctx.iter, law: &ctx.law, detection_factor, walls: ctx.walls };
-        physics.block(&mut w.ix, base..base + len, false, || false, |k| fresh_here[k - base] = true);
+        physics.block::<W>(&mut w.ix, base..base + len, false, || false, |k| fresh_here[k - base] = true);
     }
     // The block's real slots, and those made real in this step; the wall slots among them
     // (none in a scene without walls).
@@ -451,7 +451,7 @@ fn finish_wall<const PLANAR: bool, const THREADED: bool>(
 
 /// The four lowest set bits of `mask`, removed from it (it has at least four).
 #[inline(always)]
-fn take4(mask: &mut u64) -> [usize; 4] {
+pub(super) fn take4(mask: &mut u64) -> [usize; 4] {
     let mut next = || {
         let j = mask.trailing_zeros() as usize;
         *mask &= *mask - 1;

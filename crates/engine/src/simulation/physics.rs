@@ -3,11 +3,13 @@
 //! one-iteration setCohesionNow latch. Its own pass when the latch counts calls in order;
 //! otherwise called from the contact pass.
 
-use super::contact_loop::{mask_of, set_bits};
+use super::contact_loop::{mask_of, set_bits, take4};
 use super::Simulation;
 use crate::contact::{self, PairState};
 use crate::interactions::Slots;
+use crate::lanes::{Wide, F4};
 use crate::material::CohFrictMaterial;
+use crate::math::Vec3;
 use crate::scene::Kinematics;
 use crate::settings::LawSettings;
 use crate::wall::{self, WallStiffness, WallView};
@@ -63,7 +65,7 @@ impl SlotPhysics<'_> {
     /// `all`, every real pair is visited). `cohesion_now` is asked at each call, as the
     /// setCohesionNow latch needs; `made_real(k)` is told of each pair made real.
     #[inline(always)]
-    pub(super) fn block(
+    pub(super) fn block<W: Wide>(
         &self,
         ix: &mut Slots<'_>,
         range: std::ops::Range<usize>,
@@ -76,8 +78,15 @@ impl SlotPhysics<'_> {
         }
         let (real, bond) = (mask_of(&ix.real[range.clone()]), mask_of(&ix.init_cohesion[range.clone()]));
         let in_range = u64::MAX >> (64 - range.len());
-        let visit = if all { in_range } else { (!real | bond) & in_range };
         let walls = self.walls.mask(&ix.id1[range.clone()]);
+        let visit = if all {
+            in_range
+        } else {
+            // The potential sphere pairs out of reach have nothing to do: drop them here, four
+            // distance tests at a time (`visit` would make the same test, one at a time).
+            let out_of_reach = self.out_of_reach::<W>(ix, range.start, !real & !walls & in_range);
+            (!real | bond) & in_range & !out_of_reach
+        };
         // One loop without a wall test for the blocks without a wall slot (all of them in a
         // scene without walls), one with it.
         if walls == 0 {
@@ -85,6 +94,30 @@ impl SlotPhysics<'_> {
         } else {
             self.visit::<true>(ix, range.start, visit, walls, cohesion_now, made_real);
         }
+    }
+
+    /// The slots `start + j` among `candidates` whose pair is beyond detection reach (the
+    /// negation of `contact::within_detection`, with its operations), four at a time; the last
+    /// few are left in (`visit` tests them).
+    #[inline(always)]
+    fn out_of_reach<W: Wide>(&self, ix: &Slots<'_>, start: usize, mut candidates: u64) -> u64 {
+        let (x, r) = (self.bodies.pos, self.bodies.radius);
+        let mut out = 0;
+        while candidates.count_ones() >= 4 {
+            let js = take4(&mut candidates);
+            let i1 = js.map(|j| ix.id1[start + j] as usize);
+            let i2 = js.map(|j| ix.id2[start + j] as usize);
+            let c = |f: fn(&Vec3) -> f64| (W::gather(|l| f(&x[i1[l]])), W::gather(|l| f(&x[i2[l]])));
+            let ((x1, x2), (y1, y2), (z1, z2)) = (c(|v| v.x), c(|v| v.y), c(|v| v.z));
+            let (dx, dy, dz) = (x2 - x1, y2 - y1, z2 - z1);
+            let reach = W::splat(self.detection_factor) * (W::gather(|l| r[i1[l]]) + W::gather(|l| r[i2[l]]));
+            let gap = (reach * reach - (dx * dx + (dy * dy + dz * dz))).to_lanes();
+            for l in 0..4 {
+                // `>= 0.0` within reach; a NaN is out, as in `within_detection`.
+                out |= ((!(gap[l] >= 0.0)) as u64) << js[l];
+            }
+        }
+        out
     }
 
     /// `block`'s visit of the slots `start + j` for the bits j of `visit`; `walls`, the wall
@@ -173,8 +206,23 @@ pub(super) fn pair_physics(
     }
 }
 
-crate::isa::two_isa_copies! {
-    pub(super) fn physics_pass_copies(sim: &mut Simulation) -> () = Simulation::physics_pass_here;
+/// Pass 1 for the baseline x86-64, or for x86-64-v3 with the AVX lanes where the CPU has it (as
+/// `contact_loop`).
+#[inline(never)]
+pub(super) fn physics_pass_copies(sim: &mut Simulation) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::isa::has_v3() {
+        // SAFETY: the CPU has every feature v3 was compiled for (checked just now).
+        return unsafe { physics_pass_v3(sim) };
+    }
+    sim.physics_pass_here::<F4>()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline(never)]
+#[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+fn physics_pass_v3(sim: &mut Simulation) {
+    sim.physics_pass_here::<crate::lanes::F4x>()
 }
 
 impl Simulation {
@@ -192,7 +240,7 @@ impl Simulation {
     }
 
     #[inline(always)]
-    fn physics_pass_here(&mut self) {
+    fn physics_pass_here<W: Wide>(&mut self) {
         let b = &self.bodies;
         let m = Materials { all: &self.materials, of_body: &b.material };
         let mut ix = self.interactions.slots();
@@ -209,7 +257,7 @@ impl Simulation {
         };
         for start in (0..ix.len()).step_by(64) {
             let end = (start + 64).min(ix.len());
-            visit.block(&mut ix, start..end, all, || latch.active(iter), |k| fresh[k] = true);
+            visit.block::<W>(&mut ix, start..end, all, || latch.active(iter), |k| fresh[k] = true);
         }
     }
 }

@@ -65,4 +65,33 @@ macro_rules! two_isa_copies {
         }
     };
 }
+/// `two_isa_copies`, for a body that also takes the four-lane type as its last generic
+/// parameter: `lanes::F4` (SSE2 pairs) in the baseline copy, `lanes::F4x` (one AVX register) in
+/// the v3 copy.
+macro_rules! two_isa_copies_with_lanes {
+    (
+        $(#[$meta:meta])*
+        $vis:vis fn $name:ident $(<$(const $c:ident: $ct:ty),*>)? ($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty
+            = $($body:ident)::+;
+    ) => {
+        $(#[$meta])*
+        #[inline(never)]
+        $vis fn $name $(<$(const $c: $ct),*>)? ($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[inline(never)]
+                #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+                fn v3 $(<$(const $c: $ct),*>)? ($($arg: $ty),*) -> $ret {
+                    $($body)::+ ::<$($($c,)*)? $crate::lanes::F4x> ($($arg),*)
+                }
+                if $crate::isa::has_v3() {
+                    // SAFETY: the CPU has every feature v3 was compiled for (checked just now).
+                    return unsafe { v3 $(::<$($c),*>)? ($($arg),*) };
+                }
+            }
+            $($body)::+ ::<$($($c,)*)? $crate::lanes::F4> ($($arg),*)
+        }
+    };
+}
 pub(crate) use two_isa_copies;
+pub(crate) use two_isa_copies_with_lanes;

@@ -4,10 +4,7 @@
 use super::{Materials, SlotPhysics, StepContext, BOTH_ENDS, END1, END2, ERASED, HAS_MOMENT, IDLE, KEPT, WAS_BOND};
 use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::interactions::Slots;
-#[cfg(target_arch = "x86_64")]
-use crate::lanes::F4x;
 use crate::lanes::Wide;
-use crate::lanes::F4;
 use crate::math::Vec3;
 use crate::planar::PlanarIncrement;
 use crate::scene::{ForceSums, Kinematics};
@@ -200,35 +197,14 @@ fn contact_pass_walls<const WALLS: bool>(
     }
 }
 
-/// The contact loop for the baseline x86-64, or for x86-64-v3 where the CPU has it (as
-/// `isa::two_isa_copies`, by hand: the v3 copy also takes the AVX lanes, `F4x`).
-#[inline(never)]
-fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
-    w: &mut ContactWork<'_>,
-    bodies: &Kinematics<'_>,
-    sums: &mut ForceSums<'_>,
-    wall_sums: &mut ForceSums<'_>,
-    ctx: &StepContext,
-) -> usize {
-    #[cfg(target_arch = "x86_64")]
-    if crate::isa::has_v3() {
-        // SAFETY: the CPU has every feature v3 was compiled for (checked just now).
-        return unsafe { contact_loop_v3::<PLANAR, PHYSICS_HERE, THREADED, WALLS>(w, bodies, sums, wall_sums, ctx) };
-    }
-    contact_loop_body::<PLANAR, PHYSICS_HERE, THREADED, WALLS, F4>(w, bodies, sums, wall_sums, ctx)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[inline(never)]
-#[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-fn contact_loop_v3<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
-    w: &mut ContactWork<'_>,
-    bodies: &Kinematics<'_>,
-    sums: &mut ForceSums<'_>,
-    wall_sums: &mut ForceSums<'_>,
-    ctx: &StepContext,
-) -> usize {
-    contact_loop_body::<PLANAR, PHYSICS_HERE, THREADED, WALLS, F4x>(w, bodies, sums, wall_sums, ctx)
+crate::isa::two_isa_copies_with_lanes! {
+    fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
+        w: &mut ContactWork<'_>,
+        bodies: &Kinematics<'_>,
+        sums: &mut ForceSums<'_>,
+        wall_sums: &mut ForceSums<'_>,
+        ctx: &StepContext,
+    ) -> usize = contact_loop_body;
 }
 
 #[inline(always)]

@@ -7,7 +7,7 @@ use super::contact_loop::{mask_of, set_bits, take4};
 use super::Simulation;
 use crate::contact::{self, PairState};
 use crate::interactions::Slots;
-use crate::lanes::{Wide, F4};
+use crate::lanes::Wide;
 use crate::material::CohFrictMaterial;
 use crate::math::Vec3;
 use crate::scene::Kinematics;
@@ -206,23 +206,8 @@ pub(super) fn pair_physics(
     }
 }
 
-/// Pass 1 for the baseline x86-64, or for x86-64-v3 with the AVX lanes where the CPU has it (as
-/// `contact_loop`).
-#[inline(never)]
-pub(super) fn physics_pass_copies(sim: &mut Simulation) {
-    #[cfg(target_arch = "x86_64")]
-    if crate::isa::has_v3() {
-        // SAFETY: the CPU has every feature v3 was compiled for (checked just now).
-        return unsafe { physics_pass_v3(sim) };
-    }
-    sim.physics_pass_here::<F4>()
-}
-
-#[cfg(target_arch = "x86_64")]
-#[inline(never)]
-#[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-fn physics_pass_v3(sim: &mut Simulation) {
-    sim.physics_pass_here::<crate::lanes::F4x>()
+crate::isa::two_isa_copies_with_lanes! {
+    pub(super) fn physics_pass_copies(sim: &mut Simulation) -> () = Simulation::physics_pass_here;
 }
 
 impl Simulation {

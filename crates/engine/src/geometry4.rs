@@ -84,9 +84,7 @@ pub fn geometry4<W: Wide>(
     dt: f64,
     incs: &mut [ShearIncrement],
 ) {
-    let ks = js.map(|j| base + j);
-    let i1: [usize; 4] = ks.map(|k| ix.id1[k] as usize);
-    let i2: [usize; 4] = ks.map(|k| ix.id2[k] as usize);
+    let (ks, i1, i2) = ix.four(base, js);
     let (x1, x2) = (V3::<W>::gather(|l| b.pos[i1[l]]), V3::<W>::gather(|l| b.pos[i2[l]]));
     let (r1, r2) = (W::gather(|l| b.radius[i1[l]]), W::gather(|l| b.radius[i2[l]]));
     let n_old = V3::<W>::gather(|l| ix.normal[ks[l]]);

@@ -61,6 +61,13 @@ macro_rules! interaction_columns {
                 self.id1.is_empty()
             }
 
+            /// The slots `base + js[l]` of four lanes, and their bodies 1 and 2.
+            #[inline(always)]
+            pub fn four(&self, base: usize, js: [usize; 4]) -> ([usize; 4], [usize; 4], [usize; 4]) {
+                let ks = js.map(|j| base + j);
+                (ks, ks.map(|k| self.id1[k] as usize), ks.map(|k| self.id2[k] as usize))
+            }
+
             /// Slots `start..start + len`, as a range of their own (indices from 0).
             #[inline(always)]
             pub fn sub(&mut self, start: usize, len: usize) -> Slots<'_> {

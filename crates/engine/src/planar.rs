@@ -186,9 +186,7 @@ pub fn geometry4<W: Wide>(
     dt: f64,
     incs: &mut [PlanarIncrement],
 ) {
-    let ks = js.map(|j| base + j);
-    let i1: [usize; 4] = ks.map(|k| ix.id1[k] as usize);
-    let i2: [usize; 4] = ks.map(|k| ix.id2[k] as usize);
+    let (ks, i1, i2) = ix.four(base, js);
     let p = PlanarPair::<W>::gather(b, |l| i1[l], |l| i2[l]);
     let n_old = (W::gather(|l| ix.normal[ks[l]].x), W::gather(|l| ix.normal[ks[l]].y));
     let g = planar_geometry(&p, n_old, W::splat(dt));

@@ -105,8 +105,7 @@ impl SlotPhysics<'_> {
         let mut out = 0;
         while candidates.count_ones() >= 4 {
             let js = take4(&mut candidates);
-            let i1 = js.map(|j| ix.id1[start + j] as usize);
-            let i2 = js.map(|j| ix.id2[start + j] as usize);
+            let (_, i1, i2) = ix.four(start, js);
             let c = |f: fn(&Vec3) -> f64| (W::gather(|l| f(&x[i1[l]])), W::gather(|l| f(&x[i2[l]])));
             let ((x1, x2), (y1, y2), (z1, z2)) = (c(|v| v.x), c(|v| v.y), c(|v| v.z));
             let (dx, dy, dz) = (x2 - x1, y2 - y1, z2 - z1);

@@ -100,6 +100,7 @@ impl SlotPhysics<'_> {
     /// negation of `contact::within_detection`, with its operations), four at a time; the last
     /// few are left in (`visit` tests them).
     #[inline(always)]
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x >= 0)` is true for a NaN, as it must be
     fn out_of_reach<W: Wide>(&self, ix: &Slots<'_>, start: usize, mut candidates: u64) -> u64 {
         let (x, r) = (self.bodies.pos, self.bodies.radius);
         let mut out = 0;

@@ -51,8 +51,10 @@ pub struct Collider {
     ref_pos: Vec<Vec3>,
     last_update_iter: Vec<u64>,
     updated_once: Vec<bool>,
-    box_min: Vec<Vec3>,
-    box_max: Vec<Vec3>,
+    /// Each body's box, one column per axis: a sort along one axis reads 8 bytes of a body,
+    /// not a whole corner (a third of the cache lines on a large specimen).
+    box_min: [Vec<f64>; 3],
+    box_max: [Vec<f64>; 3],
     bounds: [Vec<Bound>; 3],
     bodies_at_last_run: Option<usize>,
     /// Body id of the first wall, if any (walls follow the spheres).
@@ -113,8 +115,8 @@ impl Default for Collider {
             ref_pos: Vec::new(),
             last_update_iter: Vec::new(),
             updated_once: Vec::new(),
-            box_min: Vec::new(),
-            box_max: Vec::new(),
+            box_min: Default::default(),
+            box_max: Default::default(),
             bounds: [Vec::new(), Vec::new(), Vec::new()],
             bodies_at_last_run: None,
             first_wall: None,
@@ -186,16 +188,17 @@ impl Collider {
         self.ref_pos.resize(n, Vec3::ZERO);
         self.last_update_iter.resize(n, 0);
         self.updated_once.resize(n, false);
-        self.box_min.resize(n, Vec3::ZERO);
-        self.box_max.resize(n, Vec3::ZERO);
+        for ax in 0..3 {
+            self.box_min[ax].resize(n, 0.0);
+            self.box_max[ax].resize(n, 0.0);
+        }
         for b in 0..bodies.len() {
             let pos = bodies.pos[b];
             let sweep = self.update_sweep(b, pos, iter);
             let r = bodies.radius[b];
             let half = if aabb_enlarge_factor > 0.0 { aabb_enlarge_factor * r } else { r };
             let (lo, hi) = (pos - Vec3::new(half, half, half), pos + Vec3::new(half, half, half));
-            self.box_min[b] = lo - Vec3::new(sweep, sweep, sweep);
-            self.box_max[b] = hi + Vec3::new(sweep, sweep, sweep);
+            self.set_box(b, lo - Vec3::new(sweep, sweep, sweep), hi + Vec3::new(sweep, sweep, sweep));
         }
         for w in 0..walls.len() {
             let b = walls.first + w;
@@ -206,14 +209,21 @@ impl Collider {
             let a = walls.axis[w];
             lo.set(a, pos.get(a) - sweep);
             hi.set(a, pos.get(a) + sweep);
-            self.box_min[b] = lo;
-            self.box_max[b] = hi;
+            self.set_box(b, lo, hi);
+        }
+    }
+
+    #[inline]
+    fn set_box(&mut self, b: usize, lo: Vec3, hi: Vec3) {
+        for ax in 0..3 {
+            self.box_min[ax][b] = lo.get(ax);
+            self.box_max[ax][b] = hi.get(ax);
         }
     }
 
     fn overlap(&self, a: usize, b: usize) -> bool {
         (0..3).all(|ax| {
-            !(self.box_max[a].get(ax) < self.box_min[b].get(ax) || self.box_max[b].get(ax) < self.box_min[a].get(ax))
+            !(self.box_max[ax][a] < self.box_min[ax][b] || self.box_max[ax][b] < self.box_min[ax][a])
         })
     }
 
@@ -234,9 +244,9 @@ impl Collider {
     fn bound_coord(&self, bd: &Bound, axis: usize) -> f64 {
         let b = bd.body as usize;
         if bd.is_min {
-            self.box_min[b].get(axis)
+            self.box_min[axis][b]
         } else {
-            self.box_max[b].get(axis)
+            self.box_max[axis][b]
         }
     }
 
@@ -280,7 +290,7 @@ impl Collider {
     }
 
     fn full_sort_and_sweep(&mut self, ix: &mut Interactions) {
-        let n = self.box_min.len() as u32;
+        let n = self.box_min[0].len() as u32;
         for axis in 0..3 {
             let mut v: Vec<Bound> = (0..n)
                 .flat_map(|b| {

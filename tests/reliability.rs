@@ -415,24 +415,41 @@ fn a_yade_loading_run_stopped_by_its_timeout_resumes_from_its_checkpoint() {
     }
     std::fs::copy(reference.join("stamp.json"), recorded.join("stamp.json")).unwrap();
     let paper = d.path().join("paper");
-    assert_cmd::Command::cargo_bin("dempar")
-        .unwrap()
-        .current_dir(repo())
-        .args(["paper", case.to_str().unwrap(), "--engines", "rust,yade", "--yade", "recorded", "--json"])
-        .arg("--references")
-        .arg(&refs)
-        .arg("--out")
-        .arg(&paper)
-        .assert()
-        .success();
-    let p: serde_json::Value = serde_json::from_str(&read(&paper, "paper.json")).unwrap();
-    let a = &p["agreement"][0];
+    let agreement = || {
+        assert_cmd::Command::cargo_bin("dempar")
+            .unwrap()
+            .current_dir(repo())
+            .args(["paper", case.to_str().unwrap(), "--engines", "rust,yade", "--yade", "recorded", "--json"])
+            .arg("--references")
+            .arg(&refs)
+            .arg("--out")
+            .arg(&paper)
+            .assert()
+            .success();
+        let p: serde_json::Value = serde_json::from_str(&read(&paper, "paper.json")).unwrap();
+        p["agreement"][0].clone()
+    };
+    let a = agreement();
     assert_eq!(a["yade_resumed_at"], serde_json::json!([at]), "{a}");
-    assert_eq!(a["curve_identical"], false, "{a}");
+    // Our plain run is the reference made in one go (tests/loading.rs), so it meets the resumed
+    // run as the reference does (they differ when the resume changed a last bit, as above).
+    assert_eq!(a["curve_identical"], read(&out, "curve.csv") == read(&reference, "curve.csv"), "{a}");
     assert_eq!(a["as_yade_resumed_identical"], true, "{a}");
     let checked = paper.join("runs/compression-2d-walls/rust-as-yade-resumed");
     assert_eq!(read(&checked, "curve.csv"), read(&out, "curve.csv"));
-    assert!(read(&paper, "paper.md").contains("ours run as YADE resumed: "), "{}", read(&paper, "paper.md"));
+    assert!(read(&paper, "paper.md").contains("ours run as YADE resumed: yes"), "{}", read(&paper, "paper.md"));
+    // A recorded resumed run that is not YADE's (the last record's elastic energy changed in its
+    // last digit)
+    // fails the check; our run as YADE resumed is taken as it is from the first call.
+    let made = std::fs::metadata(checked.join("curve.csv")).unwrap().modified().unwrap();
+    let curve = read(&recorded, "curve.csv");
+    let last = curve.trim_end().rsplit_once(',').unwrap().0.len() - 1;
+    let mut bytes = curve.into_bytes();
+    bytes[last] = if bytes[last] == b'1' { b'2' } else { b'1' };
+    std::fs::write(recorded.join("curve.csv"), bytes).unwrap();
+    let a = agreement();
+    assert_eq!(a["as_yade_resumed_identical"], false, "{a}");
+    assert_eq!(std::fs::metadata(checked.join("curve.csv")).unwrap().modified().unwrap(), made, "ran again");
 }
 
 #[test]

@@ -222,9 +222,7 @@ impl Collider {
     }
 
     fn overlap(&self, a: usize, b: usize) -> bool {
-        (0..3).all(|ax| {
-            !(self.box_max[ax][a] < self.box_min[ax][b] || self.box_max[ax][b] < self.box_min[ax][a])
-        })
+        (0..3).all(|ax| !(self.box_max[ax][a] < self.box_min[ax][b] || self.box_max[ax][b] < self.box_min[ax][a]))
     }
 
     /// A new potential pair of boxes that overlap, stored `(min id, max id)`; a wall–sphere

@@ -126,10 +126,12 @@ impl Neg for F4 {
 /// the scalar code, so the same bits.
 ///
 /// Only the v3 copies of the hot passes may make or use one: its methods are AVX instructions,
-/// inlined into their caller, and run only where `isa::has_v3()` has said the CPU has AVX.
+/// inlined into their caller, and run only where `isa::has_v3()` has said the CPU has AVX. Hence
+/// not public: outside this crate nothing could keep that rule, and safe code must not be able
+/// to run an AVX instruction on a CPU without it.
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy, Debug)]
-pub struct F4x(__m256d);
+pub(crate) struct F4x(__m256d);
 
 /// An AVX intrinsic, in code that only the v3 copies reach (see `F4x`).
 #[cfg(target_arch = "x86_64")]

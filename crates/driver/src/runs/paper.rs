@@ -167,8 +167,21 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
             if req.engines.contains(&Engine::Rust) {
                 let mut a = agree(c, &rust_dir, y)?;
                 if !a.yade_resumed_at.is_empty() {
-                    a.as_yade_resumed_identical =
-                        Some(as_yade_resumed(cfg, c, y, &a.yade_resumed_at, &runs_dir, &req.run)?);
+                    // A check that cannot run is said, not fatal: the rows and trends stand.
+                    a.as_yade_resumed_identical = match as_yade_resumed(
+                        cfg,
+                        c,
+                        y,
+                        &a.yade_resumed_at,
+                        &runs_dir,
+                        &req.run,
+                    ) {
+                        Ok(same) => Some(same),
+                        Err(e) => {
+                            eprintln!("paper: {}: ours as YADE resumed did not run, so YADE's resumed run is not checked: {e}", c.name);
+                            None
+                        }
+                    };
                 }
                 agreement.push(a);
             }
@@ -210,10 +223,15 @@ fn as_yade_resumed(
     let marker = dir.join("inputs.sha256");
     let done = std::fs::read_to_string(&marker).is_ok_and(|d| d == digest) && dir.join("summary.json").exists();
     if !done {
-        crate::runs::check_yade_resumes(case, Engine::Rust, resumes)?;
+        crate::runs::check_yade_resumes(case, Engine::Rust, resumes).map_err(|e| {
+            DemparError::Input(format!("{}'s meta.json lists resumes ours cannot make: {e}", yade.display()))
+        })?;
         if o.progress {
             let at = resumes.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
-            println!("paper: {}: YADE's run resumed at step {at}; ours again, as YADE resumed, to check it", case.name);
+            eprintln!(
+                "paper: {}: YADE's run resumed at step {at}; ours again, as YADE resumed, to check it (in this process, not as a matrix job)",
+                case.name
+            );
         }
         fsutil::create_dir_all(dir.parent().unwrap())?;
         let opts = crate::runs::RunOptions {

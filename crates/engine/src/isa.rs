@@ -42,11 +42,13 @@ pub fn has_v3() -> bool {
 
 /// Defines `$name` that runs the `#[inline(always)]` function `$body` (same signature) compiled
 /// for v3 when `has_v3()`, else for the baseline, each copy its own non-inlined function.
+/// `= body with lanes;`: the body also takes the four-lane type as its last generic parameter,
+/// `lanes::F4` (SSE2 pairs) in the baseline copy and `lanes::F4x` (one AVX register) in the v3 one.
 macro_rules! two_isa_copies {
     (
         $(#[$meta:meta])*
         $vis:vis fn $name:ident $(<$(const $c:ident: $ct:ty),*>)? ($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty
-            = $($body:ident)::+;
+            = $($body:ident)::+ $(with $lanes:ident)?;
     ) => {
         $(#[$meta])*
         #[inline(never)]
@@ -56,44 +58,21 @@ macro_rules! two_isa_copies {
                 #[inline(never)]
                 #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
                 fn v3 $(<$(const $c: $ct),*>)? ($($arg: $ty),*) -> $ret {
-                    $($body)::+ $(::<$($c),*>)? ($($arg),*)
+                    $crate::isa::two_isa_copies!(@call [$($body)::+] [$($($c),*)?] [$($lanes)?] F4x ($($arg),*))
                 }
                 if $crate::isa::has_v3() {
                     // SAFETY: the CPU has every feature v3 was compiled for (checked just now).
                     return unsafe { v3 $(::<$($c),*>)? ($($arg),*) };
                 }
             }
-            $($body)::+ $(::<$($c),*>)? ($($arg),*)
+            $crate::isa::two_isa_copies!(@call [$($body)::+] [$($($c),*)?] [$($lanes)?] F4 ($($arg),*))
         }
     };
-}
-/// `two_isa_copies`, for a body that also takes the four-lane type as its last generic
-/// parameter: `lanes::F4` (SSE2 pairs) in the baseline copy, `lanes::F4x` (one AVX register) in
-/// the v3 copy.
-macro_rules! two_isa_copies_with_lanes {
-    (
-        $(#[$meta:meta])*
-        $vis:vis fn $name:ident $(<$(const $c:ident: $ct:ty),*>)? ($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty
-            = $($body:ident)::+;
-    ) => {
-        $(#[$meta])*
-        #[inline(never)]
-        $vis fn $name $(<$(const $c: $ct),*>)? ($($arg: $ty),*) -> $ret {
-            #[cfg(target_arch = "x86_64")]
-            {
-                #[inline(never)]
-                #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-                fn v3 $(<$(const $c: $ct),*>)? ($($arg: $ty),*) -> $ret {
-                    $($body)::+ ::<$($($c,)*)? $crate::lanes::F4x> ($($arg),*)
-                }
-                if $crate::isa::has_v3() {
-                    // SAFETY: the CPU has every feature v3 was compiled for (checked just now).
-                    return unsafe { v3 $(::<$($c),*>)? ($($arg),*) };
-                }
-            }
-            $($body)::+ ::<$($($c,)*)? $crate::lanes::F4> ($($arg),*)
-        }
+    (@call [$($body:ident)::+] [$($c:ident),*] [] $l:ident ($($arg:ident),*)) => {
+        $($body)::+ ::<$($c),*> ($($arg),*)
+    };
+    (@call [$($body:ident)::+] [$($c:ident),*] [lanes] $l:ident ($($arg:ident),*)) => {
+        $($body)::+ ::<$($c,)* $crate::lanes::$l> ($($arg),*)
     };
 }
 pub(crate) use two_isa_copies;
-pub(crate) use two_isa_copies_with_lanes;

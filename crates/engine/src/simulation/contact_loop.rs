@@ -197,14 +197,14 @@ fn contact_pass_walls<const WALLS: bool>(
     }
 }
 
-crate::isa::two_isa_copies_with_lanes! {
+crate::isa::two_isa_copies! {
     fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
         w: &mut ContactWork<'_>,
         bodies: &Kinematics<'_>,
         sums: &mut ForceSums<'_>,
         wall_sums: &mut ForceSums<'_>,
         ctx: &StepContext,
-    ) -> usize = contact_loop_body;
+    ) -> usize = contact_loop_body with lanes;
 }
 
 #[inline(always)]

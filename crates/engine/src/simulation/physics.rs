@@ -206,8 +206,8 @@ pub(super) fn pair_physics(
     }
 }
 
-crate::isa::two_isa_copies_with_lanes! {
-    pub(super) fn physics_pass_copies(sim: &mut Simulation) -> () = Simulation::physics_pass_here;
+crate::isa::two_isa_copies! {
+    pub(super) fn physics_pass_copies(sim: &mut Simulation) -> () = Simulation::physics_pass_here with lanes;
 }
 
 impl Simulation {

@@ -4,6 +4,7 @@
 //! optional moment law (Law2_ScGeom6D_CohFrictPhys_CohesionMoment, spec 4).
 
 use crate::interactions::Slots;
+use crate::lanes::{Lane, V3};
 use crate::material::{CohFrictMaterial, PairCohesion, PairStiffness};
 use crate::math::{Quat, Vec3};
 use crate::scene::Kinematics;
@@ -48,8 +49,16 @@ impl PairState {
 /// The distance test made for pairs that are not real yet (spec 1.2); equality passes.
 #[inline]
 pub fn within_detection(x1: Vec3, x2: Vec3, r1: f64, r2: f64, detection_factor: f64) -> bool {
+    reach_gap(x1.into(), x2.into(), r1, r2, detection_factor) >= 0.0
+}
+
+/// `(factor (r1 + r2))^2 - |x2 - x1|^2`, at least 0 within detection reach (spec 1.2): for one
+/// pair, or four in lanes (the physics pass's reach test).
+#[inline(always)]
+pub(crate) fn reach_gap<T: Lane>(x1: V3<T>, x2: V3<T>, r1: T, r2: T, detection_factor: T) -> T {
     let reach = detection_factor * (r1 + r2);
-    reach * reach - (x2 - x1).squared_norm() >= 0.0
+    let d = x2.sub(x1);
+    reach * reach - d.dot(d)
 }
 
 /// Rotates a stored tangential vector to the new contact plane: two small-angle steps (spec 2.2).

@@ -6,72 +6,8 @@
 
 use crate::contact::ShearIncrement;
 use crate::interactions::Slots;
-use crate::lanes::{Lane, Wide};
-use crate::math::Vec3;
+use crate::lanes::{Wide, V3};
 use crate::scene::Kinematics;
-
-/// A 3-vector of lanes, with `Vec3`'s operations in `Vec3`'s association.
-#[derive(Clone, Copy)]
-struct V3<T> {
-    x: T,
-    y: T,
-    z: T,
-}
-
-impl<T: Lane> V3<T> {
-    /// Lane l is `f(l)`.
-    #[inline(always)]
-    fn gather(f: impl Fn(usize) -> Vec3) -> Self {
-        V3 { x: T::gather(|l| f(l).x), y: T::gather(|l| f(l).y), z: T::gather(|l| f(l).z) }
-    }
-
-    #[inline(always)]
-    fn add(self, o: Self) -> Self {
-        V3 { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
-    }
-
-    #[inline(always)]
-    fn sub(self, o: Self) -> Self {
-        V3 { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
-    }
-
-    /// `s * v` (`Mul<Vec3> for f64`).
-    #[inline(always)]
-    fn scaled_by(self, s: T) -> Self {
-        V3 { x: s * self.x, y: s * self.y, z: s * self.z }
-    }
-
-    /// `v * s` (`Mul<f64> for Vec3`).
-    #[inline(always)]
-    fn times(self, s: T) -> Self {
-        V3 { x: self.x * s, y: self.y * s, z: self.z * s }
-    }
-
-    #[inline(always)]
-    fn div(self, s: T) -> Self {
-        V3 { x: self.x / s, y: self.y / s, z: self.z / s }
-    }
-
-    /// `Vec3::dot`: the first product plus the sum of the other two.
-    #[inline(always)]
-    fn dot(self, o: Self) -> T {
-        self.x * o.x + (self.y * o.y + self.z * o.z)
-    }
-
-    #[inline(always)]
-    fn cross(self, o: Self) -> Self {
-        V3 { x: self.y * o.z - self.z * o.y, y: self.z * o.x - self.x * o.z, z: self.x * o.y - self.y * o.x }
-    }
-}
-
-impl<W: Wide> V3<W> {
-    /// Lane l's vector.
-    #[inline(always)]
-    fn lane_vectors(self) -> [Vec3; 4] {
-        let (x, y, z) = (self.x.to_lanes(), self.y.to_lanes(), self.z.to_lanes());
-        std::array::from_fn(|l| Vec3::new(x[l], y[l], z[l]))
-    }
-}
 
 /// `contact::update_geometry(.., is_new: false, track_rotations: false)` of the four slots
 /// `base + js[l]`; each increment goes to `incs[js[l]]`.
@@ -121,7 +57,7 @@ mod tests {
     use super::*;
     use crate::contact::{update_geometry, PairState};
     use crate::interactions::Interactions;
-    use crate::math::Quat;
+    use crate::math::{Quat, Vec3};
 
     /// Pseudo-random numbers in [-1, 1) (xorshift; the test needs no crate).
     struct Noise(u64);

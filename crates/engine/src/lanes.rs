@@ -5,6 +5,7 @@
 //! Why: a contact's geometry is one long chain (square root, then divisions), and one contact at
 //! a time leaves the CPU waiting on it; four chains in the same instructions hide that latency.
 
+use crate::math::Vec3;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 #[cfg(target_arch = "x86_64")]
@@ -284,6 +285,76 @@ impl Wide for F4x {
     #[inline(always)]
     fn to_lanes(self) -> [f64; 4] {
         self.lanes()
+    }
+}
+
+/// A 3-vector of lanes, with `Vec3`'s operations in `Vec3`'s association.
+#[derive(Clone, Copy)]
+pub(crate) struct V3<T> {
+    pub(crate) x: T,
+    pub(crate) y: T,
+    pub(crate) z: T,
+}
+
+impl<T: Lane> V3<T> {
+    /// Lane l is `f(l)`.
+    #[inline(always)]
+    pub(crate) fn gather(f: impl Fn(usize) -> Vec3) -> Self {
+        V3 { x: T::gather(|l| f(l).x), y: T::gather(|l| f(l).y), z: T::gather(|l| f(l).z) }
+    }
+
+    #[inline(always)]
+    pub(crate) fn add(self, o: Self) -> Self {
+        V3 { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
+    }
+
+    #[inline(always)]
+    pub(crate) fn sub(self, o: Self) -> Self {
+        V3 { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
+    }
+
+    /// `s * v` (`Mul<Vec3> for f64`).
+    #[inline(always)]
+    pub(crate) fn scaled_by(self, s: T) -> Self {
+        V3 { x: s * self.x, y: s * self.y, z: s * self.z }
+    }
+
+    /// `v * s` (`Mul<f64> for Vec3`).
+    #[inline(always)]
+    pub(crate) fn times(self, s: T) -> Self {
+        V3 { x: self.x * s, y: self.y * s, z: self.z * s }
+    }
+
+    #[inline(always)]
+    pub(crate) fn div(self, s: T) -> Self {
+        V3 { x: self.x / s, y: self.y / s, z: self.z / s }
+    }
+
+    /// `Vec3::dot`: the first product plus the sum of the other two.
+    #[inline(always)]
+    pub(crate) fn dot(self, o: Self) -> T {
+        self.x * o.x + (self.y * o.y + self.z * o.z)
+    }
+
+    #[inline(always)]
+    pub(crate) fn cross(self, o: Self) -> Self {
+        V3 { x: self.y * o.z - self.z * o.y, y: self.z * o.x - self.x * o.z, z: self.x * o.y - self.y * o.x }
+    }
+}
+
+impl<W: Wide> V3<W> {
+    /// Lane l's vector.
+    #[inline(always)]
+    pub(crate) fn lane_vectors(self) -> [Vec3; 4] {
+        let (x, y, z) = (self.x.to_lanes(), self.y.to_lanes(), self.z.to_lanes());
+        std::array::from_fn(|l| Vec3::new(x[l], y[l], z[l]))
+    }
+}
+
+impl From<Vec3> for V3<f64> {
+    #[inline(always)]
+    fn from(v: Vec3) -> Self {
+        V3 { x: v.x, y: v.y, z: v.z }
     }
 }
 

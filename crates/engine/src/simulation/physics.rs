@@ -7,9 +7,8 @@ use super::contact_loop::{mask_of, set_bits, take4};
 use super::Simulation;
 use crate::contact::{self, PairState};
 use crate::interactions::Slots;
-use crate::lanes::Wide;
+use crate::lanes::{Wide, V3};
 use crate::material::CohFrictMaterial;
-use crate::math::Vec3;
 use crate::scene::Kinematics;
 use crate::settings::LawSettings;
 use crate::wall::{self, WallStiffness, WallView};
@@ -96,9 +95,9 @@ impl SlotPhysics<'_> {
         }
     }
 
-    /// The slots `start + j` among `candidates` whose pair is beyond detection reach (the
-    /// negation of `contact::within_detection`, with its operations), four at a time; the last
-    /// few are left in (`visit` tests them).
+    /// The slots `start + j` among `candidates` whose pair is beyond detection reach (not
+    /// `contact::within_detection`: its `reach_gap` in lanes), four at a time; the last few are
+    /// left in (`visit` tests them).
     #[inline(always)]
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x >= 0)` is true for a NaN, as it must be
     fn out_of_reach<W: Wide>(&self, ix: &Slots<'_>, start: usize, mut candidates: u64) -> u64 {
@@ -107,13 +106,10 @@ impl SlotPhysics<'_> {
         while candidates.count_ones() >= 4 {
             let js = take4(&mut candidates);
             let (_, i1, i2) = ix.four(start, js);
-            let c = |f: fn(&Vec3) -> f64| (W::gather(|l| f(&x[i1[l]])), W::gather(|l| f(&x[i2[l]])));
-            let ((x1, x2), (y1, y2), (z1, z2)) = (c(|v| v.x), c(|v| v.y), c(|v| v.z));
-            let (dx, dy, dz) = (x2 - x1, y2 - y1, z2 - z1);
-            let reach = W::splat(self.detection_factor) * (W::gather(|l| r[i1[l]]) + W::gather(|l| r[i2[l]]));
-            let gap = (reach * reach - (dx * dx + (dy * dy + dz * dz))).to_lanes();
+            let (x1, x2) = (V3::<W>::gather(|l| x[i1[l]]), V3::<W>::gather(|l| x[i2[l]]));
+            let (r1, r2) = (W::gather(|l| r[i1[l]]), W::gather(|l| r[i2[l]]));
+            let gap = contact::reach_gap(x1, x2, r1, r2, W::splat(self.detection_factor)).to_lanes();
             for l in 0..4 {
-                // `>= 0.0` within reach; a NaN is out, as in `within_detection`.
                 out |= ((!(gap[l] >= 0.0)) as u64) << js[l];
             }
         }

@@ -307,7 +307,12 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     w.outcome[base..base + len].fill(IDLE);
     // (The law four at a time, in lanes, measured slower: 2877 -> 2808 steps/s on one
     // thread, 4182 -> 3772 on two; its gathers from a dozen columns cost more than the lanes
-    // save, with no square root or division left to share.)
+    // save, with no square root or division left to share. Fused into the planar geometry4,
+    // where normal, contact point and centres are already in lanes, for the lanes on the law's
+    // common path (not made this step, within adhesion, inside the cap's shortcut), it was
+    // still 5% slower on the 2D bench, same bits: 3430-3490 against 3600-3680 steps/s, four
+    // alternating runs each, 2026-12-18. The eight remaining gathers and the stores of each
+    // lane's results back to the columns cost what the lanes save.)
     if walls == 0 {
         // (Written out rather than through `sphere_law`: the same code as before walls, which
         // measured a few instructions per contact fewer.)

@@ -165,6 +165,10 @@ impl Leapfrog {
     /// `run` for in-plane forces and torques: the x, y and spin components with the same
     /// operations as `run`; the out-of-plane velocity and spin stay the zeros they are (`run`
     /// would add zeros to them), and so does the out-of-plane position.
+    ///
+    /// (Four bodies at a time in lanes, their three divisions one instruction each, measured no
+    /// faster on the 2D bench, same bits: this pass waits on its loads and stores, not on its
+    /// divisions; it took 10% of the run's samples against 8.4% one body at a time.)
     #[inline(always)]
     fn run_planar<const ORIENTATIONS: bool>(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
         let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);

@@ -417,3 +417,72 @@ fn a_run_of_ours_stopped_by_sigterm_resumes_from_its_checkpoint_bit_for_bit() {
     }
     assert!(!out.join("checkpoint").exists(), "a finished run keeps no checkpoint");
 }
+
+/// The field `key` of a CBOR map.
+fn cbor_field<'a>(v: &'a ciborium::Value, key: &str) -> &'a ciborium::Value {
+    v.as_map()
+        .and_then(|m| m.iter().find(|(k, _)| k.as_text() == Some(key)))
+        .map(|(_, v)| v)
+        .unwrap_or_else(|| panic!("the checkpoint has no field {key:?}"))
+}
+
+/// A checkpoint saved at a step that `--as-yade-resumed-at` names holds the state after that
+/// step's reload (only the real interactions, the collider to sort from scratch), as the run
+/// made in one go has it when it steps on. Saved before the reload, a run resumed from it would
+/// skip the reload. The reload is not always visible in the results (on this case a run without
+/// one of its reloads gives the same files), so the checkpoint itself is looked at. Checkpoints
+/// are made at every record point here (`DEMPAR_CHECKPOINT_S` of 1 ns), each a resume step.
+#[test]
+fn a_checkpoint_at_an_emulated_yade_resume_holds_the_state_after_the_reload() {
+    let d = tempfile::tempdir().unwrap();
+    let case = repo().join("fixtures/cases/small/compression-2d-walls.json");
+    let c: serde_json::Value = serde_json::from_str(&read(&case)).unwrap();
+    let every = c["loading"]["record_interval"].as_u64().unwrap();
+    // Every record point of the first 40,000 steps (the run goes post-peak after 41,000).
+    let resumes: Vec<u64> = (1..=40_000 / every).map(|i| i * every).collect();
+    let list = resumes.iter().map(u64::to_string).collect::<Vec<_>>().join(",");
+    let out = d.path().join("o");
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("dempar"))
+        .args(["run", case.to_str().unwrap(), "--engine", "rust", "--quiet", "--out", out.to_str().unwrap()])
+        .args(["--as-yade-resumed-at", &list])
+        .env("DEMPAR_CHECKPOINT_S", "1e-9")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Copies of the checkpoint while the run goes on (each is written whole, then renamed),
+    // until one at a resume step is had; the first is of the bonding step, which is none.
+    let saved = d.path().join("o.partial/checkpoint/ours.cbor");
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(300);
+    let state = loop {
+        assert!(std::time::Instant::now() < until, "no checkpoint at a resume step was seen");
+        if let Ok(bytes) = std::fs::read(&saved) {
+            let v: ciborium::Value = ciborium::from_reader(&bytes[..]).expect("a whole checkpoint");
+            let sim = cbor_field(&v, "sim").clone();
+            let iter: u64 = cbor_field(&sim, "iter").as_integer().unwrap().try_into().unwrap();
+            if resumes.contains(&iter) {
+                break sim;
+            }
+        }
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before a checkpoint at a resume step was seen");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    };
+    let _ = child.kill();
+    let _ = child.wait();
+    let real: Vec<bool> = cbor_field(cbor_field(&state, "interactions"), "real")
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b.as_bool().unwrap())
+        .collect();
+    let iter = cbor_field(&state, "iter").as_integer().unwrap();
+    assert!(!real.is_empty(), "the specimen has contacts");
+    assert!(
+        real.iter().all(|&r| r),
+        "step {iter:?}: {} potential interactions kept",
+        real.iter().filter(|r| !**r).count()
+    );
+    let collider = cbor_field(&state, "collider");
+    assert!(cbor_field(collider, "bodies_at_last_run").is_null(), "step {iter:?}: the collider is not to sort afresh");
+    assert_eq!(cbor_field(collider, "keep_sweeps").as_bool(), Some(true), "step {iter:?}: the sweeps are to be kept");
+}

@@ -311,8 +311,11 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     // where normal, contact point and centres are already in lanes, for the lanes on the law's
     // common path (not made this step, within adhesion, inside the cap's shortcut), it was
     // still 5% slower on the 2D bench, same bits: 3430-3490 against 3600-3680 steps/s, four
-    // alternating runs each, 2026-12-18. The eight remaining gathers and the stores of each
-    // lane's results back to the columns cost what the lanes save.)
+    // alternating runs each, 2026-12-18, with 99.95% of the slots on that path. Loading the
+    // six scalar columns (kn, unp, adhesions, ks, tan) as one vector where the four slots are
+    // consecutive, as per-component columns would for all of them, did not change that: medians
+    // 3122 against 3323 steps/s, eight alternating runs each. So columns laid out for lanes are
+    // not the lever here: the law is not waiting on its loads.)
     if walls == 0 {
         // (Written out rather than through `sphere_law`: the same code as before walls, which
         // measured a few instructions per contact fewer.)

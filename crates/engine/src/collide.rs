@@ -51,10 +51,11 @@ pub struct Collider {
     ref_pos: Vec<Vec3>,
     last_update_iter: Vec<u64>,
     updated_once: Vec<bool>,
-    /// Each body's box, one column per axis: a sort along one axis reads 8 bytes of a body,
-    /// not a whole corner (a third of the cache lines on a large specimen).
-    box_min: [Vec<f64>; 3],
-    box_max: [Vec<f64>; 3],
+    /// Each body's box, one column per axis of (min, max): a sort along one axis reads 16 bytes
+    /// of a body, not a whole box; an overlap test reads one entry per body and axis, not two
+    /// columns; and a bound finds its coordinate at `[is max]`, with no branch (a bound list
+    /// mixes minima and maxima at random).
+    boxes: [Vec<[f64; 2]>; 3],
     bounds: [Vec<Bound>; 3],
     bodies_at_last_run: Option<usize>,
     /// Body id of the first wall, if any (walls follow the spheres).
@@ -115,8 +116,7 @@ impl Default for Collider {
             ref_pos: Vec::new(),
             last_update_iter: Vec::new(),
             updated_once: Vec::new(),
-            box_min: Default::default(),
-            box_max: Default::default(),
+            boxes: Default::default(),
             bounds: [Vec::new(), Vec::new(), Vec::new()],
             bodies_at_last_run: None,
             first_wall: None,
@@ -189,8 +189,7 @@ impl Collider {
         self.last_update_iter.resize(n, 0);
         self.updated_once.resize(n, false);
         for ax in 0..3 {
-            self.box_min[ax].resize(n, 0.0);
-            self.box_max[ax].resize(n, 0.0);
+            self.boxes[ax].resize(n, [0.0; 2]);
         }
         for b in 0..bodies.len() {
             let pos = bodies.pos[b];
@@ -216,13 +215,16 @@ impl Collider {
     #[inline]
     fn set_box(&mut self, b: usize, lo: Vec3, hi: Vec3) {
         for ax in 0..3 {
-            self.box_min[ax][b] = lo.get(ax);
-            self.box_max[ax][b] = hi.get(ax);
+            self.boxes[ax][b] = [lo.get(ax), hi.get(ax)];
         }
     }
 
+    #[inline]
     fn overlap(&self, a: usize, b: usize) -> bool {
-        (0..3).all(|ax| !(self.box_max[ax][a] < self.box_min[ax][b] || self.box_max[ax][b] < self.box_min[ax][a]))
+        (0..3).all(|ax| {
+            let (a, b) = (self.boxes[ax][a], self.boxes[ax][b]);
+            !(a[1] < b[0] || b[1] < a[0])
+        })
     }
 
     /// A new potential pair of boxes that overlap, stored `(min id, max id)`; a wall–sphere
@@ -240,12 +242,7 @@ impl Collider {
     }
 
     fn bound_coord(&self, bd: &Bound, axis: usize) -> f64 {
-        let b = bd.body as usize;
-        if bd.is_min {
-            self.box_min[axis][b]
-        } else {
-            self.box_max[axis][b]
-        }
+        self.boxes[axis][bd.body as usize][!bd.is_min as usize]
     }
 
     /// Runs the collider at the start of step `iter`, with YADE's `verletDist` and
@@ -288,7 +285,7 @@ impl Collider {
     }
 
     fn full_sort_and_sweep(&mut self, ix: &mut Interactions) {
-        let n = self.box_min[0].len() as u32;
+        let n = self.boxes[0].len() as u32;
         for axis in 0..3 {
             let mut v: Vec<Bound> = (0..n)
                 .flat_map(|b| {

@@ -486,3 +486,24 @@ fn a_checkpoint_at_an_emulated_yade_resume_holds_the_state_after_the_reload() {
     assert!(cbor_field(collider, "bodies_at_last_run").is_null(), "step {iter:?}: the collider is not to sort afresh");
     assert_eq!(cbor_field(collider, "keep_sweeps").as_bool(), Some(true), "step {iter:?}: the sweeps are to be kept");
 }
+
+/// A `DEMPAR_CHECKPOINT_S` that is not a number of seconds >= 0 is the user's error (exit 2,
+/// naming the variable and its value) before anything runs, for our engine's runs as for YADE's.
+#[test]
+fn a_bad_checkpoint_interval_exits_2_naming_it() {
+    let d = tempfile::tempdir().unwrap();
+    let case = repo().join("fixtures/cases/small/compression-2d.json");
+    for bad in ["abc", "-1", "nan", ""] {
+        let out = d.path().join("o");
+        dempar()
+            .args(["run", case.to_str().unwrap(), "--engine", "rust", "--out", out.to_str().unwrap()])
+            .env("DEMPAR_CHECKPOINT_S", bad)
+            .assert()
+            .code(2)
+            .stderr(
+                predicate::str::contains(format!("DEMPAR_CHECKPOINT_S = {bad:?}"))
+                    .and(predicate::str::contains("ours or YADE's")),
+            );
+        assert!(!out.exists() && !d.path().join("o.partial").exists(), "{bad:?}: nothing is run");
+    }
+}

@@ -47,7 +47,7 @@ pub fn checkpoint_every_from_env() -> Result<Option<Duration>, DemparError> {
     };
     let every = v.trim().parse::<f64>().ok().and_then(|s| Duration::try_from_secs_f64(s).ok()).ok_or_else(|| {
         DemparError::Input(format!(
-            "DEMPAR_CHECKPOINT_S = {v:?}: expected the seconds between a YADE loading run's checkpoints (a number >= 0; 0 for none)"
+            "DEMPAR_CHECKPOINT_S = {v:?}: expected the seconds between a loading run's checkpoints, ours or YADE's (a number >= 0; 0 for none)"
         ))
     })?;
     Ok(Some(every).filter(|d| !d.is_zero()))

@@ -439,8 +439,7 @@ fn a_yade_loading_run_stopped_by_its_timeout_resumes_from_its_checkpoint() {
     assert_eq!(read(&checked, "curve.csv"), read(&out, "curve.csv"));
     assert!(read(&paper, "paper.md").contains("ours run as YADE resumed: yes"), "{}", read(&paper, "paper.md"));
     // A recorded resumed run that is not YADE's (the last record's elastic energy changed in its
-    // last digit)
-    // fails the check; our run as YADE resumed is taken as it is from the first call.
+    // last digit) fails the check; our run as YADE resumed is taken as it is from the first call.
     let made = std::fs::metadata(checked.join("curve.csv")).unwrap().modified().unwrap();
     let curve = read(&recorded, "curve.csv");
     let last = curve.trim_end().rsplit_once(',').unwrap().0.len() - 1;

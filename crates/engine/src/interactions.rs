@@ -83,6 +83,9 @@ macro_rules! interaction_columns {
     };
 }
 
+// One column per field. (Measured and not kept, same bits, 2026-12-18: the law's parameters
+// and state, kn to the shear force, as one record per slot: no faster on the 3D bench, whose
+// columns exceed the caches, nor on the 2D one.)
 interaction_columns! {
     id1: u32 = 0,
     id2: u32 = 0,

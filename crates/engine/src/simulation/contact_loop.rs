@@ -65,6 +65,10 @@ pub(super) fn set_bits(mut mask: u64) -> impl Iterator<Item = usize> {
 
 /// Adds one kept contact's terms to the ends of `ends` (`END1`, `END2`), which `to` must own, in
 /// the order of the single-pass loop (see `ContactForces`).
+///
+/// (Measured and not kept, same bits, 2026-12-18: the sums gathered per body from a slot column
+/// through per-body slot lists in container order, 5% slower on the 2D bench; the sums as one
+/// 64-byte record per body, added as whole vectors, no faster in 2D or 3D.)
 #[inline(always)]
 pub(super) fn add_ends(
     to: &mut ForceSums<'_>,

@@ -313,39 +313,10 @@ pub fn run(cfg: &YadeConfig, req: &Request, o: &Options) -> Result<Outcome, Demp
         }
         Backend::Slurm if indices.is_empty() => true,
         Backend::Slurm => {
-            // Tasks of an earlier submission still queued or running are followed, not
-            // submitted again.
-            let mut subs = Vec::new();
-            let mut tracked = indices.clone();
-            for (prev, busy) in in_flight {
-                if o.progress {
-                    eprintln!(
-                        "matrix: slurm job {} (an earlier submission) still has {} tasks queued or running: \
-                         following them, not submitting them again",
-                        prev.job_id,
-                        busy.len()
-                    );
-                }
-                out.ran.retain(|k| !busy.contains(k));
-                out.followed.push(prev.job_id.clone());
-                subs.push(prev);
-            }
-            if !out.ran.is_empty() {
-                let sub = slurm::submit(req.out, &plan, &out.ran, &o.slurm)?;
-                if o.progress {
-                    eprintln!(
-                        "matrix: slurm job {} with {} tasks ({})",
-                        sub.job_id,
-                        out.ran.len(),
-                        req.out.join("matrix.sbatch").display()
-                    );
-                }
-                subs.push(sub);
-            }
+            let mut subs = submit_or_follow(req.out, &plan, in_flight, &mut out, o)?;
             if o.wait {
-                tracked.sort_unstable();
-                tracked.dedup();
-                let tracker = Progress::start(req.out, &plan, &tracked);
+                // (`indices` holds the followed tasks too: a queued or running task is not done.)
+                let tracker = Progress::start(req.out, &plan, &indices);
                 for sub in &subs {
                     slurm::wait(req.out, &plan, sub, &o.slurm, o.progress.then_some(&tracker))?;
                     out.accounting.extend(slurm::accounting(sub));
@@ -361,6 +332,45 @@ pub fn run(cfg: &YadeConfig, req: &Request, o: &Options) -> Result<Outcome, Demp
         out.verdict = collect(req.out, &plan)?;
     }
     Ok(out)
+}
+
+/// The Slurm arrays that run `out.ran`: earlier submissions whose tasks are still queued or
+/// running are followed (their tasks leave `out.ran`, and are not submitted again), then one
+/// new array for what is left, if anything. The new one, if any, is last.
+fn submit_or_follow(
+    dir: &Path,
+    plan: &Plan,
+    in_flight: Vec<(slurm::Submission, Vec<usize>)>,
+    out: &mut Outcome,
+    o: &Options,
+) -> Result<Vec<slurm::Submission>, DemparError> {
+    let mut subs = Vec::new();
+    for (prev, busy) in in_flight {
+        if o.progress {
+            eprintln!(
+                "matrix: slurm job {} (an earlier submission) still has {} tasks queued or running: \
+                 following them, not submitting them again",
+                prev.job_id,
+                busy.len()
+            );
+        }
+        out.ran.retain(|k| !busy.contains(k));
+        out.followed.push(prev.job_id.clone());
+        subs.push(prev);
+    }
+    if !out.ran.is_empty() {
+        let sub = slurm::submit(dir, plan, &out.ran, &o.slurm)?;
+        if o.progress {
+            eprintln!(
+                "matrix: slurm job {} with {} tasks ({})",
+                sub.job_id,
+                out.ran.len(),
+                dir.join("matrix.sbatch").display()
+            );
+        }
+        subs.push(sub);
+    }
+    Ok(subs)
 }
 
 /// The verdict of every case both engines have run, from their result directories, with

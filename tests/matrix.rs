@@ -88,13 +88,20 @@ fn a_local_matrix_runs_each_job_once() {
     let a = matrix(&out, &args).assert().code(0);
     let r = json_of(&a.get_output().stdout);
     assert_eq!(r["jobs"], 6);
-    assert_eq!(r["ran"].as_array().unwrap().len(), 6);
+    // Each job once: every index, none twice.
+    let mut ran: Vec<u64> = r["ran"].as_array().unwrap().iter().map(|k| k.as_u64().unwrap()).collect();
+    ran.sort_unstable();
+    assert_eq!(ran, [0, 1, 2, 3, 4, 5], "{r}");
     assert_eq!(r["tally"]["done"], 6);
     let v = verdicts(&r);
     assert_eq!(v.len(), 3);
     assert!(v.iter().all(|c| c.1), "{v:?}");
-    assert!(out.join("verdict.json").is_file() && out.join("report.html").is_file());
-    for c in ["a-bonded-compression", "b-bonded-tension-break"] {
+    assert!(v.iter().all(|c| c.2.as_object().is_some_and(|m| !m.is_empty())), "every case has its metrics: {v:?}");
+    // The verdict on disk is the one reported.
+    let on_disk: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("verdict.json")).unwrap()).unwrap();
+    assert_eq!(on_disk, r["verdict"]);
+    assert!(std::fs::read_to_string(out.join("report.html")).unwrap().contains("a-bonded-compression"));
+    for c in ["a-bonded-compression", "b-bonded-tension-break", "i-explicit-stress-free-chain"] {
         for e in ["rust", "yade"] {
             assert!(out.join(c).join(e).join("job.json").is_file(), "{c}/{e}");
         }
@@ -134,7 +141,10 @@ fn bad_matrix_input_exits_2_before_anything_runs() {
         .assert()
         .code(2)
         .stderr(predicate::str::contains("unknown engine"));
-    matrix(&out, &["fixtures/cases/nosuch", "--engines", "rust"]).assert().code(2);
+    matrix(&out, &["fixtures/cases/nosuch", "--engines", "rust"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("fixtures/cases/nosuch: no such case file or directory"));
     // The tasks' progress interval, read from the environment they inherit.
     matrix(&out, &[CASES[0], "--engines", "rust"]).env("DEMPAR_TASK_PROGRESS_S", "1m").assert().code(2).stderr(
         predicate::str::contains("DEMPAR_TASK_PROGRESS_S = \"1m\"").and(predicate::str::contains("a number >= 0")),
@@ -146,7 +156,7 @@ fn bad_matrix_input_exits_2_before_anything_runs() {
         .assert()
         .code(2)
         .stderr(predicate::str::contains("no *.json"));
-    assert!(!out.join("plan.json").exists(), "nothing is planned from bad input");
+    assert!(!out.exists(), "nothing is written from bad input");
 }
 
 #[test]
@@ -176,7 +186,11 @@ fn a_slurm_matrix_gives_the_local_verdict_and_every_task_is_accounted_for() {
     a.extend(["--backend", "slurm", "--wait"]);
     let _cancel = CancelOnDrop(d.path().join("slurm"));
     let slurm = slurm_ok(matrix(&d.path().join("slurm"), &a));
-    assert_eq!(verdicts(&slurm), verdicts(&local));
+    // (Equal verdicts would also be two empty ones: the local one must be whole.)
+    let v = verdicts(&local);
+    assert_eq!(v.len(), 3);
+    assert!(v.iter().all(|c| c.1 && c.2.as_object().is_some_and(|m| !m.is_empty())), "{v:?}");
+    assert_eq!(verdicts(&slurm), v);
     let tasks = slurm["accounting"].as_array().unwrap();
     assert_eq!(tasks.len(), 6, "sacct lists every task: {tasks:?}");
     assert!(tasks.iter().all(|t| t["state"] == "COMPLETED"), "{tasks:?}");

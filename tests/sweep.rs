@@ -70,6 +70,11 @@ fn check(sw: &Value, out: &Path, param: &str, n: usize) -> Vec<Value> {
     assert!(out.join("reference/curve.csv").is_file());
     let points = sw["points"].as_array().unwrap().clone();
     assert_eq!(points.len(), n);
+    // The exact-parity checks below are of the points at the reference setting: there must be one.
+    assert!(
+        points.iter().any(|p| p["engine"] == "rust" && p["is_reference_setting"] == true),
+        "no rust point at the reference setting: {points:?}"
+    );
     for p in &points {
         for k in POINT_KEYS {
             assert!(p.get(k).is_some(), "point lacks {k}: {p}");
@@ -332,5 +337,7 @@ fn bad_param_input_exits_2() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--sweep"), "{}", String::from_utf8_lossy(&o.stderr));
+    // (Not only "--sweep", which a usage error names too.)
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("sweep.json: cannot read"), "{stderr}");
 }

@@ -4,22 +4,26 @@
 //! geometry is one long chain (a square root, then four divisions), and four chains in the same
 //! instructions share those latencies (as the planar kernel's `geometry4` does).
 
-use crate::contact::ShearIncrement;
+use crate::contact::{ContactForces, ShearIncrement};
 use crate::interactions::Slots;
 use crate::lanes::{Wide, V3};
 use crate::scene::Kinematics;
 
 /// `contact::update_geometry(.., is_new: false, track_rotations: false)` of the four slots
-/// `base + js[l]`; each increment goes to `incs[js[l]]`.
+/// `base + js[l]`; each increment goes to `incs[js[l]]`. Then the law of the lanes on its common
+/// path (see `law4`): returns their lanes' bits, each with its forces in `laws[js[l]]`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub fn geometry4<W: Wide>(
     ix: &mut Slots<'_>,
     base: usize,
     js: [usize; 4],
     b: &Kinematics<'_>,
     dt: f64,
+    iter: u64,
     incs: &mut [ShearIncrement],
-) {
+    laws: &mut [ContactForces],
+) -> u32 {
     let (ks, i1, i2) = ix.four(base, js);
     let (x1, x2) = (V3::<W>::gather(|l| b.pos[i1[l]]), V3::<W>::gather(|l| b.pos[i2[l]]));
     let (r1, r2) = (W::gather(|l| b.radius[i1[l]]), W::gather(|l| b.radius[i2[l]]));
@@ -41,6 +45,7 @@ pub fn geometry4<W: Wide>(
     let vrel = vrel.sub(n.scaled_by(n.dot(vrel)));
     let shear = vrel.times(W::splat(dt));
 
+    let g = Geometry4 { x1, x2, n, un, contact_point, shear, ortho_axis, twist_axis };
     let (cp, n, un) = (contact_point.lane_vectors(), n.lane_vectors(), un.to_lanes());
     let (shear, ortho_axis, twist_axis) = (shear.lane_vectors(), ortho_axis.lane_vectors(), twist_axis.lane_vectors());
     for l in 0..4 {
@@ -50,6 +55,78 @@ pub fn geometry4<W: Wide>(
         ix.un[k] = un[l];
         incs[js[l]] = ShearIncrement { shear: shear[l], ortho_axis: ortho_axis[l], twist_axis: twist_axis[l] };
     }
+    law4(ix, ks, js, &g, iter, laws)
+}
+
+/// What `law4` reads of the four lanes' geometry: centres, then the new normal, overlap and
+/// contact point, and the increment.
+struct Geometry4<W> {
+    x1: V3<W>,
+    x2: V3<W>,
+    n: V3<W>,
+    un: W,
+    contact_point: V3<W>,
+    shear: V3<W>,
+    ortho_axis: V3<W>,
+    twist_axis: V3<W>,
+}
+
+/// `contact::apply_law` of four slots whose geometry `g` was just computed, for the lanes on
+/// its common path: not made in this step, no moment law, in compression or within the normal
+/// adhesion, and a shear force well inside a positive Mohr–Coulomb cap (`mohr_coulomb_cap`'s
+/// shortcut). There the law changes nothing but the two forces, and each lane takes
+/// `apply_law`'s operations in its order, so the same bits. Those lanes' forces are stored and
+/// their bits returned; the others are left untouched, for `apply_law` one by one.
+#[inline(always)]
+fn law4<W: Wide>(
+    ix: &mut Slots<'_>,
+    ks: [usize; 4],
+    js: [usize; 4],
+    g: &Geometry4<W>,
+    iter: u64,
+    laws: &mut [ContactForces],
+) -> u32 {
+    // The lanes not made in this step and without the moment law, and those whose cap is the
+    // adhesion alone (cohesion disables friction, and there is adhesion).
+    let (mut ok, mut adhesion_only) = (0xf, 0);
+    for (l, &k) in ks.iter().enumerate() {
+        ok &= !((((ix.iter_made_real[k] == iter) | ix.moment_rotation_law[k]) as u32) << l);
+        adhesion_only |= ((ix.cohesion_disables_friction[k] & (ix.shear_adhesion[k] != 0.0)) as u32) << l;
+    }
+    if ok == 0 {
+        return 0;
+    }
+    let fn_ = W::gather(|l| ix.kn[ks[l]]) * (g.un - W::gather(|l| ix.unp[ks[l]]));
+    ok &= (-fn_).le_mask(W::gather(|l| ix.normal_adhesion[ks[l]]));
+    // contact::rotate_to_new_plane, then the shear increment.
+    let s0 = V3::<W>::gather(|l| ix.shear_force[ks[l]]);
+    let s = s0.sub(s0.cross(g.ortho_axis));
+    let s = s.sub(s.cross(g.twist_axis));
+    let s = s.sub(g.shear.scaled_by(W::gather(|l| ix.ks[ks[l]])));
+    let fs_squared = s.dot(s);
+    // The cap before `max(0, .)`: where it is positive the max is the cap itself.
+    let adhesion = W::gather(|l| ix.shear_adhesion[ks[l]]);
+    let max_fs = W::select(adhesion_only, adhesion, adhesion + fn_ * W::gather(|l| ix.tan_friction[ks[l]]));
+    let m2 = max_fs * max_fs;
+    ok &= W::splat(0.0).lt_mask(max_fs) & W::splat(1e-290).lt_mask(m2) & fs_squared.lt_mask(m2 * W::splat(1.0 - 1e-12));
+    if ok == 0 {
+        return 0;
+    }
+    let nf = g.n.scaled_by(fn_);
+    let f = nf.neg().sub(s);
+    let t1 = g.contact_point.sub(g.x1).cross(f);
+    let t2 = g.contact_point.sub(g.x2).cross(f).neg();
+    let (s, nf, f) = (s.lane_vectors(), nf.lane_vectors(), f.lane_vectors());
+    let (t1, t2) = (t1.lane_vectors(), t2.lane_vectors());
+    for l in 0..4 {
+        if ok & (1 << l) != 0 {
+            let k = ks[l];
+            ix.shear_force[k] = s[l];
+            ix.normal_force[k] = nf[l];
+            laws[js[l]] = ContactForces { force: f[l], torque1: t1[l], torque2: t2[l] };
+        }
+    }
+    ok
 }
 
 #[cfg(test)]
@@ -96,7 +173,8 @@ mod tests {
         let slots = c.len();
         let mut incs = vec![ShearIncrement::default(); slots];
         for base in (0..slots - 8).step_by(8) {
-            geometry4::<W>(&mut c.slots(), base, [0, 2, 3, 7], &b, dt, &mut incs[base..]);
+            let mut laws = [ContactForces::default(); 8];
+            geometry4::<W>(&mut c.slots(), base, [0, 2, 3, 7], &b, dt, 0, &mut incs[base..], &mut laws);
         }
         let mut ix = scalar.slots();
         for base in (0..slots - 8).step_by(8) {
@@ -118,6 +196,115 @@ mod tests {
         }
         // The other slots were not touched.
         assert!(c.un.iter().enumerate().all(|(k, &u)| [0, 2, 3, 7].contains(&(k % 8)) || u == 0.0));
+    }
+
+    /// `law4` on random slots, on and off its common path (made in this step, moment law, in
+    /// tension beyond the adhesion, at the cap, adhesion-only caps): the lanes it reports done
+    /// have `apply_law`'s bits in both forces and the returned forces; the others are left
+    /// untouched. Both kinds occur.
+    fn law_same_as_scalar<W: Wide>() {
+        use crate::contact::{apply_law, LawOutcome};
+        use crate::settings::LawSettings;
+        let mut rng = Noise(0x2545_f491_4f6c_dd1d);
+        let n = 200;
+        let pos: Vec<Vec3> = (0..n).map(|_| rng.vec(3e-3)).collect();
+        let vel: Vec<Vec3> = (0..n).map(|_| rng.vec(0.2)).collect();
+        let ang_vel: Vec<Vec3> = (0..n).map(|_| rng.vec(50.0)).collect();
+        let radius: Vec<f64> = (0..n).map(|_| 1e-3 * (1.5 + rng.next())).collect();
+        let (ori, material) = (vec![Quat::IDENTITY; n], vec![0; n]);
+        let b = Kinematics { pos: &pos, vel: &vel, ang_vel: &ang_vel, ori: &ori, radius: &radius, material: &material };
+        let iter = 5;
+        let mut c = Interactions::default();
+        for i in 0..n as u32 {
+            for j in [(i + 1) % n as u32, (i + 7) % n as u32, (i + 13) % n as u32] {
+                let k = c.push_potential(i, j);
+                c.normal[k] = rng.vec(1.0).normalized();
+                c.real[k] = true;
+                c.kn[k] = 1e7 * (1.5 + rng.next());
+                c.ks[k] = 0.3 * c.kn[k];
+                c.tan_friction[k] = 0.5 + 0.4 * rng.next();
+                c.unp[k] = 2e-4 * rng.next();
+                // Forces of order kn * 1e-4 = 1e3: some adhesions and shear forces below, some above.
+                c.normal_adhesion[k] = 2e3 * (1.0 + rng.next());
+                c.shear_adhesion[k] = if rng.next() < -0.6 { 0.0 } else { 2e3 * (1.0 + rng.next()) };
+                c.cohesion_disables_friction[k] = rng.next() < 0.0;
+                c.cohesion_broken[k] = rng.next() < -0.5;
+                c.fragile[k] = rng.next() < 0.5;
+                c.shear_force[k] = rng.vec(1.5e3);
+                c.iter_made_real[k] = if rng.next() < -0.8 { iter } else { 3 };
+                c.moment_rotation_law[k] = rng.next() < -0.8;
+            }
+        }
+        let before = c.clone();
+        let mut scalar = c.clone();
+        let dt = 1.3e-7;
+        let slots = c.len();
+        let mut incs = vec![ShearIncrement::default(); slots];
+        let mut laws = vec![ContactForces::default(); slots];
+        let js = [0, 2, 3, 7];
+        let mut done = vec![false; slots];
+        for base in (0..slots - 8).step_by(8) {
+            let bits = geometry4::<W>(&mut c.slots(), base, js, &b, dt, iter, &mut incs[base..], &mut laws[base..]);
+            for (l, j) in js.into_iter().enumerate() {
+                done[base + j] = bits >> l & 1 != 0;
+            }
+        }
+        let mut ix = scalar.slots();
+        let bits = |v: Vec3| v.to_array().map(f64::to_bits);
+        let (mut on, mut off) = (0, 0);
+        for base in (0..slots - 8).step_by(8) {
+            for j in js {
+                let k = base + j;
+                let p = PairState::gather(&b, ix.id1[k] as usize, ix.id2[k] as usize, false);
+                let inc = update_geometry(&mut ix, k, &p, dt, false, false);
+                if !done[k] {
+                    off += 1;
+                    assert_eq!(bits(c.shear_force[k]), bits(before.shear_force[k]), "slot {k}");
+                    assert_eq!(bits(c.normal_force[k]), bits(before.normal_force[k]), "slot {k}");
+                    continue;
+                }
+                on += 1;
+                let LawOutcome::Keep(f, None) = apply_law(&mut ix, k, &p, &inc, dt, iter, &LawSettings::default())
+                else {
+                    panic!("slot {k}: done in lanes, but the scalar law erased it or made a moment");
+                };
+                for (g, w) in [(laws[k].force, f.force), (laws[k].torque1, f.torque1), (laws[k].torque2, f.torque2)] {
+                    assert_eq!(bits(g), bits(w), "slot {k}");
+                }
+                assert_eq!(bits(c.shear_force[k]), bits(ix.shear_force[k]), "slot {k}");
+                assert_eq!(bits(c.normal_force[k]), bits(ix.normal_force[k]), "slot {k}");
+                let same = |a: &Interactions, s: &crate::interactions::Slots<'_>| {
+                    (
+                        a.unp[k].to_bits(),
+                        a.normal_adhesion[k].to_bits(),
+                        a.shear_adhesion[k].to_bits(),
+                        a.cohesion_broken[k],
+                    ) == (
+                        s.unp[k].to_bits(),
+                        s.normal_adhesion[k].to_bits(),
+                        s.shear_adhesion[k].to_bits(),
+                        s.cohesion_broken[k],
+                    )
+                };
+                assert!(same(&c, &ix), "slot {k}: the scalar law changed more than the forces");
+            }
+        }
+        assert!(on > 20 && off > 20, "{on} lanes on the common path, {off} off it: the draw must give both");
+    }
+
+    #[test]
+    fn four_lanes_give_the_scalar_law_on_its_common_path() {
+        law_same_as_scalar::<crate::lanes::F4>();
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx_lanes_give_the_scalar_law_on_its_common_path() {
+        if !crate::isa::has_v3() {
+            eprintln!("this CPU has no AVX2: the AVX lanes never run here");
+            return;
+        }
+        law_same_as_scalar::<crate::lanes::F4x>();
     }
 
     #[test]

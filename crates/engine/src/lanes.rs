@@ -255,12 +255,45 @@ impl Lane for F4 {
 pub trait Wide: Lane {
     /// The four lanes, lane 0 first.
     fn to_lanes(self) -> [f64; 4];
+    /// Bit l set where lane l of `self < o` (false where either is NaN, as the scalar `<`).
+    fn lt_mask(self, o: Self) -> u32;
+    /// Bit l set where lane l of `self <= o` (false where either is NaN).
+    fn le_mask(self, o: Self) -> u32;
+    /// Lane l of `a` where bit l of `mask` is set, else of `b`.
+    fn select(mask: u32, a: Self, b: Self) -> Self;
 }
 
 impl Wide for F4 {
     #[inline(always)]
     fn to_lanes(self) -> [f64; 4] {
         self.lanes()
+    }
+    #[inline(always)]
+    fn lt_mask(self, o: Self) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            sse2!((_mm_movemask_pd(_mm_cmplt_pd(self.0, o.0)) | _mm_movemask_pd(_mm_cmplt_pd(self.1, o.1)) << 2) as u32)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            (0..4).fold(0, |m, l| m | ((self.0[l] < o.0[l]) as u32) << l)
+        }
+    }
+    #[inline(always)]
+    fn le_mask(self, o: Self) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            sse2!((_mm_movemask_pd(_mm_cmple_pd(self.0, o.0)) | _mm_movemask_pd(_mm_cmple_pd(self.1, o.1)) << 2) as u32)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            (0..4).fold(0, |m, l| m | ((self.0[l] <= o.0[l]) as u32) << l)
+        }
+    }
+    #[inline(always)]
+    fn select(mask: u32, a: Self, b: Self) -> Self {
+        let (a, b) = (a.lanes(), b.lanes());
+        F4::from_fn(|l| if mask >> l & 1 != 0 { a[l] } else { b[l] })
     }
 }
 
@@ -285,6 +318,24 @@ impl Wide for F4x {
     #[inline(always)]
     fn to_lanes(self) -> [f64; 4] {
         self.lanes()
+    }
+    /// Ordered, quiet: false for NaN, and no exception raised, as the scalar `<`.
+    #[inline(always)]
+    fn lt_mask(self, o: Self) -> u32 {
+        avx!(_mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(self.0, o.0)) as u32)
+    }
+    #[inline(always)]
+    fn le_mask(self, o: Self) -> u32 {
+        avx!(_mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(self.0, o.0)) as u32)
+    }
+    /// A blend on the lanes' sign bits: lane l's 64 bits all set where bit l of `mask` is.
+    #[inline(always)]
+    fn select(mask: u32, a: Self, b: Self) -> Self {
+        avx!({
+            let bit = _mm256_set_epi64x(8, 4, 2, 1);
+            let set = _mm256_cmpeq_epi64(_mm256_and_si256(_mm256_set1_epi64x(mask as i64), bit), bit);
+            F4x(_mm256_blendv_pd(b.0, a.0, _mm256_castsi256_pd(set)))
+        })
     }
 }
 
@@ -336,6 +387,12 @@ impl<T: Lane> V3<T> {
         self.x * o.x + (self.y * o.y + self.z * o.z)
     }
 
+    /// `-v`.
+    #[inline(always)]
+    pub(crate) fn neg(self) -> Self {
+        V3 { x: -self.x, y: -self.y, z: -self.z }
+    }
+
     #[inline(always)]
     pub(crate) fn cross(self, o: Self) -> Self {
         V3 { x: self.y * o.z - self.z * o.y, y: self.z * o.x - self.x * o.z, z: self.x * o.y - self.y * o.x }
@@ -360,7 +417,7 @@ impl From<Vec3> for V3<f64> {
 
 #[cfg(test)]
 mod tests {
-    use super::F4;
+    use super::{Wide, F4};
 
     macro_rules! check_lanes {
         ($t:ident) => {{
@@ -383,6 +440,15 @@ mod tests {
                     same(-x, &|p, _| -p);
                     same($t::splat(a), &|_, _| a);
                     same($t::from_fn(|l| yl[l]), &|_, q| q);
+                    let mask = |f: &dyn Fn(f64, f64) -> bool| (0..4).fold(0, |m, l| m | (f(xl[l], yl[l]) as u32) << l);
+                    assert_eq!(Wide::lt_mask(x, y), mask(&|p, q| p < q), "{a} < {b}");
+                    assert_eq!(Wide::le_mask(x, y), mask(&|p, q| p <= q), "{a} <= {b}");
+                    for m in 0..16u32 {
+                        let got = <$t as Wide>::select(m, x, y).lanes().map(f64::to_bits);
+                        let want: [u64; 4] =
+                            std::array::from_fn(|l| if m >> l & 1 != 0 { xl[l] } else { yl[l] }.to_bits());
+                        assert_eq!(got, want, "select {m:04b}");
+                    }
                     // A sign-bit flip, NaN's payload too, as the scalar negation.
                     for (got, want) in (-x).lanes().into_iter().zip(xl) {
                         assert_eq!(got.to_bits(), (-want).to_bits());

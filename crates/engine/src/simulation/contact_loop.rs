@@ -221,7 +221,11 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
 ) -> usize {
     let mut events = 0;
     let n = w.ix.len();
-    let mut incs = Increments { full: [ShearIncrement::default(); BLOCK], planar: [PlanarIncrement::default(); BLOCK] };
+    let mut incs = Increments {
+        full: [ShearIncrement::default(); BLOCK],
+        planar: [PlanarIncrement::default(); BLOCK],
+        laws: [ContactForces::default(); BLOCK],
+    };
     for start in (0..n).step_by(BLOCK) {
         let len = BLOCK.min(n - start);
         // On one thread the block is a view of its own: a full block's columns are then known
@@ -249,10 +253,12 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
 
 const BLOCK: usize = 64;
 
-/// A block's geometry results for its law: the planar kernel's or the 3D one's.
+/// A block's geometry results for its law: the planar kernel's or the 3D one's; and the forces
+/// of the slots whose law the 3D four-wide kernel already applied.
 struct Increments {
     full: [ShearIncrement; BLOCK],
     planar: [PlanarIncrement; BLOCK],
+    laws: [ContactForces; BLOCK],
 }
 
 /// Geometry, then law, of the real slots `base..base + len` of `w` (at most `BLOCK`).
@@ -287,12 +293,26 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     let rotations =
         if !PLANAR && ctx.track_rotations { mask_of(&w.ix.moment_rotation_law[base..base + len]) } else { 0 };
     let mut rest = spheres & !fresh & !rotations;
+    // The slots whose law is applied too (their forces in `incs.laws`).
+    let mut law_done = 0u64;
     while rest.count_ones() >= 4 {
         let js = take4(&mut rest);
         if PLANAR {
             crate::planar::geometry4::<W>(&mut w.ix, base, js, bodies, ctx.dt, &mut incs.planar);
         } else {
-            crate::geometry4::geometry4::<W>(&mut w.ix, base, js, bodies, ctx.dt, &mut incs.full);
+            let done = crate::geometry4::geometry4::<W>(
+                &mut w.ix,
+                base,
+                js,
+                bodies,
+                ctx.dt,
+                ctx.iter,
+                &mut incs.full,
+                &mut incs.laws,
+            );
+            for (l, j) in js.into_iter().enumerate() {
+                law_done |= ((done >> l & 1) as u64) << j;
+            }
         }
     }
     let one_by_one = rest | (spheres & (fresh | rotations));
@@ -328,6 +348,8 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
             let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
             let outcome = if PLANAR {
                 crate::planar::law(&mut w.ix, k, bodies, &incs.planar[j], ctx.iter)
+            } else if law_done & (1 << j) != 0 {
+                LawOutcome::Keep(incs.laws[j], None)
             } else {
                 let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
                 let p = PairState::gather(bodies, i1, i2, false);
@@ -336,13 +358,16 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
             events += finish::<PLANAR, THREADED>(w, k, was_bond, outcome, sums);
         }
     } else {
-        events += mixed_laws::<PLANAR, THREADED>(w, base, real, walls, bodies, sums, wall_sums, ctx, incs, fresh);
+        events +=
+            mixed_laws::<PLANAR, THREADED>(w, base, real, walls, bodies, sums, wall_sums, ctx, incs, fresh, law_done);
     }
     events
 }
 
-/// The law of sphere slot `k` (block index `j`) after its geometry, and its forces.
+/// The law of sphere slot `k` (block index `j`) after its geometry (or its forces, when `done`
+/// already), and its forces.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn sphere_law<const PLANAR: bool, const THREADED: bool>(
     w: &mut ContactWork<'_>,
     k: usize,
@@ -351,10 +376,13 @@ fn sphere_law<const PLANAR: bool, const THREADED: bool>(
     sums: &mut ForceSums<'_>,
     ctx: &StepContext,
     incs: &Increments,
+    done: bool,
 ) -> usize {
     let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
     let outcome = if PLANAR {
         crate::planar::law(&mut w.ix, k, bodies, &incs.planar[j], ctx.iter)
+    } else if done {
+        LawOutcome::Keep(incs.laws[j], None)
     } else {
         let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
         let p = PairState::gather(bodies, i1, i2, false);
@@ -378,6 +406,7 @@ fn mixed_laws<const PLANAR: bool, const THREADED: bool>(
     ctx: &StepContext,
     incs: &mut Increments,
     fresh: u64,
+    law_done: u64,
 ) -> usize {
     let wv = &ctx.walls;
     for j in set_bits(walls) {
@@ -392,7 +421,7 @@ fn mixed_laws<const PLANAR: bool, const THREADED: bool>(
     for j in set_bits(real) {
         let k = base + j;
         if walls & (1 << j) == 0 {
-            events += sphere_law::<PLANAR, THREADED>(w, k, j, bodies, sums, ctx, incs);
+            events += sphere_law::<PLANAR, THREADED>(w, k, j, bodies, sums, ctx, incs, law_done & (1 << j) != 0);
             continue;
         }
         let i2 = w.ix.id2[k] as usize;

@@ -98,7 +98,8 @@ fn a_local_matrix_runs_each_job_once() {
     assert!(v.iter().all(|c| c.1), "{v:?}");
     assert!(v.iter().all(|c| c.2.as_object().is_some_and(|m| !m.is_empty())), "every case has its metrics: {v:?}");
     // The verdict on disk is the one reported.
-    let on_disk: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("verdict.json")).unwrap()).unwrap();
+    let on_disk: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("verdict.json")).unwrap()).unwrap();
     assert_eq!(on_disk, r["verdict"]);
     assert!(std::fs::read_to_string(out.join("report.html")).unwrap().contains("a-bonded-compression"));
     for c in ["a-bonded-compression", "b-bonded-tension-break", "i-explicit-stress-free-chain"] {

@@ -2,7 +2,11 @@
 //! fresh and whose twist and bending nobody reads (no moment law): `contact::update_geometry`
 //! with the same IEEE operations in the same order per lane, so the same bits. Why: one contact's
 //! geometry is one long chain (a square root, then four divisions), and four chains in the same
-//! instructions share those latencies (as the planar kernel's `geometry4` does).
+//! instructions share those latencies (as the planar kernel's `geometry4` does). Then, while
+//! the normal, contact point and centres are still in lanes, the law of the lanes on its common
+//! path (`law4`): about sixty operations per contact (two rotations of the shear force, two
+//! cross products), which four lanes do in a quarter of the instructions. 3D bench, nine
+//! alternating runs each, same digest: median 175.3 -> 186.5 steps/s.
 
 use crate::contact::{ContactForces, ShearIncrement};
 use crate::interactions::Slots;

@@ -329,6 +329,9 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
         }
     }
     w.outcome[base..base + len].fill(IDLE);
+    // In 3D the law of the slots on its common path was applied in `geometry4` already
+    // (`law_done`): its arithmetic (two rotations, two cross products) is worth the lanes there,
+    // +6% on the 3D bench. In the plane it is not:
     // (The law four at a time, in lanes, measured slower: 2877 -> 2808 steps/s on one
     // thread, 4182 -> 3772 on two; its gathers from a dozen columns cost more than the lanes
     // save, with no square root or division left to share. Fused into the planar geometry4,
@@ -339,7 +342,9 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     // six scalar columns (kn, unp, adhesions, ks, tan) as one vector where the four slots are
     // consecutive, as per-component columns would for all of them, did not change that: medians
     // 3122 against 3323 steps/s, eight alternating runs each. So columns laid out for lanes are
-    // not the lever here: the law is not waiting on its loads.)
+    // not the lever here: the law is not waiting on its loads. Measured again on 2026-12-18 with
+    // the lanes unpacked by direct calls, as the 3D law needs them (through an array `map` the
+    // 3D one ran at half speed): still 8% slower, 3380 against 3665 steps/s, six runs each.)
     if walls == 0 {
         // (Written out rather than through `sphere_law`: the same code as before walls, which
         // measured a few instructions per contact fewer.)

@@ -154,17 +154,44 @@ mod tests {
         }
     }
 
+    /// `n` spheres at random in a few millimetres, most of them touching some others.
+    struct RandomBodies {
+        pos: Vec<Vec3>,
+        vel: Vec<Vec3>,
+        ang_vel: Vec<Vec3>,
+        radius: Vec<f64>,
+        ori: Vec<Quat>,
+        material: Vec<usize>,
+    }
+
+    impl RandomBodies {
+        fn new(rng: &mut Noise, n: usize) -> Self {
+            let pos = (0..n).map(|_| rng.vec(3e-3)).collect();
+            let vel = (0..n).map(|_| rng.vec(0.2)).collect();
+            let ang_vel = (0..n).map(|_| rng.vec(50.0)).collect();
+            let radius = (0..n).map(|_| 1e-3 * (1.5 + rng.next())).collect();
+            RandomBodies { pos, vel, ang_vel, radius, ori: vec![Quat::IDENTITY; n], material: vec![0; n] }
+        }
+
+        fn kinematics(&self) -> Kinematics<'_> {
+            Kinematics {
+                pos: &self.pos,
+                vel: &self.vel,
+                ang_vel: &self.ang_vel,
+                ori: &self.ori,
+                radius: &self.radius,
+                material: &self.material,
+            }
+        }
+    }
+
     /// Four lanes of every kind give `update_geometry`'s bits in every field it writes and
     /// returns, on random touching pairs with random old normals.
     fn same_as_scalar<W: Wide>() {
         let mut rng = Noise(0x9e37_79b9_7f4a_7c15);
         let n = 40;
-        let pos: Vec<Vec3> = (0..n).map(|_| rng.vec(3e-3)).collect();
-        let vel: Vec<Vec3> = (0..n).map(|_| rng.vec(0.2)).collect();
-        let ang_vel: Vec<Vec3> = (0..n).map(|_| rng.vec(50.0)).collect();
-        let radius: Vec<f64> = (0..n).map(|_| 1e-3 * (1.5 + rng.next())).collect();
-        let (ori, material) = (vec![Quat::IDENTITY; n], vec![0; n]);
-        let b = Kinematics { pos: &pos, vel: &vel, ang_vel: &ang_vel, ori: &ori, radius: &radius, material: &material };
+        let bodies = RandomBodies::new(&mut rng, n);
+        let b = bodies.kinematics();
         let mut c = Interactions::default();
         for i in 0..n as u32 {
             for j in [(i + 1) % n as u32, (i + 7) % n as u32] {
@@ -211,12 +238,8 @@ mod tests {
         use crate::settings::LawSettings;
         let mut rng = Noise(0x2545_f491_4f6c_dd1d);
         let n = 200;
-        let pos: Vec<Vec3> = (0..n).map(|_| rng.vec(3e-3)).collect();
-        let vel: Vec<Vec3> = (0..n).map(|_| rng.vec(0.2)).collect();
-        let ang_vel: Vec<Vec3> = (0..n).map(|_| rng.vec(50.0)).collect();
-        let radius: Vec<f64> = (0..n).map(|_| 1e-3 * (1.5 + rng.next())).collect();
-        let (ori, material) = (vec![Quat::IDENTITY; n], vec![0; n]);
-        let b = Kinematics { pos: &pos, vel: &vel, ang_vel: &ang_vel, ori: &ori, radius: &radius, material: &material };
+        let bodies = RandomBodies::new(&mut rng, n);
+        let b = bodies.kinematics();
         let iter = 5;
         let mut c = Interactions::default();
         for i in 0..n as u32 {
@@ -296,6 +319,16 @@ mod tests {
         assert!(on > 20 && off > 20, "{on} lanes on the common path, {off} off it: the draw must give both");
     }
 
+    /// Runs `check` with the AVX lanes where the CPU has them (the only place they run).
+    #[cfg(target_arch = "x86_64")]
+    fn where_avx(check: fn()) {
+        if !crate::isa::has_v3() {
+            eprintln!("this CPU has no AVX2: the AVX lanes never run here");
+            return;
+        }
+        check();
+    }
+
     #[test]
     fn four_lanes_give_the_scalar_law_on_its_common_path() {
         law_same_as_scalar::<crate::lanes::F4>();
@@ -304,11 +337,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx_lanes_give_the_scalar_law_on_its_common_path() {
-        if !crate::isa::has_v3() {
-            eprintln!("this CPU has no AVX2: the AVX lanes never run here");
-            return;
-        }
-        law_same_as_scalar::<crate::lanes::F4x>();
+        where_avx(law_same_as_scalar::<crate::lanes::F4x>);
     }
 
     #[test]
@@ -316,14 +345,9 @@ mod tests {
         same_as_scalar::<crate::lanes::F4>();
     }
 
-    /// The AVX lanes, where the CPU has them (the only place they run).
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx_lanes_give_the_scalar_geometry() {
-        if !crate::isa::has_v3() {
-            eprintln!("this CPU has no AVX2: the AVX lanes never run here");
-            return;
-        }
-        same_as_scalar::<crate::lanes::F4x>();
+        where_avx(same_as_scalar::<crate::lanes::F4x>);
     }
 }

@@ -51,15 +51,24 @@ pub fn geometry4<W: Wide>(
 
     let g = Geometry4 { x1, x2, n, un, contact_point, shear, ortho_axis, twist_axis };
     let (cp, n, un) = (contact_point.lane_vectors(), n.lane_vectors(), un.to_lanes());
-    let (shear, ortho_axis, twist_axis) = (shear.lane_vectors(), ortho_axis.lane_vectors(), twist_axis.lane_vectors());
     for l in 0..4 {
         let k = ks[l];
         ix.contact_point[k] = cp[l];
         ix.normal[k] = n[l];
         ix.un[k] = un[l];
-        incs[js[l]] = ShearIncrement { shear: shear[l], ortho_axis: ortho_axis[l], twist_axis: twist_axis[l] };
     }
-    law4(ix, ks, js, &g, iter, laws)
+    let done = law4(ix, ks, js, &g, iter, laws);
+    // The increments only of the lanes whose law is still to apply (usually none).
+    if done != 0xf {
+        let (shear, ortho_axis, twist_axis) =
+            (shear.lane_vectors(), ortho_axis.lane_vectors(), twist_axis.lane_vectors());
+        for l in 0..4 {
+            if done & (1 << l) == 0 {
+                incs[js[l]] = ShearIncrement { shear: shear[l], ortho_axis: ortho_axis[l], twist_axis: twist_axis[l] };
+            }
+        }
+    }
+    done
 }
 
 /// What `law4` reads of the four lanes' geometry: centres, then the new normal, overlap and
@@ -139,6 +148,7 @@ mod tests {
     use crate::contact::{update_geometry, PairState};
     use crate::interactions::Interactions;
     use crate::math::{Quat, Vec3};
+    use crate::scene::Bodies;
 
     /// Pseudo-random numbers in [-1, 1) (xorshift; the test needs no crate).
     struct Noise(u64);
@@ -154,35 +164,15 @@ mod tests {
         }
     }
 
-    /// `n` spheres at random in a few millimetres, most of them touching some others.
-    struct RandomBodies {
-        pos: Vec<Vec3>,
-        vel: Vec<Vec3>,
-        ang_vel: Vec<Vec3>,
-        radius: Vec<f64>,
-        ori: Vec<Quat>,
-        material: Vec<usize>,
-    }
-
-    impl RandomBodies {
-        fn new(rng: &mut Noise, n: usize) -> Self {
-            let pos = (0..n).map(|_| rng.vec(3e-3)).collect();
-            let vel = (0..n).map(|_| rng.vec(0.2)).collect();
-            let ang_vel = (0..n).map(|_| rng.vec(50.0)).collect();
-            let radius = (0..n).map(|_| 1e-3 * (1.5 + rng.next())).collect();
-            RandomBodies { pos, vel, ang_vel, radius, ori: vec![Quat::IDENTITY; n], material: vec![0; n] }
-        }
-
-        fn kinematics(&self) -> Kinematics<'_> {
-            Kinematics {
-                pos: &self.pos,
-                vel: &self.vel,
-                ang_vel: &self.ang_vel,
-                ori: &self.ori,
-                radius: &self.radius,
-                material: &self.material,
-            }
-        }
+    /// `n` spheres at random in a few millimetres, most of them touching some others (only
+    /// the columns the contact pass reads).
+    fn random_bodies(rng: &mut Noise, n: usize) -> Bodies {
+        let pos = (0..n).map(|_| rng.vec(3e-3)).collect();
+        let vel = (0..n).map(|_| rng.vec(0.2)).collect();
+        let ang_vel = (0..n).map(|_| rng.vec(50.0)).collect();
+        let radius = (0..n).map(|_| 1e-3 * (1.5 + rng.next())).collect();
+        let (ori, material) = (vec![Quat::IDENTITY; n], vec![0; n]);
+        Bodies { pos, vel, ang_vel, radius, ori, material, ..Default::default() }
     }
 
     /// Four lanes of every kind give `update_geometry`'s bits in every field it writes and
@@ -190,7 +180,7 @@ mod tests {
     fn same_as_scalar<W: Wide>() {
         let mut rng = Noise(0x9e37_79b9_7f4a_7c15);
         let n = 40;
-        let bodies = RandomBodies::new(&mut rng, n);
+        let bodies = random_bodies(&mut rng, n);
         let b = bodies.kinematics();
         let mut c = Interactions::default();
         for i in 0..n as u32 {
@@ -204,8 +194,11 @@ mod tests {
         let slots = c.len();
         let mut incs = vec![ShearIncrement::default(); slots];
         for base in (0..slots - 8).step_by(8) {
+            // (At iter 0, every slot's `iter_made_real`, each lane counts as made in this step:
+            // no lane's law is applied, so every increment is handed on.)
             let mut laws = [ContactForces::default(); 8];
-            geometry4::<W>(&mut c.slots(), base, [0, 2, 3, 7], &b, dt, 0, &mut incs[base..], &mut laws);
+            let done = geometry4::<W>(&mut c.slots(), base, [0, 2, 3, 7], &b, dt, 0, &mut incs[base..], &mut laws);
+            assert_eq!(done, 0);
         }
         let mut ix = scalar.slots();
         for base in (0..slots - 8).step_by(8) {
@@ -238,7 +231,7 @@ mod tests {
         use crate::settings::LawSettings;
         let mut rng = Noise(0x2545_f491_4f6c_dd1d);
         let n = 200;
-        let bodies = RandomBodies::new(&mut rng, n);
+        let bodies = random_bodies(&mut rng, n);
         let b = bodies.kinematics();
         let iter = 5;
         let mut c = Interactions::default();
@@ -286,6 +279,14 @@ mod tests {
                 let inc = update_geometry(&mut ix, k, &p, dt, false, false);
                 if !done[k] {
                     off += 1;
+                    // Its increment is handed on to `apply_law`.
+                    for (g, w) in [
+                        (incs[k].shear, inc.shear),
+                        (incs[k].ortho_axis, inc.ortho_axis),
+                        (incs[k].twist_axis, inc.twist_axis),
+                    ] {
+                        assert_eq!(bits(g), bits(w), "slot {k}");
+                    }
                     assert_eq!(bits(c.shear_force[k]), bits(before.shear_force[k]), "slot {k}");
                     assert_eq!(bits(c.normal_force[k]), bits(before.normal_force[k]), "slot {k}");
                     continue;

@@ -4,7 +4,7 @@
 mod common;
 use common::*;
 use predicates::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 fn json_of(out: &[u8]) -> serde_json::Value {
     serde_json::from_slice(out).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(out)))
@@ -17,20 +17,6 @@ fn matrix(out: &Path, extra: &[&str]) -> assert_cmd::Command {
     // A matrix that hangs (a task Slurm never starts) fails its test instead of stalling CI.
     c.timeout(std::time::Duration::from_secs(600));
     c
-}
-
-/// Cancels, when its test ends (passing or panicking), every Slurm array submitted into a matrix
-/// directory: a failed test must not leave tasks queued ahead of the next run's tests.
-struct CancelOnDrop(PathBuf);
-
-impl Drop for CancelOnDrop {
-    fn drop(&mut self) {
-        let Ok(text) = std::fs::read_to_string(self.0.join("slurm-submissions.json")) else { return };
-        let Ok(subs) = serde_json::from_str::<serde_json::Value>(&text) else { return };
-        for job in subs.as_array().into_iter().flatten().filter_map(|s| s["job_id"].as_str()) {
-            let _ = std::process::Command::new("scancel").arg(job).status();
-        }
-    }
 }
 
 /// The whole queue, for a failure message: a task that never starts is most often one that
@@ -354,10 +340,13 @@ fn references_are_recorded_from_a_matrix_as_far_as_it_has_run() {
         predicate::str::contains("b-bonded-tension-break: job 1 not finished")
             .and(predicate::str::contains("1 recorded, 1 not finished yet (b-bonded-tension-break)")),
     );
-    assert!(refs.join("a-bonded-compression").is_dir());
+    // The finished one is recorded whole (its stamp and its trace), and stays as it is.
+    let recorded = |f: &str| std::fs::read(refs.join("a-bonded-compression").join(f)).unwrap();
+    let partial = (recorded("stamp.json"), recorded("trace-digests.json"));
     assert!(!refs.join("b-bonded-tension-break").exists());
     std::fs::write(&job, kept).unwrap();
     refresh().assert().code(0);
+    assert_eq!((recorded("stamp.json"), recorded("trace-digests.json")), partial);
     let empty = tempfile::tempdir().unwrap();
     let mut v = dempar();
     v.current_dir(repo())

@@ -103,11 +103,27 @@ fn check(sw: &Value, out: &Path, param: &str, n: usize) -> Vec<Value> {
     assert_eq!(rows.len(), 1 + n);
     let cols = rows[0].split(',').count();
     assert!(rows.iter().all(|r| r.split(',').count() == cols), "{csv}");
+    // Each row is its point, in order.
+    let header: Vec<&str> = rows[0].split(',').collect();
+    let col = |row: &str, name: &str| {
+        row.split(',').nth(header.iter().position(|h| *h == name).unwrap()).unwrap().to_string()
+    };
+    for (row, p) in rows[1..].iter().zip(&points) {
+        assert_eq!(col(row, "engine"), p["engine"].as_str().unwrap(), "{row}");
+        assert_eq!(col(row, "param"), param, "{row}");
+        assert_eq!(col(row, "dir"), p["dir"].as_str().unwrap(), "{row}");
+        for k in ["value", "peak_stress", "peak_stress_rel_err", "curve_distance"] {
+            assert_eq!(col(row, k).parse::<f64>().unwrap(), num(p, k), "{k} in {row}");
+        }
+    }
 
     let svg = std::fs::read_to_string(out.join("pareto.svg")).unwrap();
     well_formed(&svg);
     assert!(svg.contains("Pareto front") && svg.contains("wall time"));
-    assert!(svg.matches("<circle").count() >= n, "a marker per point");
+    // A marker per point in each of the two plots: our engine's circles, YADE's squares (the
+    // Pareto front's rings are circles too, of another radius).
+    let markers = svg.matches(r#"r="3.5""#).count() + svg.matches(r#"width="7" height="7""#).count();
+    assert_eq!(markers, 2 * n, "a marker per point in each plot");
     points
 }
 
@@ -172,6 +188,7 @@ fn dt_factor_sweep_both_engines_and_report() {
     assert!(num(r8, "peak_stress_rel_err") > 0.0, "a doubled time step changes the peak");
     // Our engine and YADE at the same (coarser) setting: the same numbers, so the same errors.
     for k in ["peak_stress", "peak_stress_rel_err", "curve_distance", "steps"] {
+        assert!(r8[k].is_number(), "{k}: {}", r8[k]);
         assert_eq!(r8[k], y8[k], "{k}: rust {} yade {}", r8[k], y8[k]);
     }
 
@@ -245,6 +262,7 @@ fn a_sweep_on_slurm_is_the_local_sweep() {
     let mut on_slurm = args.to_vec();
     on_slurm.extend(["--backend", "slurm"]);
     let out = tmp.path().join("slurm");
+    let _cancel = CancelOnDrop(out.clone());
     let slurm = sweep(&on_slurm, &out);
     check(&slurm, &out, "damping", 2);
     let plan: Value = serde_json::from_str(&std::fs::read_to_string(out.join("jobs/plan.json")).unwrap()).unwrap();
@@ -271,6 +289,7 @@ fn a_sweep_submitted_again_keeps_the_array_of_the_attempt_that_stopped() {
     }
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("sw");
+    let _cancel = CancelOnDrop(out.clone());
     let args = ["--param", "damping=0.2,0.4", "--reference-dt-factor", "0.5", "--backend", "slurm"];
     let held = dempar()
         .current_dir(repo())
@@ -307,7 +326,7 @@ fn bad_param_input_exits_2() {
         (&["--param", "damping=1"], "--param damping=1: 1 is out of range"),
         (&["--param", "d_min=-0.001"], "--param d_min=-0.001: -0.001 is out of range"),
         (&["--param", "dt_factor=0.2,0.2"], "0.2 is given twice"),
-        (&["--param", "d_min=0.01"], "--param d_min=0.01: "),
+        (&["--param", "d_min=0.01"], "d_max: 0.004 m is below d_min = 0.01 m"),
         (&["--param", "dt_factor=0.5", "--engines", "rust,ours"], "--engines rust,ours: unknown engine \"ours\""),
         (&["--param", "dt_factor=0.5", "--reference-dt-factor", "3"], "--reference-dt-factor 3: out of range"),
     ];
@@ -317,7 +336,9 @@ fn bad_param_input_exits_2() {
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(stderr.contains(expected), "{args:?}: expected {expected:?} in {stderr:?}");
-        assert!(!out.exists(), "{args:?}: nothing is written");
+        // Neither the results nor their staging, nor the lock.
+        let written: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert!(written.is_empty(), "{args:?}: nothing is written, but {written:?}");
     }
     // A case without a loading test, and a sweep directory that is not one.
     let o = dempar()

@@ -113,3 +113,21 @@ pub fn state_bits(sim: &dempar_engine::Simulation) -> (Vec<u64>, usize) {
     }
     (bits, sim.breaks.len())
 }
+
+/// Cancels, when its test ends (passing or panicking), every Slurm array submitted into a matrix
+/// directory: a failed test must not leave tasks queued ahead of the next run's tests. For a
+/// sweep's directory, its matrix is `jobs/`, in the staging `DIR.partial` until it is done.
+pub struct CancelOnDrop(pub PathBuf);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        let staging = self.0.with_file_name(format!("{}.partial", self.0.file_name().unwrap().to_string_lossy()));
+        for dir in [self.0.clone(), self.0.join("jobs"), staging.clone(), staging.join("jobs")] {
+            let Ok(text) = std::fs::read_to_string(dir.join("slurm-submissions.json")) else { continue };
+            let Ok(subs) = serde_json::from_str::<serde_json::Value>(&text) else { continue };
+            for job in subs.as_array().into_iter().flatten().filter_map(|s| s["job_id"].as_str()) {
+                let _ = std::process::Command::new("scancel").arg(job).status();
+            }
+        }
+    }
+}

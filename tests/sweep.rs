@@ -267,7 +267,19 @@ fn a_sweep_on_slurm_is_the_local_sweep() {
     check(&slurm, &out, "damping", 2);
     let plan: Value = serde_json::from_str(&std::fs::read_to_string(out.join("jobs/plan.json")).unwrap()).unwrap();
     assert_eq!(plan["jobs"].as_array().unwrap().len(), 3, "the reference and two settings: {plan}");
-    assert!(out.join("jobs/slurm-job.json").is_file(), "submitted as an array");
+    // Submitted once, as one array of the plan's three jobs, which Slurm knows as such.
+    let read = |f: &str| -> Value { serde_json::from_str(&std::fs::read_to_string(out.join("jobs").join(f)).unwrap()).unwrap() };
+    let sub = read("slurm-job.json");
+    let job = sub["job_id"].as_str().unwrap();
+    assert!(!job.is_empty() && job.chars().all(|c| c.is_ascii_digit()), "{sub}");
+    assert_eq!(sub["indices"], serde_json::json!([0, 1, 2]), "{sub}");
+    let hashes: Vec<Value> = plan["jobs"].as_array().unwrap().iter().map(|j| j["hash"].clone()).collect();
+    assert_eq!(sub["hashes"], Value::Array(hashes), "{sub}");
+    assert_eq!(read("slurm-submissions.json"), serde_json::json!([sub]), "one submission");
+    let shown = std::process::Command::new("scontrol").args(["show", "job", "-o", job]).output().unwrap();
+    let shown = String::from_utf8_lossy(&shown.stdout);
+    assert!(shown.contains(&format!("ArrayJobId={job} ")), "{shown}");
+    assert_eq!(shown.lines().count(), 3, "three tasks: {shown}");
     let figures = |sw: &Value| {
         let mut points = sw["points"].clone();
         for p in points.as_array_mut().unwrap() {

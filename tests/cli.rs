@@ -156,8 +156,21 @@ fn a_real_divergence_fails_the_verdict_and_names_the_first_step() {
         serde_json::from_str(&std::fs::read_to_string(out.join("verdict.json")).unwrap()).unwrap();
     assert_eq!(v["pass"], false);
     let m = &v["cases"][0]["metrics"];
-    assert!(m["first_divergent_step"].as_u64().is_some(), "{m}");
+    // The first step whose bodies differ, not step 0 (which is where a dt, mass or inertia
+    // mismatch shows): the traces are the same bodies at every recorded step before it.
+    let n = m["first_divergent_step"].as_u64().unwrap_or_else(|| panic!("{m}"));
+    assert!(n > 0, "{m}");
+    assert!(m["first_divergence"].as_str().unwrap().starts_with(&format!("step {n}: body ")), "{m}");
     assert!(m["max_rel_position_diff"].as_f64().unwrap() > 0.0);
+    let trace = |who: &str| dempar::results::trace::Trace::read(&out.join("case").join(who)).unwrap();
+    let (rust, yade) = (trace("rust"), trace("yade"));
+    for (r, y) in rust.steps.iter().zip(&yade.steps) {
+        assert_eq!(r.step, y.step);
+        assert_eq!(r.bodies == y.bodies, r.step < n, "step {} (first divergent {n})", r.step);
+        if r.step >= n {
+            break;
+        }
+    }
 }
 
 #[test]

@@ -55,6 +55,8 @@ fn a_users_yade_curve_in_other_units_matches_the_run_it_was_made_from() {
     for k in ["peak_stress_rel_err", "strain_at_peak_rel_err", "modulus_rel_err", "curve_distance", "energy_rel_err"] {
         assert!(c[k].as_f64().unwrap() < 1e-12, "{k}: {c}");
     }
+    // Every data row of the user's file was read (b is the run the rows were made from).
+    assert_eq!(c["a"]["points"].as_u64().unwrap() as usize, points().len(), "{c}");
     assert_eq!(c["b"]["points"].as_u64().unwrap() as usize, points().len());
     assert!(d.path().join("c/overlay.svg").is_file() && d.path().join("c/compare.json").is_file());
 }

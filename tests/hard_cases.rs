@@ -70,6 +70,13 @@ fn hard_case_suite_behaves_as_expected_in_both_engines() {
         assert_eq!(yade, expected, "{name}: YADE is {yade}, expected {expected}: {}", c["yade"]);
         assert_eq!(c["engines_agree"], Value::Bool(rust == yade), "{name}");
         assert_eq!(c["as_expected"], Value::Bool(true), "{name}: {c}");
+        // The two cases that state an energy bound state it (so the check below runs).
+        let stated = match name {
+            "dt-0.9-critical" => Some(1e-9),
+            "undamped-pair-1e6" => Some(1e-2),
+            _ => None,
+        };
+        assert_eq!(c["energy_bound"].as_f64(), stated, "{name}: energy_bound {}", c["energy_bound"]);
         if let Some(bound) = c["energy_bound"].as_f64() {
             for who in ["rust", "yade"] {
                 for k in ["energy_balance_error", "energy_lost"] {
@@ -164,5 +171,8 @@ fn a_stress_free_overlapping_start_is_not_taken_for_a_blow_up() {
         .assert()
         .code(0);
     let meta: Value = serde_json::from_str(&std::fs::read_to_string(out.join("meta.json")).unwrap()).unwrap();
+    // It ran its 300 steps, not stopped early for any reason (complete alone would also be a
+    // post-peak or strain-limit stop).
     assert_eq!(meta["complete"], true);
+    assert_eq!((meta["steps"].as_u64(), meta["stop_reason"].as_str()), (Some(300), Some("max_steps")), "{meta}");
 }

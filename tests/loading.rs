@@ -8,17 +8,28 @@ mod common;
 use common::*;
 use std::path::Path;
 
-const FILES: [&str; 9] = [
-    "curve.csv",
-    "events.csv",
+const FILES: [&str; 10] = [
     "meta.json",
     "summary.json",
+    "curve.csv",
+    "events.csv",
     "snapshots/start/bodies.csv",
+    "snapshots/start/contacts.csv",
     "snapshots/peak/bodies.csv",
-    "snapshots/post-peak/bodies.csv",
     "snapshots/peak/contacts.csv",
+    "snapshots/post-peak/bodies.csv",
     "snapshots/post-peak/contacts.csv",
 ];
+
+/// What a run's meta.json or summary.json says of its run, without what differs between the
+/// engines and between runs (which engine, its version, the times).
+fn run_figures(p: &Path) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+    for k in ["engine", "engine_version", "wall_s", "steps_per_s"] {
+        v.as_object_mut().unwrap().remove(k);
+    }
+    v
+}
 
 fn run(case: &str, engine: &str, out: &Path) -> serde_json::Value {
     dempar()
@@ -51,6 +62,7 @@ fn same_table(a: &Path, b: &Path) {
     assert_eq!(la[0], lb[0], "{}: columns differ", a.display());
     assert_eq!(la.len(), lb.len(), "{}: row counts differ", a.display());
     for (k, (ra, rb)) in la.iter().zip(&lb).enumerate().skip(1) {
+        assert_eq!(ra.split(',').count(), rb.split(',').count(), "{} line {}: field counts differ", a.display(), k + 1);
         for (x, y) in ra.split(',').zip(rb.split(',')) {
             match (x.parse::<f64>(), y.parse::<f64>()) {
                 (Ok(u), Ok(v)) => assert_eq!(u, v, "{} line {}: {x} vs {y}", a.display(), k + 1),
@@ -82,7 +94,10 @@ fn small_compression_and_tension_end_past_the_peak_with_yades_numbers() {
         for k in ["spheres", "bonds_initial", "peak_stress", "steps"] {
             assert_eq!(s[k], sy[k], "{case}: {k}");
         }
-        for f in ["curve.csv", "events.csv", "snapshots/peak/contacts.csv", "snapshots/post-peak/bodies.csv"] {
+        for f in ["meta.json", "summary.json"] {
+            assert_eq!(run_figures(&r.join(f)), run_figures(&y.join(f)), "{case}: {f}");
+        }
+        for f in FILES.iter().filter(|f| f.ends_with(".csv")) {
             same_table(&r.join(f), &y.join(f));
         }
     }

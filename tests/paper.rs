@@ -31,6 +31,9 @@ fn paper_scale_compression_and_tension_match_live_yade() {
     .assert()
     .code(0);
     let p = json_of(&a.get_output().stdout);
+    // YADE ran for both cases (not read from the references, which the rows are compared with below).
+    let sources = p["yade_source"].as_array().unwrap();
+    assert!(sources.len() == 2 && sources.iter().all(|s| s[1] == "live"), "{}", p["yade_source"]);
     let agreement = p["agreement"].as_array().unwrap();
     assert_eq!(agreement.len(), 2, "{p}");
     for g in agreement {

@@ -37,9 +37,25 @@ fn unit_and_multibody_cases_agree_bit_for_bit_with_live_yade() {
     assert_eq!(v["yade"]["version"], "2023.02a");
     assert_eq!(v["yade"]["mode"], "live");
     let cases = v["cases"].as_array().unwrap();
-    assert!(cases.len() >= 13, "{} cases", cases.len());
+    // Every case of the three folders is in the verdict.
+    let files: usize = ["unit", "multibody", "specimen"]
+        .iter()
+        .map(|d| {
+            let dir = std::fs::read_dir(r.join("fixtures/cases").join(d)).unwrap();
+            dir.filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "json")).count()
+        })
+        .sum();
+    assert!(files >= 13, "{files} case files");
+    assert_eq!(cases.len(), files, "a verdict row per case file");
     for c in cases {
         let m = &c["metrics"];
+        // Steps were compared: all those recorded, and more than the starting state.
+        let recorded = dempar::results::trace::Trace::read(&out.path().join(c["name"].as_str().unwrap()).join("rust"))
+            .unwrap()
+            .steps
+            .len();
+        assert!(recorded >= 2, "{}: {recorded} steps recorded", c["name"]);
+        assert_eq!(m["steps_compared"].as_u64(), Some(recorded as u64), "{}", c["name"]);
         assert_eq!(c["pass"], true, "{}: {}", c["name"], c);
         assert_eq!(m["max_rel_force_diff"], 0.0, "{}", c["name"]);
         assert_eq!(m["max_rel_position_diff"], 0.0, "{}", c["name"]);

@@ -112,37 +112,65 @@ fn recorded_references_still_match_a_fresh_yade_run() {
         .assert()
         .code(0);
     let committed = repo().join("fixtures/reference");
+    // A reference for every case of ALL, no more, no fewer.
+    let mut names: Vec<String> = std::fs::read_dir(fresh.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, case_stems(), "the refresh's references against the case files");
+    let json = |path: &std::path::Path, volatile: &[&str]| {
+        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        for k in volatile {
+            v.as_object_mut().unwrap().remove(*k);
+        }
+        v
+    };
     let mut n = 0;
-    for e in std::fs::read_dir(fresh.path()).unwrap() {
-        let name = e.unwrap().file_name();
-        let (a, b) = (fresh.path().join(&name), committed.join(&name));
-        for f in [
-            "stamp.json",
-            "trace-digests.json",
-            "curve.csv",
-            "events.csv",
-            "snapshots/peak/contacts.csv",
-            "snapshots/post-peak/bodies.csv",
-        ] {
-            if a.join(f).exists() {
-                let mut x = std::fs::read_to_string(a.join(f)).unwrap();
-                let mut y = std::fs::read_to_string(b.join(f)).unwrap_or_default();
-                if f == "trace-digests.json" {
-                    // The wall time in the recorded meta differs run to run; the digests must not.
-                    let strip = |s: &str| {
-                        let mut v: serde_json::Value = serde_json::from_str(s).unwrap();
+    for name in &names {
+        let (a, b) = (fresh.path().join(name), committed.join(name));
+        let kind = json(&a.join("stamp.json"), &[])["kind"].as_str().unwrap().to_string();
+        let files: Vec<&str> = match kind.as_str() {
+            "parity" => vec!["stamp.json", "trace-digests.json"],
+            "loading" => std::iter::once("stamp.json").chain(dempar::results::references::LOADING_FILES).collect(),
+            k => panic!("{name}: a reference of kind {k}"),
+        };
+        for f in files {
+            let what = format!("{name}/{f}: the recorded reference no longer matches YADE");
+            match f {
+                // The wall times differ run to run; nothing else may.
+                "trace-digests.json" => {
+                    let strip = |p: &std::path::Path| {
+                        let mut v = json(p, &[]);
                         v["meta"]["wall_s"] = 0.into();
-                        v.to_string()
+                        v
                     };
-                    x = strip(&x);
-                    y = strip(&y);
+                    assert_eq!(strip(&a.join(f)), strip(&b.join(f)), "{what}");
                 }
-                assert_eq!(x, y, "{}/{f}: the recorded reference no longer matches YADE", name.to_string_lossy());
-                n += 1;
+                "meta.json" | "summary.json" => {
+                    let volatile = ["wall_s", "steps_per_s"];
+                    assert_eq!(json(&a.join(f), &volatile), json(&b.join(f), &volatile), "{what}");
+                }
+                _ => assert!(std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(), "{what}"),
             }
+            n += 1;
         }
     }
     assert!(n >= all_cases() * 2, "{n} files compared");
+}
+
+/// The names of the case files in ALL (a case's reference is named after its file), sorted.
+fn case_stems() -> Vec<String> {
+    let mut stems: Vec<String> = ALL
+        .iter()
+        .flat_map(|d| std::fs::read_dir(repo().join(d)).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    stems.sort();
+    stems
 }
 
 /// The recorded YADE run the engine's p03 test reads (fixtures/yade-records/p03-shear) is what

@@ -268,7 +268,9 @@ fn a_sweep_on_slurm_is_the_local_sweep() {
     let plan: Value = serde_json::from_str(&std::fs::read_to_string(out.join("jobs/plan.json")).unwrap()).unwrap();
     assert_eq!(plan["jobs"].as_array().unwrap().len(), 3, "the reference and two settings: {plan}");
     // Submitted once, as one array of the plan's three jobs, which Slurm knows as such.
-    let read = |f: &str| -> Value { serde_json::from_str(&std::fs::read_to_string(out.join("jobs").join(f)).unwrap()).unwrap() };
+    let read = |f: &str| -> Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join("jobs").join(f)).unwrap()).unwrap()
+    };
     let sub = read("slurm-job.json");
     let job = sub["job_id"].as_str().unwrap();
     assert!(!job.is_empty() && job.chars().all(|c| c.is_ascii_digit()), "{sub}");

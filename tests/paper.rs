@@ -108,3 +108,78 @@ fn paper_scale_compression_and_tension_match_live_yade() {
     // Nothing ran: no run directory at all (the rows are the references').
     assert!(!r.path().join("runs").exists(), "an engine ran");
 }
+
+/// `paper --engines yade --yade recorded` over every recorded paper reference, with no YADE:
+/// each row is its reference's summary, the d_min trends wait for the d_min 0.125 mm cases
+/// (not recorded), and the other nine trends are judged as the README's "Against the paper's
+/// statements" reads them (a change in the judging, or in a reference, must change both).
+/// Exit 1: a judged trend does not hold.
+#[test]
+fn the_recorded_references_alone_give_the_paper_rows_and_the_readmes_trends() {
+    let refs = repo().join("fixtures/reference/paper");
+    let mut names: Vec<String> =
+        std::fs::read_dir(&refs).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    assert_eq!(names.len(), 18, "{names:?}");
+    let mut args = vec!["--engines", "yade", "--yade", "recorded"];
+    for n in &names {
+        args.extend(["--only", n.as_str()]);
+    }
+    let d = tempfile::tempdir().unwrap();
+    let a = paper(d.path(), &args).env("DEMPAR_YADE", "/nonexistent/yade").assert().code(1);
+    let p = json_of(&a.get_output().stdout);
+    assert!(!d.path().join("runs").exists(), "an engine ran");
+    let sources = p["yade_source"].as_array().unwrap();
+    assert!(sources.len() == 18 && sources.iter().all(|s| s[1] == "recorded"), "{}", p["yade_source"]);
+    let rows = p["rows"].as_array().unwrap();
+    let mut row_cases: Vec<&str> = rows.iter().map(|r| r["case"].as_str().unwrap()).collect();
+    row_cases.sort();
+    assert_eq!(row_cases, names);
+    for r in rows {
+        let case = r["case"].as_str().unwrap();
+        assert_eq!(r["engine"], "yade", "{case}");
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(refs.join(case).join("summary.json")).unwrap()).unwrap();
+        for (row, summary) in [
+            ("spheres", "spheres"),
+            ("bonds", "bonds_initial"),
+            ("coordination_start", "coordination_start"),
+            ("peak_stress", "peak_stress"),
+            ("strain_at_peak", "strain_at_peak"),
+            ("broken_bonds_at_peak", "bonds_broken_at_peak"),
+            ("steps", "steps"),
+        ] {
+            assert_eq!(r[row], s[summary], "{case}: {row}");
+        }
+        assert_eq!(r["post_peak_reached"], s["stop_reason"] == "post_peak", "{case}");
+    }
+    let verdicts: Vec<(String, bool, bool)> = p["trends"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| {
+            assert_eq!(t["engine"], "yade", "{t}");
+            (t["name"].as_str().unwrap().to_string(), t["judged"] == true, t["holds"] == true)
+        })
+        .collect();
+    let expected: [(&str, bool, bool); 11] = [
+        ("compression: strength rises with p", true, false),
+        ("compression: stiffness rises with p", true, true),
+        ("compression: brittleness rises with p", true, false),
+        ("tension: strength rises with p", true, true),
+        ("tension: stiffness rises with p", true, true),
+        ("tension: brittleness rises with p", true, true),
+        ("compression: the peak stays within +-10% over the d_min series", false, false),
+        ("tension: strength falls as d_min falls", false, false),
+        ("3D is more ductile than 2D in compression", true, false),
+        ("the three-phase (ITZ) specimen differs from the two-phase one", true, true),
+        ("compression cracks are vertical or inclined", true, false),
+    ];
+    assert_eq!(verdicts.len(), expected.len(), "{verdicts:?}");
+    for ((name, judged, holds), (start, j, h)) in verdicts.iter().zip(expected) {
+        assert!(name.starts_with(start), "{name} where {start} was expected");
+        assert_eq!((*judged, *holds), (j, h), "{name}: (judged, holds)");
+    }
+    let unjudged = p["trends"].as_array().unwrap().iter().filter(|t| t["judged"] == false);
+    assert!(unjudged.clone().all(|t| t["evidence"].as_str().unwrap().contains("d_min 0.125 mm: not run")));
+}

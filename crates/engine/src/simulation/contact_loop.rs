@@ -344,7 +344,12 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     // 3122 against 3323 steps/s, eight alternating runs each. So columns laid out for lanes are
     // not the lever here: the law is not waiting on its loads. Measured again on 2026-12-18 with
     // the lanes unpacked by direct calls, as the 3D law needs them (through an array `map` the
-    // 3D one ran at half speed): still 8% slower, 3380 against 3665 steps/s, six runs each.)
+    // 3D one ran at half speed): still 8% slower, 3380 against 3665 steps/s, six runs each.
+    // Nor does interleaving help: the laws of the slots before each group of four run right
+    // after the next group's geometry, so that their scalar work overlaps its square root and
+    // divisions (in container order, same digest): 3264-3402 against 3498-3661 steps/s, six
+    // alternating runs each; after every second group, 3504-3589 against 3547-3707, five runs.
+    // 2026-12-18, tenth session.)
     if walls == 0 {
         // (Written out rather than through `sphere_law`: the same code as before walls, which
         // measured a few instructions per contact fewer.)

@@ -255,16 +255,20 @@ fn bench_on_two_threads_runs_both_engines_on_two_threads() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    let case = repo().join("fixtures/cases/specimen/standstill-2d.json");
+    // The bench's 2D specimen (4216 spheres): on a 241-sphere one, a step's parts take
+    // microseconds, and the calling thread had done both before the other woke (threads_seen 1).
+    let case = repo().join("fixtures/cases/bench/compression-2d-p95.json");
     let a = dempar()
         .arg("bench")
         .arg(&case)
-        .args(["--steps", "100", "--threads", "2", "--json", "--out"])
+        .args(["--steps", "300", "--threads", "2", "--json", "--out"])
         .arg(d.path())
         .assert()
         .code(0);
     let b: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
     assert_eq!(b["rust"]["threads"], 2);
+    // Both of ours computed (what was asked for is only an echo of the flag).
+    assert_eq!(b["rust"]["threads_seen"], 2, "{}", b["rust"]);
     assert_eq!(b["yade"]["threads"], 2);
     assert_eq!(b["rust"]["interactions"], b["yade"]["interactions"]);
 }

@@ -17,6 +17,8 @@ fn run(case_path: &str, steps: u64, threads: usize) -> (Vec<u64>, usize) {
     for _ in 1..steps {
         sim.step();
     }
+    // That many threads computed (not only were asked for).
+    assert_eq!(sim.threads_seen(), threads, "threads that computed a contact pass");
     common::state_bits(&sim)
 }
 

@@ -345,8 +345,13 @@ fn bench_cmd(
         return Ok(Outcome::Pass);
     }
     for e in [&b.rust, &b.yade] {
+        // Ours says how many threads really computed when that is fewer than asked for.
+        let seen = match e.threads_seen {
+            Some(n) if n < e.threads => format!(" ({n} of them computed)"),
+            _ => String::new(),
+        };
         println!(
-            "{:<5} {} threads, {} bodies, {} interactions: {:.1} steps/s, {:.1} ns per interaction-step ({:.2} s)",
+            "{:<5} {} threads{seen}, {} bodies, {} interactions: {:.1} steps/s, {:.1} ns per interaction-step ({:.2} s)",
             e.engine, e.threads, e.bodies, e.interactions, e.steps_per_s, e.ns_per_interaction_step, e.wall_s
         );
     }

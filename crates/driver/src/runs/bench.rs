@@ -41,6 +41,10 @@ pub struct EngineBench {
     /// How many times our collider ran during the timed steps (ours only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub collider_runs: Option<u64>,
+    /// How many threads computed parts of the contact passes (ours only): measured, where
+    /// `threads` is what was asked for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threads_seen: Option<u32>,
 }
 
 impl EngineBench {
@@ -134,6 +138,7 @@ pub fn bench_rust_with(
         cpu_s: cpu,
         state_digest: state_digest(&sim),
         collider_runs: Some(sim.collider().runs - runs0),
+        threads_seen: Some(sim.threads_seen() as u32),
     }
     .finish())
 }

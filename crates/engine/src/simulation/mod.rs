@@ -96,6 +96,8 @@ pub struct Simulation {
     /// Worker threads for the contact and integration passes; None: this thread only.
     pool: Option<rayon::ThreadPool>,
     threads: usize,
+    /// The pool's threads that have computed a part of a contact pass (bit i: thread i).
+    workers_seen: u64,
 }
 
 /// One step's per-slot results, passed from the contact pass to the accumulation pass.
@@ -182,6 +184,7 @@ impl Simulation {
             planar_known: false,
             pool: None,
             threads: 1,
+            workers_seen: 0,
         }
     }
 
@@ -214,11 +217,21 @@ impl Simulation {
             Some(rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?)
         };
         self.threads = threads.max(1);
+        self.workers_seen = 0;
         Ok(())
     }
 
     pub fn threads(&self) -> usize {
         self.threads
+    }
+
+    /// How many threads have computed a part of a step's contact pass so far: measured, not
+    /// the number asked for (1 on one thread, where there is no pool).
+    pub fn threads_seen(&self) -> usize {
+        if self.pool.is_none() {
+            return 1;
+        }
+        self.workers_seen.count_ones() as usize
     }
 
     /// Appends a wall (YADE: `O.bodies.append(utils.wall(...))` after all spheres). Returns its
@@ -419,10 +432,11 @@ impl Simulation {
                 slots.into_iter().zip(split_at_cuts(sums, &sc.body_bounds, ForceSums::split_at)).collect();
             let count = std::sync::atomic::AtomicUsize::new(0);
             let first_wall = wall_sums.first;
-            let finished = run_parts(parts, |part| {
+            let (finished, workers) = run_parts(parts, |part| {
                 let mut none = ForceSums { first: first_wall, force: &mut [], torque: &mut [] };
                 count.fetch_add(contacts(part, &mut none), std::sync::atomic::Ordering::Relaxed);
             });
+            self.workers_seen |= workers;
             self.balance_contact_ranges(&finished);
             self.add_wall_shares();
             count.into_inner()

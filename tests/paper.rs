@@ -109,11 +109,11 @@ fn paper_scale_compression_and_tension_match_live_yade() {
     assert!(!r.path().join("runs").exists(), "an engine ran");
 }
 
-/// `paper --engines yade --yade recorded` over every recorded paper reference, with no YADE:
-/// each row is its reference's summary, the d_min trends wait for the d_min 0.125 mm cases
-/// (not recorded), and the other nine trends are judged as the README's "Against the paper's
-/// statements" reads them (a change in the judging, or in a reference, must change both).
-/// Exit 1: a judged trend does not hold.
+/// `paper --engines yade --yade recorded` on the whole paper, with no YADE: the cases recorded
+/// give their rows (each its reference's summary), the two never recorded (d_min 0.125 mm, a day
+/// of YADE) are said and left out, the d_min trends wait for them, and the other nine trends are
+/// judged as the README's "Against the paper's statements" reads them (a change in the judging,
+/// or in a reference, must change both). Exit 1: a judged trend does not hold.
 #[test]
 fn the_recorded_references_alone_give_the_paper_rows_and_the_readmes_trends() {
     let refs = repo().join("fixtures/reference/paper");
@@ -121,16 +121,25 @@ fn the_recorded_references_alone_give_the_paper_rows_and_the_readmes_trends() {
         std::fs::read_dir(&refs).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     names.sort();
     assert_eq!(names.len(), 18, "{names:?}");
-    let mut args = vec!["--engines", "yade", "--yade", "recorded"];
-    for n in &names {
-        args.extend(["--only", n.as_str()]);
-    }
+    let missing = ["compression-2d-dmin0.125", "tension-2d-dmin0.125"];
     let d = tempfile::tempdir().unwrap();
-    let a = paper(d.path(), &args).env("DEMPAR_YADE", "/nonexistent/yade").assert().code(1);
+    let a = paper(d.path(), &["--engines", "yade", "--yade", "recorded"])
+        .env("DEMPAR_YADE", "/nonexistent/yade")
+        .assert()
+        .code(1);
     let p = json_of(&a.get_output().stdout);
+    let err = String::from_utf8_lossy(&a.get_output().stderr);
     assert!(!d.path().join("runs").exists(), "an engine ran");
     let sources = p["yade_source"].as_array().unwrap();
-    assert!(sources.len() == 18 && sources.iter().all(|s| s[1] == "recorded"), "{}", p["yade_source"]);
+    assert_eq!(sources.len(), 20, "{}", p["yade_source"]);
+    for s in sources {
+        let case = s[0].as_str().unwrap();
+        let want = if missing.contains(&case) { "not recorded" } else { "recorded" };
+        assert_eq!(s[1], want, "{case}");
+    }
+    for case in missing {
+        assert!(err.contains(&format!("paper: {case}: no recorded YADE reference")), "{err}");
+    }
     let rows = p["rows"].as_array().unwrap();
     let mut row_cases: Vec<&str> = rows.iter().map(|r| r["case"].as_str().unwrap()).collect();
     row_cases.sort();
@@ -182,4 +191,49 @@ fn the_recorded_references_alone_give_the_paper_rows_and_the_readmes_trends() {
     }
     let unjudged = p["trends"].as_array().unwrap().iter().filter(|t| t["judged"] == false);
     assert!(unjudged.clone().all(|t| t["evidence"].as_str().unwrap().contains("d_min 0.125 mm: not run")));
+}
+
+/// `--yade recorded` leaves out only a reference never made: a stale one (its case changed since)
+/// is an error, and so is a paper with no reference at all.
+#[test]
+fn a_stale_reference_or_none_at_all_stops_the_recorded_paper() {
+    let d = tempfile::tempdir().unwrap();
+    let refs = d.path().join("refs");
+    // Two references as recorded, then one of them made stale.
+    for case in ["tension-2d-dmin1", "compression-2d-dmin1"] {
+        let from = repo().join("fixtures/reference/paper").join(case);
+        std::fs::create_dir_all(refs.join(case)).unwrap();
+        for e in std::fs::read_dir(&from).unwrap() {
+            let e = e.unwrap();
+            if e.path().is_file() {
+                std::fs::copy(e.path(), refs.join(case).join(e.file_name())).unwrap();
+            }
+        }
+    }
+    let stale = "tension-2d-dmin1";
+    let stamp = refs.join(stale).join("stamp.json");
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stamp).unwrap()).unwrap();
+    v["case_sha256"] = serde_json::json!("0".repeat(64));
+    std::fs::write(&stamp, v.to_string()).unwrap();
+    // The case files themselves (not the whole paper's folder, whose 20 specimens take a minute
+    // to build).
+    let run = |cases: &[&str]| {
+        let files: Vec<String> = cases.iter().map(|c| format!("fixtures/cases/paper/{c}.json")).collect();
+        let mut args: Vec<&str> = files.iter().map(String::as_str).collect();
+        args.extend(["--engines", "yade", "--yade", "recorded", "--references", refs.to_str().unwrap()]);
+        let a = paper(&d.path().join("out"), &args).env("DEMPAR_YADE", "/nonexistent/yade").assert().code(2);
+        String::from_utf8_lossy(&a.get_output().stderr).to_string()
+    };
+    let err = run(&[stale, "compression-2d-dmin1"]);
+    assert!(err.contains(&format!("the recorded YADE reference of case \"{stale}\" is stale")), "{err}");
+    // tension-2d-p95 has no reference there at all.
+    let err = run(&["tension-2d-p95"]);
+    assert!(err.contains("no recorded YADE reference for case \"tension-2d-p95\""), "{err}");
+    assert!(!d.path().join("out").join("paper.json").exists());
+    // The one reference that is fine gives its paper.
+    let files = ["fixtures/cases/paper/compression-2d-dmin1.json"];
+    let mut args: Vec<&str> = files.to_vec();
+    args.extend(["--engines", "yade", "--yade", "recorded", "--references", refs.to_str().unwrap()]);
+    paper(&d.path().join("out"), &args).env("DEMPAR_YADE", "/nonexistent/yade").assert().success();
+    assert!(d.path().join("out").join("paper.json").exists());
 }

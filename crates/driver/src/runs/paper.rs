@@ -31,6 +31,8 @@ pub struct Request<'a> {
 enum YadeSideOf {
     Live,
     Recorded(PathBuf),
+    /// `--yade recorded` and no reference was ever recorded for it (a stale one is an error).
+    NotRecorded,
     None,
 }
 
@@ -95,14 +97,33 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
                 return Ok(YadeSideOf::None);
             }
             let recorded = references::find(c, &req.references).map(|(d, _)| d);
+            let never = !req.references.join(&c.name).join("stamp.json").exists();
             match (req.yade, recorded) {
                 (YadeMode::Live, _) => Ok(YadeSideOf::Live),
-                (YadeMode::Recorded, r) => r.map(YadeSideOf::Recorded),
+                (YadeMode::Recorded, Ok(d)) => Ok(YadeSideOf::Recorded(d)),
+                (YadeMode::Recorded, Err(_)) if never => Ok(YadeSideOf::NotRecorded),
+                (YadeMode::Recorded, Err(e)) => Err(e),
                 (YadeMode::Auto, Ok(d)) => Ok(YadeSideOf::Recorded(d)),
                 (YadeMode::Auto, Err(_)) => Ok(YadeSideOf::Live),
             }
         })
         .collect::<Result<_, DemparError>>()?;
+    // A paper from the references there are, when some were never recorded (the d_min
+    // 0.125 mm pair takes a day of YADE): their YADE rows are left out, and it says so. None at
+    // all is an error: nothing of YADE's would be in it.
+    if want_yade && !cases.is_empty() && sides.iter().all(|s| matches!(s, YadeSideOf::NotRecorded)) {
+        let (_, c) = &cases[0];
+        return Err(references::find(c, &req.references).err().expect("not recorded"));
+    }
+    for ((_, c), side) in cases.iter().zip(&sides) {
+        if matches!(side, YadeSideOf::NotRecorded) {
+            eprintln!(
+                "paper: {}: no recorded YADE reference ({} missing), so no YADE row: `make paper-references` makes it (hours of YADE)",
+                c.name,
+                req.references.join(&c.name).display()
+            );
+        }
+    }
     // Our engine on every case, YADE on the live ones: one matrix, run as asked.
     let runs_dir = req.out.join("runs");
     let runs: Vec<matrix::Run> = cases
@@ -151,13 +172,14 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
                 });
                 Some(d.clone())
             }
-            YadeSideOf::None => None,
+            YadeSideOf::NotRecorded | YadeSideOf::None => None,
         };
         yade_source.push((
             c.name.clone(),
             match side {
                 YadeSideOf::Live => "live",
                 YadeSideOf::Recorded(_) => "recorded",
+                YadeSideOf::NotRecorded => "not recorded",
                 YadeSideOf::None => "none",
             }
             .to_string(),
@@ -200,7 +222,7 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
             (Engine::Rust, _) => Some(p.runs.join(case).join("rust")),
             (Engine::Yade, YadeSideOf::Live) => Some(p.runs.join(case).join("yade")),
             (Engine::Yade, YadeSideOf::Recorded(d)) => Some(d.clone()),
-            (Engine::Yade, YadeSideOf::None) => None,
+            (Engine::Yade, YadeSideOf::NotRecorded | YadeSideOf::None) => None,
         }
     };
     crate::report::paper::write(req.out, &p, &find_dir)?;

@@ -29,11 +29,12 @@ validate: yade build sweep
 specimen-table: build
 	$(DEMPAR) specimen-table fixtures/cases/paper --out $(OUT)/specimen-table
 
-## The paper's loading tests (fixtures/cases/paper): our engine on every case, YADE from the
-## recorded references (fixtures/reference/paper) where they are fresh, live where not;
-## out/paper/paper.json and report.html.
+## The paper's loading tests (fixtures/cases/paper): our engine on every case, YADE from its
+## recorded references (fixtures/reference/paper; a case never recorded gets no YADE row, and
+## is named: live, the d_min 0.125 mm pair would be a day of YADE each, which
+## `make paper-references` is for); out/paper/paper.json and report.html.
 paper: build
-	$(DEMPAR) paper fixtures/cases/paper --out $(OUT)/paper
+	$(DEMPAR) paper fixtures/cases/paper --yade recorded --out $(OUT)/paper
 
 ## The paper's YADE references, made through the matrix on Slurm (scripts/local-slurm.sh start
 ## for a one-node cluster here; hours of YADE), then recorded from it.

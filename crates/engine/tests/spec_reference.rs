@@ -1,7 +1,44 @@
 //! Each branch of the contact law, the geometry and the integrator against the reference values
-//! that the spec measured from YADE 2023.02a (section 10). Every comparison is exact.
+//! that the spec measured from YADE 2023.02a (section 10). Every comparison is exact. The
+//! two-sphere scenes of p01-p03 are planar, so each runs twice: on the planar kernel and on the
+//! 3D path (`planar_kernel` off), which must give the same numbers.
 
 use dempar_engine::*;
+
+thread_local! {
+    /// Whether this thread's scenes run on the planar kernel (the default: every scene of
+    /// p01-p03 is planar) or on the 3D path, which must give YADE's numbers too.
+    static PLANAR: std::cell::Cell<bool> = const { std::cell::Cell::new(true) };
+}
+
+fn new_sim(materials: Vec<CohFrictMaterial>, spheres: &[SphereSpec]) -> Simulation {
+    let mut sim = Simulation::new(materials, spheres, Default::default());
+    sim.settings.planar_kernel = PLANAR.get();
+    sim
+}
+
+/// Runs `test` on the planar kernel, then on the 3D path (geometry, law and integrator in 3D).
+fn on_both_paths(test: fn()) {
+    for planar in [true, false] {
+        PLANAR.set(planar);
+        test();
+    }
+    PLANAR.set(true);
+}
+
+/// The scenes do run on the path `on_both_paths` asks for.
+#[test]
+fn the_scenes_run_on_the_path_asked_for() {
+    for planar in [true, false] {
+        PLANAR.set(planar);
+        for mut sim in [p02(), p03(true, 2e5)] {
+            sim.step();
+            sim.step();
+            assert_eq!(sim.last_step_was_planar(), planar);
+        }
+    }
+    PLANAR.set(true);
+}
 
 fn mat(young: f64, poisson: f64, phi_deg: f64, cn: f64, cs: f64) -> CohFrictMaterial {
     CohFrictMaterial {
@@ -29,10 +66,9 @@ fn sphere(pos: [f64; 3], r: f64, material: usize, blocked: &str, vel: [f64; 3]) 
 
 /// Two fixed spheres bonded by setCohesionNow in step 0.
 fn bonded_pair(m: CohFrictMaterial, x1: f64, v1: [f64; 3], dt: f64) -> Simulation {
-    let mut sim = Simulation::new(
+    let mut sim = new_sim(
         vec![m],
         &[sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]), sphere([x1, 0.0, 0.0], 0.01, 0, "xyzXYZ", v1)],
-        Default::default(),
     );
     sim.settings.dt = dt;
     sim.set_cohesion_now();
@@ -45,6 +81,10 @@ fn p02() -> Simulation {
 
 #[test]
 fn p02_tension_of_a_fragile_bond() {
+    on_both_paths(p02_tension_of_a_fragile_bond_on_one_path)
+}
+
+fn p02_tension_of_a_fragile_bond_on_one_path() {
     let mut sim = p02();
     let mut fn_x = Vec::new();
     for _ in 0..11 {
@@ -65,17 +105,29 @@ fn p02_tension_of_a_fragile_bond() {
 
 #[test]
 fn p02_non_fragile_with_default_unp_max_breaks_at_first_yield() {
+    on_both_paths(p02_non_fragile_with_default_unp_max_breaks_at_first_yield_on_one_path)
+}
+
+fn p02_non_fragile_with_default_unp_max_breaks_at_first_yield_on_one_path() {
     let mut m = mat(1e8, 0.25, 30.0, 1e6, 1e6);
     m.fragile = false;
     let mut sim = bonded_pair(m, 0.02, [0.1, 0.0, 0.0], 1e-4);
-    for _ in 0..12 {
+    for _ in 0..11 {
         sim.step();
     }
-    assert!(!sim.interactions.real[0]);
+    assert!(sim.interactions.is_bond(0), "still a bond at step 11");
+    sim.step();
+    assert!(!sim.interactions.real[0], "erased at its first yield, in step 12");
+    assert_eq!(sim.breaks.len(), 1);
+    assert_eq!((sim.breaks[0].mode, sim.breaks[0].step), (BreakMode::Tension, 11));
 }
 
 #[test]
 fn p02_non_fragile_plastic_tension_and_unloading() {
+    on_both_paths(p02_non_fragile_plastic_tension_and_unloading_on_one_path)
+}
+
+fn p02_non_fragile_plastic_tension_and_unloading_on_one_path() {
     let mut m = mat(1e8, 0.25, 30.0, 1e6, 1e6);
     m.fragile = false;
     let mut sim = bonded_pair(m, 0.02, [0.1, 0.0, 0.0], 1e-4);
@@ -105,6 +157,10 @@ fn p02_non_fragile_plastic_tension_and_unloading() {
 
 #[test]
 fn p02_non_fragile_with_positive_unp_max() {
+    on_both_paths(p02_non_fragile_with_positive_unp_max_on_one_path)
+}
+
+fn p02_non_fragile_with_positive_unp_max_on_one_path() {
     let mut m = mat(1e8, 0.25, 30.0, 1e6, 1e6);
     m.fragile = false;
     let mut sim = bonded_pair(m, 0.02, [0.1, 0.0, 0.0], 1e-4);
@@ -120,14 +176,17 @@ fn p02_non_fragile_with_positive_unp_max() {
 
 #[test]
 fn p02_non_cohesive_pair_opens() {
+    on_both_paths(p02_non_cohesive_pair_opens_on_one_path)
+}
+
+fn p02_non_cohesive_pair_opens_on_one_path() {
     let m = mat(1e8, 0.25, 30.0, 1e6, 1e6);
-    let mut sim = Simulation::new(
+    let mut sim = new_sim(
         vec![m],
         &[
             sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]),
             sphere([0.02 - 2.5e-5, 0.0, 0.0], 0.01, 0, "xyzXYZ", [0.1, 0.0, 0.0]),
         ],
-        Default::default(),
     );
     sim.settings.dt = 1e-4;
     let mut fns = Vec::new();
@@ -158,6 +217,10 @@ fn p03(fragile: bool, cs: f64) -> Simulation {
 
 #[test]
 fn p03_shear_of_a_fragile_bond() {
+    on_both_paths(p03_shear_of_a_fragile_bond_on_one_path)
+}
+
+fn p03_shear_of_a_fragile_bond_on_one_path() {
     let mut sim = p03(true, 2e5);
     let mut rows = Vec::new();
     for _ in 0..16 {
@@ -221,6 +284,10 @@ fn p03_record(iter: u32) -> std::collections::HashMap<String, f64> {
 /// the shear force and the torque, bit for bit.
 #[test]
 fn p03_every_iter_matches_yades_recorded_run() {
+    on_both_paths(p03_every_iter_matches_yades_recorded_run_on_one_path)
+}
+
+fn p03_every_iter_matches_yades_recorded_run_on_one_path() {
     let mut sim = p03(true, 2e5);
     for it in 1..=16 {
         sim.step();
@@ -243,6 +310,10 @@ fn sim_fn_x_at_iter2() -> f64 {
 
 #[test]
 fn p03_non_fragile_bond_stays_plastic_in_shear() {
+    on_both_paths(p03_non_fragile_bond_stays_plastic_in_shear_on_one_path)
+}
+
+fn p03_non_fragile_bond_stays_plastic_in_shear_on_one_path() {
     let mut sim = p03(false, 2e5);
     for _ in 0..11 {
         sim.step();
@@ -257,6 +328,10 @@ fn p03_non_fragile_bond_stays_plastic_in_shear() {
 
 #[test]
 fn p03_zero_shear_cohesion_loses_cohesion_at_iter_3() {
+    on_both_paths(p03_zero_shear_cohesion_loses_cohesion_at_iter_3_on_one_path)
+}
+
+fn p03_zero_shear_cohesion_loses_cohesion_at_iter_3_on_one_path() {
     let mut sim = p03(true, 0.0);
     for _ in 0..2 {
         sim.step();
@@ -269,6 +344,10 @@ fn p03_zero_shear_cohesion_loses_cohesion_at_iter_3() {
 
 #[test]
 fn p03_cohesion_disables_friction() {
+    on_both_paths(p03_cohesion_disables_friction_on_one_path)
+}
+
+fn p03_cohesion_disables_friction_on_one_path() {
     let mut sim = p03(true, 2e5);
     sim.step();
     sim.apply_bond_settings(BondSettings { unp_max: 0.0, cohesion_disables_friction: true });
@@ -441,14 +520,17 @@ fn p05_free_spin_orientation() {
 
 #[test]
 fn p01_bonds_at_a_distance_start_in_tension() {
+    on_both_paths(p01_bonds_at_a_distance_start_in_tension_on_one_path)
+}
+
+fn p01_bonds_at_a_distance_start_in_tension_on_one_path() {
     let mut m1 = mat(3e7, 0.3, 30.0, 1e7, 2e7);
     let mut m2 = mat(5e7, 0.2, 20.0, 3e7, 1e7);
     m1.density = 2600.0;
     m2.density = 2000.0;
-    let mut sim = Simulation::new(
+    let mut sim = new_sim(
         vec![m1.clone(), m2.clone()],
         &[sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]), sphere([0.026, 0.0, 0.0], 0.015, 1, "xyzXYZ", [0.0; 3])],
-        Default::default(),
     );
     sim.settings.dt = 1e-5;
     sim.settings.detection_factor = 1.2;
@@ -464,30 +546,35 @@ fn p01_bonds_at_a_distance_start_in_tension() {
     // A0: weak bond breaks in the step it is created.
     m1.normal_cohesion = 1e5;
     m2.normal_cohesion = 3e5;
-    let mut sim = Simulation::new(
+    let mut sim = new_sim(
         vec![m1, m2],
         &[sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]), sphere([0.026, 0.0, 0.0], 0.015, 1, "xyzXYZ", [0.0; 3])],
-        Default::default(),
     );
     sim.settings.detection_factor = 1.2;
     sim.settings.aabb_enlarge_factor = 1.2;
     sim.set_cohesion_now();
     sim.step();
     assert_eq!(sim.interactions.count_real(), 0);
+    // It was a bond that broke (a pair never bonded is erased too, but logs no break).
+    assert_eq!(sim.breaks.len(), 1);
+    assert_eq!((sim.breaks[0].mode, sim.breaks[0].step), (BreakMode::Tension, 0));
 }
 
 #[test]
 fn set_cohesion_now_lasts_one_iteration_from_the_first_physics_call() {
+    on_both_paths(set_cohesion_now_lasts_one_iteration_from_the_first_physics_call_on_one_path)
+}
+
+fn set_cohesion_now_lasts_one_iteration_from_the_first_physics_call_on_one_path() {
     let m = mat(1e8, 0.25, 30.0, 1e6, 1e6);
     // (0,1) touch in step 0 and start the latch; body 2 arrives later: frictional only.
-    let mut sim = Simulation::new(
+    let mut sim = new_sim(
         vec![m.clone()],
         &[
             sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]),
             sphere([0.02, 0.0, 0.0], 0.01, 0, "xyzXYZ", [0.0; 3]),
             sphere([0.0401, 0.0, 0.0], 0.01, 0, "xyzXYZ", [-0.1, 0.0, 0.0]),
         ],
-        Default::default(),
     );
     sim.settings.dt = 1e-4;
     sim.set_cohesion_now();
@@ -501,13 +588,12 @@ fn set_cohesion_now_lasts_one_iteration_from_the_first_physics_call() {
     assert!(ix.real[k12] && ix.cohesion_broken[k12]);
 
     // With no contact at all in step 0 the flag stays armed and bonds the first contact.
-    let mut sim = Simulation::new(
+    let mut sim = new_sim(
         vec![m],
         &[
             sphere([0.0; 3], 0.01, 0, "xyzXYZ", [0.0; 3]),
             sphere([0.0201, 0.0, 0.0], 0.01, 0, "xyzXYZ", [-0.1, 0.0, 0.0]),
         ],
-        Default::default(),
     );
     sim.settings.dt = 1e-4;
     sim.set_cohesion_now();

@@ -63,6 +63,9 @@ proptest! {
         sim.set_cohesion_now();
         let mut was_broken = false;
         for step in 0..300 {
+            // The step's forces come from the positions at its start (the bodies move with
+            // their velocities, blocked or not).
+            let x = sim.bodies.pos.clone();
             sim.step();
             if step == 0 {
                 sim.settings.detection_factor = 1.0;
@@ -91,8 +94,19 @@ proptest! {
             if sim.interactions.count_real() == 0 && sim.iter() > 1 {
                 was_broken = true;
             }
-            let f = sim.bodies.force[0] + sim.bodies.force[1];
-            prop_assert!(f.max_abs() <= 1e-12 * (1.0 + sim.bodies.force[0].max_abs()), "forces not opposite: {f:?}");
+            let b = &sim.bodies;
+            let f = b.force[0] + b.force[1];
+            prop_assert!(f.max_abs() <= 1e-12 * (1.0 + b.force[0].max_abs()), "forces not opposite: {f:?}");
+            // The moments balance too (each body's torque is its lever arm from the contact
+            // point, with opposite signs, and moments cancel): a wrong lever arm or sign on one
+            // side would not, though the forces (one value added with both signs) still would.
+            let m = x[0].cross(b.force[0]) + b.torque[0] + x[1].cross(b.force[1]) + b.torque[1];
+            let scale = 1.0
+                + x[0].norm() * b.force[0].norm()
+                + x[1].norm() * b.force[1].norm()
+                + b.torque[0].norm()
+                + b.torque[1].norm();
+            prop_assert!(m.max_abs() <= 1e-12 * scale, "step {step}: moments do not balance: {m:?}");
         }
     }
 
@@ -124,9 +138,13 @@ proptest! {
         };
         let p0 = momentum(&sim);
         let scale: f64 = (0..sim.bodies.len()).map(|i| sim.bodies.mass[i] * sim.bodies.vel[i].norm()).sum();
+        let mut touched = false;
         for _ in 0..500 {
             sim.step();
+            touched |= sim.interactions.count_real() > 0;
         }
+        // A cluster whose spheres never met proves nothing of the contacts: not counted.
+        prop_assume!(touched);
         let dp = momentum(&sim) - p0;
         prop_assert!(dp.max_abs() <= 1e-12 * scale.max(1e-30), "momentum drifted by {dp:?}");
     }

@@ -350,6 +350,14 @@ mod tests {
         m2.alpha_kr = 0.0;
         let k = PairStiffness::combine(&m1, 0.01, &m2, 0.015);
         assert_eq!((k.ks, k.kr, k.ktw), (0.0, 0.0, 0.0));
+        // Both alphas zero (a harmonic mean of two zeros would be 0/0), shear stiffness not.
+        let (mut m1, mut m2) = p01_materials();
+        for m in [&mut m1, &mut m2] {
+            (m.alpha_kr, m.alpha_ktw) = (0.0, 0.0);
+        }
+        let k = PairStiffness::combine(&m1, 0.01, &m2, 0.015);
+        assert!(k.ks > 0.0);
+        assert_eq!((k.kr, k.ktw), (0.0, 0.0));
     }
 
     #[test]

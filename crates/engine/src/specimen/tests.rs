@@ -28,6 +28,16 @@ fn fill_and_aggregate_share_are_reached_and_spheres_stay_inside() {
     let (s, st) = generate(&p).unwrap();
     assert!(st.fill >= 0.95 && st.fill < 0.97, "{}", st.fill);
     assert!(st.aggregate_fraction >= 0.75 && st.aggregate_fraction < 0.80);
+    // The figures are the specimen's, not only the drawing loops' targets: its discs cover
+    // that share of the prism, and its aggregate discs that share.
+    assert_eq!(s.len(), st.spheres);
+    let share = |which: &dyn Fn(usize) -> bool| {
+        (0..s.len()).filter(|&i| which(i)).map(|i| std::f64::consts::PI * s.radius[i] * s.radius[i]).sum::<f64>()
+            / p.shape.measure()
+    };
+    assert!((share(&|_| true) - st.fill).abs() < 1e-12, "fill {} against {}", share(&|_| true), st.fill);
+    let aggregate = share(&|i| s.phase[i] == Phase::Aggregate);
+    assert!((aggregate - st.aggregate_fraction).abs() < 1e-12, "{aggregate} against {}", st.aggregate_fraction);
     for i in 0..s.len() {
         assert!(p.shape.contains(s.pos[i], s.radius[i]), "sphere {i} outside");
         assert_eq!(s.pos[i].z, 0.0);
@@ -59,6 +69,13 @@ fn removing_overlaps_leaves_none() {
     let shrink = remove_overlaps(&mut s, &p.shape);
     assert!(shrink > 0.0 && shrink < 1.0);
     assert!(bond_pairs(&s, &p.shape, 1.0, 0.0).is_empty(), "overlaps remain");
+    // By all pairs too, not only by the grid search that chose the pairs to shrink.
+    for i in 0..s.len() {
+        for j in i + 1..s.len() {
+            let reach = s.radius[i] + s.radius[j];
+            assert!(squared_norm(&(s.pos[j] - s.pos[i])) > reach * reach, "{i} and {j} still touch");
+        }
+    }
 }
 
 #[test]

@@ -217,23 +217,20 @@ fn a_stale_reference_or_none_at_all_stops_the_recorded_paper() {
     std::fs::write(&stamp, v.to_string()).unwrap();
     // The case files themselves (not the whole paper's folder, whose 20 specimens take a minute
     // to build).
-    let run = |cases: &[&str]| {
+    let run = |cases: &[&str], code: i32| {
         let files: Vec<String> = cases.iter().map(|c| format!("fixtures/cases/paper/{c}.json")).collect();
         let mut args: Vec<&str> = files.iter().map(String::as_str).collect();
         args.extend(["--engines", "yade", "--yade", "recorded", "--references", refs.to_str().unwrap()]);
-        let a = paper(&d.path().join("out"), &args).env("DEMPAR_YADE", "/nonexistent/yade").assert().code(2);
+        let a = paper(&d.path().join("out"), &args).env("DEMPAR_YADE", "/nonexistent/yade").assert().code(code);
         String::from_utf8_lossy(&a.get_output().stderr).to_string()
     };
-    let err = run(&[stale, "compression-2d-dmin1"]);
+    let err = run(&[stale, "compression-2d-dmin1"], 2);
     assert!(err.contains(&format!("the recorded YADE reference of case \"{stale}\" is stale")), "{err}");
     // tension-2d-p95 has no reference there at all.
-    let err = run(&["tension-2d-p95"]);
+    let err = run(&["tension-2d-p95"], 2);
     assert!(err.contains("no recorded YADE reference for case \"tension-2d-p95\""), "{err}");
     assert!(!d.path().join("out").join("paper.json").exists());
     // The one reference that is fine gives its paper.
-    let files = ["fixtures/cases/paper/compression-2d-dmin1.json"];
-    let mut args: Vec<&str> = files.to_vec();
-    args.extend(["--engines", "yade", "--yade", "recorded", "--references", refs.to_str().unwrap()]);
-    paper(&d.path().join("out"), &args).env("DEMPAR_YADE", "/nonexistent/yade").assert().success();
+    run(&["compression-2d-dmin1"], 0);
     assert!(d.path().join("out").join("paper.json").exists());
 }

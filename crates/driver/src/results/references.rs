@@ -150,16 +150,24 @@ pub fn record(
 
 /// The reference directory of `case`, after checking its stamp against the case.
 pub fn find(case: &ResolvedCase, root: &Path) -> Result<(PathBuf, Stamp), DemparError> {
-    let dir = root.join(&case.name);
-    let p = dir.join("stamp.json");
-    let text = std::fs::read_to_string(&p).map_err(|_| {
+    recorded(case, root)?.ok_or_else(|| {
         DemparError::Input(format!(
             "{}: no recorded YADE reference for case {:?} ({} missing): run `dempar refresh-references` with YADE installed",
             case.source.display(),
             case.name,
-            p.display()
+            root.join(&case.name).join("stamp.json").display()
         ))
-    })?;
+    })
+}
+
+/// `find`, with `None` for a reference never recorded (no stamp); a stale or malformed one is
+/// still an error.
+pub fn recorded(case: &ResolvedCase, root: &Path) -> Result<Option<(PathBuf, Stamp)>, DemparError> {
+    let dir = root.join(&case.name);
+    let p = dir.join("stamp.json");
+    let Ok(text) = std::fs::read_to_string(&p) else {
+        return Ok(None);
+    };
     let stamp: Stamp = serde_json::from_str(&text)
         .map_err(|e| DemparError::Input(format!("{}: malformed stamp: {e}", p.display())))?;
     let now = case_hash(case);
@@ -173,5 +181,5 @@ pub fn find(case: &ResolvedCase, root: &Path) -> Result<(PathBuf, Stamp), Dempar
             case.source.display()
         )));
     }
-    Ok((dir, stamp))
+    Ok(Some((dir, stamp)))
 }

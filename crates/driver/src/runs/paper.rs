@@ -30,7 +30,8 @@ pub struct Request<'a> {
 /// Where one case's YADE side comes from.
 enum YadeSideOf {
     Live,
-    Recorded(PathBuf),
+    /// The reference's directory and the YADE version its stamp names.
+    Recorded(PathBuf, String),
     /// `--yade recorded` and no reference was ever recorded for it (a stale one is an error).
     NotRecorded,
     None,
@@ -96,15 +97,14 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
             if !want_yade {
                 return Ok(YadeSideOf::None);
             }
-            let recorded = references::find(c, &req.references).map(|(d, _)| d);
-            let never = !req.references.join(&c.name).join("stamp.json").exists();
-            match (req.yade, recorded) {
-                (YadeMode::Live, _) => Ok(YadeSideOf::Live),
-                (YadeMode::Recorded, Ok(d)) => Ok(YadeSideOf::Recorded(d)),
-                (YadeMode::Recorded, Err(_)) if never => Ok(YadeSideOf::NotRecorded),
+            if req.yade == YadeMode::Live {
+                return Ok(YadeSideOf::Live);
+            }
+            match (req.yade, references::recorded(c, &req.references)) {
+                (_, Ok(Some((d, stamp)))) => Ok(YadeSideOf::Recorded(d, stamp.yade_version)),
+                (YadeMode::Recorded, Ok(None)) => Ok(YadeSideOf::NotRecorded),
                 (YadeMode::Recorded, Err(e)) => Err(e),
-                (YadeMode::Auto, Ok(d)) => Ok(YadeSideOf::Recorded(d)),
-                (YadeMode::Auto, Err(_)) => Ok(YadeSideOf::Live),
+                _ => Ok(YadeSideOf::Live),
             }
         })
         .collect::<Result<_, DemparError>>()?;
@@ -166,10 +166,8 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
         }
         let yade_dir = match side {
             YadeSideOf::Live => Some(runs_dir.join(&c.name).join("yade")),
-            YadeSideOf::Recorded(d) => {
-                yade_version.get_or_insert_with(|| {
-                    references::find(c, &req.references).map(|r| r.1.yade_version).unwrap_or_default()
-                });
+            YadeSideOf::Recorded(d, version) => {
+                yade_version.get_or_insert_with(|| version.clone());
                 Some(d.clone())
             }
             YadeSideOf::NotRecorded | YadeSideOf::None => None,
@@ -178,7 +176,7 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
             c.name.clone(),
             match side {
                 YadeSideOf::Live => "live",
-                YadeSideOf::Recorded(_) => "recorded",
+                YadeSideOf::Recorded(..) => "recorded",
                 YadeSideOf::NotRecorded => "not recorded",
                 YadeSideOf::None => "none",
             }
@@ -221,7 +219,7 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
         match (engine, &sides[i]) {
             (Engine::Rust, _) => Some(p.runs.join(case).join("rust")),
             (Engine::Yade, YadeSideOf::Live) => Some(p.runs.join(case).join("yade")),
-            (Engine::Yade, YadeSideOf::Recorded(d)) => Some(d.clone()),
+            (Engine::Yade, YadeSideOf::Recorded(d, _)) => Some(d.clone()),
             (Engine::Yade, YadeSideOf::NotRecorded | YadeSideOf::None) => None,
         }
     };

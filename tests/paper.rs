@@ -189,8 +189,19 @@ fn the_recorded_references_alone_give_the_paper_rows_and_the_readmes_trends() {
         assert!(name.starts_with(start), "{name} where {start} was expected");
         assert_eq!((*judged, *holds), (j, h), "{name}: (judged, holds)");
     }
-    let unjudged = p["trends"].as_array().unwrap().iter().filter(|t| t["judged"] == false);
-    assert!(unjudged.clone().all(|t| t["evidence"].as_str().unwrap().contains("d_min 0.125 mm: not run")));
+    // The two waiting trends say why: the d_min 0.125 mm references were never recorded.
+    let unjudged: Vec<&str> = p["trends"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|t| t["judged"] == false)
+        .map(|t| t["evidence"].as_str().unwrap())
+        .collect();
+    assert_eq!(unjudged.len(), 2);
+    assert!(
+        unjudged.iter().all(|e| e.contains("d_min 0.125 mm: not recorded") && !e.contains("not run")),
+        "{unjudged:?}"
+    );
 }
 
 /// `--yade recorded` leaves out only a reference never made: a stale one (its case changed since)

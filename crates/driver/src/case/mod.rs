@@ -266,6 +266,13 @@ pub fn read_file(path: &Path) -> Result<CaseFile, DemparError> {
 }
 
 /// Reads and validates a case file.
+/// The case's name, before it is resolved: its `name`, else its file's stem.
+pub fn name_of(file: &CaseFile, path: &Path) -> String {
+    file.name
+        .clone()
+        .unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into()))
+}
+
 pub fn load(path: &Path) -> Result<ResolvedCase, DemparError> {
     resolve::resolve(read_file(path)?, path)
 }

@@ -17,10 +17,7 @@ use std::path::Path;
 
 pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
     let mut c = Checker { file: path, errors: Vec::new() };
-    let name = f
-        .name
-        .clone()
-        .unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into()));
+    let name = super::name_of(&f, path);
     if name.is_empty() || !name.chars().all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch)) {
         c.fail("name", format!("{name:?}"), "a non-empty name of letters, digits, '-', '_' or '.'");
     }

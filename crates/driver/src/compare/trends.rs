@@ -58,9 +58,11 @@ fn monotone(values: &[f64], rising: bool) -> bool {
 }
 
 /// A trend over a series of cases (in order): each case's figure, and whether they rise or fall.
+#[allow(clippy::too_many_arguments)]
 fn series_trend(
     rows: &[PaperRow],
     engine: &str,
+    absent: Absent,
     name: &str,
     cases: &[(&str, &str)],
     figure: fn(&PaperRow) -> Option<f64>,
@@ -69,9 +71,18 @@ fn series_trend(
 ) -> Trend {
     let found: Vec<(&str, Option<f64>)> =
         cases.iter().map(|(c, label)| (*label, find(rows, engine, c).and_then(figure))).collect();
-    let evidence = found
+    let evidence = cases
         .iter()
-        .map(|(l, v)| format!("{l}: {}", v.map(show).unwrap_or_else(|| "not run".into())))
+        .zip(&found)
+        .map(|((c, _), (l, v))| {
+            let value = match (v, find(rows, engine, c)) {
+                (Some(v), _) => show(*v),
+                (None, None) => absent(c).into(),
+                // Only the ductility can be missing from a run.
+                (None, Some(_)) => "not past half the peak".into(),
+            };
+            format!("{l}: {value}")
+        })
         .collect::<Vec<_>>()
         .join(", ");
     let values: Vec<f64> = found.iter().filter_map(|(_, v)| *v).collect();
@@ -94,8 +105,17 @@ fn named(test: &str, series: &[(&'static str, &'static str)]) -> Vec<(String, &'
     series.iter().map(|(s, l)| (format!("{test}-2d-{s}"), *l)).collect()
 }
 
+/// What a case without a row is said to be in a trend's evidence (see `trends_with`).
+type Absent<'a> = &'a dyn Fn(&str) -> &'static str;
+
 /// Every trend of the paper's section 3 for one engine.
 pub fn trends(rows: &[PaperRow], engine: &str) -> Vec<Trend> {
+    trends_with(rows, engine, &|_| "not run")
+}
+
+/// `trends`, with what the evidence says of a case that has no row (or whose figure is
+/// missing): `absent(case)`, e.g. "not recorded" for a YADE reference never made.
+pub fn trends_with(rows: &[PaperRow], engine: &str, absent: Absent) -> Vec<Trend> {
     let mut out = Vec::new();
     let peak = |r: &PaperRow| Some(r.peak_stress);
     let modulus = |r: &PaperRow| Some(r.modulus);
@@ -105,11 +125,21 @@ pub fn trends(rows: &[PaperRow], engine: &str) -> Vec<Trend> {
     for test in ["compression", "tension"] {
         let p = named(test, &P_SERIES);
         let p: Vec<(&str, &str)> = p.iter().map(|(c, l)| (c.as_str(), *l)).collect();
-        out.push(series_trend(rows, engine, &format!("{test}: strength rises with p"), &p, peak, mpa, true));
-        out.push(series_trend(rows, engine, &format!("{test}: stiffness rises with p"), &p, modulus, gpa, true));
+        out.push(series_trend(rows, engine, absent, &format!("{test}: strength rises with p"), &p, peak, mpa, true));
         out.push(series_trend(
             rows,
             engine,
+            absent,
+            &format!("{test}: stiffness rises with p"),
+            &p,
+            modulus,
+            gpa,
+            true,
+        ));
+        out.push(series_trend(
+            rows,
+            engine,
+            absent,
             &format!("{test}: brittleness rises with p (ductility falls)"),
             &p,
             ductility,
@@ -117,18 +147,18 @@ pub fn trends(rows: &[PaperRow], engine: &str) -> Vec<Trend> {
             false,
         ));
     }
-    out.push(dmin_compression(rows, engine));
+    out.push(dmin_compression(rows, engine, absent));
     let t = named("tension", &DMIN_SERIES);
     let t: Vec<(&str, &str)> = t.iter().map(|(c, l)| (c.as_str(), *l)).collect();
-    out.push(series_trend(rows, engine, "tension: strength falls as d_min falls", &t, peak, mpa, false));
+    out.push(series_trend(rows, engine, absent, "tension: strength falls as d_min falls", &t, peak, mpa, false));
     out.push(three_d(rows, engine));
-    out.push(itz(rows, engine));
+    out.push(itz(rows, engine, absent));
     out.push(cracks(rows, engine));
     out
 }
 
 /// Over the d_min series the compression peak stays within +-10% of its mean.
-fn dmin_compression(rows: &[PaperRow], engine: &str) -> Trend {
+fn dmin_compression(rows: &[PaperRow], engine: &str, absent: Absent) -> Trend {
     let cases = named("compression", &DMIN_SERIES);
     let found: Vec<(&str, Option<f64>)> =
         cases.iter().map(|(c, l)| (*l, find(rows, engine, c).map(|r| r.peak_stress))).collect();
@@ -137,9 +167,10 @@ fn dmin_compression(rows: &[PaperRow], engine: &str) -> Trend {
     let worst = values.iter().map(|v| (v - mean).abs() / mean).fold(0.0, f64::max);
     let evidence = format!(
         "{}; mean {}, largest deviation {:.1}%",
-        found
+        cases
             .iter()
-            .map(|(l, v)| format!("{l}: {}", v.map(mpa).unwrap_or_else(|| "not run".into())))
+            .zip(&found)
+            .map(|((c, _), (l, v))| format!("{l}: {}", v.map(mpa).unwrap_or_else(|| absent(c).into())))
             .collect::<Vec<_>>()
             .join(", "),
         mpa(mean),
@@ -183,16 +214,17 @@ fn three_d(rows: &[PaperRow], engine: &str) -> Trend {
 }
 
 /// The three-phase (ITZ) specimen differs from the two-phase one at the same d_min, and how.
-fn itz(rows: &[PaperRow], engine: &str) -> Trend {
+fn itz(rows: &[PaperRow], engine: &str, absent: Absent) -> Trend {
     let mut parts = Vec::new();
     let mut differs = false;
     let mut all = true;
     for test in ["compression", "tension"] {
-        let (a, b) =
-            (find(rows, engine, &format!("{test}-2d-itz")), find(rows, engine, &format!("{test}-2d-dmin0.25")));
+        let names = (format!("{test}-2d-itz"), format!("{test}-2d-dmin0.25"));
+        let (a, b) = (find(rows, engine, &names.0), find(rows, engine, &names.1));
         let (Some(a), Some(b)) = (a, b) else {
             all = false;
-            parts.push(format!("{test}: not run"));
+            let missing = if a.is_none() { &names.0 } else { &names.1 };
+            parts.push(format!("{test}: {}", absent(missing)));
             continue;
         };
         let rel = |x: f64, y: f64| (x - y) / y;
@@ -299,6 +331,35 @@ mod tests {
         rows[3].ductility = None;
         let b = trends(&rows, "rust").into_iter().find(|x| x.name.starts_with("compression: brittleness")).unwrap();
         assert!(b.judged && !b.holds, "{b:?}");
+        assert!(b.evidence.contains("p = 125%: not past half the peak") && !b.evidence.contains("not run"), "{b:?}");
+    }
+
+    /// A case without a row is what `absent` says of it, in every kind of trend that reads it;
+    /// the others keep "not run".
+    #[test]
+    fn the_evidence_says_what_a_missing_case_is() {
+        let mut rows = vec![
+            row("compression-2d-dmin1", 30e6, 20e9, 0.5),
+            row("compression-2d-dmin0.5", 31e6, 20e9, 0.5),
+            row("compression-2d-dmin0.25", 32e6, 20e9, 0.5),
+            row("tension-2d-dmin1", 3e6, 20e9, 0.5),
+            row("tension-2d-dmin0.5", 2.9e6, 20e9, 0.5),
+            row("tension-2d-dmin0.25", 2.8e6, 20e9, 0.5),
+            row("compression-2d-itz", 30e6, 20e9, 0.5),
+        ];
+        rows.iter_mut().for_each(|r| r.engine = "yade".into());
+        let absent =
+            |c: &str| if c.ends_with("dmin0.125") || c == "tension-2d-itz" { "not recorded" } else { "not run" };
+        let t = trends_with(&rows, "yade", &absent);
+        let by = |n: &str| t.iter().find(|x| x.name.starts_with(n)).unwrap().clone();
+        let d = by("compression: the peak stays");
+        assert!(!d.judged && d.evidence.contains("d_min 0.125 mm: not recorded"), "{d:?}");
+        let d = by("tension: strength falls");
+        assert!(!d.judged && d.evidence.contains("d_min 0.125 mm: not recorded"), "{d:?}");
+        let i = by("the three-phase");
+        assert!(!i.judged && i.evidence.contains("tension: not recorded"), "{i:?}");
+        let p = by("compression: strength rises with p");
+        assert!(!p.judged && p.evidence.contains("p = 90%: not run") && !p.evidence.contains("recorded"), "{p:?}");
     }
 
     #[test]
@@ -311,8 +372,8 @@ mod tests {
                 .collect::<Vec<_>>()
         };
         // Mean 40: 44 is 10% above it.
-        assert!(dmin_compression(&mk([44e6, 40e6, 38e6, 38e6]), "rust").holds);
-        assert!(!dmin_compression(&mk([46e6, 40e6, 37e6, 37e6]), "rust").holds);
+        assert!(dmin_compression(&mk([44e6, 40e6, 38e6, 38e6]), "rust", &|_| "not run").holds);
+        assert!(!dmin_compression(&mk([46e6, 40e6, 37e6, 37e6]), "rust", &|_| "not run").holds);
     }
 
     /// Judged on compression alone; tension is evidence only (the paper calls 3D tension too

@@ -161,7 +161,7 @@ pub fn write(out: &Path, p: &Paper, dir: &dyn Fn(&str, Engine) -> Option<PathBuf
                 (true, false) => "fail",
             },
             match (t.judged, t.holds) {
-                (false, _) => "not judged (a case it needs was not run)",
+                (false, _) => "not judged (a case it needs has no result, see the evidence)",
                 (true, true) => "holds",
                 (true, false) => "does not hold",
             },

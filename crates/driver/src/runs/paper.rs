@@ -6,7 +6,7 @@
 use super::matrix;
 use crate::case::{CaseKind, ResolvedCase};
 pub use crate::compare::paper::{Agreement, Paper};
-use crate::compare::trends::{trends, PaperRow};
+use crate::compare::trends::{trends_with, PaperRow};
 use crate::error::DemparError;
 use crate::fsutil;
 use crate::results::loading::{read_events, read_summary};
@@ -42,6 +42,10 @@ fn cases(req: &Request) -> Result<Vec<(PathBuf, ResolvedCase)>, DemparError> {
     let paths = if req.cases.is_empty() { vec![PathBuf::from("fixtures/cases/paper")] } else { req.cases.clone() };
     let mut out = Vec::new();
     for f in super::collect_cases(&paths)? {
+        // A case left out by `--only` is not resolved: a paper specimen takes seconds to pack.
+        if !req.only.is_empty() && !req.only.contains(&crate::case::name_of(&crate::case::read_file(&f)?, &f)) {
+            continue;
+        }
         // Through the matrix's resolver, which keeps it for the plan that hashes it next.
         let c = matrix::job_case(&f, &[])?;
         if !matches!(c.kind(), CaseKind::Loading(_)) {
@@ -50,9 +54,7 @@ fn cases(req: &Request) -> Result<Vec<(PathBuf, ResolvedCase)>, DemparError> {
                 f.display()
             )));
         }
-        if req.only.is_empty() || req.only.contains(&c.name) {
-            out.push((f, c));
-        }
+        out.push((f, c));
     }
     for n in &req.only {
         if !out.iter().any(|(_, c)| &c.name == n) {
@@ -209,7 +211,17 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
     }
     let mut all_trends = Vec::new();
     for e in &req.engines {
-        all_trends.extend(trends(&rows, e.name()));
+        // A YADE reference never recorded is said so in the evidence, not "not run".
+        let absent = |case: &str| -> &'static str {
+            let never =
+                *e == Engine::Yade && yade_source.iter().any(|(c, source)| c == case && source == "not recorded");
+            if never {
+                "not recorded"
+            } else {
+                "not run"
+            }
+        };
+        all_trends.extend(trends_with(&rows, e.name(), &absent));
     }
     let p = Paper { yade_version, yade_source, rows, trends: all_trends, agreement, runs: runs_dir };
     fsutil::write_atomic(&req.out.join("paper.json"), serde_json::to_string_pretty(&p).unwrap().as_bytes())?;

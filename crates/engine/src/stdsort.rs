@@ -11,6 +11,12 @@
 
 const THRESHOLD: usize = 16;
 
+#[cfg(test)]
+thread_local! {
+    /// How many ranges reached the depth limit (the heap-sort fallback), for the tests.
+    static HEAP_FALLBACKS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
 /// Sorts `v` by `less` exactly as libstdc++'s `std::sort(v.begin(), v.end(), less)` does.
 pub fn std_sort<T: Copy>(v: &mut [T], less: &impl Fn(&T, &T) -> bool) {
     let n = v.len();
@@ -31,6 +37,8 @@ fn introsort_loop<T: Copy>(
 ) {
     while last - first > THRESHOLD {
         if depth == 0 {
+            #[cfg(test)]
+            HEAP_FALLBACKS.with(|c| c.set(c.get() + 1));
             // partial_sort(first, last, last): a heap of the whole range, then sort_heap.
             make_heap(&mut v[first..last], less);
             sort_heap(&mut v[first..last], less);
@@ -280,5 +288,53 @@ mod tests {
             }
         }
         assert_eq!(checked, 312);
+    }
+
+    /// McIlroy's adversary against our sort (see `stdsort-killer.cpp`): the keys it leaves must
+    /// be those it left against libstdc++'s std::sort, which holds only if every comparison of
+    /// the two sorts is the same pair in the same order, through the depth limit and the heap
+    /// sort after it. Sorted again, those keys reach the heap-sort fallback, and the ids end in
+    /// libstdc++'s order, with pairs of equal keys too.
+    #[test]
+    fn the_killer_inputs_reach_the_heap_fallback_in_libstdcxx_order() {
+        use std::cell::Cell;
+        let text = include_str!("../tests/fixtures/stdsort-killer.txt");
+        let line = |tag: &str, n: usize| -> Vec<usize> {
+            let head = format!("{tag} {n} ");
+            let l = text.lines().find(|l| l.starts_with(&head)).unwrap_or_else(|| panic!("no {head}"));
+            l[head.len()..].split(' ').map(|t| t.parse().unwrap()).collect()
+        };
+        let ids = |v: &[(usize, usize)]| v.iter().map(|e| e.1).collect::<Vec<_>>();
+        let by_key = |a: &(usize, usize), b: &(usize, usize)| a.0 < b.0;
+        for n in [64, 100, 257, 1000, 4096] {
+            let gas = n - 1;
+            let val: Vec<Cell<usize>> = (0..n).map(|_| Cell::new(gas)).collect();
+            let (solid, candidate) = (Cell::new(0), Cell::new(0));
+            let adversary = |&x: &usize, &y: &usize| {
+                if val[x].get() == gas && val[y].get() == gas {
+                    let frozen = if x == candidate.get() { x } else { y };
+                    val[frozen].set(solid.get());
+                    solid.set(solid.get() + 1);
+                }
+                if val[x].get() == gas {
+                    candidate.set(x);
+                } else if val[y].get() == gas {
+                    candidate.set(y);
+                }
+                val[x].get() < val[y].get()
+            };
+            let mut ptr: Vec<usize> = (0..n).collect();
+            std_sort(&mut ptr, &adversary);
+            let keys: Vec<usize> = val.iter().map(Cell::get).collect();
+            assert_eq!(keys, line("keys", n), "n {n}: the adversary's keys differ: another comparison was made");
+            HEAP_FALLBACKS.with(|c| c.set(0));
+            let mut v: Vec<(usize, usize)> = keys.iter().copied().zip(0..).collect();
+            std_sort(&mut v, &by_key);
+            assert!(HEAP_FALLBACKS.with(Cell::get) > 0, "n {n}: the depth limit was not reached");
+            assert_eq!(ids(&v), line("ids", n), "n {n}");
+            let mut v: Vec<(usize, usize)> = keys.iter().map(|k| k / 2).zip(0..).collect();
+            std_sort(&mut v, &by_key);
+            assert_eq!(ids(&v), line("halves", n), "n {n}, keys halved");
+        }
     }
 }

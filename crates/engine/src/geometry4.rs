@@ -323,8 +323,7 @@ mod tests {
     /// Runs `check` with the AVX lanes where the CPU has them (the only place they run).
     #[cfg(target_arch = "x86_64")]
     fn where_avx(check: fn()) {
-        if !crate::isa::has_v3() {
-            eprintln!("this CPU has no AVX2: the AVX lanes never run here");
+        if crate::isa::skip_without_v3("geometry4 with the AVX lanes") {
             return;
         }
         check();

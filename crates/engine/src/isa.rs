@@ -40,6 +40,21 @@ pub fn has_v3() -> bool {
     }
 }
 
+/// For a test of the v3 copies or the AVX lanes: true (with a note) when this CPU has no v3, so
+/// the test has nothing to check; a failure instead when `DEMPAR_REQUIRE_V3` is set (not empty,
+/// not 0), as `tests/isa.rs` does.
+#[cfg(test)]
+pub(crate) fn skip_without_v3(test: &str) -> bool {
+    if has_v3() {
+        return false;
+    }
+    if std::env::var("DEMPAR_REQUIRE_V3").is_ok_and(|v| !v.is_empty() && v != "0") {
+        panic!("{test}: DEMPAR_REQUIRE_V3 is set but this CPU has no x86-64-v3 (AVX2)");
+    }
+    eprintln!("{test}: SKIPPED, this CPU has no x86-64-v3 (AVX2): the AVX lanes never run here");
+    true
+}
+
 /// Defines `$name` that runs the `#[inline(always)]` function `$body` (same signature) compiled
 /// for v3 when `has_v3()`, else for the baseline, each copy its own non-inlined function.
 /// `= body with lanes;`: the body also takes the four-lane type as its last generic parameter,

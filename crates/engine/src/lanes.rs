@@ -469,8 +469,7 @@ mod tests {
     #[test]
     fn avx_lanes_are_the_scalar_operations() {
         use super::F4x;
-        if !crate::isa::has_v3() {
-            eprintln!("this CPU has no AVX2: the AVX lanes never run here");
+        if crate::isa::skip_without_v3("avx_lanes_are_the_scalar_operations") {
             return;
         }
         check_lanes!(F4x);

@@ -168,10 +168,18 @@ pub fn geometry(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, dt: f64, 
     }
 }
 
-/// Law of real slot k of a planar scene without the moment law, after its geometry.
+/// Law of real slot k (bodies `i1`, `i2`) of a planar scene without the moment law, after its
+/// geometry.
 #[inline(always)]
-pub fn law(ix: &mut Slots<'_>, k: usize, bodies: &Kinematics<'_>, inc: &PlanarIncrement, iter: u64) -> LawOutcome {
-    let (i1, i2) = (ix.id1[k] as usize, ix.id2[k] as usize);
+pub fn law(
+    ix: &mut Slots<'_>,
+    k: usize,
+    bodies: &Kinematics<'_>,
+    i1: usize,
+    i2: usize,
+    inc: &PlanarIncrement,
+    iter: u64,
+) -> LawOutcome {
     apply_law(ix, k, bodies.pos[i1], bodies.pos[i2], inc, iter)
 }
 

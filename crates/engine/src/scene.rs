@@ -145,6 +145,25 @@ pub struct Kinematics<'a> {
     pub material: &'a [usize],
 }
 
+impl<'a> Kinematics<'a> {
+    /// The same columns, each cut to the length of `pos` (they are all that long): then one
+    /// index check of a body serves every column, where the optimiser would otherwise check the
+    /// index once per column it reads (in the contact pass's gathers, a fifth of its
+    /// instructions).
+    #[inline(always)]
+    pub fn same_lengths(&self) -> Kinematics<'a> {
+        let n = self.pos.len();
+        Kinematics {
+            pos: &self.pos[..n],
+            vel: &self.vel[..n],
+            ang_vel: &self.ang_vel[..n],
+            ori: &self.ori[..n],
+            radius: &self.radius[..n],
+            material: &self.material[..n],
+        }
+    }
+}
+
 /// The force and torque sums of one range of bodies (`first` is the id of its first body).
 pub struct ForceSums<'a> {
     pub first: usize,
@@ -153,6 +172,14 @@ pub struct ForceSums<'a> {
 }
 
 impl<'a> ForceSums<'a> {
+    /// A view with the torques cut to the forces' length (they are that long): one index check
+    /// of a body then serves both (see `Kinematics::same_lengths`).
+    #[inline(always)]
+    pub fn same_lengths(&mut self) -> ForceSums<'_> {
+        let n = self.force.len();
+        ForceSums { first: self.first, force: &mut self.force[..n], torque: &mut self.torque[..n] }
+    }
+
     #[inline(always)]
     pub fn owns(&self, body: usize) -> bool {
         body.wrapping_sub(self.first) < self.force.len()

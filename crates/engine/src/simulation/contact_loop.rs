@@ -55,11 +55,11 @@ mod mask_tests {
 #[inline(always)]
 pub(super) fn set_bits(mut mask: u64) -> impl Iterator<Item = usize> {
     std::iter::from_fn(move || {
-        (mask != 0).then(|| {
-            let j = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            j
-        })
+        // Of a non-zero mask: then the optimiser knows each position is below 64, and a full
+        // block's index needs no check.
+        let j = std::num::NonZeroU64::new(mask)?.trailing_zeros() as usize;
+        mask &= mask - 1;
+        Some(j)
     })
 }
 
@@ -219,6 +219,17 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
     wall_sums: &mut ForceSums<'_>,
     ctx: &StepContext,
 ) -> usize {
+    // Every body column as long as the first: one index check per body read, not per column.
+    let bodies = &bodies.same_lengths();
+    let mut sums = sums.same_lengths();
+    if !THREADED {
+        // On one thread the sums are every body's, from body 0: then a body's check for its
+        // centre serves its sums too, and no offset is subtracted.
+        let n = bodies.pos.len();
+        assert!(sums.first == 0 && sums.force.len() == n);
+        sums = ForceSums { first: 0, force: &mut sums.force[..n], torque: &mut sums.torque[..n] };
+    }
+    let sums = &mut sums;
     let mut events = 0;
     let n = w.ix.len();
     let mut incs = Increments {
@@ -234,6 +245,18 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
         events += if THREADED {
             contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS, W>(
                 w, start, len, bodies, sums, wall_sums, ctx, &mut incs,
+            )
+        } else if len == BLOCK {
+            // A full block, its length a constant: no index from its masks needs a check.
+            contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS, W>(
+                &mut w.sub(start, BLOCK),
+                0,
+                BLOCK,
+                bodies,
+                sums,
+                wall_sums,
+                ctx,
+                &mut incs,
             )
         } else {
             contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS, W>(
@@ -355,17 +378,19 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
         // measured a few instructions per contact fewer.)
         for j in set_bits(real) {
             let k = base + j;
+            // The pair read once, for the law and the sums (read again after the law's stores,
+            // they were loaded and checked a second time).
+            let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
             let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
             let outcome = if PLANAR {
-                crate::planar::law(&mut w.ix, k, bodies, &incs.planar[j], ctx.iter)
+                crate::planar::law(&mut w.ix, k, bodies, i1, i2, &incs.planar[j], ctx.iter)
             } else if law_done & (1 << j) != 0 {
                 LawOutcome::Keep(incs.laws[j], None)
             } else {
-                let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
                 let p = PairState::gather(bodies, i1, i2, false);
                 contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, ctx.iter, &ctx.law)
             };
-            events += finish::<PLANAR, THREADED>(w, k, was_bond, outcome, sums);
+            events += finish::<PLANAR, THREADED>(w, k, i1, i2, was_bond, outcome, sums);
         }
     } else {
         events +=
@@ -388,17 +413,17 @@ fn sphere_law<const PLANAR: bool, const THREADED: bool>(
     incs: &Increments,
     done: bool,
 ) -> usize {
+    let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
     let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
     let outcome = if PLANAR {
-        crate::planar::law(&mut w.ix, k, bodies, &incs.planar[j], ctx.iter)
+        crate::planar::law(&mut w.ix, k, bodies, i1, i2, &incs.planar[j], ctx.iter)
     } else if done {
         LawOutcome::Keep(incs.laws[j], None)
     } else {
-        let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
         let p = PairState::gather(bodies, i1, i2, false);
         contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, ctx.iter, &ctx.law)
     };
-    finish::<PLANAR, THREADED>(w, k, was_bond, outcome, sums)
+    finish::<PLANAR, THREADED>(w, k, i1, i2, was_bond, outcome, sums)
 }
 
 /// A block with wall slots (`walls`, real ones): their geometry, then every real slot's law in
@@ -487,18 +512,21 @@ pub(super) fn take4(mask: &mut u64) -> [usize; 4] {
     [next(), next(), next(), next()]
 }
 
-/// Slot k's law outcome: its forces onto the bodies (or into the scratch for the deferred ends),
-/// its outcome flags. Returns 1 for an event to record (erased, or a bond broken in shear).
+/// Slot k's (bodies `i1`, `i2`) law outcome: its forces onto the bodies (or into the scratch for
+/// the deferred ends), its outcome flags (on one thread only for an event, see
+/// `LoopScratch::outcome`). Returns 1 for an event to record (erased, or a bond broken in shear).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn finish<const PLANAR: bool, const THREADED: bool>(
     w: &mut ContactWork<'_>,
     k: usize,
+    i1: usize,
+    i2: usize,
     was_bond: u8,
     outcome: LawOutcome,
     sums: &mut ForceSums<'_>,
 ) -> usize {
-    let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
-    w.outcome[k] = was_bond
+    let flags = was_bond
         | match outcome {
             LawOutcome::Keep(f, moment) => {
                 // (On one thread nothing is deferred.)
@@ -526,5 +554,9 @@ fn finish<const PLANAR: bool, const THREADED: bool>(
             LawOutcome::Erase => ERASED,
         };
     // An erased slot (reset later) or a bond broken in shear: an event to record.
-    (w.outcome[k] & ERASED != 0 || (was_bond != 0 && w.ix.cohesion_broken[k])) as usize
+    let event = flags & ERASED != 0 || (was_bond != 0 && w.ix.cohesion_broken[k]);
+    if THREADED || event {
+        w.outcome[k] = flags;
+    }
+    event as usize
 }

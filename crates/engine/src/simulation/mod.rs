@@ -105,7 +105,9 @@ pub struct Simulation {
 struct LoopScratch {
     /// Became real in this step's physics pass.
     fresh: Vec<bool>,
-    /// `IDLE`, `KEPT` or `ERASED`, with `WAS_BOND` when it was a bond before the law ran.
+    /// `IDLE`, `KEPT` or `ERASED`, with `WAS_BOND` when it was a bond before the law ran. On
+    /// one thread only a sphere slot with an event for `record_events` has it written (a kept
+    /// slot that did not break reads `IDLE`, as nothing else reads it there).
     outcome: Vec<u8>,
     /// The law's forces, valid where the outcome is `KEPT`.
     forces: Vec<ContactForces>,

@@ -66,8 +66,11 @@ impl<'a> BodyRange<'a> {
     #[inline(always)]
     fn assert_lengths(&self) {
         let n = self.len();
-        assert!([self.vel.len(), self.ang_vel.len(), self.ori.len(), self.force.len(), self.torque.len()] == [n; 5]);
-        assert!([self.mass.len(), self.inertia.len(), self.blocked.len()] == [n; 3]);
+        // One assertion per column: the optimiser takes each length from its own test (from
+        // the two arrays compared whole it took none, and checked every index in the loop).
+        assert!(self.vel.len() == n && self.ang_vel.len() == n && self.ori.len() == n);
+        assert!(self.force.len() == n && self.torque.len() == n);
+        assert!(self.mass.len() == n && self.inertia.len() == n && self.blocked.len() == n);
     }
 
     pub fn is_empty(&self) -> bool {
@@ -134,6 +137,7 @@ impl Leapfrog {
         let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
         let n = r.len();
         let (refs, sweeps) = collider.margins(r.first, n);
+        assert!(refs.is_empty() || (refs.len() == n && sweeps.len() == n));
         r.assert_lengths();
         let mut moved = false;
         for b in 0..n {
@@ -174,6 +178,7 @@ impl Leapfrog {
         let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
         let n = r.len();
         let (refs, sweeps) = collider.margins(r.first, n);
+        assert!(refs.is_empty() || (refs.len() == n && sweeps.len() == n));
         r.assert_lengths();
         let mut moved = false;
         for b in 0..n {
@@ -211,6 +216,7 @@ impl Leapfrog {
         refs: &[Vec3],
         sweeps: &[f64],
     ) -> bool {
+        // (`refs` and `sweeps` are both `r`'s length, or both empty: no margins kept.)
         if ORIENTATIONS {
             let ww = w.dot(w);
             let mut q = r.ori[b];
@@ -220,6 +226,6 @@ impl Leapfrog {
             }
             r.ori[b] = q.normalized();
         }
-        matches!((refs.get(b), sweeps.get(b)), (Some(&x0), Some(&sweep)) if beyond_margin(x, x0, sweep))
+        !refs.is_empty() && beyond_margin(x, refs[b], sweeps[b])
     }
 }

@@ -237,38 +237,20 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
         planar: [PlanarIncrement::default(); BLOCK],
         laws: [ContactForces::default(); BLOCK],
     };
+    let mut block = |w: &mut ContactWork<'_>, base: usize, len: usize| {
+        contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS, W>(w, base, len, bodies, sums, wall_sums, ctx, &mut incs)
+    };
     for start in (0..n).step_by(BLOCK) {
         let len = BLOCK.min(n - start);
-        // On one thread the block is a view of its own: a full block's columns are then known
-        // to hold BLOCK slots, and no index in it needs a check (4-6% here). On several threads
-        // the same view measured 3% slower, so there the block is indexed from its start.
+        // On one thread the block is a view of its own, and a full one is walked with its
+        // length a constant: no index from its masks then needs a check (4-6% here). On several
+        // threads the same view measured 3% slower, so there the block is indexed from its start.
         events += if THREADED {
-            contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS, W>(
-                w, start, len, bodies, sums, wall_sums, ctx, &mut incs,
-            )
+            block(w, start, len)
         } else if len == BLOCK {
-            // A full block, its length a constant: no index from its masks needs a check.
-            contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS, W>(
-                &mut w.sub(start, BLOCK),
-                0,
-                BLOCK,
-                bodies,
-                sums,
-                wall_sums,
-                ctx,
-                &mut incs,
-            )
+            block(&mut w.sub(start, BLOCK), 0, BLOCK)
         } else {
-            contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS, W>(
-                &mut w.sub(start, len),
-                0,
-                len,
-                bodies,
-                sums,
-                wall_sums,
-                ctx,
-                &mut incs,
-            )
+            block(&mut w.sub(start, len), 0, len)
         };
     }
     events

@@ -65,7 +65,9 @@ macro_rules! interaction_columns {
             #[inline(always)]
             pub fn four(&self, base: usize, js: [usize; 4]) -> ([usize; 4], [usize; 4], [usize; 4]) {
                 let ks = js.map(|j| base + j);
-                (ks, ks.map(|k| self.id1[k] as usize), ks.map(|k| self.id2[k] as usize))
+                // `id2` cut to `id1`'s length (they are that long): one index check serves both.
+                let (id1, id2) = (&self.id1[..], &self.id2[..self.id1.len()]);
+                (ks, ks.map(|k| id1[k] as usize), ks.map(|k| id2[k] as usize))
             }
 
             /// Slots `start..start + len`, as a range of their own (indices from 0).

@@ -101,17 +101,14 @@ impl SlotPhysics<'_> {
     #[inline(always)]
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x >= 0)` is true for a NaN, as it must be
     fn out_of_reach<W: Wide>(&self, ix: &Slots<'_>, start: usize, mut candidates: u64) -> u64 {
-        // Each column cut to the length of the first it pairs with: one index check then
-        // serves both (see `Kinematics::same_lengths`).
+        // The radii cut to the centres' length: one index check then serves both (see
+        // `Kinematics::same_lengths`, which does not reach here through `self`).
         let x = self.bodies.pos;
         let r = &self.bodies.radius[..x.len()];
-        let id1 = &ix.id1[..];
-        let id2 = &ix.id2[..id1.len()];
         let mut out = 0;
         while candidates.count_ones() >= 4 {
             let js = take4(&mut candidates);
-            let ks = js.map(|j| start + j);
-            let (i1, i2) = (ks.map(|k| id1[k] as usize), ks.map(|k| id2[k] as usize));
+            let (_, i1, i2) = ix.four(start, js);
             let (x1, x2) = (V3::<W>::gather(|l| x[i1[l]]), V3::<W>::gather(|l| x[i2[l]]));
             let (r1, r2) = (W::gather(|l| r[i1[l]]), W::gather(|l| r[i2[l]]));
             let gap = contact::reach_gap(x1, x2, r1, r2, W::splat(self.detection_factor)).to_lanes();

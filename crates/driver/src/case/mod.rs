@@ -265,7 +265,6 @@ pub fn read_file(path: &Path) -> Result<CaseFile, DemparError> {
     })
 }
 
-/// Reads and validates a case file.
 /// The case's name, before it is resolved: its `name`, else its file's stem.
 pub fn name_of(file: &CaseFile, path: &Path) -> String {
     file.name
@@ -273,6 +272,7 @@ pub fn name_of(file: &CaseFile, path: &Path) -> String {
         .unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into()))
 }
 
+/// Reads and validates a case file.
 pub fn load(path: &Path) -> Result<ResolvedCase, DemparError> {
     resolve::resolve(read_file(path)?, path)
 }

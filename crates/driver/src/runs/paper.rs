@@ -210,12 +210,16 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
         }
     }
     let mut all_trends = Vec::new();
+    // A YADE reference never recorded is said so in the evidence, not "not run".
+    let never_recorded: Vec<&str> = cases
+        .iter()
+        .zip(&sides)
+        .filter(|(_, side)| matches!(side, YadeSideOf::NotRecorded))
+        .map(|((_, c), _)| c.name.as_str())
+        .collect();
     for e in &req.engines {
-        // A YADE reference never recorded is said so in the evidence, not "not run".
         let absent = |case: &str| -> &'static str {
-            let never =
-                *e == Engine::Yade && yade_source.iter().any(|(c, source)| c == case && source == "not recorded");
-            if never {
+            if *e == Engine::Yade && never_recorded.contains(&case) {
                 "not recorded"
             } else {
                 "not run"

@@ -211,10 +211,9 @@ pub fn apply_law(
     p: &PairState,
     inc: &ShearIncrement,
     dt: f64,
-    iter: u64,
     law: &LawSettings,
 ) -> LawOutcome {
-    let Some(fn_) = normal_law(ix, k, iter) else {
+    let Some(fn_) = normal_law(ix, k) else {
         return LawOutcome::Erase;
     };
     let (n, cp) = (ix.normal[k], ix.contact_point[k]);
@@ -234,12 +233,10 @@ pub fn apply_law(
 }
 
 /// The normal part of the law (spec 4.2): the scalar normal force, or None when the
-/// interaction is to be erased. Zeroes the shear force of a contact made in this step.
+/// interaction is to be erased. (The shear force of a contact made in this step is zeroed for
+/// its whole block before, by `contact_loop::reset_made_now`.)
 #[inline(always)]
-pub(crate) fn normal_law(ix: &mut Slots<'_>, k: usize, iter: u64) -> Option<f64> {
-    if ix.iter_made_real[k] == iter {
-        ix.shear_force[k] = Vec3::ZERO;
-    }
+pub(crate) fn normal_law(ix: &mut Slots<'_>, k: usize) -> Option<f64> {
     let un = ix.un[k];
     let kn = ix.kn[k];
     let fn_ = kn * (un - ix.unp[k]);

@@ -292,7 +292,7 @@ mod tests {
                     continue;
                 }
                 on += 1;
-                let LawOutcome::Keep(f, None) = apply_law(&mut ix, k, &p, &inc, dt, iter, &LawSettings::default())
+                let LawOutcome::Keep(f, None) = apply_law(&mut ix, k, &p, &inc, dt, &LawSettings::default())
                 else {
                     panic!("slot {k}: done in lanes, but the scalar law erased it or made a moment");
                 };

@@ -126,8 +126,8 @@ fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair<f64>, z1: f64, d
 
 /// Law2 in the plane (spec 4, no moment law).
 #[inline(always)]
-fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &PlanarIncrement, iter: u64) -> LawOutcome {
-    let Some(fn_) = contact::normal_law(ix, k, iter) else {
+fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &PlanarIncrement) -> LawOutcome {
+    let Some(fn_) = contact::normal_law(ix, k) else {
         return LawOutcome::Erase;
     };
     let (n, cp) = (ix.normal[k], ix.contact_point[k]);
@@ -178,9 +178,8 @@ pub fn law(
     i1: usize,
     i2: usize,
     inc: &PlanarIncrement,
-    iter: u64,
 ) -> LawOutcome {
-    apply_law(ix, k, bodies.pos[i1], bodies.pos[i2], inc, iter)
+    apply_law(ix, k, bodies.pos[i1], bodies.pos[i2], inc)
 }
 
 /// `geometry` of four real slots that are not fresh, `base + js[l]`, lane by lane the same

@@ -215,6 +215,41 @@ fn p03(fragile: bool, cs: f64) -> Simulation {
     bonded_pair(m, 0.02 - 1e-5, [0.0, 0.1, 0.0], 1e-4)
 }
 
+/// Spec 4.1: a contact whose `iterMadeReal` is the step's own starts its law with no shear
+/// force, whatever its slot held. (Ip2 leaves a new contact's shear force zero anyway, so only
+/// a slot loaded as made in this step shows it; the contact pass zeroes those ahead of the law.)
+#[test]
+fn p41_a_contact_made_in_this_step_starts_without_shear_force() {
+    on_both_paths(p41_a_contact_made_in_this_step_starts_without_shear_force_on_one_path)
+}
+
+fn p41_a_contact_made_in_this_step_starts_without_shear_force_on_one_path() {
+    let sheared = || {
+        let mut sim = p03(true, 2e5);
+        for _ in 0..5 {
+            sim.step();
+        }
+        assert!(sim.interactions.real[0] && sim.interactions.shear_force[0] != Vec3::ZERO);
+        sim
+    };
+    let junk = Vec3::new(3.0, -7.0, 0.0);
+    let (mut made_now, mut zeroed, mut kept) = (sheared(), sheared(), sheared());
+    made_now.interactions.shear_force[0] = junk;
+    made_now.interactions.iter_made_real[0] = made_now.iter();
+    zeroed.interactions.shear_force[0] = Vec3::ZERO;
+    kept.interactions.shear_force[0] = junk;
+    for s in [&mut made_now, &mut zeroed, &mut kept] {
+        s.step();
+    }
+    let state = |s: &Simulation| {
+        let (f, t) = (s.bodies.force[1], s.bodies.torque[1]);
+        [s.interactions.shear_force[0], f, t].map(|v| v.to_array().map(f64::to_bits))
+    };
+    assert_eq!(state(&made_now), state(&zeroed));
+    // The junk does reach the law of a slot not made in this step.
+    assert_ne!(state(&kept), state(&zeroed));
+}
+
 #[test]
 fn p03_shear_of_a_fragile_bond() {
     on_both_paths(p03_shear_of_a_fragile_bond_on_one_path)

@@ -16,20 +16,37 @@ use crate::wall;
 #[inline(always)]
 pub(super) fn mask_of(flags: &[bool]) -> u64 {
     debug_assert!(flags.len() <= 64);
-    let mut chunks = flags.chunks_exact(8);
+    let mut chunks = flags.chunks_exact(16);
     let mut mask = 0;
     let mut at = 0;
     for c in &mut chunks {
-        // Eight bools (bytes of 0 or 1) to eight bits: the product gathers byte i of the word
-        // into bit i of its top byte, with no carries (each byte holds one term).
-        let word = u64::from_le_bytes(std::array::from_fn(|i| c[i] as u8));
-        mask |= (word.wrapping_mul(0x0102_0408_1020_4080) >> 56) << at;
-        at += 8;
+        mask |= (sixteen_bits(c.try_into().expect("a chunk of 16")) as u64) << at;
+        at += 16;
     }
     for (j, &f) in chunks.remainder().iter().enumerate() {
         mask |= (f as u64) << (at + j);
     }
     mask
+}
+
+/// Bit i set where `c[i]`. On x86-64 one byte move mask: (Measured, 2026-12-18: the eight-byte
+/// multiply before it was vectorised by the compiler into some 127 instructions a mask, and
+/// its five constants were kept in vector registers through the law loop, reloaded from the
+/// stack for every contact.)
+#[inline(always)]
+fn sixteen_bits(c: &[bool; 16]) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{__m128i, _mm_loadu_si128, _mm_movemask_epi8, _mm_slli_epi16};
+        // SAFETY: SSE2 is part of x86-64; the 16 bytes read are `c`'s (a bool is one byte, 0
+        // or 1, so bit 0 of byte i shifted to bit 7 is the byte's top bit, which the move
+        // mask takes).
+        unsafe { _mm_movemask_epi8(_mm_slli_epi16(_mm_loadu_si128(c.as_ptr() as *const __m128i), 7)) as u32 }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        c.iter().enumerate().fold(0, |m, (i, &f)| m | (f as u32) << i)
+    }
 }
 
 #[cfg(test)]
@@ -48,6 +65,29 @@ mod mask_tests {
                 assert_eq!(super::mask_of(&flags), want, "len {len}");
             }
         }
+    }
+}
+
+/// Bit j set where `values[j] == v` (at most 64 of them).
+#[inline(always)]
+fn equal_mask(values: &[u64], v: u64) -> u64 {
+    // Compared into bytes first: a loop the compiler makes four compares wide.
+    let mut flags = [false; 64];
+    for (f, &x) in flags.iter_mut().zip(values) {
+        *f = x == v;
+    }
+    mask_of(&flags[..values.len()])
+}
+
+/// Spec 4.1: the shear force of a sphere pair made real in this step is zeroed before its
+/// law. Done here for the slots `base + j` of the bits of `made_now` (a block's, before its
+/// geometry and laws; none in most blocks), so that the law of every slot has no test of its
+/// own (measured: 4 instructions a contact of about 200). For a pair Ip2 just made the shear
+/// force is zero already; this matters for pairs loaded as made in this step, as at step 0.
+#[inline(always)]
+fn reset_made_now(ix: &mut Slots<'_>, base: usize, made_now: u64) {
+    for j in set_bits(made_now) {
+        ix.shear_force[base + j] = Vec3::ZERO;
     }
 }
 
@@ -293,6 +333,8 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     let fresh = if PHYSICS_HERE { mask_of(&fresh_here[..len]) } else { mask_of(&w.fresh[base..base + len]) };
     let walls = if WALLS { real & ctx.walls.mask(&w.ix.id1[base..base + len]) } else { 0 };
     let spheres = real & !walls;
+    let made_now = spheres & equal_mask(&w.ix.iter_made_real[base..base + len], ctx.iter);
+    reset_made_now(&mut w.ix, base, made_now);
     // Four at a time where it can; the rest (fresh ones, those whose twist and bending are
     // tracked, and up to three) one by one.
     let rotations =
@@ -365,12 +407,12 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
             let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
             let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
             let outcome = if PLANAR {
-                crate::planar::law(&mut w.ix, k, bodies, i1, i2, &incs.planar[j], ctx.iter)
+                crate::planar::law(&mut w.ix, k, bodies, i1, i2, &incs.planar[j])
             } else if law_done & (1 << j) != 0 {
                 LawOutcome::Keep(incs.laws[j], None)
             } else {
                 let p = PairState::gather(bodies, i1, i2, false);
-                contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, ctx.iter, &ctx.law)
+                contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, &ctx.law)
             };
             events += finish::<PLANAR, THREADED>(w, k, i1, i2, was_bond, outcome, sums);
         }
@@ -398,12 +440,12 @@ fn sphere_law<const PLANAR: bool, const THREADED: bool>(
     let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
     let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
     let outcome = if PLANAR {
-        crate::planar::law(&mut w.ix, k, bodies, i1, i2, &incs.planar[j], ctx.iter)
+        crate::planar::law(&mut w.ix, k, bodies, i1, i2, &incs.planar[j])
     } else if done {
         LawOutcome::Keep(incs.laws[j], None)
     } else {
         let p = PairState::gather(bodies, i1, i2, false);
-        contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, ctx.iter, &ctx.law)
+        contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, &ctx.law)
     };
     finish::<PLANAR, THREADED>(w, k, i1, i2, was_bond, outcome, sums)
 }

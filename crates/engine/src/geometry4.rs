@@ -292,8 +292,7 @@ mod tests {
                     continue;
                 }
                 on += 1;
-                let LawOutcome::Keep(f, None) = apply_law(&mut ix, k, &p, &inc, dt, &LawSettings::default())
-                else {
+                let LawOutcome::Keep(f, None) = apply_law(&mut ix, k, &p, &inc, dt, &LawSettings::default()) else {
                     panic!("slot {k}: done in lanes, but the scalar law erased it or made a moment");
                 };
                 for (g, w) in [(laws[k].force, f.force), (laws[k].torque1, f.torque1), (laws[k].torque2, f.torque2)] {

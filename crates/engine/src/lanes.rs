@@ -218,6 +218,19 @@ pub trait Lane:
     fn sqrt(self) -> Self;
     /// From `f(l)` for each lane l.
     fn gather(f: impl Fn(usize) -> f64) -> Self;
+    /// The x and the y of `f(l)` for each lane l: the in-plane components of four vectors.
+    #[inline(always)]
+    fn gather_xy<'v>(f: impl Fn(usize) -> &'v Vec3) -> (Self, Self) {
+        (Self::gather(|l| f(l).x), Self::gather(|l| f(l).y))
+    }
+}
+
+/// A vector's x and y as one SSE2 pair (x low). `Vec3` is `repr(C)`: y follows x.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn load_xy(v: &Vec3) -> __m128d {
+    // SAFETY: the 16 bytes read are `v`'s first two fields (and see `sse2!`).
+    unsafe { _mm_loadu_pd(v as *const Vec3 as *const f64) }
 }
 
 impl Lane for f64 {
@@ -247,6 +260,17 @@ impl Lane for F4 {
     #[inline(always)]
     fn gather(f: impl Fn(usize) -> f64) -> Self {
         F4::from_fn(f)
+    }
+    /// One load of each vector's pair, then lanes 0 and 1 unpacked into x and y, and 2 and 3.
+    /// (Measured: `gather` of x and of y took twice the instructions.)
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn gather_xy<'v>(f: impl Fn(usize) -> &'v Vec3) -> (Self, Self) {
+        let [a0, a1, a2, a3] = [0, 1, 2, 3].map(|l| load_xy(f(l)));
+        sse2!((
+            F4(_mm_unpacklo_pd(a0, a1), _mm_unpacklo_pd(a2, a3)),
+            F4(_mm_unpackhi_pd(a0, a1), _mm_unpackhi_pd(a2, a3))
+        ))
     }
 }
 
@@ -310,6 +334,17 @@ impl Lane for F4x {
     #[inline(always)]
     fn gather(f: impl Fn(usize) -> f64) -> Self {
         F4x::from_fn(f)
+    }
+    /// One load of each vector's pair: lanes 0 and 2, and 1 and 3, in one register each, then
+    /// unpacked into x and y.
+    #[inline(always)]
+    fn gather_xy<'v>(f: impl Fn(usize) -> &'v Vec3) -> (Self, Self) {
+        let [a0, a1, a2, a3] = [0, 1, 2, 3].map(|l| load_xy(f(l)));
+        avx!({
+            let t0 = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(a0), a2);
+            let t1 = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(a1), a3);
+            (F4x(_mm256_unpacklo_pd(t0, t1)), F4x(_mm256_unpackhi_pd(t0, t1)))
+        })
     }
 }
 

@@ -9,6 +9,8 @@ use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// `repr(C)`: the lanes read x and y as one pair (`lanes::Lane::gather_xy`).
+#[repr(C)]
 pub struct Vec3 {
     pub x: f64,
     pub y: f64,

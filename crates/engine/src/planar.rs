@@ -47,10 +47,10 @@ impl<T: Lane> PlanarPair<T> {
     #[inline(always)]
     fn gather(b: &Kinematics<'_>, i1: impl Fn(usize) -> usize, i2: impl Fn(usize) -> usize) -> Self {
         PlanarPair {
-            x1: (T::gather(|l| b.pos[i1(l)].x), T::gather(|l| b.pos[i1(l)].y)),
-            x2: (T::gather(|l| b.pos[i2(l)].x), T::gather(|l| b.pos[i2(l)].y)),
-            v1: (T::gather(|l| b.vel[i1(l)].x), T::gather(|l| b.vel[i1(l)].y)),
-            v2: (T::gather(|l| b.vel[i2(l)].x), T::gather(|l| b.vel[i2(l)].y)),
+            x1: T::gather_xy(|l| &b.pos[i1(l)]),
+            x2: T::gather_xy(|l| &b.pos[i2(l)]),
+            v1: T::gather_xy(|l| &b.vel[i1(l)]),
+            v2: T::gather_xy(|l| &b.vel[i2(l)]),
             w1: T::gather(|l| b.ang_vel[i1(l)].z),
             w2: T::gather(|l| b.ang_vel[i2(l)].z),
             r1: T::gather(|l| b.radius[i1(l)]),
@@ -127,10 +127,18 @@ fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair<f64>, z1: f64, d
 /// Law2 in the plane (spec 4, no moment law).
 #[inline(always)]
 fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &PlanarIncrement) -> LawOutcome {
-    let Some(fn_) = contact::normal_law(ix, k) else {
-        return LawOutcome::Erase;
-    };
-    let (n, cp) = (ix.normal[k], ix.contact_point[k]);
+    match contact_force(ix, k, inc) {
+        Some(f) => LawOutcome::Keep(forces_on_bodies(ix, k, x1, x2, f), None),
+        None => LawOutcome::Erase,
+    }
+}
+
+/// The law's part on slot k alone (spec 4.2, 4.3): its new shear and normal forces stored, and
+/// the contact force on body 1 returned (in-plane); None when the slot is to be erased.
+#[inline(always)]
+pub fn contact_force(ix: &mut Slots<'_>, k: usize, inc: &PlanarIncrement) -> Option<(f64, f64)> {
+    let fn_ = contact::normal_law(ix, k)?;
+    let n = ix.normal[k];
     let (s0, oz) = (ix.shear_force[k], inc.oz);
     // s - s x ortho with ortho along z; the twist step changes nothing.
     let (sx, sy) = (s0.x - s0.y * oz, s0.y + s0.x * oz);
@@ -141,17 +149,17 @@ fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &PlanarIncre
     let (s, normal_force) = contact::mohr_coulomb_cap(ix, k, fn_, nf, Vec3::new(sx, sy, 0.0), fs_squared);
     ix.shear_force[k] = s;
     ix.normal_force[k] = normal_force;
-    let (fx, fy) = ((-normal_force.x) - s.x, (-normal_force.y) - s.y);
+    Some(((-normal_force.x) - s.x, (-normal_force.y) - s.y))
+}
+
+/// Slot k's contact force `(fx, fy)` (from `contact_force`) on its bodies, centred at `x1`
+/// and `x2` (spec 4.4).
+#[inline(always)]
+pub fn forces_on_bodies(ix: &Slots<'_>, k: usize, x1: Vec3, x2: Vec3, (fx, fy): (f64, f64)) -> ContactForces {
+    let cp = ix.contact_point[k];
     let t1 = (cp.x - x1.x) * fy - (cp.y - x1.y) * fx;
     let t2 = -((cp.x - x2.x) * fy - (cp.y - x2.y) * fx);
-    LawOutcome::Keep(
-        ContactForces {
-            force: Vec3::new(fx, fy, 0.0),
-            torque1: Vec3::new(0.0, 0.0, t1),
-            torque2: Vec3::new(0.0, 0.0, t2),
-        },
-        None,
-    )
+    ContactForces { force: Vec3::new(fx, fy, 0.0), torque1: Vec3::new(0.0, 0.0, t1), torque2: Vec3::new(0.0, 0.0, t2) }
 }
 
 /// Geometry of real slot k of a planar scene.
@@ -195,7 +203,7 @@ pub fn geometry4<W: Wide>(
 ) {
     let (ks, i1, i2) = ix.four(base, js);
     let p = PlanarPair::<W>::gather(b, |l| i1[l], |l| i2[l]);
-    let n_old = (W::gather(|l| ix.normal[ks[l]].x), W::gather(|l| ix.normal[ks[l]].y));
+    let n_old = W::gather_xy(|l| &ix.normal[ks[l]]);
     let g = planar_geometry(&p, n_old, W::splat(dt));
     let (cx, cy) = (g.contact_point.0.to_lanes(), g.contact_point.1.to_lanes());
     let (nx, ny, un) = (g.normal.0.to_lanes(), g.normal.1.to_lanes(), g.un.to_lanes());

@@ -276,6 +276,7 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
         full: [ShearIncrement::default(); BLOCK],
         planar: [PlanarIncrement::default(); BLOCK],
         laws: [ContactForces::default(); BLOCK],
+        planar_forces: [(0.0, 0.0); BLOCK],
     };
     let mut block = |w: &mut ContactWork<'_>, base: usize, len: usize| {
         contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS, W>(w, base, len, bodies, sums, wall_sums, ctx, &mut incs)
@@ -304,6 +305,8 @@ struct Increments {
     full: [ShearIncrement; BLOCK],
     planar: [PlanarIncrement; BLOCK],
     laws: [ContactForces; BLOCK],
+    /// The planar contact forces, from the laws to the bodies (`planar_laws`).
+    planar_forces: [(f64, f64); BLOCK],
 }
 
 /// Geometry, then law, of the real slots `base..base + len` of `w` (at most `BLOCK`).
@@ -397,7 +400,9 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     // divisions (in container order, same digest): 3264-3402 against 3498-3661 steps/s, six
     // alternating runs each; after every second group, 3504-3589 against 3547-3707, five runs.
     // 2026-12-18, tenth session.)
-    if walls == 0 {
+    if PLANAR && walls == 0 {
+        events += planar_laws::<THREADED>(w, base, real, bodies, sums, incs);
+    } else if walls == 0 {
         // (Written out rather than through `sphere_law`: the same code as before walls, which
         // measured a few instructions per contact fewer.)
         for j in set_bits(real) {
@@ -419,6 +424,54 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     } else {
         events +=
             mixed_laws::<PLANAR, THREADED>(w, base, real, walls, bodies, sums, wall_sums, ctx, incs, fresh, law_done);
+    }
+    events
+}
+
+/// The laws of a planar block without wall slots (`real`, its real slots), and their forces
+/// onto the bodies, as `finish` adds them. In two passes: every slot's law, then every kept
+/// slot's forces, in container order. (One pass held too many columns for the registers: it
+/// reloaded some fifteen column addresses from the stack for every contact.) Returns the count
+/// of events, as `finish`.
+#[inline(always)]
+fn planar_laws<const THREADED: bool>(
+    w: &mut ContactWork<'_>,
+    base: usize,
+    real: u64,
+    bodies: &Kinematics<'_>,
+    sums: &mut ForceSums<'_>,
+    incs: &mut Increments,
+) -> usize {
+    let (mut events, mut kept) = (0, 0u64);
+    for j in set_bits(real) {
+        let k = base + j;
+        let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
+        let flags = match crate::planar::contact_force(&mut w.ix, k, &incs.planar[j]) {
+            Some(f) => {
+                incs.planar_forces[j] = f;
+                kept |= 1 << j;
+                was_bond | KEPT
+            }
+            None => was_bond | ERASED,
+        };
+        // As in `finish`: an erased slot or a bond broken in shear is an event to record.
+        let event = flags & ERASED != 0 || (was_bond != 0 && w.ix.cohesion_broken[k]);
+        if THREADED || event {
+            w.outcome[k] = flags;
+        }
+        events += event as usize;
+    }
+    for j in set_bits(kept) {
+        let k = base + j;
+        let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
+        let f = crate::planar::forces_on_bodies(&w.ix, k, bodies.pos[i1], bodies.pos[i2], incs.planar_forces[j]);
+        let deferred = if THREADED { w.deferred[k] } else { 0 };
+        if deferred != BOTH_ENDS {
+            add_ends_planar(sums, i1, i2, &f, BOTH_ENDS & !deferred);
+        }
+        if deferred != 0 {
+            w.forces[k] = f;
+        }
     }
     events
 }

@@ -57,6 +57,13 @@ impl BlockedDofs {
         self == Self::ALL
     }
 
+    /// Neither in-plane translation (`x`, `y`) nor the spin (`Z`) blocked: what a planar step
+    /// moves is free (a 2D layer's spheres, blocked `zXY`).
+    #[inline]
+    pub fn free_in_plane(self) -> bool {
+        self.0 & 0b10_0011 == 0
+    }
+
     /// YADE's letters, in the order `xyzXYZ`.
     pub fn letters(self) -> String {
         "xyzXYZ".chars().enumerate().filter(|&(i, _)| self.0 & (1 << i) != 0).map(|(_, c)| c).collect()

@@ -445,19 +445,21 @@ fn planar_laws<const THREADED: bool>(
     let (mut events, mut kept) = (0, 0u64);
     for j in set_bits(real) {
         let k = base + j;
-        let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
-        let flags = match crate::planar::contact_force(&mut w.ix, k, &incs.planar[j]) {
+        let was_bond = !w.ix.cohesion_broken[k];
+        let erased = match crate::planar::contact_force(&mut w.ix, k, &incs.planar[j]) {
             Some(f) => {
                 incs.planar_forces[j] = f;
                 kept |= 1 << j;
-                was_bond | KEPT
+                false
             }
-            None => was_bond | ERASED,
+            None => true,
         };
-        // As in `finish`: an erased slot or a bond broken in shear is an event to record.
-        let event = flags & ERASED != 0 || (was_bond != 0 && w.ix.cohesion_broken[k]);
+        // As in `finish`: an erased slot or a bond broken in shear is an event to record. (The
+        // flags made only where they are stored: 2 instructions a contact fewer.)
+        let event = erased || (was_bond && w.ix.cohesion_broken[k]);
         if THREADED || event {
-            w.outcome[k] = flags;
+            let bond = if was_bond { WAS_BOND } else { 0 };
+            w.outcome[k] = bond | if erased { ERASED } else { KEPT };
         }
         events += event as usize;
     }

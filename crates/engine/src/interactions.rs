@@ -70,6 +70,14 @@ macro_rules! interaction_columns {
                 (ks, ks.map(|k| id1[k] as usize), ks.map(|k| id2[k] as usize))
             }
 
+            /// The same slots, every column cut to `id1`'s length (they are all that long): then
+            /// a range of them checked against one length needs no check per column.
+            #[inline(always)]
+            pub fn same_lengths(&mut self) -> Slots<'_> {
+                let n = self.id1.len();
+                Slots { $($name: &mut self.$name[..n],)* }
+            }
+
             /// Slots `start..start + len`, as a range of their own (indices from 0).
             #[inline(always)]
             pub fn sub(&mut self, start: usize, len: usize) -> Slots<'_> {

@@ -281,14 +281,28 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
     let mut block = |w: &mut ContactWork<'_>, base: usize, len: usize| {
         contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS, W>(w, base, len, bodies, sums, wall_sums, ctx, &mut incs)
     };
+    if THREADED {
+        for start in (0..n).step_by(BLOCK) {
+            // On several threads the block is indexed from its start: a view of its own (as on
+            // one thread below) measured 3% slower there.
+            events += block(w, start, BLOCK.min(n - start));
+        }
+        return events;
+    }
+    // On one thread every slot column cut to one length, so that each block's view of them is
+    // checked once, not once per column; and the block a view of its own, a full one walked
+    // with its length a constant: no index from its masks then needs a check (4-6% here).
+    let mut w = ContactWork {
+        ix: w.ix.same_lengths(),
+        fresh: &w.fresh[..n],
+        deferred: &[],
+        outcome: &mut w.outcome[..n],
+        forces: &mut [],
+        moments: &mut [],
+    };
     for start in (0..n).step_by(BLOCK) {
         let len = BLOCK.min(n - start);
-        // On one thread the block is a view of its own, and a full one is walked with its
-        // length a constant: no index from its masks then needs a check (4-6% here). On several
-        // threads the same view measured 3% slower, so there the block is indexed from its start.
-        events += if THREADED {
-            block(w, start, len)
-        } else if len == BLOCK {
+        events += if len == BLOCK {
             block(&mut w.sub(start, BLOCK), 0, BLOCK)
         } else {
             block(&mut w.sub(start, len), 0, len)

@@ -340,8 +340,15 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     let mut fresh_here = [false; BLOCK];
     if let (true, Some((all, detection_factor))) = (PHYSICS_HERE, ctx.physics_here) {
         let m = Materials { all, of_body: bodies.material };
-        let physics =
-            SlotPhysics { bodies, materials: &m, iter: ctx.iter, law: &ctx.law, detection_factor, walls: ctx.walls };
+        let physics = SlotPhysics {
+            bodies,
+            materials: &m,
+            iter: ctx.iter,
+            law: &ctx.law,
+            detection_factor,
+            walls: ctx.walls,
+            planar: ctx.planar,
+        };
         physics.block::<W>(&mut w.ix, base..base + len, false, || false, |k| fresh_here[k - base] = true);
     }
     // The block's real slots, and those made real in this step; the wall slots among them

@@ -373,6 +373,11 @@ impl Simulation {
         // Without the setCohesionNow latch, physics is per slot: on several threads it goes into
         // the (parallel) contact pass; on one, its own pass keeps the contact loop lean.
         let physics_here = threaded && !self.cohesion_now.set;
+        // (From the start-of-step state, which the physics pass does not change.)
+        let planar = self.settings.planar_kernel
+            && !self.track_rotations
+            && (self.planar_known || crate::planar::is_planar(&self.bodies))
+            && self.walls.in_plane();
         let sc = &mut self.scratch;
         sc.outcome.resize(n, IDLE);
         if threaded {
@@ -386,15 +391,11 @@ impl Simulation {
         } else {
             sc.fresh.clear();
             sc.fresh.resize(n, false);
-            self.physics_pass();
+            self.physics_pass(planar);
         }
         if threaded {
             self.refresh_thread_split();
         }
-        let planar = self.settings.planar_kernel
-            && !self.track_rotations
-            && (self.planar_known || crate::planar::is_planar(&self.bodies))
-            && self.walls.in_plane();
         // ForceResetter for the walls (the spheres' sums are reset by their contact range).
         self.walls.force.fill(Vec3::ZERO);
         self.walls.torque.fill(Vec3::ZERO);

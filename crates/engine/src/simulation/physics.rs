@@ -56,6 +56,9 @@ pub(super) struct SlotPhysics<'a> {
     pub(super) law: &'a LawSettings,
     pub(super) detection_factor: f64,
     pub(super) walls: WallView<'a>,
+    /// Every centre in one plane z = const (as in a planar step): then the reach test leaves
+    /// out z, whose square is +0 there (same bits: see `out_of_reach`).
+    pub(super) planar: bool,
 }
 
 impl SlotPhysics<'_> {
@@ -83,7 +86,12 @@ impl SlotPhysics<'_> {
         } else {
             // The potential sphere pairs out of reach have nothing to do: drop them here, four
             // distance tests at a time (`visit` would make the same test, one at a time).
-            let out_of_reach = self.out_of_reach::<W>(ix, range.start, !real & !walls & in_range);
+            let candidates = !real & !walls & in_range;
+            let out_of_reach = if self.planar {
+                self.out_of_reach::<W, true>(ix, range.start, candidates)
+            } else {
+                self.out_of_reach::<W, false>(ix, range.start, candidates)
+            };
             (!real | bond) & in_range & !out_of_reach
         };
         // One loop without a wall test for the blocks without a wall slot (all of them in a
@@ -100,7 +108,7 @@ impl SlotPhysics<'_> {
     /// left in (`visit` tests them).
     #[inline(always)]
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x >= 0)` is true for a NaN, as it must be
-    fn out_of_reach<W: Wide>(&self, ix: &Slots<'_>, start: usize, mut candidates: u64) -> u64 {
+    fn out_of_reach<W: Wide, const PLANAR: bool>(&self, ix: &Slots<'_>, start: usize, mut candidates: u64) -> u64 {
         // The radii cut to the centres' length: one index check then serves both (see
         // `Kinematics::same_lengths`, which does not reach here through `self`).
         let x = self.bodies.pos;
@@ -109,9 +117,19 @@ impl SlotPhysics<'_> {
         while candidates.count_ones() >= 4 {
             let js = take4(&mut candidates);
             let (_, i1, i2) = ix.four(start, js);
-            let (x1, x2) = (V3::<W>::gather(|l| x[i1[l]]), V3::<W>::gather(|l| x[i2[l]]));
             let (r1, r2) = (W::gather(|l| r[i1[l]]), W::gather(|l| r[i2[l]]));
-            let gap = contact::reach_gap(x1, x2, r1, r2, W::splat(self.detection_factor)).to_lanes();
+            let factor = W::splat(self.detection_factor);
+            let gap = if PLANAR {
+                // `reach_gap` in the plane: its x*x + (y*y + z*z) with z*z = +0 is x*x + y*y.
+                let ((x1, y1), (x2, y2)) = (W::gather_xy(|l| &x[i1[l]]), W::gather_xy(|l| &x[i2[l]]));
+                let reach = factor * (r1 + r2);
+                let (dx, dy) = (x2 - x1, y2 - y1);
+                reach * reach - (dx * dx + dy * dy)
+            } else {
+                let (x1, x2) = (V3::<W>::gather(|l| x[i1[l]]), V3::<W>::gather(|l| x[i2[l]]));
+                contact::reach_gap(x1, x2, r1, r2, factor)
+            }
+            .to_lanes();
             for l in 0..4 {
                 out |= ((!(gap[l] >= 0.0)) as u64) << js[l];
             }
@@ -206,7 +224,7 @@ pub(super) fn pair_physics(
 }
 
 crate::isa::two_isa_copies! {
-    pub(super) fn physics_pass_copies(sim: &mut Simulation) -> () = Simulation::physics_pass_here with lanes;
+    pub(super) fn physics_pass_copies(sim: &mut Simulation, planar: bool) -> () = Simulation::physics_pass_here with lanes;
 }
 
 impl Simulation {
@@ -219,12 +237,12 @@ impl Simulation {
     /// Pass 1, in container order: potential pairs that come within reach get their physics, and
     /// bonds are assigned where asked. Rare after the first step; the setCohesionNow latch counts
     /// these calls, so they stay sequential.
-    pub(super) fn physics_pass(&mut self) {
-        physics_pass_copies(self);
+    pub(super) fn physics_pass(&mut self, planar: bool) {
+        physics_pass_copies(self, planar);
     }
 
     #[inline(always)]
-    fn physics_pass_here<W: Wide>(&mut self) {
+    fn physics_pass_here<W: Wide>(&mut self, planar: bool) {
         let b = &self.bodies;
         let m = Materials { all: &self.materials, of_body: &b.material };
         let mut ix = self.interactions.slots();
@@ -238,6 +256,7 @@ impl Simulation {
             law: &self.settings.law,
             detection_factor: self.settings.detection_factor,
             walls: self.walls.view(),
+            planar,
         };
         for start in (0..ix.len()).step_by(64) {
             let end = (start + 64).min(ix.len());

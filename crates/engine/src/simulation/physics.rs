@@ -115,6 +115,7 @@ impl SlotPhysics<'_> {
         let r = &self.bodies.radius[..x.len()];
         let mut out = 0;
         while candidates.count_ones() >= 4 {
+            let before = candidates;
             let js = take4(&mut candidates);
             let (_, i1, i2) = ix.four(start, js);
             let (r1, r2) = (W::gather(|l| r[i1[l]]), W::gather(|l| r[i2[l]]));
@@ -128,11 +129,15 @@ impl SlotPhysics<'_> {
             } else {
                 let (x1, x2) = (V3::<W>::gather(|l| x[i1[l]]), V3::<W>::gather(|l| x[i2[l]]));
                 contact::reach_gap(x1, x2, r1, r2, factor)
-            }
-            .to_lanes();
-            for l in 0..4 {
-                out |= ((!(gap[l] >= 0.0)) as u64) << js[l];
-            }
+            };
+            // Lane l beyond reach: not `0 <= gap` (a NaN gap is beyond too). All four lanes or
+            // none, as most groups are, are the group's bits as they stand.
+            let beyond = 0xf & !W::splat(0.0).le_mask(gap);
+            out |= match beyond {
+                0xf => before & !candidates,
+                0 => 0,
+                _ => (0..4).fold(0, |m, l| m | ((beyond >> l & 1) as u64) << js[l]),
+            };
         }
         out
     }

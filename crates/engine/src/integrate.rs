@@ -134,10 +134,25 @@ impl Leapfrog {
 
     #[inline(always)]
     fn run_3d<const ORIENTATIONS: bool>(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
+        let (refs, sweeps) = collider.margins(r.first, r.len());
+        // As in `run_planar`.
+        if refs.is_empty() {
+            self.run_3d_margins::<ORIENTATIONS, false>(r, &[], &[])
+        } else {
+            self.run_3d_margins::<ORIENTATIONS, true>(r, refs, sweeps)
+        }
+    }
+
+    #[inline(always)]
+    fn run_3d_margins<const ORIENTATIONS: bool, const MARGINS: bool>(
+        &self,
+        r: &mut BodyRange<'_>,
+        refs: &[Vec3],
+        sweeps: &[f64],
+    ) -> bool {
         let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
         let n = r.len();
-        let (refs, sweeps) = collider.margins(r.first, n);
-        assert!(refs.is_empty() || (refs.len() == n && sweeps.len() == n));
+        assert!(!MARGINS || (refs.len() == n && sweeps.len() == n));
         r.assert_lengths();
         let mut moved = false;
         for b in 0..n {
@@ -175,10 +190,26 @@ impl Leapfrog {
     /// divisions; it took 10% of the run's samples against 8.4% one body at a time.)
     #[inline(always)]
     fn run_planar<const ORIENTATIONS: bool>(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
+        let (refs, sweeps) = collider.margins(r.first, r.len());
+        // One loop with the margin test and one without (no margins kept), so that neither
+        // tests per body whether there are margins.
+        if refs.is_empty() {
+            self.run_planar_margins::<ORIENTATIONS, false>(r, &[], &[])
+        } else {
+            self.run_planar_margins::<ORIENTATIONS, true>(r, refs, sweeps)
+        }
+    }
+
+    #[inline(always)]
+    fn run_planar_margins<const ORIENTATIONS: bool, const MARGINS: bool>(
+        &self,
+        r: &mut BodyRange<'_>,
+        refs: &[Vec3],
+        sweeps: &[f64],
+    ) -> bool {
         let (dt, damping, gravity) = (self.dt, self.damping, self.gravity);
         let n = r.len();
-        let (refs, sweeps) = collider.margins(r.first, n);
-        assert!(refs.is_empty() || (refs.len() == n && sweeps.len() == n));
+        assert!(!MARGINS || (refs.len() == n && sweeps.len() == n));
         r.assert_lengths();
         let mut moved = false;
         for b in 0..n {

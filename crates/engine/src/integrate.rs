@@ -123,28 +123,26 @@ impl Leapfrog {
 
     #[inline(always)]
     fn run_here(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
-        // One loop each, without a test of `orientations` per body.
-        match (self.planar, self.orientations) {
-            (true, true) => self.run_planar::<true>(r, collider),
-            (true, false) => self.run_planar::<false>(r, collider),
-            (false, true) => self.run_3d::<true>(r, collider),
-            (false, false) => self.run_3d::<false>(r, collider),
-        }
-    }
-
-    #[inline(always)]
-    fn run_3d<const ORIENTATIONS: bool>(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
         let (refs, sweeps) = collider.margins(r.first, r.len());
-        // As in `run_planar`.
-        if refs.is_empty() {
-            self.run_3d_margins::<ORIENTATIONS, false>(r, &[], &[])
-        } else {
-            self.run_3d_margins::<ORIENTATIONS, true>(r, refs, sweeps)
+        // One loop per setting, so that none tests per body whether orientations are moved or
+        // margins kept (the margin test is a tenth of the planar loop's instructions).
+        let none: (&[Vec3], &[f64]) = (&[], &[]);
+        match (self.planar, self.orientations, refs.is_empty()) {
+            (true, true, false) => self.run_planar::<true, true>(r, refs, sweeps),
+            (true, true, true) => self.run_planar::<true, false>(r, none.0, none.1),
+            (true, false, false) => self.run_planar::<false, true>(r, refs, sweeps),
+            (true, false, true) => self.run_planar::<false, false>(r, none.0, none.1),
+            (false, true, false) => self.run_3d::<true, true>(r, refs, sweeps),
+            (false, true, true) => self.run_3d::<true, false>(r, none.0, none.1),
+            (false, false, false) => self.run_3d::<false, true>(r, refs, sweeps),
+            (false, false, true) => self.run_3d::<false, false>(r, none.0, none.1),
         }
     }
 
+    /// The range's bodies in 3D; `refs` and `sweeps`: the collider margins when `MARGINS`,
+    /// each the range's length.
     #[inline(always)]
-    fn run_3d_margins<const ORIENTATIONS: bool, const MARGINS: bool>(
+    fn run_3d<const ORIENTATIONS: bool, const MARGINS: bool>(
         &self,
         r: &mut BodyRange<'_>,
         refs: &[Vec3],
@@ -187,21 +185,10 @@ impl Leapfrog {
     ///
     /// (Four bodies at a time in lanes, their three divisions one instruction each, measured no
     /// faster on the 2D bench, same bits: this pass waits on its loads and stores, not on its
-    /// divisions; it took 10% of the run's samples against 8.4% one body at a time.)
+    /// divisions; it took 10% of the run's samples against 8.4% one body at a time.) `refs` and
+    /// `sweeps` as for `run_3d`.
     #[inline(always)]
-    fn run_planar<const ORIENTATIONS: bool>(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
-        let (refs, sweeps) = collider.margins(r.first, r.len());
-        // One loop with the margin test and one without (no margins kept), so that neither
-        // tests per body whether there are margins.
-        if refs.is_empty() {
-            self.run_planar_margins::<ORIENTATIONS, false>(r, &[], &[])
-        } else {
-            self.run_planar_margins::<ORIENTATIONS, true>(r, refs, sweeps)
-        }
-    }
-
-    #[inline(always)]
-    fn run_planar_margins<const ORIENTATIONS: bool, const MARGINS: bool>(
+    fn run_planar<const ORIENTATIONS: bool, const MARGINS: bool>(
         &self,
         r: &mut BodyRange<'_>,
         refs: &[Vec3],

@@ -368,7 +368,11 @@ fn a_run_of_ours_stopped_by_sigterm_resumes_from_its_checkpoint_bit_for_bit() {
     }
     // SAFETY: kill(2) on our own child's pid.
     unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
-    assert_eq!(child.wait().unwrap().code(), Some(143));
+    let stopped = child.wait_with_output().unwrap();
+    assert_eq!(stopped.status.code(), Some(143));
+    // The message says where the partial run is (not where it was asked for).
+    let err = String::from_utf8_lossy(&stopped.stderr);
+    assert!(err.contains(&format!("kept in {}", d.path().join("o.partial").display())), "{err}");
     assert!(saved.is_file(), "the checkpoint is kept for the next attempt");
     // Another case is not resumed from it: the same specimen for 200 steps, into a directory
     // holding that checkpoint, starts from step 0.

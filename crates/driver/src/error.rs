@@ -17,9 +17,14 @@ pub enum DemparError {
     /// Results could not be written.
     #[error("{0}")]
     Output(String),
-    /// SIGINT or SIGTERM arrived: the run stopped where it was, its files kept as partial.
-    #[error("interrupted by {} while {what}; what was written is kept, marked incomplete", signal_name(*signal))]
-    Interrupted { signal: i32, what: String },
+    /// SIGINT or SIGTERM arrived: the run stopped where it was, its files kept as partial
+    /// (`kept`: where, once known).
+    #[error(
+        "interrupted by {} while {what}; what was written is kept{}, marked incomplete",
+        signal_name(*signal),
+        kept.as_ref().map(|d| format!(" in {}", d.display())).unwrap_or_default()
+    )]
+    Interrupted { signal: i32, what: String, kept: Option<std::path::PathBuf> },
 }
 
 impl DemparError {

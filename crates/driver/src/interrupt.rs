@@ -45,6 +45,6 @@ pub fn received() -> Option<i32> {
 pub fn check(what: &str) -> Result<(), DemparError> {
     match received() {
         None => Ok(()),
-        Some(sig) => Err(DemparError::Interrupted { signal: sig, what: what.to_string() }),
+        Some(sig) => Err(DemparError::Interrupted { signal: sig, what: what.to_string(), kept: None }),
     }
 }

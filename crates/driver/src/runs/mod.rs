@@ -112,10 +112,15 @@ pub fn staged_keeping<T>(
     f: impl FnOnce(&Path) -> Result<T, DemparError>,
 ) -> Result<T, DemparError> {
     let stage = StagedDir::begin_keeping(dir, keep)?;
-    let v = f(&stage.staging).inspect_err(|e| {
-        if let DemparError::Interrupted { .. } = e {
+    let v = f(&stage.staging).map_err(|e| match e {
+        // Where the files are, named in the message (the innermost stage's, when stages nest):
+        // the user asked for `dir`, and they are beside it.
+        DemparError::Interrupted { signal, what, kept } => {
+            let e = DemparError::Interrupted { signal, what, kept: kept.or_else(|| Some(stage.staging.clone())) };
             mark_interrupted(&stage.staging, &e.to_string());
+            e
         }
+        e => e,
     })?;
     stage.commit()?;
     Ok(v)

@@ -179,6 +179,7 @@ impl YadeConfig {
                     return Err(DemparError::Interrupted {
                         signal: sig,
                         what: format!("YADE ran {} (YADE stopped too)", script.display()),
+                        kept: None,
                     });
                 }
                 Ok(None) => {
@@ -199,7 +200,11 @@ impl YadeConfig {
         if !status.success() {
             // A signal to the whole job (a cancelled Slurm task) may reach YADE before us.
             if let Some(sig) = crate::interrupt::received() {
-                return Err(DemparError::Interrupted { signal: sig, what: format!("YADE ran {}", script.display()) });
+                return Err(DemparError::Interrupted {
+                    signal: sig,
+                    what: format!("YADE ran {}", script.display()),
+                    kept: None,
+                });
             }
             return Err(DemparError::Engine(format!(
                 "YADE failed ({}) running {}{}",

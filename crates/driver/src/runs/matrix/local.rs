@@ -25,7 +25,7 @@ pub fn run_local(out: &Path, plan: &Plan, indices: &[usize], jobs: usize, progre
             for (_, c) in &mut running {
                 let _ = c.wait();
             }
-            return Err(DemparError::Interrupted { signal: sig, what: "running the matrix".into() });
+            return Err(DemparError::Interrupted { signal: sig, what: "running the matrix".into(), kept: None });
         }
         while running.len() < jobs.max(1) {
             let Some(k) = queue.next() else { break };

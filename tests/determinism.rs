@@ -90,3 +90,55 @@ fn a_run_resumed_from_its_checkpoint_gives_the_same_bits_container_and_collider(
     let e = case::build::build(&other).resume(state).unwrap_err();
     assert!(e.contains("spheres"), "{e}");
 }
+
+/// The whole state (every slot column, out-of-plane parts included) as the checkpoint writes it.
+fn state_bytes(sim: &Simulation) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    ciborium::into_writer(&sim.state(), &mut bytes).unwrap();
+    bytes
+}
+
+#[test]
+fn a_planar_run_in_one_call_leaves_every_slot_as_steps_one_by_one_do() {
+    // Within one `run(n)` a planar step does not write the contact points' and normals' z again
+    // (the last step's are in place; `StepContext::planar_z_kept`); `step()` writes them every
+    // time. Through bond breaks (a compression past its peak) and through many contacts made
+    // during the run (a cohesionless column collapsing under gravity), in the layer z = 0 and in
+    // one shifted after the bonding step (so that the slots' z's are stale when the run
+    // starts: its first step must write them), the whole state must agree bit for bit.
+    for (path, steps, breaks, made) in
+        [("small/compression-2d.json", 31_520, 30, 0), ("hard/zero-cohesion-collapse.json", 20_000, 0, 20)]
+    {
+        let c = case::load(&repo().join("fixtures/cases").join(path)).unwrap();
+        for z in [0.0, 0.37] {
+            let built = || {
+                let mut sim: Simulation = case::build::build(&c);
+                case::build::bonding_step(&c, &mut sim).unwrap();
+                sim.bodies.pos.iter_mut().for_each(|x| x.z += z);
+                sim
+            };
+            let (mut whole, mut one_by_one) = (built(), built());
+            whole.run(steps);
+            for _ in 0..steps {
+                one_by_one.step();
+            }
+            let at = format!("{path}, layer z {z}");
+            assert!(whole.last_step_was_planar(), "{at}: the run must take the planar kernel");
+            let ix = &whole.interactions;
+            let made_now = (0..ix.len()).filter(|&k| ix.real[k] && ix.iter_made_real[k] > 1).count();
+            assert!(made_now >= made, "{at}: contacts made during the run must be tested ({made_now})");
+            assert!(whole.breaks.len() >= breaks, "{at}: bonds must break ({})", whole.breaks.len());
+            // What the run kept must be what a planar step writes: each real slot's contact point
+            // at its first body's height, its normal in the plane.
+            let b = &whole.bodies;
+            let real: Vec<usize> = (0..ix.len()).filter(|&k| ix.real[k]).collect();
+            assert!(real.len() > 20, "{at}: real slots ({})", real.len());
+            for &k in &real {
+                let (p, n) = (ix.contact_point[k], ix.normal[k]);
+                assert!(p.z.to_bits() == b.pos[ix.id1[k] as usize].z.to_bits(), "{at}: slot {k}'s contact point {p:?}");
+                assert!(n.z.to_bits() == 0, "{at}: slot {k}'s normal {n:?}");
+            }
+            assert!(state_bytes(&whole) == state_bytes(&one_by_one), "{at}: the states differ");
+        }
+    }
+}

@@ -369,7 +369,11 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     while rest.count_ones() >= 4 {
         let js = take4(&mut rest);
         if PLANAR {
-            crate::planar::geometry4::<W>(&mut w.ix, base, js, bodies, ctx.dt, &mut incs.planar);
+            if ctx.planar_z_kept {
+                crate::planar::geometry4::<W, false>(&mut w.ix, base, js, bodies, ctx.dt, &mut incs.planar);
+            } else {
+                crate::planar::geometry4::<W, true>(&mut w.ix, base, js, bodies, ctx.dt, &mut incs.planar);
+            }
         } else {
             let done = crate::geometry4::geometry4::<W>(
                 &mut w.ix,

@@ -157,6 +157,11 @@ struct StepContext<'a> {
     track_rotations: bool,
     /// The scene is planar (see `planar`) and has no moment law: take the planar kernel.
     planar: bool,
+    /// The last step of this run took the planar kernel too: then every real sphere slot that
+    /// is not new holds the out-of-plane parts the planar geometry writes (the contact point's
+    /// z is its first body's, which a planar step does not move; the normal's z is +0), and
+    /// they are not written again (see `planar::geometry4`).
+    planar_z_kept: bool,
     /// The physics of new contacts and of bonds to assign is made in the contact pass (no
     /// setCohesionNow latch to count calls in order); otherwise the physics pass made it.
     physics_here: Option<(&'a [CohFrictMaterial], f64)>,
@@ -407,6 +412,7 @@ impl Simulation {
             law: self.settings.law,
             track_rotations: self.track_rotations,
             planar,
+            planar_z_kept: planar && self.planar_known,
             physics_here: physics_here.then_some((&self.materials[..], self.settings.detection_factor)),
             walls,
         };

@@ -479,9 +479,8 @@ fn planar_laws<const THREADED: bool>(
             }
             None => true,
         };
-        // As in `finish`: an erased slot or a bond broken in shear is an event to record. (The
-        // flags made only where they are stored: 2 instructions a contact fewer.)
-        let event = erased || (was_bond && w.ix.cohesion_broken[k]);
+        // (The flags made only where they are stored: 2 instructions a contact fewer.)
+        let event = is_event(erased, was_bond, || w.ix.cohesion_broken[k]);
         if THREADED || event {
             let bond = if was_bond { WAS_BOND } else { 0 };
             w.outcome[k] = bond | if erased { ERASED } else { KEPT };
@@ -616,6 +615,15 @@ pub(super) fn take4(mask: &mut u64) -> [usize; 4] {
     [next(), next(), next(), next()]
 }
 
+/// The rule of both law loops (`finish`, `planar_laws`): a slot its law erased (reset later),
+/// or a bond its law broke in shear (`was_bond`, and its cohesion `broken` after the law), is an
+/// event for `record_events`. (`broken` read only when it decides: read always, it cost 5
+/// instructions a contact on the 2D bench.)
+#[inline(always)]
+fn is_event(erased: bool, was_bond: bool, broken: impl FnOnce() -> bool) -> bool {
+    erased || (was_bond && broken())
+}
+
 /// Slot k's (bodies `i1`, `i2`) law outcome: its forces onto the bodies (or into the scratch for
 /// the deferred ends), its outcome flags (on one thread only for an event, see
 /// `LoopScratch::outcome`). Returns 1 for an event to record (erased, or a bond broken in shear).
@@ -657,8 +665,7 @@ fn finish<const PLANAR: bool, const THREADED: bool>(
             }
             LawOutcome::Erase => ERASED,
         };
-    // An erased slot (reset later) or a bond broken in shear: an event to record.
-    let event = flags & ERASED != 0 || (was_bond != 0 && w.ix.cohesion_broken[k]);
+    let event = is_event(flags & ERASED != 0, was_bond != 0, || w.ix.cohesion_broken[k]);
     if THREADED || event {
         w.outcome[k] = flags;
     }

@@ -62,9 +62,9 @@ hard-cases: yade build
 
 ## The README's speed table: both bench cases, one and two threads, ours against YADE -j1/-j2.
 bench: yade build
-	$(DEMPAR) bench fixtures/cases/bench/compression-2d-p95.json --steps 2000 --threads 1 --savings --out $(OUT)/bench/2d-t1
+	$(DEMPAR) bench fixtures/cases/bench/compression-2d-p95.json --steps 2000 --threads 1 --savings --repeat 3 --out $(OUT)/bench/2d-t1
 	$(DEMPAR) bench fixtures/cases/bench/compression-2d-p95.json --steps 2000 --threads 2 --out $(OUT)/bench/2d-t2
-	$(DEMPAR) bench fixtures/cases/bench/compression-3d.json --steps 300 --threads 1 --out $(OUT)/bench/3d-t1
+	$(DEMPAR) bench fixtures/cases/bench/compression-3d.json --steps 300 --threads 1 --repeat 3 --out $(OUT)/bench/3d-t1
 	$(DEMPAR) bench fixtures/cases/bench/compression-3d.json --steps 300 --threads 2 --out $(OUT)/bench/3d-t2
 
 ## Render the recorded-mode report in headless Chromium and save a screenshot to look at.

@@ -203,7 +203,58 @@ fn bench_reports_both_engines_and_their_ratio() {
     }
     assert_eq!(f("rust", "steps_per_s") / f("yade", "steps_per_s"), b["ratio_steps_per_s"].as_f64().unwrap());
     assert_eq!(f("yade", "cpu_s") / f("rust", "cpu_s"), b["ratio_cpu"].as_f64().unwrap());
+    // One pair (no --repeat): no list of pairs, no spread.
+    assert!(b.get("pairs").is_none() && b.get("ratio_spread").is_none(), "{b}");
     assert!(d.path().join("bench.json").is_file());
+}
+
+#[test]
+fn a_repeated_bench_reports_the_pair_of_median_ratio_with_every_pair() {
+    let d = tempfile::tempdir().unwrap();
+    let case = repo().join("fixtures/cases/specimen/standstill-2d.json");
+    for bad in ["2", "0", "101"] {
+        dempar()
+            .arg("bench")
+            .arg(&case)
+            .args(["--steps", "100", "--repeat", bad, "--out"])
+            .arg(d.path())
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(format!("--repeat {bad}: expected an odd count")));
+    }
+    if !need_yade("a_repeated_bench_reports_the_pair_of_median_ratio_with_every_pair") {
+        return;
+    }
+    let a = dempar()
+        .arg("bench")
+        .arg(&case)
+        .args(["--steps", "100", "--repeat", "3", "--json", "--out"])
+        .arg(d.path())
+        .assert()
+        .code(0);
+    let b: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
+    let pairs = b["pairs"].as_array().unwrap();
+    assert_eq!(pairs.len(), 3);
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    let mut ratios: Vec<f64> = pairs.iter().map(|p| f(p, "ratio_steps_per_s")).collect();
+    for p in pairs {
+        assert_eq!(f(p, "ratio_steps_per_s"), f(p, "rust_steps_per_s") / f(p, "yade_steps_per_s"), "{p}");
+        assert!(f(p, "rust_cpu_s") > 0.0 && f(p, "yade_cpu_s") > 0.0, "{p}");
+    }
+    ratios.sort_by(f64::total_cmp);
+    // The reported runs are the median pair's, whole: its ratio, and each engine's figures.
+    assert_eq!(f(&b, "ratio_steps_per_s"), ratios[1]);
+    let median = pairs.iter().find(|p| f(p, "ratio_steps_per_s") == ratios[1]).unwrap();
+    assert_eq!(f(&b["rust"], "steps_per_s"), f(median, "rust_steps_per_s"));
+    assert_eq!(f(&b["yade"], "steps_per_s"), f(median, "yade_steps_per_s"));
+    assert_eq!(f(&b, "ratio_cpu"), f(median, "ratio_cpu"));
+    assert_eq!((f(&b["ratio_spread"], "min"), f(&b["ratio_spread"], "max")), (ratios[0], ratios[2]));
+    for i in 1..=3 {
+        assert!(d.path().join(format!("yade-{i}/bench-meta.json")).is_file(), "pair {i}'s YADE files");
+    }
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("bench.json")).unwrap()).unwrap();
+    assert_eq!(written, b);
 }
 
 #[test]

@@ -153,6 +153,11 @@ pub enum Cmd {
         /// Also run our engine without each of its stage savings, to measure what each is worth.
         #[arg(long)]
         savings: bool,
+        /// Time N pairs (ours, then YADE), alternating, and report the pair of median ratio with
+        /// every pair and the spread (N odd, so that the median is one pair's); not with
+        /// --end-to-end.
+        #[arg(long, default_value_t = 1, conflicts_with = "end_to_end")]
+        repeat: u32,
         #[arg(long)]
         out: PathBuf,
         #[arg(long)]

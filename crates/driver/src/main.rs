@@ -51,8 +51,8 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
         Cmd::Bench { case, end_to_end: true, threads, out, json, yade_args, .. } => {
             end_to_end_cmd(&case, threads, &out, json, &yade_args)
         }
-        Cmd::Bench { case, steps, threads, savings, out, json, yade_args, .. } => {
-            bench_cmd(&case, steps.unwrap_or(0), threads, savings, &out, json, &yade_args)
+        Cmd::Bench { case, steps, threads, savings, repeat, out, json, yade_args, .. } => {
+            bench_cmd(&case, steps.unwrap_or(0), threads, savings, repeat, &out, json, &yade_args)
         }
         Cmd::RefreshReferences { cases, from_matrix, references, yade_args } => {
             refresh_cmd(&cases, from_matrix.as_deref(), &references, &yade_args)
@@ -323,11 +323,13 @@ fn specimen_table_cmd(
     Ok(Outcome::Pass)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn bench_cmd(
     case: &Path,
     steps: u64,
     threads: u32,
     savings: bool,
+    repeat: u32,
     out: &Path,
     json: bool,
     yade_args: &YadeArgs,
@@ -337,9 +339,14 @@ fn bench_cmd(
     if steps == 0 {
         return Err(DemparError::Input("--steps 0: expected at least one step".into()));
     }
+    if repeat % 2 == 0 || repeat > 99 {
+        return Err(DemparError::Input(format!(
+            "--repeat {repeat}: expected an odd count of pairs from 1 to 99 (the median is then one pair's)"
+        )));
+    }
     let c = dempar::case::load(case)?;
     dempar::fsutil::create_dir_all(out)?;
-    let b = bench::bench(&cfg, &c, steps, threads, savings, out)?;
+    let b = bench::bench(&cfg, &c, steps, threads, savings, repeat, out, !json)?;
     if json {
         print_json(&b);
         return Ok(Outcome::Pass);
@@ -359,6 +366,14 @@ fn bench_cmd(
         "ratio of steps per second, ours over YADE's: {:.2} (from CPU times: {:.2})",
         b.ratio_steps_per_s, b.ratio_cpu
     );
+    if let Some(s) = &b.ratio_spread {
+        println!(
+            "the pair of median ratio of {} (above); the ratios ranged from {:.2} to {:.2}",
+            b.pairs.len(),
+            s.min,
+            s.max
+        );
+    }
     for s in &b.savings {
         println!(
             "saving: {}: {:.2}x ({:.1} steps/s with it, {:.1} without){}",

@@ -68,6 +68,30 @@ pub struct Bench {
     /// without that one saving.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub savings: Vec<Saving>,
+    /// With `--repeat N` (N > 1): every pair, in the order run; `rust`, `yade` and the ratios
+    /// above are the pair of median ratio.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub pairs: Vec<Pair>,
+    /// With `--repeat N` (N > 1): the smallest and largest of the pairs' ratios.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ratio_spread: Option<Spread>,
+}
+
+/// One pair of a repeated bench: ours, then YADE, one after the other.
+#[derive(Debug, Clone, Serialize)]
+pub struct Pair {
+    pub rust_steps_per_s: f64,
+    pub yade_steps_per_s: f64,
+    pub rust_cpu_s: f64,
+    pub yade_cpu_s: f64,
+    pub ratio_steps_per_s: f64,
+    pub ratio_cpu: f64,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Spread {
+    pub min: f64,
+    pub max: f64,
 }
 
 /// The stages our engine can skip when a scene does not need them.
@@ -203,26 +227,70 @@ pub fn savings(
     Ok(out)
 }
 
-/// Ours on `threads` threads, then YADE with `-j threads`.
+/// Ours on `threads` threads, then YADE with `-j threads`; `repeat` (odd) such pairs, in turn,
+/// so that a machine whose speed drifts meets both engines alike, and the pair of median ratio
+/// reported (each pair's YADE files in `out/yade`, or `out/yade-<i>` when repeated). The
+/// savings, if asked for, are measured in the first pair only.
+#[allow(clippy::too_many_arguments)]
 pub fn bench(
     cfg: &YadeConfig,
     case: &ResolvedCase,
     steps: u64,
     threads: u32,
     with_savings: bool,
+    repeat: u32,
     out: &Path,
+    progress: bool,
 ) -> Result<Bench, DemparError> {
-    let rust = bench_rust(case, steps, threads as usize)?;
-    let savings = if with_savings { savings(case, steps, threads as usize, &rust)? } else { Vec::new() };
+    assert!(repeat % 2 == 1, "an odd count of pairs");
     let cfg = YadeConfig { threads, ..cfg.clone() };
-    let yade = bench_yade(&cfg, case, steps, &out.join("yade"))?;
+    let mut runs = Vec::new();
+    let mut savings_found = Vec::new();
+    for i in 1..=repeat {
+        let rust = bench_rust(case, steps, threads as usize)?;
+        if with_savings && i == 1 {
+            savings_found = savings(case, steps, threads as usize, &rust)?;
+        }
+        let dir = if repeat == 1 { out.join("yade") } else { out.join(format!("yade-{i}")) };
+        let yade = bench_yade(&cfg, case, steps, &dir)?;
+        if progress && repeat > 1 {
+            eprintln!(
+                "bench pair {i} of {repeat}: ours {:.1} steps/s, YADE {:.1}: ratio {:.2}",
+                rust.steps_per_s,
+                yade.steps_per_s,
+                rust.steps_per_s / yade.steps_per_s
+            );
+        }
+        runs.push((rust, yade));
+    }
+    let pairs: Vec<Pair> = runs
+        .iter()
+        .map(|(r, y)| Pair {
+            rust_steps_per_s: r.steps_per_s,
+            yade_steps_per_s: y.steps_per_s,
+            rust_cpu_s: r.cpu_s,
+            yade_cpu_s: y.cpu_s,
+            ratio_steps_per_s: r.steps_per_s / y.steps_per_s,
+            ratio_cpu: if r.cpu_s > 0.0 && y.cpu_s > 0.0 { y.cpu_s / r.cpu_s } else { f64::NAN },
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..pairs.len()).collect();
+    order.sort_by(|&a, &b| pairs[a].ratio_steps_per_s.total_cmp(&pairs[b].ratio_steps_per_s));
+    let median = order[order.len() / 2];
+    let spread = (repeat > 1).then(|| Spread {
+        min: pairs[order[0]].ratio_steps_per_s,
+        max: pairs[order[order.len() - 1]].ratio_steps_per_s,
+    });
+    let (rust, yade) = runs.swap_remove(median);
     let b = Bench {
         case: case.name.clone(),
-        ratio_steps_per_s: rust.steps_per_s / yade.steps_per_s,
-        ratio_cpu: if rust.cpu_s > 0.0 && yade.cpu_s > 0.0 { yade.cpu_s / rust.cpu_s } else { f64::NAN },
+        ratio_steps_per_s: pairs[median].ratio_steps_per_s,
+        ratio_cpu: pairs[median].ratio_cpu,
         rust,
         yade,
-        savings,
+        savings: savings_found,
+        pairs: if repeat > 1 { pairs } else { Vec::new() },
+        ratio_spread: spread,
     };
     crate::fsutil::write_atomic(&out.join("bench.json"), serde_json::to_string_pretty(&b).unwrap().as_bytes())?;
     Ok(b)

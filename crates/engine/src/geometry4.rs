@@ -29,9 +29,9 @@ pub fn geometry4<W: Wide>(
     laws: &mut [ContactForces],
 ) -> u32 {
     let (ks, i1, i2) = ix.four(base, js);
-    let (x1, x2) = (V3::<W>::gather(|l| b.pos[i1[l]]), V3::<W>::gather(|l| b.pos[i2[l]]));
+    let (x1, x2) = (V3::<W>::gather(|l| &b.pos[i1[l]]), V3::<W>::gather(|l| &b.pos[i2[l]]));
     let (r1, r2) = (W::gather(|l| b.radius[i1[l]]), W::gather(|l| b.radius[i2[l]]));
-    let n_old = V3::<W>::gather(|l| ix.normal[ks[l]]);
+    let n_old = V3::<W>::gather(|l| &ix.normal[ks[l]]);
 
     let d = x2.sub(x1);
     let l = d.dot(d).sqrt();
@@ -39,11 +39,11 @@ pub fn geometry4<W: Wide>(
     let un = (r1 + r2) - l;
     let contact_point = x1.add(n.scaled_by(r1 - W::splat(0.5) * un));
     let ortho_axis = n_old.cross(n);
-    let (w1, w2) = (V3::<W>::gather(|l| b.ang_vel[i1[l]]), V3::<W>::gather(|l| b.ang_vel[i2[l]]));
+    let (w1, w2) = (V3::<W>::gather(|l| &b.ang_vel[i1[l]]), V3::<W>::gather(|l| &b.ang_vel[i2[l]]));
     let twist_axis = n_old.scaled_by(W::splat(dt * 0.5) * n_old.dot(w1.add(w2)));
 
     // contact::shear_increment
-    let (v1, v2) = (V3::<W>::gather(|l| b.vel[i1[l]]), V3::<W>::gather(|l| b.vel[i2[l]]));
+    let (v1, v2) = (V3::<W>::gather(|l| &b.vel[i1[l]]), V3::<W>::gather(|l| &b.vel[i2[l]]));
     let alpha = (r1 + r2) / (r1 + r2 - un);
     let vrel = v2.sub(v1).times(alpha).add(w2.cross(n.scaled_by(-r2))).sub(w1.cross(n.scaled_by(r1)));
     let vrel = vrel.sub(n.scaled_by(n.dot(vrel)));
@@ -112,7 +112,7 @@ fn law4<W: Wide>(
     let fn_ = W::gather(|l| ix.kn[ks[l]]) * (g.un - W::gather(|l| ix.unp[ks[l]]));
     ok &= (-fn_).le_mask(W::gather(|l| ix.normal_adhesion[ks[l]]));
     // contact::rotate_to_new_plane, then the shear increment.
-    let s0 = V3::<W>::gather(|l| ix.shear_force[ks[l]]);
+    let s0 = V3::<W>::gather(|l| &ix.shear_force[ks[l]]);
     let s = s0.sub(s0.cross(g.ortho_axis));
     let s = s.sub(s.cross(g.twist_axis));
     let s = s.sub(g.shear.scaled_by(W::gather(|l| ix.ks[ks[l]])));

@@ -383,10 +383,12 @@ pub(crate) struct V3<T> {
 }
 
 impl<T: Lane> V3<T> {
-    /// Lane l is `f(l)`.
+    /// Lane l is `*f(l)`: x and y as one pair per lane (`Lane::gather_xy`), then z. (Against
+    /// three gathers of one component each: 0.5% fewer instructions in a 3D step.)
     #[inline(always)]
-    pub(crate) fn gather(f: impl Fn(usize) -> Vec3) -> Self {
-        V3 { x: T::gather(|l| f(l).x), y: T::gather(|l| f(l).y), z: T::gather(|l| f(l).z) }
+    pub(crate) fn gather<'v>(f: impl Fn(usize) -> &'v Vec3) -> Self {
+        let (x, y) = T::gather_xy(&f);
+        V3 { x, y, z: T::gather(|l| f(l).z) }
     }
 
     #[inline(always)]

@@ -127,7 +127,7 @@ impl SlotPhysics<'_> {
                 let (dx, dy) = (x2 - x1, y2 - y1);
                 reach * reach - (dx * dx + dy * dy)
             } else {
-                let (x1, x2) = (V3::<W>::gather(|l| x[i1[l]]), V3::<W>::gather(|l| x[i2[l]]));
+                let (x1, x2) = (V3::<W>::gather(|l| &x[i1[l]]), V3::<W>::gather(|l| &x[i2[l]]));
                 contact::reach_gap(x1, x2, r1, r2, factor)
             };
             // Lane l beyond reach: not `0 <= gap` (a NaN gap is beyond too). All four lanes or

@@ -117,11 +117,13 @@ fn a_planar_run_in_one_call_leaves_every_slot_as_steps_one_by_one_do() {
                 sim.bodies.pos.iter_mut().for_each(|x| x.z += z);
                 sim
             };
-            let (mut whole, mut one_by_one) = (built(), built());
+            let (mut whole, mut one_by_one, mut two_threads) = (built(), built(), built());
             whole.run(steps);
             for _ in 0..steps {
                 one_by_one.step();
             }
+            two_threads.set_threads(2).unwrap();
+            two_threads.run(steps);
             let at = format!("{path}, layer z {z}");
             assert!(whole.last_step_was_planar(), "{at}: the run must take the planar kernel");
             let ix = &whole.interactions;
@@ -139,6 +141,7 @@ fn a_planar_run_in_one_call_leaves_every_slot_as_steps_one_by_one_do() {
                 assert!(n.z.to_bits() == 0, "{at}: slot {k}'s normal {n:?}");
             }
             assert!(state_bytes(&whole) == state_bytes(&one_by_one), "{at}: the states differ");
+            assert!(state_bytes(&whole) == state_bytes(&two_threads), "{at}: two threads' state differs");
         }
     }
 }

@@ -1,4 +1,5 @@
-//! Specimens: the paper's table, determinism, the stress-free start, and bad input.
+//! Specimens: the paper's table, determinism, the generated files pinned, the stress-free start,
+//! and bad input.
 
 mod common;
 use common::*;
@@ -73,6 +74,40 @@ fn same_seed_same_specimen_files() {
     // coordination numbers and leaves every 2D d_min case within 0.42 of them (README,
     // specimen table); this one is 0.16 below.
     assert!((cn - 4.51).abs() < 0.25, "coordination {cn}");
+}
+
+/// The generated specimens, pinned: the packer, its random numbers, the relaxation, the phases
+/// and the bond list of two paper cases, as sha256 of the files `dempar specimen` writes. Every
+/// recorded YADE reference of a generated case (fixtures/reference/paper) was made from these
+/// spheres and bonds, and its recorded hash is the case file's, which a change of the generator
+/// leaves as it was: so a change here must come with the references made again (`make
+/// paper-references`) and these digests updated, in the same change.
+#[test]
+fn the_generated_specimens_are_the_ones_the_references_were_made_from() {
+    use sha2::{Digest, Sha256};
+    let pinned = [
+        (
+            "tension-2d-dmin1",
+            "476ae6abf61e408efd3d919c2e212583aa6ee9ac0c6aa0c52111a1e662f73ce1",
+            "a60e3b1bcb76a242b8866aabe280973c34fc7e556ee30475e2d06e7a678471d5",
+        ),
+        (
+            "compression-2d-itz",
+            "ad353135c75af83f294676c407d48b5e2120dcd3b07034be4501e644a9eb483f",
+            "e0f58b2de5b32745a20f0cf8a5eb3e579eedc33eab4d4bbd11c45eaf1b588806",
+        ),
+    ];
+    let d = tempfile::tempdir().unwrap();
+    for (case, spheres, bonds) in pinned {
+        let out = d.path().join(case);
+        let path = repo().join(format!("fixtures/cases/paper/{case}.json"));
+        dempar().arg("specimen").arg(&path).arg("--out").arg(&out).assert().code(0);
+        for (file, want) in [("specimen.csv", spheres), ("bonds.csv", bonds)] {
+            let got: String =
+                Sha256::digest(std::fs::read(out.join(file)).unwrap()).iter().map(|b| format!("{b:02x}")).collect();
+            assert_eq!(got, want, "{case}: {file} is not the one its YADE reference was made from");
+        }
+    }
 }
 
 #[test]

@@ -244,7 +244,7 @@ pub fn bench(
 ) -> Result<Bench, DemparError> {
     assert!(repeat % 2 == 1, "an odd count of pairs");
     let cfg = YadeConfig { threads, ..cfg.clone() };
-    let mut runs = Vec::new();
+    let (mut runs, mut pairs) = (Vec::new(), Vec::new());
     let mut savings_found = Vec::new();
     for i in 1..=repeat {
         let rust = bench_rust(case, steps, threads as usize)?;
@@ -253,27 +253,23 @@ pub fn bench(
         }
         let dir = if repeat == 1 { out.join("yade") } else { out.join(format!("yade-{i}")) };
         let yade = bench_yade(&cfg, case, steps, &dir)?;
+        let pair = Pair {
+            rust_steps_per_s: rust.steps_per_s,
+            yade_steps_per_s: yade.steps_per_s,
+            rust_cpu_s: rust.cpu_s,
+            yade_cpu_s: yade.cpu_s,
+            ratio_steps_per_s: rust.steps_per_s / yade.steps_per_s,
+            ratio_cpu: if rust.cpu_s > 0.0 && yade.cpu_s > 0.0 { yade.cpu_s / rust.cpu_s } else { f64::NAN },
+        };
         if progress && repeat > 1 {
             eprintln!(
                 "bench pair {i} of {repeat}: ours {:.1} steps/s, YADE {:.1}: ratio {:.2}",
-                rust.steps_per_s,
-                yade.steps_per_s,
-                rust.steps_per_s / yade.steps_per_s
+                pair.rust_steps_per_s, pair.yade_steps_per_s, pair.ratio_steps_per_s
             );
         }
         runs.push((rust, yade));
+        pairs.push(pair);
     }
-    let pairs: Vec<Pair> = runs
-        .iter()
-        .map(|(r, y)| Pair {
-            rust_steps_per_s: r.steps_per_s,
-            yade_steps_per_s: y.steps_per_s,
-            rust_cpu_s: r.cpu_s,
-            yade_cpu_s: y.cpu_s,
-            ratio_steps_per_s: r.steps_per_s / y.steps_per_s,
-            ratio_cpu: if r.cpu_s > 0.0 && y.cpu_s > 0.0 { y.cpu_s / r.cpu_s } else { f64::NAN },
-        })
-        .collect();
     let mut order: Vec<usize> = (0..pairs.len()).collect();
     order.sort_by(|&a, &b| pairs[a].ratio_steps_per_s.total_cmp(&pairs[b].ratio_steps_per_s));
     let median = order[order.len() / 2];

@@ -8,10 +8,11 @@ mod common;
 use common::*;
 use std::path::Path;
 
-const FILES: [&str; 10] = [
+const FILES: [&str; 11] = [
     "meta.json",
     "summary.json",
     "curve.csv",
+    "gauge.csv",
     "events.csv",
     "snapshots/start/bodies.csv",
     "snapshots/start/contacts.csv",

@@ -133,7 +133,10 @@ fn recorded_references_still_match_a_fresh_yade_run() {
         let kind = json(&a.join("stamp.json"), &[])["kind"].as_str().unwrap().to_string();
         let files: Vec<&str> = match kind.as_str() {
             "parity" => vec!["stamp.json", "trace-digests.json"],
-            "loading" => std::iter::once("stamp.json").chain(dempar::results::references::LOADING_FILES).collect(),
+            // Every CI loading case's reference has the gauge (recorded since it came).
+            "loading" => {
+                ["stamp.json", "gauge.csv"].into_iter().chain(dempar::results::references::LOADING_FILES).collect()
+            }
             k => panic!("{name}: a reference of kind {k}"),
         };
         for f in files {

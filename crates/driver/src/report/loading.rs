@@ -1,7 +1,7 @@
 //! A loading case in the report: both engines' curves overlaid, the specimen pictures at the
 //! start, the peak and after it for each engine side by side, the metrics and the wall times.
 
-use super::maps::{events_until, read_snap, specimen_svg, Picture};
+use super::maps::{events_until, fluctuation_svg, read_snap, specimen_svg, Picture};
 use super::plots::{esc, line_plot, COLORS};
 use crate::compare::verdict::CaseReport;
 use crate::results::loading::{read_curve, CurveRow};
@@ -34,7 +34,6 @@ pub(super) fn loading_section(out: &Path, case: &CaseReport, yade_dir: &Path) ->
     let pictures = [
         (Picture::Cracks, "Deformed specimen and broken bonds"),
         (Picture::Porosity, "Porosity"),
-        (Picture::Fluctuation, "Displacement fluctuation"),
         (Picture::Forces, "Contact normal forces"),
     ];
     for (what, label) in pictures {
@@ -55,6 +54,7 @@ pub(super) fn loading_section(out: &Path, case: &CaseReport, yade_dir: &Path) ->
         }
         s.push_str("</div>");
     }
+    s.push_str(&fluctuations(&engines, "<h3>Displacement fluctuations (eq. 5)</h3>"));
     if let Some(m) = &case.metrics {
         s.push_str("<table><tr><th>metric</th><th>value</th><th>tolerance</th><th></th></tr>");
         if let Some(obj) = m.as_object() {
@@ -83,5 +83,19 @@ pub(super) fn loading_section(out: &Path, case: &CaseReport, yade_dir: &Path) ->
             steps / w.yade.max(1e-9)
         );
     }
+    s
+}
+
+/// Each engine's displacement fluctuations (the paper's eq. 5) from the start to the peak and
+/// from the peak to the last record, under `heading`.
+pub(super) fn fluctuations(engines: &[(&str, std::path::PathBuf)], heading: &str) -> String {
+    let mut s = format!("{heading}<div class=\"row\">");
+    for (name, d) in engines {
+        let snap = |k: &str| read_snap(&d.join("snapshots").join(k));
+        let (Some(a), Some(b), Some(c)) = (snap("start"), snap("peak"), snap("post-peak")) else { continue };
+        s.push_str(&fluctuation_svg(&a, &b, &format!("{name}, start to peak")));
+        s.push_str(&fluctuation_svg(&b, &c, &format!("{name}, peak to the last record")));
+    }
+    s.push_str("</div>");
     s
 }

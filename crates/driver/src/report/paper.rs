@@ -6,7 +6,7 @@
 use super::maps::{events_until, read_snap, specimen_svg, Picture};
 use super::plots::{esc, lines_plot, Line, PALETTE};
 use crate::compare::paper::Paper;
-use crate::compare::trends::Verdict;
+use crate::compare::trends::{PaperRow, Verdict};
 use crate::error::DemparError;
 use crate::results::loading::read_curve;
 use crate::results::Engine;
@@ -66,25 +66,40 @@ pub fn draws_maps(case: &str) -> bool {
     case.ends_with("-2d-p95")
 }
 
-/// The crack and force pictures of one case, for each engine, at the start, the peak and after.
+/// The pictures of Figs. 7-10 of one case, for each engine: the deformed specimen and its
+/// broken bonds (peak, after it), the porosity (before the test, after the peak), the
+/// displacement fluctuations of eq. 5 (start to peak, peak to the last record) and the contact
+/// normal forces (start, peak, after it).
 fn maps(case: &str, dir: &dyn Fn(&str, Engine) -> Option<PathBuf>) -> String {
     let mut s = format!("<h3>{}</h3>", esc(case));
-    for (what, label) in
-        [(Picture::Cracks, "deformed specimen and broken bonds"), (Picture::Forces, "contact normal forces")]
-    {
+    let pictures: [(Picture, &str, &[&str]); 3] = [
+        (Picture::Cracks, "Fig. 7: deformed specimen and broken bonds", &["peak", "post-peak"]),
+        (Picture::Porosity, "Fig. 8: porosity", &["start", "post-peak"]),
+        (Picture::Forces, "Fig. 10: contact normal forces", &["start", "peak", "post-peak"]),
+    ];
+    let engines: Vec<(&str, PathBuf)> = [(Engine::Rust, "dempar"), (Engine::Yade, "YADE")]
+        .into_iter()
+        .filter_map(|(e, who)| dir(case, e).map(|d| (who, d)))
+        .collect();
+    for (what, label, snaps) in pictures {
         let _ = write!(s, "<h4>{label}</h4><div class=\"row\">");
-        for (engine, who) in [(Engine::Rust, "dempar"), (Engine::Yade, "YADE")] {
-            let Some(d) = dir(case, engine) else { continue };
+        for (who, d) in &engines {
             let curve = read_curve(&d.join("curve.csv")).unwrap_or_default();
             let peak = curve.iter().max_by(|a, b| a.stress.total_cmp(&b.stress)).map(|r| r.step as f64).unwrap_or(0.0);
-            for (snap, until) in [("peak", peak), ("post-peak", f64::INFINITY)] {
+            for &snap in snaps {
+                let until = match snap {
+                    "start" => 1.0,
+                    "peak" => peak,
+                    _ => f64::INFINITY,
+                };
                 if let Some(sn) = read_snap(&d.join("snapshots").join(snap)) {
-                    s.push_str(&specimen_svg(&sn, what, &events_until(&d, until), &format!("{who}, {snap}")));
+                    s.push_str(&specimen_svg(&sn, what, &events_until(d, until), &format!("{who}, {snap}")));
                 }
             }
         }
         s.push_str("</div>");
     }
+    s.push_str(&super::loading::fluctuations(&engines, "<h4>Fig. 9: displacement fluctuations (eq. 5)</h4>"));
     s
 }
 
@@ -107,14 +122,14 @@ pub fn write(out: &Path, p: &Paper, dir: &dyn Fn(&str, Engine) -> Option<PathBuf
     }
     b.push_str(
         "<h2>Strength, stiffness and strain at the peak</h2><table><tr><th>case</th><th>engine</th><th>spheres</th>\
-         <th>coordination</th><th>peak stress (MPa)</th><th>strain at peak (‰)</th><th>E (GPa, 10-40% of peak)</th>\
+         <th>coordination</th><th>peak stress (MPa)</th><th>strain at peak (‰)</th><th>E (GPa, 10-40% of peak)</th><th>E gauge (GPa)</th>\
          <th>ductility</th><th>energy ductility</th><th>bonds broken at peak</th><th>past the peak</th><th>steps</th>\
          <th>wall (s)</th><th>seed</th></tr>",
     );
     for r in &p.rows {
         let _ = write!(
             b,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.2}</td><td>{:.3}</td><td>{:.3}</td><td>{:.2}</td><td>{}</td>\
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.2}</td><td>{:.3}</td><td>{:.3}</td><td>{:.2}</td><td>{}</td><td>{}</td>\
              <td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1}</td><td>{}</td></tr>",
             esc(&r.case),
             r.engine,
@@ -123,6 +138,7 @@ pub fn write(out: &Path, p: &Paper, dir: &dyn Fn(&str, Engine) -> Option<PathBuf
             r.peak_stress / 1e6,
             r.strain_at_peak * 1e3,
             r.modulus / 1e9,
+            gauge_gpa(r, 2),
             r.ductility.map(|d| format!("{d:.3}")).unwrap_or_else(|| "-".into()),
             r.energy_ductility.map(|d| format!("{d:.3}")).unwrap_or_else(|| "-".into()),
             r.broken_bonds_at_peak,
@@ -225,17 +241,23 @@ fn over_seeds_cells(o: &crate::compare::paper::OverSeeds) -> [String; 4] {
     ]
 }
 
+/// The gauge's E in GPa with `digits` decimals, or "-" for a run recorded without the gauge.
+fn gauge_gpa(r: &PaperRow, digits: usize) -> String {
+    r.gauge_modulus.map(|e| format!("{:.*}", digits, e / 1e9)).unwrap_or_else(|| "-".into())
+}
+
 pub fn markdown(p: &Paper) -> String {
     let mut s = String::from("# Nitka & Tejchman in both engines\n\n");
     let _ = writeln!(s, "YADE: {}.\n", p.yade_version.as_deref().unwrap_or("not run"));
     s.push_str(
-        "| case | engine | spheres | bonds | seed | peak (MPa) | strain at peak | E 10-40% (GPa) | ductility | \
-         energy ductility | past half the peak | steps | wall (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| case | engine | spheres | bonds | seed | peak (MPa) | strain at peak | E 10-40% (GPa) | E gauge (GPa) | \
+         ductility | energy ductility | past half the peak | steps | wall (s) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in &p.rows {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {:.3} | {:.3e} | {:.1} | {} | {} | {} | {} | {:.1} |",
+            "| {} | {} | {} | {} | {} | {:.3} | {:.3e} | {:.1} | {} | {} | {} | {} | {} | {:.1} |",
             r.case,
             r.engine,
             r.spheres,
@@ -244,6 +266,7 @@ pub fn markdown(p: &Paper) -> String {
             r.peak_stress / 1e6,
             r.strain_at_peak,
             r.modulus / 1e9,
+            gauge_gpa(r, 1),
             r.ductility.map(|d| format!("{d:.2}")).unwrap_or_else(|| "-".into()),
             r.energy_ductility.map(|d| format!("{d:.2}")).unwrap_or_else(|| "-".into()),
             if r.post_peak_reached { "yes" } else { "no" },

@@ -11,6 +11,8 @@ use std::path::Path;
 
 pub const CURVE_HEADER: &str = "step,time,strain,stress,stress_top,stress_bottom,coordination_number,bonds_intact,\
 bonds_broken,kinetic_energy,elastic_energy,unbalanced_force";
+/// gauge.csv: each curve record's strain over the middle third (see the loading run's `Gauge`).
+pub const GAUGE_HEADER: &str = "step,gauge_strain";
 pub const EVENTS_HEADER: &str = "step,id1,id2,x,y,z,nx,ny,nz,mode";
 
 /// One record of `curve.csv`.
@@ -147,6 +149,13 @@ pub struct Summary {
     pub max_kinetic_over_elastic_before_peak: f64,
     /// Largest |top - bottom| reaction over the peak stress, on the same records.
     pub max_reaction_imbalance_before_peak: f64,
+    /// `modulus` with the strain of the gauge over the middle third (gauge.csv) instead of the
+    /// platens'; None without a gauge (a reference recorded before it, or no bands).
+    #[serde(default)]
+    pub gauge_modulus: Option<f64>,
+    /// The gauge's strain at the record nearest the peak.
+    #[serde(default)]
+    pub gauge_strain_at_peak: Option<f64>,
 }
 
 /// The least-squares slope of (x, y), or 0 with fewer than two distinct x.
@@ -163,7 +172,8 @@ pub(crate) fn slope(pts: &[(f64, f64)]) -> f64 {
 }
 
 /// The summary of curve rows and a run's meta (either engine's), with one piece of code.
-pub fn summary_of(meta: LoadMeta, rows: &[CurveRow]) -> Summary {
+/// `gauge`: gauge.csv's (step, strain) rows, one per curve record, if the run has them.
+pub fn summary_of(meta: LoadMeta, rows: &[CurveRow], gauge: Option<&[(u64, f64)]>) -> Summary {
     let peak = meta.peak.stress;
     let strain_at_peak = meta.peak.strain;
     // The loading branch: the records up to the peak's step.
@@ -187,6 +197,12 @@ pub fn summary_of(meta: LoadMeta, rows: &[CurveRow]) -> Summary {
         0.0
     };
     let at_peak = rows.iter().min_by_key(|r| r.step.abs_diff(meta.peak.step));
+    let gauge_at = |step: u64| gauge.and_then(|g| g.iter().find(|r| r.0 == step).map(|r| r.1));
+    let gauge_fit: Option<Vec<(f64, f64)>> = branch
+        .iter()
+        .filter(|r| r.stress >= 0.1 * peak && r.stress <= 0.4 * peak)
+        .map(|r| gauge_at(r.step).map(|g| (g, r.stress)))
+        .collect();
     let last = rows.last().copied().unwrap_or_default();
     Summary {
         steps_per_s: if meta.wall_s > 0.0 { meta.steps as f64 / meta.wall_s } else { 0.0 },
@@ -204,6 +220,8 @@ pub fn summary_of(meta: LoadMeta, rows: &[CurveRow]) -> Summary {
             .map(|r| r.strain),
         max_kinetic_over_elastic_before_peak: ke_ratio,
         max_reaction_imbalance_before_peak: imbalance,
+        gauge_modulus: gauge_fit.filter(|f| f.len() >= 2).map(|f| slope(&f)),
+        gauge_strain_at_peak: at_peak.and_then(|r| gauge_at(r.step)),
         meta,
     }
 }
@@ -212,7 +230,9 @@ pub fn summary_of(meta: LoadMeta, rows: &[CurveRow]) -> Summary {
 pub fn summarize(dir: &Path) -> Result<Summary, DemparError> {
     let meta: LoadMeta = read_json(&dir.join("meta.json"))?;
     let rows = read_curve(&dir.join("curve.csv"))?;
-    let s = summary_of(meta, &rows);
+    let gauge = dir.join("gauge.csv");
+    let gauge = if gauge.exists() { Some(read_gauge(&gauge)?) } else { None };
+    let s = summary_of(meta, &rows, gauge.as_deref());
     write_atomic(&dir.join("summary.json"), serde_json::to_string_pretty(&s).unwrap().as_bytes())?;
     Ok(s)
 }
@@ -241,6 +261,25 @@ fn csv_fields(path: &Path, header: &str, columns: usize) -> Result<Vec<(usize, V
         out.push((k + 2, f));
     }
     Ok(out)
+}
+
+/// gauge.csv's (step, strain) rows, header and every number checked.
+pub fn read_gauge(path: &Path) -> Result<Vec<(u64, f64)>, DemparError> {
+    let mut rows = Vec::new();
+    for (line, f) in csv_fields(path, GAUGE_HEADER, 2)? {
+        let bad = |i: usize, what: &str| {
+            DemparError::Engine(format!(
+                "{}: line {line}: column {} = {:?}: expected {what}",
+                path.display(),
+                i + 1,
+                f[i]
+            ))
+        };
+        let step = f[0].parse().map_err(|_| bad(0, "a step number"))?;
+        let strain = f[1].parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| bad(1, "a finite number"))?;
+        rows.push((step, strain));
+    }
+    Ok(rows)
 }
 
 /// curve.csv rows, header and every number checked.

@@ -100,7 +100,12 @@ pub const LOADING_FILES: [&str; 10] = [
 /// Copies a loading run's files (as YADE wrote them) into a reference directory, its snapshots
 /// (only the report's pictures read them) if asked.
 pub fn copy_loading_files(yade_dir: &Path, into: &Path, snapshots: bool) -> Result<(), DemparError> {
-    let files: Vec<&str> = LOADING_FILES.into_iter().filter(|f| snapshots || !f.starts_with("snapshots/")).collect();
+    let mut files: Vec<&str> =
+        LOADING_FILES.into_iter().filter(|f| snapshots || !f.starts_with("snapshots/")).collect();
+    // The gauge over the middle third came after the first references: kept when YADE wrote it.
+    if yade_dir.join("gauge.csv").exists() {
+        files.push("gauge.csv");
+    }
     copy_tree(yade_dir, into, &files)
 }
 

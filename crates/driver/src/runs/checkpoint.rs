@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 pub struct Recorded<S> {
     pub curve: String,
     pub events: String,
+    pub gauge: Option<String>,
     pub bonds_initial: usize,
     pub peak: Peak,
     pub best_record: f64,

@@ -85,6 +85,7 @@ fn row(case: &ResolvedCase, engine: Engine, dir: &Path) -> Result<PaperRow, Demp
         peak_stress: s.peak_stress,
         strain_at_peak: s.strain_at_peak,
         modulus: s.modulus,
+        gauge_modulus: s.gauge_modulus,
         post_peak_reached: s.meta.stop_reason == crate::results::loading::StopReason::PostPeak,
         broken_bonds_at_peak: s.bonds_broken_at_peak,
         steps: s.meta.steps,

@@ -28,6 +28,10 @@ pub struct PaperRow {
     pub strain_at_peak: f64,
     /// Least-squares slope over 10-40% of the peak (Pa).
     pub modulus: f64,
+    /// The same slope with the strain of the gauge over the middle third (None: a run recorded
+    /// without it).
+    #[serde(default)]
+    pub gauge_modulus: Option<f64>,
     pub post_peak_reached: bool,
     pub broken_bonds_at_peak: u64,
     pub steps: u64,

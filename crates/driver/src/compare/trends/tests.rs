@@ -12,6 +12,7 @@ fn row(case: &str, peak: f64, modulus: f64, ductility: f64) -> PaperRow {
         peak_stress: peak,
         strain_at_peak: 1e-3,
         modulus,
+        gauge_modulus: None,
         post_peak_reached: true,
         broken_bonds_at_peak: 0,
         steps: 1,

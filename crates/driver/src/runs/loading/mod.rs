@@ -77,7 +77,13 @@ pub const TEMPLATE: Template = Template {
     name: "loading",
     file: "loading.py.tmpl",
     text: include_str!("../../../../../yade-scripts/loading.py.tmpl"),
-    constants: || vec![("CURVE_HEADER", py_str(CURVE_HEADER)), ("EVENTS_HEADER", py_str(EVENTS_HEADER))],
+    constants: || {
+        vec![
+            ("CURVE_HEADER", py_str(CURVE_HEADER)),
+            ("EVENTS_HEADER", py_str(EVENTS_HEADER)),
+            ("GAUGE_HEADER", py_str(crate::results::loading::GAUGE_HEADER)),
+        ]
+    },
 };
 
 /// Runs the loading test of `case` in our engine, writing its files into `dir`.
@@ -92,8 +98,10 @@ pub fn run_rust(
     // A loading run records no orientation, and without the moment law nothing else reads them.
     sim.settings.integrate_orientations = false;
     let probe = Probe::new(lt, &sim, Vec3::from_array(case.gravity));
+    let gauge = Gauge::new(lt, &sim);
     let start_pos = sim.bodies.pos.clone();
     let mut run = Recorder::new(lt, dir, opts);
+    run.gauge = gauge.as_ref().map(|_| format!("{GAUGE_HEADER}\n"));
     let t0 = Instant::now();
     // The checkpoints' digest, computed when one is first saved (it hashes our binary).
     let mut digest = None;
@@ -143,6 +151,9 @@ pub fn run_rust(
         }
         let row = probe.measure(&sim, run.bonds_initial);
         run.curve.push_str(&row.to_csv());
+        if let (Some(g), Some(text)) = (&gauge, &mut run.gauge) {
+            text.push_str(&format!("{},{}\n", row.step, crate::results::float::repr(g.strain(&sim))));
+        }
         let now = bond_state(&sim);
         log_breaks(&sim, &previous, &now, &mut run.events);
         previous = now;

@@ -105,6 +105,59 @@ impl Probe<'_> {
     }
 }
 
+/// An extensometer over the middle third: two bands of spheres, and the strain between their mean
+/// displacements. Its rule is fixed, not a case field (so a case's hash, and its YADE reference,
+/// do not depend on it): the spheres outside the boundary layers whose centre lies within the
+/// largest radius of a third of the specimen's extent along y (from the lowest sphere's bottom
+/// to the highest one's top), at the start. The template's `gauge_bands` is the same rule.
+pub(super) struct Gauge {
+    lower: Vec<usize>,
+    upper: Vec<usize>,
+    y0: Vec<f64>,
+    /// The distance between the bands' mean centres at the start.
+    length: f64,
+    sign: f64,
+}
+
+impl Gauge {
+    /// The bands at the start, or None if either is empty (a specimen thinner than its largest
+    /// sphere's three diameters).
+    pub(super) fn new(lt: &ResolvedLoading, sim: &Simulation) -> Option<Gauge> {
+        let b = &sim.bodies;
+        let y0: Vec<f64> = b.pos.iter().map(|p| p.y).collect();
+        let (mut lo, mut hi, mut hw) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+        for i in 0..b.len() {
+            lo = lo.min(y0[i] - b.radius[i]);
+            hi = hi.max(y0[i] + b.radius[i]);
+            hw = hw.max(b.radius[i]);
+        }
+        let band = |c: f64| -> Vec<usize> {
+            (0..b.len()).filter(|i| !lt.top.contains(i) && !lt.bottom.contains(i) && (y0[*i] - c).abs() <= hw).collect()
+        };
+        let (lower, upper) = (band(lo + (hi - lo) / 3.0), band(lo + 2.0 * (hi - lo) / 3.0));
+        if lower.is_empty() || upper.is_empty() {
+            return None;
+        }
+        let length = mean(&upper, |i| y0[i]) - mean(&lower, |i| y0[i]);
+        Some(Gauge { lower, upper, y0, length, sign: lt.test.sign() })
+    }
+
+    /// The strain between the bands (compression positive, as the platens' strain).
+    pub(super) fn strain(&self, sim: &Simulation) -> f64 {
+        let u = |i: usize| sim.bodies.pos[i].y - self.y0[i];
+        -self.sign * (mean(&self.upper, u) - mean(&self.lower, u)) / self.length
+    }
+}
+
+/// The mean of `f` over `ids`, summed in their order (as the template's loop).
+fn mean(ids: &[usize], f: impl Fn(usize) -> f64) -> f64 {
+    let mut s = 0.0;
+    for &i in ids {
+        s += f(i);
+    }
+    s / ids.len() as f64
+}
+
 /// The y coordinate of a platen body: a sphere's centre or a wall's plane.
 pub(super) fn y_of(sim: &Simulation, id: usize) -> f64 {
     if sim.walls.is_wall(id) {
@@ -151,5 +204,38 @@ pub(super) fn log_breaks(
         };
         let v = [cp.x, cp.y, cp.z, n.x, n.y, n.z].map(repr);
         let _ = writeln!(events, "{},{},{},{},{mode}", sim.iter(), pair.0, pair.1, v.join(","));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A uniform strain of every sphere is what the gauge reads, whatever the bands; the bands
+    /// lie in the middle third and leave out the layers.
+    #[test]
+    fn the_gauge_reads_a_uniform_strain_and_its_bands_are_the_middle_thirds() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/cases/small/compression-2d.json");
+        let case = crate::case::load(std::path::Path::new(path)).unwrap();
+        let lt = case.loading.as_ref().unwrap();
+        let mut sim = crate::case::build::build(&case);
+        let g = Gauge::new(lt, &sim).expect("bands");
+        let (lo, hi) = case.specimen.as_ref().unwrap().extent();
+        let h = hi.y - lo.y;
+        let r_max = sim.bodies.radius.iter().fold(0.0f64, |a, &r| a.max(r));
+        for (band, third) in [(&g.lower, 1.0), (&g.upper, 2.0)] {
+            assert!(band.len() >= 5, "{band:?}");
+            for &i in band {
+                let y = sim.bodies.pos[i].y;
+                assert!((y - (lo.y + third * h / 3.0)).abs() <= r_max * (1.0 + 1e-12), "sphere {i} at {y}");
+                assert!(!lt.top.contains(&i) && !lt.bottom.contains(&i));
+            }
+        }
+        assert!(g.strain(&sim).abs() < 1e-300);
+        // Shortened by 1e-3 about the bottom: compression, positive.
+        for p in sim.bodies.pos.iter_mut() {
+            p.y = lo.y + (p.y - lo.y) * (1.0 - 1e-3);
+        }
+        assert!((g.strain(&sim) - 1e-3).abs() < 1e-12, "{}", g.strain(&sim));
     }
 }

@@ -7,6 +7,7 @@ use crate::case::ResolvedLoading;
 use crate::error::DemparError;
 use crate::fsutil::write_atomic;
 use crate::results::float::repr;
+pub(super) use crate::results::loading::GAUGE_HEADER;
 use crate::results::loading::{CurveRow, LoadMeta, Peak, StopReason, CURVE_HEADER, EVENTS_HEADER};
 use dempar_engine::{Simulation, Vec3};
 use std::fmt::Write as _;
@@ -70,6 +71,8 @@ pub(super) struct Recorder<'a> {
     pub(super) progress_every: std::time::Duration,
     pub(super) curve: String,
     pub(super) events: String,
+    /// gauge.csv's text, or None without a gauge (see `Gauge`).
+    pub(super) gauge: Option<String>,
     pub(super) bonds_initial: usize,
     pub(super) peak: Peak,
     pub(super) last_progress: Instant,
@@ -93,6 +96,7 @@ impl<'a> Recorder<'a> {
             progress_every: opts.progress_every,
             curve: format!("{CURVE_HEADER}\n"),
             events: format!("{EVENTS_HEADER}\n"),
+            gauge: None,
             bonds_initial: 0,
             peak: Peak::default(),
             last_progress: Instant::now(),
@@ -110,6 +114,7 @@ impl<'a> Recorder<'a> {
         checkpoint::Recorded {
             curve: self.curve.clone(),
             events: self.events.clone(),
+            gauge: self.gauge.clone(),
             bonds_initial: self.bonds_initial,
             peak: self.peak,
             best_record: self.best_record,
@@ -123,6 +128,7 @@ impl<'a> Recorder<'a> {
     /// Takes up a checkpoint's run, resumed at step `at`.
     pub(super) fn restore(&mut self, r: checkpoint::Recorded<Snapshot>, at: u64) {
         (self.curve, self.events, self.bonds_initial, self.peak) = (r.curve, r.events, r.bonds_initial, r.peak);
+        self.gauge = r.gauge;
         (self.elapsed_before, self.resumed) = (r.elapsed_s, r.resumed);
         self.resumed.push(at);
         (self.snap_start, self.snap_peak, self.best_record) = (r.snap_start, r.snap_peak, r.best_record);
@@ -169,6 +175,9 @@ impl<'a> Recorder<'a> {
 
     pub(super) fn write_curves(&self) -> Result<(), DemparError> {
         write_atomic(&self.dir.join("curve.csv"), self.curve.as_bytes())?;
+        if let Some(g) = &self.gauge {
+            write_atomic(&self.dir.join("gauge.csv"), g.as_bytes())?;
+        }
         write_atomic(&self.dir.join("events.csv"), self.events.as_bytes())
     }
 

@@ -73,8 +73,12 @@ pub struct CrackBand {
     /// vertical one; a band inclined either way gives the same angle).
     pub angle_deg: f64,
     /// The height of the band's centre line where it crosses the specimen's middle, over the
-    /// height (0 bottom, 1 top).
+    /// height (0 bottom, 1 top). A steep band off the middle crosses it outside the specimen
+    /// (below 0 or above 1): `across` places such a band.
     pub height: f64,
+    /// Where the band's centre line crosses mid-height, over the width (0 left, 1 right).
+    #[serde(default = "half")]
+    pub across: f64,
     /// The share of the post-peak breaks inside the band.
     pub share: f64,
     /// The share of the specimen's in-plane area inside the band: what `share` would be if the
@@ -84,7 +88,21 @@ pub struct CrackBand {
     pub breaks: usize,
 }
 
+fn half() -> f64 {
+    0.5
+}
+
 impl CrackBand {
+    /// Where the band lies, in words: a steep band (45 degrees and more) by where it crosses
+    /// mid-height, a flat one by where it crosses the middle.
+    pub fn place(&self) -> String {
+        if self.angle_deg >= 45.0 {
+            format!("{:.0} deg across mid-height at {:.2} W", self.angle_deg, self.across)
+        } else {
+            format!("{:.0} deg at {:.2} H", self.angle_deg, self.height)
+        }
+    }
+
     /// share / area_share: 1 for breaks spread evenly, larger as they localize.
     pub fn localization(&self) -> f64 {
         if self.area_share > 0.0 {
@@ -141,10 +159,13 @@ pub fn crack_band(events: &[Event], peak_step: u64, shape: &Shape, y_bottom: f64
                 let area_share = area.iter().filter(inside).count() as f64 / area.len().max(1) as f64;
                 // Where the centre line crosses x = 0 (the specimen's middle): c / cos t.
                 let height = if ny.abs() > 1e-9 { 0.5 + c / ny / h } else { 0.5 };
+                // And where it crosses y = 0 (mid-height): -c / sin t.
+                let across = if nx.abs() > 1e-9 { 0.5 + c / nx / w } else { 0.5 };
                 let deg = a as f64 * 5.0;
                 let band = CrackBand {
                     angle_deg: if deg > 90.0 { 180.0 - deg } else { deg },
                     height,
+                    across,
                     share,
                     area_share,
                     breaks: pts.len(),
@@ -221,5 +242,17 @@ mod tests {
         let spread: Vec<Event> = (0..2000).map(|_| ev(10, 0.1 * rng.uniform(), 0.1 * rng.uniform())).collect();
         let b = crack_band(&spread, 5, &shape, 0.0).unwrap();
         assert!(b.localization() < 1.3, "{b:?}");
+    }
+
+    /// A vertical crack at a quarter of the width crosses the middle line nowhere inside the
+    /// specimen: it is placed by where it crosses mid-height.
+    #[test]
+    fn a_steep_band_off_the_middle_is_placed_across_the_width() {
+        let shape = Shape::prism_2d(0.1, 0.1);
+        let line: Vec<Event> = (0..50).map(|i| ev(10, 0.025, 0.01 + 0.08 * i as f64 / 49.0)).collect();
+        let b = crack_band(&line, 5, &shape, 0.0).unwrap();
+        assert_eq!(b.angle_deg, 90.0, "{b:?}");
+        assert!((b.across - 0.25).abs() < 0.03, "{b:?}");
+        assert!(b.place().starts_with("90 deg across mid-height at 0.2"), "{}", b.place());
     }
 }

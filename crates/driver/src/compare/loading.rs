@@ -167,27 +167,6 @@ fn main_crack(ev: &[Event], tension: bool, y0: f64, height: f64) -> f64 {
     }
 }
 
-/// The share of breaks whose crack is steeper than 45 degrees: a broken bond opens a crack
-/// across itself, perpendicular to its normal, so that is a normal within 45 degrees of the
-/// horizontal (isotropic damage gives one half). The breaks' positions are no guide: spread
-/// over a compressed prism they have no principal axis to speak of.
-fn steep_crack_share(ev: &[Event]) -> f64 {
-    let steep = ev.iter().filter(|e| e.normal.x.abs() > e.normal.y.abs()).count();
-    steep as f64 / ev.len().max(1) as f64
-}
-
-/// The crack figures the paper's trends read: the share of steep cracks (above), the main
-/// band's height (over the height) and the share of the breaks within a tenth of the height of
-/// that band.
-pub fn crack_figures(ev: &[Event], lt: &ResolvedLoading) -> (f64, f64, f64) {
-    if ev.is_empty() {
-        return (0.0, 0.0, 0.0);
-    }
-    let band = main_band(ev, lt.y_bottom, lt.height);
-    let near = ev.iter().filter(|e| (((e.at.y - lt.y_bottom) / lt.height) - band).abs() <= 0.1).count();
-    (steep_crack_share(ev), band, near as f64 / ev.len() as f64)
-}
-
 /// Compares our run in `rust` with the reference run in `yade` (both loading-test directories).
 /// `tolerances` holds every metric's tolerance (a case's `compare.tolerances`, resolved).
 pub fn compare(
@@ -277,19 +256,6 @@ mod tests {
                 ..Default::default()
             })
             .collect()
-    }
-
-    #[test]
-    fn a_crack_runs_across_its_broken_bond() {
-        let ev =
-            |nx: f64, ny: f64| Event { step: 0, at: Vector2::zeros(), normal: Vector2::new(nx, ny), tension: true };
-        // Horizontal bonds break into vertical cracks (compression), vertical ones into a
-        // horizontal crack (tension); 3 of these 4 open cracks steeper than 45 degrees.
-        let (a, b) = (30f64.to_radians(), 80f64.to_radians());
-        let breaks = [ev(1.0, 0.0), ev(a.cos(), a.sin()), ev(-a.cos(), a.sin()), ev(b.cos(), b.sin())];
-        assert_eq!(steep_crack_share(&breaks), 0.75);
-        assert_eq!(steep_crack_share(&[ev(0.0, 1.0)]), 0.0);
-        assert_eq!(steep_crack_share(&[]), 0.0);
     }
 
     #[test]

@@ -73,7 +73,6 @@ fn row(case: &ResolvedCase, engine: Engine, dir: &Path) -> Result<PaperRow, Demp
     let lt = case.loading.as_ref().expect("a loading case");
     let events = read_events(&dir.join("events.csv"))?;
     let curve = read_curve(&dir.join("curve.csv"))?;
-    let (steep, band, share) = crate::compare::loading::crack_figures(&events, lt);
     let shape = case.specimen.as_ref().and_then(|b| b.shape.clone());
     Ok(PaperRow {
         case: case.name.clone(),
@@ -93,9 +92,6 @@ fn row(case: &ResolvedCase, engine: Engine, dir: &Path) -> Result<PaperRow, Demp
         ductility: s.strain_at_half_peak_after.map(|e| (e - s.strain_at_peak) / s.strain_at_peak),
         energy_ductility: figures::energy_ductility(&curve, s.peak_stress),
         stress_fluctuation: figures::stress_fluctuation(&curve),
-        steep_crack_share: steep,
-        main_crack_height: band,
-        main_crack_share: share,
         crack_band: shape.and_then(|sh| figures::crack_band(&events, s.meta.peak.step, &sh, lt.y_bottom)),
     })
 }

@@ -271,7 +271,7 @@ fn cracks(ctx: &Ctx, test: &str) -> Trend {
         let bands = runs
             .iter()
             .map(|r| match r.crack_band {
-                Some(b) => format!("{:.0} deg at {:.2} H, {:.1}x even", b.angle_deg, b.height, b.localization()),
+                Some(b) => format!("{}, {:.1}x even", b.place(), b.localization()),
                 None => "fewer than 10 post-peak breaks".into(),
             })
             .collect::<Vec<_>>()

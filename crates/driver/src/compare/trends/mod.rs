@@ -47,13 +47,6 @@ pub struct PaperRow {
     /// (`figures::stress_fluctuation`).
     #[serde(default)]
     pub stress_fluctuation: Option<f64>,
-    /// Of the broken bonds: the share whose crack (across the bond, perpendicular to its
-    /// normal) is steeper than 45 degrees (isotropic damage: 0.5).
-    pub steep_crack_share: f64,
-    /// Of the broken bonds: the height of the band with most breaks over the specimen height,
-    /// and the share of all breaks within a tenth of the height of it.
-    pub main_crack_height: f64,
-    pub main_crack_share: f64,
     /// Where the post-peak breaks gather (`figures::crack_band`).
     #[serde(default)]
     pub crack_band: Option<CrackBand>,

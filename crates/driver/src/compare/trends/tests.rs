@@ -20,9 +20,6 @@ fn row(case: &str, peak: f64, modulus: f64, ductility: f64) -> PaperRow {
         ductility: Some(ductility),
         energy_ductility: Some(ductility),
         stress_fluctuation: Some(0.01),
-        steep_crack_share: 0.8,
-        main_crack_height: 0.5,
-        main_crack_share: 0.7,
         crack_band: None,
     }
 }
@@ -152,8 +149,9 @@ fn three_d_is_judged_against_the_prism_of_the_same_grading() {
 /// even share) or a horizontal band does not. Tension asks for a horizontal band in the neck.
 #[test]
 fn cracks_need_a_localized_band_of_the_right_orientation() {
-    let band =
-        |angle_deg, height, share, area_share| Some(CrackBand { angle_deg, height, share, area_share, breaks: 100 });
+    let band = |angle_deg, height, share, area_share| {
+        Some(CrackBand { angle_deg, height, across: 0.5, share, area_share, breaks: 100 })
+    };
     let mut c = row("compression-2d-p90", 1.0, 1.0, 1.0);
     let mut t = row("tension-2d-p90", 1.0, 1.0, 1.0);
     c.crack_band = band(70.0, 0.5, 0.4, 0.1);

@@ -263,18 +263,17 @@ fn csv_fields(path: &Path, header: &str, columns: usize) -> Result<Vec<(usize, V
     Ok(out)
 }
 
+/// The error for field `i` of line `line` of a result file: which file, line and column, what
+/// it holds and what was expected.
+fn bad_field(path: &Path, line: usize, f: &[String], i: usize, what: &str) -> DemparError {
+    DemparError::Engine(format!("{}: line {line}: column {} = {:?}: expected {what}", path.display(), i + 1, f[i]))
+}
+
 /// gauge.csv's (step, strain) rows, header and every number checked.
 pub fn read_gauge(path: &Path) -> Result<Vec<(u64, f64)>, DemparError> {
     let mut rows = Vec::new();
     for (line, f) in csv_fields(path, GAUGE_HEADER, 2)? {
-        let bad = |i: usize, what: &str| {
-            DemparError::Engine(format!(
-                "{}: line {line}: column {} = {:?}: expected {what}",
-                path.display(),
-                i + 1,
-                f[i]
-            ))
-        };
+        let bad = |i: usize, what: &str| bad_field(path, line, &f, i, what);
         let step = f[0].parse().map_err(|_| bad(0, "a step number"))?;
         let strain = f[1].parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| bad(1, "a finite number"))?;
         rows.push((step, strain));
@@ -286,14 +285,7 @@ pub fn read_gauge(path: &Path) -> Result<Vec<(u64, f64)>, DemparError> {
 pub fn read_curve(path: &Path) -> Result<Vec<CurveRow>, DemparError> {
     let mut rows = Vec::new();
     for (line, f) in csv_fields(path, CURVE_HEADER, 12)? {
-        let bad = |i: usize, what: &str| {
-            DemparError::Engine(format!(
-                "{}: line {line}: column {} = {:?}: expected {what}",
-                path.display(),
-                i + 1,
-                f[i]
-            ))
-        };
+        let bad = |i: usize, what: &str| bad_field(path, line, &f, i, what);
         let x = |i: usize| f[i].parse::<f64>().map_err(|_| bad(i, "a number"));
         rows.push(CurveRow {
             step: f[0].parse().map_err(|_| bad(0, "a step number"))?,
@@ -363,4 +355,29 @@ pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Dempa
 /// A finished loading run's `summary.json`.
 pub fn read_summary(dir: &Path) -> Result<Summary, DemparError> {
     read_json(&dir.join("summary.json"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A gauge file is read back exactly, and a bad one is refused naming its file, line and
+    /// column: a wrong header, a field that is no number, a NaN.
+    #[test]
+    fn gauge_files_are_read_exactly_and_a_bad_one_is_named() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("gauge.csv");
+        std::fs::write(&p, format!("{GAUGE_HEADER}\n1,-0.0\n20,4.208107317080917e-10\n")).unwrap();
+        assert_eq!(read_gauge(&p).unwrap(), vec![(1, -0.0), (20, 4.208107317080917e-10)]);
+        for (text, want) in [
+            ("step,strain\n1,0.0\n".to_string(), "line 1: header"),
+            (format!("{GAUGE_HEADER}\n1,0.0\n2,banana\n"), "line 3: column 2 = \"banana\""),
+            (format!("{GAUGE_HEADER}\n1,NaN\n"), "line 2: column 2 = \"NaN\": expected a finite number"),
+            (format!("{GAUGE_HEADER}\nx,0.0\n"), "line 2: column 1 = \"x\": expected a step number"),
+        ] {
+            std::fs::write(&p, text).unwrap();
+            let e = read_gauge(&p).unwrap_err().to_string();
+            assert!(e.contains("gauge.csv") && e.contains(want), "{e}");
+        }
+    }
 }

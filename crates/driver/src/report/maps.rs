@@ -110,7 +110,7 @@ impl Frame {
 
 /// The SVG's opening (title, no clipping: as wide as the title) and the map's group.
 fn open(f: &Frame, title: &str) -> String {
-    let width = f.w.max(170.0).max(6.2 * title.chars().count() as f64);
+    let width = f.w.max(200.0).max(6.2 * title.chars().count() as f64);
     format!(
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{:.0}" class="map"><title>{t}</title><text x="0" y="11" font-size="11">{t}</text><g transform="translate(0,{TITLE_PX})">"#,
         f.h + TITLE_PX + LEGEND_PX,
@@ -237,7 +237,8 @@ fn porosity(out: &mut String, f: &Frame, s: &Snap) -> String {
 /// over the largest, blue in compression and red in tension.
 fn forces(out: &mut String, f: &Frame, s: &Snap) -> String {
     let index: std::collections::HashMap<usize, usize> = s.id.iter().enumerate().map(|(k, &i)| (i, k)).collect();
-    let fmax = s.contacts.iter().map(|c| c.2.abs()).fold(0.0, f64::max).max(1e-30);
+    let largest = s.contacts.iter().map(|c| c.2.abs()).fold(0.0, f64::max);
+    let fmax = largest.max(1e-30);
     for &(a, b, fnorm, _) in &s.contacts {
         if let (Some(&i), Some(&j)) = (index.get(&a), index.get(&b)) {
             let color = if fnorm >= 0.0 { "#1f3f9f" } else { "#c92a2a" };
@@ -253,9 +254,20 @@ fn forces(out: &mut String, f: &Frame, s: &Snap) -> String {
         }
     }
     format!(
-        r##"<line x1="0" y1="16" x2="18" y2="16" stroke="#1f3f9f" stroke-width="3.2"/><text x="22" y="19" font-size="10">compression</text><line x1="90" y1="16" x2="108" y2="16" stroke="#c92a2a" stroke-width="3.2"/><text x="112" y="19" font-size="10">tension</text><text x="0" y="32" font-size="10">width by |Fn|: the widest {:.3} kN</text>"##,
-        fmax / 1e3
+        r##"<line x1="0" y1="16" x2="18" y2="16" stroke="#1f3f9f" stroke-width="3.2"/><text x="22" y="19" font-size="10">compression</text><line x1="90" y1="16" x2="108" y2="16" stroke="#c92a2a" stroke-width="3.2"/><text x="112" y="19" font-size="10">tension</text><text x="0" y="32" font-size="10">width by |Fn|: the widest {}</text>"##,
+        if largest > 0.0 { newtons(largest) } else { "0 N (no force yet)".into() }
     )
+}
+
+/// A force for a legend: kN from 1 kN, N from 1 N, else N in scientific notation.
+fn newtons(f: f64) -> String {
+    if f >= 1e3 {
+        format!("{:.2} kN", f / 1e3)
+    } else if f >= 1.0 {
+        format!("{f:.1} N")
+    } else {
+        format!("{f:.2e} N")
+    }
 }
 
 /// Fig. 9, the paper's eq. 5: each sphere's displacement from snapshot `m` to snapshot `n`
@@ -266,10 +278,20 @@ pub(super) fn fluctuation_svg(m: &Snap, n: &Snap, title: &str) -> String {
     let d: Vec<(f64, f64)> = (0..k).map(|i| (n.dx[i] - m.dx[i], n.dy[i] - m.dy[i])).collect();
     let (ux, uy) = (d.iter().map(|v| v.0).sum::<f64>() / k as f64, d.iter().map(|v| v.1).sum::<f64>() / k as f64);
     let fl: Vec<f64> = d.iter().map(|v| ((v.0 - ux).powi(2) + (v.1 - uy).powi(2)).sqrt()).collect();
-    let hi = fl.iter().copied().fold(0.0, f64::max).max(1e-30);
+    // The colour scale ends at the 98th percentile: a few loose spheres after the peak move
+    // millimetres and would leave the rest white.
+    let mut sorted = fl.clone();
+    sorted.sort_by(f64::total_cmp);
+    let largest = sorted.last().copied().unwrap_or(0.0);
+    let hi = sorted.get((0.98 * (k.max(1) - 1) as f64).round() as usize).copied().unwrap_or(0.0).max(1e-30);
     let mut out = open(&f, title);
     circles(&mut out, &f, n, |i| if i < k { ramp(0.5 + 0.5 * fl[i] / hi) } else { "#d8d8d8".into() });
-    let legend = colour_bar(0.5, "0", &format!("{:.2} µm", hi * 1e6), "|δ| (eq. 5)");
+    let legend = colour_bar(
+        0.5,
+        "0",
+        &format!("{:.2} µm and more", hi * 1e6),
+        &format!("|δ|, eq. 5 (largest {:.2} µm)", largest * 1e6),
+    );
     close(out, &f, &legend)
 }
 
@@ -324,10 +346,12 @@ mod tests {
             b.dx[i] = 3e-6;
             b.dy[i] = -2e-6;
         }
-        assert!(fluctuation_svg(&a, &b, "rigid").contains("0.00 µm"));
+        assert!(fluctuation_svg(&a, &b, "rigid").contains("largest 0.00 µm"));
         b.dy[7] += 1e-4;
-        // Its fluctuation: 1e-4 less the mean's share of it, 1e-6.
-        assert!(fluctuation_svg(&a, &b, "one").contains("99.00 µm"));
+        // Its fluctuation: 1e-4 less the mean's share of it, 1e-6; the others' 1e-6, the top
+        // of the colour scale (the 98th percentile).
+        let svg = fluctuation_svg(&a, &b, "one");
+        assert!(svg.contains("largest 99.00 µm") && svg.contains("1.00 µm and more"), "{svg}");
     }
 
     #[test]
@@ -338,6 +362,6 @@ mod tests {
         let svg = specimen_svg(&s, Picture::Forces, &[], title);
         let width: f64 = svg.split("width=\"").nth(1).unwrap().split('"').next().unwrap().parse().unwrap();
         assert!(width >= 6.0 * title.len() as f64, "{width}");
-        assert!(svg.contains("the widest 2.500 kN") && svg.contains("compression") && svg.contains("tension"));
+        assert!(svg.contains("the widest 2.50 kN") && svg.contains("compression") && svg.contains("tension"));
     }
 }

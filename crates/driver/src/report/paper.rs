@@ -66,10 +66,10 @@ pub fn draws_maps(case: &str) -> bool {
     case.ends_with("-2d-p95")
 }
 
-/// The pictures of Figs. 7-10 of one case, for each engine: the deformed specimen and its
-/// broken bonds (peak, after it), the porosity (before the test, after the peak), the
-/// displacement fluctuations of eq. 5 (start to peak, peak to the last record) and the contact
-/// normal forces (start, peak, after it).
+/// The pictures of Figs. 7-10 of one case, for each engine, in the paper's order: the deformed
+/// specimen and its broken bonds (peak, after it), the porosity (before the test, after the
+/// peak), the displacement fluctuations of eq. 5 (start to peak, peak to the last record) and
+/// the contact normal forces (start, peak, after it).
 fn maps(case: &str, dir: &dyn Fn(&str, Engine) -> Option<PathBuf>) -> String {
     let mut s = format!("<h3>{}</h3>", esc(case));
     let pictures: [(Picture, &str, &[&str]); 3] = [
@@ -81,7 +81,10 @@ fn maps(case: &str, dir: &dyn Fn(&str, Engine) -> Option<PathBuf>) -> String {
         .into_iter()
         .filter_map(|(e, who)| dir(case, e).map(|d| (who, d)))
         .collect();
-    for (what, label, snaps) in pictures {
+    for (k, (what, label, snaps)) in pictures.into_iter().enumerate() {
+        if k == 2 {
+            s.push_str(&super::loading::fluctuations(&engines, "<h4>Fig. 9: displacement fluctuations (eq. 5)</h4>"));
+        }
         let _ = write!(s, "<h4>{label}</h4><div class=\"row\">");
         for (who, d) in &engines {
             let curve = read_curve(&d.join("curve.csv")).unwrap_or_default();
@@ -99,7 +102,6 @@ fn maps(case: &str, dir: &dyn Fn(&str, Engine) -> Option<PathBuf>) -> String {
         }
         s.push_str("</div>");
     }
-    s.push_str(&super::loading::fluctuations(&engines, "<h4>Fig. 9: displacement fluctuations (eq. 5)</h4>"));
     s
 }
 

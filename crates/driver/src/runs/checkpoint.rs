@@ -18,6 +18,8 @@ use std::path::{Path, PathBuf};
 pub struct Recorded<S> {
     pub curve: String,
     pub events: String,
+    /// gauge.csv so far (absent from checkpoints made before the gauge came).
+    #[serde(default)]
     pub gauge: Option<String>,
     pub bonds_initial: usize,
     pub peak: Peak,

@@ -12,7 +12,8 @@ use super::{Comparison, RunKind, RunOptions, YadeSide};
 use crate::case::{build, ResolvedCase, ResolvedLoading};
 use crate::compare::verdict::WallTimes;
 use crate::error::DemparError;
-use crate::results::loading::{summarize, LoadMeta, StopReason, CURVE_HEADER, EVENTS_HEADER};
+use crate::results::float::repr;
+use crate::results::loading::{summarize, LoadMeta, StopReason, CURVE_HEADER, EVENTS_HEADER, GAUGE_HEADER};
 use crate::results::references;
 use crate::yade::template::py_str;
 use crate::yade::Template;
@@ -81,7 +82,7 @@ pub const TEMPLATE: Template = Template {
         vec![
             ("CURVE_HEADER", py_str(CURVE_HEADER)),
             ("EVENTS_HEADER", py_str(EVENTS_HEADER)),
-            ("GAUGE_HEADER", py_str(crate::results::loading::GAUGE_HEADER)),
+            ("GAUGE_HEADER", py_str(GAUGE_HEADER)),
         ]
     },
 };
@@ -152,7 +153,7 @@ pub fn run_rust(
         let row = probe.measure(&sim, run.bonds_initial);
         run.curve.push_str(&row.to_csv());
         if let (Some(g), Some(text)) = (&gauge, &mut run.gauge) {
-            text.push_str(&format!("{},{}\n", row.step, crate::results::float::repr(g.strain(&sim))));
+            text.push_str(&format!("{},{}\n", row.step, repr(g.strain(&sim))));
         }
         let now = bond_state(&sim);
         log_breaks(&sim, &previous, &now, &mut run.events);

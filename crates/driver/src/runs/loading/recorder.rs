@@ -7,7 +7,6 @@ use crate::case::ResolvedLoading;
 use crate::error::DemparError;
 use crate::fsutil::write_atomic;
 use crate::results::float::repr;
-pub(super) use crate::results::loading::GAUGE_HEADER;
 use crate::results::loading::{CurveRow, LoadMeta, Peak, StopReason, CURVE_HEADER, EVENTS_HEADER};
 use dempar_engine::{Simulation, Vec3};
 use std::fmt::Write as _;

@@ -110,14 +110,14 @@ fn yade_goes_on_from_our_state_bit_for_bit_and_one_ulp_is_caught_where_it_acts()
         v["perturbed"].as_str().unwrap().split(['(', ',', ')']).nth(1).unwrap().trim().to_string(),
         v["perturbed"].as_str().unwrap().split(['(', ',', ')']).nth(2).unwrap().trim().to_string(),
     );
-    // Both containers are written slot by slot too (they hold the same real interactions in the
-    // same order here; their potential ones differ, docs/windows.md).
-    let real = |side: &str| -> Vec<String> {
-        let t = std::fs::read_to_string(p.join(side).join("dump_slots.csv")).unwrap();
-        t.lines().filter(|l| l.ends_with(",1")).map(str::to_string).collect()
-    };
-    assert_eq!(real("rust"), real("yade"));
-    assert!(real("rust").len() > 400, "{:?}", real("rust"));
+    // Both containers are written slot by slot too, and are the same slot by slot, potential
+    // pairs included: ours after the restart gives each body a new collider box as YADE's
+    // rebuilt scene does (with the sweep history kept, ours held 702 slots against YADE's 594).
+    let slots = |side: &str| std::fs::read_to_string(p.join(side).join("dump_slots.csv")).unwrap();
+    assert_eq!(slots("rust"), slots("yade"));
+    let real = slots("rust").lines().filter(|l| l.ends_with(",1")).count();
+    let potential = slots("rust").lines().filter(|l| l.ends_with(",0")).count();
+    assert!(real > 400 && potential > 0, "{real} real, {potential} potential");
     let dump = v["dump_difference"].as_str().unwrap();
     assert!(dump.starts_with(&format!("body {id1}: f")) || dump.starts_with(&format!("body {id2}: f")), "{dump} / {v}");
     assert_eq!(v["pass"], false, "{v}");

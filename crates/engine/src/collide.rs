@@ -141,6 +141,14 @@ impl Collider {
         self.keep_sweeps = true;
     }
 
+    /// Forgets the sorted bounds and every body's sweep history: the next run is a full sort
+    /// and sweep with each body's box new, as in a YADE scene built again body by body (no
+    /// body has a bound until the collider's first run).
+    pub fn forget(&mut self) {
+        self.bodies_at_last_run = None;
+        self.keep_sweeps = false;
+    }
+
     pub fn must_run(&self, n_bodies: usize) -> bool {
         self.run_requested || self.bodies_at_last_run != Some(n_bodies) || self.verlet_dist == 0.0
     }
@@ -163,7 +171,15 @@ impl Collider {
         self.sweep[b] = if vd <= 0.0 {
             0.0
         } else if !self.updated_once[b] {
-            vd
+            // A body's first box: the full Verlet distance at step 0; in a later step (a scene
+            // built at step N from a saved state, whose bodies have no box yet) the smallest
+            // sweep, minSweepDistFactor * verletDist, as YADE 2023.02a gave at every N >= 1
+            // for factors 0, 0.1 and 0.3 (docs/windows.md, "The collider at the first step").
+            if iter == 0 {
+                vd
+            } else {
+                f64::max(self.min_sweep_dist_factor * vd, 0.0)
+            }
         } else {
             let dist = (pos - self.ref_pos[b]).max_abs();
             if dist == 0.0 {
@@ -360,6 +376,30 @@ mod margin_tests {
         for (a, b, avoid, pair) in measured {
             let m = CollisionMasks { group: vec![a, b], avoid_self_interaction: avoid };
             assert_eq!(m.may_collide(0, 1), pair, "masks {a}, {b}, avoid {avoid}");
+        }
+    }
+
+    /// The sweep a body's first box gets, as YADE 2023.02a gave it to four spheres of r = 1 mm
+    /// (verletDist 0.5 mm) whose scene's first collider run came at step N: the Verlet
+    /// distance at N = 0; minSweepDistFactor times it at N = 1, 2, 5, 7, 50, 1000, for
+    /// factors 0.3, 0.1 and 0 (the probe of docs/windows.md, "The collider at the first step").
+    #[test]
+    fn a_first_box_after_step_zero_gets_the_smallest_sweep() {
+        use crate::material::CohFrictMaterial;
+        use crate::scene::SphereSpec;
+        let materials = [CohFrictMaterial::default()];
+        let mut bodies = Bodies::default();
+        for (x, y) in [(0.003, 0.001), (0.0055, 0.001), (0.05, 0.02), (-0.01, 0.0)] {
+            bodies.push(&SphereSpec::at([x, y, 0.0], 0.001, 0), &materials);
+        }
+        let settings = Settings::default();
+        for (factor, n, want) in [(0.1, 0, 0.0005), (0.1, 1, 5e-5), (0.1, 1000, 5e-5), (0.3, 7, 0.00015), (0.0, 7, 0.0)]
+        {
+            let mut c = Collider { min_sweep_dist_factor: factor, ..Collider::default() };
+            let mut ix = Interactions::default();
+            c.run(&bodies, &Walls { first: 4, ..Walls::default() }, &mut ix, &settings, n);
+            let (_, sweeps) = c.margins(0, 4);
+            assert!(sweeps.iter().all(|&s| s == want), "factor {factor}, step {n}: {sweeps:?}");
         }
     }
 

@@ -1,7 +1,7 @@
 //! `dempar window`: YADE parity for a stretch of a run too long for YADE to make whole. From
 //! our engine's state at a record point (a loading checkpoint of ours, or our run from step 0),
 //! both engines go on for K steps: ours after what YADE's rebuilt scene holds
-//! (`Simulation::reload_as_yade`), YADE from a scene generated from that state
+//! (`Simulation::rebuild_as_yade`), YADE from a scene generated from that state
 //! (`loading::export`, yade-scripts/loading.py.tmpl's `start_window`). After every step each
 //! side writes a digest of every sphere's position, velocity, angular velocity, force and torque
 //! (`loading::step_digest`); the verdict names the first step and quantities that differ, and

@@ -499,4 +499,14 @@ impl Simulation {
         self.interactions.keep_only_real();
         self.collider.restart();
     }
+
+    /// What a YADE 2023.02a scene built again from this state by a generated script has (the
+    /// windows of `dempar window`): the real interactions only, as after `reload_as_yade`, but
+    /// bodies with no bound, so the collider's first run gives every body a new box with the
+    /// smallest sweep (`Collider::forget`). Measured: with the sweep history kept, our first
+    /// collider run of a small tension window made 702 pairs where YADE's made 594.
+    pub fn rebuild_as_yade(&mut self) {
+        self.interactions.keep_only_real();
+        self.collider.forget();
+    }
 }

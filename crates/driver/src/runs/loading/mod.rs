@@ -286,7 +286,7 @@ fn observe(
 }
 
 /// The start of a window, after the record of its first step: what YADE's rebuilt scene has
-/// (`reload_as_yade`: the real interactions only, a collider starting afresh), that state
+/// (`rebuild_as_yade`: the real interactions only, bodies with no collider box), that state
 /// written for YADE (window_state.json), and the records begun again, so that both engines'
 /// files hold the window's rows only, and its wall time (meta.json) the window's only. Returns
 /// trace.csv's header.
@@ -298,7 +298,7 @@ fn begin_window(
     t0: Instant,
 ) -> Result<String, DemparError> {
     run.elapsed_before = -t0.elapsed().as_secs_f64();
-    sim.reload_as_yade();
+    sim.rebuild_as_yade();
     let mut state = export::window_state(sim, end, run.bonds_initial, run.peak);
     state.dump_at = dump_at;
     write_atomic(&run.dir.join(WINDOW_STATE), &serde_json::to_vec(&state).unwrap())?;

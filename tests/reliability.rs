@@ -162,6 +162,64 @@ fn a_users_dir_old_is_never_touched() {
     assert!(out.join("meta.json").is_file());
 }
 
+/// `--out` is replaced as a whole, so a directory holding a user's files is refused (exit 2),
+/// and nothing in it is touched: the user's notes, or the case file the run was given. A
+/// result of dempar's is replaced as before; a user's `o.carried` beside it is not dempar's.
+#[test]
+fn an_out_holding_a_users_files_is_refused_and_left_as_it_is() {
+    let d = tempfile::tempdir().unwrap();
+    let mine = d.path().join("mine");
+    std::fs::create_dir(&mine).unwrap();
+    write(&mine, "thesis.txt", "chapter 1");
+    let case = write(d.path(), "pair.json", PAIR);
+    run(&case, "rust", &mine)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("mine").and(predicate::str::contains("thesis.txt")));
+    assert_eq!(std::fs::read_to_string(mine.join("thesis.txt")).unwrap(), "chapter 1");
+    assert_eq!(std::fs::read_dir(&mine).unwrap().count(), 1);
+
+    let cases = d.path().join("cases");
+    std::fs::create_dir(&cases).unwrap();
+    let in_cases = write(&cases, "a.json", PAIR);
+    run(&in_cases, "rust", &cases).assert().code(2).stderr(predicate::str::contains("a.json"));
+    assert_eq!(std::fs::read_to_string(&in_cases).unwrap(), PAIR, "the case file it was given is kept");
+
+    let out = d.path().join("o");
+    let carried = d.path().join("o.carried");
+    std::fs::create_dir(&carried).unwrap();
+    write(&carried, "keep.txt", "mine");
+    run(&case, "rust", &out).assert().code(0);
+    run(&case, "rust", &out).assert().code(0);
+    assert_eq!(std::fs::read_to_string(carried.join("keep.txt")).unwrap(), "mine");
+    // An empty directory is taken.
+    let empty = d.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    run(&case, "rust", &empty).assert().code(0);
+    assert!(empty.join("meta.json").is_file());
+}
+
+/// A case's name is a directory under --out: "." or ".." would put its results beside --out,
+/// over a user's directories. It is refused as input (exit 2), naming the field.
+#[test]
+fn a_case_named_dot_dot_is_refused_before_it_can_escape_out() {
+    let d = tempfile::tempdir().unwrap();
+    let outer = d.path().join("outer");
+    std::fs::create_dir_all(outer.join("rust")).unwrap();
+    write(&outer.join("rust"), "mine.txt", "mine");
+    for name in ["..", "."] {
+        let case = write(d.path(), "dots.json", &PAIR.replacen('{', &format!("{{\n  \"name\": \"{name}\","), 1));
+        dempar()
+            .args(["validate", case.to_str().unwrap(), "--yade", "recorded", "--out"])
+            .arg(outer.join("v"))
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains("name").and(predicate::str::contains(format!("{name:?}"))));
+    }
+    assert_eq!(std::fs::read_to_string(outer.join("rust").join("mine.txt")).unwrap(), "mine");
+    assert!(!outer.join("yade").exists());
+}
+
 #[test]
 fn a_second_run_into_the_same_out_waits_for_nobody_and_says_who_holds_it() {
     let d = tempfile::tempdir().unwrap();

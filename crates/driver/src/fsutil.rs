@@ -93,6 +93,29 @@ fn take_lock(lock: &Path, target: &Path) -> Result<(), DemparError> {
     Err(DemparError::Output(format!("{}: cannot take the lock", lock.display())))
 }
 
+/// Entries whose presence makes a directory one of dempar's results, which `StagedDir` may
+/// replace whole: every run, window and reference has `meta.json` or `stamp.json`, a sweep
+/// `reference-case.json`.
+const RESULT_MARKS: &[&str] = &["meta.json", "stamp.json", "summary.json", "reference-case.json"];
+
+/// Refuses to replace `dir` when it holds anything and is not a result of dempar's (a user's
+/// files would be deleted with it).
+fn refuse_foreign(dir: &Path) -> Result<(), DemparError> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Ok(()) };
+    let mut names: Vec<String> = entries.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    if names.is_empty() || names.iter().any(|n| RESULT_MARKS.contains(&n.as_str())) {
+        return Ok(());
+    }
+    names.sort();
+    let shown = names.iter().take(5).cloned().collect::<Vec<_>>().join(", ");
+    let more = if names.len() > 5 { format!(" and {} more", names.len() - 5) } else { String::new() };
+    Err(DemparError::Input(format!(
+        "{}: the output directory holds files that are not a dempar result ({shown}{more}); dempar replaces it as a whole, \
+so it is left as it is: give a new or empty directory",
+        dir.display()
+    )))
+}
+
 impl StagedDir {
     pub fn begin(target: &Path) -> Result<Self, DemparError> {
         Self::begin_keeping(target, &[])
@@ -114,13 +137,15 @@ impl StagedDir {
                 target.display()
             )));
         }
+        refuse_foreign(target)?;
+        let staging = beside(target, ".partial");
         if let Some(parent) = target.parent().filter(|p| !p.as_os_str().is_empty()) {
             create_dir_all(parent)?;
         }
         let lock = beside(target, ".lock");
         take_lock(&lock, target)?;
-        let staging = beside(target, ".partial");
-        let carried = beside(target, ".carried");
+        // A name of dempar's own: a user's `DIR.carried` is never touched.
+        let carried = beside(target, ".dempar-carried");
         let made = (|| {
             let _ = std::fs::remove_dir_all(&carried);
             for name in keep.iter().filter(|n| staging.join(n).exists()) {

@@ -18,8 +18,11 @@ use std::path::Path;
 pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparError> {
     let mut c = Checker { file: path, errors: Vec::new() };
     let name = super::name_of(&f, path);
-    if name.is_empty() || !name.chars().all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch)) {
-        c.fail("name", format!("{name:?}"), "a non-empty name of letters, digits, '-', '_' or '.'");
+    // The name is a directory under --out: one plain path component ("." and ".." are not).
+    let plain =
+        name.chars().all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch)) && name.chars().any(|ch| ch != '.');
+    if !plain {
+        c.fail("name", format!("{name:?}"), "a name of letters, digits, '-', '_' or '.', not only dots");
     }
     check_materials(&f.materials, &mut c);
     let mat_index = material_index(&f.materials);

@@ -208,6 +208,30 @@ fn bench_reports_both_engines_and_their_ratio() {
     assert!(d.path().join("bench.json").is_file());
 }
 
+/// A scene that blew up is not a speed: the bench stops with exit 3, as `run` does, before
+/// YADE is started (it once reported a ratio of 473.77 at p_wave_factor 20, exit 0).
+#[test]
+fn a_bench_of_a_scene_that_blows_up_exits_3_and_times_nothing() {
+    let d = tempfile::tempdir().unwrap();
+    let mut c: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("fixtures/cases/small/compression-2d.json")).unwrap(),
+    )
+    .unwrap();
+    c["time_step"] = serde_json::json!({"p_wave_factor": 20.0});
+    let case = d.path().join("dt20.json");
+    std::fs::write(&case, c.to_string()).unwrap();
+    let out = d.path().join("b");
+    dempar()
+        .arg("bench")
+        .arg(&case)
+        .args(["--steps", "300", "--out"])
+        .arg(&out)
+        .assert()
+        .code(3)
+        .stderr(predicate::str::contains("unstable at step").and(predicate::str::contains("nothing was timed")));
+    assert!(!out.join("bench.json").exists() && !out.join("yade").exists());
+}
+
 #[test]
 fn a_repeated_bench_reports_the_pair_of_median_ratio_with_every_pair() {
     let d = tempfile::tempdir().unwrap();
@@ -331,7 +355,9 @@ fn an_unstable_time_step_stops_with_exit_3_and_keeps_the_partial_results() {
         &std::fs::read_to_string(repo().join("fixtures/cases/small/compression-2d.json")).unwrap(),
     )
     .unwrap();
-    c["time_step"] = serde_json::json!({"p_wave_factor": 4.0});
+    // Three times PWaveTimeStep: before its time step was checked against the contacts', this
+    // stopped "post_peak" after 20 steps at 0.17 MPa (the true peak is 10.5 MPa), exit 0.
+    c["time_step"] = serde_json::json!({"p_wave_factor": 3.0});
     let p = d.path().join("too-large-dt.json");
     std::fs::write(&p, c.to_string()).unwrap();
     let out = d.path().join("run");
@@ -340,7 +366,8 @@ fn an_unstable_time_step_stops_with_exit_3_and_keeps_the_partial_results() {
         .assert()
         .code(3)
         .stderr(
-            predicate::str::contains("unstable at step").and(predicate::str::contains("exceeds the smaller radius")),
+            predicate::str::contains("unstable at step 1:")
+                .and(predicate::str::contains("stability limit with its contacts")),
         );
     assert!(!out.exists(), "no results directory is presented as complete");
     let meta: serde_json::Value =

@@ -146,11 +146,11 @@ fn the_recorded_references_alone_give_the_paper_rows_and_the_readmes_trends() {
     let sources = p["yade_source"].as_array().unwrap();
     assert_eq!(sources.len(), 20, "{}", p["yade_source"]);
     // compression-2d-dmin0.125 has YADE windows from our state instead (fixtures/reference/windows,
-    // `dempar window --record-into`), and says how many are bit for bit: the one after the first
-    // breaks is; the ones at and after the peak differ in the last bits of a force and torque
-    // sum (docs/windows.md).
+    // `dempar window --record-into`), and says how many are bit for bit: all three, after the
+    // first breaks, at the peak and after it, since ours restarts its collider as YADE's rebuilt
+    // scene does (docs/windows.md, "The collider at the first step").
     let windows =
-        "windows: 1 of 3 bit for bit, from steps 78400 (2000 steps), 227360 (2000 steps), 313600 (2000 steps)";
+        "windows: 3 of 3 bit for bit, from steps 78400 (2000 steps), 227360 (2000 steps), 313600 (2000 steps)";
     for s in sources {
         let case = s[0].as_str().unwrap();
         let want = match case {

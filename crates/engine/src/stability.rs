@@ -121,9 +121,73 @@ pub fn check_blow_up(sim: &crate::Simulation) -> Option<BlowUp> {
     None
 }
 
+/// A sphere that moves more than its own radius in one step, the sign of a quasi-static test run
+/// above its stable time step before any overlap shows it: bonds torn at once, spheres flying
+/// apart, the stress falling to a fake "post-peak" (small/compression-2d at 3 x PWaveTimeStep
+/// looked like a peak of 0.17 MPa broken in 20 steps). A loading test's spheres move at the
+/// platens' speed, many orders of magnitude below a radius a step. Not for every scene: a free
+/// flight may be fast and right.
+pub fn check_runaway(sim: &crate::Simulation) -> Option<BlowUp> {
+    let (b, dt) = (&sim.bodies, sim.settings.dt);
+    (0..b.len()).find(|&i| b.vel[i].norm() * dt > b.radius[i]).map(|i| BlowUp {
+        step: sim.iter(),
+        body: i,
+        quantity: format!(
+            "it moves {:e} m in one step ({:e} m/s), more than its radius {:e} m: the time step is above the stable one",
+            b.vel[i].norm() * dt,
+            b.vel[i].norm(),
+            b.radius[i]
+        ),
+    })
+}
+
+/// A time step above the stability limit of the contact network as it is: the leapfrog scheme
+/// amplifies any mode with omega * dt > 2, and omega_max^2 is at least every diagonal entry of
+/// M^-1 K, so body i along a free axis a gives omega^2 >= sum over its acting contacts of
+/// kn n_a^2 / m_i (the shear stiffness and the rotations, left out, only raise it). Acting:
+/// intact bonds, and other contacts while compressed. Found at the first record, before a
+/// stop rule reads a stress that is only the scheme coming apart.
+pub fn check_time_step(sim: &crate::Simulation) -> Option<BlowUp> {
+    let (b, ix, dt) = (&sim.bodies, &sim.interactions, sim.settings.dt);
+    let mut diag = vec![[0.0f64; 3]; b.len()];
+    for k in 0..ix.len() {
+        if !ix.real[k] || !(ix.is_bond(k) || ix.un[k] > 0.0) {
+            continue;
+        }
+        let n = ix.normal[k].to_array();
+        for id in [ix.id1[k] as usize, ix.id2[k] as usize] {
+            if let Some(d) = diag.get_mut(id) {
+                for a in 0..3 {
+                    d[a] += ix.kn[k] * n[a] * n[a];
+                }
+            }
+        }
+    }
+    let mut worst: Option<(usize, f64)> = None;
+    for (i, d) in diag.iter().enumerate() {
+        let free = (0..3).filter(|&a| !b.blocked[i].translation(a));
+        let k = free.map(|a| d[a]).fold(0.0, f64::max);
+        if k > 0.0 && b.mass[i] > 0.0 {
+            let limit = 2.0 * (b.mass[i] / k).sqrt();
+            if worst.is_none_or(|(_, l)| limit < l) {
+                worst = Some((i, limit));
+            }
+        }
+    }
+    let (i, limit) = worst?;
+    (dt > limit).then(|| BlowUp {
+        step: sim.iter(),
+        body: i,
+        quantity: format!(
+            "the time step {dt:e} s is above this body's stability limit with its contacts, {limit:e} s \
+(2 sqrt(m / k), k its normal stiffness along a free axis): lower time_step"
+        ),
+    })
+}
+
 #[cfg(test)]
 mod blow_up_tests {
-    use super::check_blow_up;
+    use super::{check_blow_up, check_runaway, check_time_step};
     use crate::material::CohFrictMaterial;
     use crate::math::Vec3;
     use crate::scene::{BlockedDofs, SphereSpec};
@@ -161,6 +225,35 @@ mod blow_up_tests {
         assert_eq!(check_blow_up(&sim), None);
         sim.interactions.unp[k] -= 1.1e-3;
         assert!(check_blow_up(&sim).is_some(), "1.1 mm beyond its stress-free overlap");
+    }
+
+    /// The lighter sphere of a compressed pair along the pair's axis: 2 sqrt(m / kn) is its
+    /// stability limit; a step a thousandth above it is unstable, a thousandth below is not
+    /// (for this scene, the limit of the whole scheme is lower still, so this is the bound).
+    #[test]
+    fn a_time_step_above_a_bodys_limit_with_its_contacts_is_unstable() {
+        let (mut sim, k) = deep_pair();
+        let limit = 2.0 * (sim.bodies.mass[0] / sim.interactions.kn[k]).sqrt();
+        sim.settings.dt = 1.001 * limit;
+        let b = check_time_step(&sim).expect("above the limit");
+        assert_eq!(b.body, 0);
+        assert!(b.quantity.contains("stability limit"), "{}", b.quantity);
+        sim.settings.dt = 0.999 * limit;
+        assert_eq!(check_time_step(&sim), None);
+        // Blocked along the axis, the body has no such mode: only the other one counts.
+        sim.bodies.blocked[0] = BlockedDofs::parse("x").unwrap();
+        sim.settings.dt = 1.001 * limit;
+        assert_ne!(check_time_step(&sim).map(|b| b.body), Some(0));
+    }
+
+    #[test]
+    fn a_sphere_moving_more_than_its_radius_in_a_step_is_a_runaway() {
+        let (mut sim, _) = deep_pair();
+        sim.settings.dt = 1e-6;
+        sim.bodies.vel[1] = Vec3::new(3999.0, 0.0, 0.0);
+        assert_eq!(check_runaway(&sim), None, "3.999 mm a step, radius 4 mm");
+        sim.bodies.vel[1] = Vec3::new(0.0, -4001.0, 0.0);
+        assert_eq!(check_runaway(&sim).map(|b| b.body), Some(1));
     }
 
     #[test]

@@ -145,10 +145,21 @@ pub fn bench_rust_with(
         sim.settings.verlet_dist = 0.0;
     }
     build::bonding_step(case, &mut sim)?;
+    // A blown-up scene is not a speed: `run` stops on it with exit 3, and so does the bench,
+    // before timing a step above the contacts' stability limit, or after a blow-up.
+    let unstable = |b: dempar_engine::stability::BlowUp| {
+        DemparError::Unstable(format!("{}: our engine went {b} in the bench; nothing was timed", case.name))
+    };
+    if let Some(b) = dempar_engine::stability::check_time_step(&sim) {
+        return Err(unstable(b));
+    }
     let runs0 = sim.collider().runs;
     let (t0, c0) = (Instant::now(), process_cpu_s());
     sim.run(steps);
     let (wall, cpu) = (t0.elapsed().as_secs_f64(), process_cpu_s() - c0);
+    if let Some(b) = dempar_engine::stability::check_blow_up(&sim) {
+        return Err(unstable(b));
+    }
     Ok(EngineBench {
         engine: "rust".into(),
         engine_version: format!("dempar-engine {}", crate::ENGINE_VERSION),

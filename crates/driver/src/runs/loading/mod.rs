@@ -171,14 +171,7 @@ pub fn run_rust(
             continue;
         }
         if let Some(blow) = dempar_engine::stability::check_blow_up(&sim) {
-            // Keep what was recorded, marked incomplete, and stop with the place it broke.
-            run.write_curves()?;
-            run.write_meta(&sim, t0, StopReason::Unstable, Some(blow.to_string()))?;
-            return Err(DemparError::Unstable(format!(
-                "{}: our engine went {blow}; the results so far are in {} (marked incomplete)",
-                case.name,
-                dir.display()
-            )));
+            return Err(unstable(&mut run, &sim, t0, case, dir, blow)?);
         }
         if let Err(e) = crate::interrupt::check("our engine ran the loading test") {
             run.write_curves()?;
@@ -198,6 +191,13 @@ pub fn run_rust(
             run.snap_peak = snapshot(&sim);
         }
         run.progress(&row, t0, sim.collider().runs);
+        // Before a stop rule reads this record: a scheme coming apart looks like a peak and a
+        // fall (docs: issue 37 item 4).
+        let unstable_now =
+            dempar_engine::stability::check_time_step(&sim).or_else(|| dempar_engine::stability::check_runaway(&sim));
+        if let Some(blow) = unstable_now {
+            return Err(unstable(&mut run, &sim, t0, case, dir, blow)?);
+        }
         if let Some(stop) = run.stop_reason(&row) {
             break stop;
         }
@@ -283,6 +283,24 @@ fn observe(
             }
         }
     }
+}
+
+/// Keeps what was recorded, marked incomplete, and gives the error naming where it broke.
+fn unstable(
+    run: &mut Recorder,
+    sim: &dempar_engine::Simulation,
+    t0: Instant,
+    case: &ResolvedCase,
+    dir: &Path,
+    blow: dempar_engine::stability::BlowUp,
+) -> Result<DemparError, DemparError> {
+    run.write_curves()?;
+    run.write_meta(sim, t0, StopReason::Unstable, Some(blow.to_string()))?;
+    Ok(DemparError::Unstable(format!(
+        "{}: our engine went {blow}; the results so far are in {} (marked incomplete)",
+        case.name,
+        dir.display()
+    )))
 }
 
 /// The start of a window, after the record of its first step: what YADE's rebuilt scene has

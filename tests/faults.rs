@@ -164,6 +164,13 @@ fn yade_output_fault(test: &str, from: &str, to: &str, message: &str) {
         assert_eq!(&read(&out.join("case/yade").join(f)), k, "{f}: earlier results were lost");
     }
     assert!(out.join("case/yade.partial").is_dir(), "the failed run is kept aside for inspection");
+    // YADE's meta.json there said it finished; rejected, it says so.
+    let meta = out.join("case/yade.partial/meta.json");
+    if meta.is_file() {
+        let m: serde_json::Value = serde_json::from_str(&read(&meta)).unwrap();
+        assert_eq!(m["complete"], false, "{m}");
+        assert!(m["detail"].as_str().unwrap().contains(message), "{m}");
+    }
 }
 
 #[test]
@@ -229,6 +236,19 @@ fn a_garbled_yade_curve_exits_3_and_keeps_the_earlier_run() {
         .code(3)
         .stderr(predicate::str::contains("curve.csv: line").and(predicate::str::contains("3 columns, expected 12")));
     assert_eq!(read(&out.join("summary.json")), kept, "the earlier run was lost");
+    // A NaN where a number belongs (stress, then the unbalanced force) is no better.
+    for (row, column) in [("410,1.0,0.1,nan,1,1,4,1,0,0,0,0", 4), ("410,1.0,0.1,1,1,1,4,1,0,0,0,nan", 12)] {
+        let scripts = edited_template(
+            d.path(),
+            "    fh.write(''.join(Run.curve))\n",
+            &format!("    fh.write(''.join(Run.curve) + '{row}\\n')\n"),
+        );
+        run().arg("--yade-scripts").arg(&scripts).assert().code(3).stderr(
+            predicate::str::contains("curve.csv: line")
+                .and(predicate::str::contains(format!("column {column} = \"nan\": expected a finite number"))),
+        );
+        assert_eq!(read(&out.join("summary.json")), kept, "the earlier run was lost");
+    }
 }
 
 #[test]

@@ -94,9 +94,10 @@ fn take_lock(lock: &Path, target: &Path) -> Result<(), DemparError> {
 }
 
 /// Entries whose presence makes a directory one of dempar's results, which `StagedDir` may
-/// replace whole: every run, window and reference has `meta.json` or `stamp.json`, a sweep
-/// `reference-case.json`.
-const RESULT_MARKS: &[&str] = &["meta.json", "stamp.json", "summary.json", "reference-case.json"];
+/// replace whole: every run has `meta.json`, a reference `stamp.json`, a sweep
+/// `reference-case.json`, a hard case's run `hard-result.json`, a bench's YADE `bench-meta.json`.
+const RESULT_MARKS: &[&str] =
+    &["meta.json", "stamp.json", "summary.json", "reference-case.json", "hard-result.json", "bench-meta.json"];
 
 /// Refuses to replace `dir` when it holds anything and is not a result of dempar's (a user's
 /// files would be deleted with it).

@@ -286,7 +286,8 @@ pub fn read_curve(path: &Path) -> Result<Vec<CurveRow>, DemparError> {
     let mut rows = Vec::new();
     for (line, f) in csv_fields(path, CURVE_HEADER, 12)? {
         let bad = |i: usize, what: &str| bad_field(path, line, &f, i, what);
-        let x = |i: usize| f[i].parse::<f64>().map_err(|_| bad(i, "a number"));
+        // Finite: a NaN stress or unbalanced force is a broken run, not a value to carry on.
+        let x = |i: usize| f[i].parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| bad(i, "a finite number"));
         rows.push(CurveRow {
             step: f[0].parse().map_err(|_| bad(0, "a step number"))?,
             time: x(1)?,

@@ -185,8 +185,23 @@ pub fn run_yade_here(cfg: &YadeConfig, case: &ResolvedCase, d: &Path) -> Result<
             crate::yade::stderr_tail(d)
         )));
     }
-    check_yade_bonds(case, d)?;
-    kind.check_yade(case, d)
+    // YADE's own meta.json says it finished; a result we reject must not read as complete.
+    check_yade_bonds(case, d).and_then(|_| kind.check_yade(case, d)).inspect_err(|e| mark_rejected(d, &e.to_string()))
+}
+
+/// Marks YADE's run in `dir` as rejected: its `meta.json` says `complete: false` and why.
+fn mark_rejected(dir: &Path, reason: &str) {
+    let p = dir.join("meta.json");
+    let Some(mut meta) = std::fs::read_to_string(&p)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .filter(|v| v.is_object())
+    else {
+        return;
+    };
+    meta["complete"] = serde_json::Value::Bool(false);
+    meta["detail"] = serde_json::Value::from(format!("rejected by dempar: {reason}"));
+    let _ = crate::fsutil::write_atomic(&p, serde_json::to_string_pretty(&meta).unwrap().as_bytes());
 }
 
 /// After YADE's bonding step its real interactions must be exactly the bond list (the same

@@ -220,6 +220,61 @@ fn a_case_named_dot_dot_is_refused_before_it_can_escape_out() {
     assert!(!outer.join("yade").exists());
 }
 
+/// A recorded reference is read with the checks of live output: a garbled row or a NaN in its
+/// curve stops `paper --yade recorded` (exit 3) naming the file and line, instead of passing or
+/// being reported as the engines disagreeing.
+#[test]
+fn a_corrupted_recorded_reference_is_refused_naming_file_and_line() {
+    let d = tempfile::tempdir().unwrap();
+    let refs = d.path().join("refs");
+    let case_dir = refs.join("compression-2d-dmin1");
+    std::fs::create_dir_all(&case_dir).unwrap();
+    let from = repo().join("fixtures/reference/paper/compression-2d-dmin1");
+    for e in std::fs::read_dir(&from).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), case_dir.join(e.file_name())).unwrap();
+    }
+    let curve = std::fs::read_to_string(from.join("curve.csv")).unwrap();
+    let lines: Vec<&str> = curve.lines().collect();
+    let with_nan: Vec<String> = lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 5 {
+                l.splitn(5, ',').enumerate().map(|(k, f)| if k == 3 { "nan" } else { f }).collect::<Vec<_>>().join(",")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    for (text, what) in [
+        (format!("{curve}1,2,banana\n"), format!("line {}: 3 columns, expected 12", lines.len() + 1)),
+        (with_nan.join("\n") + "\n", "line 6: column 4 = \"nan\": expected a finite number".to_string()),
+    ] {
+        std::fs::write(case_dir.join("curve.csv"), text).unwrap();
+        dempar()
+            .current_dir(repo())
+            .env("DEMPAR_YADE", "/nonexistent/yade")
+            .args([
+                "paper",
+                "fixtures/cases/paper",
+                "--engines",
+                "yade",
+                "--yade",
+                "recorded",
+                "--only",
+                "compression-2d-dmin1",
+            ])
+            .arg("--references")
+            .arg(&refs)
+            .arg("--out")
+            .arg(d.path().join("p"))
+            .assert()
+            .code(3)
+            .stderr(predicate::str::contains("compression-2d-dmin1/curve.csv").and(predicate::str::contains(what)));
+    }
+}
+
 #[test]
 fn a_second_run_into_the_same_out_waits_for_nobody_and_says_who_holds_it() {
     let d = tempfile::tempdir().unwrap();

@@ -172,6 +172,9 @@ fn bad_specimen_input_exits_2_naming_the_field_or_line() {
         (Box::new(|c| c["specimen"]["generate"]["d_min"] = 1e-6.into()), "grading.d_min"),
         (Box::new(|c| c["specimen"]["generate"]["d_min"] = 0.005.into()), "below d_min"),
         (Box::new(|c| c["specimen"]["generate"]["fill"] = 2.5.into()), "expected p in (0, 200%]"),
+        // Once a panic (exit 101) in the packing: sizes drawn as NaN.
+        (Box::new(|c| c["specimen"]["generate"]["q_aggregate"] = 1e300.into()), "grading.q_aggregate: 1e300"),
+        (Box::new(|c| c["specimen"]["generate"]["q_matrix"] = 1e300.into()), "grading.q_matrix: 1e300"),
         (Box::new(|c| c["specimen"]["generate"]["fill"] = 0.0.into()), "expected p in (0, 200%]"),
         (Box::new(|c| c["specimen"]["generate"]["d_max"] = 0.05.into()), "does not fit in the shape"),
         (Box::new(|c| c["pair_table"][0]["phases"][0] = "mortar".into()), "pair_table[0].phases[0] = \"mortar\""),

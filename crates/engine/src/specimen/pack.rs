@@ -141,6 +141,20 @@ pub fn validate(p: &SpecimenParams) -> Result<(), SpecimenError> {
     if !(g.d_max.is_finite() && g.d_max >= g.d_min) {
         return bad("grading.d_max", format!("{} m is below d_min = {} m", g.d_max, g.d_min));
     }
+    // Each fraction's sizes are drawn as d^(1 - q): an exponent that overflows or underflows
+    // that power at the grading's extremes draws NaN sizes (1e300 once panicked in the packing).
+    for (field, q) in [("grading.q_aggregate", g.q_aggregate), ("grading.q_matrix", g.q_matrix)] {
+        let power = |d: f64| d.powf(1.0 - q);
+        let drawable = |d: f64| power(d).is_finite() && power(d) > 0.0;
+        if !(q.is_finite() && drawable(g.d_min) && drawable(g.d_max)) {
+            return bad(
+                field,
+                format!(
+                    "{q:e}: expected an exponent for which d^(1 - q) is a finite, nonzero number from d_min to d_max (the paper's are 2.6 and 3.25)"
+                ),
+            );
+        }
+    }
     if !(p.fill.is_finite() && p.fill > 0.0 && p.fill <= 2.0) {
         return bad("fill", format!("{}: expected p in (0, 200%]", p.fill));
     }

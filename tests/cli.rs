@@ -377,6 +377,28 @@ fn an_unstable_time_step_stops_with_exit_3_and_keeps_the_partial_results() {
     assert!(std::fs::read_to_string(d.path().join("run.partial/curve.csv")).unwrap().lines().count() >= 2);
 }
 
+/// A standard output that cannot be written is one line on stderr and exit 3, not a panic:
+/// `> /dev/full`, and a pipe whose reader has gone (`| head -c1` once the pipe is closed).
+#[test]
+fn an_unwritable_stdout_is_one_line_and_exit_3_not_a_panic() {
+    let run = |out: std::process::Stdio| {
+        let o =
+            std::process::Command::new(env!("CARGO_BIN_EXE_dempar")).arg("case-fields").stdout(out).output().unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).to_string())
+    };
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let (code, err) = run(full.into());
+    assert_eq!(code, Some(3), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("cannot write to standard output") && !err.contains("panicked"), "{err}");
+    // The reader closed before the first write: the pipe is broken however large the buffer.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let (code, err) = run(writer.into());
+    assert_eq!(code, Some(3), "{err}");
+    assert!(err.contains("Broken pipe") && !err.contains("panicked"), "{err}");
+}
+
 /// docs/case-fields.md is `dempar case-fields`: the field table is generated from the schema,
 /// so it cannot drift from what a case file may hold. (After a schema change:
 /// `make case-fields`, which also updates the README's copy.)

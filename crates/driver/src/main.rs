@@ -21,7 +21,28 @@ enum Outcome {
     EngineFailed,
 }
 
+/// A standard output that cannot be written (a closed pipe, `> /dev/full`) ends the run with one
+/// line on stderr and exit 3, not a panic's backtrace: `println!` panics on a write error with a
+/// message of its own, which is the one panic this hook turns into an error.
+fn stdout_failure_is_an_error_not_a_crash() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let text = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if let Some(why) = text.strip_prefix("failed printing to stdout: ") {
+            eprintln!("dempar: error: cannot write to standard output: {why}");
+            std::process::exit(3);
+        }
+        default(info);
+    }));
+}
+
 fn main() -> ExitCode {
+    stdout_failure_is_an_error_not_a_crash();
     let code = match try_main(Cli::parse()) {
         Ok(Outcome::Pass) => 0,
         Ok(Outcome::Failed) => 1,

@@ -419,8 +419,13 @@ fn compare(f: &CompareEntry, n: usize, c: &mut Checker) -> ResolvedCompare {
         if !tolerances.contains_key(k) {
             let names: Vec<&str> = tolerances.keys().map(String::as_str).collect();
             c.fail(&format!("compare.tolerances.{k}"), v, &format!("one of the metrics: {}", names.join(", ")));
-        } else if !v.is_finite() {
-            c.fail(&format!("compare.tolerances.{k}"), v, "a finite number");
+        } else if super::tolerances::bound(k) == super::tolerances::Bound::AtLeast {
+            // (The one such metric is a correlation.)
+            if !(v.is_finite() && (-1.0..=1.0).contains(v)) {
+                c.fail(&format!("compare.tolerances.{k}"), v, "a correlation from -1 to 1");
+            }
+        } else if !(v.is_finite() && *v >= 0.0) {
+            c.fail(&format!("compare.tolerances.{k}"), v, "a finite number >= 0 (an error or a distance)");
         }
     }
     tolerances.extend(f.tolerances.iter().map(|(k, v)| (k.clone(), *v)));

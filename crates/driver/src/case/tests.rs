@@ -244,3 +244,22 @@ fn layers_by_surface_by_centre_or_listed() {
         assert!(e.contains(want), "{text}: {e}");
     }
 }
+
+/// A tolerance the metric can never meet is the user's mistake, named (exit 2), not a failed
+/// comparison later: a negative error or distance, a correlation outside [-1, 1].
+#[test]
+fn an_impossible_tolerance_is_refused_naming_it() {
+    let case = |tol: &str| {
+        GOOD.replacen("\"steps\": 10", &format!("\"steps\": 10, \"compare\": {{\"tolerances\": {{{tol}}}}}"), 1)
+    };
+    for (tol, what) in [
+        ("\"peak_stress_rel_err\": -1", "compare.tolerances.peak_stress_rel_err"),
+        ("\"crack_map_correlation\": 1.5", "a correlation from -1 to 1"),
+    ] {
+        let e = load_str(&case(tol)).unwrap_err();
+        assert!(e.contains(what), "{tol}: {e}");
+    }
+    for tol in ["\"peak_stress_rel_err\": 0", "\"crack_map_correlation\": -0.2"] {
+        load_str(&case(tol)).unwrap_or_else(|e| panic!("{tol}: {e}"));
+    }
+}

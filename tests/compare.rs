@@ -61,6 +61,22 @@ fn a_users_yade_curve_in_other_units_matches_the_run_it_was_made_from() {
     assert!(d.path().join("c/overlay.svg").is_file() && d.path().join("c/compare.json").is_file());
 }
 
+/// A spreadsheet's CSV starts with a UTF-8 byte-order mark: it is not part of the first
+/// column's name (it once made "no column \"strain\" (the columns are \u{feff}strain, ...)").
+#[test]
+fn a_users_csv_with_a_byte_order_mark_is_read_as_without() {
+    let d = tempfile::tempdir().unwrap();
+    let mut text = String::from("\u{feff}strain,stress\n");
+    for (e, s) in points() {
+        text.push_str(&format!("{e},{s}\n"));
+    }
+    let user = d.path().join("excel.csv");
+    std::fs::write(&user, text).unwrap();
+    let c = json_of(&compare(&user, &repo().join(RUN), &[], &d.path().join("c")).assert().code(0).get_output().stdout);
+    assert_eq!(c["peak_stress_rel_err"], 0.0, "{c}");
+    assert_eq!(c["a"]["points"].as_u64().unwrap() as usize, points().len(), "{c}");
+}
+
 #[test]
 fn a_curve_ten_percent_higher_is_ten_percent_off() {
     let d = tempfile::tempdir().unwrap();

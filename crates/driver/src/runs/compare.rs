@@ -87,11 +87,13 @@ pub fn read_any(path: &Path, cols: &Columns) -> Result<Vec<CurveRow>, DemparErro
     let file = if path.is_dir() { path.join("curve.csv") } else { path.to_path_buf() };
     let text = std::fs::read_to_string(&file)
         .map_err(|e| DemparError::Input(format!("{}: cannot read: {e}", file.display())))?;
+    // A byte-order mark (spreadsheets write one) is not part of the first column's name.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     if text.lines().next() == Some(CURVE_HEADER) {
         // dempar's own, with every column checked; its faults are the input's here.
         return read_curve(&file).map_err(|e| DemparError::Input(e.to_string()));
     }
-    read_user_csv(&file, &text, cols)
+    read_user_csv(&file, text, cols)
 }
 
 fn read_user_csv(file: &Path, text: &str, cols: &Columns) -> Result<Vec<CurveRow>, DemparError> {

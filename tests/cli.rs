@@ -377,6 +377,29 @@ fn an_unstable_time_step_stops_with_exit_3_and_keeps_the_partial_results() {
     assert!(std::fs::read_to_string(d.path().join("run.partial/curve.csv")).unwrap().lines().count() >= 2);
 }
 
+/// Option values that mean nothing are refused (exit 2) naming the option, before any work:
+/// once `--max-output nan` was "no limit", `--jobs 0` silently 1, and `--time-limit 0`,
+/// `--time-limit 99999999999` and `--max-parallel 0` went to sbatch as no limit.
+#[test]
+fn meaningless_option_values_are_refused_naming_the_option() {
+    for (args, what) in [
+        ("run x.json --engine rust --out o --max-output nan", "--max-output"),
+        ("validate x.json --out o --max-output nan", "--max-output"),
+        ("matrix x.json --out o --jobs 0", "--jobs"),
+        ("paper --out o --jobs 0", "--jobs"),
+        ("sweep x.json --param damping=0.1,0.2 --out o --jobs 0", "--jobs"),
+        ("matrix x.json --out o --time-limit 0", "--time-limit"),
+        ("matrix x.json --out o --time-limit 99999999999", "--time-limit"),
+        ("matrix x.json --out o --max-parallel 0", "--max-parallel"),
+    ] {
+        dempar()
+            .args(args.split(' '))
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(format!("for '{what} <")).and(predicate::str::contains("expected")));
+    }
+}
+
 /// A standard output that cannot be written is one line on stderr and exit 3, not a panic:
 /// `> /dev/full`, and a pipe whose reader has gone (`| head -c1` once the pipe is closed).
 #[test]

@@ -32,7 +32,7 @@ pub struct RunnerArgs {
     pub backend: Backend,
     /// Jobs at a time on the local backend (default: the number of cores; for `sweep` 1: a
     /// sweep measures wall times, and runs side by side share the cores and memory bandwidth).
-    #[arg(long)]
+    #[arg(long, value_parser = at_least_one_job)]
     pub jobs: Option<usize>,
     /// Our engine's threads in each job (the results are the same on any number; YADE -j1).
     /// On Slurm, also the task's --cpus-per-task.
@@ -44,14 +44,14 @@ pub struct RunnerArgs {
     /// Slurm account.
     #[arg(long)]
     pub account: Option<String>,
-    /// Minutes per task (default: from the jobs' steps and interactions).
-    #[arg(long)]
+    /// Minutes per task (default: from the jobs' steps and interactions), 1 to 527040 (a year).
+    #[arg(long, value_parser = minutes_per_task)]
     pub time_limit: Option<u64>,
     /// Memory per task, as sbatch takes it (e.g. 4G).
     #[arg(long)]
     pub mem: Option<String>,
     /// At most this many array tasks at once.
-    #[arg(long)]
+    #[arg(long, value_parser = at_least_one_task)]
     pub max_parallel: Option<usize>,
     /// A further sbatch argument (repeatable), passed as it is.
     #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
@@ -83,7 +83,7 @@ pub enum Cmd {
         #[arg(long, default_value = "fixtures/reference")]
         references: PathBuf,
         /// Refuse a case whose files would be larger than this (bytes, per engine).
-        #[arg(long, default_value_t = crate::runs::MAX_OUTPUT)]
+        #[arg(long, default_value_t = crate::runs::MAX_OUTPUT, value_parser = byte_limit)]
         max_output: f64,
         /// Our engine's threads (the results are the same on any number; YADE -j1).
         #[arg(long, default_value_t = 1, value_parser = at_least_one_thread)]
@@ -194,7 +194,7 @@ pub enum Cmd {
         #[arg(long, default_value_t = 1)]
         threads: usize,
         /// Refuse a run whose files would be larger than this (bytes).
-        #[arg(long, default_value_t = crate::runs::MAX_OUTPUT)]
+        #[arg(long, default_value_t = crate::runs::MAX_OUTPUT, value_parser = byte_limit)]
         max_output: f64,
         /// Our engine: at these steps, drop what YADE's O.save/O.load drops (the potential
         /// interactions, the collider's sorted state), to compare with a YADE run that resumed
@@ -386,6 +386,42 @@ impl RunnerArgs {
             verdict: true,
             threads: self.threads,
         }
+    }
+}
+
+/// A whole number from 1 of `what` (clap exits 2 with the message): 0 is not "one" or "no
+/// limit", it is refused.
+fn at_least_one(s: &str, what: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err(format!("expected at least one {what}")),
+        Ok(n) => Ok(n),
+        Err(e) => Err(format!("{e}: expected a whole number of {what}s, at least 1")),
+    }
+}
+
+fn at_least_one_job(s: &str) -> Result<usize, String> {
+    at_least_one(s, "job")
+}
+
+fn at_least_one_task(s: &str) -> Result<usize, String> {
+    at_least_one(s, "task")
+}
+
+/// `--time-limit`: minutes from 1 to a year (sbatch reads 0 and huge values as no limit).
+fn minutes_per_task(s: &str) -> Result<u64, String> {
+    match s.parse::<u64>() {
+        Ok(m) if (1..=527_040).contains(&m) => Ok(m),
+        Ok(m) => Err(format!("{m} min: expected minutes from 1 to 527040 (a year)")),
+        Err(e) => Err(format!("{e}: expected whole minutes from 1 to 527040")),
+    }
+}
+
+/// `--max-output`: bytes above 0 (`inf` for no limit); NaN is refused, not read as no limit.
+fn byte_limit(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(b) if b > 0.0 => Ok(b),
+        Ok(b) => Err(format!("{b}: expected a number of bytes above 0 (inf for no limit)")),
+        Err(e) => Err(format!("{e}: expected a number of bytes")),
     }
 }
 

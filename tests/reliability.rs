@@ -64,6 +64,22 @@ fn a_parity_run_that_blows_up_exits_3_naming_where_and_keeps_its_trace() {
     assert!(!out.exists());
 }
 
+/// A spin of 1e200 rad/s is finite, but the orientation it turns is NaN after one step: that is
+/// a blow-up too (exit 3), not a trace of NaN quaternions with exit 0.
+#[test]
+fn a_spin_that_turns_the_orientation_to_nan_is_a_blow_up() {
+    let d = tempfile::tempdir().unwrap();
+    let case = write(
+        d.path(),
+        "spin.json",
+        &PAIR.replace(r#""velocity": [0.01, 0, 0]"#, r#""velocity": [0.01, 0, 0], "angular_velocity": [0, 0, 1e200]"#),
+    );
+    run(&case, "rust", &d.path().join("o"))
+        .assert()
+        .code(3)
+        .stderr(predicate::str::contains("body 1: orientation is not finite"));
+}
+
 #[test]
 fn a_parity_blow_up_in_both_engines_is_one_verdict_not_nan_against_nan() {
     if !need_yade("a_parity_blow_up_in_both_engines_is_one_verdict_not_nan_against_nan") {

@@ -99,6 +99,11 @@ pub fn check_blow_up(sim: &crate::Simulation) -> Option<BlowUp> {
                 return at(i, format!("{name} is not finite ({:?})", v.to_array()));
             }
         }
+        // A spin of 1e200 rad/s stays finite while the orientation it turns goes NaN.
+        let q = b.ori[i];
+        if ![q.w, q.x, q.y, q.z].iter().all(|c| c.is_finite()) {
+            return at(i, format!("orientation is not finite ({}, {}, {}, {})", q.w, q.x, q.y, q.z));
+        }
     }
     let ix = &sim.interactions;
     for k in 0..ix.len() {
@@ -254,6 +259,16 @@ mod blow_up_tests {
         assert_eq!(check_runaway(&sim), None, "3.999 mm a step, radius 4 mm");
         sim.bodies.vel[1] = Vec3::new(0.0, -4001.0, 0.0);
         assert_eq!(check_runaway(&sim).map(|b| b.body), Some(1));
+    }
+
+    #[test]
+    fn a_non_finite_orientation_is_a_blow_up_naming_the_body() {
+        let (mut sim, _) = deep_pair();
+        sim.interactions.unp[0] = sim.interactions.un[0];
+        sim.bodies.ori[0].x = f64::NAN;
+        let b = check_blow_up(&sim).unwrap();
+        assert_eq!(b.body, 0);
+        assert!(b.quantity.starts_with("orientation is not finite"), "{}", b.quantity);
     }
 
     #[test]

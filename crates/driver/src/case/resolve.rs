@@ -237,6 +237,22 @@ fn explicit_spheres(
                 0
             }
         };
+        // A radius or density whose mass or inertia is not a normal double (r = 1e300 gives an
+        // infinite mass, density 5e-324 a zero one) would only show later as a blow-up.
+        if let Some(m) = f.materials.get(material).filter(|_| s.radius > 0.0 && s.radius.is_finite()) {
+            let sm = SphereMass::of(s.radius, m.density);
+            if !(sm.mass.is_normal() && sm.inertia.is_normal()) {
+                c.fail(
+                    &at("radius"),
+                    s.radius,
+                    &format!(
+                        "a radius whose mass and inertia with the density {:e} of material {:?} are finite, nonzero doubles \
+(they are {:e} kg and {:e} kg m2)",
+                        m.density, m.label, sm.mass, sm.inertia
+                    ),
+                );
+            }
+        }
         if s.force != [0.0; 3] || s.torque != [0.0; 3] {
             loads.push(ResolvedLoad { body: i, force: s.force, torque: s.torque });
         }

@@ -263,3 +263,18 @@ fn an_impossible_tolerance_is_refused_naming_it() {
         load_str(&case(tol)).unwrap_or_else(|e| panic!("{tol}: {e}"));
     }
 }
+
+/// A radius or density that makes no usable mass is named at input (exit 2), not found later
+/// as "our engine went unstable": r = 1e300 gives an infinite mass, density 5e-324 a zero one.
+#[test]
+fn a_radius_or_density_without_a_usable_mass_is_named() {
+    let e = load_str(&GOOD.replacen(
+        "\"radius\": 0.01, \"material\": \"m\"}]",
+        "\"radius\": 1e300, \"material\": \"m\"}]",
+        1,
+    ))
+    .unwrap_err();
+    assert!(e.contains("spheres[1].radius") && e.contains("inf kg"), "{e}");
+    let e = load_str(&GOOD.replacen("\"density\": 2600", "\"density\": 5e-324", 1)).unwrap_err();
+    assert!(e.contains("spheres[0].radius") && e.contains("density 5e-324 of material"), "{e}");
+}

@@ -176,6 +176,10 @@ fn bad_specimen_input_exits_2_naming_the_field_or_line() {
         (Box::new(|c| c["specimen"]["generate"]["q_aggregate"] = 1e300.into()), "grading.q_aggregate: 1e300"),
         (Box::new(|c| c["specimen"]["generate"]["q_matrix"] = 1e300.into()), "grading.q_matrix: 1e300"),
         (Box::new(|c| c["specimen"]["generate"]["fill"] = 0.0.into()), "expected p in (0, 200%]"),
+        (
+            Box::new(|c| c["specimen"]["generate"]["fill"] = 1e-300.into()),
+            "fill: 1e-300: the grading would draw about 0",
+        ),
         (Box::new(|c| c["specimen"]["generate"]["d_max"] = 0.05.into()), "does not fit in the shape"),
         (Box::new(|c| c["pair_table"][0]["phases"][0] = "mortar".into()), "pair_table[0].phases[0] = \"mortar\""),
         (Box::new(|c| c["specimen"]["phase_materials"]["itz"] = "steel".into()), "specimen.phase_materials.itz"),

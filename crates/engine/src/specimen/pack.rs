@@ -194,6 +194,16 @@ pub fn validate(p: &SpecimenParams) -> Result<(), SpecimenError> {
         );
     }
     let n = estimate_count(p);
+    // (A fill of 1e-300 once passed here and failed later as an empty boundary layer.)
+    if !(n >= 2.0) {
+        return bad(
+            "fill",
+            format!(
+                "{:e}: the grading would draw about {n:.0} spheres in the shape: expected a fill that draws at least two",
+                p.fill
+            ),
+        );
+    }
     if n > p.max_spheres as f64 {
         return bad(
             "grading.d_min",

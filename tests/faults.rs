@@ -318,30 +318,38 @@ fn meta_of(dir: &Path) -> serde_json::Value {
 }
 
 #[test]
-fn sigterm_stops_yade_too_and_keeps_the_partial_run_marked_incomplete() {
-    if !need_yade("sigterm_stops_yade_too_and_keeps_the_partial_run_marked_incomplete") {
+fn sigterm_sighup_or_sigkill_stops_yade_too_and_keeps_the_partial_run_marked_incomplete() {
+    if !need_yade("sigterm_sighup_or_sigkill_stops_yade_too_and_keeps_the_partial_run_marked_incomplete") {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    let out = d.path().join("o3");
-    let partial = d.path().join("o3.partial");
     let case = repo().join("fixtures/cases/small/compression-2d.json");
-    let code = interrupted_run(&case, "yade", &out, libc::SIGTERM, || partial.join("yade.stdout").is_file());
-    assert_eq!(code, 143);
-    assert!(!out.exists(), "an interrupted run is not a result");
-    let m = meta_of(&partial);
-    assert_eq!(m["complete"], false, "{m}");
-    assert_eq!(m["stop_reason"], "interrupted", "{m}");
-    assert!(m["detail"].as_str().unwrap().contains("SIGTERM"), "{m}");
-    // No YADE is left running on this run's script (it would write into the partial run later).
-    std::thread::sleep(std::time::Duration::from_secs(1));
-    let ps = std::process::Command::new("ps").args(["-eo", "args"]).output().unwrap();
-    let orphans: Vec<String> = String::from_utf8_lossy(&ps.stdout)
-        .lines()
-        .filter(|l| l.contains(partial.to_str().unwrap()))
-        .map(str::to_string)
-        .collect();
-    assert!(orphans.is_empty(), "YADE still running: {orphans:?}");
+    // SIGHUP is a request to stop as SIGTERM is; SIGKILL reaches no handler, and YADE must die
+    // with dempar all the same (it once ran on, orphaned, writing into the partial run).
+    for (sig, name, code) in
+        [(libc::SIGTERM, "SIGTERM", Some(143)), (libc::SIGHUP, "SIGHUP", Some(129)), (libc::SIGKILL, "", None)]
+    {
+        let out = d.path().join(format!("o{sig}"));
+        let partial = d.path().join(format!("o{sig}.partial"));
+        let got = interrupted_run(&case, "yade", &out, sig, || partial.join("yade.stdout").is_file());
+        assert_eq!(got, code.unwrap_or(-1), "{name}");
+        assert!(!out.exists(), "an interrupted run is not a result");
+        if code.is_some() {
+            let m = meta_of(&partial);
+            assert_eq!(m["complete"], false, "{m}");
+            assert_eq!(m["stop_reason"], "interrupted", "{m}");
+            assert!(m["detail"].as_str().unwrap().contains(name), "{m}");
+        }
+        // No YADE is left running on this run's script (it would write into the partial run later).
+        std::thread::sleep(std::time::Duration::from_secs(1));
+        let ps = std::process::Command::new("ps").args(["-eo", "args"]).output().unwrap();
+        let orphans: Vec<String> = String::from_utf8_lossy(&ps.stdout)
+            .lines()
+            .filter(|l| l.contains(partial.to_str().unwrap()))
+            .map(str::to_string)
+            .collect();
+        assert!(orphans.is_empty(), "{sig}: YADE still running: {orphans:?}");
+    }
 }
 
 #[test]

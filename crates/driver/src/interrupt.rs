@@ -19,7 +19,8 @@ extern "C" fn note(sig: libc::c_int) {
 /// process at once, as without dempar's handling.
 pub fn install() {
     INSTALL.call_once(|| {
-        for sig in [libc::SIGINT, libc::SIGTERM] {
+        // SIGHUP (a closed terminal, `kill -HUP`) is a request to stop like SIGTERM.
+        for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
             // SAFETY: `note` is async-signal-safe (one atomic store); SA_RESETHAND restores the
             // default action after the first delivery, so a second signal terminates.
             unsafe {
@@ -46,5 +47,27 @@ pub fn check(what: &str) -> Result<(), DemparError> {
     match received() {
         None => Ok(()),
         Some(sig) => Err(DemparError::Interrupted { signal: sig, what: what.to_string(), kept: None }),
+    }
+}
+
+/// Makes the child `cmd` starts get `sig` when this process dies, however it dies (`kill -KILL`
+/// included, which no handler sees), so that no YADE or matrix job outlives dempar. Linux's
+/// PR_SET_PDEATHSIG, set in the child before it runs the program; if this process is already
+/// gone by then, the child signals itself.
+pub fn die_with_parent(cmd: &mut std::process::Command, sig: i32) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: prctl, getppid and raise are async-signal-safe, which is all a pre_exec closure
+    // may call between fork and exec.
+    let parent = std::process::id() as libc::pid_t;
+    unsafe {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, sig as libc::c_ulong, 0, 0, 0) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            if libc::getppid() != parent {
+                libc::raise(sig);
+            }
+            Ok(())
+        });
     }
 }

@@ -154,6 +154,9 @@ impl YadeConfig {
         cmd.env("OMP_NUM_THREADS", threads.to_string());
         // Read by the loading script (0: no checkpoints).
         cmd.env("DEMPAR_CHECKPOINT_S", self.checkpoint_every.map_or(0.0, |d| d.as_secs_f64()).to_string());
+        // YADE dies with us even when we are killed (it has no other way to learn of it). The
+        // spawning thread waits for it, and PR_SET_PDEATHSIG follows that thread.
+        crate::interrupt::die_with_parent(&mut cmd, libc::SIGKILL);
         let mut child = cmd.spawn().map_err(|e| DemparError::Engine(format!("cannot start {}: {e}", exe.display())))?;
         let deadline = Instant::now() + self.timeout;
         let (mut last_echo, mut echoed) = (Instant::now(), String::new());

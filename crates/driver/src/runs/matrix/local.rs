@@ -32,15 +32,11 @@ pub fn run_local(out: &Path, plan: &Plan, indices: &[usize], jobs: usize, progre
             let log = std::fs::File::create(log_path(out, &plan.jobs[k]))
                 .map_err(|e| crate::fsutil::io_error(&log_path(out, &plan.jobs[k]), "cannot create", e))?;
             let err = log.try_clone().map_err(|e| DemparError::Output(format!("log: {e}")))?;
-            let child = Command::new(&exe)
-                .arg("matrix-task")
-                .arg(out)
-                .arg(k.to_string())
-                .stdin(Stdio::null())
-                .stdout(log)
-                .stderr(err)
-                .spawn()
-                .map_err(|e| DemparError::Engine(format!("cannot start {}: {e}", exe.display())))?;
+            let mut cmd = Command::new(&exe);
+            cmd.arg("matrix-task").arg(out).arg(k.to_string()).stdin(Stdio::null()).stdout(log).stderr(err);
+            // A job stops (and stops its YADE) when the matrix dies, as at SIGTERM.
+            crate::interrupt::die_with_parent(&mut cmd, libc::SIGTERM);
+            let child = cmd.spawn().map_err(|e| DemparError::Engine(format!("cannot start {}: {e}", exe.display())))?;
             running.push((k, child));
         }
         running.retain_mut(|(_, c)| !matches!(c.try_wait(), Ok(Some(_))));

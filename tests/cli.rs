@@ -400,6 +400,27 @@ fn meaningless_option_values_are_refused_naming_the_option() {
     }
 }
 
+/// A run stopped by its strain limit before the loading branch has two records to fit gives no
+/// modulus: summary.json says null and why, not 0.0.
+#[test]
+fn a_modulus_that_cannot_be_fitted_is_null_with_the_reason() {
+    let d = tempfile::tempdir().unwrap();
+    let mut c: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("fixtures/cases/small/compression-2d.json")).unwrap(),
+    )
+    .unwrap();
+    c["loading"]["max_strain"] = serde_json::json!(1e-7);
+    let p = d.path().join("short.json");
+    std::fs::write(&p, c.to_string()).unwrap();
+    let out = d.path().join("o");
+    dempar().args(["run", p.to_str().unwrap(), "--engine", "rust", "--quiet", "--out"]).arg(&out).assert().code(0);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["stop_reason"], "max_strain", "{s}");
+    assert_eq!(s["modulus"], serde_json::Value::Null, "{s}");
+    assert!(s["modulus_missing"].as_str().unwrap().contains("a slope needs two"), "{s}");
+}
+
 /// A standard output that cannot be written is one line on stderr and exit 3, not a panic:
 /// `> /dev/full`, and a pipe whose reader has gone (`| head -c1` once the pipe is closed).
 #[test]

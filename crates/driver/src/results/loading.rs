@@ -133,8 +133,12 @@ pub struct Summary {
     /// Secant modulus at 30% of the peak (Pa).
     pub initial_modulus: f64,
     /// Least-squares slope of stress against strain over the records of the loading branch
-    /// between 10% and 40% of the peak (Pa).
-    pub modulus: f64,
+    /// between 10% and 40% of the peak (Pa); null when it cannot be fitted, and then
+    /// `modulus_missing` says why.
+    #[serde(default)]
+    pub modulus: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modulus_missing: Option<String>,
     pub final_stress: f64,
     pub bonds_broken: u64,
     /// Initial bonds broken at the record nearest the peak.
@@ -169,6 +173,12 @@ pub(crate) fn slope(pts: &[(f64, f64)]) -> f64 {
     } else {
         sxy / sxx
     }
+}
+
+/// The least-squares slope of (x, y), or None with fewer than two distinct x.
+fn fitted(pts: &[(f64, f64)]) -> Option<f64> {
+    let distinct = pts.iter().any(|p| p.0 != pts[0].0);
+    (pts.len() >= 2 && distinct).then(|| slope(pts)).filter(|m| m.is_finite())
 }
 
 /// The summary of curve rows and a run's meta (either engine's), with one piece of code.
@@ -209,7 +219,19 @@ pub fn summary_of(meta: LoadMeta, rows: &[CurveRow], gauge: Option<&[(u64, f64)]
         peak_stress: peak,
         strain_at_peak,
         initial_modulus,
-        modulus: slope(&fit),
+        modulus: fitted(&fit),
+        modulus_missing: fitted(&fit).is_none().then(|| {
+            format!(
+                "{} records on the loading branch between 10% and 40% of the peak, at {} distinct strains: a slope needs two",
+                fit.len(),
+                {
+                    let mut e: Vec<u64> = fit.iter().map(|p| p.0.to_bits()).collect();
+                    e.sort_unstable();
+                    e.dedup();
+                    e.len()
+                }
+            )
+        }),
         final_stress: last.stress,
         bonds_broken: last.bonds_broken.max(0) as u64,
         bonds_broken_at_peak: at_peak.map(|r| r.bonds_broken.max(0) as u64).unwrap_or(0),

@@ -85,7 +85,7 @@ fn row(case: &ResolvedCase, engine: Engine, dir: &Path) -> Result<PaperRow, Demp
         coordination_start: s.coordination_start,
         peak_stress: s.peak_stress,
         strain_at_peak: s.strain_at_peak,
-        modulus: s.modulus,
+        modulus: s.modulus.unwrap_or(f64::NAN),
         gauge_modulus: s.gauge_modulus,
         post_peak_reached: s.meta.stop_reason == crate::results::loading::StopReason::PostPeak,
         broken_bonds_at_peak: s.bonds_broken_at_peak,

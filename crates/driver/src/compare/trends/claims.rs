@@ -51,7 +51,7 @@ citable source is in the project (docs/paper.md, \"The laboratory\")";
 
 pub(super) fn all(ctx: &Ctx) -> Vec<Trend> {
     let peak: fn(&PaperRow) -> Option<f64> = |r| Some(r.peak_stress);
-    let modulus: fn(&PaperRow) -> Option<f64> = |r| Some(r.modulus);
+    let modulus: fn(&PaperRow) -> Option<f64> = |r| r.modulus.is_finite().then_some(r.modulus);
     let strain: fn(&PaperRow) -> Option<f64> = |r| Some(r.strain_at_peak);
     let ductility: fn(&PaperRow) -> Option<f64> = |r| r.energy_ductility;
     let fluctuation: fn(&PaperRow) -> Option<f64> = |r| r.stress_fluctuation;

@@ -27,6 +27,7 @@ pub struct PaperRow {
     pub peak_stress: f64,
     pub strain_at_peak: f64,
     /// Least-squares slope over 10-40% of the peak (Pa).
+    /// NaN when the run's summary has none (too few records to fit).
     pub modulus: f64,
     /// The same slope with the strain of the gauge over the middle third (None: a run recorded
     /// without it).

@@ -302,6 +302,35 @@ fn interrupted_run(case: &Path, engine: &str, out: &Path, sig: i32, ready: impl 
     child.wait().unwrap().code().unwrap_or(-1)
 }
 
+/// Packing a large specimen says how far it is, and a signal stops it between two sweeps (exit
+/// 143) with nothing committed: it once went on to commit its specimen 4 s after SIGTERM, exit 0,
+/// having printed nothing.
+#[test]
+fn a_long_packing_shows_progress_and_stops_at_sigterm() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s");
+    let log = d.path().join("stderr.txt");
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("dempar"))
+        .current_dir(repo())
+        .args(["specimen", "fixtures/cases/paper/compression-2d-dmin0.125.json", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .unwrap();
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while !read(&log).contains("specimen of fixtures/cases/paper/compression-2d-dmin0.125.json: ") {
+        assert!(std::time::Instant::now() < until, "no progress line: {}", read(&log));
+        assert!(child.try_wait().unwrap().is_none(), "the packing ended before its first progress line");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    assert_eq!(child.wait().unwrap().code(), Some(143), "{}", read(&log));
+    assert!(read(&log).contains("interrupted by SIGTERM while the specimen"), "{}", read(&log));
+    assert!(!out.exists(), "a stopped packing is not a specimen");
+}
+
 /// The small compression test at `strain_rate`, stopped at `steps` at most, written into `dir`.
 fn slow_compression(dir: &Path, strain_rate: f64, steps: u64) -> (serde_json::Value, PathBuf) {
     let mut c: serde_json::Value =

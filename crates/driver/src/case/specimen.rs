@@ -49,6 +49,30 @@ impl BuiltSpecimen {
     }
 }
 
+/// What a packing tells its watcher becomes a progress line every 5 s (after the first 5 s:
+/// a small specimen says nothing), and a signal stops it between two sweeps.
+fn watcher(case_path: &Path) -> impl FnMut(specimen::Progress) -> Result<(), specimen::Stopped> + '_ {
+    let t0 = Instant::now();
+    let (mut last, mut sweeps) = (t0, 0usize);
+    move |at| {
+        if crate::interrupt::received().is_some() {
+            return Err(specimen::Stopped);
+        }
+        if at == specimen::Progress::Relaxing {
+            sweeps += 1;
+        }
+        if last.elapsed().as_secs_f64() >= 5.0 {
+            last = Instant::now();
+            let what = match at {
+                specimen::Progress::Placing { placed, of } => format!("placing sphere {placed} of {of}"),
+                specimen::Progress::Relaxing => format!("relaxing, sweep {sweeps}"),
+            };
+            eprintln!("specimen of {}: {what} ({:.0} s)", case_path.display(), t0.elapsed().as_secs_f64());
+        }
+        Ok(())
+    }
+}
+
 fn input(path: &Path, msg: String) -> DemparError {
     DemparError::Input(format!("{}: {msg}", path.display()))
 }
@@ -118,7 +142,14 @@ pub fn build(entry: &SpecimenEntry, case_path: &Path) -> Result<BuiltSpecimen, D
             }
         }
         let p = to_params(g);
-        let (mut s, mut st) = specimen::generate(&p).map_err(|e| input(case_path, format!("specimen.generate.{e}")))?;
+        let (mut s, mut st) = specimen::generate_watched(&p, &mut watcher(case_path)).map_err(|e| match e {
+            specimen::SpecimenError::Stopped => DemparError::Interrupted {
+                signal: crate::interrupt::received().unwrap_or(libc::SIGTERM),
+                what: format!("the specimen of {} was being packed", case_path.display()),
+                kept: None,
+            },
+            e => input(case_path, format!("specimen.generate.{e}")),
+        })?;
         if g.remove_overlaps {
             specimen::remove_overlaps(&mut s, &p.shape);
             let area = |r: f64| if p.shape.is_2d() { PI * r * r } else { 4.0 / 3.0 * PI * r * r * r };

@@ -11,7 +11,10 @@ pub mod shape;
 
 pub use contacts::{bond_pairs, contact_radii, overlap_stats, remove_overlaps, OverlapStats};
 pub use grading::Grading;
-pub use pack::{estimate_count, generate, PackingStats, Relaxation, SpecimenError, SpecimenParams};
+pub use pack::{
+    estimate_count, generate, generate_watched, PackingStats, Progress, Relaxation, SpecimenError, SpecimenParams,
+    Stopped,
+};
 pub use shape::Shape;
 
 /// A point or displacement of the specimen code: nalgebra's vector. Its norms are taken by

@@ -99,12 +99,36 @@ pub struct PackingStats {
 pub enum SpecimenError {
     /// A parameter out of range: (field, message).
     Invalid(&'static str, String),
+    /// The watcher of `generate_watched` asked to stop.
+    Stopped,
+}
+
+/// Where a packing is, for the watcher of `generate_watched`: every 1024 spheres placed, and
+/// every relaxation sweep.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Progress {
+    Placing { placed: usize, of: usize },
+    Relaxing,
+}
+
+/// The watcher asked to stop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stopped;
+
+/// Called as a packing goes (progress, a stop request): `Err(Stopped)` ends it.
+pub type Watch<'a> = dyn FnMut(Progress) -> Result<(), Stopped> + 'a;
+
+impl From<Stopped> for SpecimenError {
+    fn from(_: Stopped) -> Self {
+        SpecimenError::Stopped
+    }
 }
 
 impl std::fmt::Display for SpecimenError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             SpecimenError::Invalid(field, msg) => write!(f, "{field}: {msg}"),
+            SpecimenError::Stopped => write!(f, "stopped before the packing was done"),
         }
     }
 }
@@ -247,6 +271,12 @@ pub fn estimate_count(p: &SpecimenParams) -> f64 {
 
 /// Builds a specimen. Same parameters, same specimen, bit for bit.
 pub fn generate(p: &SpecimenParams) -> Result<(Specimen, PackingStats), SpecimenError> {
+    generate_watched(p, &mut |_| Ok(()))
+}
+
+/// `generate`, telling `watch` how far it is; the same specimen whatever `watch` does, unless
+/// it stops it.
+pub fn generate_watched(p: &SpecimenParams, watch: &mut Watch) -> Result<(Specimen, PackingStats), SpecimenError> {
     validate(p)?;
     let mut rng = Rng::new(p.seed);
     let is_2d = p.shape.is_2d();
@@ -289,6 +319,9 @@ pub fn generate(p: &SpecimenParams) -> Result<(Specimen, PackingStats), Specimen
     };
     let mut pos: Vec<Point> = Vec::with_capacity(n);
     for (i, &r0) in radii.iter().enumerate() {
+        if i % 1024 == 0 {
+            watch(Progress::Placing { placed: i, of: n })?;
+        }
         let r = r0 * start_scale;
         let mut best = (f64::INFINITY, Point::zeros());
         for t in 0..p.placement_tries {
@@ -324,16 +357,16 @@ pub fn generate(p: &SpecimenParams) -> Result<(Specimen, PackingStats), Specimen
                 for i in 0..n {
                     scaled[i] = radii[i] * s;
                 }
-                relax(&mut pos, &scaled, &p.shape, &mut grid, &mut stamp, 3);
+                relax(&mut pos, &scaled, &p.shape, &mut grid, &mut stamp, 3, watch)?;
                 sweeps += 3;
             }
             let rest = p.relax_sweeps.saturating_sub(sweeps).max(1);
-            let (done, max_ratio) = relax(&mut pos, &radii, &p.shape, &mut grid, &mut stamp, rest);
+            let (done, max_ratio) = relax(&mut pos, &radii, &p.shape, &mut grid, &mut stamp, rest, watch)?;
             sweeps += done;
             (sweeps, max_ratio)
         }
         &Relaxation::Jam { tol, max_sweeps } => {
-            let (sweeps, lam) = relax_jam(&mut pos, &radii, &p.shape, start_scale, tol, max_sweeps);
+            let (sweeps, lam) = relax_jam(&mut pos, &radii, &p.shape, start_scale, tol, max_sweeps, watch)?;
             jam_scale = Some(lam);
             (sweeps, max_overlap_ratio(&pos, &radii, &p.shape))
         }

@@ -3,6 +3,7 @@
 
 use super::contacts::bond_pairs;
 use super::grid::{overlap, Grid};
+use super::pack::{Progress, Stopped, Watch};
 use super::shape::Shape;
 use super::{norm, squared_norm, Point, Specimen};
 
@@ -16,11 +17,13 @@ pub(super) fn relax(
     grid: &mut Grid,
     stamp: &mut [u32],
     sweeps: usize,
-) -> (usize, f64) {
+    watch: &mut Watch,
+) -> Result<(usize, f64), Stopped> {
     let n = pos.len();
     let mut disp = vec![Point::zeros(); n];
     let mut max_ratio = 0.0;
     for sweep in 0..sweeps {
+        watch(Progress::Relaxing)?;
         grid.clear();
         for i in 0..n {
             grid.insert(i as u32, pos[i], radii[i]);
@@ -52,13 +55,13 @@ pub(super) fn relax(
             });
         }
         if max_ratio < 1e-4 {
-            return (sweep + 1, max_ratio);
+            return Ok((sweep + 1, max_ratio));
         }
         for i in 0..n {
             pos[i] = shape.confine(pos[i] + disp[i], radii[i]);
         }
     }
-    (sweeps, max_ratio)
+    Ok((sweeps, max_ratio))
 }
 
 /// `Relaxation::Jam`: the first scale increase tried, its floor (below it the packing counts as
@@ -90,7 +93,8 @@ pub(super) fn relax_jam(
     scale: f64,
     tol: f64,
     max_sweeps: usize,
-) -> (usize, f64) {
+    watch: &mut Watch,
+) -> Result<(usize, f64), Stopped> {
     let n = pos_out.len();
     let is_2d = shape.is_2d();
     // Work in space order (bands along x, then y in 3D), so that the pairs of the list, sorted
@@ -156,6 +160,7 @@ pub(super) fn relax_jam(
                 pos[i] = shape.confine(pos[i], radii[i]);
             }
             sweeps += 1;
+            watch(Progress::Relaxing)?;
             if worst < tol {
                 converged = true;
                 break;
@@ -184,7 +189,7 @@ pub(super) fn relax_jam(
     for (k, &o) in perm.iter().enumerate() {
         pos_out[o] = good_pos[k];
     }
-    (sweeps, lam)
+    Ok((sweeps, lam))
 }
 
 /// Largest overlap over the smaller radius of the pair.

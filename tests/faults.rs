@@ -397,6 +397,35 @@ fn sigint_stops_our_engine_and_keeps_what_it_wrote() {
     assert!(curve.lines().count() > 2, "the records so far are kept");
 }
 
+/// coreutils `timeout` sends SIGTERM to its child and then to the child's group, so dempar gets
+/// two at once. That is one request: the run stops cleanly (exit 143, its lock removed, the
+/// partial run marked), where the second once killed it mid-cleanup and left stale locks.
+#[test]
+fn two_sigterms_at_once_are_one_request_and_leave_no_lock() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    let partial = d.path().join("o.partial");
+    let (_, case) = slow_compression(d.path(), 0.01, 100_000_000);
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("dempar"))
+        .args(["run", case.to_str().unwrap(), "--engine", "rust", "--quiet", "--out", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while !partial.is_dir() {
+        assert!(std::time::Instant::now() < until, "the run never got going");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    for _ in 0..2 {
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    }
+    assert_eq!(child.wait().unwrap().code(), Some(143));
+    assert!(!d.path().join("o.lock").exists(), "a stale lock");
+    assert_eq!(meta_of(&partial)["complete"], false);
+}
+
 #[test]
 fn a_run_of_ours_stopped_by_sigterm_resumes_from_its_checkpoint_bit_for_bit() {
     let d = tempfile::tempdir().unwrap();

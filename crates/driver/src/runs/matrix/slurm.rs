@@ -209,13 +209,19 @@ struct Queued {
 /// Pending reasons that do not clear by waiting for other jobs: a held task, a node that is
 /// down or drained, a partition that is down, a request the cluster cannot meet.
 fn cannot_start(q: &Queued) -> bool {
-    const STUCK: [&str; 9] = [
+    // PartitionConfig / PartitionNodeLimit / PartitionTimeLimit: the request is beyond what the
+    // partition allows (more CPUs per task than its nodes have: `--threads 64` here), which
+    // no amount of waiting changes.
+    const STUCK: [&str; 12] = [
         "Held",
         "NotAvail",
         "DOWN",
         "DRAIN",
         "PartitionDown",
         "PartitionInactive",
+        "PartitionConfig",
+        "PartitionNodeLimit",
+        "PartitionTimeLimit",
         "Invalid",
         "BadConstraints",
         "NeverSatisfied",
@@ -339,7 +345,22 @@ pub fn accounting(sub: &Submission) -> Vec<Accounted> {
 
 #[cfg(test)]
 mod tests {
-    use super::ranges;
+    use super::{cannot_start, ranges, Queued};
+
+    /// The pending reasons squeue gave here: those that waiting cannot clear count as stuck
+    /// (PartitionConfig for `--threads 64` on a 2-CPU node once was waited for forever), the
+    /// ordinary waits do not.
+    #[test]
+    fn reasons_that_never_clear_are_stuck_and_waits_are_not() {
+        let q = |state: &str, reason: &str| Queued { task: "1_0".into(), state: state.into(), reason: reason.into() };
+        for r in ["PartitionConfig", "JobHeldUser", "ReqNodeNotAvail, UnavailableNodes:n1", "PartitionTimeLimit"] {
+            assert!(cannot_start(&q("PENDING", r)), "{r}");
+        }
+        for r in ["Resources", "Priority", "JobArrayTaskLimit", "None"] {
+            assert!(!cannot_start(&q("PENDING", r)), "{r}");
+        }
+        assert!(!cannot_start(&q("RUNNING", "PartitionConfig")));
+    }
 
     #[test]
     fn array_indices_are_written_as_ranges() {

@@ -160,6 +160,22 @@ fn without_sbatch_the_slurm_backend_exits_3_saying_how_to_get_it() {
         .stderr(predicate::str::contains("sbatch is not on PATH").and(predicate::str::contains("--backend local")));
 }
 
+/// More threads per task than any node has CPUs is refused before submitting (exit 2): such a
+/// task pends with reason PartitionConfig, and `--wait` once waited for it forever.
+#[test]
+fn more_threads_than_any_node_has_cpus_is_refused_before_submitting() {
+    if !need_slurm("more_threads_than_any_node_has_cpus_is_refused_before_submitting") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let _cancel = CancelOnDrop(d.path().join("m"));
+    matrix(&d.path().join("m"), &[CASES[0], "--engines", "rust", "--backend", "slurm", "--threads", "4096", "--wait"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--threads 4096: no node of the cluster has more than"));
+    assert!(!d.path().join("m/matrix.sbatch").exists(), "nothing was submitted");
+}
+
 #[test]
 fn a_slurm_matrix_gives_the_local_verdict_and_every_task_is_accounted_for() {
     if !need_yade("a_slurm_matrix_gives_the_local_verdict") || !need_slurm("a_slurm_matrix_gives_the_local_verdict") {

@@ -145,6 +145,134 @@ fn the_recorded_references_alone_give_the_paper_rows_and_the_readmes_trends() {
     assert!(!d.path().join("runs").exists(), "an engine ran");
     let sources = p["yade_source"].as_array().unwrap();
     assert_eq!(sources.len(), 20, "{}", p["yade_source"]);
+    // The d_min 0.125 mm pair has YADE windows from our state instead (fixtures/reference/windows,
+    // `dempar window --record-into`), and says how many are bit for bit: all of them, since ours
+    // restarts its collider as YADE's rebuilt scene does (docs/windows.md, "The collider at the
+    // first step"). compression: after the first breaks, at the peak, after it; tension: after
+    // the first breaks, its first maximum, the drop after it, and the run's highest stress.
+    let windows = |case: &str| {
+        match case {
+        "compression-2d-dmin0.125" => {
+            "windows: 3 of 3 bit for bit, from steps 78400 (2000 steps), 227360 (2000 steps), 313600 (2000 steps)"
+        }
+        _ => "windows: 4 of 4 bit for bit, from steps 50240 (2000 steps), 97968 (2600 steps), 150720 (2000 steps), 828960 (2600 steps)",
+    }
+    };
+    for s in sources {
+        let case = s[0].as_str().unwrap();
+        let want = if missing.contains(&case) { windows(case) } else { "recorded" };
+        assert_eq!(s[1], want, "{case}");
+    }
+    let report = std::fs::read_to_string(d.path().join("paper.md")).unwrap();
+    for case in missing {
+        let w = windows(case);
+        assert!(err.contains(&format!("paper: {case}: no whole YADE reference, so no YADE row; YADE's {w}")), "{err}");
+        assert!(report.contains(&format!("| {case} | {w} |")), "{report}");
+    }
+    let rows = p["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    for r in rows {
+        assert_eq!(r["post_peak_reached"], true, "{r}");
+        assert!(r["broken_bonds_at_peak"].as_u64().unwrap() > 0, "{r}");
+    }
+    for case in ["compression-2d-dmin1", "tension-2d-dmin1"] {
+        let of = |e: &str| rows.iter().find(|r| r["case"] == case && r["engine"] == e).unwrap();
+        for k in ["spheres", "bonds", "peak_stress", "strain_at_peak", "modulus", "steps", "broken_bonds_at_peak"] {
+            assert_eq!(of("rust")[k], of("yade")[k], "{case}: {k}");
+        }
+    }
+    assert!(d.path().join("report.html").is_file());
+    // paper.md: the same rows and trends as Markdown.
+    let md = std::fs::read_to_string(d.path().join("paper.md")).unwrap();
+    for r in rows {
+        let line = format!(
+            "| {} | {} | {} | {} | ",
+            r["case"].as_str().unwrap(),
+            r["engine"].as_str().unwrap(),
+            r["spheres"],
+            r["bonds"]
+        );
+        assert!(md.contains(&line), "{line} in {md}");
+    }
+    assert!(md.contains("| compression-2d-dmin1 | 0.00e0 | 0.00e0 | yes | pass |"), "{md}");
+    assert!(
+        md.contains("## The paper's claims") && md.contains("compression: vertical or inclined macro-cracks"),
+        "{md}"
+    );
+    // With two cases, only the crack claims have all they read (each over the paper's cases that
+    // were run); the series are not judged, so nothing fails (exit 0). With thin unbonded ends
+    // the d_min 1 mm prism's post-peak breaks gather in a steep band (75 degrees across
+    // mid-height, 2.8 times the even share; with the 10 mm bonded layers they spread, just
+    // short of twice); the dog-bone's across its neck.
+    let trends = p["trends"].as_array().unwrap();
+    let judged: Vec<(&str, &str, &str)> = trends
+        .iter()
+        .filter(|t| t["judged"] == true)
+        .map(|t| (t["engine"].as_str().unwrap(), t["name"].as_str().unwrap(), t["verdict"].as_str().unwrap()))
+        .collect();
+    let mut expected = Vec::new();
+    for engine in ["rust", "yade"] {
+        expected.push((engine, "compression: vertical or inclined macro-cracks", "holds"));
+        expected.push((engine, "tension: one horizontal crack across the narrower region", "holds"));
+    }
+    assert_eq!(judged, expected);
+
+    // The recorded references (fixtures/reference/paper, from the matrix) are what live YADE
+    // gives today, and `--engines yade --yade recorded` builds the same rows from them alone,
+    // with no YADE: DEMPAR_YADE points nowhere.
+    let r = tempfile::tempdir().unwrap();
+    let a = paper(
+        r.path(),
+        &["--engines", "yade", "--yade", "recorded", "--only", "compression-2d-dmin1", "--only", "tension-2d-dmin1"],
+    )
+    .env("DEMPAR_YADE", "/nonexistent/yade")
+    .assert()
+    .code(0);
+    let rec = json_of(&a.get_output().stdout);
+    let yade_rows = |v: &serde_json::Value| {
+        let mut rows: Vec<serde_json::Value> = v["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["engine"] == "yade")
+            .map(|r| {
+                let mut r = r.clone();
+                r.as_object_mut().unwrap().remove("wall_s");
+                r
+            })
+            .collect();
+        rows.sort_by_key(|r| r["case"].as_str().unwrap().to_string());
+        rows
+    };
+    assert_eq!(yade_rows(&rec), yade_rows(&p));
+    assert!(rec["yade_source"].as_array().unwrap().iter().all(|s| s[1] == "recorded"), "{rec}");
+    // Nothing ran: no run directory at all (the rows are the references').
+    assert!(!r.path().join("runs").exists(), "an engine ran");
+}
+
+/// `paper --engines yade --yade recorded` on the whole paper, with no YADE: the cases recorded
+/// give their rows (each its reference's summary), the two never recorded (d_min 0.125 mm, a day
+/// of YADE) are said and left out, the d_min claims wait for them, and the other claims are
+/// judged as the README's "Against the paper's claims" reads them (a change in the judging, or
+/// in a reference, must change both). Exit 1: a judged claim fails.
+#[test]
+fn the_recorded_references_alone_give_the_paper_rows_and_the_readmes_trends() {
+    let refs = repo().join("fixtures/reference/paper");
+    let mut names: Vec<String> =
+        std::fs::read_dir(&refs).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    assert_eq!(names.len(), 18, "{names:?}");
+    let missing = ["compression-2d-dmin0.125", "tension-2d-dmin0.125"];
+    let d = tempfile::tempdir().unwrap();
+    let a = paper(d.path(), &["--engines", "yade", "--yade", "recorded"])
+        .env("DEMPAR_YADE", "/nonexistent/yade")
+        .assert()
+        .code(1);
+    let p = json_of(&a.get_output().stdout);
+    let err = String::from_utf8_lossy(&a.get_output().stderr);
+    assert!(!d.path().join("runs").exists(), "an engine ran");
+    let sources = p["yade_source"].as_array().unwrap();
+    assert_eq!(sources.len(), 20, "{}", p["yade_source"]);
     // compression-2d-dmin0.125 has YADE windows from our state instead (fixtures/reference/windows,
     // `dempar window --record-into`), and says how many are bit for bit: all three, after the
     // first breaks, at the peak and after it, since ours restarts its collider as YADE's rebuilt

@@ -99,11 +99,32 @@ pub fn script(out: &Path, plan: &Plan, indices: &[usize], o: &SlurmOptions) -> R
     Ok(s)
 }
 
+/// The most CPUs any node (of `partition`) has, as sinfo tells them; None when sinfo cannot
+/// say (the check is then sbatch's and the stuck check's).
+fn largest_node_cpus(partition: Option<&str>) -> Option<usize> {
+    let mut c = Command::new("sinfo");
+    c.args(["-h", "-o", "%c"]);
+    if let Some(p) = partition {
+        c.args(["-p", p]);
+    }
+    let r = c.output().ok().filter(|r| r.status.success())?;
+    String::from_utf8_lossy(&r.stdout).lines().filter_map(|l| l.trim().trim_end_matches('+').parse().ok()).max()
+}
+
 /// Submits the array; sbatch's refusal (a bad option, an unknown partition) is the user's to
 /// fix, with sbatch's own message.
 pub fn submit(out: &Path, plan: &Plan, indices: &[usize], o: &SlurmOptions) -> Result<Submission, DemparError> {
     if !on_path("sbatch") {
         return Err(DemparError::Engine(format!("--backend slurm: sbatch is not on PATH: {INSTALL}")));
+    }
+    if let Some(most) = largest_node_cpus(o.partition.as_deref()) {
+        if plan.threads > most {
+            return Err(DemparError::Input(format!(
+                "--threads {}: no node of the cluster{} has more than {most} CPUs, so its tasks would wait forever",
+                plan.threads,
+                o.partition.as_deref().map(|p| format!(" (partition {p})")).unwrap_or_default()
+            )));
+        }
     }
     let path = out.join("matrix.sbatch");
     crate::fsutil::write_atomic(&path, script(out, plan, indices, o)?.as_bytes())?;

@@ -436,7 +436,7 @@ fn a_run_of_ours_stopped_by_sigterm_resumes_from_its_checkpoint_bit_for_bit() {
         let mut cmd = std::process::Command::new(assert_cmd::cargo::cargo_bin("dempar"));
         cmd.args(["run", case.to_str().unwrap(), "--engine", "rust", "--out", out.to_str().unwrap()])
             .env("DEMPAR_CHECKPOINT_S", every)
-            .stdout(std::process::Stdio::null())
+            .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::piped());
         cmd
     };
@@ -491,6 +491,10 @@ fn a_run_of_ours_stopped_by_sigterm_resumes_from_its_checkpoint_bit_for_bit() {
     let again = run(&out, "0.2").output().unwrap();
     assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
     assert!(String::from_utf8_lossy(&again.stderr).contains("checkpoint: resumed at step "));
+    // Its summary says so of our engine, which resumes bit for bit (not of YADE, whose resume
+    // can move the last bits).
+    let said = String::from_utf8_lossy(&again.stdout);
+    assert!(said.contains("resumed from its checkpoint at step ") && !said.contains("YADE"), "{said}");
     let (m, ms) = (meta_of(&out), meta_of(&straight));
     let at = m["resumed"][0].as_u64().unwrap_or(0);
     assert!(at > 0 && at < 30_000 && ms.get("resumed").is_none(), "{m}");

@@ -9,11 +9,20 @@ pub fn print_run(out: &Path) -> Result<(), DemparError> {
     match crate::results::loading::read_summary(out) {
         Ok(s) if !s.meta.resumed.is_empty() => {
             print_loading_summary(out, &s);
-            println!(
-                "{}: YADE resumed from a checkpoint at step {}: from there on its force sums can differ from a run made in one go in their last bits",
-                out.display(),
-                s.meta.resumed.iter().map(u64::to_string).collect::<Vec<_>>().join(", ")
-            );
+            let at = s.meta.resumed.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
+            // Ours resumes bit for bit (tests/faults.rs); YADE's O.load does not keep the
+            // collider's potential pairs (docs: the README's Reliability section).
+            if s.meta.engine == "yade" {
+                println!(
+                    "{}: YADE resumed from a checkpoint at step {at}: from there on its force sums can differ from a run made in one go in their last bits",
+                    out.display()
+                );
+            } else {
+                println!(
+                    "{}: resumed from its checkpoint at step {at}, bit for bit as a run made in one go",
+                    out.display()
+                );
+            }
         }
         Ok(s) => print_loading_summary(out, &s),
         _ => print_trace_summary(out)?,

@@ -14,6 +14,8 @@ test:
 	$(CARGO) test --workspace
 # The benches are not built by `cargo test`; a changed engine API must not leave them broken.
 	$(CARGO) check --workspace --benches
+# The API docs build with no broken link.
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps --workspace
 
 ## Make sure YADE is installed (installs Debian's package when run as root).
 yade:

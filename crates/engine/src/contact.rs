@@ -184,9 +184,9 @@ pub fn assign_cohesion(ix: &mut Slots<'_>, k: usize, ma: &CohFrictMaterial, mb: 
 }
 
 /// What the law does to the two bodies of one contact. The caller adds these in container order,
-/// each as its own sum, because that order fixes the rounding of every body's force: force[1]
-/// += force, torque[1] += torque1, force[2] += -force, torque[2] += torque2, then torque[1] +=
-/// -moment and torque[2] += moment.
+/// each as its own sum, because that order fixes the rounding of every body's force:
+/// `force[1] += force`, `torque[1] += torque1`, `force[2] += -force`, `torque[2] += torque2`,
+/// then `torque[1] += -moment` and `torque[2] += moment`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ContactForces {
     /// On body 1 (body 2 gets its negative).

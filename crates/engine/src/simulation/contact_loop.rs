@@ -406,25 +406,8 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     w.outcome[base..base + len].fill(IDLE);
     // In 3D the law of the slots on its common path was applied in `geometry4` already
     // (`law_done`): its arithmetic (two rotations, two cross products) is worth the lanes there,
-    // +6% on the 3D bench. In the plane it is not:
-    // (The law four at a time, in lanes, measured slower: 2877 -> 2808 steps/s on one
-    // thread, 4182 -> 3772 on two; its gathers from a dozen columns cost more than the lanes
-    // save, with no square root or division left to share. Fused into the planar geometry4,
-    // where normal, contact point and centres are already in lanes, for the lanes on the law's
-    // common path (not made this step, within adhesion, inside the cap's shortcut), it was
-    // still 5% slower on the 2D bench, same bits: 3430-3490 against 3600-3680 steps/s, four
-    // alternating runs each, 2026-12-18, with 99.95% of the slots on that path. Loading the
-    // six scalar columns (kn, unp, adhesions, ks, tan) as one vector where the four slots are
-    // consecutive, as per-component columns would for all of them, did not change that: medians
-    // 3122 against 3323 steps/s, eight alternating runs each. So columns laid out for lanes are
-    // not the lever here: the law is not waiting on its loads. Measured again on 2026-12-18 with
-    // the lanes unpacked by direct calls, as the 3D law needs them (through an array `map` the
-    // 3D one ran at half speed): still 8% slower, 3380 against 3665 steps/s, six runs each.
-    // Nor does interleaving help: the laws of the slots before each group of four run right
-    // after the next group's geometry, so that their scalar work overlaps its square root and
-    // divisions (in container order, same digest): 3264-3402 against 3498-3661 steps/s, six
-    // alternating runs each; after every second group, 3504-3589 against 3547-3707, five runs.
-    // 2026-12-18, tenth session.)
+    // +6% on the 3D bench. In the plane it is not: the law four at a time, in lanes, measured
+    // 5-8% slower, same bits (docs/notes/2026-12-18-planar-law-lanes.md).
     if PLANAR && walls == 0 {
         events += planar_laws::<THREADED>(w, base, real, bodies, sums, incs);
     } else if walls == 0 {

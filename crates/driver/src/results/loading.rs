@@ -222,14 +222,8 @@ pub fn summary_of(meta: LoadMeta, rows: &[CurveRow], gauge: Option<&[(u64, f64)]
         modulus: fitted(&fit),
         modulus_missing: fitted(&fit).is_none().then(|| {
             format!(
-                "{} records on the loading branch between 10% and 40% of the peak, at {} distinct strains: a slope needs two",
-                fit.len(),
-                {
-                    let mut e: Vec<u64> = fit.iter().map(|p| p.0.to_bits()).collect();
-                    e.sort_unstable();
-                    e.dedup();
-                    e.len()
-                }
+                "{} records on the loading branch between 10% and 40% of the peak: a slope needs two at distinct strains",
+                fit.len()
             )
         }),
         final_stress: last.stress,

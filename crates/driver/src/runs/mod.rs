@@ -137,7 +137,7 @@ pub fn staged_keeping<T>(
         // the user asked for `dir`, and they are beside it.
         DemparError::Interrupted { signal, what, kept } => {
             let e = DemparError::Interrupted { signal, what, kept: kept.or_else(|| Some(stage.staging.clone())) };
-            mark_interrupted(&stage.staging, &e.to_string());
+            mark_incomplete(&stage.staging, Some("interrupted"), &e.to_string(), true);
             e
         }
         e => e,
@@ -146,18 +146,20 @@ pub fn staged_keeping<T>(
     Ok(v)
 }
 
-/// Marks a run stopped by a signal: its `meta.json` (written or not) says `complete: false`
-/// and why, so that nothing reads it as finished.
-fn mark_interrupted(dir: &Path, reason: &str) {
+/// Marks the run in `dir` as not finished: its `meta.json` says `complete: false` and why
+/// (`stop_reason` too, when given), so that nothing reads it as finished. With `create`, a
+/// run that wrote no meta.json yet gets one.
+fn mark_incomplete(dir: &Path, stop_reason: Option<&str>, detail: &str, create: bool) {
     let p = dir.join("meta.json");
-    let mut meta = std::fs::read_to_string(&p)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .filter(|v| v.is_object())
-        .unwrap_or_else(|| serde_json::json!({}));
+    let read = std::fs::read_to_string(&p).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    let Some(mut meta) = read.filter(|v| v.is_object()).or_else(|| create.then(|| serde_json::json!({}))) else {
+        return;
+    };
     meta["complete"] = serde_json::Value::Bool(false);
-    meta["stop_reason"] = serde_json::Value::from("interrupted");
-    meta["detail"] = serde_json::Value::from(reason);
+    if let Some(r) = stop_reason {
+        meta["stop_reason"] = serde_json::Value::from(r);
+    }
+    meta["detail"] = serde_json::Value::from(detail);
     let _ = crate::fsutil::write_atomic(&p, serde_json::to_string_pretty(&meta).unwrap().as_bytes());
 }
 
@@ -186,22 +188,9 @@ pub fn run_yade_here(cfg: &YadeConfig, case: &ResolvedCase, d: &Path) -> Result<
         )));
     }
     // YADE's own meta.json says it finished; a result we reject must not read as complete.
-    check_yade_bonds(case, d).and_then(|_| kind.check_yade(case, d)).inspect_err(|e| mark_rejected(d, &e.to_string()))
-}
-
-/// Marks YADE's run in `dir` as rejected: its `meta.json` says `complete: false` and why.
-fn mark_rejected(dir: &Path, reason: &str) {
-    let p = dir.join("meta.json");
-    let Some(mut meta) = std::fs::read_to_string(&p)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .filter(|v| v.is_object())
-    else {
-        return;
-    };
-    meta["complete"] = serde_json::Value::Bool(false);
-    meta["detail"] = serde_json::Value::from(format!("rejected by dempar: {reason}"));
-    let _ = crate::fsutil::write_atomic(&p, serde_json::to_string_pretty(&meta).unwrap().as_bytes());
+    check_yade_bonds(case, d)
+        .and_then(|_| kind.check_yade(case, d))
+        .inspect_err(|e| mark_incomplete(d, None, &format!("rejected by dempar: {e}"), false))
 }
 
 /// After YADE's bonding step its real interactions must be exactly the bond list (the same

@@ -197,3 +197,33 @@ fn a_planar_run_in_one_call_leaves_every_slot_as_steps_one_by_one_do() {
         }
     }
 }
+
+#[test]
+fn density_scaling_gives_the_same_bits_on_two_threads_and_resumed_from_its_checkpoint() {
+    // compression-2d-density-scaling (walls, each sphere's scale from its contacts) through its
+    // first breaks on one and two threads; then saved at step 2501 and resumed: the checkpoint
+    // must keep each body's scale (which caps the next at +5 %) and the stepper's memory.
+    let c = "fixtures/cases/small/compression-2d-density-scaling.json";
+    let (one, breaks) = run(c, 7000, 1);
+    assert!(breaks > 10, "the run must include bond failures to test anything ({breaks})");
+    assert_eq!(one, run(c, 7000, 2).0, "two threads");
+    let case = case::load(&repo().join(c)).unwrap();
+    let make = || {
+        let mut sim = case::build::build(&case);
+        case::build::bonding_step(&case, &mut sim).unwrap();
+        sim
+    };
+    let (straight, _, _) = resumed_matches(make, 2501, 2800);
+    let scales = &straight.bodies.density_scaling;
+    assert!(scales.iter().any(|&s| s > 0.0 && s != 1.0), "the stepper set the scales");
+    // The stepper's own memory (computedOnce, previousDt): fixture r, the stepper every third
+    // step, resumed at step 230 in the middle of its impact (contact at steps 219-255), where a
+    // stepper that forgot it had run would run at once instead of at step 231.
+    let r = case::load(&repo().join("fixtures/cases/unit/r-density-scaling-impact.json")).unwrap();
+    let make = || {
+        let mut sim = case::build::build(&r);
+        case::build::bonding_step(&r, &mut sim).unwrap();
+        sim
+    };
+    resumed_matches(make, 230, 600);
+}

@@ -12,6 +12,16 @@ fn damped(a: f64, v: f64, dt: f64, c: f64) -> f64 {
     a * (1.0 - c * sign(a * (v + (0.5 * dt) * a)))
 }
 
+/// An acceleration times the body's density scaling, when the step has it.
+#[inline(always)]
+fn scaled<const SCALED: bool>(a: f64, s: f64) -> f64 {
+    if SCALED {
+        a * s
+    } else {
+        a
+    }
+}
+
 /// The integrator's settings for one step.
 #[derive(Clone, Copy, Debug)]
 pub struct Leapfrog {
@@ -24,6 +34,9 @@ pub struct Leapfrog {
     /// out-of-plane load or gravity, see `planar`): then the out-of-plane components would only
     /// add zeros, and are left as they are.
     pub planar: bool,
+    /// NewtonIntegrator.densityScaling: each body's accelerations times its `scale` (before the
+    /// damping, gravity included, as YADE's default `dampGravity`).
+    pub scaled: bool,
 }
 
 /// The columns the integrator reads and writes, over one range of bodies.
@@ -40,6 +53,8 @@ pub struct BodyRange<'a> {
     pub mass: &'a [f64],
     pub inertia: &'a [f64],
     pub blocked: &'a [BlockedDofs],
+    /// Each body's `state.densityScaling` (read when the integrator is `scaled`).
+    pub scale: &'a [f64],
 }
 
 impl<'a> BodyRange<'a> {
@@ -55,6 +70,7 @@ impl<'a> BodyRange<'a> {
             mass: &b.mass,
             inertia: &b.inertia,
             blocked: &b.blocked,
+            scale: &b.density_scaling,
         }
     }
 
@@ -71,6 +87,7 @@ impl<'a> BodyRange<'a> {
         assert!(self.vel.len() == n && self.ang_vel.len() == n && self.ori.len() == n);
         assert!(self.force.len() == n && self.torque.len() == n);
         assert!(self.mass.len() == n && self.inertia.len() == n && self.blocked.len() == n);
+        assert!(self.scale.len() == n);
     }
 
     pub fn is_empty(&self) -> bool {
@@ -88,8 +105,9 @@ impl<'a> BodyRange<'a> {
         let (mass, mass2) = self.mass.split_at(mid);
         let (inertia, inertia2) = self.inertia.split_at(mid);
         let (blocked, blocked2) = self.blocked.split_at(mid);
+        let (scale, scale2) = self.scale.split_at(mid);
         (
-            BodyRange { first: self.first, pos, vel, ang_vel, ori, force, torque, mass, inertia, blocked },
+            BodyRange { first: self.first, pos, vel, ang_vel, ori, force, torque, mass, inertia, blocked, scale },
             BodyRange {
                 first: self.first + mid,
                 pos: pos2,
@@ -101,6 +119,7 @@ impl<'a> BodyRange<'a> {
                 mass: mass2,
                 inertia: inertia2,
                 blocked: blocked2,
+                scale: scale2,
             },
         )
     }
@@ -123,26 +142,35 @@ impl Leapfrog {
 
     #[inline(always)]
     fn run_here(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
+        if self.scaled {
+            self.run_with::<true>(r, collider)
+        } else {
+            self.run_with::<false>(r, collider)
+        }
+    }
+
+    #[inline(always)]
+    fn run_with<const SCALED: bool>(&self, r: &mut BodyRange<'_>, collider: &Collider) -> bool {
         let (refs, sweeps) = collider.margins(r.first, r.len());
         // One loop per setting, so that none tests per body whether orientations are moved or
         // margins kept (the margin test is a tenth of the planar loop's instructions).
         let none: (&[Vec3], &[f64]) = (&[], &[]);
         match (self.planar, self.orientations, refs.is_empty()) {
-            (true, true, false) => self.run_planar::<true, true>(r, refs, sweeps),
-            (true, true, true) => self.run_planar::<true, false>(r, none.0, none.1),
-            (true, false, false) => self.run_planar::<false, true>(r, refs, sweeps),
-            (true, false, true) => self.run_planar::<false, false>(r, none.0, none.1),
-            (false, true, false) => self.run_3d::<true, true>(r, refs, sweeps),
-            (false, true, true) => self.run_3d::<true, false>(r, none.0, none.1),
-            (false, false, false) => self.run_3d::<false, true>(r, refs, sweeps),
-            (false, false, true) => self.run_3d::<false, false>(r, none.0, none.1),
+            (true, true, false) => self.run_planar::<true, true, SCALED>(r, refs, sweeps),
+            (true, true, true) => self.run_planar::<true, false, SCALED>(r, none.0, none.1),
+            (true, false, false) => self.run_planar::<false, true, SCALED>(r, refs, sweeps),
+            (true, false, true) => self.run_planar::<false, false, SCALED>(r, none.0, none.1),
+            (false, true, false) => self.run_3d::<true, true, SCALED>(r, refs, sweeps),
+            (false, true, true) => self.run_3d::<true, false, SCALED>(r, none.0, none.1),
+            (false, false, false) => self.run_3d::<false, true, SCALED>(r, refs, sweeps),
+            (false, false, true) => self.run_3d::<false, false, SCALED>(r, none.0, none.1),
         }
     }
 
     /// The range's bodies in 3D; `refs` and `sweeps`: the collider margins when `MARGINS`,
     /// each the range's length.
     #[inline(always)]
-    fn run_3d<const ORIENTATIONS: bool, const MARGINS: bool>(
+    fn run_3d<const ORIENTATIONS: bool, const MARGINS: bool, const SCALED: bool>(
         &self,
         r: &mut BodyRange<'_>,
         refs: &[Vec3],
@@ -159,16 +187,17 @@ impl Leapfrog {
             if !blocked.is_all() {
                 let (f, t) = (r.force[b], r.torque[b]);
                 let (m, inertia) = (r.mass[b], r.inertia[b]);
+                let s = if SCALED { r.scale[b] } else { 1.0 };
                 let mut acc = Vec3::ZERO;
                 for i in 0..3 {
                     let a = if blocked.translation(i) { 0.0 } else { f.get(i) / m + gravity.get(i) };
-                    acc.set(i, damped(a, v.get(i), dt, damping));
+                    acc.set(i, damped(scaled::<SCALED>(a, s), v.get(i), dt, damping));
                 }
                 v = v + dt * acc;
                 let mut ang = Vec3::ZERO;
                 for i in 0..3 {
                     let a = if blocked.rotation(i) { 0.0 } else { t.get(i) / inertia };
-                    ang.set(i, damped(a, w.get(i), dt, damping));
+                    ang.set(i, damped(scaled::<SCALED>(a, s), w.get(i), dt, damping));
                 }
                 w = w + dt * ang;
             }
@@ -188,7 +217,7 @@ impl Leapfrog {
     /// divisions; it took 10% of the run's samples against 8.4% one body at a time.) `refs` and
     /// `sweeps` as for `run_3d`.
     #[inline(always)]
-    fn run_planar<const ORIENTATIONS: bool, const MARGINS: bool>(
+    fn run_planar<const ORIENTATIONS: bool, const MARGINS: bool, const SCALED: bool>(
         &self,
         r: &mut BodyRange<'_>,
         refs: &[Vec3],
@@ -205,20 +234,24 @@ impl Leapfrog {
             // The same operations either way; the first without a test per component, for
             // the bodies free in the plane (nearly all; 5% of this pass's instructions).
             let (f, m) = (r.force[b], r.mass[b]);
+            let s = if SCALED { r.scale[b] } else { 1.0 };
             if blocked.free_in_plane() {
                 let (ax, ay) = (f.x / m + gravity.x, f.y / m + gravity.y);
+                let (ax, ay) = (scaled::<SCALED>(ax, s), scaled::<SCALED>(ay, s));
                 v.x = v.x + dt * damped(ax, v.x, dt, damping);
                 v.y = v.y + dt * damped(ay, v.y, dt, damping);
-                let a = r.torque[b].z / r.inertia[b];
+                let a = scaled::<SCALED>(r.torque[b].z / r.inertia[b], s);
                 w.z = w.z + dt * damped(a, w.z, dt, damping);
                 r.vel[b] = v;
                 r.ang_vel[b].z = w.z;
             } else if !blocked.is_all() {
                 let ax = if blocked.translation(0) { 0.0 } else { f.x / m + gravity.x };
                 let ay = if blocked.translation(1) { 0.0 } else { f.y / m + gravity.y };
+                let (ax, ay) = (scaled::<SCALED>(ax, s), scaled::<SCALED>(ay, s));
                 v.x = v.x + dt * damped(ax, v.x, dt, damping);
                 v.y = v.y + dt * damped(ay, v.y, dt, damping);
                 let a = if blocked.rotation(2) { 0.0 } else { r.torque[b].z / r.inertia[b] };
+                let a = scaled::<SCALED>(a, s);
                 w.z = w.z + dt * damped(a, w.z, dt, damping);
                 r.vel[b] = v;
                 r.ang_vel[b].z = w.z;

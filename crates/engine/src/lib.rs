@@ -6,6 +6,7 @@
 
 pub mod collide;
 pub mod contact;
+pub mod density_scaling;
 pub mod geometry4;
 pub mod integrate;
 pub mod interactions;

@@ -138,6 +138,11 @@ pub struct Bodies {
     pub inertia: Vec<f64>,
     pub material: Vec<usize>,
     pub blocked: Vec<BlockedDofs>,
+    /// YADE's `state.densityScaling`: what density scaling multiplies the body's accelerations
+    /// by (-1 until the stepper first sets it; read only with density scaling on). Absent from
+    /// checkpoints written before it existed (then -1 for every body).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub density_scaling: Vec<f64>,
 }
 
 /// The start-of-step state the contact pass reads, borrowed apart from the force sums it may
@@ -272,6 +277,7 @@ impl Bodies {
         self.inertia.push(inertia);
         self.material.push(s.material);
         self.blocked.push(s.blocked);
+        self.density_scaling.push(-1.0);
         self.pos.len() - 1
     }
 }

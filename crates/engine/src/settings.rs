@@ -28,6 +28,10 @@ pub struct Settings {
     pub integrate_orientations: bool,
     /// Take the planar kernel when the scene allows it (true; false only to measure what it saves).
     pub planar_kernel: bool,
+    /// GlobalStiffnessTimeStepper with density scaling, and NewtonIntegrator.densityScaling
+    /// (off by default, as in YADE). Absent from checkpoints written before it existed.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub density_scaling: Option<crate::density_scaling::DensityScaling>,
 }
 
 impl Default for Settings {
@@ -42,6 +46,7 @@ impl Default for Settings {
             aabb_enlarge_factor: -1.0,
             integrate_orientations: true,
             planar_kernel: true,
+            density_scaling: None,
         }
     }
 }

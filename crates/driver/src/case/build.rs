@@ -1,8 +1,9 @@
 //! Our engine's scene from a resolved case, built exactly as the YADE script builds its own,
 //! and the bonding step (step 0) that every run starts with.
 
-use super::{BondMethod, ResolvedCase, TimeStepKind};
+use super::{BondMethod, ResolvedCase, ResolvedTimeStep, TimeStepKind};
 use crate::error::DemparError;
+use dempar_engine::density_scaling::DensityScaling;
 use dempar_engine::{
     BondCohesion, BondStart, ExternalLoad, FrictMaterial, Settings, Simulation, SphereMass, SphereSpec, Vec3, WallSpec,
 };
@@ -50,12 +51,18 @@ pub fn build(case: &ResolvedCase) -> Simulation {
         .iter()
         .map(|l| ExternalLoad { body: l.body, force: Vec3::from_array(l.force), torque: Vec3::from_array(l.torque) })
         .collect();
-    sim.settings.dt = match case.time_step.kind {
-        TimeStepKind::Absolute => case.time_step.value,
-        TimeStepKind::PWaveFactor => {
-            case.time_step.value * dempar_engine::stability::p_wave_time_step(&sim.bodies, sim.materials())
-        }
+    let p_wave = dempar_engine::stability::p_wave_time_step(&sim.bodies, sim.materials());
+    let seconds = |t: ResolvedTimeStep| match t.kind {
+        TimeStepKind::Absolute => t.value,
+        TimeStepKind::PWaveFactor => t.value * p_wave,
     };
+    sim.settings.dt = seconds(case.time_step);
+    sim.settings.density_scaling = case.density_scaling.map(|d| DensityScaling {
+        target_dt: seconds(d.target_dt),
+        safety_coefficient: d.safety_coefficient,
+        update_interval: d.update_interval,
+        max_dt: d.max_dt.unwrap_or(f64::MAX),
+    });
     let masks: Vec<u32> = case.spheres.iter().map(|s| s.group_mask).collect();
     if case.avoid_self_interaction_mask != 0 || masks.iter().any(|&m| m != 1) {
         sim.set_collision_masks(masks, case.avoid_self_interaction_mask);

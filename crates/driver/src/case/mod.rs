@@ -56,6 +56,9 @@ pub struct ResolvedCase {
     pub gravity: [f64; 3],
     pub time_step: ResolvedTimeStep,
     pub damping: f64,
+    /// Density scaling's stepper, when the case has it (YADE's script adds it before Newton).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub density_scaling: Option<ResolvedDensityScaling>,
     pub steps: u64,
     pub output_interval: u64,
     /// Further steps to record at (sorted, no repeats).
@@ -172,6 +175,16 @@ pub enum TimeStepKind {
 pub struct ResolvedTimeStep {
     pub kind: TimeStepKind,
     pub value: f64,
+}
+
+/// GlobalStiffnessTimeStepper with density scaling, as both engines set it.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ResolvedDensityScaling {
+    pub target_dt: ResolvedTimeStep,
+    pub safety_coefficient: f64,
+    pub update_interval: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_dt: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

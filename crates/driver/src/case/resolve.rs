@@ -52,7 +52,9 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
     let loads = explicit_spheres(&f, &mat_index, &mut spheres, &mut c);
     coincident_spheres(&spheres, built.is_some(), &mut c);
     c.finite3("gravity", f.gravity);
-    let time_step = steps::nominal_time_step(steps::time_step(f.time_step, &mut c), built.as_ref(), &f, &spheres);
+    let time_step =
+        steps::nominal_time_step(steps::time_step(f.time_step, "time_step", &mut c), built.as_ref(), &f, &spheres);
+    let density_scaling = steps::density_scaling(&f, built.as_ref(), &spheres, &mut c);
     if !(f.damping.is_finite() && (0.0..1.0).contains(&f.damping)) {
         c.fail("damping", f.damping, "a number in [0, 1)");
     }
@@ -89,6 +91,7 @@ pub(super) fn resolve(f: CaseFile, path: &Path) -> Result<ResolvedCase, DemparEr
         gravity: f.gravity,
         time_step,
         damping: f.damping,
+        density_scaling,
         steps: f.steps,
         output_interval: f.output_interval,
         output_steps,

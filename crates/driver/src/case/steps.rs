@@ -4,16 +4,42 @@
 use super::checker::Checker;
 use super::schema::{CaseFile, TimeStep};
 use super::specimen::BuiltSpecimen;
-use super::{ResolvedSphere, ResolvedTimeStep, TimeStepKind};
+use super::{ResolvedDensityScaling, ResolvedSphere, ResolvedTimeStep, TimeStepKind};
 use dempar_engine::SphereMass;
 
-pub(super) fn time_step(t: TimeStep, c: &mut Checker) -> ResolvedTimeStep {
-    let (kind, value, field) = match t {
-        TimeStep::Absolute(v) => (TimeStepKind::Absolute, v, "time_step.absolute"),
-        TimeStep::PWaveFactor(v) => (TimeStepKind::PWaveFactor, v, "time_step.p_wave_factor"),
+/// A time step of the field `field` (`time_step`, `density_scaling.target_dt`), checked.
+pub(super) fn time_step(t: TimeStep, field: &str, c: &mut Checker) -> ResolvedTimeStep {
+    let (kind, value, key) = match t {
+        TimeStep::Absolute(v) => (TimeStepKind::Absolute, v, "absolute"),
+        TimeStep::PWaveFactor(v) => (TimeStepKind::PWaveFactor, v, "p_wave_factor"),
     };
-    c.positive(field, value);
+    c.positive(&format!("{field}.{key}"), value);
     ResolvedTimeStep { kind, value }
+}
+
+/// The density scaling's stepper, checked; its target step resolved as `time_step` is.
+pub(super) fn density_scaling(
+    f: &CaseFile,
+    built: Option<&BuiltSpecimen>,
+    spheres: &[ResolvedSphere],
+    c: &mut Checker,
+) -> Option<ResolvedDensityScaling> {
+    let d = f.density_scaling?;
+    let target = time_step(d.target_dt, "density_scaling.target_dt", c);
+    c.positive("density_scaling.safety_coefficient", d.safety_coefficient);
+    if d.update_interval == 0 {
+        // (YADE would divide by it.)
+        c.fail("density_scaling.update_interval", 0, "at least 1");
+    }
+    if let Some(m) = d.max_dt {
+        c.positive("density_scaling.max_dt", m);
+    }
+    Some(ResolvedDensityScaling {
+        target_dt: nominal_time_step(target, built, f, spheres),
+        safety_coefficient: d.safety_coefficient,
+        update_interval: d.update_interval,
+        max_dt: d.max_dt,
+    })
 }
 
 /// With contact radii shrunk below the nominal ones, the nominal spheres' PWaveTimeStep (the

@@ -6,6 +6,7 @@
 
 use super::{physics::CohesionLatch, BondBreak, Simulation};
 use crate::collide::Collider;
+use crate::density_scaling::StepperState;
 use crate::interactions::Interactions;
 use crate::scene::{Bodies, ExternalLoad};
 use crate::settings::Settings;
@@ -26,6 +27,7 @@ pub struct StateRef<'a> {
     collider: &'a Collider,
     cohesion_now: &'a CohesionLatch,
     planar_known: bool,
+    stepper: &'a StepperState,
 }
 
 /// The state, read back (the same fields as `StateRef`).
@@ -43,6 +45,9 @@ pub struct State {
     collider: Collider,
     cohesion_now: CohesionLatch,
     planar_known: bool,
+    /// (Absent from checkpoints written before density scaling existed: then never run.)
+    #[serde(default)]
+    stepper: StepperState,
 }
 
 impl State {
@@ -68,6 +73,7 @@ impl Simulation {
             collider: &self.collider,
             cohesion_now: &self.cohesion_now,
             planar_known: self.planar_known,
+            stepper: &self.stepper,
         }
     }
 
@@ -89,6 +95,8 @@ impl Simulation {
         self.iter = s.iter;
         self.settings = s.settings;
         self.bodies = s.bodies;
+        let n = self.bodies.len();
+        self.bodies.density_scaling.resize(n, -1.0);
         self.walls = s.walls;
         self.interactions = s.interactions;
         self.interactions.rebuild_index();
@@ -97,6 +105,7 @@ impl Simulation {
         self.collider = s.collider;
         self.cohesion_now = s.cohesion_now;
         self.planar_known = s.planar_known;
+        self.stepper = s.stepper;
         // The step's scratch (and the thread split cached in it) is made again.
         self.scratch = Default::default();
         Ok(())

@@ -16,6 +16,7 @@ use physics::{CohesionLatch, Materials, SlotPhysics};
 
 use crate::collide::Collider;
 use crate::contact::ContactForces;
+use crate::density_scaling::{self, StepperState, StiffnessSums};
 use crate::integrate::{BodyRange, Leapfrog};
 use crate::interactions::Interactions;
 use crate::material::CohFrictMaterial;
@@ -98,6 +99,10 @@ pub struct Simulation {
     threads: usize,
     /// The pool's threads that have computed a part of a contact pass (bit i: thread i).
     workers_seen: u64,
+    /// GlobalStiffnessTimeStepper's memory, with density scaling on (`settings.density_scaling`).
+    stepper: StepperState,
+    /// The stepper's per-body sums (scratch).
+    stiffness: StiffnessSums,
 }
 
 /// One step's per-slot results, passed from the contact pass to the accumulation pass.
@@ -192,6 +197,8 @@ impl Simulation {
             pool: None,
             threads: 1,
             workers_seen: 0,
+            stepper: StepperState::default(),
+            stiffness: StiffnessSums::default(),
         }
     }
 
@@ -207,6 +214,11 @@ impl Simulation {
     /// Whether the last step took the planar kernel (for tests and diagnostics; see `planar`).
     pub fn last_step_was_planar(&self) -> bool {
         self.planar_known
+    }
+
+    /// GlobalStiffnessTimeStepper's memory (read with density scaling on).
+    pub fn stepper(&self) -> &StepperState {
+        &self.stepper
     }
 
     /// The broad phase, for diagnostics (how often it ran).
@@ -325,12 +337,22 @@ impl Simulation {
         let planar_forces = self.interaction_loop_here()
             && self.settings.gravity.z == 0.0
             && self.loads.iter().all(|l| l.force.z == 0.0 && l.torque.x == 0.0 && l.torque.y == 0.0);
+        // GlobalStiffnessTimeStepper, between the interaction loop and the integrator: this
+        // step's contacts give each body its scale, and the integrator (and the walls) move
+        // with the step it sets (the geometry above used the one before).
+        let scaling = self.settings.density_scaling;
+        if let Some(ds) = scaling.filter(|d| d.runs_at(self.iter, self.stepper.computed_once)) {
+            let (stepper, sums) = (&mut self.stepper, &mut self.stiffness);
+            self.settings.dt =
+                density_scaling::run(&ds, stepper, sums, &mut self.bodies, &self.interactions, &self.materials);
+        }
         let lf = Leapfrog {
             dt: self.settings.dt,
             gravity: self.settings.gravity,
             damping: self.settings.damping,
             orientations: self.settings.integrate_orientations || self.track_rotations,
             planar: planar_forces,
+            scaled: scaling.is_some(),
         };
         let moved = if threaded {
             self.body_pass(Some(lf))
@@ -504,6 +526,8 @@ impl Simulation {
     pub fn reload_as_yade(&mut self) {
         self.interactions.keep_only_real();
         self.collider.restart();
+        // The stepper's computedOnce is not saved: it runs at the next step whatever its interval.
+        self.stepper.computed_once = false;
     }
 
     /// What a YADE 2023.02a scene built again from this state by a generated script has (the
@@ -514,5 +538,7 @@ impl Simulation {
     pub fn rebuild_as_yade(&mut self) {
         self.interactions.keep_only_real();
         self.collider.forget();
+        // A new stepper, given the bodies' scales and previousDt, but not computedOnce.
+        self.stepper.computed_once = false;
     }
 }

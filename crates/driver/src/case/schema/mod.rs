@@ -54,6 +54,10 @@ pub struct CaseFile {
     /// NewtonIntegrator.damping.
     #[serde(default = "default_damping")]
     pub damping: f64,
+    /// Density scaling: GlobalStiffnessTimeStepper(densityScaling=True) placed before
+    /// NewtonIntegrator, whose densityScaling is then set. Absent: off, as in YADE.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub density_scaling: Option<DensityScalingEntry>,
     /// Steps to run (O.run(steps)); a loading test's upper bound.
     pub steps: u64,
     /// A parity trace records every this many steps.
@@ -151,6 +155,28 @@ impl<'de> Deserialize<'de> for TimeStep {
             )),
         }
     }
+}
+
+fn default_safety() -> f64 {
+    0.8
+}
+
+/// GlobalStiffnessTimeStepper's attributes with `densityScaling=True` (YADE's defaults).
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DensityScalingEntry {
+    /// targetDt, the scene's time step from the first step's integration on: `{"absolute": s}` or
+    /// `{"p_wave_factor": f}`, as `time_step`.
+    pub target_dt: TimeStep,
+    /// timestepSafetyCoefficient.
+    #[serde(default = "default_safety")]
+    pub safety_coefficient: f64,
+    /// timeStepUpdateInterval: the stepper runs at steps 0 and 1 and every this many steps.
+    #[serde(default = "default_interval")]
+    pub update_interval: u64,
+    /// maxDt (s); absent: no bound.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_dt: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]

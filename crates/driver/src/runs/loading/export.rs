@@ -27,6 +27,9 @@ pub struct WindowState {
     pub peak: Peak,
     /// The step after which both sides write dump.csv (a diagnosis), if any.
     pub dump_at: Option<u64>,
+    /// GlobalStiffnessTimeStepper.previousDt, with density scaling on.
+    #[serde(rename = "previousDt", skip_serializing_if = "Option::is_none")]
+    pub previous_dt: Option<f64>,
     pub bodies: Vec<BodyState>,
     pub interactions: Vec<InteractionState>,
 }
@@ -42,6 +45,9 @@ pub struct BodyState {
     pub inertia: f64,
     #[serde(rename = "blockedDOFs")]
     pub blocked: String,
+    /// `state.densityScaling`, with density scaling on.
+    #[serde(rename = "densityScaling", skip_serializing_if = "Option::is_none")]
+    pub density_scaling: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -101,6 +107,7 @@ fn q(a: Quat) -> [f64; 4] {
 /// The state of `sim` (spheres only: a window refuses walls), its real interactions in order.
 pub fn window_state(sim: &Simulation, end: u64, bonds_initial: usize, peak: Peak) -> WindowState {
     let b = &sim.bodies;
+    let scaled = sim.settings.density_scaling.is_some();
     let bodies = (0..b.len())
         .map(|i| BodyState {
             pos: v(b.pos[i]),
@@ -110,6 +117,7 @@ pub fn window_state(sim: &Simulation, end: u64, bonds_initial: usize, peak: Peak
             mass: b.mass[i],
             inertia: b.inertia[i],
             blocked: b.blocked[i].letters(),
+            density_scaling: scaled.then(|| b.density_scaling[i]),
         })
         .collect();
     let ix = &sim.interactions;
@@ -157,6 +165,7 @@ pub fn window_state(sim: &Simulation, end: u64, bonds_initial: usize, peak: Peak
         bonds_initial,
         peak,
         dump_at: None,
+        previous_dt: scaled.then(|| sim.stepper().previous_dt),
         bodies,
         interactions,
     }

@@ -91,13 +91,15 @@ pub enum Cmd {
         #[command(flatten)]
         yade_args: YadeArgs,
     },
-    /// Run a loading case at several settings of one parameter (dt_factor, damping, d_min or strain_rate), in
-    /// our engine and optionally YADE, each against a fine-step YADE reference; writes
+    /// Run a loading case at several settings of one parameter (dt_factor, damping, d_min, strain_rate or
+    /// target_dt_factor), in our engine and optionally YADE, each against a fine-step YADE reference (for
+    /// target_dt_factor: the case's own step with the nominal masses); writes
     /// DIR/sweep.json, DIR/sweep.csv and the Pareto plot DIR/pareto.svg.
     Sweep {
         case: PathBuf,
         /// NAME=V1,V2,... with NAME dt_factor (time_step.p_wave_factor), damping, d_min
-        /// (specimen.generate.d_min, m) or strain_rate (loading.strain_rate, 1/s).
+        /// (specimen.generate.d_min, m), strain_rate (loading.strain_rate, 1/s) or target_dt_factor
+        /// (density scaling's targetDt over PWaveTimeStep; 0: off).
         #[arg(long)]
         param: String,
         #[arg(long)]
@@ -263,7 +265,7 @@ pub enum Cmd {
         /// rust, yade or rust,yade.
         #[arg(long, default_value = "rust,yade")]
         engines: String,
-        /// NAME=V1,V2,... (dt_factor, damping, d_min, strain_rate or seed; a sweep takes all but seed); repeat for a product of settings.
+        /// NAME=V1,V2,... (dt_factor, damping, d_min, strain_rate, target_dt_factor or seed; a sweep takes all but seed); repeat for a product of settings.
         #[arg(long)]
         param: Vec<String>,
         /// Slurm: follow the array until every task has ended, then build the verdict.

@@ -169,11 +169,15 @@ pub fn check_time_step(sim: &crate::Simulation) -> Option<BlowUp> {
         }
     }
     let mut worst: Option<(usize, f64)> = None;
+    let scaled = sim.settings.density_scaling.is_some();
     for (i, d) in diag.iter().enumerate() {
         let free = (0..3).filter(|&a| !b.blocked[i].translation(a));
         let k = free.map(|a| d[a]).fold(0.0, f64::max);
-        if k > 0.0 && b.mass[i] > 0.0 {
-            let limit = 2.0 * (b.mass[i] / k).sqrt();
+        // With density scaling the body moves as if its mass were m / ds.
+        let ds = b.density_scaling.get(i).copied().unwrap_or(-1.0);
+        let m = if scaled && ds > 0.0 { b.mass[i] / ds } else { b.mass[i] };
+        if k > 0.0 && m > 0.0 {
+            let limit = 2.0 * (m / k).sqrt();
             if worst.is_none_or(|(_, l)| limit < l) {
                 worst = Some((i, limit));
             }
@@ -185,7 +189,9 @@ pub fn check_time_step(sim: &crate::Simulation) -> Option<BlowUp> {
         body: i,
         quantity: format!(
             "the time step {dt:e} s is above this body's stability limit with its contacts, {limit:e} s \
-(2 sqrt(m / k), k its normal stiffness along a free axis): lower time_step"
+(2 sqrt(m / k), k its normal stiffness along a free axis, m its mass{}): lower {}",
+            if scaled { " over its density scaling" } else { "" },
+            if scaled { "density_scaling.target_dt" } else { "time_step" }
         ),
     })
 }
@@ -249,6 +255,24 @@ mod blow_up_tests {
         sim.bodies.blocked[0] = BlockedDofs::parse("x").unwrap();
         sim.settings.dt = 1.001 * limit;
         assert_ne!(check_time_step(&sim).map(|b| b.body), Some(0));
+    }
+
+    #[test]
+    fn with_density_scaling_the_limit_is_that_of_the_scaled_mass() {
+        let (mut sim, k) = deep_pair();
+        let limit = 2.0 * (sim.bodies.mass[0] / sim.interactions.kn[k]).sqrt();
+        sim.settings.density_scaling = Some(crate::density_scaling::DensityScaling::with_target(4.0 * limit));
+        // The bodies move as if 16 times as heavy: a step of 3.9 limits is stable, of 4.1 not.
+        sim.bodies.density_scaling.fill(1.0 / 16.0);
+        sim.settings.dt = 3.9 * limit;
+        assert_eq!(check_time_step(&sim), None);
+        sim.settings.dt = 4.1 * limit;
+        let b = check_time_step(&sim).expect("above the scaled limit");
+        assert!(b.quantity.contains("density_scaling.target_dt"), "{}", b.quantity);
+        // A body the stepper has not scaled yet (-1) keeps its own mass.
+        sim.bodies.density_scaling.fill(-1.0);
+        sim.settings.dt = 1.001 * limit;
+        assert!(check_time_step(&sim).is_some());
     }
 
     #[test]

@@ -26,6 +26,9 @@ pub struct Reference {
     pub wall_s: f64,
     pub peak_stress: f64,
     pub strain_at_peak: f64,
+    /// Post-peak energy to half the peak over the pre-peak energy (`figures::energy_ductility`).
+    #[serde(default)]
+    pub energy_ductility: Option<f64>,
 }
 
 /// One run of the sweep.
@@ -54,6 +57,14 @@ pub struct Point {
     pub strain_at_peak: Option<f64>,
     /// compare's `peak_stress_rel_err`: |a - b| / max(|a|, |b|) against the reference.
     pub peak_stress_rel_err: Option<f64>,
+    /// compare's `strain_at_peak_rel_err` and `modulus_rel_err` (E from 10-40 % of the peak).
+    #[serde(default)]
+    pub strain_at_peak_rel_err: Option<f64>,
+    #[serde(default)]
+    pub modulus_rel_err: Option<f64>,
+    /// The run's energy ductility (the reference's is in `Reference`).
+    #[serde(default)]
+    pub energy_ductility: Option<f64>,
     /// RMS stress difference against the reference over their common strain range, over the
     /// reference's peak (compare's curve distance from strain 0 to the shorter curve's end).
     pub curve_distance: Option<f64>,
@@ -125,6 +136,9 @@ impl Point {
             peak_stress: None,
             strain_at_peak: None,
             peak_stress_rel_err: None,
+            strain_at_peak_rel_err: None,
+            modulus_rel_err: None,
+            energy_ductility: None,
             curve_distance: None,
             curve_distance_pre_peak: None,
             curve_distance_post_peak: None,
@@ -180,7 +194,8 @@ pub fn mark_fronts(points: &mut [Point]) {
 
 pub const CSV_HEADER: &str = "engine,param,value,dt_factor,damping,d_min,status,is_reference_setting,spheres,dt,steps,\
 stop_reason,wall_s,total_s,specimen_s,peak_stress,strain_at_peak,peak_stress_rel_err,curve_distance,\
-curve_distance_pre_peak,curve_distance_post_peak,curve_identical,pareto_peak,pareto_curve,dir";
+curve_distance_pre_peak,curve_distance_post_peak,curve_identical,pareto_peak,pareto_curve,dir,\
+strain_at_peak_rel_err,modulus_rel_err,energy_ductility";
 
 pub fn csv(sw: &Sweep) -> String {
     let f = |x: Option<f64>| x.map(|v| format!("{v:e}")).unwrap_or_default();
@@ -188,7 +203,7 @@ pub fn csv(sw: &Sweep) -> String {
     for p in &sw.points {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{:e},{:e},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{:e},{:e},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.engine,
             sw.param,
             p.value,
@@ -213,7 +228,10 @@ pub fn csv(sw: &Sweep) -> String {
             p.curve_identical.map(|v| v.to_string()).unwrap_or_default(),
             p.pareto_peak,
             p.pareto_curve,
-            p.dir
+            p.dir,
+            f(p.strain_at_peak_rel_err),
+            f(p.modulus_rel_err),
+            f(p.energy_ductility)
         );
     }
     s

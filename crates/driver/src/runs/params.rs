@@ -2,7 +2,7 @@
 //! the flag and the value; and each setting as a case file with the change applied, resolved
 //! (`job_case`, which every matrix job is made from).
 
-use crate::case::schema::{CaseFile, TimeStep};
+use crate::case::schema::{CaseFile, DensityScalingEntry, TimeStep};
 use crate::case::ResolvedCase;
 use crate::error::DemparError;
 use crate::results::Engine;
@@ -23,9 +23,12 @@ pub enum Param {
     StrainRate,
     /// `specimen.generate.seed`: another random specimen of the same grading.
     Seed,
+    /// `density_scaling.target_dt.p_wave_factor`: density scaling's target step as a factor of
+    /// PWaveTimeStep; 0 turns density scaling off (the nominal masses).
+    TargetDtFactor,
 }
 
-pub const PARAMS: &str = "dt_factor, damping, d_min, strain_rate or seed";
+pub const PARAMS: &str = "dt_factor, damping, d_min, strain_rate, target_dt_factor or seed";
 
 impl Param {
     pub fn name(self) -> &'static str {
@@ -35,6 +38,7 @@ impl Param {
             Param::DMin => "d_min",
             Param::StrainRate => "strain_rate",
             Param::Seed => "seed",
+            Param::TargetDtFactor => "target_dt_factor",
         }
     }
 
@@ -45,6 +49,7 @@ impl Param {
             "d_min" => Some(Param::DMin),
             "strain_rate" => Some(Param::StrainRate),
             "seed" => Some(Param::Seed),
+            "target_dt_factor" => Some(Param::TargetDtFactor),
             _ => None,
         }
     }
@@ -57,6 +62,7 @@ impl Param {
             Param::DMin | Param::StrainRate => v > 0.0 && v.is_finite(),
             // Exactly an integer that a u64 and an f64 both hold.
             Param::Seed => v >= 0.0 && v.fract() == 0.0 && v <= 9007199254740992.0,
+            Param::TargetDtFactor => v >= 0.0 && v.is_finite(),
         };
         if ok {
             return Ok(());
@@ -69,6 +75,9 @@ impl Param {
             Param::DMin => "d_min must be a positive diameter in metres (and below the case's d_max)",
             Param::StrainRate => "strain_rate must be a positive rate (1/s)",
             Param::Seed => "seed must be a whole number from 0 to 2^53",
+            Param::TargetDtFactor => {
+                "target_dt_factor must be a factor of PWaveTimeStep above 0 (or 0: density scaling off)"
+            }
         })
     }
 }
@@ -141,6 +150,20 @@ pub fn apply(file: &mut CaseFile, param: Param, v: f64, source: &Path) -> Result
         },
         Param::Damping => {
             file.damping = v;
+            return Ok(());
+        }
+        Param::TargetDtFactor => {
+            // The stepper's other attributes as the case has them, else YADE's defaults; the
+            // steps are a bound, and a larger step needs fewer of them.
+            file.density_scaling = (v > 0.0).then(|| DensityScalingEntry {
+                target_dt: TimeStep::PWaveFactor(v),
+                ..file.density_scaling.unwrap_or(DensityScalingEntry {
+                    target_dt: TimeStep::PWaveFactor(v),
+                    safety_coefficient: 0.8,
+                    update_interval: 1,
+                    max_dt: None,
+                })
+            });
             return Ok(());
         }
         Param::Seed => match file.specimen.as_mut().and_then(|s| s.generate.as_mut()) {
@@ -268,6 +291,29 @@ mod tests {
         assert!(msg("dt_factor=nan").contains("out of range"));
         assert!(msg("dt_factor=0.2,0.2").contains("given twice"));
         assert!(msg("dt_factor=2").starts_with("--param dt_factor=2:"));
+    }
+
+    #[test]
+    fn target_dt_factor_sets_density_scaling_and_zero_turns_it_off() {
+        assert_eq!(parse_param("target_dt_factor=0,2").unwrap().param, Param::TargetDtFactor);
+        assert!(msg("target_dt_factor=-1").contains("out of range"));
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/cases/unit/r-density-scaling-impact.json");
+        let mut file = crate::case::read_file(&path).unwrap();
+        let before = file.density_scaling.unwrap();
+        let steps = file.steps;
+        apply(&mut file, Param::TargetDtFactor, 4.0, &path).unwrap();
+        let after = file.density_scaling.unwrap();
+        // The target only: the case's other attributes of the stepper stay, and the steps.
+        assert_eq!(after.target_dt, TimeStep::PWaveFactor(4.0));
+        assert_eq!((after.safety_coefficient, after.update_interval, after.max_dt), (0.7, 3, before.max_dt));
+        assert_eq!(file.steps, steps);
+        apply(&mut file, Param::TargetDtFactor, 0.0, &path).unwrap();
+        assert!(file.density_scaling.is_none());
+        // A case without it gets YADE's defaults.
+        apply(&mut file, Param::TargetDtFactor, 2.0, &path).unwrap();
+        let d = file.density_scaling.unwrap();
+        assert_eq!((d.safety_coefficient, d.update_interval, d.max_dt), (0.8, 1, None));
     }
 
     #[test]

@@ -37,12 +37,15 @@ fn measure(p: &mut Point, run: &Path, reference: &Path, lt: &ResolvedLoading) ->
     let v = crate::compare::loading::compare(run, reference, lt, &default_tolerances())?;
     let metric = |k: &str| v.metrics.get(k).and_then(|m| finite(m.value));
     p.peak_stress_rel_err = metric("peak_stress_rel_err");
+    p.strain_at_peak_rel_err = metric("strain_at_peak_rel_err");
+    p.modulus_rel_err = metric("modulus_rel_err");
     p.curve_distance_pre_peak = metric("curve_distance_pre_peak");
     p.curve_distance_post_peak = metric("curve_distance_post_peak");
     let (c, cr) = (read_curve(&run.join("curve.csv"))?, read_curve(&reference.join("curve.csv"))?);
     let end = c.last().map(|x| x.strain).unwrap_or(0.0).min(cr.last().map(|x| x.strain).unwrap_or(0.0));
     p.curve_distance = finite(crate::compare::loading::curve_distance(&c, &cr, 0.0, end, r.peak_stress.abs()));
     p.curve_identical = Some(c == cr);
+    p.energy_ductility = crate::compare::figures::energy_ductility(&c, s.peak_stress).and_then(finite);
     Ok(())
 }
 
@@ -119,6 +122,22 @@ fn reference_plan(req: &Request, case_dt: f64, case_damping: f64) -> (Vec<(Param
             (changes, min, format!("{why}; d_min {min}, the finest specimen of the list"))
         }
         Param::Seed => unreachable!("refused by sweep()"),
+        Param::TargetDtFactor => {
+            // Against the run density scaling stands in for: the same case at its own step with
+            // the nominal masses (our engine gives it bit for bit: a 0 in the list checks that).
+            let why = match req.reference_dt_factor {
+                Some(_) => format!("{why}; the nominal masses (target_dt_factor 0: no density scaling)"),
+                None => {
+                    changes[0].1 = case_dt;
+                    format!(
+                        "dt_factor {case_dt}, the case's, with the nominal masses (target_dt_factor 0: no density \
+                         scaling): the run that density scaling stands in for"
+                    )
+                }
+            };
+            changes.push((Param::TargetDtFactor, 0.0));
+            (changes, 0.0, why)
+        }
         Param::StrainRate => {
             changes.push((Param::StrainRate, min));
             (changes, min, format!("{why}; strain_rate {min}, the slowest of the list (the most nearly quasi-static)"))
@@ -153,6 +172,7 @@ fn reference_info(
     reference: &Setting,
     param_value: f64,
     why: String,
+    energy_ductility: Option<f64>,
 ) -> Reference {
     Reference {
         engine: Engine::Yade,
@@ -169,6 +189,7 @@ fn reference_info(
         wall_s: rs.meta.wall_s,
         peak_stress: rs.peak_stress,
         strain_at_peak: rs.strain_at_peak,
+        energy_ductility,
     }
 }
 
@@ -284,7 +305,9 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
         rs.meta.stop_reason,
         rs.peak_stress
     );
-    let reference_info = reference_info(&rs, version, ref_dt, &reference, ref_value, why);
+    let ref_ductility =
+        crate::compare::figures::energy_ductility(&read_curve(&ref_dir.join("curve.csv"))?, rs.peak_stress);
+    let reference_info = reference_info(&rs, version, ref_dt, &reference, ref_value, why, ref_ductility);
     let mut points = Vec::new();
     for &engine in &req.engines {
         for (v, s) in &settings {

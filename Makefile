@@ -62,7 +62,7 @@ sweep: yade build
 hard-cases: yade build
 	$(DEMPAR) hard-cases --out $(OUT)/hard-cases
 
-## The README's speed table: both bench cases, one and two threads, ours against YADE -j1/-j2.
+## The speed table of docs/speed.md: both bench cases, one and two threads, ours against YADE -j1/-j2.
 bench: yade build
 	$(DEMPAR) bench fixtures/cases/bench/compression-2d-p95.json --steps 2000 --threads 1 --savings --repeat 3 --out $(OUT)/bench/2d-t1
 	$(DEMPAR) bench fixtures/cases/bench/compression-2d-p95.json --steps 2000 --threads 2 --out $(OUT)/bench/2d-t2
@@ -79,10 +79,9 @@ report-shot: build
 	  --screenshot=$(OUT)/report.png file://$$(pwd)/$(OUT)/report/report.html
 	@echo "screenshot: $(OUT)/report.png"
 
-## The case-field table, after a schema change: docs/case-fields.md and the README's copy.
+## The case-field table, after a schema change: docs/case-fields.md.
 case-fields: build
 	$(DEMPAR) case-fields > docs/case-fields.md
-	python3 -c 'import re,sys; t=open("docs/case-fields.md").read().split("\n",1)[1].lstrip("\n"); r=open("README.md").read(); b="<!-- case-fields: begin (generated; tests/cli.rs checks it) -->\n"; e="<!-- case-fields: end -->"; i=r.index(b)+len(b); open("README.md","w").write(r[:i]+t+r[r.index(e):])'
 
 clean:
 	rm -rf $(OUT)

@@ -457,7 +457,7 @@ fn an_unwritable_stdout_is_one_line_and_exit_3_not_a_panic() {
 
 /// docs/case-fields.md is `dempar case-fields`: the field table is generated from the schema,
 /// so it cannot drift from what a case file may hold. (After a schema change:
-/// `make case-fields`, which also updates the README's copy.)
+/// `make case-fields`.)
 #[test]
 fn the_case_field_table_is_current() {
     let out = dempar().current_dir(repo()).arg("case-fields").output().unwrap();
@@ -465,15 +465,10 @@ fn the_case_field_table_is_current() {
     let table = String::from_utf8(out.stdout).unwrap();
     let committed = std::fs::read_to_string(repo().join("docs/case-fields.md")).unwrap();
     assert!(table == committed, "docs/case-fields.md is stale: run `make case-fields`");
-    // The README holds the same table (without the file's title).
+    // The README points at it rather than holding a copy that could go stale.
     let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
-    let block = readme
-        .split_once("<!-- case-fields: begin (generated; tests/cli.rs checks it) -->\n")
-        .and_then(|(_, rest)| rest.split_once("<!-- case-fields: end -->"))
-        .map(|(b, _)| b)
-        .expect("README.md has the case-fields block");
-    let body = table.split_once('\n').unwrap().1.trim_start_matches('\n');
-    assert!(block == body, "README.md's field table is stale: run `make case-fields`");
+    assert!(readme.contains("(docs/case-fields.md)"), "README.md links docs/case-fields.md");
+    assert!(!readme.contains("| `materials` |"), "README.md holds no copy of the field table");
     // Every top-level field of a case file is in it, with its default or `required`.
     for f in ["`materials` | [CohFrictMaterial] | required", "`damping` | number | `0.2` | NewtonIntegrator.damping."] {
         assert!(table.contains(f), "{f}");

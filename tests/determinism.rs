@@ -1,4 +1,4 @@
-//! What the README claims about determinism: a run is bit-for-bit repeatable, and the thread
+//! What docs/speed.md claims about determinism: a run is bit-for-bit repeatable, and the thread
 //! count does not change a single bit (every slot and body is computed alone; the force sums onto
 //! bodies keep container order). Checked on a loading run with bond failures, 2D and 3D.
 

@@ -83,7 +83,7 @@ fn small_compression_and_tension_end_past_the_peak_with_yades_numbers() {
         let s = run(case, "rust", &r);
         check_past_peak(&s, case);
         // Quasi-static: the kinetic energy of the specimen stays below 5% of its elastic energy
-        // while it is loaded to the peak (the README's criterion).
+        // while it is loaded to the peak (docs/cases.md's criterion).
         assert!(s["max_kinetic_over_elastic_before_peak"].as_f64().unwrap() < 0.05, "{case}: not quasi-static: {s}");
         let y = repo().join("fixtures/reference").join(case);
         let sy: serde_json::Value =

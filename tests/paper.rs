@@ -125,7 +125,7 @@ fn paper_scale_compression_and_tension_match_live_yade() {
 /// `paper --engines yade --yade recorded` on the whole paper, with no YADE: the cases recorded
 /// give their rows (each its reference's summary), the two never recorded (d_min 0.125 mm, a day
 /// of YADE) are said and left out, the d_min claims wait for them, and the other claims are
-/// judged as the README's "Against the paper's claims" reads them (a change in the judging, or
+/// judged as docs/paper-results.md's "Against the paper's claims" reads them (a change in the judging, or
 /// in a reference, must change both). Exit 1: a judged claim fails.
 #[test]
 fn the_recorded_references_alone_give_the_paper_rows_and_the_readmes_trends() {
@@ -223,7 +223,7 @@ fn the_recorded_references_alone_give_the_paper_rows_and_the_readmes_trends() {
         ("tension: 3D ductility too small and strength too high", "not_judged"),
         ("compression: the three-phase (ITZ) material more ductile", "fails"),
         // Holds, narrowly, since the dog-bones have thin glued ends: 0.084 against 0.078 (one
-        // seed; the seeds' spread is larger, see the README).
+        // seed; the seeds' spread is larger, see docs/paper-results.md).
         ("tension: the three-phase (ITZ) material more ductile", "holds"),
         ("the three-phase (ITZ) curves against the laboratory", "not_judged"),
         ("compression: vertical or inclined macro-cracks", "fails"),

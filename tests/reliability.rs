@@ -499,7 +499,7 @@ fn a_yade_loading_run_stopped_by_its_timeout_resumes_from_its_checkpoint() {
     // last bits: O.save keeps only the real interactions, so the collider makes the potential
     // ones again in another order, and a contact that becomes real later is summed in another
     // place (measured here: the top wall's reaction in 4 records, by 2 units in the 17th digit;
-    // on a paper-scale prism the difference grows after the peak: see the README, Reliability).
+    // on a paper-scale prism the difference grows after the peak: see docs/reliability.md).
     let (ours, theirs) = (read(&out, "curve.csv"), read(&reference, "curve.csv"));
     let (ours, theirs): (Vec<&str>, Vec<&str>) = (ours.lines().collect(), theirs.lines().collect());
     assert_eq!(ours.len(), theirs.len());

@@ -31,7 +31,7 @@ fn paper_table_counts_and_coordination_numbers() {
             continue;
         };
         // The paper's tension d_min = 1 mm count (1071) is below its compression count (1356)
-        // in a 23% larger area; no grading reproduces both (README), so that row is exempt.
+        // in a 23% larger area; no grading reproduces both (docs/cases.md), so that row is exempt.
         if name != "tension-2d-dmin1" {
             assert!((0.7..=1.3).contains(&ratio), "{name}: {} spheres, ratio {ratio}", r["spheres"]);
         }
@@ -79,7 +79,7 @@ fn same_seed_same_specimen_files() {
     .unwrap();
     assert_eq!(cn, yade["coordination_start"].as_f64().unwrap(), "against YADE's count");
     // And near the paper's 4.51 for this specimen: the bond gap is fitted to the paper's 2D
-    // coordination numbers and leaves every 2D d_min case within 0.42 of them (README,
+    // coordination numbers and leaves every 2D d_min case within 0.42 of them (docs/cases.md,
     // specimen table); this one is 0.16 below.
     assert!((cn - 4.51).abs() < 0.25, "coordination {cn}");
 }

@@ -11,7 +11,7 @@ pub fn print_run(out: &Path) -> Result<(), DemparError> {
             print_loading_summary(out, &s);
             let at = s.meta.resumed.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
             // Ours resumes bit for bit (tests/faults.rs); YADE's O.load does not keep the
-            // collider's potential pairs (docs: the README's Reliability section).
+            // collider's potential pairs (docs/reliability.md).
             if s.meta.engine == "yade" {
                 println!(
                     "{}: YADE resumed from a checkpoint at step {at}: from there on its force sums can differ from a run made in one go in their last bits",

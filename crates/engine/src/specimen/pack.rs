@@ -32,7 +32,7 @@ pub enum Relaxation {
 }
 
 impl Relaxation {
-    /// `Jam` with the tolerance and budget measured on the paper's cases (README, Specimens).
+    /// `Jam` with the tolerance and budget measured on the paper's cases (docs/cases.md, Specimens).
     pub fn jam() -> Self {
         Relaxation::Jam { tol: 1e-3, max_sweeps: 40_000 }
     }

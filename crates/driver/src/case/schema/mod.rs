@@ -398,7 +398,7 @@ pub enum RelaxationEntry {
     #[default]
     Legacy,
     /// All radii grown together to jamming, pushes split by radius: the smallest overlaps the
-    /// grading allows at the same spheres (see the README's specimen table).
+    /// grading allows at the same spheres (see docs/cases.md, Specimens).
     Jam,
 }
 

@@ -3,7 +3,7 @@
 //! collision masks keep apart what they should and nothing else (the same cases run bit for bit
 //! against live YADE in tests/parity_yade.rs).
 
-mod common;
+use crate::common;
 use common::*;
 use predicates::prelude::*;
 use serde_json::Value;

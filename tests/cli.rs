@@ -1,7 +1,7 @@
 //! Errors a user can cause, through the `dempar` binary: each exits with its code and a message
 //! that names the problem.
 
-mod common;
+use crate::common;
 use common::*;
 use predicates::prelude::*;
 

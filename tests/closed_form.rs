@@ -5,7 +5,7 @@
 //! spin, friction switched off while bonded) fails it; a scene it does not hold for is rejected
 //! at input.
 
-mod common;
+use crate::common;
 use common::*;
 use predicates::prelude::*;
 use serde_json::Value;

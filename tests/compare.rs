@@ -2,7 +2,7 @@
 //! layout, other column names, other units), the metrics' values on curves with a known
 //! difference, and bad input with exit 2 naming the file, line and column.
 
-mod common;
+use crate::common;
 use common::*;
 use predicates::prelude::*;
 use std::path::Path;

@@ -2,7 +2,7 @@
 //! count does not change a single bit (every slot and body is computed alone; the force sums onto
 //! bodies keep container order). Checked on a loading run with bond failures, 2D and 3D.
 
-mod common;
+use crate::common;
 use common::repo;
 use dempar::case;
 use dempar_engine::{BlockedDofs, CohFrictMaterial, Settings, Simulation, SphereSpec, Vec3};

@@ -1,6 +1,6 @@
 //! The README's examples (fixtures/cases/examples and the cases it points to) run as shown.
 
-mod common;
+use crate::common;
 use common::*;
 
 fn summary(case: &str, out: &std::path::Path) -> serde_json::Value {

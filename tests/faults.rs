@@ -3,7 +3,7 @@
 //! for the user's path, 3 for a failed write or a failed engine), and nothing written before is
 //! lost.
 
-mod common;
+use crate::common;
 use common::*;
 use predicates::prelude::*;
 use std::path::{Path, PathBuf};

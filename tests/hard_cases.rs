@@ -1,7 +1,7 @@
 //! `dempar hard-cases`: the whole suite in both engines (ours must behave as each case expects,
 //! both must agree), the schema of hard-cases.json, and the suite without YADE.
 
-mod common;
+use crate::common;
 use common::*;
 use serde_json::Value;
 

@@ -1,7 +1,7 @@
 //! The hot passes' two compiled copies (baseline x86-64 and x86-64-v3, see `isa`) give the same
 //! bits. Its own test binary, so that turning the v3 copies off touches no other test.
 
-mod common;
+use crate::common;
 use common::repo;
 use dempar::case;
 use dempar_engine::{isa, Simulation};

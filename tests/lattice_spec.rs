@@ -5,7 +5,7 @@
 //! (serde_json's `float_roundtrip`): the default parser put some positions an ulp off, and
 //! since YADE read our resolved case, both engines agreed with each other but not with the spec.
 
-mod common;
+use crate::common;
 
 #[test]
 fn lattice_45_matches_the_spec_reference_values() {

@@ -4,7 +4,7 @@
 //! same numbers. Those recorded runs are YADE's today: tests/references.rs records every CI case
 //! again with live YADE and compares the files, so that ours = recorded = live YADE.
 
-mod common;
+use crate::common;
 use common::*;
 use std::path::Path;
 

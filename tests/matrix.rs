@@ -1,7 +1,7 @@
 //! The matrix: cases x engines as jobs, run locally and through a real Slurm (a one-node cluster
 //! from scripts/local-slurm.sh; these tests fail without it under DEMPAR_REQUIRE_SLURM=1).
 
-mod common;
+use crate::common;
 use common::*;
 use predicates::prelude::*;
 use std::path::Path;

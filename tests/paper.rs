@@ -2,7 +2,7 @@
 //! cases in both engines with live YADE (the rest are recorded references), and the rows and
 //! trends built from the recorded references alone.
 
-mod common;
+use crate::common;
 use common::*;
 
 fn paper(out: &std::path::Path, args: &[&str]) -> assert_cmd::Command {

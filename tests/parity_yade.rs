@@ -5,7 +5,7 @@
 //! otherwise), and that both stand still: zero kinetic energy, no bond lost, for 1000 steps.
 //! Their trace files are the same text, byte for byte.
 
-mod common;
+use crate::common;
 use common::*;
 
 #[test]

@@ -1,7 +1,7 @@
 //! The case and sphere-file parsers never panic: whatever a user writes, they return a case or
 //! an input error naming the file.
 
-mod common;
+use crate::common;
 use proptest::prelude::*;
 
 const CASE: &str = r#"{

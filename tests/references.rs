@@ -1,7 +1,7 @@
 //! Recorded YADE references: a verdict without YADE, stale references refused, and (with YADE)
 //! the recorded references still equal to a fresh YADE run.
 
-mod common;
+use crate::common;
 use common::*;
 use predicates::prelude::*;
 
@@ -34,7 +34,20 @@ fn no_yade_path() -> tempfile::TempDir {
 fn recorded_mode_passes_every_ci_case_without_yade() {
     let out = tempfile::tempdir().unwrap();
     let empty = no_yade_path();
-    for mode in ["recorded", "auto"] {
+    // `auto` without YADE is `recorded`, case by case: one case shows it (the whole set ran in
+    // both modes before, the same runs twice).
+    let a = dempar()
+        .current_dir(repo())
+        .env("PATH", empty.path())
+        .env_remove("DEMPAR_YADE")
+        .args(["validate", "fixtures/cases/unit/b-bonded-tension-break.json", "--yade", "auto", "--json", "--out"])
+        .arg(out.path().join("auto"))
+        .assert()
+        .code(0);
+    let v: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
+    assert_eq!(v["yade"]["mode"], "recorded", "auto without YADE");
+    assert_eq!((v["pass"].clone(), v["cases"].as_array().unwrap().len()), (true.into(), 1));
+    for mode in ["recorded"] {
         let a = dempar()
             .current_dir(repo())
             .env("PATH", empty.path())

@@ -2,7 +2,7 @@
 //! silent NaN, output directories that never mix or lose results, YADE's problems told from the
 //! user's, no panic on bad input. (Signals are in faults.rs.)
 
-mod common;
+use crate::common;
 use common::*;
 use predicates::prelude::*;
 use std::path::{Path, PathBuf};

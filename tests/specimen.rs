@@ -1,7 +1,7 @@
 //! Specimens: the paper's table, determinism, the generated files pinned, the stress-free start,
 //! and bad input.
 
-mod common;
+use crate::common;
 use common::*;
 use predicates::prelude::*;
 

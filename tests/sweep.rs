@@ -4,7 +4,7 @@
 //! our engine and YADE giving the same errors at the same setting, the Pareto plot, and the plot
 //! in the validation report. Without YADE: bad --param input exits 2 naming the flag and value.
 
-mod common;
+use crate::common;
 use common::*;
 use serde_json::Value;
 use std::path::Path;
@@ -228,9 +228,8 @@ fn d_min_damping_and_strain_rate_sweeps() {
     assert!(num(&points[0], "spheres") > num(&points[1], "spheres"), "finer spheres, more of them");
     assert!(num(&points[1], "peak_stress_rel_err") > 0.0, "another specimen, another peak");
 
-    let out = tmp.path().join("damping");
-    let sw = sweep(&["--param", "damping=0.2,0.4", "--reference-dt-factor", "0.5"], &out);
-    let points = check(&sw, &out, "damping", 2);
+    let (out, sw) = local_damping_sweep();
+    let points = check(sw, out, "damping", 2);
     assert_eq!(num(&sw["reference"], "damping"), 0.2);
     assert_eq!(
         (points[0]["is_reference_setting"].clone(), points[1]["is_reference_setting"].clone()),
@@ -249,6 +248,19 @@ fn d_min_damping_and_strain_rate_sweeps() {
     assert!(num(&points[1], "peak_stress_rel_err") > 0.0, "a faster test, another peak");
 }
 
+const DAMPING_SWEEP: [&str; 4] = ["--param", "damping=0.2,0.4", "--reference-dt-factor", "0.5"];
+
+/// The local damping sweep, run once for the two tests that read it (its directory is kept
+/// until the process ends).
+fn local_damping_sweep() -> &'static (std::path::PathBuf, Value) {
+    static RUN: std::sync::OnceLock<(std::path::PathBuf, Value)> = std::sync::OnceLock::new();
+    RUN.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap().keep().join("damping");
+        let sw = sweep(&DAMPING_SWEEP, &dir);
+        (dir, sw)
+    })
+}
+
 /// `sweep --backend slurm`: the same runs as one job array, the same sweep (every figure but
 /// the times).
 #[test]
@@ -257,8 +269,8 @@ fn a_sweep_on_slurm_is_the_local_sweep() {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
-    let args = ["--param", "damping=0.2,0.4", "--reference-dt-factor", "0.5"];
-    let local = sweep(&args, &tmp.path().join("local"));
+    let args = DAMPING_SWEEP;
+    let local = &local_damping_sweep().1;
     let mut on_slurm = args.to_vec();
     on_slurm.extend(["--backend", "slurm"]);
     let out = tmp.path().join("slurm");
@@ -291,7 +303,7 @@ fn a_sweep_on_slurm_is_the_local_sweep() {
         }
         (points, sw["reference"]["peak_stress"].clone(), sw["reference"]["steps"].clone())
     };
-    assert_eq!(figures(&slurm), figures(&local));
+    assert_eq!(figures(&slurm), figures(local));
 }
 
 /// A sweep whose wait gave up (here, its array held until `--stuck-after`) keeps its matrix:

@@ -4,7 +4,7 @@
 //! rebuilt from that state must step bit for bit with ours at every step; and one ulp moved in
 //! one shear force of YADE's copy must be caught at the first step it acts in.
 
-mod common;
+use crate::common;
 use common::*;
 use predicates::prelude::*;
 use std::path::Path;

@@ -9,9 +9,12 @@ build:
 	$(CARGO) build --release
 
 ## The test suite; YADE tests run when YADE is installed (and fail without it if
-## DEMPAR_REQUIRE_YADE=1, as in CI).
+## DEMPAR_REQUIRE_YADE=1, as in CI). It ends with the list of tests that skipped, and why.
 test:
-	$(CARGO) test --workspace
+	@rm -f target/skipped-tests.txt
+	@DEMPAR_SKIP_LOG=$(CURDIR)/target/skipped-tests.txt $(CARGO) test --workspace; status=$$?; \
+	if [ -s target/skipped-tests.txt ]; then echo "Skipped tests (and why):"; cat target/skipped-tests.txt; \
+	else echo "No test was skipped."; fi; exit $$status
 # The benches are not built by `cargo test`; a changed engine API must not leave them broken.
 	$(CARGO) check --workspace --benches
 # The API docs build with no broken link.

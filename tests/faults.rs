@@ -89,7 +89,7 @@ fn a_full_disk_exits_3_and_keeps_the_earlier_results() {
     // The writer's temporary file is made a link to /dev/full, so writing it fails with ENOSPC
     // exactly as on a full disk.
     if !Path::new("/dev/full").exists() {
-        eprintln!("a_full_disk_exits_3_and_keeps_the_earlier_results: SKIPPED, no /dev/full");
+        skipped("a_full_disk_exits_3_and_keeps_the_earlier_results", "no /dev/full");
         return;
     }
     let d = tempfile::tempdir().unwrap();

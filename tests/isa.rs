@@ -23,7 +23,10 @@ fn the_baseline_and_v3_copies_give_the_same_bits() {
         if common::required("DEMPAR_REQUIRE_V3") {
             panic!("DEMPAR_REQUIRE_V3 is set but this CPU has no x86-64-v3");
         }
-        eprintln!("the_baseline_and_v3_copies_give_the_same_bits: SKIPPED, this CPU has no x86-64-v3 (only the baseline copies exist)");
+        common::skipped(
+            "the_baseline_and_v3_copies_give_the_same_bits",
+            "this CPU has no x86-64-v3 (only the baseline copies exist)",
+        );
         return;
     }
     // The small 2D compression case to its post-peak stop (bond failures: the law's rare

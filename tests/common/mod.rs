@@ -50,8 +50,20 @@ pub fn need_yade(test: &str) -> bool {
     if required("DEMPAR_REQUIRE_YADE") {
         panic!("{test}: DEMPAR_REQUIRE_YADE is set but YADE 2023.02a cannot be run (apt-get install yade)");
     }
-    eprintln!("{test}: SKIPPED, YADE 2023.02a is not installed (set DEMPAR_REQUIRE_YADE=1 to make this a failure)");
+    skipped(test, "YADE 2023.02a is not installed (set DEMPAR_REQUIRE_YADE=1 to make this a failure)");
     false
+}
+
+/// Says that `test` skipped and why: on stderr, and as a line of the file DEMPAR_SKIP_LOG names
+/// (`make test` lists that file at its end, where the runner's captured stderr is not shown).
+pub fn skipped(test: &str, why: &str) {
+    eprintln!("{test}: SKIPPED, {why}");
+    if let Some(path) = std::env::var_os("DEMPAR_SKIP_LOG").filter(|p| !p.is_empty()) {
+        use std::io::Write;
+        if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(path) {
+            let _ = writeln!(f, "{test}: {why}");
+        }
+    }
 }
 
 /// Whether a Slurm cluster takes jobs here: sbatch on PATH and a node that sinfo shows up.
@@ -74,7 +86,7 @@ pub fn need_slurm(test: &str) -> bool {
             "{test}: DEMPAR_REQUIRE_SLURM is set but no Slurm cluster takes jobs (sudo scripts/local-slurm.sh start)"
         );
     }
-    eprintln!("{test}: SKIPPED, no Slurm cluster (sudo scripts/local-slurm.sh start; DEMPAR_REQUIRE_SLURM=1 makes this a failure)");
+    skipped(test, "no Slurm cluster (sudo scripts/local-slurm.sh start; DEMPAR_REQUIRE_SLURM=1 makes this a failure)");
     false
 }
 

@@ -51,7 +51,15 @@ pub(crate) fn skip_without_v3(test: &str) -> bool {
     if std::env::var("DEMPAR_REQUIRE_V3").is_ok_and(|v| !v.is_empty() && v != "0") {
         panic!("{test}: DEMPAR_REQUIRE_V3 is set but this CPU has no x86-64-v3 (AVX2)");
     }
-    eprintln!("{test}: SKIPPED, this CPU has no x86-64-v3 (AVX2): the AVX lanes never run here");
+    let why = "this CPU has no x86-64-v3 (AVX2): the AVX lanes never run here";
+    eprintln!("{test}: SKIPPED, {why}");
+    // Listed at the end of `make test` (see tests/common, `skipped`).
+    if let Some(path) = std::env::var_os("DEMPAR_SKIP_LOG").filter(|p| !p.is_empty()) {
+        use std::io::Write;
+        if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(path) {
+            let _ = writeln!(f, "{test}: {why}");
+        }
+    }
     true
 }
 

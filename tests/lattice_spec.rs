@@ -1,4 +1,4 @@
-//! The 45-sphere lattice of spec 10.7 in our engine alone, against the values the spec measured
+//! The 45-sphere lattice of docs/model.md 10.7 in our engine alone, against the values the spec measured
 //! from YADE 2023.02a (no YADE needed): every one of them exactly.
 //!
 //! These agreed only to 3e-11 until the case file's positions were parsed to the nearest double

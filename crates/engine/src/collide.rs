@@ -1,7 +1,7 @@
 //! Broad phase: sweep-and-prune with a Verlet margin, run only when a body has moved past its
-//! sweep length, as InsertionSortCollider does (spec 1.3, 1.4).
+//! sweep length, as InsertionSortCollider does (docs/model.md 1.3, 1.4).
 //!
-//! Physics only needs that no pair within reach is missed (spec 1.5). The exact append order is
+//! Physics only needs that no pair within reach is missed (docs/model.md 1.5). The exact append order is
 //! kept as well because it fixes the order of each body's force sum, which is what bit-for-bit
 //! agreement on multi-contact bodies needs.
 
@@ -200,7 +200,7 @@ impl Collider {
         }
     }
 
-    /// The sweep length of body b at `pos`, updated as at a collider run in step `iter` (spec 1.3),
+    /// The sweep length of body b at `pos`, updated as at a collider run in step `iter` (docs/model.md 1.3),
     /// and its reference position.
     #[inline]
     fn update_sweep(&mut self, b: usize, pos: Vec3, iter: u64) -> f64 {

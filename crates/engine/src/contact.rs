@@ -1,7 +1,7 @@
 //! One interaction's pass through the loop: sphere–sphere geometry with incremental shear
-//! (Ig2_Sphere_Sphere_ScGeom6D, spec 2), the pair physics and its cohesion
-//! (Ip2_CohFrictMat_CohFrictMat_CohFrictPhys, spec 3) and the cohesive-frictional law with the
-//! optional moment law (Law2_ScGeom6D_CohFrictPhys_CohesionMoment, spec 4).
+//! (Ig2_Sphere_Sphere_ScGeom6D, docs/model.md 2), the pair physics and its cohesion
+//! (Ip2_CohFrictMat_CohFrictMat_CohFrictPhys, docs/model.md 3) and the cohesive-frictional law with the
+//! optional moment law (Law2_ScGeom6D_CohFrictPhys_CohesionMoment, docs/model.md 4).
 
 use crate::interactions::Slots;
 use crate::lanes::{Lane, V3};
@@ -46,13 +46,13 @@ impl PairState {
     }
 }
 
-/// The distance test made for pairs that are not real yet (spec 1.2); equality passes.
+/// The distance test made for pairs that are not real yet (docs/model.md 1.2); equality passes.
 #[inline]
 pub fn within_detection(x1: Vec3, x2: Vec3, r1: f64, r2: f64, detection_factor: f64) -> bool {
     reach_gap(x1.into(), x2.into(), r1, r2, detection_factor) >= 0.0
 }
 
-/// `(factor (r1 + r2))^2 - |x2 - x1|^2`, at least 0 within detection reach (spec 1.2): for one
+/// `(factor (r1 + r2))^2 - |x2 - x1|^2`, at least 0 within detection reach (docs/model.md 1.2): for one
 /// pair, or four in lanes (the physics pass's reach test).
 #[inline(always)]
 pub(crate) fn reach_gap<T: Lane>(x1: V3<T>, x2: V3<T>, r1: T, r2: T, detection_factor: T) -> T {
@@ -61,7 +61,7 @@ pub(crate) fn reach_gap<T: Lane>(x1: V3<T>, x2: V3<T>, r1: T, r2: T, detection_f
     reach * reach - d.dot(d)
 }
 
-/// Rotates a stored tangential vector to the new contact plane: two small-angle steps (spec 2.2).
+/// Rotates a stored tangential vector to the new contact plane: two small-angle steps (docs/model.md 2.2).
 #[inline]
 pub fn rotate_to_new_plane(s: Vec3, ortho: Vec3, twist_axis: Vec3) -> Vec3 {
     let s = s - s.cross(ortho);
@@ -116,7 +116,7 @@ pub fn update_geometry(
     inc
 }
 
-/// The shear increment of a step (spec 2.3, with avoidGranularRatcheting) from the pair's
+/// The shear increment of a step (docs/model.md 2.3, with avoidGranularRatcheting) from the pair's
 /// start-of-step state and the new normal and overlap.
 #[inline(always)]
 pub fn shear_increment(p: &PairState, n: Vec3, un: f64, dt: f64) -> Vec3 {
@@ -173,7 +173,7 @@ pub fn write_fresh_physics(ix: &mut Slots<'_>, k: usize, s: &PairStiffness, iter
     ix.iter_made_real[k] = iter;
 }
 
-/// Makes slot k cohesive (spec 3.2). Stiffness, shear force, `unp` and overlap are kept.
+/// Makes slot k cohesive (docs/model.md 3.2). Stiffness, shear force, `unp` and overlap are kept.
 pub fn assign_cohesion(ix: &mut Slots<'_>, k: usize, ma: &CohFrictMaterial, mb: &CohFrictMaterial, p: &PairState) {
     let c = PairCohesion::combine(ma, p.r1, mb, p.r2);
     ix.cohesion_broken[k] = false;
@@ -232,7 +232,7 @@ pub fn apply_law(
     LawOutcome::Keep(out, m)
 }
 
-/// The normal part of the law (spec 4.2): the scalar normal force, or None when the
+/// The normal part of the law (docs/model.md 4.2): the scalar normal force, or None when the
 /// interaction is to be erased. (The shear force of a contact made in this step is zeroed for
 /// its whole block before, by `contact_loop::reset_made_now`.)
 #[inline(always)]
@@ -254,7 +254,7 @@ pub(crate) fn normal_law(ix: &mut Slots<'_>, k: usize) -> Option<f64> {
     Some(fn_)
 }
 
-/// The Mohr–Coulomb cap on the trial shear force `s` of squared norm `fs_squared` (spec 4.3): breaks the bond
+/// The Mohr–Coulomb cap on the trial shear force `s` of squared norm `fs_squared` (docs/model.md 4.3): breaks the bond
 /// when it is exceeded, and returns the shear and normal forces to keep.
 #[inline(always)]
 pub(crate) fn mohr_coulomb_cap(
@@ -294,7 +294,7 @@ pub(crate) fn mohr_coulomb_cap(
     (s * (max_fs / fs), if fn_ < 0.0 { Vec3::ZERO } else { normal_force })
 }
 
-/// The moment law (spec 4.5): stores and returns `moment_twist + moment_bending`.
+/// The moment law (docs/model.md 4.5): stores and returns `moment_twist + moment_bending`.
 fn moment(ix: &mut Slots<'_>, k: usize, p: &PairState, inc: &ShearIncrement, dt: f64, incremental: bool) -> Vec3 {
     let n = ix.normal[k];
     let (mut mt, mut mb);
@@ -336,7 +336,7 @@ mod cap_shortcut_tests {
     use crate::interactions::Interactions;
     use crate::math::Vec3;
 
-    /// Spec 4.3 as written, for an intact fragile bond with no friction: the norm, YADE's
+    /// docs/model.md 4.3 as written, for an intact fragile bond with no friction: the norm, YADE's
     /// comparison; past the cap the bond breaks and the shear force is scaled to the friction cap
     /// max(0, Fn tan) = 0.
     fn spec_cap(max_fs: f64, s: Vec3, fn_: f64, normal_force: Vec3) -> (Vec3, Vec3, bool) {
@@ -347,7 +347,7 @@ mod cap_shortcut_tests {
         (s * (0.0 / fs), if fn_ < 0.0 { Vec3::ZERO } else { normal_force }, true)
     }
 
-    /// `mohr_coulomb_cap` itself, with its shortcut, against the spec's rule: for shear forces
+    /// `mohr_coulomb_cap` itself, with its shortcut, against the rule of docs/model.md 4.3: for shear forces
     /// just under, at and over the cap, over 300 orders of magnitude, the same forces and the
     /// same decision to break, bit for bit. (With the margin's sign turned, `m2 * (1 + 1e-12)`,
     /// the shortcut keeps forces just over the cap and this test fails.)

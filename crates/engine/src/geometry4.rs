@@ -1,4 +1,4 @@
-//! The 3D sphere–sphere geometry (spec 2) of four contacts at once, for the slots that are not
+//! The 3D sphere–sphere geometry (docs/model.md 2) of four contacts at once, for the slots that are not
 //! fresh and whose twist and bending nobody reads (no moment law): `contact::update_geometry`
 //! with the same IEEE operations in the same order per lane, so the same bits. Why: one contact's
 //! geometry is one long chain (a square root, then four divisions), and four chains in the same

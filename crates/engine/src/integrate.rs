@@ -1,4 +1,4 @@
-//! NewtonIntegrator: leapfrog with Cundall's non-viscous damping and blocked DOFs (spec 5.1).
+//! NewtonIntegrator: leapfrog with Cundall's non-viscous damping and blocked DOFs (docs/model.md 5.1).
 //! Each body is moved on its own, so ranges of bodies can go to different threads.
 
 use crate::collide::{beyond_margin, Collider};

@@ -1,4 +1,4 @@
-//! The interaction container: structure of arrays, in YADE's container order (spec 1.4).
+//! The interaction container: structure of arrays, in YADE's container order (docs/model.md 1.4).
 //!
 //! A slot is either *potential* (created by the collider, no geometry, no physics) or *real*.
 //! Appends go to the end; removing slot k moves the last slot into k. Resetting a real slot to
@@ -216,7 +216,7 @@ mod tests {
 
     #[test]
     fn erase_moves_last_slot_into_the_hole() {
-        // spec 1.4: (0,1),(1,2),(2,3),(3,4) becomes (0,1),(3,4),(2,3) once (1,2) is erased.
+        // docs/model.md 1.4: (0,1),(1,2),(2,3),(3,4) becomes (0,1),(3,4),(2,3) once (1,2) is erased.
         let mut c = Interactions::default();
         for (a, b) in [(0, 1), (2, 1), (2, 3), (3, 4)] {
             c.push_potential(a, b);

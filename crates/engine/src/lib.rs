@@ -1,5 +1,5 @@
 //! dempar's discrete-element engine: rigid spheres bonded by YADE 2023.02a's cohesive-frictional
-//! contact law, implemented from `shared/spec/yade-cohfrict.md` so that a scene run here and in
+//! contact law, implemented from `docs/model.md` so that a scene run here and in
 //! YADE gives the same numbers, bit for bit on small scenes.
 //!
 //! The engine has no I/O; the driver crate reads cases and writes results.

@@ -1,5 +1,5 @@
 //! CohFrictMat-equivalent material and the pair parameters Ip2_CohFrictMat_CohFrictMat_CohFrictPhys
-//! derives from two of them (spec section 3.1).
+//! derives from two of them (docs/model.md 3.1).
 
 /// A sphere material with YADE's CohFrictMat meaning of each field.
 ///
@@ -17,7 +17,7 @@ pub struct CohFrictMaterial {
     pub label: String,
     /// Pa (YADE: `young`); with the radius it gives kn (kn = E r for equal materials).
     pub young: f64,
-    /// YADE: `poisson`, used directly as the ratio ks/kn (spec 3.1): not a Poisson ratio.
+    /// YADE: `poisson`, used directly as the ratio ks/kn (docs/model.md 3.1): not a Poisson ratio.
     pub poisson: f64,
     /// Degrees in a case file (`friction_angle_deg`), radians here (YADE: `frictionAngle`).
     #[cfg_attr(
@@ -69,7 +69,7 @@ pub struct CohFrictMaterial {
 }
 
 impl Default for CohFrictMaterial {
-    /// YADE's defaults, including the cohesion of -1 that is *not* "no cohesion" (spec trap 2).
+    /// YADE's defaults, including the cohesion of -1 that is *not* "no cohesion" (docs/model.md, trap 2).
     fn default() -> Self {
         CohFrictMaterial {
             label: String::new(),
@@ -180,7 +180,7 @@ impl PairStiffness {
     }
 }
 
-/// What making a contact cohesive sets (spec 3.2).
+/// What making a contact cohesive sets (docs/model.md 3.2).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PairCohesion {
     pub normal_adhesion: f64,
@@ -216,7 +216,7 @@ pub struct BondPhysics {
 }
 
 impl BondPhysics {
-    /// What Ip2 would give a bond between these materials at radii `ra` and `rb` (spec 3.1,
+    /// What Ip2 would give a bond between these materials at radii `ra` and `rb` (docs/model.md 3.1,
     /// 3.2): for a bond whose radii are not the spheres' contact radii (a specimen whose contact
     /// radii were shrunk keeps its bonds' nominal stiffness and strength).
     pub fn from_materials(a: &CohFrictMaterial, ra: f64, b: &CohFrictMaterial, rb: f64) -> Self {

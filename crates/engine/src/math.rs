@@ -1,5 +1,5 @@
 //! 3-vectors and quaternions whose every operation is evaluated in the order YADE's Eigen build
-//! uses (spec section 0). The engine's public API speaks nalgebra (`Vector3<f64>`,
+//! uses (docs/model.md 0). The engine's public API speaks nalgebra (`Vector3<f64>`,
 //! `UnitQuaternion<f64>`: the conversions below copy components, so they are exact), but the
 //! columns and kernels keep these types: bit-for-bit parity depends on the association of each
 //! sum, and nalgebra's `dot` associates a 3-vector's products left to right where Eigen's

@@ -59,7 +59,7 @@ impl<T: Lane> PlanarPair<T> {
     }
 }
 
-/// What Ig2 in the plane computes for a pair (spec 2): contact point and normal (in-plane), overlap,
+/// What Ig2 in the plane computes for a pair (docs/model.md 2): contact point and normal (in-plane), overlap,
 /// and the increment for the law.
 struct PlanarGeometry<T> {
     contact_point: (T, T),
@@ -112,7 +112,7 @@ impl From<ShearIncrement> for PlanarIncrement {
     }
 }
 
-/// Ig2 geometry in the plane (spec 2) of slot k, whose first body is at height `z1`.
+/// Ig2 geometry in the plane (docs/model.md 2) of slot k, whose first body is at height `z1`.
 #[inline(always)]
 fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair<f64>, z1: f64, dt: f64) -> PlanarIncrement {
     // The slot's old values are read before its new ones are written (see `Leapfrog::run`).
@@ -124,7 +124,7 @@ fn update_geometry(ix: &mut Slots<'_>, k: usize, p: &PlanarPair<f64>, z1: f64, d
     PlanarIncrement { sx: g.shear.0, sy: g.shear.1, oz: g.oz }
 }
 
-/// Law2 in the plane (spec 4, no moment law).
+/// Law2 in the plane (docs/model.md 4, no moment law).
 #[inline(always)]
 fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &PlanarIncrement) -> LawOutcome {
     match contact_force(ix, k, inc) {
@@ -133,7 +133,7 @@ fn apply_law(ix: &mut Slots<'_>, k: usize, x1: Vec3, x2: Vec3, inc: &PlanarIncre
     }
 }
 
-/// The law's part on slot k alone (spec 4.2, 4.3): its new shear and normal forces stored, and
+/// The law's part on slot k alone (docs/model.md 4.2, 4.3): its new shear and normal forces stored, and
 /// the contact force on body 1 returned (in-plane); None when the slot is to be erased.
 #[inline(always)]
 pub fn contact_force(ix: &mut Slots<'_>, k: usize, inc: &PlanarIncrement) -> Option<(f64, f64)> {
@@ -153,7 +153,7 @@ pub fn contact_force(ix: &mut Slots<'_>, k: usize, inc: &PlanarIncrement) -> Opt
 }
 
 /// Slot k's contact force `(fx, fy)` (from `contact_force`) on its bodies, centred at `x1`
-/// and `x2` (spec 4.4).
+/// and `x2` (docs/model.md 4.4).
 #[inline(always)]
 pub fn forces_on_bodies(ix: &Slots<'_>, k: usize, x1: Vec3, x2: Vec3, (fx, fy): (f64, f64)) -> ContactForces {
     let cp = ix.contact_point[k];

@@ -96,7 +96,7 @@ impl<'de> serde::Deserialize<'de> for BlockedDofs {
     }
 }
 
-/// Mass and inertia as `utils.sphere` computes them in Python (spec 5.2), with the same C `pow`
+/// Mass and inertia as `utils.sphere` computes them in Python (docs/model.md 5.2), with the same C `pow`
 /// as Python's `**`.
 pub fn sphere_mass_inertia(radius: f64, density: f64) -> (f64, f64) {
     let volume = (4.0 / 3.0) * PI * c_pow(radius, 3.0);

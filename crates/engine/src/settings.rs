@@ -71,7 +71,7 @@ pub struct LawSettings {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct BondSettings {
-    /// unpMax: 0 by default (spec trap 3), which erases a non-fragile bond at its first yield.
+    /// unpMax: 0 by default (docs/model.md, trap 3), which erases a non-fragile bond at its first yield.
     pub unp_max: f64,
     pub cohesion_disables_friction: bool,
 }

@@ -1,4 +1,4 @@
-//! Critical time step (PWaveTimeStep, spec 6.1).
+//! Critical time step (PWaveTimeStep, docs/model.md 6.1).
 
 use crate::material::CohFrictMaterial;
 use crate::scene::Bodies;

@@ -1,6 +1,6 @@
 //! The unstable sort of GCC's C++ standard library (`std::sort`, libstdc++), step for step, so
 //! that elements that compare equal end in the same order as in YADE's full collider sort
-//! (spec 1.4). Written from the published algorithm, not from its source: introsort with a
+//! (docs/model.md 1.4). Written from the published algorithm, not from its source: introsort with a
 //! depth limit of `2 floor(log2 n)`, the median of three (second, middle and last elements)
 //! moved to the first place as the pivot, an unguarded Hoare partition, heap sort for a range
 //! that reaches the depth limit, ranges of at most 16 left for a final insertion sort (guarded

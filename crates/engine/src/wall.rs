@@ -1,7 +1,7 @@
 //! Smooth rigid walls as loading platens: YADE's `utils.wall(position, axis, sense,
 //! material=FrictMat(...))`, fixed, moving with a prescribed velocity, with `Bo1_Wall_Aabb`,
 //! `Ig2_Wall_Sphere_ScGeom`, `Ip2_FrictMat_FrictMat_FrictPhys` and
-//! `Law2_ScGeom_FrictPhys_CundallStrack` (spec section 7; reference values in 10.8).
+//! `Law2_ScGeom_FrictPhys_CundallStrack` (docs/model.md 7; reference values in 10.8).
 //!
 //! # Layout
 //! Walls are a small structure of arrays of their own ([`Walls`]), apart from the spheres'
@@ -13,17 +13,17 @@
 //! stored swapped from the start, which nothing before that dispatch can tell apart). The
 //! contact pass finds a block's wall slots from their `id1` and takes a slower path only for a
 //! block of 64 slots that has one, where every law runs in container order, walls' and
-//! spheres' alike, so that the force sums stay in YADE's order (spec 1.4, 4.7); a scene without
+//! spheres' alike, so that the force sums stay in YADE's order (docs/model.md 1.4, 4.7); a scene without
 //! walls runs loops compiled without any wall code. Each wall sums its reactions
 //! (`O.forces.f(wall)`, the platen force of a loading test) in the same order: at once on one
 //! thread, after the contact pass on several (`Simulation::force_on` reads them).
 //!
-//! # Geometry, physics, law (spec 7)
+//! # Geometry, physics, law (docs/model.md 7)
 //! With `a` the wall axis and `dist = x_s[a] - x_w[a]`: a pair that is not real is skipped when
 //! `|dist| > r`; `n = ±e_a` (for `sense = 0` the sign of `dist`, `-1` when `dist == 0`, as
 //! measured; else `sense`); `cp` is the sphere centre with its `a` coordinate the wall's;
 //! `un = r - |dist|`; both reference radii are the sphere's `r`, so the shear increment is that
-//! of spec 2.3 with `r1 = r2 = r` and the wall's velocity. Physics: `kna = Ea r`, `knb = Eb r`,
+//! of docs/model.md 2.3 with `r1 = r2 = r` and the wall's velocity. Physics: `kna = Ea r`, `knb = Eb r`,
 //! `kn = 2 kna knb / (kna + knb)`, `ks` likewise from `kna nua` and `knb nub`, `tan(min(phi))`;
 //! the sphere side reads its CohFrictMat's young, poisson and friction angle. Law: erased when
 //! `un < 0`; `Fn = kn max(un, 0) n`; `s = rotate(s) - ks shearInc`, capped when

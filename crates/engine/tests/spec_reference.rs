@@ -1,5 +1,5 @@
 //! Each branch of the contact law, the geometry and the integrator against the reference values
-//! that the spec measured from YADE 2023.02a (section 10). Every comparison is exact. The
+//! measured from YADE 2023.02a (docs/model.md 10). Every comparison is exact. The
 //! two-sphere scenes of p01-p03 are planar, so each runs twice: on the planar kernel and on the
 //! 3D path (`planar_kernel` off), which must give the same numbers.
 
@@ -215,7 +215,7 @@ fn p03(fragile: bool, cs: f64) -> Simulation {
     bonded_pair(m, 0.02 - 1e-5, [0.0, 0.1, 0.0], 1e-4)
 }
 
-/// Spec 4.1: a contact whose `iterMadeReal` is the step's own starts its law with no shear
+/// docs/model.md 4.1: a contact whose `iterMadeReal` is the step's own starts its law with no shear
 /// force, whatever its slot held. (Ip2 leaves a new contact's shear force zero anyway, so only
 /// a slot loaded as made in this step shows it; the contact pass zeroes those ahead of the law.)
 #[test]

@@ -1,4 +1,4 @@
-//! Walls (spec section 7) against YADE 2023.02a: the reference values of spec 10.8, and small
+//! Walls (docs/model.md 7) against YADE 2023.02a: the reference values of docs/model.md 10.8, and small
 //! wall scenes run in YADE whose every recorded number must come out bit for bit.
 
 use dempar_engine::*;
@@ -7,7 +7,7 @@ fn sphere_mat(young: f64, poisson: f64, phi_deg: f64) -> CohFrictMaterial {
     CohFrictMaterial { young, poisson, friction_angle: phi_deg.to_radians(), density: 2600.0, ..Default::default() }
 }
 
-/// Spec 10.8 (probe p10): a wall (axis z, FrictMat E 2e8, nu 0.3, phi 20 deg) moving at
+/// docs/model.md 10.8 (probe p10): a wall (axis z, FrictMat E 2e8, nu 0.3, phi 20 deg) moving at
 /// (0.05, 0, 0.001) under a fixed sphere of r = 0.01 (CohFrictMat E 1e8, nu 0.25, phi 30 deg).
 #[test]
 fn spec_10_8_wall_reference_values() {

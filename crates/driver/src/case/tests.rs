@@ -34,7 +34,7 @@ fn good_case_resolves_with_yade_defaults() {
     assert_eq!(c.bonds.method, BondMethod::None);
 }
 
-/// The time step against the spec's measured PWaveTimeStep values (section 10.6): a sphere with
+/// The time step against the measured PWaveTimeStep values of docs/model.md 10.6: a sphere with
 /// r = 0.01, E = 5e7, rho = 2000 gives 6.324555320336758e-05, one with E = 3e7, rho = 2600
 /// 9.309493362512628e-05; the scene's is the smaller, times the factor (a halving is exact).
 #[test]
@@ -112,7 +112,7 @@ fn explicit_stress_free_bonds_start_unloaded() {
         r#""steps": 10, "bonds": {"method": "explicit", "pairs": [[0, 1]], "stress_free": true}"#,
     )
     .replace("[0.02, 0, 0]", "[0.021, 0, 0]");
-    // YADE's default cohesion of -1 gives a negative adhesion (spec trap 2): even an unloaded
+    // YADE's default cohesion of -1 gives a negative adhesion (docs/model.md, trap 2): even an unloaded
     // bond fails at once.
     let mut sim = build(&load_str(&text).unwrap());
     assert_eq!(sim.interactions.un[0], -0.0010000000000000009);

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-/// The YADE the spec was measured on and the references were recorded with.
+/// The YADE the model (docs/model.md) was measured on and the references were recorded with.
 pub const SPEC_VERSION: &str = "2023.02a";
 
 pub const INSTALL_HINT: &str = "install YADE 2023.02a with `apt-get install yade` (Debian/Ubuntu), \
@@ -131,7 +131,7 @@ impl YadeConfig {
         })?;
         if version != SPEC_VERSION {
             eprintln!(
-                "dempar: warning: {} is YADE {version}; the spec and the recorded references are YADE {SPEC_VERSION}",
+                "dempar: warning: {} is YADE {version}; the model and the recorded references are YADE {SPEC_VERSION}",
                 exe.display()
             );
         }
@@ -150,7 +150,7 @@ impl YadeConfig {
         let threads = self.threads.max(1);
         cmd.arg("-n").arg(format!("-j{threads}")).arg("-x").arg(&script).current_dir(dir).stdin(Stdio::null());
         cmd.stdout(open("yade.stdout")?).stderr(open("yade.stderr")?);
-        // One thread unless asked: the only reproducible setting (spec 5.5).
+        // One thread unless asked: the only reproducible setting (docs/model.md 5.5).
         cmd.env("OMP_NUM_THREADS", threads.to_string());
         // Read by the loading script (0: no checkpoints).
         cmd.env("DEMPAR_CHECKPOINT_S", self.checkpoint_every.map_or(0.0, |d| d.as_secs_f64()).to_string());

@@ -1,6 +1,6 @@
 //! Bonds as a script makes them before step 0: `createInteraction` for a list of pairs (with
 //! physics set on each, or cohesion from the materials), or by distance for one step
-//! (setCohesionNow with enlarged detection factors, spec 1.6).
+//! (setCohesionNow with enlarged detection factors, docs/model.md 1.6).
 
 use super::{CohesionLatch, Simulation};
 use crate::contact::{self, PairState};
@@ -10,7 +10,7 @@ use crate::settings::BondSettings;
 /// How an initial bond starts.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BondStart<'a> {
-    /// Loaded by its initial overlap or gap (spec 1.6: no equilibrium offset).
+    /// Loaded by its initial overlap or gap (docs/model.md 1.6: no equilibrium offset).
     AsLaid,
     /// `unp` set to the initial overlap (`penetrationDepth`): every force starts at zero.
     StressFree,
@@ -29,7 +29,7 @@ pub enum BondCohesion<'a> {
     /// `i.phys.initCohesion = True` on each: made cohesive from the materials in the next step.
     InitCohesion,
     /// `Ip2.setCohesionNow = True` after the list is made: the next step bonds every pair the
-    /// physics functor visits, the listed ones and any other contact found then (spec 3.2).
+    /// physics functor visits, the listed ones and any other contact found then (docs/model.md 3.2).
     SetCohesionNow,
 }
 
@@ -74,7 +74,7 @@ impl Simulation {
     }
 
     /// Bonds each pair as a script does with `createInteraction` before step 0: geometry and
-    /// physics made now, at any distance, and made cohesive as `cohesion` says (spec 3.2).
+    /// physics made now, at any distance, and made cohesive as `cohesion` says (docs/model.md 3.2).
     /// `StressFree` sets `unp` to the initial overlap, so that the bond starts unloaded. Then
     /// `settings` go on every real interaction, and `unp_max` (one per pair, if given) on each
     /// bond, as a script setting `i.phys.unpMax` pair by pair.
@@ -130,7 +130,7 @@ impl Simulation {
         }
     }
 
-    /// Bonding by distance in the next step (spec 1.6): Ig2.interactionDetectionFactor =
+    /// Bonding by distance in the next step (docs/model.md 1.6): Ig2.interactionDetectionFactor =
     /// Bo1.aabbEnlargeFactor = `factor` and setCohesionNow; `end_detection_bonding` after it.
     pub fn begin_detection_bonding(&mut self, factor: f64) {
         self.settings.detection_factor = factor;

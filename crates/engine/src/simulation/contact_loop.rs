@@ -79,7 +79,7 @@ fn equal_mask(values: &[u64], v: u64) -> u64 {
     mask_of(&flags[..values.len()])
 }
 
-/// Spec 4.1: the shear force of a sphere pair made real in this step is zeroed before its
+/// docs/model.md 4.1: the shear force of a sphere pair made real in this step is zeroed before its
 /// law. Done here for the slots `base + j` of the bits of `made_now` (a block's, before its
 /// geometry and laws; none in most blocks), so that the law of every slot has no test of its
 /// own (measured: 4 instructions a contact of about 200). For a pair Ip2 just made the shear

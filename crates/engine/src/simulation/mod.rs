@@ -1,4 +1,4 @@
-//! One explicit step pipeline, in YADE's engine order (spec 1.1): reset forces, collider (when
+//! One explicit step pipeline, in YADE's engine order (docs/model.md 1.1): reset forces, collider (when
 //! activated), interaction loop (geometry, physics, law per pair in container order), external
 //! loads, integrator, then `iter += 1`.
 

@@ -1,4 +1,4 @@
-//! The physics functor (Ip2_CohFrictMat_CohFrictMat_CohFrictPhys, spec 3): a pair's stiffnesses,
+//! The physics functor (Ip2_CohFrictMat_CohFrictMat_CohFrictPhys, docs/model.md 3): a pair's stiffnesses,
 //! friction and bond strengths, made when a pair first comes within reach or is bonded, with the
 //! one-iteration setCohesionNow latch. Its own pass when the latch counts calls in order;
 //! otherwise called from the contact pass.
@@ -20,7 +20,7 @@ pub(super) struct Materials<'a> {
     pub(super) of_body: &'a [usize],
 }
 
-/// The one-iteration latch of Ip2.setCohesionNow (spec 3.2), evaluated at each physics call.
+/// The one-iteration latch of Ip2.setCohesionNow (docs/model.md 3.2), evaluated at each physics call.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct CohesionLatch {
@@ -63,7 +63,7 @@ pub(super) struct SlotPhysics<'a> {
 
 impl SlotPhysics<'_> {
     /// Ip2 on the slots of `range` that need it, in container order: potential pairs within
-    /// detection distance (spec 1.2) get their physics and bonds to assign their cohesion (with
+    /// detection distance (docs/model.md 1.2) get their physics and bonds to assign their cohesion (with
     /// `all`, every real pair is visited). `cohesion_now` is asked at each call, as the
     /// setCohesionNow latch needs; `made_real(k)` is told of each pair made real.
     #[inline(always)]
@@ -201,7 +201,7 @@ impl SlotPhysics<'_> {
     }
 }
 
-/// Ip2 on slot k (spec 3): physics for a contact made now, cohesion where asked.
+/// Ip2 on slot k (docs/model.md 3): physics for a contact made now, cohesion where asked.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn pair_physics(

@@ -9,7 +9,7 @@ pub enum Bonds {
     #[default]
     None,
     /// Ig2.interactionDetectionFactor = Bo1.aabbEnlargeFactor = factor and setCohesionNow for
-    /// step 0; both factors back to 1 afterwards (spec 1.6).
+    /// step 0; both factors back to 1 afterwards (docs/model.md 1.6).
     DetectionFactor { factor: f64 },
     /// `createInteraction(a, b)` before step 0, at any distance, each made cohesive.
     /// `stress_free`: each bond's `unp` set so that it starts unloaded: `true` or

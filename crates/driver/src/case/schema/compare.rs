@@ -61,11 +61,11 @@ pub enum ClosedFormEntry {
     LocalDamping { formula: String },
     /// An unbonded pair at a fixed overlap, sphere 1 driven across the line of centres at v:
     /// the shear force grows by ks v dt alpha a step, alpha = (r1 + r2) / d being YADE's
-    /// ratchetting factor (spec 2.3), until it reaches Fn tan(phi), where it slides.
+    /// ratchetting factor (docs/model.md 2.3), until it reaches Fn tan(phi), where it slides.
     FrictionOnset { formula: String },
     /// A bonded pair at an overlap (Fn > 0), sphere 1 driven across the line of centres: the
     /// bond holds a shear force up to C r_min^2 + Fn tan(phi), then breaks in shear and carries
-    /// on, not erased, as a contact sliding at Fn tan(phi) (spec 4.3).
+    /// on, not erased, as a contact sliding at Fn tan(phi) (docs/model.md 4.3).
     BondedShearBreak { formula: String },
     /// A straight chain of bonded spheres, the first fixed, a constant force F along the chain
     /// on the last, brought to rest by local damping: every bond carries F, and the end moves

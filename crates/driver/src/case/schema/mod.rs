@@ -34,7 +34,7 @@ pub struct CaseFile {
     /// Free text, shown in reports.
     #[serde(default)]
     pub description: String,
-    /// CohFrictMat, with YADE's defaults (cohesions of -1 included: spec trap 2).
+    /// CohFrictMat, with YADE's defaults (cohesions of -1 included: docs/model.md, trap 2).
     pub materials: Vec<CohFrictMaterial>,
     /// An explicit sphere list, or else `specimen`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

@@ -94,7 +94,7 @@ impl Probe<'_> {
             stress: Probe::stress(stress_top, stress_bottom),
             stress_top,
             stress_bottom,
-            // Over all bodies, walls included (spec 6.4).
+            // Over all bodies, walls included (docs/model.md 6.4).
             coordination: 2.0 * real as f64 / (b.len() + sim.walls.len()) as f64,
             bonds_intact: intact as u64,
             bonds_broken: bonds_initial as i64 - intact as i64,

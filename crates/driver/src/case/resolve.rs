@@ -438,7 +438,9 @@ fn compare(f: &CompareEntry, n: usize, c: &mut Checker) -> ResolvedCompare {
         if !tolerances.contains_key(k) {
             let names: Vec<&str> = tolerances.keys().map(String::as_str).collect();
             c.fail(&format!("compare.tolerances.{k}"), v, &format!("one of the metrics: {}", names.join(", ")));
-        } else if super::tolerances::bound(k) == super::tolerances::Bound::AtLeast {
+        } else if super::tolerances::LoadingMetric::parse(k).map(|m| m.bound())
+            == Some(super::tolerances::Bound::AtLeast)
+        {
             // (The one such metric is a correlation.)
             if !(v.is_finite() && (-1.0..=1.0).contains(v)) {
                 c.fail(&format!("compare.tolerances.{k}"), v, "a correlation from -1 to 1");

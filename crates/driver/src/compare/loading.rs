@@ -3,7 +3,7 @@
 
 use super::rel_diff;
 use crate::case::schema::LoadingTest;
-use crate::case::tolerances::{bound, Bound};
+use crate::case::tolerances::{Bound, LoadingMetric};
 use crate::case::ResolvedLoading;
 use crate::error::DemparError;
 use crate::results::loading::{read_curve, read_events, read_summary, CurveRow, Event};
@@ -22,8 +22,16 @@ pub struct Metric {
 #[derive(Debug, Clone, Serialize)]
 pub struct CurveVerdict {
     pub pass: bool,
+    /// Every metric of `LoadingMetric::ALL`, by name (verdict.json's shape).
     pub metrics: BTreeMap<String, Metric>,
     pub failures: Vec<String>,
+}
+
+impl CurveVerdict {
+    /// One metric: `compare` computes every one, so it is always there.
+    pub fn metric(&self, m: LoadingMetric) -> &Metric {
+        &self.metrics[m.name()]
+    }
 }
 
 /// Stress at `strain` by linear interpolation on the loading order of the records.
@@ -179,7 +187,6 @@ pub fn compare(
     let (cr, cy) = (read_curve(&rust.join("curve.csv"))?, read_curve(&yade.join("curve.csv"))?);
     let (sr, sy) = (read_summary(rust)?, read_summary(yade)?);
     let (er, ey) = (read_events(&rust.join("events.csv"))?, read_events(&yade.join("events.csv"))?);
-    let mut m: BTreeMap<String, f64> = BTreeMap::new();
 
     let first_break = |c: &[CurveRow]| c.iter().position(|r| r.bonds_broken > 0).unwrap_or(c.len());
     let until = first_break(&cr).min(first_break(&cy)).min(cr.len()).min(cy.len());
@@ -190,15 +197,8 @@ pub fn compare(
             before = before.max(rel_diff(a, b));
         }
     }
-    m.insert("stress_before_first_break_rel_diff".into(), before);
-    m.insert("peak_stress_rel_err".into(), rel_diff(sr.peak_stress, sy.peak_stress));
-    m.insert("strain_at_peak_rel_err".into(), rel_diff(sr.strain_at_peak, sy.strain_at_peak));
-    m.insert("modulus_rel_err".into(), rel_diff(sr.initial_modulus, sy.initial_modulus));
     let scale = sy.peak_stress.abs();
-    m.insert("curve_distance_pre_peak".into(), curve_distance(&cr, &cy, 0.0, sy.strain_at_peak, scale));
     let end = cr.last().map(|r| r.strain).unwrap_or(0.0).min(cy.last().map(|r| r.strain).unwrap_or(0.0));
-    m.insert("curve_distance_post_peak".into(), curve_distance(&cr, &cy, sy.strain_at_peak, end, scale));
-    m.insert("energy_rel_err".into(), rel_diff(area_until(&cr, end), area_until(&cy, end)));
     // The records nearest each run's peak step, and the first and last.
     let at = |c: &[CurveRow], step: u64| c.iter().min_by_key(|r| r.step.abs_diff(step)).copied().unwrap_or_default();
     let (pr, py) = (at(&cr, sr.meta.peak.step), at(&cy, sy.meta.peak.step));
@@ -206,37 +206,56 @@ pub fn compare(
         |c: &[CurveRow]| c.first().copied().unwrap_or_default(),
         |c: &[CurveRow]| c.last().copied().unwrap_or_default(),
     );
-    m.insert("coordination_start_diff".into(), (first(&cr).coordination - first(&cy).coordination).abs());
-    m.insert("coordination_peak_diff".into(), (pr.coordination - py.coordination).abs());
-    m.insert("coordination_end_diff".into(), (last(&cr).coordination - last(&cy).coordination).abs());
-    m.insert("bonds_broken_at_peak_rel_diff".into(), rel_diff(pr.bonds_broken as f64, py.bonds_broken as f64));
     let share =
         |e: &[Event]| if e.is_empty() { 0.0 } else { e.iter().filter(|x| x.tension).count() as f64 / e.len() as f64 };
-    m.insert("tension_share_diff".into(), (share(&er) - share(&ey)).abs());
-    let (dr, dy) = density_maps(&er, &ey, 8);
-    m.insert("crack_map_correlation".into(), if er.is_empty() && ey.is_empty() { 1.0 } else { pearson(&dr, &dy) });
-    let (hr, hy) = (orientation_histogram(&er, 18), orientation_histogram(&ey, 18));
-    m.insert(
-        "orientation_histogram_distance".into(),
-        0.5 * hr.iter().zip(&hy).map(|(a, b)| (a - b).abs()).sum::<f64>(),
-    );
-    m.insert(
-        "main_crack_location_diff".into(),
-        (main_crack(&er, tension, lt.y_bottom, height) - main_crack(&ey, tension, lt.y_bottom, height)).abs(),
-    );
+    let value_of = |metric: LoadingMetric| -> f64 {
+        use LoadingMetric::*;
+        match metric {
+            StressBeforeFirstBreakRelDiff => before,
+            PeakStressRelErr => rel_diff(sr.peak_stress, sy.peak_stress),
+            StrainAtPeakRelErr => rel_diff(sr.strain_at_peak, sy.strain_at_peak),
+            ModulusRelErr => rel_diff(sr.initial_modulus, sy.initial_modulus),
+            CurveDistancePrePeak => curve_distance(&cr, &cy, 0.0, sy.strain_at_peak, scale),
+            CurveDistancePostPeak => curve_distance(&cr, &cy, sy.strain_at_peak, end, scale),
+            EnergyRelErr => rel_diff(area_until(&cr, end), area_until(&cy, end)),
+            CoordinationStartDiff => (first(&cr).coordination - first(&cy).coordination).abs(),
+            CoordinationPeakDiff => (pr.coordination - py.coordination).abs(),
+            CoordinationEndDiff => (last(&cr).coordination - last(&cy).coordination).abs(),
+            BondsBrokenAtPeakRelDiff => rel_diff(pr.bonds_broken as f64, py.bonds_broken as f64),
+            TensionShareDiff => (share(&er) - share(&ey)).abs(),
+            CrackMapCorrelation => {
+                let (dr, dy) = density_maps(&er, &ey, 8);
+                if er.is_empty() && ey.is_empty() {
+                    1.0
+                } else {
+                    pearson(&dr, &dy)
+                }
+            }
+            OrientationHistogramDistance => {
+                let (hr, hy) = (orientation_histogram(&er, 18), orientation_histogram(&ey, 18));
+                0.5 * hr.iter().zip(&hy).map(|(a, b)| (a - b).abs()).sum::<f64>()
+            }
+            MainCrackLocationDiff => {
+                (main_crack(&er, tension, lt.y_bottom, height) - main_crack(&ey, tension, lt.y_bottom, height)).abs()
+            }
+        }
+    };
+    // In the order of their names, as verdict.json has always listed them.
+    let m: BTreeMap<&'static str, (LoadingMetric, f64)> =
+        LoadingMetric::ALL.iter().map(|&k| (k.name(), (k, value_of(k)))).collect();
 
     let mut metrics = BTreeMap::new();
     let mut failures = Vec::new();
-    for (name, value) in m {
-        let t = tolerances[&name];
-        let pass = match bound(&name) {
+    for (name, (metric, value)) in m {
+        let t = tolerances[name];
+        let pass = match metric.bound() {
             Bound::AtLeast => value >= t,
             Bound::AtMost => value <= t,
         };
         if !pass {
             failures.push(format!("{name} = {value:.4e} (tolerance {t:e})"));
         }
-        metrics.insert(name, Metric { value, tolerance: t, pass });
+        metrics.insert(name.to_string(), Metric { value, tolerance: t, pass });
     }
     Ok(CurveVerdict { pass: failures.is_empty(), metrics, failures })
 }

@@ -3,7 +3,7 @@
 
 use super::maps::{events_until, fluctuation_svg, read_snap, specimen_svg, Picture};
 use super::plots::{esc, line_plot, COLORS};
-use crate::compare::verdict::CaseReport;
+use crate::compare::verdict::{CaseMetrics, CaseReport};
 use crate::results::loading::{read_curve, CurveRow};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -55,20 +55,17 @@ pub(super) fn loading_section(out: &Path, case: &CaseReport, yade_dir: &Path) ->
         s.push_str("</div>");
     }
     s.push_str(&fluctuations(&engines, "<h3>Displacement fluctuations (eq. 5)</h3>"));
-    if let Some(m) = &case.metrics {
+    if let Some(CaseMetrics::Loading(m)) = &case.metrics {
         s.push_str("<table><tr><th>metric</th><th>value</th><th>tolerance</th><th></th></tr>");
-        if let Some(obj) = m.as_object() {
-            for (k, v) in obj {
-                let pass = v["pass"].as_bool().unwrap_or(false);
-                let _ = write!(
-                    s,
-                    "<tr><td>{k}</td><td>{:.4e}</td><td>{:e}</td><td class={}>{}</td></tr>",
-                    v["value"].as_f64().unwrap_or(f64::NAN),
-                    v["tolerance"].as_f64().unwrap_or(f64::NAN),
-                    if pass { "ok" } else { "fail" },
-                    if pass { "pass" } else { "FAIL" }
-                );
-            }
+        for (k, v) in m {
+            let _ = write!(
+                s,
+                "<tr><td>{k}</td><td>{:.4e}</td><td>{:e}</td><td class={}>{}</td></tr>",
+                v.value,
+                v.tolerance,
+                if v.pass { "ok" } else { "fail" },
+                if v.pass { "pass" } else { "FAIL" }
+            );
         }
         s.push_str("</table>");
     }

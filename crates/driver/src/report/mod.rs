@@ -12,7 +12,8 @@ pub mod paper;
 pub mod plots;
 pub mod sweep;
 
-use crate::compare::verdict::Verdict;
+use crate::case::tolerances::LoadingMetric;
+use crate::compare::verdict::{CaseMetrics, KindName, Verdict};
 use crate::error::DemparError;
 use plots::esc;
 use std::fmt::Write as _;
@@ -36,17 +37,17 @@ pub fn write(
         "<table><tr><th>case</th><th>kind</th><th>pass</th><th>details</th><th>wall dempar / YADE (s)</th></tr>",
     );
     for c in &v.cases {
-        let details = match (&c.metrics, c.kind) {
-            (Some(m), "parity") => format!(
+        let details = match &c.metrics {
+            Some(CaseMetrics::Parity(p)) => format!(
                 "max_rel_force_diff {:e}, max_rel_position_diff {:e}, first divergent step {}",
-                m["max_rel_force_diff"].as_f64().unwrap_or(f64::NAN),
-                m["max_rel_position_diff"].as_f64().unwrap_or(f64::NAN),
-                m["first_divergent_step"].as_u64().map(|s| s.to_string()).unwrap_or_else(|| "none".into())
+                p.metrics.max_rel_force_diff,
+                p.metrics.max_rel_position_diff,
+                p.metrics.first_divergent_step.map(|s| s.to_string()).unwrap_or_else(|| "none".into())
             ),
-            (Some(m), _) => {
-                format!("peak stress rel. error {:e}", m["peak_stress_rel_err"]["value"].as_f64().unwrap_or(f64::NAN))
+            Some(CaseMetrics::Loading(m)) => {
+                format!("peak stress rel. error {:e}", m[LoadingMetric::PeakStressRelErr.name()].value)
             }
-            (None, _) => esc(c.error.as_deref().unwrap_or("")),
+            None => esc(c.error.as_deref().unwrap_or("")),
         };
         let wall = c.wall_s.as_ref().map(|w| format!("{:.2} / {:.2}", w.rust, w.yade)).unwrap_or_default();
         let _ = write!(
@@ -59,7 +60,7 @@ pub fn write(
         );
     }
     body.push_str("</table>");
-    for c in v.cases.iter().filter(|c| c.kind == "loading" && c.metrics.is_some()) {
+    for c in v.cases.iter().filter(|c| c.kind == KindName::Loading && c.metrics.is_some()) {
         body.push_str(&loading::loading_section(out, c, &yade_dir(&c.name)));
     }
     if let Some(sw) = &v.sweep {

@@ -20,7 +20,7 @@ pub mod validate;
 pub mod window;
 
 use crate::case::{build, CaseKind, ResolvedCase};
-use crate::compare::verdict::WallTimes;
+use crate::compare::verdict::{CaseMetrics, KindName, WallTimes};
 use crate::error::DemparError;
 use crate::fsutil::StagedDir;
 use crate::yade::{Template, YadeConfig};
@@ -33,13 +33,12 @@ pub enum YadeSide<'a> {
     Recorded(&'a Path),
 }
 
-/// A case compared: its verdict, the metrics behind it (as JSON, for the report), and both
-/// engines' stepping times.
+/// A case compared: its verdict, the metrics behind it, and both engines' stepping times.
 #[derive(Debug)]
 pub struct Comparison {
     pub pass: bool,
     pub failures: Vec<String>,
-    pub metrics: serde_json::Value,
+    pub metrics: CaseMetrics,
     pub wall_s: WallTimes,
 }
 
@@ -94,8 +93,8 @@ impl Default for RunOptions {
 /// One kind of run: how our engine runs it, how YADE's output is read back, how the two are
 /// compared, and what a recorded reference keeps.
 pub trait RunKind {
-    /// "parity" or "loading", as verdicts and reference stamps name it.
-    fn name(&self) -> &'static str;
+    /// Parity or loading, as verdicts and reference stamps name it.
+    fn name(&self) -> KindName;
     fn template(&self) -> &'static Template;
     /// Runs the case in our engine, writing its results into `dir`.
     fn run_ours(&self, case: &ResolvedCase, dir: &Path, opts: &RunOptions) -> Result<(), DemparError>;

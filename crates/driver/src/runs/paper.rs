@@ -339,12 +339,12 @@ fn as_yade_resumed(
 fn agree(case: &ResolvedCase, rust: &Path, yade: &Path) -> Result<Agreement, DemparError> {
     let lt = case.loading.as_ref().expect("a loading case");
     let v = crate::compare::loading::compare(rust, yade, lt, &case.compare.tolerances)?;
-    let metric = |k: &str| v.metrics.get(k).map(|m| m.value).unwrap_or(f64::NAN);
+    use crate::case::tolerances::LoadingMetric;
     let curve = |d: &Path| std::fs::read(d.join("curve.csv")).ok();
     Ok(Agreement {
         case: case.name.clone(),
-        peak_stress_rel_err: metric("peak_stress_rel_err"),
-        strain_at_peak_rel_err: metric("strain_at_peak_rel_err"),
+        peak_stress_rel_err: v.metric(LoadingMetric::PeakStressRelErr).value,
+        strain_at_peak_rel_err: v.metric(LoadingMetric::StrainAtPeakRelErr).value,
         curve_identical: curve(rust).is_some() && curve(rust) == curve(yade),
         pass: v.pass,
         yade_resumed_at: std::fs::read_to_string(yade.join("meta.json"))

@@ -3,12 +3,13 @@
 
 use super::{Comparison, RunKind, RunOptions, YadeSide};
 use crate::case::{build, ResolvedCase};
-use crate::compare::verdict::WallTimes;
+use crate::compare::verdict::{CaseMetrics, KindName, ParityReport, WallTimes};
 use crate::error::DemparError;
 use crate::results::references;
 use crate::results::trace::{Meta, Trace, TraceWriter, BODY_HEADER, IX_HEADER};
 use crate::yade::template::py_str;
 use crate::yade::Template;
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
@@ -91,8 +92,8 @@ fn write_closed_form_summary(case: &ResolvedCase, dir: &Path) -> Result<(), Demp
 pub struct Parity;
 
 impl RunKind for Parity {
-    fn name(&self) -> &'static str {
-        "parity"
+    fn name(&self) -> KindName {
+        KindName::Parity
     }
 
     fn template(&self) -> &'static Template {
@@ -129,10 +130,9 @@ impl RunKind for Parity {
             }
         };
         let (mut pass, mut failures) = (verdict.pass, verdict.failures);
-        let mut metrics = serde_json::to_value(&verdict.metrics).unwrap();
+        let mut metrics = ParityReport { metrics: verdict.metrics, closed_form: BTreeMap::new() };
         // The closed form, on our run (bit for bit YADE's when the trajectories agree) and on
         // a live YADE run's own trace.
-        let mut closed = serde_json::Map::new();
         for (engine, t) in [("rust", Some(&r)), ("yade", yade_trace.as_ref())] {
             let Some(cf) = t.and_then(|t| crate::compare::closed_form::evaluate(case, t)) else { continue };
             for (name, f) in cf.figures.iter().filter(|(_, f)| !f.pass) {
@@ -142,11 +142,9 @@ impl RunKind for Parity {
                 ));
             }
             pass &= cf.pass;
-            closed.insert(engine.into(), serde_json::to_value(&cf).unwrap());
+            metrics.closed_form.insert(engine, cf);
         }
-        if !closed.is_empty() {
-            metrics["closed_form"] = serde_json::Value::Object(closed);
-        }
+        let metrics = CaseMetrics::Parity(metrics);
         Ok(Comparison { pass, failures, metrics, wall_s: WallTimes { rust: r.meta.wall_s, yade: yade_wall } })
     }
 

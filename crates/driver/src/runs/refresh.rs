@@ -37,7 +37,7 @@ fn record_one(
 ) -> Result<Refreshed, DemparError> {
     let before = references::find(c, root).ok().map(|(dir, _)| Recorded::read(&dir));
     let kind = kind_of(c);
-    let dir = references::record(c, kind.name(), root, version, |into| kind.record(c, from, into))?;
+    let dir = references::record(c, kind.name().as_str(), root, version, |into| kind.record(c, from, into))?;
     let change = match before {
         None => "new (or was stale)".to_string(),
         Some(old) => old.change_to(&Recorded::read(&dir)),

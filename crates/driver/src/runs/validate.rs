@@ -3,8 +3,9 @@
 //! in the output directory.
 
 use super::{kind_of, run_ours, run_yade, RunOptions, YadeSide};
+use crate::case::tolerances::LoadingMetric;
 use crate::case::{self, ResolvedCase};
-use crate::compare::verdict::{CaseReport, SweepVerdict, Verdict, YadeInfo};
+use crate::compare::verdict::{CaseMetrics, CaseReport, SweepVerdict, Verdict, YadeInfo};
 use crate::error::DemparError;
 use crate::fsutil;
 use crate::yade::YadeConfig;
@@ -120,29 +121,32 @@ pub fn print_table(v: &Verdict) {
         } else {
             "FAIL"
         };
-        let detail = match (&c.metrics, c.kind) {
-            (Some(m), "parity") => format!(
-                "max_rel_F {:.3e}  max_rel_pos {:.3e}  first_div {}  first break ours/YADE {}/{}{}",
-                m["max_rel_force_diff"].as_f64().unwrap_or(f64::NAN),
-                m["max_rel_position_diff"].as_f64().unwrap_or(f64::NAN),
-                fmt_opt(m["first_divergent_step"].as_u64()),
-                fmt_opt(m["first_break_step"]["rust"].as_u64()),
-                fmt_opt(m["first_break_step"]["yade"].as_u64()),
-                match m["closed_form"]["rust"]["check"].as_str() {
-                    Some(check) => format!(
-                        "  closed form {check}: {}",
-                        if m["closed_form"]["rust"]["pass"] == true { "ok" } else { "FAILS" }
-                    ),
-                    None => String::new(),
-                }
-            ),
-            (Some(m), _) => format!(
-                "peak_stress_rel_err {:.2e}  modulus_rel_err {:.2e}  crack_map_correlation {:.3}",
-                m["peak_stress_rel_err"]["value"].as_f64().unwrap_or(f64::NAN),
-                m["modulus_rel_err"]["value"].as_f64().unwrap_or(f64::NAN),
-                m["crack_map_correlation"]["value"].as_f64().unwrap_or(f64::NAN),
-            ),
-            (None, _) => String::new(),
+        let detail = match &c.metrics {
+            Some(CaseMetrics::Parity(p)) => {
+                let m = &p.metrics;
+                format!(
+                    "max_rel_F {:.3e}  max_rel_pos {:.3e}  first_div {}  first break ours/YADE {}/{}{}",
+                    m.max_rel_force_diff,
+                    m.max_rel_position_diff,
+                    fmt_opt(m.first_divergent_step),
+                    fmt_opt(m.first_break_step.rust),
+                    fmt_opt(m.first_break_step.yade),
+                    match p.closed_form.get("rust") {
+                        Some(cf) => format!("  closed form {}: {}", cf.check, if cf.pass { "ok" } else { "FAILS" }),
+                        None => String::new(),
+                    }
+                )
+            }
+            Some(CaseMetrics::Loading(m)) => {
+                let value = |k: LoadingMetric| m[k.name()].value;
+                format!(
+                    "peak_stress_rel_err {:.2e}  modulus_rel_err {:.2e}  crack_map_correlation {:.3}",
+                    value(LoadingMetric::PeakStressRelErr),
+                    value(LoadingMetric::ModulusRelErr),
+                    value(LoadingMetric::CrackMapCorrelation),
+                )
+            }
+            None => String::new(),
         };
         println!("{:<34} {:>5} {:>8}  {detail}", c.name, status, c.kind);
         for f in &c.failures {

@@ -12,7 +12,7 @@ pub mod step_digest;
 use super::checkpoint;
 use super::{Comparison, RunKind, RunOptions, WindowRun, YadeSide};
 use crate::case::{build, ResolvedCase, ResolvedLoading};
-use crate::compare::verdict::WallTimes;
+use crate::compare::verdict::{CaseMetrics, KindName, WallTimes};
 use crate::error::DemparError;
 use crate::fsutil::write_atomic;
 use crate::results::float::repr;
@@ -30,8 +30,8 @@ use std::time::Instant;
 pub struct Loading<'a>(pub &'a ResolvedLoading);
 
 impl RunKind for Loading<'_> {
-    fn name(&self) -> &'static str {
-        "loading"
+    fn name(&self) -> KindName {
+        KindName::Loading
     }
 
     fn template(&self) -> &'static Template {
@@ -64,7 +64,7 @@ impl RunKind for Loading<'_> {
         Ok(Comparison {
             pass: v.pass,
             failures: v.failures,
-            metrics: serde_json::to_value(&v.metrics).unwrap(),
+            metrics: CaseMetrics::Loading(v.metrics),
             wall_s: WallTimes { rust: super::wall_s(rust), yade: super::wall_s(yade_dir) },
         })
     }

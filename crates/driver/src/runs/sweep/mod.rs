@@ -9,7 +9,7 @@ pub use super::params::{apply, parse_engines, parse_param, Param, ParamSpec, PAR
 use super::matrix;
 use super::params::{setting, Setting};
 use crate::case::schema::{CaseFile, TimeStep};
-use crate::case::tolerances::default_tolerances;
+use crate::case::tolerances::{default_tolerances, LoadingMetric};
 use crate::case::{ResolvedCase, ResolvedLoading};
 use crate::error::DemparError;
 use crate::fsutil::{self, StagedDir};
@@ -35,12 +35,12 @@ fn measure(p: &mut Point, run: &Path, reference: &Path, lt: &ResolvedLoading) ->
     p.peak_stress = finite(s.peak_stress);
     p.strain_at_peak = finite(s.strain_at_peak);
     let v = crate::compare::loading::compare(run, reference, lt, &default_tolerances())?;
-    let metric = |k: &str| v.metrics.get(k).and_then(|m| finite(m.value));
-    p.peak_stress_rel_err = metric("peak_stress_rel_err");
-    p.strain_at_peak_rel_err = metric("strain_at_peak_rel_err");
-    p.modulus_rel_err = metric("modulus_rel_err");
-    p.curve_distance_pre_peak = metric("curve_distance_pre_peak");
-    p.curve_distance_post_peak = metric("curve_distance_post_peak");
+    let metric = |m: LoadingMetric| finite(v.metric(m).value);
+    p.peak_stress_rel_err = metric(LoadingMetric::PeakStressRelErr);
+    p.strain_at_peak_rel_err = metric(LoadingMetric::StrainAtPeakRelErr);
+    p.modulus_rel_err = metric(LoadingMetric::ModulusRelErr);
+    p.curve_distance_pre_peak = metric(LoadingMetric::CurveDistancePrePeak);
+    p.curve_distance_post_peak = metric(LoadingMetric::CurveDistancePostPeak);
     let (c, cr) = (read_curve(&run.join("curve.csv"))?, read_curve(&reference.join("curve.csv"))?);
     let end = c.last().map(|x| x.strain).unwrap_or(0.0).min(cr.last().map(|x| x.strain).unwrap_or(0.0));
     p.curve_distance = finite(crate::compare::loading::curve_distance(&c, &cr, 0.0, end, r.peak_stress.abs()));

@@ -91,7 +91,7 @@ fn yade_script_error_exits_3_with_the_tail_of_its_stderr() {
     let d = tempfile::tempdir().unwrap();
     let p = case_file(d.path(), CASE);
     let scripts =
-        edited_template(d.path(), "ts = case['time_step']", "raise RuntimeError('deliberate failure')\nts = 0");
+        edited_template(d.path(), "O.dt = seconds(case['time_step'])", "raise RuntimeError('deliberate failure')");
     validate(&p, &d.path().join("out"))
         .arg("--yade-scripts")
         .arg(&scripts)
@@ -108,7 +108,7 @@ fn yade_past_its_timeout_is_killed_and_exits_3() {
     }
     let d = tempfile::tempdir().unwrap();
     let p = case_file(d.path(), CASE);
-    let scripts = edited_template(d.path(), "ts = case['time_step']", "time.sleep(60)\nts = case['time_step']");
+    let scripts = edited_template(d.path(), "O.dt = seconds(case['time_step'])", "time.sleep(60)\nO.dt = seconds(case['time_step'])");
     let t0 = std::time::Instant::now();
     validate(&p, &d.path().join("out"))
         .args(["--yade-scripts", scripts.to_str().unwrap(), "--yade-timeout", "3"])

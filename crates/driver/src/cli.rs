@@ -178,6 +178,9 @@ pub enum Cmd {
         /// Where the recorded YADE references are written.
         #[arg(long, default_value = "fixtures/reference")]
         references: PathBuf,
+        /// YADE runs at a time, each on one thread (default: the number of cores).
+        #[arg(long)]
+        jobs: Option<usize>,
         #[command(flatten)]
         yade_args: YadeArgs,
     },

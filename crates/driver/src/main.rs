@@ -75,8 +75,9 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
         Cmd::Bench { case, steps, threads, savings, repeat, out, json, yade_args, .. } => {
             bench_cmd(&case, steps.unwrap_or(0), threads, savings, repeat, &out, json, &yade_args)
         }
-        Cmd::RefreshReferences { cases, from_matrix, references, yade_args } => {
-            refresh_cmd(&cases, from_matrix.as_deref(), &references, &yade_args)
+        Cmd::RefreshReferences { cases, from_matrix, references, jobs, yade_args } => {
+            let jobs = jobs.unwrap_or_else(cli::cores);
+            refresh_cmd(&cases, from_matrix.as_deref(), &references, jobs, &yade_args)
         }
         Cmd::Run { case, engine, out, quiet, threads, max_output, as_yade_resumed_at, save_state_at, yade_args } => {
             let ours = RunFlags { quiet, threads, max_output, as_yade_resumed_at, save_state_at };
@@ -205,6 +206,7 @@ fn refresh_cmd(
     cases: &[PathBuf],
     from_matrix: Option<&Path>,
     references: &Path,
+    jobs: usize,
     yade_args: &YadeArgs,
 ) -> Result<Outcome, DemparError> {
     match (from_matrix, cases.is_empty()) {
@@ -229,7 +231,7 @@ fn refresh_cmd(
         (None, false) => {
             let mut cfg = yade_config(yade_args)?;
             cfg.progress = true;
-            runs::refresh::refresh(&cfg, cases, references)?
+            runs::refresh::refresh(&cfg, cases, references, jobs)?
         }
     };
     Ok(Outcome::Pass)

@@ -14,16 +14,40 @@ pub struct Refreshed {
     pub change: String,
 }
 
-pub fn refresh(cfg: &YadeConfig, cases: &[PathBuf], root: &Path) -> Result<Vec<Refreshed>, DemparError> {
+/// Runs each case in YADE, `jobs` at a time (each YADE on one thread, the reproducible setting,
+/// so the references do not depend on `jobs`), then records them in the order of the cases. The
+/// first case that fails, in that order, is the error; no case starts after a failure.
+pub fn refresh(cfg: &YadeConfig, cases: &[PathBuf], root: &Path, jobs: usize) -> Result<Vec<Refreshed>, DemparError> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
     let version = cfg.version()?;
     let files = collect_cases(cases)?;
+    let resolved = files.iter().map(|f| crate::case::load(f)).collect::<Result<Vec<_>, _>>()?;
     let work = tempfile::tempdir().map_err(|e| DemparError::Output(format!("temporary directory: {e}")))?;
+    let (next, failed) = (AtomicUsize::new(0), AtomicBool::new(false));
+    let results: Vec<std::sync::Mutex<Option<Result<(), DemparError>>>> =
+        resolved.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|s| {
+        for _ in 0..jobs.clamp(1, resolved.len().max(1)) {
+            s.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::SeqCst);
+                if k >= resolved.len() || failed.load(Ordering::SeqCst) {
+                    break;
+                }
+                let c = &resolved[k];
+                let r = run_yade(cfg, c, &work.path().join(&c.name));
+                failed.fetch_or(r.is_err(), Ordering::SeqCst);
+                *results[k].lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
+            });
+        }
+    });
     let mut out = Vec::new();
-    for f in files {
-        let c = crate::case::load(&f)?;
-        let d = work.path().join(&c.name);
-        run_yade(cfg, &c, &d)?;
-        out.push(record_one(&c, &d, root, &version)?);
+    for (c, r) in resolved.iter().zip(results) {
+        match r.into_inner().unwrap_or_else(|p| p.into_inner()) {
+            Some(Ok(())) => out.push(record_one(c, &work.path().join(&c.name), root, &version)?),
+            Some(Err(e)) => return Err(e),
+            // Not started: an earlier case failed (its error comes first in this order).
+            None => continue,
+        }
     }
     Ok(out)
 }

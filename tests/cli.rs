@@ -108,7 +108,11 @@ fn yade_past_its_timeout_is_killed_and_exits_3() {
     }
     let d = tempfile::tempdir().unwrap();
     let p = case_file(d.path(), CASE);
-    let scripts = edited_template(d.path(), "O.dt = seconds(case['time_step'])", "time.sleep(60)\nO.dt = seconds(case['time_step'])");
+    let scripts = edited_template(
+        d.path(),
+        "O.dt = seconds(case['time_step'])",
+        "time.sleep(60)\nO.dt = seconds(case['time_step'])",
+    );
     let t0 = std::time::Instant::now();
     validate(&p, &d.path().join("out"))
         .args(["--yade-scripts", scripts.to_str().unwrap(), "--yade-timeout", "3"])

@@ -87,6 +87,24 @@ fn each_bad_value_names_file_field_and_value() {
             with(r#""steps": 10"#, r#""steps": 10, "bonds": {"method": "detection_factor", "factor": 0.5}"#),
             "bonds.factor = 0.5",
         ),
+        (
+            with(r#""steps": 10"#, r#""steps": 10, "density_scaling": {"target_dt": {"absolute": 0}}"#),
+            "density_scaling.target_dt.absolute = 0",
+        ),
+        (
+            with(
+                r#""steps": 10"#,
+                r#""steps": 10, "density_scaling": {"target_dt": {"p_wave_factor": 2}, "update_interval": 0}"#,
+            ),
+            "density_scaling.update_interval = 0",
+        ),
+        (
+            with(
+                r#""steps": 10"#,
+                r#""steps": 10, "density_scaling": {"target_dt": {"p_wave_factor": 2}, "safety_coefficient": -1}"#,
+            ),
+            "density_scaling.safety_coefficient = -1",
+        ),
     ];
     for (text, expected) in cases {
         let e = load_str(&text).unwrap_err();

@@ -155,15 +155,9 @@ pub fn apply(file: &mut CaseFile, param: Param, v: f64, source: &Path) -> Result
         Param::TargetDtFactor => {
             // The stepper's other attributes as the case has them, else YADE's defaults; the
             // steps are a bound, and a larger step needs fewer of them.
-            file.density_scaling = (v > 0.0).then(|| DensityScalingEntry {
-                target_dt: TimeStep::PWaveFactor(v),
-                ..file.density_scaling.unwrap_or(DensityScalingEntry {
-                    target_dt: TimeStep::PWaveFactor(v),
-                    safety_coefficient: 0.8,
-                    update_interval: 1,
-                    max_dt: None,
-                })
-            });
+            let target_dt = TimeStep::PWaveFactor(v);
+            let kept = file.density_scaling.unwrap_or(DensityScalingEntry::with_target(target_dt));
+            file.density_scaling = (v > 0.0).then_some(DensityScalingEntry { target_dt, ..kept });
             return Ok(());
         }
         Param::Seed => match file.specimen.as_mut().and_then(|s| s.generate.as_mut()) {

@@ -158,7 +158,10 @@ impl<'de> Deserialize<'de> for TimeStep {
 }
 
 fn default_safety() -> f64 {
-    0.8
+    dempar_engine::density_scaling::DensityScaling::with_target(1.0).safety_coefficient
+}
+fn default_update_interval() -> u64 {
+    dempar_engine::density_scaling::DensityScaling::with_target(1.0).update_interval
 }
 
 /// GlobalStiffnessTimeStepper's attributes with `densityScaling=True` (YADE's defaults).
@@ -172,11 +175,23 @@ pub struct DensityScalingEntry {
     #[serde(default = "default_safety")]
     pub safety_coefficient: f64,
     /// timeStepUpdateInterval: the stepper runs at steps 0 and 1 and every this many steps.
-    #[serde(default = "default_interval")]
+    #[serde(default = "default_update_interval")]
     pub update_interval: u64,
     /// maxDt (s); absent: no bound.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_dt: Option<f64>,
+}
+
+impl DensityScalingEntry {
+    /// The stepper at `target_dt` with YADE's defaults for the rest.
+    pub fn with_target(target_dt: TimeStep) -> Self {
+        DensityScalingEntry {
+            target_dt,
+            safety_coefficient: default_safety(),
+            update_interval: default_update_interval(),
+            max_dt: None,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]

@@ -401,6 +401,7 @@ fn meaningless_option_values_are_refused_naming_the_option() {
     for (args, what) in [
         ("run x.json --engine rust --out o --max-output nan", "--max-output"),
         ("validate x.json --out o --max-output nan", "--max-output"),
+        ("validate x.json --out o --jobs 0", "--jobs"),
         ("matrix x.json --out o --jobs 0", "--jobs"),
         ("paper --out o --jobs 0", "--jobs"),
         ("sweep x.json --param damping=0.1,0.2 --out o --jobs 0", "--jobs"),
@@ -414,6 +415,23 @@ fn meaningless_option_values_are_refused_naming_the_option() {
             .code(2)
             .stderr(predicate::str::contains(format!("for '{what} <")).and(predicate::str::contains("expected")));
     }
+}
+
+/// References are recorded from YADE's own runs: asked of a validation against recorded ones,
+/// it is the user's mistake, before anything runs.
+#[test]
+fn recording_references_without_live_yade_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    dempar()
+        .current_dir(repo())
+        .args(["validate", "fixtures/cases/unit/b-bonded-tension-break.json", "--yade", "recorded", "--out"])
+        .arg(d.path().join("o"))
+        .arg("--record-references")
+        .arg(d.path().join("refs"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--record-references needs live YADE"));
+    assert!(!d.path().join("refs").exists() && !d.path().join("o").exists());
 }
 
 /// A run stopped by its strain limit before the loading branch has two records to fit gives no
@@ -482,7 +500,8 @@ fn the_case_field_table_is_current() {
 
 /// `bench --end-to-end`: a loading case whole in both engines (the same test, bit for bit:
 /// the same curve and steps), each with its wall time, CPU time and peak memory; a parity case
-/// has no stop to run to (exit 2).
+/// has no stop to run to (exit 2). The case is the small compression with density scaling:
+/// past its peak in 10,020 steps (YADE's 9 s, where tension-2d's 39,540 took a minute).
 #[test]
 fn bench_end_to_end_runs_a_loading_case_whole_in_both_engines() {
     if !need_yade("bench_end_to_end_runs_a_loading_case_whole_in_both_engines") {
@@ -491,7 +510,7 @@ fn bench_end_to_end_runs_a_loading_case_whole_in_both_engines() {
     let d = tempfile::tempdir().unwrap();
     let a = dempar()
         .current_dir(repo())
-        .args(["bench", "fixtures/cases/small/tension-2d.json", "--end-to-end", "--json", "--out"])
+        .args(["bench", "fixtures/cases/small/compression-2d-density-scaling.json", "--end-to-end", "--json", "--out"])
         .arg(d.path())
         .assert()
         .code(0);

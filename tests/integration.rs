@@ -17,7 +17,6 @@ mod lattice_spec;
 mod loading;
 mod matrix;
 mod paper;
-mod parity_yade;
 mod parser_properties;
 mod references;
 mod reliability;

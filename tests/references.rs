@@ -1,5 +1,7 @@
 //! Recorded YADE references: a verdict without YADE, stale references refused, and (with YADE)
-//! the recorded references still equal to a fresh YADE run.
+//! one live pass over every CI case: our engine bit for bit with YADE 2023.02a, and the recorded
+//! references still equal to YADE's runs (this is also the walking skeleton's acceptance test:
+//! every unit case, the 45-sphere lattice and the small generated specimens agree at every step).
 
 use crate::common;
 use common::*;
@@ -110,28 +112,146 @@ fn a_stale_or_missing_reference_is_an_error() {
         .stderr(predicate::str::contains("no recorded YADE reference"));
 }
 
+/// With live YADE, one pass over every CI case serves two checks, one YADE run per case:
+/// `validate --yade live` finds our engine's runs the same bits as YADE's (parity cases step by
+/// step, with the same trace text byte for byte; loading cases with every metric exact), and
+/// `--record-references` records those same YADE runs, which must equal the committed
+/// references file for file: the committed references are what YADE 2023.02a gives today.
 #[test]
-fn recorded_references_still_match_a_fresh_yade_run() {
-    if !need_yade("recorded_references_still_match_a_fresh_yade_run") {
+fn live_yade_agrees_with_ours_and_with_the_recorded_references() {
+    if !need_yade("live_yade_agrees_with_ours_and_with_the_recorded_references") {
         return;
     }
-    let fresh = tempfile::tempdir().unwrap();
-    dempar()
+    let (out, fresh) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let assert = dempar()
         .current_dir(repo())
-        .arg("refresh-references")
+        .arg("validate")
         .args(ALL)
-        .arg("--references")
+        .args(["--yade", "live", "--jobs", "2", "--json", "--record-references"])
         .arg(fresh.path())
-        .assert()
-        .code(0);
-    let committed = repo().join("fixtures/reference");
-    // A reference for every case of ALL, no more, no fewer.
+        .arg("--out")
+        .arg(out.path())
+        .assert();
+    let stdout = String::from_utf8_lossy(&assert.get_output().stdout).to_string();
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{e}: {stdout}"));
+    let on_disk: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("verdict.json")).unwrap()).unwrap();
+    assert_eq!(v, on_disk);
+    assert_eq!(v["yade"]["version"], "2023.02a");
+    assert_eq!(v["yade"]["mode"], "live");
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), all_cases(), "a verdict row per case file");
+    let parity: Vec<&serde_json::Value> = cases.iter().filter(|c| c["kind"] == "parity").collect();
+    assert!(parity.len() >= 13, "{} parity cases", parity.len());
+    for c in &parity {
+        let name = c["name"].as_str().unwrap();
+        let m = &c["metrics"];
+        // Steps were compared: all those recorded, and more than the starting state.
+        let dir = out.path().join(name);
+        let recorded = dempar::results::trace::Trace::read(&dir.join("rust")).unwrap().steps.len();
+        assert!(recorded >= 2, "{name}: {recorded} steps recorded");
+        assert_eq!(m["steps_compared"].as_u64(), Some(recorded as u64), "{name}");
+        assert_eq!(c["pass"], true, "{name}: {c}");
+        assert_eq!(m["max_rel_force_diff"], 0.0, "{name}");
+        assert_eq!(m["max_rel_position_diff"], 0.0, "{name}");
+        assert!(m["first_divergent_step"].is_null(), "{name}");
+        // The same numbers are the same text: both engines write Python's repr, zeros unsigned.
+        for file in ["bodies.csv", "interactions.csv"] {
+            let (ours, yade) = (dir.join("rust").join(file), dir.join("yade").join(file));
+            assert!(
+                std::fs::read(&ours).unwrap() == std::fs::read(&yade).unwrap(),
+                "{name}: {file} differs as text from YADE's"
+            );
+        }
+    }
+    let lattice = cases.iter().find(|c| c["name"] == "lattice-45").unwrap();
+    assert_eq!(lattice["metrics"]["first_break_step"]["yade"], 164);
+    assert_eq!(lattice["metrics"]["first_break_step"]["rust"], 164);
+    assert_eq!(lattice["metrics"]["boundary_stress_max_rel_diff"], 0.0);
+    // The generated specimens stand still in both engines: bonded stress-free, nothing moves.
+    for name in ["standstill-2d", "standstill-3d", "standstill-2d-itz"] {
+        let c = cases.iter().find(|c| c["name"] == name).unwrap();
+        assert!(c["metrics"]["first_break_step"]["yade"].is_null(), "{name}: a bond broke");
+        for engine in ["rust", "yade"] {
+            let (ke, bonds) = standstill(&out.path().join(name).join(engine));
+            assert_eq!(ke, 0.0, "{name} {engine}: kinetic energy");
+            assert!(bonds > 500, "{name} {engine}: {bonds} bonds");
+        }
+    }
+    for c in cases.iter().filter(|c| c["kind"] == "loading") {
+        assert_eq!(c["pass"], true, "{}: {c}", c["name"]);
+        for m in ["peak_stress_rel_err", "strain_at_peak_rel_err", "modulus_rel_err", "coordination_start_diff"] {
+            assert_eq!(c["metrics"][m]["value"], 0.0, "{}: {m}", c["name"]);
+        }
+    }
+    assert_eq!(v["pass"], true);
+    assert.code(0);
+
+    // The YADE runs recorded: a reference for every case of ALL, no more, no fewer, each equal
+    // to the committed one.
     let mut names: Vec<String> = std::fs::read_dir(fresh.path())
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names, case_stems(), "the refresh's references against the case files");
+    assert_eq!(names, case_stems(), "the recorded references against the case files");
+    let n = same_as_committed(fresh.path(), &names);
+    assert!(n >= all_cases() * 2, "{n} files compared");
+}
+
+/// `refresh-references` itself (YADE run again, two cases at a time), on a parity case, one that
+/// breaks a bond and the shortest small loading case: the same references as committed, each
+/// said to be unchanged.
+#[test]
+fn refresh_references_records_what_yade_gives_and_says_what_changed() {
+    if !need_yade("refresh_references_records_what_yade_gives_and_says_what_changed") {
+        return;
+    }
+    let fresh = tempfile::tempdir().unwrap();
+    let names = ["a-bonded-compression", "b-bonded-tension-break", "compression-2d-density-scaling"];
+    // A stale copy of one of them first: the refresh replaces it and says so.
+    let stale = fresh.path().join(names[0]);
+    std::fs::create_dir_all(&stale).unwrap();
+    std::fs::write(stale.join("stamp.json"), "{}").unwrap();
+    let a = dempar()
+        .current_dir(repo())
+        .args(["refresh-references", "--jobs", "2", "--references"])
+        .arg(fresh.path())
+        .args([
+            "fixtures/cases/unit/a-bonded-compression.json",
+            "fixtures/cases/unit/b-bonded-tension-break.json",
+            "fixtures/cases/small/compression-2d-density-scaling.json",
+        ])
+        .assert()
+        .code(0);
+    let stdout = String::from_utf8_lossy(&a.get_output().stdout).to_string();
+    let said: Vec<&str> = stdout.lines().collect();
+    assert_eq!(said.len(), 3, "one line per case, in their order: {stdout}");
+    for (line, name) in said.iter().zip(names) {
+        assert!(line.starts_with(&format!("{name}: ")) && line.ends_with(" (new (or was stale))"), "{line}");
+    }
+    let files = same_as_committed(fresh.path(), &names.map(String::from));
+    assert_eq!(files, 2 + 2 + 2 + dempar::results::references::LOADING_FILES.len());
+    // Again into the same directory: the same run, said to be unchanged.
+    let a = dempar()
+        .current_dir(repo())
+        .args(["refresh-references", "--references"])
+        .arg(fresh.path())
+        .arg("fixtures/cases/unit/b-bonded-tension-break.json")
+        .assert()
+        .code(0);
+    let stdout = String::from_utf8_lossy(&a.get_output().stdout).to_string();
+    let line = stdout.trim_end();
+    assert!(
+        line.starts_with("b-bonded-tension-break: ") && line.ends_with(" (unchanged)") && !line.contains('\n'),
+        "{stdout}"
+    );
+}
+
+/// Compares each reference in `fresh` with the committed one, file by file (the wall times
+/// aside); returns how many files were compared.
+fn same_as_committed(fresh: &std::path::Path, names: &[String]) -> usize {
+    let committed = repo().join("fixtures/reference");
     let json = |path: &std::path::Path, volatile: &[&str]| {
         let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -141,8 +261,8 @@ fn recorded_references_still_match_a_fresh_yade_run() {
         v
     };
     let mut n = 0;
-    for name in &names {
-        let (a, b) = (fresh.path().join(name), committed.join(name));
+    for name in names {
+        let (a, b) = (fresh.join(name), committed.join(name));
         let kind = json(&a.join("stamp.json"), &[])["kind"].as_str().unwrap().to_string();
         let files: Vec<&str> = match kind.as_str() {
             "parity" => vec!["stamp.json", "trace-digests.json"],
@@ -173,7 +293,27 @@ fn recorded_references_still_match_a_fresh_yade_run() {
             n += 1;
         }
     }
-    assert!(n >= all_cases() * 2, "{n} files compared");
+    n
+}
+
+/// Largest kinetic energy over the recorded steps, and the bonds intact at the last one.
+fn standstill(dir: &std::path::Path) -> (f64, usize) {
+    let t = dempar::results::trace::Trace::read(dir).unwrap();
+    let mut max_ke = 0.0f64;
+    for s in &t.steps {
+        let ke: f64 = s
+            .bodies
+            .iter()
+            .map(|b| {
+                let (m, i) = (t.meta.mass[b.id as usize], t.meta.inertia[b.id as usize]);
+                let sq = |k: usize| b.v[k] * b.v[k] + b.v[k + 1] * b.v[k + 1] + b.v[k + 2] * b.v[k + 2];
+                0.5 * m * sq(3) + 0.5 * i * sq(6)
+            })
+            .sum();
+        max_ke = max_ke.max(ke);
+    }
+    let last = t.steps.last().unwrap();
+    (max_ke, last.interactions.iter().filter(|r| r.cohesive).count())
 }
 
 /// The names of the case files in ALL (a case's reference is named after its file), sorted.

@@ -88,6 +88,14 @@ pub enum Cmd {
         /// Our engine's threads (the results are the same on any number; YADE -j1).
         #[arg(long, default_value_t = 1, value_parser = at_least_one_thread)]
         threads: usize,
+        /// Cases at a time, each with YADE on one thread (default: the number of cores); the
+        /// verdict is the same, in the cases' order.
+        #[arg(long, value_parser = at_least_one_job)]
+        jobs: Option<usize>,
+        /// With live YADE: also record each YADE run as its case's reference in DIR, as
+        /// `refresh-references --references DIR` would, without running YADE a second time.
+        #[arg(long, value_name = "DIR")]
+        record_references: Option<PathBuf>,
         #[command(flatten)]
         yade_args: YadeArgs,
     },

@@ -58,8 +58,33 @@ fn main() -> ExitCode {
 fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
     dempar::interrupt::install();
     match cli.command {
-        Cmd::Validate { cases, out, yade, json, sweep, references, max_output, threads, yade_args } => {
-            validate_cmd(&cases, &out, yade, json, sweep.as_deref(), &references, max_output, threads, &yade_args)
+        Cmd::Validate {
+            cases,
+            out,
+            yade,
+            json,
+            sweep,
+            references,
+            max_output,
+            threads,
+            jobs,
+            record_references,
+            yade_args,
+        } => {
+            let cfg = yade_config(&yade_args)?;
+            let req = validate::Request {
+                paths: &cases,
+                out: &out,
+                mode: yade,
+                cfg: &cfg,
+                references: &references,
+                sweep: sweep.as_deref(),
+                max_output,
+                threads,
+                jobs: jobs.unwrap_or_else(cli::cores),
+                record: record_references.as_deref(),
+            };
+            validate_cmd(&req, json)
         }
         Cmd::Sweep { case, param, out, engines, reference_dt_factor, json, runner, yade_args } => {
             let run = runner.options(1, true, false, !json);
@@ -211,7 +236,7 @@ fn refresh_cmd(
 ) -> Result<Outcome, DemparError> {
     match (from_matrix, cases.is_empty()) {
         (Some(m), true) => {
-            let (done, unfinished) = runs::refresh::record_from_matrix(m, references)?;
+            let (done, unfinished) = runs::refresh::record_from_matrix(m, references, &|r| println!("{r}"))?;
             if !unfinished.is_empty() {
                 // Recorded what had finished; the rest is not a pass.
                 return Err(DemparError::Input(format!(
@@ -222,7 +247,6 @@ fn refresh_cmd(
                     unfinished.join(", ")
                 )));
             }
-            done
         }
         (Some(_), false) => {
             return Err(DemparError::Input("refresh-references: give cases or --from-matrix, not both".into()))
@@ -231,9 +255,9 @@ fn refresh_cmd(
         (None, false) => {
             let mut cfg = yade_config(yade_args)?;
             cfg.progress = true;
-            runs::refresh::refresh(&cfg, cases, references, jobs)?
+            runs::refresh::refresh(&cfg, cases, references, jobs, &|r| println!("{r}"))?;
         }
-    };
+    }
     Ok(Outcome::Pass)
 }
 
@@ -323,20 +347,9 @@ fn print_json<T: serde::Serialize>(v: &T) {
     println!("{}", serde_json::to_string_pretty(v).unwrap());
 }
 
-#[allow(clippy::too_many_arguments)]
-fn validate_cmd(
-    cases: &[PathBuf],
-    out: &Path,
-    mode: validate::YadeMode,
-    json: bool,
-    sweep: Option<&Path>,
-    references: &Path,
-    max_output: f64,
-    threads: usize,
-    yade_args: &YadeArgs,
-) -> Result<Outcome, DemparError> {
-    let cfg = yade_config(yade_args)?;
-    let (verdict, engine_failed) = validate::validate(cases, out, mode, &cfg, references, sweep, max_output, threads)?;
+fn validate_cmd(req: &validate::Request<'_>, json: bool) -> Result<Outcome, DemparError> {
+    let (verdict, engine_failed) = validate::validate(req)?;
+    let out = req.out;
     if json {
         print_json(&verdict);
     } else {

@@ -106,6 +106,33 @@ pub trait RunKind {
     fn record(&self, case: &ResolvedCase, yade_dir: &Path, into: &Path) -> Result<(), DemparError>;
 }
 
+/// `f` on each item, `jobs` at a time, each result in the items' order. No item starts after one
+/// failed: those are None, and the first error in the items' order comes before them.
+pub fn each_in_order<T: Sync, R: Send>(
+    items: &[T],
+    jobs: usize,
+    f: impl Fn(&T) -> Result<R, DemparError> + Sync,
+) -> Vec<Option<Result<R, DemparError>>> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    type Slot<R> = std::sync::Mutex<Option<Result<R, DemparError>>>;
+    let (next, failed) = (AtomicUsize::new(0), AtomicBool::new(false));
+    let slots: Vec<Slot<R>> = items.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|s| {
+        for _ in 0..jobs.clamp(1, items.len().max(1)) {
+            s.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::SeqCst);
+                if k >= items.len() || failed.load(Ordering::SeqCst) {
+                    break;
+                }
+                let r = f(&items[k]);
+                failed.fetch_or(r.is_err(), Ordering::SeqCst);
+                *slots[k].lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
+            });
+        }
+    });
+    slots.into_iter().map(|m| m.into_inner().unwrap_or_else(|p| p.into_inner())).collect()
+}
+
 /// The kind of run a case makes: the one place that decides it.
 pub fn kind_of(case: &ResolvedCase) -> Box<dyn RunKind + '_> {
     match case.kind() {

@@ -14,36 +14,36 @@ pub struct Refreshed {
     pub change: String,
 }
 
+impl std::fmt::Display for Refreshed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {} ({})", self.case, self.dir.display(), self.change)
+    }
+}
+
 /// Runs each case in YADE, `jobs` at a time (each YADE on one thread, the reproducible setting,
 /// so the references do not depend on `jobs`), then records them in the order of the cases. The
-/// first case that fails, in that order, is the error; no case starts after a failure.
-pub fn refresh(cfg: &YadeConfig, cases: &[PathBuf], root: &Path, jobs: usize) -> Result<Vec<Refreshed>, DemparError> {
-    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+/// first case that fails, in that order, is the error; no case starts after a failure. Each
+/// reference is passed to `recorded` as it is written.
+pub fn refresh(
+    cfg: &YadeConfig,
+    cases: &[PathBuf],
+    root: &Path,
+    jobs: usize,
+    recorded: &dyn Fn(&Refreshed),
+) -> Result<Vec<Refreshed>, DemparError> {
     let version = cfg.version()?;
     let files = collect_cases(cases)?;
     let resolved = files.iter().map(|f| crate::case::load(f)).collect::<Result<Vec<_>, _>>()?;
     let work = tempfile::tempdir().map_err(|e| DemparError::Output(format!("temporary directory: {e}")))?;
-    let (next, failed) = (AtomicUsize::new(0), AtomicBool::new(false));
-    let results: Vec<std::sync::Mutex<Option<Result<(), DemparError>>>> =
-        resolved.iter().map(|_| std::sync::Mutex::new(None)).collect();
-    std::thread::scope(|s| {
-        for _ in 0..jobs.clamp(1, resolved.len().max(1)) {
-            s.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::SeqCst);
-                if k >= resolved.len() || failed.load(Ordering::SeqCst) {
-                    break;
-                }
-                let c = &resolved[k];
-                let r = run_yade(cfg, c, &work.path().join(&c.name));
-                failed.fetch_or(r.is_err(), Ordering::SeqCst);
-                *results[k].lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
-            });
-        }
-    });
+    let results = super::each_in_order(&resolved, jobs, |c| run_yade(cfg, c, &work.path().join(&c.name)));
     let mut out = Vec::new();
     for (c, r) in resolved.iter().zip(results) {
-        match r.into_inner().unwrap_or_else(|p| p.into_inner()) {
-            Some(Ok(())) => out.push(record_one(c, &work.path().join(&c.name), root, &version)?),
+        match r {
+            Some(Ok(())) => {
+                let r = record_one(c, &work.path().join(&c.name), root, &version)?;
+                recorded(&r);
+                out.push(r);
+            }
             Some(Err(e)) => return Err(e),
             // Not started: an earlier case failed (its error comes first in this order).
             None => continue,
@@ -52,8 +52,9 @@ pub fn refresh(cfg: &YadeConfig, cases: &[PathBuf], root: &Path, jobs: usize) ->
     Ok(out)
 }
 
-/// Records the YADE run in `from` as the reference of `c`, saying what changed.
-fn record_one(
+/// Records the YADE run in `from` as the reference of `c`, saying what changed (the caller
+/// prints it: `validate --json` keeps stdout for its verdict).
+pub fn record_one(
     c: &crate::case::ResolvedCase,
     from: &Path,
     root: &Path,
@@ -66,7 +67,6 @@ fn record_one(
         None => "new (or was stale)".to_string(),
         Some(old) => old.change_to(&Recorded::read(&dir)),
     };
-    println!("{}: {} ({change})", c.name, dir.display());
     Ok(Refreshed { case: c.name.clone(), dir, change })
 }
 
@@ -107,8 +107,13 @@ impl Recorded {
 /// references of their cases, without running anything again: for runs too long to make twice
 /// (the paper's, hours each in YADE). The finished jobs are recorded even while others run
 /// (a matrix of many hours can be recorded as it goes); the others are listed, their
-/// references left as they were, and the result says how many.
-pub fn record_from_matrix(matrix_dir: &Path, root: &Path) -> Result<(Vec<Refreshed>, Vec<String>), DemparError> {
+/// references left as they were, and the result says how many. Each reference is passed to
+/// `recorded` as it is written.
+pub fn record_from_matrix(
+    matrix_dir: &Path,
+    root: &Path,
+    recorded: &dyn Fn(&Refreshed),
+) -> Result<(Vec<Refreshed>, Vec<String>), DemparError> {
     use super::matrix::{job_case, read_plan, state, JobState};
     let plan = read_plan(matrix_dir)?;
     let version = plan.yade.version.clone().ok_or_else(|| {
@@ -123,7 +128,9 @@ pub fn record_from_matrix(matrix_dir: &Path, root: &Path) -> Result<(Vec<Refresh
             continue;
         }
         let c = job_case(&job.case_file, &job.params)?;
-        out.push(record_one(&c, &matrix_dir.join(&job.dir), root, &version)?);
+        let r = record_one(&c, &matrix_dir.join(&job.dir), root, &version)?;
+        recorded(&r);
+        out.push(r);
     }
     Ok((out, unfinished))
 }

@@ -56,14 +56,16 @@ pub fn judge(
 
 /// One case in both engines and its comparison. An engine's failure is reported in the case;
 /// a failure to write results, or a signal, stops the validation (with the file that failed).
+/// Also says whether a live YADE run finished (and so can be recorded).
 fn validate_case(
     src: &YadeSource,
     case: &ResolvedCase,
     out: &Path,
     ours: &RunOptions,
-) -> Result<CaseReport, DemparError> {
+) -> Result<(CaseReport, bool), DemparError> {
     let dir = out.join(&case.name);
     let mut report = empty_report(case);
+    let mut yade_finished = false;
     let result = (|| -> Result<(), DemparError> {
         fsutil::create_dir_all(&dir)?;
         let (rust_dir, yade_dir) = (dir.join("rust"), dir.join("yade"));
@@ -74,6 +76,7 @@ fn validate_case(
                     let r = run_ours(case, &rust_dir, ours);
                     (r, y.join().unwrap_or_else(|_| Err(DemparError::Engine("YADE runner panicked".into()))))
                 });
+                yade_finished = y.is_ok();
                 if let (Err(DemparError::Unstable(a)), Err(DemparError::Unstable(b))) = (&r, &y) {
                     // Both blew up: the same verdict, not a divergence of NaN against NaN.
                     let step = |m: &str| {
@@ -103,7 +106,7 @@ fn validate_case(
         Err(e) => report.error = Some(e.to_string()),
         Ok(()) => {}
     }
-    Ok(report)
+    Ok((report, yade_finished))
 }
 
 fn fmt_opt(v: Option<u64>) -> String {
@@ -175,19 +178,28 @@ pub fn print_table(v: &Verdict) {
     println!("{}", if v.pass { "all cases pass" } else { "SOME CASES FAIL" });
 }
 
+/// What `dempar validate` is asked to do.
+pub struct Request<'a> {
+    pub paths: &'a [PathBuf],
+    pub out: &'a Path,
+    pub mode: YadeMode,
+    pub cfg: &'a YadeConfig,
+    /// Where recorded references are read from (recorded and auto modes).
+    pub references: &'a Path,
+    pub sweep: Option<&'a Path>,
+    pub max_output: f64,
+    /// Our engine's threads (the results are the same on any number).
+    pub threads: usize,
+    /// Cases at a time (each YADE run on one thread, as always).
+    pub jobs: usize,
+    /// With live YADE: record each finished YADE run here as its case's reference, as
+    /// `refresh-references` would (the same YADE run, not a second one).
+    pub record: Option<&'a Path>,
+}
+
 /// Returns the verdict and whether an engine failed (exit 3) as opposed to a verdict (exit 1).
-/// `threads`: our engine's (the results are the same on any number).
-#[allow(clippy::too_many_arguments)]
-pub fn validate(
-    paths: &[PathBuf],
-    out: &Path,
-    mode: YadeMode,
-    cfg: &YadeConfig,
-    references: &Path,
-    sweep: Option<&Path>,
-    max_output: f64,
-    threads: usize,
-) -> Result<(Verdict, bool), DemparError> {
+pub fn validate(req: &Request<'_>) -> Result<(Verdict, bool), DemparError> {
+    let Request { paths, out, mode, cfg, references, sweep, max_output, threads, jobs, record } = *req;
     let ours = RunOptions { threads: threads.max(1), ..RunOptions::default() };
     let files = super::collect_cases(paths)?;
     let sweep = sweep.map(|d| crate::results::sweep::read(d).map(|s| SweepVerdict::of(d, &s))).transpose()?;
@@ -210,6 +222,11 @@ pub fn validate(
         YadeMode::Recorded => false,
         YadeMode::Auto => cfg.available(),
     };
+    if record.is_some() && !live {
+        return Err(DemparError::Input(
+            "validate: --record-references needs live YADE (--yade live, or auto with YADE installed)".into(),
+        ));
+    }
     let (src, version, mode_name) = if live {
         (YadeSource::Live(cfg.clone()), cfg.version()?, "live")
     } else {
@@ -220,10 +237,22 @@ pub fn validate(
         (YadeSource::Recorded(references.to_path_buf()), version, "recorded")
     };
     fsutil::create_dir_all(out)?;
-    let mut reports: Vec<CaseReport> = Vec::new();
-    for c in &cases {
-        reports.push(validate_case(&src, c, out, &ours)?);
+    // Every case, `jobs` at a time; a failure to write results, or a signal, stops the validation
+    // (no case starts after it, and the first such error in the cases' order is returned).
+    let reports = super::each_in_order(&cases, jobs, |c| validate_case(&src, c, out, &ours))
+        .into_iter()
+        .flatten()
+        .collect::<Result<Vec<_>, _>>()?;
+    if let Some(root) = record {
+        // Every YADE run that finished is recorded, whatever our engine did with the case.
+        for (c, (_, yade_finished)) in cases.iter().zip(&reports) {
+            if *yade_finished {
+                let r = super::refresh::record_one(c, &out.join(&c.name).join("yade"), root, &version)?;
+                eprintln!("recorded {r}");
+            }
+        }
     }
+    let reports: Vec<CaseReport> = reports.into_iter().map(|(r, _)| r).collect();
     let engine_failed = reports.iter().any(|r| r.error.is_some());
     let pass = reports.iter().all(|r| r.pass) && sweep.as_ref().is_none_or(|s| s.pass);
     let verdict = Verdict { yade: YadeInfo { version, mode: mode_name }, pass, cases: reports, sweep };

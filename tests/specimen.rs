@@ -52,13 +52,57 @@ fn paper_table_counts_and_coordination_numbers() {
 fn same_seed_same_specimen_files() {
     let d = tempfile::tempdir().unwrap();
     let case = repo().join("fixtures/cases/paper/tension-2d-dmin1.json");
+    // Two packings (no cache: the generator itself twice).
     for k in ["a", "b"] {
-        dempar().arg("specimen").arg(&case).arg("--out").arg(d.path().join(k)).assert().code(0);
+        let mut c = dempar();
+        c.env_remove("DEMPAR_SPECIMEN_CACHE").arg("specimen").arg(&case).arg("--out").arg(d.path().join(k));
+        c.assert().code(0);
     }
     for f in ["specimen.csv", "bonds.csv", "specimen.txt"] {
         let a = std::fs::read(d.path().join("a").join(f)).unwrap();
         assert!(!a.is_empty());
         assert_eq!(a, std::fs::read(d.path().join("b").join(f)).unwrap(), "{f} differs between two builds");
+    }
+    // The specimen cache gives the packed specimen: stored by one build, read by the next, and
+    // packed again when its entry is damaged; every file the same bytes as without it.
+    let cache = d.path().join("cache");
+    let build = |k: &str| {
+        dempar()
+            .env("DEMPAR_SPECIMEN_CACHE", &cache)
+            .arg("specimen")
+            .arg(&case)
+            .arg("--out")
+            .arg(d.path().join(k))
+            .assert()
+            .code(0);
+    };
+    let entries = || -> Vec<std::path::PathBuf> {
+        std::fs::read_dir(&cache).map(|r| r.map(|e| e.unwrap().path()).collect()).unwrap_or_default()
+    };
+    build("stored");
+    let stored = entries();
+    assert_eq!(stored.len(), 1, "one entry, no temporary left: {stored:?}");
+    build("read");
+    let whole = std::fs::read_to_string(&stored[0]).unwrap();
+    std::fs::write(&stored[0], &whole[..whole.len() / 2]).unwrap();
+    build("repacked");
+    assert_eq!(std::fs::read_to_string(&stored[0]).unwrap(), whole, "the damaged entry written again whole");
+    for k in ["stored", "read", "repacked"] {
+        for f in ["specimen.csv", "bonds.csv", "specimen.txt", "specimen.json"] {
+            let a = std::fs::read(d.path().join("a").join(f)).unwrap();
+            let mut b = std::fs::read(d.path().join(k).join(f)).unwrap();
+            if f == "specimen.json" {
+                // The seconds the build took are the one field that may differ.
+                let strip = |t: &[u8]| {
+                    let mut v: serde_json::Value = serde_json::from_slice(t).unwrap();
+                    v.as_object_mut().unwrap().retain(|k, _| !k.contains("seconds"));
+                    v.to_string().into_bytes()
+                };
+                assert_eq!(strip(&a), strip(&b), "{k}: {f}");
+                b = a.clone();
+            }
+            assert!(a == b, "{k}: {f} differs from the packed specimen's");
+        }
     }
     let side: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.path().join("a/specimen.json")).unwrap()).unwrap();

@@ -90,8 +90,25 @@ pub fn need_slurm(test: &str) -> bool {
     false
 }
 
+/// The `dempar` binary, with the specimen cache of this test run: each packing is generated
+/// once per run and read back by the other tests that build it (the paper's 20 specimens are
+/// built by several tests). A test that must see the generator itself work (its progress, a
+/// signal while packing, two packings compared) removes `DEMPAR_SPECIMEN_CACHE`.
 pub fn dempar() -> assert_cmd::Command {
-    assert_cmd::Command::cargo_bin("dempar").unwrap()
+    let mut c = assert_cmd::Command::cargo_bin("dempar").unwrap();
+    c.env("DEMPAR_SPECIMEN_CACHE", specimen_cache());
+    c
+}
+
+/// The specimen cache's directory, emptied when this test binary first asks for it: entries of
+/// an earlier run are not read (a run packs every specimen it uses at least once).
+fn specimen_cache() -> &'static std::path::Path {
+    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("specimen-cache");
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    })
 }
 
 /// A copy of the YADE templates with one edit (in whichever template holds `from`), in its own

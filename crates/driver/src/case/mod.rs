@@ -12,6 +12,7 @@ mod pair_table;
 mod resolve;
 pub mod schema;
 pub mod specimen;
+pub mod specimen_cache;
 mod steps;
 pub mod tolerances;
 

@@ -142,20 +142,23 @@ pub fn build(entry: &SpecimenEntry, case_path: &Path) -> Result<BuiltSpecimen, D
             }
         }
         let p = to_params(g);
-        let (mut s, mut st) = specimen::generate_watched(&p, &mut watcher(case_path)).map_err(|e| match e {
-            specimen::SpecimenError::Stopped => DemparError::Interrupted {
-                signal: crate::interrupt::received().unwrap_or(libc::SIGTERM),
-                what: format!("the specimen of {} was being packed", case_path.display()),
-                kept: None,
-            },
-            e => input(case_path, format!("specimen.generate.{e}")),
+        let (s, st) = super::specimen_cache::packing(&p, g.remove_overlaps, || {
+            let (mut s, mut st) = specimen::generate_watched(&p, &mut watcher(case_path)).map_err(|e| match e {
+                specimen::SpecimenError::Stopped => DemparError::Interrupted {
+                    signal: crate::interrupt::received().unwrap_or(libc::SIGTERM),
+                    what: format!("the specimen of {} was being packed", case_path.display()),
+                    kept: None,
+                },
+                e => input(case_path, format!("specimen.generate.{e}")),
+            })?;
+            if g.remove_overlaps {
+                specimen::remove_overlaps(&mut s, &p.shape);
+                let area = |r: f64| if p.shape.is_2d() { PI * r * r } else { 4.0 / 3.0 * PI * r * r * r };
+                st.fill = s.radius.iter().map(|&r| area(r)).sum::<f64>() / p.shape.measure();
+                st.max_overlap_ratio = 0.0;
+            }
+            Ok((s, st))
         })?;
-        if g.remove_overlaps {
-            specimen::remove_overlaps(&mut s, &p.shape);
-            let area = |r: f64| if p.shape.is_2d() { PI * r * r } else { 4.0 / 3.0 * PI * r * r * r };
-            st.fill = s.radius.iter().map(|&r| area(r)).sum::<f64>() / p.shape.measure();
-            st.max_overlap_ratio = 0.0;
-        }
         (s, Some(st), Some(p.shape))
     } else if let Some(f) = &entry.file {
         (read_csv(&base.join(f))?, None, None)

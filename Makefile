@@ -16,7 +16,9 @@ test:
 	if [ -s target/skipped-tests.txt ]; then echo "Skipped tests (and why):"; cat target/skipped-tests.txt; \
 	else echo "No test was skipped."; fi; exit $$status
 # The benches are not built by `cargo test`; a changed engine API must not leave them broken.
-	$(CARGO) check --workspace --benches
+# (Built in the test profile, whose dependencies the tests just built: a `cargo check` would
+# check every dependency again, about 30 s.)
+	$(CARGO) test --workspace --benches --no-run
 # The API docs build with no broken link.
 	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps --workspace
 

@@ -107,7 +107,17 @@ fn a_tasks_log_tells_how_far_its_loading_run_is() {
     }
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("m");
-    let args = ["fixtures/cases/small/compression-2d.json", "--engines", "rust,yade", "--backend", "local"];
+    // The small compression test's first 8,000 steps (YADE prints a progress line every 2 s of
+    // its run, about 1,000 steps a second here): the lines are what is tested, not the run's
+    // end (the whole run, 31,500 steps, is YADE's half-minute).
+    let mut c: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("fixtures/cases/small/compression-2d.json")).unwrap(),
+    )
+    .unwrap();
+    c["steps"] = 8000.into();
+    let case = d.path().join("compression-2d-start.json");
+    std::fs::write(&case, c.to_string()).unwrap();
+    let args = [case.to_str().unwrap(), "--engines", "rust,yade", "--backend", "local"];
     matrix(&out, &args).env("DEMPAR_TASK_PROGRESS_S", "0").assert().code(0);
     for (k, engine) in [(0, "rust"), (1, "yade")] {
         let log = std::fs::read_to_string(out.join(format!("logs/{k}.log"))).unwrap();

@@ -3,9 +3,11 @@
 //! several commands). Opt-in: `DEMPAR_SPECIMEN_CACHE=DIR`.
 //!
 //! An entry is keyed by everything a packing is a function of: the generator's parameters and
-//! this executable's own bytes (another build may pack differently, so it never reads this
-//! build's entries). It holds every number's bits, so a cached specimen is the generated one bit
-//! for bit. An entry that cannot be read is packed again; one that cannot be written is left out.
+//! this executable (another build may pack differently, so it never reads this build's
+//! entries): its path, size and modification time, which every build changes. (Its bytes' hash
+//! would cost 0.3 s of a 75 MB debug binary in every process that packs.) An entry holds every
+//! number's bits, so a cached specimen is the generated one bit for bit. An entry that cannot be
+//! read is packed again; one that cannot be written is left out.
 
 use dempar_engine::specimen::{PackingStats, Phase, Point, Specimen, SpecimenParams};
 use sha2::{Digest, Sha256};
@@ -40,20 +42,21 @@ fn entry(params: &SpecimenParams, remove_overlaps: bool) -> Option<PathBuf> {
     let mut h = Sha256::new();
     // Debug writes each f64 in its shortest exact form, so equal texts are equal parameters.
     h.update(format!("{params:?} remove_overlaps={remove_overlaps}\n").as_bytes());
-    h.update(executable_digest()?.as_bytes());
+    h.update(executable_identity()?.as_bytes());
     let key: String = h.finalize().iter().take(16).map(|b| format!("{b:02x}")).collect();
     Some(Path::new(&dir).join(format!("{key}.txt")))
 }
 
-/// sha256 of this executable, once per process.
-fn executable_digest() -> Option<&'static str> {
-    static DIGEST: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
-    DIGEST
-        .get_or_init(|| {
-            let bytes = std::fs::read(std::env::current_exe().ok()?).ok()?;
-            Some(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
-        })
-        .as_deref()
+/// This executable's path, size and modification time (ns), once per process.
+fn executable_identity() -> Option<&'static str> {
+    static ID: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+    ID.get_or_init(|| {
+        let exe = std::env::current_exe().ok()?.canonicalize().ok()?;
+        let m = std::fs::metadata(&exe).ok()?;
+        let t = m.modified().ok()?.duration_since(std::time::UNIX_EPOCH).ok()?;
+        Some(format!("{} {} {}", exe.display(), m.len(), t.as_nanos()))
+    })
+    .as_deref()
 }
 
 /// Written under a name of its own, then renamed: a reader sees a whole entry or none, and

@@ -8,11 +8,11 @@ use crate::case::ResolvedCase;
 use crate::results::trace::Trace;
 use dempar_engine::material::{BondPhysics, PairStiffness};
 use dempar_engine::nalgebra::Vector3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// One figure: what the run gave, what the closed form says, and how far apart they may be.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Figure {
     pub value: f64,
     pub expected: f64,
@@ -30,6 +30,13 @@ pub struct ClosedForm {
     pub formula: String,
     pub figures: BTreeMap<&'static str, Figure>,
     pub pass: bool,
+}
+
+/// A [`ClosedForm`] as a run's `summary.json` holds it, read back.
+#[derive(Debug, Clone, Deserialize)]
+pub struct ClosedFormRead {
+    pub check: String,
+    pub figures: BTreeMap<String, Figure>,
 }
 
 // The case and the trace give 3-vectors as arrays; the arithmetic on them is nalgebra's.

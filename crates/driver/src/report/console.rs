@@ -58,16 +58,22 @@ fn print_trace_summary(out: &Path) -> Result<(), DemparError> {
         meta.steps as f64 / meta.wall_s.max(1e-9),
         if meta.complete { "" } else { ", incomplete" }
     );
-    if let Ok(s) = crate::results::loading::read_json::<serde_json::Value>(&out.join("summary.json")) {
-        let cf = &s["closed_form"];
-        for (name, f) in cf["figures"].as_object().into_iter().flatten() {
+    // A parity run writes a summary only when its case states a closed form.
+    #[derive(serde::Deserialize)]
+    struct Summary {
+        closed_form: crate::compare::closed_form::ClosedFormRead,
+    }
+    let path = out.join("summary.json");
+    if path.is_file() {
+        let cf = crate::results::loading::read_json::<Summary>(&path)?.closed_form;
+        for (name, f) in &cf.figures {
             println!(
                 "  closed form {}: {name} = {:e}, expected {:e} within {:e}: {}",
-                cf["check"].as_str().unwrap_or(""),
-                f["value"].as_f64().unwrap_or(f64::NAN),
-                f["expected"].as_f64().unwrap_or(f64::NAN),
-                f["tolerance"].as_f64().unwrap_or(f64::NAN),
-                if f["pass"] == true { "ok" } else { "FAILS" }
+                cf.check,
+                f.value,
+                f.expected,
+                f.tolerance,
+                if f.pass { "ok" } else { "FAILS" }
             );
         }
     }

@@ -123,7 +123,7 @@ fn paper_scale_compression_and_tension_match_live_yade() {
 }
 
 /// `paper --engines yade --yade recorded` on the whole paper, with no YADE: the cases recorded
-/// give their rows (each its reference's summary), the two never recorded (d_min 0.125 mm, a day
+/// give their rows (each what YADE's script wrote), the two never recorded (d_min 0.125 mm, a day
 /// of YADE) are said and left out, the d_min claims wait for them, and the other claims are
 /// judged as docs/paper-results.md's "Against the paper's claims" reads them (a change in the judging, or
 /// in a reference, must change both). Exit 1: a judged claim fails.
@@ -173,23 +173,36 @@ fn the_recorded_references_alone_give_the_paper_rows_and_the_readmes_trends() {
     let mut row_cases: Vec<&str> = rows.iter().map(|r| r["case"].as_str().unwrap()).collect();
     row_cases.sort();
     assert_eq!(row_cases, names);
+    // Each row is YADE's run as YADE's script wrote it (meta.json: its own count of spheres and
+    // bonds, its steps and stop, the peak it tracked at every step; curve.csv: its records),
+    // not dempar's summary of it read back.
     for r in rows {
         let case = r["case"].as_str().unwrap();
         assert_eq!(r["engine"], "yade", "{case}");
-        let s: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(refs.join(case).join("summary.json")).unwrap()).unwrap();
-        for (row, summary) in [
-            ("spheres", "spheres"),
-            ("bonds", "bonds_initial"),
-            ("coordination_start", "coordination_start"),
-            ("peak_stress", "peak_stress"),
-            ("strain_at_peak", "strain_at_peak"),
-            ("broken_bonds_at_peak", "bonds_broken_at_peak"),
-            ("steps", "steps"),
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(refs.join(case).join("meta.json")).unwrap()).unwrap();
+        for (row, written) in [
+            ("spheres", &meta["spheres"]),
+            ("bonds", &meta["bonds_initial"]),
+            ("steps", &meta["steps"]),
+            ("peak_stress", &meta["peak"]["stress"]),
+            ("strain_at_peak", &meta["peak"]["strain"]),
         ] {
-            assert_eq!(r[row], s[summary], "{case}: {row}");
+            assert_eq!(&r[row], written, "{case}: {row}");
         }
-        assert_eq!(r["post_peak_reached"], s["stop_reason"] == "post_peak", "{case}");
+        assert_eq!(r["post_peak_reached"], meta["stop_reason"] == "post_peak", "{case}");
+        // The curve's first record gives the starting coordination; the record nearest the
+        // peak's step (the first of two as near) its broken bonds.
+        let curve = std::fs::read_to_string(refs.join(case).join("curve.csv")).unwrap();
+        let mut lines = curve.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+        let records: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse::<f64>().unwrap()).collect()).collect();
+        assert_eq!(r["coordination_start"].as_f64().unwrap(), records[0][col("coordination_number")], "{case}");
+        let peak_step = meta["peak"]["step"].as_f64().unwrap();
+        let nearest =
+            records.iter().min_by(|a, b| (a[0] - peak_step).abs().total_cmp(&(b[0] - peak_step).abs())).unwrap();
+        assert_eq!(r["broken_bonds_at_peak"].as_f64().unwrap(), nearest[col("bonds_broken")], "{case}");
     }
     let verdicts: Vec<(String, String)> = p["trends"]
         .as_array()

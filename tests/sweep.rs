@@ -221,15 +221,27 @@ fn d_min_damping_and_strain_rate_sweeps() {
     }
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("dmin");
-    let sw = sweep(&["--param", "d_min=0.0015,0.002", "--reference-dt-factor", "0.5"], &out);
+    // The reference is another specimen than the case's (d_min 1.5 mm), so not the recorded one:
+    // YADE runs it.
+    let sw = sweep(&["--param", "d_min=0.0015,0.002", "--reference-dt-factor", "0.5", "--reference-from", REFS], &out);
     let points = check(&sw, &out, "d_min", 2);
     assert_eq!(num(&sw["reference"], "d_min"), 0.0015);
+    assert!(!sw["reference"]["why"].as_str().unwrap().contains("recorded"), "{}", sw["reference"]);
+    assert!(out.join("reference/yade.stdout").is_file(), "YADE ran the reference");
     assert_eq!(points[0]["is_reference_setting"], true);
     assert!(num(&points[0], "spheres") > num(&points[1], "spheres"), "finer spheres, more of them");
     assert!(num(&points[1], "peak_stress_rel_err") > 0.0, "another specimen, another peak");
 
     let (out, sw) = local_damping_sweep();
     let points = check(sw, out, "damping", 2);
+    // Its reference is the small compression as recorded (fixtures/reference): read, not run,
+    // and our run at its setting still YADE's curve byte for byte.
+    assert!(sw["reference"]["why"].as_str().unwrap().contains("read from the recorded reference"), "{sw}");
+    assert_eq!(
+        std::fs::read(out.join("reference/curve.csv")).unwrap(),
+        std::fs::read(repo().join("fixtures/reference/compression-2d/curve.csv")).unwrap()
+    );
+    assert_eq!(sw["rust_at_reference_identical"], true);
     assert_eq!(num(&sw["reference"], "damping"), 0.2);
     assert_eq!(
         (points[0]["is_reference_setting"].clone(), points[1]["is_reference_setting"].clone()),
@@ -239,7 +251,7 @@ fn d_min_damping_and_strain_rate_sweeps() {
 
     // The case's rate (1/s) and twice it: the reference is the slower, at the case's step.
     let out = tmp.path().join("rate");
-    let sw = sweep(&["--param", "strain_rate=1,2"], &out);
+    let sw = sweep(&["--param", "strain_rate=1,2", "--reference-from", REFS], &out);
     let points = check(&sw, &out, "strain_rate", 2);
     assert_eq!(num(&sw["reference"], "param_value"), 1.0);
     assert_eq!(num(&sw["reference"], "dt_factor"), num(&points[0], "dt_factor"));
@@ -250,13 +262,20 @@ fn d_min_damping_and_strain_rate_sweeps() {
 
 const DAMPING_SWEEP: [&str; 4] = ["--param", "damping=0.2,0.4", "--reference-dt-factor", "0.5"];
 
+/// The committed YADE references, which a sweep reads its reference from when one was recorded
+/// of exactly its case (`--reference-from`).
+const REFS: &str = "fixtures/reference";
+
 /// The local damping sweep, run once for the two tests that read it (its directory is kept
-/// until the process ends).
+/// until the process ends). Its reference, at the case's own settings, is read from the
+/// recorded one; the sweep on Slurm runs it in YADE, and the two must agree.
 fn local_damping_sweep() -> &'static (std::path::PathBuf, Value) {
     static RUN: std::sync::OnceLock<(std::path::PathBuf, Value)> = std::sync::OnceLock::new();
     RUN.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap().keep().join("damping");
-        let sw = sweep(&DAMPING_SWEEP, &dir);
+        let mut args = DAMPING_SWEEP.to_vec();
+        args.extend(["--reference-from", REFS]);
+        let sw = sweep(&args, &dir);
         (dir, sw)
     })
 }
@@ -388,4 +407,30 @@ fn bad_param_input_exits_2() {
     // (Not only "--sweep", which a usage error names too.)
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(stderr.contains("sweep.json: cannot read"), "{stderr}");
+    // A recorded reference of the case that no longer matches it is stale: an error, not a
+    // reference, and not a reason to run YADE instead.
+    let refs = tmp.path().join("refs/compression-2d");
+    std::fs::create_dir_all(&refs).unwrap();
+    let from = repo().join("fixtures/reference/compression-2d");
+    for e in std::fs::read_dir(&from).unwrap() {
+        let e = e.unwrap();
+        if e.path().is_file() {
+            std::fs::copy(e.path(), refs.join(e.file_name())).unwrap();
+        }
+    }
+    let mut stamp: Value = serde_json::from_str(&std::fs::read_to_string(refs.join("stamp.json")).unwrap()).unwrap();
+    stamp["case_sha256"] = "0".repeat(64).into();
+    std::fs::write(refs.join("stamp.json"), stamp.to_string()).unwrap();
+    let o = dempar()
+        .current_dir(repo())
+        .args(["sweep", CASE, "--param", "damping=0.2,0.4", "--reference-dt-factor", "0.5", "--reference-from"])
+        .arg(tmp.path().join("refs"))
+        .arg("--out")
+        .arg(tmp.path().join("s"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("is stale"), "{stderr}");
+    assert!(!tmp.path().join("s").exists());
 }

@@ -118,6 +118,10 @@ pub enum Cmd {
         /// The reference's dt_factor (default: the smallest of a dt_factor list; the case's for a strain_rate sweep; else 0.1).
         #[arg(long)]
         reference_dt_factor: Option<f64>,
+        /// Recorded YADE references (e.g. fixtures/reference): when one was recorded of exactly the
+        /// reference's case (its hash), it is read instead of run; otherwise YADE runs it.
+        #[arg(long, value_name = "DIR")]
+        reference_from: Option<PathBuf>,
         /// Print sweep.json instead of a table.
         #[arg(long)]
         json: bool,

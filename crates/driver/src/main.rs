@@ -86,9 +86,10 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
             };
             validate_cmd(&req, json)
         }
-        Cmd::Sweep { case, param, out, engines, reference_dt_factor, json, runner, yade_args } => {
+        Cmd::Sweep { case, param, out, engines, reference_dt_factor, reference_from, json, runner, yade_args } => {
             let run = runner.options(1, true, false, !json);
-            sweep_cmd(&case, &param, &out, &engines, reference_dt_factor, json, run, &yade_args)
+            let reference = (reference_dt_factor, reference_from.as_deref());
+            sweep_cmd(&case, &param, &out, &engines, reference, json, run, &yade_args)
         }
         Cmd::Specimen { case, out } => specimen_cmd(&case, &out),
         Cmd::SpecimenTable { cases, relaxation, out, json } => {
@@ -372,7 +373,7 @@ fn sweep_cmd(
     param: &str,
     out: &Path,
     engines: &str,
-    reference_dt_factor: Option<f64>,
+    (reference_dt_factor, reference_from): (Option<f64>, Option<&Path>),
     json: bool,
     run: matrix::Options,
     yade_args: &YadeArgs,
@@ -381,7 +382,8 @@ fn sweep_cmd(
     let spec = sweep::parse_param(param)?;
     let engines = sweep::parse_engines(engines)?;
     cfg.progress = !json;
-    let sw = sweep::sweep(&cfg, sweep::Request { case, spec, engines, reference_dt_factor, out, run })?;
+    let req = sweep::Request { case, spec, engines, reference_dt_factor, reference_from, out, run };
+    let sw = sweep::sweep(&cfg, req)?;
     if json {
         print_json(&sw);
     } else {

@@ -78,6 +78,9 @@ pub struct Request<'a> {
     pub spec: ParamSpec,
     pub engines: Vec<Engine>,
     pub reference_dt_factor: Option<f64>,
+    /// Recorded YADE references: one recorded of exactly the reference's case (its hash) is
+    /// read instead of run.
+    pub reference_from: Option<&'a Path>,
     pub out: &'a Path,
     /// How the runs are run (the matrix's backend and options); they are always waited for.
     pub run: matrix::Options,
@@ -164,6 +167,21 @@ fn move_reference(d: &Path, jobs_dir: &Path, ref_job: &matrix::Job) -> Result<Pa
     Ok(ref_dir)
 }
 
+/// A recorded reference's files copied into DIR/reference, so that the sweep's directory holds
+/// what it was measured against.
+fn copy_recorded(from: &Path, to: &Path) -> Result<(), DemparError> {
+    fsutil::create_dir_all(to)?;
+    let entries = std::fs::read_dir(from).map_err(|e| DemparError::Input(format!("{}: {e}", from.display())))?;
+    for e in entries {
+        let e = e.map_err(|e| DemparError::Input(format!("{}: {e}", from.display())))?;
+        if e.path().is_file() {
+            std::fs::copy(e.path(), to.join(e.file_name()))
+                .map_err(|err| DemparError::Output(format!("{}: {err}", to.join(e.file_name()).display())))?;
+        }
+    }
+    Ok(())
+}
+
 /// What sweep.json says of its reference run.
 fn reference_info(
     rs: &crate::results::loading::Summary,
@@ -230,14 +248,13 @@ fn sweep_runs(
     req: &Request,
     settings: &[(f64, Setting)],
     reference: &Setting,
-    ref_setting: &[(String, f64)],
+    ref_setting: Option<&[(String, f64)]>,
 ) -> Vec<matrix::Run> {
     let param = req.spec.param;
-    let mut runs = vec![matrix::Run {
-        case: req.case.to_path_buf(),
-        engines: vec![Engine::Yade],
-        settings: vec![ref_setting.to_vec()],
-    }];
+    let mut runs: Vec<matrix::Run> = ref_setting
+        .map(|r| matrix::Run { case: req.case.to_path_buf(), engines: vec![Engine::Yade], settings: vec![r.to_vec()] })
+        .into_iter()
+        .collect();
     for &engine in &req.engines {
         let settings = settings
             .iter()
@@ -268,7 +285,27 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
     for &v in &req.spec.values {
         settings.push((v, setting(&file, req.case, &[(param, v)])?));
     }
-    let version = cfg.version()?;
+    // The reference is read from a recorded one only when its settings are the case's own (a
+    // reference is recorded of a case file as it is): then a recorded reference that does not
+    // match the case is stale, an error as in `validate --yade recorded`. (The reference's case
+    // is named for its settings, `CASE@dt_factor=...`: the name aside, it must be the case.)
+    let recorded = match req.reference_from {
+        Some(root) => {
+            let mut own = reference.case.clone();
+            own.name = base.name.clone();
+            let hash = crate::results::references::case_hash;
+            if hash(&own) == hash(&base) {
+                crate::results::references::recorded(&base, root)?
+            } else {
+                None
+            }
+        }
+        None => None,
+    };
+    let version = match &recorded {
+        Some((_, stamp)) => stamp.yade_version.clone(),
+        None => cfg.version()?,
+    };
     if let Some(parent) = req.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         fsutil::create_dir_all(parent)?;
     }
@@ -283,7 +320,7 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
     )?;
 
     let ref_setting = named(&ref_changes);
-    let runs = sweep_runs(&req, &settings, &reference, &ref_setting);
+    let runs = sweep_runs(&req, &settings, &reference, recorded.is_none().then_some(ref_setting.as_slice()));
     let jobs_dir = d.join("jobs");
     let o = matrix::Options { wait: true, rerun_failed: false, verdict: false, ..req.run.clone() };
     matrix::run(cfg, &matrix::Request { runs, out: &jobs_dir }, &o)?;
@@ -293,8 +330,17 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
     };
 
     // The reference first: without it nothing can be measured.
-    let ref_job = job_of(&ref_setting, Engine::Yade);
-    let ref_dir = move_reference(d, &jobs_dir, ref_job)?;
+    let (ref_job, ref_dir, why) = match &recorded {
+        Some((dir, _)) => {
+            let to = d.join("reference");
+            copy_recorded(dir, &to)?;
+            (None, to, format!("{why}; read from the recorded reference {} (--reference-from), not run", dir.display()))
+        }
+        None => {
+            let job = job_of(&ref_setting, Engine::Yade);
+            (Some(job), move_reference(d, &jobs_dir, job)?, why)
+        }
+    };
     let rs = read_summary(&ref_dir)?;
     let ref_dt = ref_changes[0].1;
     eprintln!(
@@ -324,7 +370,8 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
                     &d.join("runs").join(format!("{name}.case.json")),
                     serde_json::to_string_pretty(&s.json).unwrap().as_bytes(),
                 )?;
-                point(d, &jobs_dir, job_of(&named(&[(param, *v)]), engine), Some(&name), engine, *v, s, same, &ref_dir)?
+                let job = job_of(&named(&[(param, *v)]), engine);
+                point(d, &jobs_dir, Some(job), Some(&name), engine, *v, s, same, &ref_dir)?
             };
             progress(points.len() + 2, n, &format!("{engine} {}={}", param.name(), fmt_value(*v)), &p);
             points.push(p);
@@ -364,10 +411,11 @@ fn job_wall(jobs_dir: &Path, job: &matrix::Job) -> f64 {
 /// One engine at one setting, as its job ended, measured against the reference. An engine's
 /// failure or blow-up is recorded in the point, not fatal.
 #[allow(clippy::too_many_arguments)]
+/// `job` is None for a recorded reference (`name` None: the reference's own point).
 fn point(
     d: &Path,
     jobs_dir: &Path,
-    job: &matrix::Job,
+    job: Option<&matrix::Job>,
     name: Option<&str>,
     engine: Engine,
     v: f64,
@@ -376,14 +424,18 @@ fn point(
     ref_dir: &Path,
 ) -> Result<Point, DemparError> {
     // (The reference was checked done before it moved.)
-    let done = name.is_none() || matrix::state(jobs_dir, job) == matrix::JobState::Done;
+    let done = match (name, job) {
+        (Some(_), Some(job)) => matrix::state(jobs_dir, job) == matrix::JobState::Done,
+        _ => true,
+    };
     // Moved to runs/<name> (the reference's job is measured where it was moved to).
     let rel = match name {
         Some(name) => {
+            let dir = jobs_dir.join(&job.expect("a setting's point has its job").dir);
             let (from, rel) = if done {
-                (jobs_dir.join(&job.dir), format!("runs/{name}"))
+                (dir, format!("runs/{name}"))
             } else {
-                (crate::fsutil::partial_of(&jobs_dir.join(&job.dir)), format!("runs/{name}.partial"))
+                (crate::fsutil::partial_of(&dir), format!("runs/{name}.partial"))
             };
             if from.exists() {
                 fsutil::rename(&from, &d.join(&rel))?;
@@ -396,12 +448,12 @@ fn point(
     p.is_reference_setting = same;
     p.spheres = Some(s.case.spheres.len());
     p.specimen_s = s.specimen_s;
-    p.total_s = job_wall(jobs_dir, job);
+    p.total_s = job.map_or(f64::NAN, |job| job_wall(jobs_dir, job));
     let lt = s.case.loading.as_ref().expect("a sweep's settings are loading cases");
     if done {
         measure(&mut p, &d.join(&rel), ref_dir, lt)?;
     } else {
-        let st = matrix::task_status(jobs_dir, job);
+        let st = job.and_then(|job| matrix::task_status(jobs_dir, job));
         p.status = if st.as_ref().is_some_and(|s| s.unstable) { PointStatus::Unstable } else { PointStatus::Failed };
         p.message = Some(st.and_then(|s| s.message).unwrap_or_else(|| "did not run".into()));
     }

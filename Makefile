@@ -10,9 +10,12 @@ build:
 
 ## The test suite; YADE tests run when YADE is installed (and fail without it if
 ## DEMPAR_REQUIRE_YADE=1, as in CI). It ends with the list of tests that skipped, and why.
+## One test thread more than the cores: many tests wait (on Slurm's queue, a YADE timeout, a
+## held job), and the extra thread keeps the cores busy meanwhile.
+TEST_THREADS ?= $(shell echo $$(( $$(nproc) + 1 )))
 test:
 	@rm -f target/skipped-tests.txt
-	@DEMPAR_SKIP_LOG=$(CURDIR)/target/skipped-tests.txt $(CARGO) test --workspace; status=$$?; \
+	@DEMPAR_SKIP_LOG=$(CURDIR)/target/skipped-tests.txt $(CARGO) test --workspace -- --test-threads $(TEST_THREADS); status=$$?; \
 	if [ -s target/skipped-tests.txt ]; then echo "Skipped tests (and why):"; cat target/skipped-tests.txt; \
 	else echo "No test was skipped."; fi; exit $$status
 # The benches are not built by `cargo test`; a changed engine API must not leave them broken.

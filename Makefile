@@ -61,10 +61,13 @@ small: yade build
 
 ## Speed against error: the small compression case at nine time steps in both engines, each against
 ## YADE at the finest (dt_factor 0.1); sweep.json, sweep.csv and the Pareto plot pareto.svg.
+## Its 19 runs two at a time on this 2-core machine, each on a core of its own: the same figures,
+## wall times 0-12% longer than one at a time (docs/speed.md); SWEEP_JOBS=1 for one at a time.
 SWEEP_PARAM ?= dt_factor=0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,0.9
 SWEEP_ENGINES ?= rust,yade
+SWEEP_JOBS ?= $(shell nproc)
 sweep: yade build
-	$(DEMPAR) sweep fixtures/cases/small/compression-2d.json --param $(SWEEP_PARAM) --engines $(SWEEP_ENGINES) --out $(OUT)/sweep
+	$(DEMPAR) sweep fixtures/cases/small/compression-2d.json --param $(SWEEP_PARAM) --engines $(SWEEP_ENGINES) --jobs $(SWEEP_JOBS) --out $(OUT)/sweep
 
 ## The hard cases (fixtures/cases/hard) in both engines: stable or not, energy balance, agreement.
 hard-cases: yade build

@@ -8,12 +8,21 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// Runs the jobs `indices` of `plan` in `out`, `jobs` at a time; returns when all have ended.
-/// On SIGINT or SIGTERM the running tasks are sent SIGTERM and the error says so.
+/// The order the jobs start in: the longest first (by their estimates; equal ones in the plan's
+/// order). With several at a time the last job to end is then a short one, not a long one
+/// started late: the paper's d_min 0.125 mm runs, hours each, came last in the plan's order.
+fn start_order(plan: &Plan, indices: &[usize]) -> Vec<usize> {
+    let mut order = indices.to_vec();
+    order.sort_by(|&a, &b| plan.jobs[b].estimate_s.total_cmp(&plan.jobs[a].estimate_s));
+    order
+}
+
+/// Runs the jobs `indices` of `plan` in `out`, `jobs` at a time, the longest first; returns when
+/// all have ended. On SIGINT or SIGTERM the running tasks are sent SIGTERM and the error says so.
 pub fn run_local(out: &Path, plan: &Plan, indices: &[usize], jobs: usize, progress: bool) -> Result<(), DemparError> {
     let exe = std::env::current_exe().map_err(|e| DemparError::Engine(format!("the dempar executable: {e}")))?;
     let tracker = Progress::start(out, plan, indices);
-    let mut queue = indices.iter().copied().peekable();
+    let mut queue = start_order(plan, indices).into_iter().peekable();
     let mut running: Vec<(usize, Child)> = Vec::new();
     let mut last = Instant::now();
     loop {
@@ -58,4 +67,38 @@ pub fn run_local(out: &Path, plan: &Plan, indices: &[usize], jobs: usize, progre
         eprintln!("{}", tracker.line(out, plan));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::results::Engine;
+
+    #[test]
+    fn the_longest_jobs_start_first_and_equal_ones_in_the_plans_order() {
+        let job = |index: usize, estimate_s: f64| super::super::Job {
+            index,
+            case_file: "c.json".into(),
+            label: format!("c{index}"),
+            engine: Engine::Rust,
+            params: vec![],
+            hash: String::new(),
+            dir: format!("c{index}/rust").into(),
+            estimate_s,
+        };
+        let plan = Plan {
+            dempar_version: String::new(),
+            yade: super::super::YadeSettings {
+                program: "yade".into(),
+                scripts_dir: None,
+                timeout_s: 1.0,
+                version: None,
+            },
+            jobs: vec![job(0, 40.0), job(1, 9000.0), job(2, 40.0), job(3, 600.0), job(4, 12000.0)],
+            threads: 1,
+        };
+        assert_eq!(start_order(&plan, &[0, 1, 2, 3, 4]), [4, 1, 3, 0, 2]);
+        // Only the jobs asked for (those not done yet), in that order.
+        assert_eq!(start_order(&plan, &[0, 2, 3]), [3, 0, 2]);
+    }
 }

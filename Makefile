@@ -3,7 +3,7 @@ CARGO ?= cargo
 OUT ?= out
 DEMPAR := target/release/dempar
 
-.PHONY: build test validate yade specimen-table small sweep hard-cases bench paper paper-references report-shot case-fields clean
+.PHONY: build test validate yade specimen-table small sweep hard-cases bench bench-sizes paper paper-references report-shot case-fields clean
 
 build:
 	$(CARGO) build --release
@@ -79,6 +79,14 @@ bench: yade build
 	$(DEMPAR) bench fixtures/cases/bench/compression-2d-p95.json --steps 2000 --threads 2 --out $(OUT)/bench/2d-t2
 	$(DEMPAR) bench fixtures/cases/bench/compression-3d.json --steps 300 --threads 1 --repeat 3 --out $(OUT)/bench/3d-t1
 	$(DEMPAR) bench fixtures/cases/bench/compression-3d.json --steps 300 --threads 2 --out $(OUT)/bench/3d-t2
+
+## The size series of docs/speed.md: one grading at several sizes, the cost per contact-step in
+## both engines (2D: about 2k, 8k and 30k spheres; 3D: 25k and 100k), one thread; out/bench-sizes.
+SIZES_2D := fixtures/cases/bench/size/2d-2k.json fixtures/cases/bench/size/2d-8k.json fixtures/cases/bench/size/2d-30k.json
+SIZES_3D := fixtures/cases/bench/size/3d-25k.json fixtures/cases/bench/size/3d-100k.json
+bench-sizes: yade build
+	$(DEMPAR) bench-series $(SIZES_2D) --steps 1000 --out $(OUT)/bench-sizes/2d
+	$(DEMPAR) bench-series $(SIZES_3D) --steps 100 --out $(OUT)/bench-sizes/3d
 
 ## Render the recorded-mode report in headless Chromium and save a screenshot to look at.
 report-shot: build

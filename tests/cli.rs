@@ -498,6 +498,52 @@ fn the_case_field_table_is_current() {
     assert!(table.contains("`normal_cohesion` | number | `-1.0` | Pa (YADE: `normalCohesion`, T)"));
 }
 
+/// `bench-series`: each case's bench in turn, both engines, the table and the plot of the cost
+/// per contact-step against the spheres; the rows are the benches' own figures.
+#[test]
+fn bench_series_tabulates_each_cases_bench() {
+    let d = tempfile::tempdir().unwrap();
+    dempar()
+        .current_dir(repo())
+        .args(["bench-series", "fixtures/cases/specimen/standstill-2d.json", "--steps", "0", "--out"])
+        .arg(d.path().join("z"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--steps 0"));
+    if !need_yade("bench_series_tabulates_each_cases_bench") {
+        return;
+    }
+    let out = d.path().join("s");
+    let a = dempar()
+        .current_dir(repo())
+        .args([
+            "bench-series",
+            "fixtures/cases/specimen/standstill-2d.json",
+            "fixtures/cases/specimen/standstill-3d.json",
+        ])
+        .args(["--steps", "50", "--json", "--out"])
+        .arg(&out)
+        .assert()
+        .code(0);
+    let s: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
+    let rows = s["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{s}");
+    for (r, name) in rows.iter().zip(["standstill-2d", "standstill-3d"]) {
+        assert_eq!(r["case"], name);
+        let b: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join(name).join("bench.json")).unwrap()).unwrap();
+        assert_eq!(r["spheres"], b["rust"]["bodies"]);
+        assert_eq!(r["rust_ns_per_interaction_step"], b["rust"]["ns_per_interaction_step"]);
+        assert_eq!(r["yade_ns_per_interaction_step"], b["yade"]["ns_per_interaction_step"]);
+        assert_eq!(r["steps"], 50);
+    }
+    assert_eq!(rows[0]["rust_cost_over_first"], 1.0);
+    assert!(rows[1]["spheres"].as_u64() > rows[0]["spheres"].as_u64(), "{s}");
+    let svg = std::fs::read_to_string(out.join("series.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("YADE -j1"));
+    assert_eq!(std::fs::read_to_string(out.join("series.csv")).unwrap().lines().count(), 3);
+}
+
 /// `bench --end-to-end`: a loading case whole in both engines (the same test, bit for bit:
 /// the same curve and steps), each with its wall time, CPU time and peak memory; a parity case
 /// has no stop to run to (exit 2). The case is the small compression with density scaling:

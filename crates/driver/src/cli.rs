@@ -179,6 +179,25 @@ pub enum Cmd {
         #[command(flatten)]
         yade_args: YadeArgs,
     },
+    /// The stepping bench of each case in turn (one grading at several sizes, say), both engines:
+    /// the cost per contact-step against the spheres in DIR/series.json, series.csv and series.svg.
+    BenchSeries {
+        /// Case files or directories, in the order of the table (the first is the ratios' base).
+        #[arg(required = true)]
+        cases: Vec<PathBuf>,
+        /// Steps to time in each case (the stepping only).
+        #[arg(long)]
+        steps: u64,
+        /// Our engine's threads, and YADE's -j.
+        #[arg(long, default_value_t = 1)]
+        threads: u32,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        yade_args: YadeArgs,
+    },
     /// Re-run each case in live YADE and record its results as the reference (with YADE's
     /// version and the case's hash); prints what changed.
     RefreshReferences {

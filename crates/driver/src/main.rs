@@ -101,6 +101,9 @@ fn try_main(cli: Cli) -> Result<Outcome, DemparError> {
         Cmd::Bench { case, steps, threads, savings, repeat, out, json, yade_args, .. } => {
             bench_cmd(&case, steps.unwrap_or(0), threads, savings, repeat, &out, json, &yade_args)
         }
+        Cmd::BenchSeries { cases, steps, threads, out, json, yade_args } => {
+            bench_series_cmd(&cases, steps, threads, &out, json, &yade_args)
+        }
         Cmd::RefreshReferences { cases, from_matrix, references, jobs, yade_args } => {
             let jobs = jobs.unwrap_or_else(cli::cores);
             refresh_cmd(&cases, from_matrix.as_deref(), &references, jobs, &yade_args)
@@ -428,6 +431,44 @@ fn specimen_table_cmd(
 }
 
 #[allow(clippy::too_many_arguments)]
+fn bench_series_cmd(
+    cases: &[PathBuf],
+    steps: u64,
+    threads: u32,
+    out: &Path,
+    json: bool,
+    yade_args: &YadeArgs,
+) -> Result<Outcome, DemparError> {
+    let cfg = yade_config(yade_args)?;
+    let threads = threads_arg(threads as usize)? as u32;
+    if steps == 0 {
+        return Err(DemparError::Input("--steps 0: expected at least one step".into()));
+    }
+    dempar::fsutil::create_dir_all(out)?;
+    let s = runs::bench_series::bench_series(&cfg, cases, steps, threads, out, !json)?;
+    if json {
+        print_json(&s);
+        return Ok(Outcome::Pass);
+    }
+    println!(
+        "{:<28} {:>8} {:>12} {:>10} {:>10} {:>7}",
+        "case", "spheres", "interactions", "ours (ns)", "YADE (ns)", "ratio"
+    );
+    for r in &s.rows {
+        println!(
+            "{:<28} {:>8} {:>12} {:>10.1} {:>10.1} {:>7.2}",
+            r.case,
+            r.spheres,
+            r.interactions,
+            r.rust_ns_per_interaction_step,
+            r.yade_ns_per_interaction_step,
+            r.ratio_steps_per_s
+        );
+    }
+    println!("series: {}", out.join("series.json").display());
+    Ok(Outcome::Pass)
+}
+
 fn bench_cmd(
     case: &Path,
     steps: u64,

@@ -194,10 +194,19 @@ pub const PALETTE: [&str; 8] = ["#1f5fbf", "#d9480f", "#2b8a3e", "#862e9c", "#e6
 
 /// A line plot of several styled lines, with axes and a legend.
 pub fn lines_plot(title: &str, xlabel: &str, ylabel: &str, lines: &[Line]) -> String {
+    lines_in(title, xlabel, ylabel, lines, Frame::new)
+}
+
+/// `lines_plot` on a logarithmic x axis (every x > 0).
+pub fn log_x_lines_plot(title: &str, xlabel: &str, ylabel: &str, lines: &[Line]) -> String {
+    lines_in(title, xlabel, ylabel, lines, Frame::new_log_x)
+}
+
+fn lines_in(title: &str, xlabel: &str, ylabel: &str, lines: &[Line], frame: fn(f64, f64, f64, f64) -> Frame) -> String {
     let Some((x0, x1, y0, y1)) = bounds(lines.iter().flat_map(|l| l.points.iter())) else {
         return format!("<p>{}: no data</p>", esc(title));
     };
-    let f = Frame::new(x0, x1, y0.min(0.0), y1);
+    let f = frame(x0, x1, y0.min(0.0), y1);
     let mut s = f.open(title, xlabel, ylabel);
     for (k, l) in lines.iter().enumerate() {
         let mut path = String::new();

@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod bench_end_to_end;
+pub mod bench_series;
 pub mod checkpoint;
 pub mod compare;
 pub mod hard_cases;

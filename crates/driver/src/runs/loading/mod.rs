@@ -171,7 +171,7 @@ pub fn run_rust(
             continue;
         }
         if let Some(blow) = dempar_engine::stability::check_blow_up(&sim) {
-            return Err(unstable(&mut run, &sim, t0, case, dir, blow)?);
+            return Err(unstable(&mut run, &sim, t0, case, dir, blow));
         }
         if let Err(e) = crate::interrupt::check("our engine ran the loading test") {
             run.write_curves()?;
@@ -196,7 +196,7 @@ pub fn run_rust(
         let unstable_now =
             dempar_engine::stability::check_time_step(&sim).or_else(|| dempar_engine::stability::check_runaway(&sim));
         if let Some(blow) = unstable_now {
-            return Err(unstable(&mut run, &sim, t0, case, dir, blow)?);
+            return Err(unstable(&mut run, &sim, t0, case, dir, blow));
         }
         if let Some(stop) = run.stop_reason(&row) {
             break stop;
@@ -285,7 +285,8 @@ fn observe(
     }
 }
 
-/// Keeps what was recorded, marked incomplete, and gives the error naming where it broke.
+/// Keeps what was recorded, marked incomplete, and gives the error naming where it broke (or
+/// the error that kept it from being written).
 fn unstable(
     run: &mut Recorder,
     sim: &dempar_engine::Simulation,
@@ -293,14 +294,16 @@ fn unstable(
     case: &ResolvedCase,
     dir: &Path,
     blow: dempar_engine::stability::BlowUp,
-) -> Result<DemparError, DemparError> {
-    run.write_curves()?;
-    run.write_meta(sim, t0, StopReason::Unstable, Some(blow.to_string()))?;
-    Ok(DemparError::Unstable(format!(
-        "{}: our engine went {blow}; the results so far are in {} (marked incomplete)",
-        case.name,
-        dir.display()
-    )))
+) -> DemparError {
+    let kept = run.write_curves().and_then(|_| run.write_meta(sim, t0, StopReason::Unstable, Some(blow.to_string())));
+    match kept {
+        Err(e) => e,
+        Ok(_) => DemparError::Unstable(format!(
+            "{}: our engine went {blow}; the results so far are in {} (marked incomplete)",
+            case.name,
+            dir.display()
+        )),
+    }
 }
 
 /// The start of a window, after the record of its first step: what YADE's rebuilt scene has

@@ -70,17 +70,17 @@ pub(crate) fn skip_without_v3(test: &str) -> bool {
 macro_rules! two_isa_copies {
     (
         $(#[$meta:meta])*
-        $vis:vis fn $name:ident $(<$(const $c:ident: $ct:ty),*>)? ($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty
+        $vis:vis fn $name:ident $(<$($c:ident: $ct:path),*>)? ($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty
             = $($body:ident)::+ $(with $lanes:ident)?;
     ) => {
         $(#[$meta])*
         #[inline(never)]
-        $vis fn $name $(<$(const $c: $ct),*>)? ($($arg: $ty),*) -> $ret {
+        $vis fn $name $(<$($c: $ct),*>)? ($($arg: $ty),*) -> $ret {
             #[cfg(target_arch = "x86_64")]
             {
                 #[inline(never)]
                 #[target_feature(enable = "avx,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-                fn v3 $(<$(const $c: $ct),*>)? ($($arg: $ty),*) -> $ret {
+                fn v3 $(<$($c: $ct),*>)? ($($arg: $ty),*) -> $ret {
                     $crate::isa::two_isa_copies!(@call [$($body)::+] [$($($c),*)?] [$($lanes)?] F4x ($($arg),*))
                 }
                 if $crate::isa::has_v3() {

@@ -212,37 +212,53 @@ pub(super) fn contact_pass(
     wall_sums: &mut ForceSums<'_>,
     ctx: &StepContext,
 ) -> usize {
-    // One compiled loop per combination, so that no branch for an unused stage sits in it.
-    // (An empty range may take either loop.) A scene without walls takes loops that have no
-    // wall code at all.
-    if ctx.walls.pos.is_empty() {
-        contact_pass_walls::<false>(w, bodies, sums, wall_sums, ctx)
-    } else {
-        contact_pass_walls::<true>(w, bodies, sums, wall_sums, ctx)
+    // One compiled loop per combination of the choices (`Loop`), so that no branch for an
+    // unused stage sits in it. (An empty range may take either loop.) A scene without walls
+    // takes loops that have no wall code at all; the physics made in the pass runs in the
+    // threads' loop, on one thread or several.
+    let physics_here = ctx.physics_here.is_some();
+    let threaded = !w.deferred.is_empty() || physics_here;
+    let walls = !ctx.walls.pos.is_empty();
+    macro_rules! dispatch {
+        ($($p:literal $h:literal $t:literal $w:literal),*) => {
+            match (ctx.planar, physics_here, threaded, walls) {
+                $(($p, $h, $t, $w) => contact_loop::<Loop<$p, $h, $t, $w>>(w, bodies, sums, wall_sums, ctx),)*
+                (_, true, false, _) => unreachable!("the physics made in the pass takes the threads' loop"),
+            }
+        };
     }
+    dispatch!(
+        true false false false, true false true false, true true true false,
+        false false false false, false false true false, false true true false,
+        true false false true, true false true true, true true true true,
+        false false false true, false false true true, false true true true
+    )
 }
 
-#[inline(always)]
-fn contact_pass_walls<const WALLS: bool>(
-    w: &mut ContactWork<'_>,
-    bodies: &Kinematics<'_>,
-    sums: &mut ForceSums<'_>,
-    wall_sums: &mut ForceSums<'_>,
-    ctx: &StepContext,
-) -> usize {
-    let threaded = !w.deferred.is_empty();
-    match (ctx.planar, ctx.physics_here.is_some(), threaded) {
-        (true, false, false) => contact_loop::<true, false, false, WALLS>(w, bodies, sums, wall_sums, ctx),
-        (true, false, true) => contact_loop::<true, false, true, WALLS>(w, bodies, sums, wall_sums, ctx),
-        (true, true, _) => contact_loop::<true, true, true, WALLS>(w, bodies, sums, wall_sums, ctx),
-        (false, false, false) => contact_loop::<false, false, false, WALLS>(w, bodies, sums, wall_sums, ctx),
-        (false, false, true) => contact_loop::<false, false, true, WALLS>(w, bodies, sums, wall_sums, ctx),
-        (false, true, _) => contact_loop::<false, true, true, WALLS>(w, bodies, sums, wall_sums, ctx),
-    }
+/// The contact loop's compile-time choices, one compiled loop per combination.
+pub(super) trait LoopKind {
+    /// A 2D layer: the planar geometry and law.
+    const PLANAR: bool;
+    /// The physics of contacts made in this step computed in the pass (`ctx.physics_here`).
+    const PHYSICS_HERE: bool;
+    /// On several threads: a contact with a deferred end leaves its forces in the scratch.
+    const THREADED: bool;
+    /// The scene has walls: wall slots have their own law and sums.
+    const WALLS: bool;
+}
+
+/// The four choices as one type.
+pub(super) struct Loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>;
+
+impl<const P: bool, const H: bool, const T: bool, const W: bool> LoopKind for Loop<P, H, T, W> {
+    const PLANAR: bool = P;
+    const PHYSICS_HERE: bool = H;
+    const THREADED: bool = T;
+    const WALLS: bool = W;
 }
 
 crate::isa::two_isa_copies! {
-    fn contact_loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>(
+    fn contact_loop<K: LoopKind>(
         w: &mut ContactWork<'_>,
         bodies: &Kinematics<'_>,
         sums: &mut ForceSums<'_>,
@@ -252,7 +268,7 @@ crate::isa::two_isa_copies! {
 }
 
 #[inline(always)]
-fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool, W: Wide>(
+fn contact_loop_body<K: LoopKind, W: Wide>(
     w: &mut ContactWork<'_>,
     bodies: &Kinematics<'_>,
     sums: &mut ForceSums<'_>,
@@ -262,7 +278,7 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
     // Every body column as long as the first: one index check per body read, not per column.
     let bodies = &bodies.same_lengths();
     let mut sums = sums.same_lengths();
-    if !THREADED {
+    if !K::THREADED {
         // On one thread the sums are every body's, from body 0: then a body's check for its
         // centre serves its sums too, and no offset is subtracted.
         let n = bodies.pos.len();
@@ -279,9 +295,9 @@ fn contact_loop_body<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADE
         planar_forces: [(0.0, 0.0); BLOCK],
     };
     let mut block = |w: &mut ContactWork<'_>, base: usize, len: usize| {
-        contact_block::<PLANAR, PHYSICS_HERE, THREADED, WALLS, W>(w, base, len, bodies, sums, wall_sums, ctx, &mut incs)
+        contact_block::<K, W>(w, base, len, bodies, sums, wall_sums, ctx, &mut incs)
     };
-    if THREADED {
+    if K::THREADED {
         for start in (0..n).step_by(BLOCK) {
             // On several threads the block is indexed from its start: a view of its own (as on
             // one thread below) measured 3% slower there.
@@ -326,7 +342,7 @@ struct Increments {
 /// Geometry, then law, of the real slots `base..base + len` of `w` (at most `BLOCK`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool, W: Wide>(
+fn contact_block<K: LoopKind, W: Wide>(
     w: &mut ContactWork<'_>,
     base: usize,
     len: usize,
@@ -338,7 +354,7 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
 ) -> usize {
     let mut events = 0;
     let mut fresh_here = [false; BLOCK];
-    if let (true, Some((all, detection_factor))) = (PHYSICS_HERE, ctx.physics_here) {
+    if let (true, Some((all, detection_factor))) = (K::PHYSICS_HERE, ctx.physics_here) {
         let m = Materials { all, of_body: bodies.material };
         let physics = SlotPhysics {
             bodies,
@@ -354,21 +370,21 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     // The block's real slots, and those made real in this step; the wall slots among them
     // (none in a scene without walls).
     let real = mask_of(&w.ix.real[base..base + len]);
-    let fresh = if PHYSICS_HERE { mask_of(&fresh_here[..len]) } else { mask_of(&w.fresh[base..base + len]) };
-    let walls = if WALLS { real & ctx.walls.mask(&w.ix.id1[base..base + len]) } else { 0 };
+    let fresh = if K::PHYSICS_HERE { mask_of(&fresh_here[..len]) } else { mask_of(&w.fresh[base..base + len]) };
+    let walls = if K::WALLS { real & ctx.walls.mask(&w.ix.id1[base..base + len]) } else { 0 };
     let spheres = real & !walls;
     let made_now = spheres & equal_mask(&w.ix.iter_made_real[base..base + len], ctx.iter);
     reset_made_now(&mut w.ix, base, made_now);
     // Four at a time where it can; the rest (fresh ones, those whose twist and bending are
     // tracked, and up to three) one by one.
     let rotations =
-        if !PLANAR && ctx.track_rotations { mask_of(&w.ix.moment_rotation_law[base..base + len]) } else { 0 };
+        if !K::PLANAR && ctx.track_rotations { mask_of(&w.ix.moment_rotation_law[base..base + len]) } else { 0 };
     let mut rest = spheres & !fresh & !rotations;
     // The slots whose law is applied too (their forces in `incs.laws`).
     let mut law_done = 0u64;
     while rest.count_ones() >= 4 {
         let js = take4(&mut rest);
-        if PLANAR {
+        if K::PLANAR {
             if ctx.planar_z_kept {
                 crate::planar::geometry4::<W, false>(&mut w.ix, base, js, bodies, ctx.dt, &mut incs.planar);
             } else {
@@ -394,7 +410,7 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     for j in set_bits(one_by_one) {
         let k = base + j;
         let fresh = fresh & (1 << j) != 0;
-        if PLANAR {
+        if K::PLANAR {
             incs.planar[j] = crate::planar::geometry(&mut w.ix, k, bodies, ctx.dt, fresh);
         } else {
             let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
@@ -408,8 +424,8 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
     // (`law_done`): its arithmetic (two rotations, two cross products) is worth the lanes there,
     // +6% on the 3D bench. In the plane it is not: the law four at a time, in lanes, measured
     // 5-8% slower, same bits (docs/notes/2026-12-18-planar-law-lanes.md).
-    if PLANAR && walls == 0 {
-        events += planar_laws::<THREADED>(w, base, real, bodies, sums, incs);
+    if K::PLANAR && walls == 0 {
+        events += planar_laws::<K>(w, base, real, bodies, sums, incs);
     } else if walls == 0 {
         // (Written out rather than through `sphere_law`: the same code as before walls, which
         // measured a few instructions per contact fewer.)
@@ -419,7 +435,7 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
             // they were loaded and checked a second time).
             let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
             let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
-            let outcome = if PLANAR {
+            let outcome = if K::PLANAR {
                 crate::planar::law(&mut w.ix, k, bodies, i1, i2, &incs.planar[j])
             } else if law_done & (1 << j) != 0 {
                 LawOutcome::Keep(incs.laws[j], None)
@@ -427,11 +443,10 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
                 let p = PairState::gather(bodies, i1, i2, false);
                 contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, &ctx.law)
             };
-            events += finish::<PLANAR, THREADED>(w, k, i1, i2, was_bond, outcome, sums);
+            events += finish::<K>(w, k, i1, i2, was_bond, outcome, sums);
         }
     } else {
-        events +=
-            mixed_laws::<PLANAR, THREADED>(w, base, real, walls, bodies, sums, wall_sums, ctx, incs, fresh, law_done);
+        events += mixed_laws::<K>(w, base, real, walls, bodies, sums, wall_sums, ctx, incs, fresh, law_done);
     }
     events
 }
@@ -442,7 +457,7 @@ fn contact_block<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: b
 /// reloaded some fifteen column addresses from the stack for every contact.) Returns the count
 /// of events, as `finish`.
 #[inline(always)]
-fn planar_laws<const THREADED: bool>(
+fn planar_laws<K: LoopKind>(
     w: &mut ContactWork<'_>,
     base: usize,
     real: u64,
@@ -464,7 +479,7 @@ fn planar_laws<const THREADED: bool>(
         };
         // (The flags made only where they are stored: 2 instructions a contact fewer.)
         let event = is_event(erased, was_bond, || w.ix.cohesion_broken[k]);
-        if THREADED || event {
+        if K::THREADED || event {
             let bond = if was_bond { WAS_BOND } else { 0 };
             w.outcome[k] = bond | if erased { ERASED } else { KEPT };
         }
@@ -474,7 +489,7 @@ fn planar_laws<const THREADED: bool>(
         let k = base + j;
         let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
         let f = crate::planar::forces_on_bodies(&w.ix, k, bodies.pos[i1], bodies.pos[i2], incs.planar_forces[j]);
-        let deferred = if THREADED { w.deferred[k] } else { 0 };
+        let deferred = if K::THREADED { w.deferred[k] } else { 0 };
         if deferred != BOTH_ENDS {
             add_ends_planar(sums, i1, i2, &f, BOTH_ENDS & !deferred);
         }
@@ -489,7 +504,7 @@ fn planar_laws<const THREADED: bool>(
 /// already), and its forces.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn sphere_law<const PLANAR: bool, const THREADED: bool>(
+fn sphere_law<K: LoopKind>(
     w: &mut ContactWork<'_>,
     k: usize,
     j: usize,
@@ -501,7 +516,7 @@ fn sphere_law<const PLANAR: bool, const THREADED: bool>(
 ) -> usize {
     let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
     let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
-    let outcome = if PLANAR {
+    let outcome = if K::PLANAR {
         crate::planar::law(&mut w.ix, k, bodies, i1, i2, &incs.planar[j])
     } else if done {
         LawOutcome::Keep(incs.laws[j], None)
@@ -509,14 +524,14 @@ fn sphere_law<const PLANAR: bool, const THREADED: bool>(
         let p = PairState::gather(bodies, i1, i2, false);
         contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, &ctx.law)
     };
-    finish::<PLANAR, THREADED>(w, k, i1, i2, was_bond, outcome, sums)
+    finish::<K>(w, k, i1, i2, was_bond, outcome, sums)
 }
 
 /// A block with wall slots (`walls`, real ones): their geometry, then every real slot's law in
 /// container order, walls' and spheres' alike, so that each body's sum keeps that order.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
-fn mixed_laws<const PLANAR: bool, const THREADED: bool>(
+fn mixed_laws<K: LoopKind>(
     w: &mut ContactWork<'_>,
     base: usize,
     real: u64,
@@ -542,12 +557,12 @@ fn mixed_laws<const PLANAR: bool, const THREADED: bool>(
     for j in set_bits(real) {
         let k = base + j;
         if walls & (1 << j) == 0 {
-            events += sphere_law::<PLANAR, THREADED>(w, k, j, bodies, sums, ctx, incs, law_done & (1 << j) != 0);
+            events += sphere_law::<K>(w, k, j, bodies, sums, ctx, incs, law_done & (1 << j) != 0);
             continue;
         }
         let i2 = w.ix.id2[k] as usize;
         let outcome = wall::apply_law(&mut w.ix, k, bodies.radius[i2], &incs.full[j]);
-        events += finish_wall::<PLANAR, THREADED>(w, k, outcome, sums, wall_sums);
+        events += finish_wall::<K>(w, k, outcome, sums, wall_sums);
     }
     events
 }
@@ -556,7 +571,7 @@ fn mixed_laws<const PLANAR: bool, const THREADED: bool>(
 /// the torque onto the wall (its sums on one thread; deferred on several). Returns 1 when
 /// erased.
 #[inline(always)]
-fn finish_wall<const PLANAR: bool, const THREADED: bool>(
+fn finish_wall<K: LoopKind>(
     w: &mut ContactWork<'_>,
     k: usize,
     outcome: LawOutcome,
@@ -566,9 +581,9 @@ fn finish_wall<const PLANAR: bool, const THREADED: bool>(
     let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
     w.outcome[k] = match outcome {
         LawOutcome::Keep(f, _) => {
-            let deferred = if THREADED { w.deferred[k] } else { 0 };
+            let deferred = if K::THREADED { w.deferred[k] } else { 0 };
             if deferred & END2 == 0 {
-                if PLANAR {
+                if K::PLANAR {
                     add_ends_planar(sums, i1, i2, &f, END2);
                 } else {
                     add_ends(sums, i1, i2, &f, None, END2);
@@ -577,7 +592,7 @@ fn finish_wall<const PLANAR: bool, const THREADED: bool>(
             if deferred != 0 {
                 w.forces[k] = f;
             }
-            if !THREADED {
+            if !K::THREADED {
                 add_ends(wall_sums, i1, i2, &f, None, END1);
             }
             KEPT
@@ -612,7 +627,7 @@ fn is_event(erased: bool, was_bond: bool, broken: impl FnOnce() -> bool) -> bool
 /// `LoopScratch::outcome`). Returns 1 for an event to record (erased, or a bond broken in shear).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn finish<const PLANAR: bool, const THREADED: bool>(
+fn finish<K: LoopKind>(
     w: &mut ContactWork<'_>,
     k: usize,
     i1: usize,
@@ -625,9 +640,9 @@ fn finish<const PLANAR: bool, const THREADED: bool>(
         | match outcome {
             LawOutcome::Keep(f, moment) => {
                 // (On one thread nothing is deferred.)
-                let deferred = if THREADED { w.deferred[k] } else { 0 };
+                let deferred = if K::THREADED { w.deferred[k] } else { 0 };
                 if deferred != BOTH_ENDS {
-                    if PLANAR {
+                    if K::PLANAR {
                         add_ends_planar(sums, i1, i2, &f, BOTH_ENDS & !deferred);
                     } else {
                         add_ends(sums, i1, i2, &f, moment, BOTH_ENDS & !deferred);
@@ -649,7 +664,7 @@ fn finish<const PLANAR: bool, const THREADED: bool>(
             LawOutcome::Erase => ERASED,
         };
     let event = is_event(flags & ERASED != 0, was_bond != 0, || w.ix.cohesion_broken[k]);
-    if THREADED || event {
+    if K::THREADED || event {
         w.outcome[k] = flags;
     }
     event as usize

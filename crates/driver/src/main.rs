@@ -430,7 +430,16 @@ fn specimen_table_cmd(
     Ok(Outcome::Pass)
 }
 
-#[allow(clippy::too_many_arguments)]
+/// What both benches check first: YADE's settings, the threads and the steps asked for.
+fn bench_setup(yade_args: &YadeArgs, threads: u32, steps: u64) -> Result<(YadeConfig, u32), DemparError> {
+    let cfg = yade_config(yade_args)?;
+    let threads = threads_arg(threads as usize)? as u32;
+    if steps == 0 {
+        return Err(DemparError::Input("--steps 0: expected at least one step".into()));
+    }
+    Ok((cfg, threads))
+}
+
 fn bench_series_cmd(
     cases: &[PathBuf],
     steps: u64,
@@ -439,11 +448,7 @@ fn bench_series_cmd(
     json: bool,
     yade_args: &YadeArgs,
 ) -> Result<Outcome, DemparError> {
-    let cfg = yade_config(yade_args)?;
-    let threads = threads_arg(threads as usize)? as u32;
-    if steps == 0 {
-        return Err(DemparError::Input("--steps 0: expected at least one step".into()));
-    }
+    let (cfg, threads) = bench_setup(yade_args, threads, steps)?;
     dempar::fsutil::create_dir_all(out)?;
     let s = runs::bench_series::bench_series(&cfg, cases, steps, threads, out, !json)?;
     if json {
@@ -479,11 +484,7 @@ fn bench_cmd(
     json: bool,
     yade_args: &YadeArgs,
 ) -> Result<Outcome, DemparError> {
-    let cfg = yade_config(yade_args)?;
-    let threads = threads_arg(threads as usize)? as u32;
-    if steps == 0 {
-        return Err(DemparError::Input("--steps 0: expected at least one step".into()));
-    }
+    let (cfg, threads) = bench_setup(yade_args, threads, steps)?;
     if repeat % 2 == 0 || repeat > 99 {
         return Err(DemparError::Input(format!(
             "--repeat {repeat}: expected an odd count of pairs from 1 to 99 (the median is then one pair's)"

@@ -409,18 +409,36 @@ impl Collider {
         let mut v = std::mem::take(&mut self.bounds[axis]);
         // Each bound takes its new coordinate as the sort reaches it: the ones before it, all it
         // is compared with, have theirs already (one pass over the list instead of two).
+        // `last` is v[i - 1] as the previous bound left it, kept in registers: read back from
+        // the list, the bound just stored field by field waited for its stores (a quarter of
+        // the sort at 28k spheres after the peak, where the collider runs at most steps).
+        let mut last: Option<Bound> = None;
         for i in 0..v.len() {
             let mut vi = v[i];
             vi.coord = self.bound_coord(&vi, axis);
-            let mut j = i;
-            while j > 0 && v[j - 1].greater(&vi) {
-                v[j] = v[j - 1];
-                if vi.is_min && !v[j - 1].is_min {
-                    self.handle_inversion(vi.body, v[j - 1].body, ix);
+            match last {
+                Some(prev) if prev.greater(&vi) => {
+                    // Out of order: shift, as the plain insertion sort does.
+                    v[i] = prev;
+                    if vi.is_min && !prev.is_min {
+                        self.handle_inversion(vi.body, prev.body, ix);
+                    }
+                    let mut j = i - 1;
+                    while j > 0 && v[j - 1].greater(&vi) {
+                        v[j] = v[j - 1];
+                        if vi.is_min && !v[j - 1].is_min {
+                            self.handle_inversion(vi.body, v[j - 1].body, ix);
+                        }
+                        j -= 1;
+                    }
+                    v[j] = vi;
+                    // v[i] now holds `prev`, which stays the last.
                 }
-                j -= 1;
+                _ => {
+                    v[i] = vi;
+                    last = Some(vi);
+                }
             }
-            v[j] = vi;
         }
         self.bounds[axis] = v;
     }

@@ -1,7 +1,7 @@
 //! The contact pass: geometry and law of every real slot of a range, with each contact's forces
 //! added to its bodies (or left for `body_pass` on several threads).
 
-use super::{Materials, SlotPhysics, StepContext, BOTH_ENDS, END1, END2, ERASED, HAS_MOMENT, IDLE, KEPT, WAS_BOND};
+use super::{Materials, SlotPhysics, StepContext, BOTH_ENDS, END1, END2, ERASED, EVENT, HAS_MOMENT, IDLE, KEPT, WAS_BOND};
 use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::interactions::Slots;
 use crate::lanes::Wide;
@@ -481,7 +481,7 @@ fn planar_laws<K: LoopKind>(
         let event = is_event(erased, was_bond, || w.ix.cohesion_broken[k]);
         if K::THREADED || event {
             let bond = if was_bond { WAS_BOND } else { 0 };
-            w.outcome[k] = bond | if erased { ERASED } else { KEPT };
+            w.outcome[k] = bond | if erased { ERASED } else { KEPT } | if event { EVENT } else { 0 };
         }
         events += event as usize;
     }
@@ -597,7 +597,7 @@ fn finish_wall<K: LoopKind>(
             }
             KEPT
         }
-        LawOutcome::Erase => ERASED,
+        LawOutcome::Erase => ERASED | EVENT,
     };
     (w.outcome[k] & ERASED != 0) as usize
 }
@@ -665,7 +665,7 @@ fn finish<K: LoopKind>(
         };
     let event = is_event(flags & ERASED != 0, was_bond != 0, || w.ix.cohesion_broken[k]);
     if K::THREADED || event {
-        w.outcome[k] = flags;
+        w.outcome[k] = flags | if event { EVENT } else { 0 };
     }
     event as usize
 }

@@ -148,6 +148,9 @@ const ERASED: u8 = 2;
 const WAS_BOND: u8 = 4;
 /// With KEPT: the moment law's moment is in `moments`.
 const HAS_MOMENT: u8 = 8;
+/// An event for `record_events`: erased, or a bond broken in shear (on several threads every
+/// slot's outcome is written, so the flags alone do not tell).
+const EVENT: u8 = 16;
 /// The two ends of a slot, as bits of a mask.
 const END1: u8 = 1;
 const END2: u8 = 2;
@@ -488,8 +491,23 @@ impl Simulation {
 
     /// Erased slots reset and broken bonds logged, in container order.
     fn record_events(&mut self) {
-        for k in 0..self.interactions.len() {
-            let outcome = self.scratch.outcome[k];
+        let outcomes = &self.scratch.outcome[..self.interactions.len()];
+        // Eight slots at a time past those with no event (most of them).
+        const EVENTS8: u64 = u64::from_ne_bytes([EVENT; 8]);
+        let mut next = 0;
+        while next < outcomes.len() {
+            let k = next;
+            if let Some(eight) = outcomes.get(k..k + 8) {
+                if u64::from_ne_bytes(eight.try_into().unwrap()) & EVENTS8 == 0 {
+                    next += 8;
+                    continue;
+                }
+            }
+            next += 1;
+            let outcome = outcomes[k];
+            if outcome & EVENT == 0 {
+                continue;
+            }
             let ix = &self.interactions;
             let was_bond = outcome & WAS_BOND != 0;
             let mode = match outcome & (KEPT | ERASED) {

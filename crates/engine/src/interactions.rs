@@ -18,6 +18,10 @@ macro_rules! interaction_columns {
             /// Rebuilt from the columns after a checkpoint is read (`rebuild_index`).
             #[cfg_attr(feature = "serde", serde(skip))]
             index: HashMap<(u32, u32), usize>,
+            /// Counts the changes of slot positions (appends, removals): what a cache of
+            /// positions, such as the threads' split of a step, is made for.
+            #[cfg_attr(feature = "serde", serde(skip))]
+            layout_changes: u64,
         }
 
         /// Mutable slices of every column over one range of slots, so that disjoint ranges can be
@@ -28,15 +32,18 @@ macro_rules! interaction_columns {
 
         impl Interactions {
             fn push_default_columns(&mut self) {
+                self.layout_changes += 1;
                 $(self.$name.push($default);)*
             }
 
             fn swap_remove_columns(&mut self, k: usize) {
+                self.layout_changes += 1;
                 $(self.$name.swap_remove(k);)*
             }
 
             /// Keeps the slots whose `keep` is true, in their order.
             fn retain_columns(&mut self, keep: &[bool]) {
+                self.layout_changes += 1;
                 $({
                     let mut k = 0;
                     self.$name.retain(|_| {
@@ -139,6 +146,11 @@ impl Interactions {
 
     pub fn is_empty(&self) -> bool {
         self.id1.is_empty()
+    }
+
+    /// Changes with every append or removal of a slot (see `layout_changes`).
+    pub fn layout_changes(&self) -> u64 {
+        self.layout_changes
     }
 
     /// The pair index from the columns (after they were read back whole).

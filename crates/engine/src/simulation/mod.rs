@@ -127,6 +127,9 @@ struct LoopScratch {
     /// On several threads: the slots with a wall end, in container order (the walls' shares are
     /// all deferred, and added after the contact pass).
     wall_slots: Vec<u32>,
+    /// On several threads: each body's first slot in another thread's contact range
+    /// (`make_deferred`).
+    foreign_from: Vec<usize>,
     /// On several threads: where the ranges of bodies end (`threads - 1` cuts).
     body_bounds: Vec<usize>,
     /// On several threads: where the contact pass's ranges of slots end (at `real_shares` of
@@ -137,8 +140,7 @@ struct LoopScratch {
     /// On several threads: when each contact range finished, summed since the last balancing.
     finish_times: Vec<f64>,
     finish_steps: u32,
-    /// What the split was made for: collider runs, slots, bodies,
-    /// threads. The container changes only in collider runs or when slots are added.
+    /// What the split was made for: the container's layout changes, slots, bodies, threads.
     split_for: Option<(u64, usize, usize, usize)>,
 }
 

@@ -91,11 +91,12 @@ impl Simulation {
         }
     }
 
-    /// Remakes the threads' split of slots and bodies when the container changed (not every
-    /// step: the real slots only drift between collider runs, and the split only balances the
-    /// work; which shares are deferred depends on slot positions alone).
+    /// Remakes the threads' split of slots and bodies when slots were added or removed (not at
+    /// every collider run: after the peak it runs at most steps, and most runs move no slot;
+    /// which shares are deferred depends on slot positions alone, and the split only balances
+    /// the work).
     pub(super) fn refresh_thread_split(&mut self) {
-        let key = (self.collider.runs, self.interactions.len(), self.bodies.len(), self.threads);
+        let key = (self.interactions.layout_changes(), self.interactions.len(), self.bodies.len(), self.threads);
         if self.scratch.split_for == Some(key) {
             return;
         }
@@ -171,19 +172,29 @@ impl Simulation {
         let (nb, threads) = (self.bodies.len(), self.threads);
         let ix = &self.interactions;
         let sc = &mut self.scratch;
-        sc.body_bounds.clear();
-        sc.body_bounds.extend((1..threads).map(|t| nb * t / threads));
+        body_cuts(&ix.id1, &ix.id2, nb, &sc.contact_bounds, &mut sc.body_bounds);
         let owner = |b: u32| sc.body_bounds.partition_point(|&cut| cut <= b as usize);
+        #[cfg(debug_assertions)]
         let range_of = |k: usize| sc.contact_bounds.partition_point(|&cut| cut <= k);
-        let mut foreign_from = vec![usize::MAX; nb];
+        // Each body's first slot in another thread's contact range (usize::MAX: none).
+        let foreign_from = &mut sc.foreign_from;
+        foreign_from.clear();
+        foreign_from.resize(nb, usize::MAX);
+        let mut range = 0;
         for k in 0..ix.len() {
+            while range < sc.contact_bounds.len() && k >= sc.contact_bounds[range] {
+                range += 1;
+            }
+            #[cfg(debug_assertions)]
+            debug_assert_eq!(range, range_of(k));
             for b in [ix.id1[k], ix.id2[k]] {
                 // (A wall's share is always deferred, see `wall_slots`.)
-                if (b as usize) < nb && owner(b) != range_of(k) {
-                    foreign_from[b as usize] = foreign_from[b as usize].min(k);
+                if (b as usize) < nb && owner(b) != range && foreign_from[b as usize] == usize::MAX {
+                    foreign_from[b as usize] = k;
                 }
             }
         }
+        let foreign_from = &sc.foreign_from;
         sc.deferred.clear();
         sc.wall_slots.clear();
         sc.part_slots.resize(threads, Vec::new());
@@ -206,5 +217,81 @@ impl Simulation {
             }
             sc.deferred.push(d);
         }
+    }
+}
+
+/// Where to cut the bodies into `contact_bounds.len() + 1` ranges so that as few slot ends as
+/// possible fall in a body range other than their slot's contact range: each such end is a
+/// deferred share and a body read from the other core. Equal body counts suit the container
+/// in sweep order, but the contact cuts move with the balancing: with equal counts 45% of the
+/// shares of compression-2d-dmin0.25 on two threads were deferred from about step 90,000 on,
+/// with these cuts 15-23% (measured 2026-12-24). The results do not depend on the cuts. Each
+/// cut minimizes its own count of misplaced ends (a body below it with an end in a later
+/// contact range, or above it with one in an earlier), no lower than the cut before.
+fn body_cuts(id1: &[u32], id2: &[u32], nb: usize, contact_bounds: &[usize], cuts: &mut Vec<usize>) {
+    cuts.clear();
+    // ends[b]: body b's slot ends in each contact range (walls, ids from nb, are not counted).
+    let parts = contact_bounds.len() + 1;
+    let mut ends = vec![0u32; nb * parts];
+    let mut part = 0;
+    for k in 0..id1.len() {
+        while part < contact_bounds.len() && k >= contact_bounds[part] {
+            part += 1;
+        }
+        for b in [id1[k] as usize, id2[k] as usize] {
+            if b < nb {
+                ends[b * parts + part] += 1;
+            }
+        }
+    }
+    let mut low = 0;
+    for t in 1..parts {
+        // Cost of cutting at c: ends of bodies < c in ranges >= t, plus ends of bodies >= c in
+        // ranges < t. Start from c = low and move it up one body at a time.
+        let below = |b: usize| ends[b * parts..b * parts + t].iter().sum::<u32>() as i64;
+        let above = |b: usize| ends[b * parts + t..(b + 1) * parts].iter().sum::<u32>() as i64;
+        // Among equal costs (bodies with no slot), the cut nearest an equal count of bodies.
+        let even = (nb * t / parts).max(low);
+        let (mut cost, mut best, mut best_cost) = (0i64, low, 0i64);
+        for b in low..nb {
+            // Moving the cut past body b: its ends in ranges >= t become misplaced, those in
+            // ranges < t stop being so.
+            cost += above(b) - below(b);
+            if cost < best_cost || (cost == best_cost && (b + 1).abs_diff(even) < best.abs_diff(even)) {
+                (best, best_cost) = (b + 1, cost);
+            }
+        }
+        cuts.push(best);
+        low = best;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::body_cuts;
+
+    /// Slots 0..4 touch bodies 0..5, slots 4..8 bodies 5..10: with the contact cut at slot 4 the
+    /// body cut falls at 5 (no misplaced end), not at an equal count.
+    #[test]
+    fn the_body_cut_follows_the_contact_cut() {
+        let id1 = [0, 1, 2, 3, 5, 6, 7, 8];
+        let id2 = [1, 2, 3, 4, 6, 7, 8, 9];
+        let mut cuts = Vec::new();
+        body_cuts(&id1, &id2, 10, &[4], &mut cuts);
+        assert_eq!(cuts, vec![5]);
+        // Moved: slots 0..2 alone in the first range (bodies 0..3), the rest after. Body 2 has
+        // an end in each, so cuts 2 and 3 cost one end each: the tie goes to the one nearer an
+        // equal count.
+        body_cuts(&id1, &id2, 10, &[2], &mut cuts);
+        assert_eq!(cuts, vec![3]);
+        // No slot at all: equal counts.
+        body_cuts(&[], &[], 10, &[0, 0], &mut cuts);
+        assert_eq!(cuts, vec![3, 6]);
+        // Walls (ids from the bodies' count) are not bodies: any cut from 1 to 9 places bodies
+        // 0 and 9 with their slots, and 5 is the equal count.
+        body_cuts(&[10, 10], &[0, 9], 10, &[1], &mut cuts);
+        assert_eq!(cuts, vec![5]);
+        body_cuts(&[10, 10], &[0, 1], 10, &[1], &mut cuts);
+        assert_eq!(cuts, vec![1]);
     }
 }

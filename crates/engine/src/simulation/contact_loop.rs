@@ -1,7 +1,9 @@
 //! The contact pass: geometry and law of every real slot of a range, with each contact's forces
 //! added to its bodies (or left for `body_pass` on several threads).
 
-use super::{Materials, SlotPhysics, StepContext, BOTH_ENDS, END1, END2, ERASED, EVENT, HAS_MOMENT, IDLE, KEPT, WAS_BOND};
+use super::{
+    Materials, SlotPhysics, StepContext, BOTH_ENDS, END1, END2, ERASED, EVENT, HAS_MOMENT, IDLE, KEPT, WAS_BOND,
+};
 use crate::contact::{self, ContactForces, LawOutcome, PairState, ShearIncrement};
 use crate::interactions::Slots;
 use crate::lanes::Wide;

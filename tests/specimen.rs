@@ -210,9 +210,10 @@ fn stress_free_bonding_stands_still_and_bonding_as_it_lies_does_not() {
     assert_eq!(kinetic_energy(&sim), 0.0);
     assert!(sim.breaks.is_empty());
     assert_eq!(sim.bonds_intact(), case.bonds.pairs.len());
+    assert!(matches!(case.bonds.start, dempar::case::BondStart::StressFree));
 
     // The same bonds made as the spheres lie (overlaps in compression, gaps in tension).
-    case.bonds.stress_free = false;
+    case.bonds.start = dempar::case::BondStart::AsLaid;
     let mut sim = dempar::case::build::build(&case);
     for _ in 0..200 {
         sim.step();

@@ -70,16 +70,16 @@ pub fn build(case: &ResolvedCase) -> Simulation {
     let b = &case.bonds;
     match b.method {
         BondMethod::Explicit => {
-            let cohesion = match (b.overrides.is_empty(), b.set_cohesion_now) {
-                (false, _) => BondCohesion::Physics(&b.overrides),
-                (true, true) => BondCohesion::SetCohesionNow,
-                (true, false) => BondCohesion::InitCohesion,
+            let cohesion = match &b.cohesion {
+                super::BondCohesion::Physics(p) => BondCohesion::Physics(p),
+                super::BondCohesion::SetCohesionNow => BondCohesion::SetCohesionNow,
+                super::BondCohesion::InitCohesion => BondCohesion::InitCohesion,
             };
-            let start = match (b.stress_free, b.stress_free_radii, b.unp.is_empty()) {
-                (true, _, _) => BondStart::StressFree,
-                (_, true, _) => BondStart::RadiiMinusDistance,
-                (_, _, false) => BondStart::Given(&b.unp),
-                _ => BondStart::AsLaid,
+            let start = match &b.start {
+                super::BondStart::StressFree => BondStart::StressFree,
+                super::BondStart::RadiiMinusDistance => BondStart::RadiiMinusDistance,
+                super::BondStart::Given(u) => BondStart::Given(u),
+                super::BondStart::AsLaid => BondStart::AsLaid,
             };
             let unp_max = (!b.unp_max.is_empty()).then_some(&b.unp_max[..]);
             sim.bond(&b.pairs, cohesion, start, case.bond_settings, unp_max);

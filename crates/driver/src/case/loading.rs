@@ -214,8 +214,12 @@ pub(super) fn cut_bonds_within_layers(bonds: &mut ResolvedBonds, loading: &Resol
             v.retain(|_| *k.next().unwrap());
         }
     }
-    retain_kept(&mut bonds.overrides, &keep);
-    retain_kept(&mut bonds.unp, &keep);
+    if let super::BondCohesion::Physics(p) = &mut bonds.cohesion {
+        retain_kept(p, &keep);
+    }
+    if let super::BondStart::Given(u) = &mut bonds.start {
+        retain_kept(u, &keep);
+    }
     retain_kept(&mut bonds.unp_max, &keep);
     bonds.cut = (bonds.pairs.iter().zip(&keep))
         .filter(|(_, &k)| !k)

@@ -196,32 +196,116 @@ pub enum BondMethod {
     Explicit,
 }
 
-#[derive(Debug, Clone, Serialize)]
+/// The bonds as both engines make them: how, between which pairs, starting where, cohesive how.
+#[derive(Debug, Clone)]
 pub struct ResolvedBonds {
     pub method: BondMethod,
     pub factor: f64,
     pub pairs: Vec<[usize; 2]>,
-    /// unp = penetrationDepth (the initial overlap) on every bond.
-    pub stress_free: bool,
-    /// unp = -(x2 - x1).norm() + r1 + r2 on every bond instead.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub stress_free_radii: bool,
-    /// One unp per bond instead.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub unp: Vec<f64>,
+    /// Where each bond of the list starts (its unp).
+    pub start: BondStart,
+    /// Whether the interactions after the bonding step must be exactly `pairs`.
     pub check_set: bool,
-    /// Per-bond physics from the pair table, one per pair (empty: from the materials).
-    pub overrides: Vec<BondPhysics>,
+    /// How each bond of the list is made cohesive.
+    pub cohesion: BondCohesion,
     /// One unpMax per bond, after the bond settings (empty: the settings' one).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub unp_max: Vec<f64>,
-    /// Ip2.setCohesionNow once the list is made, instead of initCohesion on each.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub set_cohesion_now: bool,
     /// The specimen's pairs left out of `pairs` (`bonds_within_layers: false`), sorted, each
     /// (low, high): they may touch at the bonding step, as frictional contacts, not bonds.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub cut: Vec<(u32, u32)>,
+}
+
+/// Where a listed bond starts: its unp.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BondStart {
+    /// unp = 0: a bond made across a gap starts in tension (YADE's default).
+    AsLaid,
+    /// unp = penetrationDepth, the initial overlap.
+    StressFree,
+    /// unp = -(x2 - x1).norm() + r1 + r2.
+    RadiiMinusDistance,
+    /// One unp per bond.
+    Given(Vec<f64>),
+}
+
+/// How a listed bond is made cohesive.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BondCohesion {
+    /// Ip2's initCohesion on each pair, the physics from the two materials.
+    InitCohesion,
+    /// Ip2.setCohesionNow once the list is made.
+    SetCohesionNow,
+    /// The physics given per bond (a pair table, or the nominal spheres' where the contact
+    /// radii differ), one per pair.
+    Physics(Vec<BondPhysics>),
+}
+
+impl ResolvedBonds {
+    /// No bond list: none at all, or those a detection factor makes at the first step.
+    pub fn unlisted(method: BondMethod, factor: f64) -> Self {
+        ResolvedBonds {
+            method,
+            factor,
+            pairs: vec![],
+            start: BondStart::AsLaid,
+            check_set: false,
+            cohesion: BondCohesion::InitCohesion,
+            unp_max: vec![],
+            cut: vec![],
+        }
+    }
+
+    /// The physics given per bond (empty: each from its two materials).
+    pub fn overrides(&self) -> &[BondPhysics] {
+        match &self.cohesion {
+            BondCohesion::Physics(p) => p,
+            _ => &[],
+        }
+    }
+}
+
+/// The bonds as YADE's script reads them (case.json): flags and lists, in this order, which
+/// the references' stamps hash.
+#[derive(Serialize)]
+struct BondsJson<'a> {
+    method: BondMethod,
+    factor: f64,
+    pairs: &'a [[usize; 2]],
+    stress_free: bool,
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    stress_free_radii: bool,
+    #[serde(skip_serializing_if = "<[f64]>::is_empty")]
+    unp: &'a [f64],
+    check_set: bool,
+    overrides: &'a [BondPhysics],
+    #[serde(skip_serializing_if = "<[f64]>::is_empty")]
+    unp_max: &'a [f64],
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    set_cohesion_now: bool,
+    #[serde(skip_serializing_if = "<[(u32, u32)]>::is_empty")]
+    cut: &'a [(u32, u32)],
+}
+
+impl Serialize for ResolvedBonds {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        BondsJson {
+            method: self.method,
+            factor: self.factor,
+            pairs: &self.pairs,
+            stress_free: self.start == BondStart::StressFree,
+            stress_free_radii: self.start == BondStart::RadiiMinusDistance,
+            unp: match &self.start {
+                BondStart::Given(u) => u,
+                _ => &[],
+            },
+            check_set: self.check_set,
+            overrides: self.overrides(),
+            unp_max: &self.unp_max,
+            set_cohesion_now: self.cohesion == BondCohesion::SetCohesionNow,
+            cut: &self.cut,
+        }
+        .serialize(s)
+    }
 }
 
 /// The loading test as both engines run it.

@@ -8,7 +8,10 @@ use super::schema::{
 use super::specimen::{self, BuiltSpecimen};
 use super::steps;
 use super::tolerances::default_tolerances;
-use super::{BondMethod, BoundaryStress, ResolvedBonds, ResolvedCase, ResolvedCompare, ResolvedLoad, ResolvedSphere};
+use super::{
+    BondCohesion, BondMethod, BondStart, BoundaryStress, ResolvedBonds, ResolvedCase, ResolvedCompare, ResolvedLoad,
+    ResolvedSphere,
+};
 use crate::error::DemparError;
 use dempar_engine::material::BondPhysics;
 use dempar_engine::{BlockedDofs, CohFrictMaterial, SphereMass};
@@ -279,19 +282,7 @@ fn explicit_spheres(
 
 fn bonds(f: &CaseFile, built: Option<&BuiltSpecimen>, spheres: &[ResolvedSphere], c: &mut Checker) -> ResolvedBonds {
     let n = spheres.len();
-    let none = |method, factor| ResolvedBonds {
-        method,
-        factor,
-        pairs: vec![],
-        stress_free: false,
-        stress_free_radii: false,
-        unp: vec![],
-        check_set: false,
-        overrides: vec![],
-        unp_max: vec![],
-        set_cohesion_now: false,
-        cut: vec![],
-    };
+    let none = ResolvedBonds::unlisted;
     if let Some(b) = built {
         return specimen_bonds(f, b, spheres, c);
     }
@@ -337,17 +328,11 @@ fn specimen_bonds(f: &CaseFile, b: &BuiltSpecimen, spheres: &[ResolvedSphere], c
         _ => vec![],
     };
     ResolvedBonds {
-        method: BondMethod::Explicit,
-        factor: 1.0,
         pairs: b.bonds.iter().map(|&(i, j)| [i as usize, j as usize]).collect(),
-        stress_free: true,
-        stress_free_radii: false,
-        unp: vec![],
+        start: BondStart::StressFree,
         check_set: true,
-        overrides,
-        unp_max: vec![],
-        set_cohesion_now: false,
-        cut: vec![],
+        cohesion: if overrides.is_empty() { BondCohesion::InitCohesion } else { BondCohesion::Physics(overrides) },
+        ..ResolvedBonds::unlisted(BondMethod::Explicit, 1.0)
     }
 }
 
@@ -414,17 +399,21 @@ fn explicit_bonds(bonds: &Bonds, n: usize, c: &mut Checker) -> ResolvedBonds {
         c.finite(&at("shear_adhesion"), p.shear_adhesion);
     }
     ResolvedBonds {
-        method: BondMethod::Explicit,
-        factor: 1.0,
         pairs: pairs.clone(),
-        stress_free: rule == Some(StressFreeRule::PenetrationDepth),
-        stress_free_radii: rule == Some(StressFreeRule::RadiiMinusDistance),
-        unp: unp.clone(),
+        start: match rule {
+            Some(StressFreeRule::PenetrationDepth) => BondStart::StressFree,
+            Some(StressFreeRule::RadiiMinusDistance) => BondStart::RadiiMinusDistance,
+            None if !unp.is_empty() => BondStart::Given(unp.clone()),
+            None => BondStart::AsLaid,
+        },
         check_set: *check_set,
-        overrides: physics.clone(),
+        cohesion: match (physics.is_empty(), set_cohesion_now) {
+            (false, _) => BondCohesion::Physics(physics.clone()),
+            (true, true) => BondCohesion::SetCohesionNow,
+            (true, false) => BondCohesion::InitCohesion,
+        },
         unp_max: unp_max.clone(),
-        set_cohesion_now,
-        cut: vec![],
+        ..ResolvedBonds::unlisted(BondMethod::Explicit, 1.0)
     }
 }
 

@@ -150,9 +150,9 @@ fn a_bond_list_starts_unloaded_by_either_rule_or_by_given_unp() {
         with(r#""steps": 10"#, &format!(r#""steps": 10, "bonds": {{"method": "explicit", "pairs": [[0, 1]]{b}}}"#))
     };
     let c = load_str(&bonds(r#", "stress_free": "radii_minus_distance""#)).unwrap();
-    assert!(c.bonds.stress_free_radii && !c.bonds.stress_free);
+    assert_eq!(c.bonds.start, super::BondStart::RadiiMinusDistance);
     let c = load_str(&bonds(r#", "stress_free": "penetration_depth""#)).unwrap();
-    assert!(c.bonds.stress_free && !c.bonds.stress_free_radii);
+    assert_eq!(c.bonds.start, super::BondStart::StressFree);
     let c = load_str(&bonds(r#", "unp": [-1e-4]"#)).unwrap();
     let sim = build(&c);
     assert_eq!(sim.interactions.unp[0], -1e-4);

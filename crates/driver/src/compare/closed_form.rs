@@ -56,7 +56,7 @@ fn bond_of(case: &ResolvedCase) -> BondPhysics {
 /// The physics of bond `n` (between spheres `pair`): as set on it, or from the materials.
 fn bond_n(case: &ResolvedCase, n: usize, pair: [usize; 2]) -> BondPhysics {
     let (a, b) = (&case.spheres[pair[0]], &case.spheres[pair[1]]);
-    case.bonds.overrides.get(n).copied().unwrap_or_else(|| {
+    case.bonds.overrides().get(n).copied().unwrap_or_else(|| {
         BondPhysics::from_materials(&case.materials[a.material], a.radius, &case.materials[b.material], b.radius)
     })
 }

@@ -1,6 +1,6 @@
 //! The paper's loading tests (fixtures/cases/paper) through `dempar paper`: two paper-scale
-//! cases in both engines with live YADE (the rest are recorded references), and the rows and
-//! trends built from the recorded references alone.
+//! cases in our engine against their recorded YADE references, a small case with live YADE, and
+//! the rows and trends built from the recorded references alone.
 
 use crate::common;
 use common::*;
@@ -16,24 +16,38 @@ fn json_of(bytes: &[u8]) -> serde_json::Value {
 }
 
 /// One paper-scale compression (the 10 x 10 cm prism, d_min 1 mm, 1596 spheres) and one
-/// tension (the dog-bone, 1955 spheres), each to post-peak in both engines: the same curve, bit
-/// for bit (the paper issue asks for peak_stress_rel_err <= 1e-9; we get 0).
+/// tension (the dog-bone, 1955 spheres), each to post-peak in our engine: YADE's recorded curve,
+/// bit for bit (the paper issue asks for peak_stress_rel_err <= 1e-9; we get 0). No YADE runs
+/// (DEMPAR_YADE points nowhere): the references are YADE 2023.02a's runs of these very cases
+/// (their stamps hash the resolved case), made again and compared by `make paper-references`;
+/// the live path of `paper` is the next test's, on a case of seconds.
 #[test]
-fn paper_scale_compression_and_tension_match_live_yade() {
-    if !need_yade("paper_scale_compression_and_tension_match_live_yade") {
-        return;
-    }
+fn paper_scale_compression_and_tension_are_yades_recorded_runs_bit_for_bit() {
     let d = tempfile::tempdir().unwrap();
     let a = paper(
         d.path(),
-        &["--engines", "rust,yade", "--yade", "live", "--only", "compression-2d-dmin1", "--only", "tension-2d-dmin1"],
+        &[
+            "--engines",
+            "rust,yade",
+            "--yade",
+            "recorded",
+            "--only",
+            "compression-2d-dmin1",
+            "--only",
+            "tension-2d-dmin1",
+        ],
     )
+    .env("DEMPAR_YADE", "/nonexistent/yade")
     .assert()
     .code(0);
     let p = json_of(&a.get_output().stdout);
-    // YADE ran for both cases (not read from the references, which the rows are compared with below).
     let sources = p["yade_source"].as_array().unwrap();
-    assert!(sources.len() == 2 && sources.iter().all(|s| s[1] == "live"), "{}", p["yade_source"]);
+    assert!(sources.len() == 2 && sources.iter().all(|s| s[1] == "recorded"), "{}", p["yade_source"]);
+    // Ours ran; YADE's side is the reference's directory, not a run.
+    for case in ["compression-2d-dmin1", "tension-2d-dmin1"] {
+        assert!(d.path().join("runs").join(case).join("rust/curve.csv").is_file(), "{case}: ours did not run");
+        assert!(!d.path().join("runs").join(case).join("yade").exists(), "{case}: YADE ran");
+    }
     let agreement = p["agreement"].as_array().unwrap();
     assert_eq!(agreement.len(), 2, "{p}");
     for g in agreement {
@@ -88,38 +102,47 @@ fn paper_scale_compression_and_tension_match_live_yade() {
         expected.push((engine, "tension: one horizontal crack across the narrower region", "holds"));
     }
     assert_eq!(judged, expected);
+}
 
-    // The recorded references (fixtures/reference/paper, from the matrix) are what live YADE
-    // gives today, and `--engines yade --yade recorded` builds the same rows from them alone,
-    // with no YADE: DEMPAR_YADE points nowhere.
-    let r = tempfile::tempdir().unwrap();
-    let a = paper(
-        r.path(),
-        &["--engines", "yade", "--yade", "recorded", "--only", "compression-2d-dmin1", "--only", "tension-2d-dmin1"],
+/// `paper --yade live` runs YADE itself, through the matrix as ours, and the two meet bit for
+/// bit: on compression-2d's prism at half the size and four times the strain rate (a case of its
+/// own, so no other test runs it; YADE's run takes seconds).
+#[test]
+fn paper_with_live_yade_runs_yade_and_gives_ours_bit_for_bit() {
+    if !need_yade("paper_with_live_yade_runs_yade_and_gives_ours_bit_for_bit") {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let mut c: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("fixtures/cases/small/compression-2d.json")).unwrap(),
     )
-    .env("DEMPAR_YADE", "/nonexistent/yade")
-    .assert()
-    .code(0);
-    let rec = json_of(&a.get_output().stdout);
-    let yade_rows = |v: &serde_json::Value| {
-        let mut rows: Vec<serde_json::Value> = v["rows"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter(|r| r["engine"] == "yade")
-            .map(|r| {
-                let mut r = r.clone();
-                r.as_object_mut().unwrap().remove("wall_s");
-                r
-            })
-            .collect();
-        rows.sort_by_key(|r| r["case"].as_str().unwrap().to_string());
-        rows
-    };
-    assert_eq!(yade_rows(&rec), yade_rows(&p));
-    assert!(rec["yade_source"].as_array().unwrap().iter().all(|s| s[1] == "recorded"), "{rec}");
-    // Nothing ran: no run directory at all (the rows are the references').
-    assert!(!r.path().join("runs").exists(), "an engine ran");
+    .unwrap();
+    c["specimen"]["generate"]["shape"]["prism"] = serde_json::json!({ "width": 0.02, "height": 0.02 });
+    c["loading"]["strain_rate"] = 4.0.into();
+    let case = d.path().join("compression-2d-half.json");
+    std::fs::write(&case, c.to_string()).unwrap();
+    let out = d.path().join("out");
+    let a = paper(&out, &[case.to_str().unwrap(), "--engines", "rust,yade", "--yade", "live"]).assert().code(0);
+    let p = json_of(&a.get_output().stdout);
+    assert_eq!(p["yade_source"], serde_json::json!([["compression-2d-half", "live"]]));
+    let g = &p["agreement"][0];
+    assert_eq!(g["curve_identical"], true, "{g}");
+    assert_eq!(g["peak_stress_rel_err"], 0.0, "{g}");
+    assert_eq!(g["pass"], true, "{g}");
+    // YADE's own run, in the paper's run directory, with what YADE's script wrote.
+    let yade = out.join("runs/compression-2d-half/yade");
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(yade.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["stop_reason"], "post_peak", "{meta}");
+    let rows = p["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    let of = |e: &str| rows.iter().find(|r| r["engine"] == e).unwrap();
+    assert!(of("rust")["spheres"].as_u64().unwrap() > 30, "{rows:?}");
+    assert_eq!(of("yade")["spheres"], meta["spheres"]);
+    for k in ["spheres", "bonds", "peak_stress", "strain_at_peak", "modulus", "steps", "broken_bonds_at_peak"] {
+        assert_eq!(of("rust")[k], of("yade")[k], "{k}");
+    }
+    assert!(of("yade")["post_peak_reached"] == true && of("rust")["broken_bonds_at_peak"].as_u64().unwrap() > 0);
 }
 
 /// `paper --engines yade --yade recorded` on the whole paper, with no YADE: the cases recorded

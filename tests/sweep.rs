@@ -163,7 +163,9 @@ fn well_formed(svg: &str) {
     assert!(body.trim_start().starts_with("<svg"));
 }
 
-/// The dt_factor sweep in both engines; then the same directory in the validation report.
+/// The dt_factor sweep in both engines; then the same directory in the validation report. The
+/// reference, YADE at the smallest dt_factor (0.5, the case's own), is read from the recorded
+/// run of the case; YADE runs the coarser setting.
 #[test]
 fn dt_factor_sweep_both_engines_and_report() {
     if !need_yade("dt_factor_sweep_both_engines_and_report") {
@@ -171,21 +173,22 @@ fn dt_factor_sweep_both_engines_and_report() {
     }
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("sweep");
-    let sw = sweep(&["--param", "dt_factor=0.4,0.8", "--engines", "rust,yade"], &out);
+    let sw = sweep(&["--param", "dt_factor=0.5,0.8", "--engines", "rust,yade", "--reference-from", REFS], &out);
     let points = check(&sw, &out, "dt_factor", 4);
-    // The reference is YADE at the smallest dt_factor of the list.
-    assert_eq!(num(&sw["reference"], "dt_factor"), 0.4);
+    assert_eq!(num(&sw["reference"], "dt_factor"), 0.5);
+    assert!(sw["reference"]["why"].as_str().unwrap().contains("read from the recorded reference"), "{sw}");
     let find = |e: &str, v: f64| points.iter().find(|p| p["engine"] == e && num(p, "value") == v).unwrap();
-    let (r4, r8, y4, y8) = (find("rust", 0.4), find("rust", 0.8), find("yade", 0.4), find("yade", 0.8));
-    assert_eq!((r4["is_reference_setting"].clone(), r8["is_reference_setting"].clone()), (true.into(), false.into()));
-    // YADE at the reference setting is the reference run itself.
-    assert_eq!(y4["dir"], "reference");
+    let (r5, r8, y5, y8) = (find("rust", 0.5), find("rust", 0.8), find("yade", 0.5), find("yade", 0.8));
+    assert_eq!((r5["is_reference_setting"].clone(), r8["is_reference_setting"].clone()), (true.into(), false.into()));
+    // YADE at the reference setting is the reference itself; at 0.8 YADE ran.
+    assert_eq!(y5["dir"], "reference");
+    assert!(out.join(y8["dir"].as_str().unwrap()).join("yade.stdout").is_file(), "YADE ran dt_factor 0.8: {y8}");
     // Our run at the reference's setting is bit-for-bit YADE's: its errors are exactly 0, and the
-    // doubled time step's are not.
-    assert_eq!(num(r4, "peak_stress_rel_err"), 0.0);
-    assert_eq!(num(r4, "curve_distance"), 0.0);
-    assert!(num(r8, "curve_distance") > 0.0, "a doubled time step changes the curve");
-    assert!(num(r8, "peak_stress_rel_err") > 0.0, "a doubled time step changes the peak");
+    // larger time step's are not.
+    assert_eq!(num(r5, "peak_stress_rel_err"), 0.0);
+    assert_eq!(num(r5, "curve_distance"), 0.0);
+    assert!(num(r8, "curve_distance") > 0.0, "a larger time step changes the curve");
+    assert!(num(r8, "peak_stress_rel_err") > 0.0, "a larger time step changes the peak");
     // Our engine and YADE at the same (coarser) setting: the same numbers, so the same errors.
     for k in ["peak_stress", "peak_stress_rel_err", "curve_distance", "steps"] {
         assert!(r8[k].is_number(), "{k}: {}", r8[k]);
@@ -326,16 +329,19 @@ fn a_sweep_on_slurm_is_the_local_sweep() {
 }
 
 /// A sweep whose wait gave up (here, its array held until `--stuck-after`) keeps its matrix:
-/// submitted again, it follows the same array to its end instead of starting over.
+/// submitted again, it follows the same array to its end instead of starting over. (Its
+/// reference is read from the recorded one, so the array is our engine's two runs: the YADE
+/// reference on Slurm is the test above's.)
 #[test]
 fn a_sweep_submitted_again_keeps_the_array_of_the_attempt_that_stopped() {
-    if !need_yade("a_sweep_submitted_again_keeps_the_array") || !need_slurm("a_sweep_submitted_again_keeps_the_array") {
+    if !need_slurm("a_sweep_submitted_again_keeps_the_array") {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("sw");
     let _cancel = CancelOnDrop(out.clone());
-    let args = ["--param", "damping=0.2,0.4", "--reference-dt-factor", "0.5", "--backend", "slurm"];
+    let args =
+        ["--param", "damping=0.2,0.4", "--reference-dt-factor", "0.5", "--reference-from", REFS, "--backend", "slurm"];
     let held = dempar()
         .current_dir(repo())
         .args(["sweep", CASE, "--json", "--out"])

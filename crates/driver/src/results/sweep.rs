@@ -49,8 +49,9 @@ pub struct Point {
     pub stop_reason: Option<String>,
     /// The stepping loop as the engine times it (meta.json; YADE's includes its Python records).
     pub wall_s: Option<f64>,
-    /// The whole run: start-up, scene building and bonding included (YADE: the process).
-    pub total_s: f64,
+    /// The whole run: start-up, scene building and bonding included (YADE: the process). None
+    /// for a reference read from a recorded one (not run here), or a job with no record of it.
+    pub total_s: Option<f64>,
     /// Building the setting's specimen (generation and bonding list; d_min sweeps).
     pub specimen_s: f64,
     pub peak_stress: Option<f64>,
@@ -131,7 +132,7 @@ impl Point {
             steps: None,
             stop_reason: None,
             wall_s: None,
-            total_s: 0.0,
+            total_s: None,
             specimen_s: 0.0,
             peak_stress: None,
             strain_at_peak: None,
@@ -203,7 +204,7 @@ pub fn csv(sw: &Sweep) -> String {
     for p in &sw.points {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{:e},{:e},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:e},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.engine,
             sw.param,
             p.value,
@@ -217,7 +218,7 @@ pub fn csv(sw: &Sweep) -> String {
             p.steps.map(|v| v.to_string()).unwrap_or_default(),
             p.stop_reason.as_deref().unwrap_or(""),
             f(p.wall_s),
-            p.total_s,
+            f(p.total_s),
             p.specimen_s,
             f(p.peak_stress),
             f(p.strain_at_peak),

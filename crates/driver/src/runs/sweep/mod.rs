@@ -66,7 +66,7 @@ fn progress(k: usize, n: usize, what: &str, p: &Point) {
         eprintln!(
             "sweep [{k}/{n}] {what}: {} after {:.2} s: {}",
             p.status,
-            p.total_s,
+            p.total_s.unwrap_or(f64::NAN),
             p.message.as_deref().unwrap_or("")
         );
     }
@@ -404,8 +404,8 @@ pub fn sweep(cfg: &YadeConfig, req: Request) -> Result<Sweep, DemparError> {
 
 /// A job's run time (the whole job: specimen, run, files), from its task status, which stays
 /// in DIR/jobs/logs when the run's directory is moved to its sweep name.
-fn job_wall(jobs_dir: &Path, job: &matrix::Job) -> f64 {
-    matrix::task_status(jobs_dir, job).and_then(|s| s.wall_s).unwrap_or(f64::NAN)
+fn job_wall(jobs_dir: &Path, job: &matrix::Job) -> Option<f64> {
+    matrix::task_status(jobs_dir, job).and_then(|s| s.wall_s)
 }
 
 /// One engine at one setting, as its job ended, measured against the reference. An engine's
@@ -448,7 +448,7 @@ fn point(
     p.is_reference_setting = same;
     p.spheres = Some(s.case.spheres.len());
     p.specimen_s = s.specimen_s;
-    p.total_s = job.map_or(f64::NAN, |job| job_wall(jobs_dir, job));
+    p.total_s = job.and_then(|job| job_wall(jobs_dir, job));
     let lt = s.case.loading.as_ref().expect("a sweep's settings are loading cases");
     if done {
         measure(&mut p, &d.join(&rel), ref_dir, lt)?;

@@ -111,7 +111,7 @@ fn csv_rows(p: &Path) -> Vec<Vec<f64>> {
 /// `bonds_within_layers: false` leaves out exactly the generator's bonds whose two spheres lie in
 /// the same boundary layer (the layers' spheres found as the loading finds them: within `layer`
 /// of the top or bottom); the bonds that tie a layer to the prism stay. YADE is given the same
-/// list, and the two curves are the same numbers.
+/// list, and the two curves are the same numbers (YADE's recorded run of the case).
 #[test]
 fn boundary_layers_left_unbonded_within_themselves_keep_only_the_other_bonds() {
     let d = tempfile::tempdir().unwrap();
@@ -157,13 +157,17 @@ fn boundary_layers_left_unbonded_within_themselves_keep_only_the_other_bonds() {
     bonded.sort_unstable();
     assert_eq!(bonded, kept, "the bonds at the start are the generator's less those within a layer");
 
-    if !need_yade("boundary_layers_left_unbonded_within_themselves_keep_only_the_other_bonds") {
-        return;
-    }
-    let y = d.path().join("yade");
-    let sy = run(case, "yade", &y);
+    // YADE, given the same list, makes the same bonds and gives the same numbers: its recorded
+    // run of this very case (tests/references.rs runs YADE on it again and finds these files).
+    let resolved = dempar::case::load(&repo().join(format!("fixtures/cases/small/{case}.json"))).unwrap();
+    let (y, _) = dempar::results::references::recorded(&resolved, &repo().join("fixtures/reference"))
+        .expect("the recorded reference is of this very case (its stamp)")
+        .expect("a recorded reference");
+    let sy: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(y.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(sy["engine_version"], "2023.02a");
     assert_eq!(sy["bonds_initial"], s["bonds_initial"]);
-    for f in ["curve.csv", "events.csv", "snapshots/peak/contacts.csv"] {
+    for f in ["curve.csv", "events.csv", "snapshots/start/contacts.csv", "snapshots/peak/contacts.csv"] {
         same_table(&r.join(f), &y.join(f));
     }
 }
@@ -171,6 +175,8 @@ fn boundary_layers_left_unbonded_within_themselves_keep_only_the_other_bonds() {
 /// The layers chosen three ways give what each says: `layer_by: centre` takes the spheres whose
 /// centre lies within `layer` of a face (fewer than by surface), and `layer_ids` listing exactly
 /// those spheres gives the same run, number for number; YADE, given the list, the same curve.
+/// (At four times the case's strain rate: the layers are what is tested, and the runs, YADE's
+/// included, reach their stop past the peak in a quarter of the steps.)
 #[test]
 fn layers_by_centre_and_listed_by_id_are_the_same_layers_in_both_engines() {
     let d = tempfile::tempdir().unwrap();
@@ -192,6 +198,7 @@ fn layers_by_centre_and_listed_by_id_are_the_same_layers_in_both_engines() {
 
     let write = |name: &str, edit: &dyn Fn(&mut serde_json::Value)| {
         let mut c = case.clone();
+        c["loading"]["strain_rate"] = 4.0.into();
         edit(&mut c["loading"]);
         let p = d.path().join(format!("{name}.json"));
         std::fs::write(&p, serde_json::to_string_pretty(&c).unwrap()).unwrap();

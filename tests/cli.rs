@@ -211,8 +211,21 @@ fn bench_reports_both_engines_and_their_ratio() {
         assert_eq!(f(e, "steps_per_s"), 200.0 / f(e, "wall_s"), "{e}");
         assert!(f(e, "wall_s") > 0.0 && f(e, "cpu_s") > 0.0);
     }
-    assert_eq!(f("rust", "steps_per_s") / f("yade", "steps_per_s"), b["ratio_steps_per_s"].as_f64().unwrap());
-    assert_eq!(f("yade", "cpu_s") / f("rust", "cpu_s"), b["ratio_cpu"].as_f64().unwrap());
+    // YADE's figures are the times YADE's script took of its own O.run, by Python's clocks
+    // (yade/bench-meta.json), not a clock around the process: start-up, scene building and the
+    // bonding step are left out, as they are of ours, so the ratio compares stepping with stepping.
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("yade/bench-meta.json")).unwrap()).unwrap();
+    assert_eq!(
+        (&b["yade"]["wall_s"], &b["yade"]["cpu_s"], &meta["steps"]),
+        (&meta["wall_s"], &meta["cpu_s"], &serde_json::json!(200))
+    );
+    // The same 200 steps in both, so the ratios are YADE's stepping time over ours, wall and CPU
+    // (as quotients of rates, to within rounding).
+    let near = |x: f64, y: f64| (x - y).abs() <= 1e-12 * y.abs();
+    let (yw, yc) = (meta["wall_s"].as_f64().unwrap(), meta["cpu_s"].as_f64().unwrap());
+    assert!(near(b["ratio_steps_per_s"].as_f64().unwrap(), yw / f("rust", "wall_s")), "{b}");
+    assert!(near(b["ratio_cpu"].as_f64().unwrap(), yc / f("rust", "cpu_s")), "{b}");
     // One pair (no --repeat): no list of pairs, no spread.
     assert!(b.get("pairs").is_none() && b.get("ratio_spread").is_none(), "{b}");
     assert!(d.path().join("bench.json").is_file());
@@ -277,8 +290,18 @@ fn a_repeated_bench_reports_the_pair_of_median_ratio_with_every_pair() {
     let timed: f64 = pairs.iter().map(|p| 100.0 / f(p, "rust_steps_per_s") + 100.0 / f(p, "yade_steps_per_s")).sum();
     assert!(timed <= elapsed, "{timed} s timed in a command of {elapsed} s: {b}");
     let mut ratios: Vec<f64> = pairs.iter().map(|p| f(p, "ratio_steps_per_s")).collect();
-    for p in pairs {
-        assert_eq!(f(p, "ratio_steps_per_s"), f(p, "rust_steps_per_s") / f(p, "yade_steps_per_s"), "{p}");
+    for (i, p) in pairs.iter().enumerate() {
+        // Each pair's YADE figures are what its own YADE run timed of its stepping
+        // (yade-<i>/bench-meta.json), and the ratio is that time over ours for the same steps.
+        let meta: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(d.path().join(format!("yade-{}/bench-meta.json", i + 1))).unwrap(),
+        )
+        .unwrap();
+        let yw = meta["wall_s"].as_f64().unwrap();
+        assert_eq!(f(p, "yade_steps_per_s"), 100.0 / yw, "{p}");
+        assert_eq!(p["yade_cpu_s"], meta["cpu_s"], "{p}");
+        let ours = 100.0 / f(p, "rust_steps_per_s");
+        assert!((f(p, "ratio_steps_per_s") - yw / ours).abs() <= 1e-12 * yw / ours, "{p}");
         assert!(f(p, "rust_cpu_s") > 0.0 && f(p, "yade_cpu_s") > 0.0, "{p}");
     }
     ratios.sort_by(f64::total_cmp);

@@ -46,7 +46,7 @@ fn a_3d_compression_past_its_peak_gives_the_same_bits_on_one_two_and_three_threa
 
 /// Each slot of the interaction container, potential ones included, in container order.
 fn container(sim: &Simulation) -> Vec<(u32, u32, bool)> {
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     (0..ix.len()).map(|k| (ix.id1[k], ix.id2[k], ix.real[k])).collect()
 }
 
@@ -152,12 +152,16 @@ fn state_bytes(sim: &Simulation) -> Vec<u8> {
 
 #[test]
 fn a_planar_run_in_one_call_leaves_every_slot_as_steps_one_by_one_do() {
-    // Within one `run(n)` a planar step does not write the contact points' and normals' z again
-    // (the last step's are in place; `StepContext::planar_z_kept`); `step()` writes them every
-    // time. Through bond breaks (a compression past its peak) and through many contacts made
-    // during the run (a cohesionless column collapsing under gravity), in the layer z = 0 and in
-    // one shifted after the bonding step (so that the slots' z's are stale when the run
-    // starts: its first step must write them), the whole state must agree bit for bit.
+    // A planar step after a planar step does not write the contact points' and normals' z again
+    // (the last step's are in place; `StepContext::planar_z_kept`); a step after a change to the
+    // bodies writes them. So a run in one call, which writes them at its first step only, is
+    // compared with one stepped one by one with a change between steps (a velocity set to what
+    // it is), which writes them at every step. Through bond breaks (a compression past its
+    // peak) and through many contacts made during the run (a cohesionless column collapsing
+    // under gravity), in the layer z = 0 and in one shifted after the bonding step
+    // (`move_bodies`: the slots' z's are stale when the run starts, so its first step must write
+    // them), the whole state must agree bit for bit, and each real slot must hold what a planar
+    // step writes.
     for (path, steps, breaks, made) in
         [("small/compression-2d.json", 31_520, 30, 0), ("hard/zero-cohesion-collapse.json", 20_000, 0, 20)]
     {
@@ -166,25 +170,27 @@ fn a_planar_run_in_one_call_leaves_every_slot_as_steps_one_by_one_do() {
             let built = || {
                 let mut sim: Simulation = case::build::build(&c);
                 case::build::bonding_step(&c, &mut sim).unwrap();
-                sim.bodies.pos.iter_mut().for_each(|x| x.z += z);
+                sim.move_bodies(|_, x| x.z += z);
                 sim
             };
             let (mut whole, mut one_by_one, mut two_threads) = (built(), built(), built());
             whole.run(steps);
             for _ in 0..steps {
+                let v = one_by_one.bodies().vel[0];
+                one_by_one.set_velocity(0, v);
                 one_by_one.step();
             }
             two_threads.set_threads(2).unwrap();
             two_threads.run(steps);
             let at = format!("{path}, layer z {z}");
             assert!(whole.last_step_was_planar(), "{at}: the run must take the planar kernel");
-            let ix = &whole.interactions;
+            let ix = whole.interactions();
             let made_now = (0..ix.len()).filter(|&k| ix.real[k] && ix.iter_made_real[k] > 1).count();
             assert!(made_now >= made, "{at}: contacts made during the run must be tested ({made_now})");
-            assert!(whole.breaks.len() >= breaks, "{at}: bonds must break ({})", whole.breaks.len());
+            assert!(whole.breaks().len() >= breaks, "{at}: bonds must break ({})", whole.breaks().len());
             // What the run kept must be what a planar step writes: each real slot's contact point
             // at its first body's height, its normal in the plane.
-            let b = &whole.bodies;
+            let b = whole.bodies();
             let real: Vec<usize> = (0..ix.len()).filter(|&k| ix.real[k]).collect();
             assert!(real.len() > 20, "{at}: real slots ({})", real.len());
             for &k in &real {
@@ -214,7 +220,7 @@ fn density_scaling_gives_the_same_bits_on_two_threads_and_resumed_from_its_check
         sim
     };
     let (straight, _, _) = resumed_matches(make, 2501, 2800);
-    let scales = &straight.bodies.density_scaling;
+    let scales = &straight.bodies().density_scaling;
     assert!(scales.iter().any(|&s| s > 0.0 && s != 1.0), "the stepper set the scales");
     // The stepper's own memory (computedOnce, previousDt): fixture r, the stepper every third
     // step, resumed at step 230 in the middle of its impact (contact at steps 219-255), where a

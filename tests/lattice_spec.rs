@@ -13,7 +13,7 @@ fn lattice_45_matches_the_spec_reference_values() {
     let mut sim = dempar::case::build::build(&case);
     assert_eq!(sim.settings.dt, 7.216878364870322e-07);
     let top: Vec<usize> = (36..45).collect();
-    let fz_top = |s: &dempar_engine::Simulation| top.iter().fold(0.0, |a, &i| a + s.bodies.force[i].z);
+    let fz_top = |s: &dempar_engine::Simulation| top.iter().fold(0.0, |a, &i| a + s.bodies().force[i].z);
     let mut first_break = None;
     for _ in 0..300 {
         if sim.iter() == 0 {
@@ -22,7 +22,7 @@ fn lattice_45_matches_the_spec_reference_values() {
             sim.step();
         }
         if sim.iter() == 1 {
-            let ix = &sim.interactions;
+            let ix = sim.interactions();
             assert_eq!(sim.bonds_intact(), 96);
             let k = (0..ix.len()).find(|&k| ix.real[k]).unwrap();
             assert_eq!((ix.kn[k], ix.ks[k], ix.normal_adhesion[k]), (150000000.0, 37500000.0, 100.0));
@@ -47,11 +47,11 @@ fn lattice_45_matches_the_spec_reference_values() {
         if let Some(s) = expected_stress {
             assert_eq!(-fz_top(&sim) / 0.0009, s, "stress at iter {}", sim.iter());
         }
-        if first_break.is_none() && !sim.breaks.is_empty() {
+        if first_break.is_none() && !sim.breaks().is_empty() {
             first_break = Some(sim.iter());
         }
         if sim.iter() >= 275 {
-            assert_eq!(sim.interactions.count_real(), 85, "real contacts at iter {}", sim.iter());
+            assert_eq!(sim.interactions().count_real(), 85, "real contacts at iter {}", sim.iter());
         }
     }
     assert_eq!(first_break, Some(164), "first bond failure");

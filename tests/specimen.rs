@@ -194,7 +194,7 @@ fn a_yade_text_specimen_round_trips_through_a_case() {
 }
 
 fn kinetic_energy(sim: &dempar_engine::Simulation) -> f64 {
-    let b = &sim.bodies;
+    let b = sim.bodies();
     (0..b.len())
         .map(|i| 0.5 * b.mass[i] * b.vel[i].squared_norm() + 0.5 * b.inertia[i] * b.ang_vel[i].squared_norm())
         .sum()
@@ -208,7 +208,7 @@ fn stress_free_bonding_stands_still_and_bonding_as_it_lies_does_not() {
         sim.step();
     }
     assert_eq!(kinetic_energy(&sim), 0.0);
-    assert!(sim.breaks.is_empty());
+    assert!(sim.breaks().is_empty());
     assert_eq!(sim.bonds_intact(), case.bonds.pairs.len());
     assert!(matches!(case.bonds.start, dempar::case::BondStart::StressFree));
 

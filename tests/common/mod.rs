@@ -132,15 +132,15 @@ pub fn edited_template(dir: &std::path::Path, from: &str, to: &str) -> PathBuf {
 /// Every position, velocity, spin, force and torque bit of `sim`, then its break log, and how
 /// many bonds broke: what "the same result" means in the determinism tests.
 pub fn state_bits(sim: &dempar_engine::Simulation) -> (Vec<u64>, usize) {
-    let b = &sim.bodies;
+    let b = sim.bodies();
     let mut bits = Vec::new();
     for v in b.pos.iter().chain(&b.vel).chain(&b.ang_vel).chain(&b.force).chain(&b.torque) {
         bits.extend(v.to_array().map(f64::to_bits));
     }
-    for e in &sim.breaks {
+    for e in sim.breaks() {
         bits.extend([e.step, e.id1 as u64, e.id2 as u64, e.mode as u64]);
     }
-    (bits, sim.breaks.len())
+    (bits, sim.breaks().len())
 }
 
 /// Cancels, when its test ends (passing or panicking), every Slurm array submitted into a matrix

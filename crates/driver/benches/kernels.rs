@@ -29,16 +29,16 @@ fn contact_kernel(cr: &mut Criterion) {
     ] {
         let (_, mut sim) = bonded(path);
         let mut g = cr.benchmark_group(format!("contact_kernel/{name}"));
-        g.throughput(Throughput::Elements(sim.interactions.count_real() as u64));
+        g.throughput(Throughput::Elements(sim.interactions().count_real() as u64));
         g.sample_size(20).measurement_time(Duration::from_secs(5));
-        let backup = sim.interactions.clone();
+        let backup = sim.interactions().clone();
         // The loop changes shear forces and may break bonds: each sample starts from the same
         // state, and only the loop itself is timed.
         g.bench_function("interaction_loop", |b| {
             b.iter_custom(|iters| {
                 let mut t = Duration::ZERO;
                 for _ in 0..iters {
-                    sim.interactions.clone_from(&backup);
+                    sim.set_interactions(&backup);
                     let t0 = Instant::now();
                     sim.interaction_loop();
                     t += t0.elapsed();
@@ -53,7 +53,7 @@ fn contact_kernel(cr: &mut Criterion) {
 fn whole_step(cr: &mut Criterion) {
     let (_, mut sim) = bonded("fixtures/cases/bench/compression-2d-p95.json");
     let mut g = cr.benchmark_group("step/planar-2d-p95");
-    g.throughput(Throughput::Elements(sim.interactions.count_real() as u64));
+    g.throughput(Throughput::Elements(sim.interactions().count_real() as u64));
     g.bench_function("one_thread", |b| b.iter(|| sim.step()));
     sim.set_threads(2).unwrap();
     g.bench_function("two_threads", |b| b.iter(|| sim.step()));
@@ -67,15 +67,15 @@ fn collider(cr: &mut Criterion) {
     g.bench_function("full_sort_and_sweep", |b| {
         b.iter_batched(
             || (Collider::default(), dempar_engine::interactions::Interactions::default()),
-            |(mut c, mut ix)| c.run(&sim.bodies, &sim.walls, &mut ix, &sim.settings, 0),
+            |(mut c, mut ix)| c.run(sim.bodies(), sim.walls(), &mut ix, &sim.settings, 0),
             BatchSize::LargeInput,
         )
     });
     let mut c = Collider::default();
     let mut ix = dempar_engine::interactions::Interactions::default();
-    c.run(&sim.bodies, &sim.walls, &mut ix, &sim.settings, 0);
+    c.run(sim.bodies(), sim.walls(), &mut ix, &sim.settings, 0);
     g.bench_function("incremental_insertion_sort", |b| {
-        b.iter(|| c.run(&sim.bodies, &sim.walls, &mut ix, &sim.settings, 1))
+        b.iter(|| c.run(sim.bodies(), sim.walls(), &mut ix, &sim.settings, 1))
     });
     g.finish();
 }
@@ -88,10 +88,10 @@ fn vector_types(cr: &mut Criterion) {
     use dempar_engine::nalgebra::Vector3;
     use dempar_engine::Vec3;
     let (_, sim) = bonded("fixtures/cases/bench/compression-3d.json");
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     let pairs: Vec<(usize, usize)> =
         (0..ix.len()).filter(|&k| ix.real[k]).map(|k| (ix.id1[k] as usize, ix.id2[k] as usize)).collect();
-    let b = &sim.bodies;
+    let b = sim.bodies();
     let na = |c: &[Vec3]| c.iter().map(|&v| Vector3::from(v)).collect::<Vec<Vector3<f64>>>();
     let (npos, nvel, nang) = (na(&b.pos), na(&b.vel), na(&b.ang_vel));
     let mut g = cr.benchmark_group("vector_types/contact_geometry-3d");

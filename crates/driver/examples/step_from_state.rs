@@ -41,12 +41,12 @@ fn main() {
     let t = std::time::Instant::now();
     let cpu = cpu_ms(|| sim.run(steps));
     let wall = t.elapsed().as_secs_f64();
-    let n = sim.interactions.len();
+    let n = sim.interactions().len();
     println!(
         "from step {at}: {steps} steps in {wall:.3} s = {:.3} ms/step, cpu {:.3} ms/step ({} bodies, {n} slots), collider runs {}, digest {:016x}",
         wall * 1e3 / steps as f64,
         cpu / steps as f64,
-        sim.bodies.len(),
+        sim.bodies().len(),
         sim.collider().runs - runs0,
         dempar::runs::bench::state_digest(&sim)
     );
@@ -59,7 +59,7 @@ fn main() {
     load(&mut one, &start);
     let (mut with, mut without) = (Vec::new(), Vec::new());
     for _ in 0..steps {
-        let runs = one.collider().must_run(one.bodies.len() + one.walls.len());
+        let runs = one.collider().must_run(one.bodies().len() + one.walls().len());
         let ms = cpu_ms(|| one.step());
         if runs {
             with.push(ms)

@@ -38,7 +38,7 @@ fn layer_at(n: usize, blocked: BlockedDofs, z: f64) -> Simulation {
 }
 
 fn pairs(sim: &Simulation) -> Vec<(u32, u32, bool)> {
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     (0..ix.len()).map(|k| (ix.id1[k], ix.id2[k], ix.real[k])).collect()
 }
 
@@ -52,9 +52,9 @@ fn a_layer_held_in_its_plane_gives_the_same_pairs_with_the_z_sort_skipped() {
         skip.step();
         always.step();
         assert_eq!(pairs(&skip), pairs(&always), "container after step {step}");
-        assert_eq!(skip.bodies.pos, always.bodies.pos, "positions after step {step}");
-        assert_eq!(skip.bodies.vel, always.bodies.vel, "velocities after step {step}");
-        most_contacts = most_contacts.max(skip.interactions.real.iter().filter(|&&r| r).count());
+        assert_eq!(skip.bodies().pos, always.bodies().pos, "positions after step {step}");
+        assert_eq!(skip.bodies().vel, always.bodies().vel, "velocities after step {step}");
+        most_contacts = most_contacts.max(skip.interactions().real.iter().filter(|&&r| r).count());
     }
     let (c, control) = (skip.collider(), always.collider());
     assert!(c.runs > 100, "the collider ran often ({} runs)", c.runs);
@@ -78,8 +78,9 @@ fn a_layer_let_out_of_its_plane_mid_run_is_counted() {
     sim.run(400);
     let skipped = sim.collider().z_sorts_skipped;
     assert!(skipped > 50, "{skipped} skipped of {}", sim.collider().runs);
-    sim.bodies.blocked[7] = BlockedDofs::parse("XY").unwrap();
-    sim.bodies.vel[7].z = 0.3;
+    sim.set_blocked(7, BlockedDofs::parse("XY").unwrap());
+    let v = sim.bodies().vel[7];
+    sim.set_velocity(7, Vec3::new(v.x, v.y, 0.3));
     sim.run(200);
     let c = sim.collider();
     assert_eq!(c.z_sorts_from_stale, 1, "one sort from stale halves, then sorted at every run");

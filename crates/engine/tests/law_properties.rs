@@ -65,13 +65,13 @@ proptest! {
         for step in 0..300 {
             // The step's forces come from the positions at its start (the bodies move with
             // their velocities, blocked or not).
-            let x = sim.bodies.pos.clone();
+            let x = sim.bodies().pos.clone();
             sim.step();
             if step == 0 {
                 sim.settings.detection_factor = 1.0;
                 sim.settings.aabb_enlarge_factor = 1.0;
             }
-            let ix = &sim.interactions;
+            let ix = sim.interactions();
             for k in 0..ix.len() {
                 if !ix.real[k] {
                     continue;
@@ -91,10 +91,10 @@ proptest! {
                     was_broken = true;
                 }
             }
-            if sim.interactions.count_real() == 0 && sim.iter() > 1 {
+            if sim.interactions().count_real() == 0 && sim.iter() > 1 {
                 was_broken = true;
             }
-            let b = &sim.bodies;
+            let b = sim.bodies();
             let f = b.force[0] + b.force[1];
             prop_assert!(f.max_abs() <= 1e-12 * (1.0 + b.force[0].max_abs()), "forces not opposite: {f:?}");
             // The moments balance too (each body's torque is its lever arm from the contact
@@ -131,17 +131,17 @@ proptest! {
         sim.settings.damping = 0.0;
         let momentum = |s: &Simulation| {
             let mut p = Vec3::ZERO;
-            for i in 0..s.bodies.len() {
-                p += s.bodies.mass[i] * s.bodies.vel[i];
+            for i in 0..s.bodies().len() {
+                p += s.bodies().mass[i] * s.bodies().vel[i];
             }
             p
         };
         let p0 = momentum(&sim);
-        let scale: f64 = (0..sim.bodies.len()).map(|i| sim.bodies.mass[i] * sim.bodies.vel[i].norm()).sum();
+        let scale: f64 = (0..sim.bodies().len()).map(|i| sim.bodies().mass[i] * sim.bodies().vel[i].norm()).sum();
         let mut touched = false;
         for _ in 0..500 {
             sim.step();
-            touched |= sim.interactions.count_real() > 0;
+            touched |= sim.interactions().count_real() > 0;
         }
         // A cluster whose spheres never met proves nothing of the contacts: not counted.
         prop_assume!(touched);

@@ -45,7 +45,7 @@ fn a_scene_made_of_nalgebra_vectors_runs_as_one_made_of_vec3() {
         assert_eq!(Quat::from(a.ori), Quat::from(b.ori), "sphere {id}");
     }
     let s = from_nalgebra.body(1);
-    let bodies = &from_nalgebra.bodies;
+    let bodies = from_nalgebra.bodies();
     assert_eq!(Vec3::from(s.pos), bodies.pos[1]);
     assert_eq!(Vec3::from(s.vel), bodies.vel[1]);
     assert_eq!(Vec3::from(s.ang_vel), bodies.ang_vel[1]);

@@ -89,18 +89,18 @@ fn p02_tension_of_a_fragile_bond_on_one_path() {
     let mut fn_x = Vec::new();
     for _ in 0..11 {
         sim.step();
-        fn_x.push((sim.interactions.un[0], sim.interactions.normal_force[0].x, sim.bodies.force[0].x));
+        fn_x.push((sim.interactions().un[0], sim.interactions().normal_force[0].x, sim.bodies().force[0].x));
     }
     assert_eq!(fn_x[0], (0.0, 0.0, 0.0));
     assert_eq!(fn_x[1], (-9.999999999999593e-06, -9.999999999999593, 9.999999999999593));
     assert_eq!(fn_x[10], (-9.999999999999593e-05, -99.99999999999592, 99.99999999999592));
-    assert!(sim.interactions.real[0]);
+    assert!(sim.interactions().real[0]);
     sim.step();
-    assert!(!sim.interactions.real[0], "erased in step 12");
-    assert_eq!(sim.bodies.force[0].x, 0.0);
-    assert_eq!(sim.breaks.len(), 1);
-    assert_eq!(sim.breaks[0].mode, BreakMode::Tension);
-    assert_eq!(sim.breaks[0].step, 11);
+    assert!(!sim.interactions().real[0], "erased in step 12");
+    assert_eq!(sim.bodies().force[0].x, 0.0);
+    assert_eq!(sim.breaks().len(), 1);
+    assert_eq!(sim.breaks()[0].mode, BreakMode::Tension);
+    assert_eq!(sim.breaks()[0].step, 11);
 }
 
 #[test]
@@ -115,11 +115,11 @@ fn p02_non_fragile_with_default_unp_max_breaks_at_first_yield_on_one_path() {
     for _ in 0..11 {
         sim.step();
     }
-    assert!(sim.interactions.is_bond(0), "still a bond at step 11");
+    assert!(sim.interactions().is_bond(0), "still a bond at step 11");
     sim.step();
-    assert!(!sim.interactions.real[0], "erased at its first yield, in step 12");
-    assert_eq!(sim.breaks.len(), 1);
-    assert_eq!((sim.breaks[0].mode, sim.breaks[0].step), (BreakMode::Tension, 11));
+    assert!(!sim.interactions().real[0], "erased at its first yield, in step 12");
+    assert_eq!(sim.breaks().len(), 1);
+    assert_eq!((sim.breaks()[0].mode, sim.breaks()[0].step), (BreakMode::Tension, 11));
 }
 
 #[test]
@@ -136,22 +136,23 @@ fn p02_non_fragile_plastic_tension_and_unloading_on_one_path() {
     for _ in 1..12 {
         sim.step();
     }
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     assert_eq!(ix.un[0], -0.00010999999999999552);
     assert_eq!(ix.normal_force[0].x, -100.0);
-    assert_eq!(sim.bodies.force[0].x, 100.0);
+    assert_eq!(sim.bodies().force[0].x, 100.0);
     assert_eq!(ix.unp[0], -9.999999999995513e-06);
     for _ in 12..16 {
         sim.step();
     }
-    sim.bodies.vel[1].x = -0.1;
+    let v = sim.bodies().vel[1];
+    sim.set_velocity(1, Vec3::new(-0.1, v.y, v.z));
     for _ in 16..18 {
         sim.step();
     }
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     assert_eq!(ix.un[0], -0.0001499999999999939);
     assert_eq!(ix.normal_force[0].x, -90.00000000000041);
-    assert_eq!(sim.bodies.force[0].x, 90.00000000000041);
+    assert_eq!(sim.bodies().force[0].x, 90.00000000000041);
     assert_eq!(ix.unp[0], -5.9999999999993476e-05);
 }
 
@@ -169,9 +170,9 @@ fn p02_non_fragile_with_positive_unp_max_on_one_path() {
     for _ in 1..13 {
         sim.step();
     }
-    assert_eq!(sim.interactions.unp[0], -1.9999999999995106e-05);
+    assert_eq!(sim.interactions().unp[0], -1.9999999999995106e-05);
     sim.step();
-    assert!(!sim.interactions.real[0], "erased in step 14");
+    assert!(!sim.interactions().real[0], "erased in step 14");
 }
 
 #[test]
@@ -192,12 +193,12 @@ fn p02_non_cohesive_pair_opens_on_one_path() {
     let mut fns = Vec::new();
     for _ in 0..3 {
         sim.step();
-        fns.push(sim.interactions.normal_force[0].x);
+        fns.push(sim.interactions().normal_force[0].x);
     }
     assert_eq!(fns, vec![25.000000000000718, 15.000000000001123, 5.000000000001531]);
     sim.step();
-    assert!(!sim.interactions.real[0]);
-    assert!(sim.breaks.is_empty(), "never was a bond");
+    assert!(!sim.interactions().real[0]);
+    assert!(sim.breaks().is_empty(), "never was a bond");
 }
 
 /// The spec's `Fn` column in 10.3 is `norm(normalForce)`: at iter 10, 11 and 16 it equals the
@@ -229,21 +230,28 @@ fn p41_a_contact_made_in_this_step_starts_without_shear_force_on_one_path() {
         for _ in 0..5 {
             sim.step();
         }
-        assert!(sim.interactions.real[0] && sim.interactions.shear_force[0] != Vec3::ZERO);
+        assert!(sim.interactions().real[0] && sim.interactions().shear_force[0] != Vec3::ZERO);
         sim
     };
     let junk = Vec3::new(3.0, -7.0, 0.0);
     let (mut made_now, mut zeroed, mut kept) = (sheared(), sheared(), sheared());
-    made_now.interactions.shear_force[0] = junk;
-    made_now.interactions.iter_made_real[0] = made_now.iter();
-    zeroed.interactions.shear_force[0] = Vec3::ZERO;
-    kept.interactions.shear_force[0] = junk;
+    let edit = |s: &mut Simulation, shear: Vec3, made_now: bool| {
+        let mut ix = s.interactions().clone();
+        ix.shear_force[0] = shear;
+        if made_now {
+            ix.iter_made_real[0] = s.iter();
+        }
+        s.set_interactions(&ix);
+    };
+    edit(&mut made_now, junk, true);
+    edit(&mut zeroed, Vec3::ZERO, false);
+    edit(&mut kept, junk, false);
     for s in [&mut made_now, &mut zeroed, &mut kept] {
         s.step();
     }
     let state = |s: &Simulation| {
-        let (f, t) = (s.bodies.force[1], s.bodies.torque[1]);
-        [s.interactions.shear_force[0], f, t].map(|v| v.to_array().map(f64::to_bits))
+        let (f, t) = (s.bodies().force[1], s.bodies().torque[1]);
+        [s.interactions().shear_force[0], f, t].map(|v| v.to_array().map(f64::to_bits))
     };
     assert_eq!(state(&made_now), state(&zeroed));
     // The junk does reach the law of a slot not made in this step.
@@ -260,11 +268,11 @@ fn p03_shear_of_a_fragile_bond_on_one_path() {
     let mut rows = Vec::new();
     for _ in 0..16 {
         sim.step();
-        let ix = &sim.interactions;
-        rows.push((scalar_fn(ix), ix.shear_force[0], ix.cohesion_broken[0], sim.bodies.torque[1]));
+        let ix = sim.interactions();
+        rows.push((scalar_fn(ix), ix.shear_force[0], ix.cohesion_broken[0], sim.bodies().torque[1]));
     }
-    assert_eq!(sim.interactions.kn[0], 1e6);
-    assert_eq!(sim.interactions.ks[0], 250000.0);
+    assert_eq!(sim.interactions().kn[0], 1e6);
+    assert_eq!(sim.interactions().ks[0], 250000.0);
     assert_eq!(rows[0].0, 9.999999999999593);
     assert_eq!(rows[0].1, Vec3::new(0.0, -2.501250625312657, 0.0));
     assert_eq!(rows[0].3, Vec3::new(0.0, 0.0, 0.02500000000000001));
@@ -288,9 +296,9 @@ fn p03_shear_of_a_fragile_bond_on_one_path() {
     assert_eq!(rows[15].0, 9.43722653111434);
     assert_eq!(rows[15].1, Vec3::new(0.04088368011062532, -5.448431889809221, 0.0));
     assert_eq!(rows[15].1.norm(), 5.4485852781423425);
-    assert!(sim.interactions.real[0], "a shear failure keeps the contact");
-    assert_eq!(sim.breaks.len(), 1);
-    assert_eq!((sim.breaks[0].mode, sim.breaks[0].step), (BreakMode::Shear, 10));
+    assert!(sim.interactions().real[0], "a shear failure keeps the contact");
+    assert_eq!(sim.breaks().len(), 1);
+    assert_eq!((sim.breaks()[0].mode, sim.breaks()[0].step), (BreakMode::Shear, 10));
 }
 
 /// One line of YADE 2023.02a's output for the p03 scene: `iter N name value name value ...`.
@@ -326,12 +334,12 @@ fn p03_every_iter_matches_yades_recorded_run_on_one_path() {
     let mut sim = p03(true, 2e5);
     for it in 1..=16 {
         sim.step();
-        let ix = &sim.interactions;
+        let ix = sim.interactions();
         let y = p03_record(it);
         assert_eq!(ix.normal_force[0].norm(), y["norm_fn"], "iter {it}");
         assert_eq!(ix.normal_force[0].x, y["fn_x"], "iter {it}");
         assert_eq!(ix.shear_force[0], Vec3::new(y["fs0"], y["fs1"], y["fs2"]), "iter {it}");
-        assert_eq!(sim.bodies.torque[1].z, y["torque_z"], "iter {it}");
+        assert_eq!(sim.bodies().torque[1].z, y["torque_z"], "iter {it}");
     }
 }
 
@@ -340,7 +348,7 @@ fn sim_fn_x_at_iter2() -> f64 {
     let mut sim = p03(true, 2e5);
     sim.step();
     sim.step();
-    sim.interactions.normal_force[0].x
+    sim.interactions().normal_force[0].x
 }
 
 #[test]
@@ -353,12 +361,12 @@ fn p03_non_fragile_bond_stays_plastic_in_shear_on_one_path() {
     for _ in 0..11 {
         sim.step();
     }
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     assert_eq!(scalar_fn(ix), 9.749876502294224);
     assert_eq!(ix.shear_force[0], Vec3::new(0.12820796168862297, -25.62877314494713, 0.0));
     assert_eq!(ix.shear_force[0].norm(), 25.629093823165178);
     assert!(!ix.cohesion_broken[0]);
-    assert_eq!(sim.bodies.torque[1], Vec3::new(0.0, 0.0, 0.256165997981831));
+    assert_eq!(sim.bodies().torque[1], Vec3::new(0.0, 0.0, 0.256165997981831));
 }
 
 #[test]
@@ -371,10 +379,10 @@ fn p03_zero_shear_cohesion_loses_cohesion_at_iter_3_on_one_path() {
     for _ in 0..2 {
         sim.step();
     }
-    assert!(!sim.interactions.cohesion_broken[0]);
+    assert!(!sim.interactions().cohesion_broken[0]);
     sim.step();
-    assert!(sim.interactions.cohesion_broken[0]);
-    assert_eq!(sim.interactions.shear_force[0].norm(), 5.767726302453577);
+    assert!(sim.interactions().cohesion_broken[0]);
+    assert_eq!(sim.interactions().shear_force[0].norm(), 5.767726302453577);
 }
 
 #[test]
@@ -389,11 +397,11 @@ fn p03_cohesion_disables_friction_on_one_path() {
     for _ in 1..7 {
         sim.step();
     }
-    assert!(!sim.interactions.cohesion_broken[0]);
-    assert_eq!(sim.interactions.shear_force[0].norm(), 17.508703989436935);
+    assert!(!sim.interactions().cohesion_broken[0]);
+    assert_eq!(sim.interactions().shear_force[0].norm(), 17.508703989436935);
     sim.step();
-    assert!(sim.interactions.cohesion_broken[0]);
-    assert_eq!(sim.interactions.shear_force[0].norm(), 5.702742120447508);
+    assert!(sim.interactions().cohesion_broken[0]);
+    assert_eq!(sim.interactions().shear_force[0].norm(), 5.702742120447508);
 }
 
 fn p04(eta_roll: f64, eta_twist: f64, incremental: bool) -> Simulation {
@@ -425,9 +433,9 @@ fn p04(eta_roll: f64, eta_twist: f64, incremental: bool) -> Simulation {
 #[test]
 fn p04_general_kinematics_with_moments() {
     let mut sim = p04(-1.0, -1.0, false);
-    let start = sim.bodies.clone();
+    let start = sim.bodies().clone();
     sim.step();
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     // The increment is handed from geometry to law within the step, not stored: recompute it
     // from the start-of-step state with the function the step uses.
     let p = contact::PairState::gather(&start.kinematics(), 0, 1, false);
@@ -441,21 +449,21 @@ fn p04_general_kinematics_with_moments() {
     assert_eq!(shear_inc, Vec3::new(-1.4807017119979563e-07, 9.97272720851929e-07, -4.372471919887357e-06));
     assert_eq!(ix.shear_force[0], Vec3::new(0.04845932875629676, -0.326380163187904, 1.4309908101449533));
     assert_eq!(ix.normal_force[0], Vec3::new(513.0702370861928, 23.863731957497343, -11.931865978748672));
-    assert_eq!(sim.bodies.torque[0], Vec3::new(-0.0005750124560672046, 0.013965080692615373, 0.003204625774340941));
-    assert_eq!(sim.bodies.torque[1], Vec3::new(-0.0006927882724837974, 0.01682545138987923, 0.0038610070629551685));
+    assert_eq!(sim.bodies().torque[0], Vec3::new(-0.0005750124560672046, 0.013965080692615373, 0.003204625774340941));
+    assert_eq!(sim.bodies().torque[1], Vec3::new(-0.0006927882724837974, 0.01682545138987923, 0.0038610070629551685));
     for _ in 1..30 {
         sim.step();
     }
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     assert_eq!(ix.un[0], 0.00043821942301607367);
     assert_eq!(ix.twist[0], 0.008156351918656927);
     assert_eq!(ix.bending[0], Vec3::new(0.0005728921951277353, -0.0076547549982087845, 0.006036763256779194));
     assert_eq!(ix.shear_force[0], Vec3::new(1.6854291286181917, -9.697457957220362, 42.834678186669166));
     assert_eq!(ix.moment_twist[0], Vec3::new(0.47962354608624796, 0.02557983332182963, -0.01308072319880997));
     assert_eq!(ix.moment_bending[0], Vec3::new(0.044998077871851214, -0.6012462107683991, 0.47416031398702035));
-    assert_eq!(sim.bodies.torque[0], Vec3::new(-0.5443439675963411, 0.9943268054517503, -0.3655219098469188));
-    assert_eq!(sim.bodies.torque[1], Vec3::new(0.5008664483267519, -0.07139811300593257, 0.5761769410485053));
-    let q = sim.bodies.ori[0];
+    assert_eq!(sim.bodies().torque[0], Vec3::new(-0.5443439675963411, 0.9943268054517503, -0.3655219098469188));
+    assert_eq!(sim.bodies().torque[1], Vec3::new(0.5008664483267519, -0.07139811300593257, 0.5761769410485053));
+    let q = sim.bodies().ori[0];
     assert_eq!(
         (q.w, q.x, q.y, q.z),
         (0.9999842500413438, 0.0014999921250124035, -0.002999984250024807, 0.004499976375037211)
@@ -468,7 +476,7 @@ fn p04_moment_plasticity() {
     for _ in 0..30 {
         sim.step();
     }
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     assert_eq!(ix.max_roll_pl[0], 0.0005);
     assert_eq!(ix.max_twist_pl[0], 0.0002);
     assert_eq!(ix.moment_twist[0], Vec3::new(0.09544043243250289, 0.005090138659180324, -0.0026029370092680937));
@@ -481,7 +489,7 @@ fn p04_incremental_moment_form() {
     for _ in 0..30 {
         sim.step();
     }
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     assert_eq!(ix.moment_twist[0], Vec3::new(0.497522301917166, 0.026534371328409807, -0.013568973943075184));
     assert_eq!(ix.moment_bending[0], Vec3::new(0.04647634697863358, -0.6216378310880185, 0.48848572612872093));
 }
@@ -493,7 +501,7 @@ fn p05(blocked: &str, v0: [f64; 3], w0: [f64; 3], force: [f64; 3], torque: [f64;
     let mut sim = Simulation::new(vec![m], &[s], Default::default());
     sim.settings.dt = 1e-5;
     sim.settings.damping = 0.2;
-    sim.loads.push(ExternalLoad { body: 0, force: Vec3::from_array(force), torque: Vec3::from_array(torque) });
+    sim.set_loads(vec![ExternalLoad { body: 0, force: Vec3::from_array(force), torque: Vec3::from_array(torque) }]);
     sim
 }
 
@@ -501,31 +509,34 @@ fn p05(blocked: &str, v0: [f64; 3], w0: [f64; 3], force: [f64; 3], torque: [f64;
 fn p05_newton_damping_cases() {
     let mut sim = p05("", [0.0; 3], [0.0; 3], [1.0, -2.0, 0.0], [1e-4, 0.0, -3e-4]);
     sim.step();
-    assert_eq!(sim.bodies.vel[0], Vec3::new(0.0007345612758087477, -0.0014691225516174954, 0.0));
-    assert_eq!(sim.bodies.ang_vel[0], Vec3::new(0.0018364031895218695, 0.0, -0.005509209568565607));
+    assert_eq!(sim.bodies().vel[0], Vec3::new(0.0007345612758087477, -0.0014691225516174954, 0.0));
+    assert_eq!(sim.bodies().ang_vel[0], Vec3::new(0.0018364031895218695, 0.0, -0.005509209568565607));
     for _ in 1..5 {
         sim.step();
     }
-    assert_eq!(sim.bodies.vel[0], Vec3::new(0.0036728063790437385, -0.007345612758087477, 0.0));
-    assert_eq!(sim.bodies.ang_vel[0], Vec3::new(0.009182015947609347, 0.0, -0.027546047842828034));
+    assert_eq!(sim.bodies().vel[0], Vec3::new(0.0036728063790437385, -0.007345612758087477, 0.0));
+    assert_eq!(sim.bodies().ang_vel[0], Vec3::new(0.009182015947609347, 0.0, -0.027546047842828034));
 
     // N2: load reversed before step 4.
     let mut sim = p05("", [0.0; 3], [0.0; 3], [1.0, -2.0, 0.0], [1e-4, 0.0, -3e-4]);
     for _ in 0..3 {
         sim.step();
     }
-    sim.loads[0].force = Vec3::new(-1.0, 2.0, 0.0);
-    sim.loads[0].torque = Vec3::new(-1e-4, 0.0, 3e-4);
+    sim.set_loads(vec![ExternalLoad {
+        body: 0,
+        force: Vec3::new(-1.0, 2.0, 0.0),
+        torque: Vec3::new(-1e-4, 0.0, 3e-4),
+    }]);
     sim.step();
-    assert_eq!(sim.bodies.vel[0], Vec3::new(0.0011018419137131215, -0.002203683827426243, 0.0));
-    assert_eq!(sim.bodies.ang_vel[0], Vec3::new(0.0027546047842828053, 0.0, -0.008263814352848411));
+    assert_eq!(sim.bodies().vel[0], Vec3::new(0.0011018419137131215, -0.002203683827426243, 0.0));
+    assert_eq!(sim.bodies().ang_vel[0], Vec3::new(0.0027546047842828053, 0.0, -0.008263814352848411));
     sim.step();
-    assert_eq!(sim.bodies.vel[0], Vec3::new(0.0, 0.0, 0.0));
-    assert_eq!(sim.bodies.ang_vel[0], Vec3::new(1.734723475976807e-18, 0.0, 0.0));
+    assert_eq!(sim.bodies().vel[0], Vec3::new(0.0, 0.0, 0.0));
+    assert_eq!(sim.bodies().ang_vel[0], Vec3::new(1.734723475976807e-18, 0.0, 0.0));
 
     let mut sim = p05("", [-0.01, 0.01, 0.0], [0.0; 3], [1.0, -2.0, 0.5], [0.0; 3]);
     sim.step();
-    assert_eq!(sim.bodies.vel[0], Vec3::new(-0.008898158086286878, 0.007796316172573757, 0.00036728063790437385));
+    assert_eq!(sim.bodies().vel[0], Vec3::new(-0.008898158086286878, 0.007796316172573757, 0.00036728063790437385));
 }
 
 #[test]
@@ -533,12 +544,12 @@ fn p05_gravity_and_blocked_dofs() {
     let mut sim = p05("", [0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
     sim.settings.gravity = Vec3::new(0.0, 0.0, -9.81);
     sim.step();
-    assert_eq!(sim.bodies.vel[0], Vec3::new(0.0, 0.0, -7.848000000000001e-05));
+    assert_eq!(sim.bodies().vel[0], Vec3::new(0.0, 0.0, -7.848000000000001e-05));
 
     let mut sim = p05("zXY", [0.0, 0.0, 0.5], [1.0, 2.0, 3.0], [1.0, -2.0, 3.0], [1e-4, 2e-4, -3e-4]);
     sim.step();
-    assert_eq!(sim.bodies.vel[0], Vec3::new(0.0007345612758087477, -0.0014691225516174954, 0.5));
-    assert_eq!(sim.bodies.ang_vel[0], Vec3::new(1.0, 2.0, 2.9917361856471514));
+    assert_eq!(sim.bodies().vel[0], Vec3::new(0.0007345612758087477, -0.0014691225516174954, 0.5));
+    assert_eq!(sim.bodies().ang_vel[0], Vec3::new(1.0, 2.0, 2.9917361856471514));
 }
 
 #[test]
@@ -546,7 +557,7 @@ fn p05_free_spin_orientation() {
     let mut sim = p05("", [0.0; 3], [3.0, -4.0, 12.0], [0.0; 3], [0.0; 3]);
     sim.settings.dt = 1e-3;
     sim.step();
-    let q = sim.bodies.ori[0];
+    let q = sim.bodies().ori[0];
     assert_eq!(
         (q.w, q.x, q.y, q.z),
         (0.9999788750743775, 0.0014999894375223135, -0.001999985916696418, 0.005999957750089254)
@@ -572,7 +583,7 @@ fn p01_bonds_at_a_distance_start_in_tension_on_one_path() {
     sim.settings.aabb_enlarge_factor = 1.2;
     sim.set_cohesion_now();
     sim.step();
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     assert_eq!(ix.normal_adhesion[0], 1000.0);
     assert_eq!(ix.un[0], -0.0009999999999999974);
     assert_eq!(ix.normal_force[0].x, -428.5714285714275);
@@ -589,10 +600,10 @@ fn p01_bonds_at_a_distance_start_in_tension_on_one_path() {
     sim.settings.aabb_enlarge_factor = 1.2;
     sim.set_cohesion_now();
     sim.step();
-    assert_eq!(sim.interactions.count_real(), 0);
+    assert_eq!(sim.interactions().count_real(), 0);
     // It was a bond that broke (a pair never bonded is erased too, but logs no break).
-    assert_eq!(sim.breaks.len(), 1);
-    assert_eq!((sim.breaks[0].mode, sim.breaks[0].step), (BreakMode::Tension, 0));
+    assert_eq!(sim.breaks().len(), 1);
+    assert_eq!((sim.breaks()[0].mode, sim.breaks()[0].step), (BreakMode::Tension, 0));
 }
 
 #[test]
@@ -616,7 +627,7 @@ fn set_cohesion_now_lasts_one_iteration_from_the_first_physics_call_on_one_path(
     for _ in 0..15 {
         sim.step();
     }
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     let k01 = ix.find(0, 1).unwrap();
     let k12 = ix.find(1, 2).unwrap();
     assert!(ix.is_bond(k01));
@@ -635,5 +646,5 @@ fn set_cohesion_now_lasts_one_iteration_from_the_first_physics_call_on_one_path(
     for _ in 0..15 {
         sim.step();
     }
-    assert!(sim.interactions.is_bond(0));
+    assert!(sim.interactions().is_bond(0));
 }

@@ -31,7 +31,7 @@ fn spec_10_8_wall_reference_values() {
     });
     assert_eq!(wall, 1);
     sim.step();
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     assert_eq!((ix.len(), ix.id1[0], ix.id2[0], ix.real[0]), (1, 1, 0, true), "the wall is body 1");
     assert_eq!(ix.kn[0], 1333333.3333333333);
     assert_eq!(ix.ks[0], 352941.17647058825);
@@ -45,18 +45,18 @@ fn spec_10_8_wall_reference_values() {
     let (f_wall, t_wall) = sim.force_on(wall);
     assert_eq!(f_wall, -f_sphere);
     assert_eq!(t_wall, t_sphere);
-    let cap = |sim: &Simulation| sim.interactions.normal_force[0].norm() * sim.interactions.tan_friction[0];
+    let cap = |sim: &Simulation| sim.interactions().normal_force[0].norm() * sim.interactions().tan_friction[0];
     let mut sliding_from = None;
     for step in 2..=32u64 {
         sim.step();
-        let s = sim.interactions.shear_force[0].norm();
+        let s = sim.interactions().shear_force[0].norm();
         if sliding_from.is_none() && s >= cap(&sim) * (1.0 - 1e-12) {
             sliding_from = Some(step);
         }
     }
     assert_eq!(sliding_from, Some(29), "sliding from iter 29 on");
-    assert_eq!(sim.interactions.shear_force[0].x, 50.03377487046065);
-    assert_eq!(sim.interactions.normal_force[0].z, 137.46666666666675);
+    assert_eq!(sim.interactions().shear_force[0].x, 50.03377487046065);
+    assert_eq!(sim.interactions().normal_force[0].z, 137.46666666666675);
 }
 
 /// The interaction container as (id1, id2, real) per slot, in order.
@@ -181,10 +181,10 @@ fn build(r: &Recorded, threads: usize) -> Simulation {
     let settings = Settings { dt: r.dt, gravity: r.gravity, damping: r.damping, ..Default::default() };
     let mut sim = Simulation::new(r.materials.clone(), &specs, settings);
     for (i, (_, mass, inertia)) in r.spheres.iter().enumerate() {
-        assert_eq!((sim.bodies.mass[i], sim.bodies.inertia[i]), (*mass, *inertia), "sphere {i}'s mass, inertia");
+        assert_eq!((sim.bodies().mass[i], sim.bodies().inertia[i]), (*mass, *inertia), "sphere {i}'s mass, inertia");
     }
     // PWaveTimeStep ignores the walls (they are added after it here, and it reads spheres only).
-    assert_eq!(0.5 * stability::p_wave_time_step(&sim.bodies, sim.materials()), r.dt);
+    assert_eq!(0.5 * stability::p_wave_time_step(sim.bodies(), sim.materials()), r.dt);
     for (id, w) in &r.walls {
         assert_eq!(sim.add_wall(w), *id);
     }
@@ -196,17 +196,17 @@ fn build(r: &Recorded, threads: usize) -> Simulation {
 }
 
 fn container(sim: &Simulation) -> Container {
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     (0..ix.len()).map(|k| (ix.id1[k], ix.id2[k], ix.real[k])).collect()
 }
 
 /// Every body's state after the step: pos, vel, angVel, force, torque.
 fn body_values(sim: &Simulation, id: usize) -> [f64; 15] {
-    let (pos, vel, ang_vel) = if sim.walls.is_wall(id) {
-        let w = id - sim.walls.first;
-        (sim.walls.pos[w], sim.walls.vel[w], Vec3::ZERO)
+    let (pos, vel, ang_vel) = if sim.walls().is_wall(id) {
+        let w = id - sim.walls().first;
+        (sim.walls().pos[w], sim.walls().vel[w], Vec3::ZERO)
     } else {
-        (sim.bodies.pos[id], sim.bodies.vel[id], sim.bodies.ang_vel[id])
+        (sim.bodies().pos[id], sim.bodies().vel[id], sim.bodies().ang_vel[id])
     };
     let (f, t) = sim.force_on(id);
     let mut out = [0.0; 15];
@@ -249,7 +249,7 @@ fn replay_with(name: &str, threads: usize, mut each_step: impl FnMut(&Simulation
         }
         assert_eq!(container(&sim), want_container, "{name}: container (id1, id2, real) at iter {iter}");
         if let Some((_, bodies)) = next_step.filter(|s| s.0 == iter) {
-            assert_eq!(bodies.len(), sim.bodies.len() + sim.walls.len());
+            assert_eq!(bodies.len(), sim.bodies().len() + sim.walls().len());
             for (id, want) in bodies.iter().enumerate() {
                 let got = body_values(&sim, id);
                 for c in 0..15 {
@@ -271,7 +271,7 @@ fn replay_with(name: &str, threads: usize, mut each_step: impl FnMut(&Simulation
     assert!(next_step.is_none() && next_container.is_none() && runs.next().is_none());
     assert!(checked > 1000, "{checked} numbers compared");
     let mut bits = vec![];
-    for id in 0..sim.bodies.len() + sim.walls.len() {
+    for id in 0..sim.bodies().len() + sim.walls().len() {
         bits.extend(body_values(&sim, id).iter().map(|x| x.to_bits()));
     }
     bits
@@ -295,8 +295,8 @@ fn yade_block_compressed_between_walls() {
 fn yade_spheres_sliding_on_frictional_walls() {
     let (mut capped, mut stuck) = (0, 0);
     replay_with("walls-friction", 1, |sim| {
-        let ix = &sim.interactions;
-        for k in (0..ix.len()).filter(|&k| ix.real[k] && sim.walls.is_wall(ix.id1[k] as usize)) {
+        let ix = sim.interactions();
+        for k in (0..ix.len()).filter(|&k| ix.real[k] && sim.walls().is_wall(ix.id1[k] as usize)) {
             let (s, cap) = (ix.shear_force[k].norm(), ix.normal_force[k].norm() * ix.tan_friction[k]);
             if s > 0.0 && (s - cap).abs() <= 1e-12 * cap {
                 capped += 1;
@@ -386,11 +386,11 @@ fn the_first_wall_in_the_container_is_yades() {
         let bottom = sim.add_wall(&wall(0.0, 1));
         let top = sim.add_wall(&wall(0.03, -1));
         sim.step();
-        let first = sim.interactions.id1[0] as usize;
+        let first = sim.interactions().id1[0] as usize;
         let want = if (7..=11).contains(&n) { top } else { bottom };
         assert_eq!(first, want, "N = {n}");
         // Every sphere is in a pair with each wall (within the wall's box), the wall first.
-        let ix = &sim.interactions;
+        let ix = sim.interactions();
         for w in [bottom, top] {
             let with: Vec<u32> = (0..ix.len()).filter(|&k| ix.id1[k] as usize == w).map(|k| ix.id2[k]).collect();
             assert_eq!(with, (0..n as u32).collect::<Vec<_>>(), "N = {n}, wall {w}");

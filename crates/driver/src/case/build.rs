@@ -46,12 +46,17 @@ pub fn build(case: &ResolvedCase) -> Simulation {
             material: FrictMaterial { young: m.young, poisson: m.poisson, friction_angle: m.friction_angle },
         });
     }
-    sim.loads = case
-        .loads
-        .iter()
-        .map(|l| ExternalLoad { body: l.body, force: Vec3::from_array(l.force), torque: Vec3::from_array(l.torque) })
-        .collect();
-    let p_wave = dempar_engine::stability::p_wave_time_step(&sim.bodies, sim.materials());
+    sim.set_loads(
+        case.loads
+            .iter()
+            .map(|l| ExternalLoad {
+                body: l.body,
+                force: Vec3::from_array(l.force),
+                torque: Vec3::from_array(l.torque),
+            })
+            .collect(),
+    );
+    let p_wave = dempar_engine::stability::p_wave_time_step(sim.bodies(), sim.materials());
     let seconds = |t: ResolvedTimeStep| match t.kind {
         TimeStepKind::Absolute => t.value,
         TimeStepKind::PWaveFactor => t.value * p_wave,

@@ -133,15 +133,15 @@ fn explicit_stress_free_bonds_start_unloaded() {
     // YADE's default cohesion of -1 gives a negative adhesion (docs/model.md, trap 2): even an unloaded
     // bond fails at once.
     let mut sim = build(&load_str(&text).unwrap());
-    assert_eq!(sim.interactions.un[0], -0.0010000000000000009);
+    assert_eq!(sim.interactions().un[0], -0.0010000000000000009);
     sim.step();
-    assert!(!sim.interactions.real[0]);
+    assert!(!sim.interactions().real[0]);
 
     let text = text.replace(r#""density": 2600"#, r#""density": 2600, "normal_cohesion": 1e6"#);
     let mut sim = build(&load_str(&text).unwrap());
     sim.step();
-    assert!(sim.interactions.is_bond(0), "a stress-free bond across a gap holds");
-    assert_eq!(sim.interactions.normal_force[0], dempar_engine::Vec3::ZERO);
+    assert!(sim.interactions().is_bond(0), "a stress-free bond across a gap holds");
+    assert_eq!(sim.interactions().normal_force[0], dempar_engine::Vec3::ZERO);
 }
 
 #[test]
@@ -155,10 +155,10 @@ fn a_bond_list_starts_unloaded_by_either_rule_or_by_given_unp() {
     assert_eq!(c.bonds.start, super::BondStart::StressFree);
     let c = load_str(&bonds(r#", "unp": [-1e-4]"#)).unwrap();
     let sim = build(&c);
-    assert_eq!(sim.interactions.unp[0], -1e-4);
+    assert_eq!(sim.interactions().unp[0], -1e-4);
     // The radii rule: -(x2 - x1).norm() + r1 + r2, here -0.02 + 0.01 + 0.01.
     let sim = build(&load_str(&bonds(r#", "stress_free": "radii_minus_distance""#)).unwrap());
-    assert_eq!(sim.interactions.unp[0], -0.02 + 0.01 + 0.01);
+    assert_eq!(sim.interactions().unp[0], -0.02 + 0.01 + 0.01);
     let e = load_str(&bonds(r#", "stress_free": true, "unp": [0.0]"#)).unwrap_err();
     assert!(e.contains("bonds.unp") && e.contains("one or the other"), "{e}");
     let e = load_str(&bonds(r#", "unp": [0.0, 1.0]"#)).unwrap_err();
@@ -166,7 +166,11 @@ fn a_bond_list_starts_unloaded_by_either_rule_or_by_given_unp() {
     // Per-bond physics, set as a script sets i.phys: cohesive at once.
     let phys = r#"{"kn": 1e6, "ks": 2e5, "tan_friction": 0.5, "normal_adhesion": 10.0, "shear_adhesion": 20.0, "fragile": true}"#;
     let sim = build(&load_str(&bonds(&format!(r#", "physics": [{phys}]"#))).unwrap());
-    assert!(sim.interactions.is_bond(0) && sim.interactions.kn[0] == 1e6 && sim.interactions.shear_adhesion[0] == 20.0);
+    assert!(
+        sim.interactions().is_bond(0)
+            && sim.interactions().kn[0] == 1e6
+            && sim.interactions().shear_adhesion[0] == 20.0
+    );
     let e = load_str(&bonds(&format!(r#", "physics": [{phys}, {phys}]"#))).unwrap_err();
     assert!(e.contains("bonds.physics = 2 entries: expected one per pair (1)"), "{e}");
     let e = load_str(&bonds(r#", "stress_free": "halfway""#)).unwrap_err();
@@ -234,8 +238,8 @@ fn layers_by_surface_by_centre_or_listed() {
     let lt = c.loading.as_ref().unwrap();
     assert_eq!((lt.top.clone(), lt.bottom.clone()), (vec![3, 1], vec![0]));
     let sim = build(&c);
-    assert_eq!(sim.bodies.vel[3].y, lt.top_velocity);
-    assert_eq!(sim.bodies.vel[0].y, -lt.top_velocity);
+    assert_eq!(sim.bodies().vel[3].y, lt.top_velocity);
+    assert_eq!(sim.bodies().vel[0].y, -lt.top_velocity);
     for (text, want) in [
         (
             format!(r#"{layer_field}, "layer_ids": {{"top": [1], "bottom": [0]}}"#),

@@ -93,7 +93,7 @@ impl TraceWriter {
 
     /// Appends the state after `sim.iter()` steps.
     pub fn record(&mut self, sim: &Simulation) -> Result<(), DemparError> {
-        let b = &sim.bodies;
+        let b = sim.bodies();
         let step = sim.iter();
         let mut line = String::with_capacity(512);
         for i in 0..b.len() {
@@ -103,7 +103,7 @@ impl TraceWriter {
             push_row(&mut line, &[step, i as u64], &vals);
             self.bodies.write_all(line.as_bytes()).map_err(|e| out_err(&self.dir.join("bodies.csv"), e))?;
         }
-        let ix = &sim.interactions;
+        let ix = sim.interactions();
         for k in 0..ix.len() {
             if !ix.real[k] {
                 continue;
@@ -318,8 +318,8 @@ mod tests {
             engine_version: "x".into(),
             threads: 1,
             dt: sim.settings.dt,
-            mass: sim.bodies.mass.clone(),
-            inertia: sim.bodies.inertia.clone(),
+            mass: sim.bodies().mass.clone(),
+            inertia: sim.bodies().inertia.clone(),
             steps: 1,
             wall_s: 0.0,
             complete: true,
@@ -329,17 +329,17 @@ mod tests {
         let t = Trace::read(dir.path()).unwrap();
         assert_eq!(t.steps.len(), 1);
         let b1 = &t.steps[0].bodies[1];
-        assert_eq!(b1.v[0..3], sim.bodies.pos[1].to_array());
-        assert_eq!(b1.v[3..6], sim.bodies.vel[1].to_array());
+        assert_eq!(b1.v[0..3], sim.bodies().pos[1].to_array());
+        assert_eq!(b1.v[3..6], sim.bodies().vel[1].to_array());
         assert_eq!(
             b1.v[15..19][..],
-            [sim.bodies.force[1].z, sim.bodies.torque[1].x, sim.bodies.torque[1].y, sim.bodies.torque[1].z]
+            [sim.bodies().force[1].z, sim.bodies().torque[1].x, sim.bodies().torque[1].y, sim.bodies().torque[1].z]
         );
         let ix = &t.steps[0].interactions[0];
         assert!(ix.cohesive);
-        assert_eq!(ix.v[0], sim.interactions.un[0]);
-        assert_eq!(ix.v[10..13], sim.interactions.shear_force[0].to_array());
-        assert_eq!(t.meta.mass, sim.bodies.mass);
+        assert_eq!(ix.v[0], sim.interactions().un[0]);
+        assert_eq!(ix.v[10..13], sim.interactions().shear_force[0].to_array());
+        assert_eq!(t.meta.mass, sim.bodies().mass);
     }
 
     #[test]

@@ -166,8 +166,8 @@ pub fn bench_rust_with(
         threads: sim.threads() as u32,
         steps,
         wall_s: wall,
-        bodies: sim.bodies.len(),
-        interactions: sim.interactions.count_real(),
+        bodies: sim.bodies().len(),
+        interactions: sim.interactions().count_real(),
         steps_per_s: 0.0,
         ns_per_interaction_step: 0.0,
         cpu_s: cpu,
@@ -187,7 +187,7 @@ pub fn process_cpu_s() -> f64 {
 }
 
 pub fn state_digest(sim: &dempar_engine::Simulation) -> u64 {
-    let b = &sim.bodies;
+    let b = sim.bodies();
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     for v in b.pos.iter().chain(&b.vel).chain(&b.ang_vel) {
         for x in v.to_array() {

@@ -68,17 +68,22 @@ pub struct BodyState {
     pub torque: nalgebra::Vector3<f64>,
 }
 
+/// A scene and its stepping. Its bodies, walls, interactions, loads and breaks are read through
+/// views (`bodies()`, ...) and changed only by the named mutations below, so that what a step
+/// caches about them between steps (`planar_known`, the collider's bounds) is kept right where
+/// they change, not re-checked at every entry point.
 pub struct Simulation {
-    /// What the scene is run with (YADE's attributes); the caller may change them between steps.
+    /// What the scene is run with (YADE's attributes); the caller may change them between steps
+    /// (nothing is cached from them across steps).
     pub settings: Settings,
-    pub bodies: Bodies,
+    pub(crate) bodies: Bodies,
     /// Walls, bodies `bodies.len()..` (see `add_wall`).
-    pub walls: Walls,
-    pub interactions: Interactions,
+    pub(crate) walls: Walls,
+    pub(crate) interactions: Interactions,
     /// Constant forces and torques (ForceEngine / TorqueEngine).
-    pub loads: Vec<ExternalLoad>,
+    pub(crate) loads: Vec<ExternalLoad>,
     /// Bonds broken so far, in the order they broke.
-    pub breaks: Vec<BondBreak>,
+    pub(crate) breaks: Vec<BondBreak>,
     /// Fixed at construction: what each body is made of decides the run-wide choices below.
     materials: Vec<CohFrictMaterial>,
     collider: Collider,
@@ -91,8 +96,8 @@ pub struct Simulation {
     /// Per-slot scratch of one step's interaction loop (kept to avoid reallocating).
     scratch: LoopScratch,
     /// The bodies are planar without looking: the last step moved them with the planar
-    /// integrator (which leaves every out-of-plane component as it was) and nothing outside a
-    /// step has had them since (cleared on entry to `step`, `run` and `interaction_loop`).
+    /// integrator (which leaves every out-of-plane component as it was) and nothing has changed
+    /// them since (cleared by the mutations of bodies).
     planar_known: bool,
     /// Worker threads for the contact and integration passes; None: this thread only.
     pool: Option<rayon::ThreadPool>,
@@ -167,8 +172,8 @@ struct StepContext<'a> {
     track_rotations: bool,
     /// The scene is planar (see `planar`) and has no moment law: take the planar kernel.
     planar: bool,
-    /// The last step of this run took the planar kernel too: then every real sphere slot that
-    /// is not new holds the out-of-plane parts the planar geometry writes (the contact point's
+    /// The last step took the planar kernel too, and nothing has changed the bodies or the
+    /// slots since (`planar_known`): then every real sphere slot that is not new holds the out-of-plane parts the planar geometry writes (the contact point's
     /// z is its first body's, which a planar step does not move; the normal's z is +0), and
     /// they are not written again (see `planar::geometry4`).
     planar_z_kept: bool,
@@ -209,6 +214,71 @@ impl Simulation {
 
     pub fn materials(&self) -> &[CohFrictMaterial] {
         &self.materials
+    }
+
+    /// The spheres' columns, bodies `0..bodies().len()`.
+    pub fn bodies(&self) -> &Bodies {
+        &self.bodies
+    }
+
+    /// The walls, bodies `walls().first..`.
+    pub fn walls(&self) -> &Walls {
+        &self.walls
+    }
+
+    /// The interaction container, in YADE's order.
+    pub fn interactions(&self) -> &Interactions {
+        &self.interactions
+    }
+
+    /// The constant forces and torques added every step.
+    pub fn loads(&self) -> &[ExternalLoad] {
+        &self.loads
+    }
+
+    /// The bonds broken so far, in the order they broke.
+    pub fn breaks(&self) -> &[BondBreak] {
+        &self.breaks
+    }
+
+    /// Replaces the constant loads (YADE: ForceEngine / TorqueEngine), added from the next step.
+    pub fn set_loads(&mut self, loads: Vec<ExternalLoad>) {
+        assert!(loads.iter().all(|l| l.body < self.bodies.len()), "a load on a body that is not a sphere");
+        self.loads = loads;
+    }
+
+    /// Replaces the interaction container with `ix`, one taken from this simulation
+    /// (`interactions().clone()`) and perhaps edited: for benchmarks that time one pass again
+    /// from the same state, and tests that give a slot a state of their own. What the step
+    /// caches of the container (its pair index, the threads' split) and of the slots' geometry
+    /// (`planar_known`) is made again.
+    pub fn set_interactions(&mut self, ix: &Interactions) {
+        self.interactions.clone_from(ix);
+        self.interactions.rebuild_index();
+        self.scratch.split_for = None;
+        self.planar_known = false;
+    }
+
+    /// Sets sphere `id`'s velocity (YADE: `b.state.vel = ...` between runs).
+    pub fn set_velocity(&mut self, id: usize, vel: Vec3) {
+        self.bodies.vel[id] = vel;
+        self.planar_known = false;
+    }
+
+    /// Sets sphere `id`'s blocked degrees of freedom (YADE: `b.state.blockedDOFs`).
+    pub fn set_blocked(&mut self, id: usize, blocked: crate::scene::BlockedDofs) {
+        self.bodies.blocked[id] = blocked;
+        self.planar_known = false;
+    }
+
+    /// Moves spheres: `place(id, &mut position)` for each (YADE: `b.state.pos = ...` between
+    /// runs). As in YADE, the collider learns of it when the next step's move finds a body
+    /// beyond its margin.
+    pub fn move_bodies(&mut self, mut place: impl FnMut(usize, &mut Vec3)) {
+        for (id, p) in self.bodies.pos.iter_mut().enumerate() {
+            place(id, p);
+        }
+        self.planar_known = false;
     }
 
     /// Completed steps (YADE's `O.iter`).
@@ -305,7 +375,6 @@ impl Simulation {
     /// `steps` steps, the same as calling `step` that many times; on several threads it enters
     /// the pool once for all of them (entering costs a wake-up of a pool thread each time).
     pub fn run(&mut self, steps: u64) {
-        self.planar_known = false;
         self.in_pool(|s| (0..steps).for_each(|_| s.step_here()));
     }
 
@@ -313,7 +382,6 @@ impl Simulation {
     /// after the integrator sees it (this step's forces, the moved bodies). It may only read, so
     /// that the steps inside one run keep what `run` saves between them.
     pub fn run_observed(&mut self, steps: u64, mut observe: impl FnMut(&Simulation) + Send) {
-        self.planar_known = false;
         self.in_pool(|s| {
             for _ in 0..steps {
                 s.step_here();
@@ -395,7 +463,6 @@ impl Simulation {
     /// Public for the benchmarks of the contact kernel; a step calls it between the collider and
     /// the integrator.
     pub fn interaction_loop(&mut self) {
-        self.planar_known = false;
         self.in_pool(|s| {
             s.interaction_loop_here();
             if s.threads > 1 {

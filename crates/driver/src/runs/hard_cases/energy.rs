@@ -66,7 +66,7 @@ struct Energies {
 }
 
 fn energies(sim: &Simulation, vel0: &[Vec3], ang0: &[Vec3], x0: &[Vec3], always_moment: bool) -> Energies {
-    let b = &sim.bodies;
+    let b = sim.bodies();
     let (mut kinetic, mut half, mut gravity, mut ahead) = (0.0, 0.0, 0.0, 0.0);
     for i in 0..b.len() {
         let (v, w) = (b.vel[i], b.ang_vel[i]);
@@ -84,7 +84,7 @@ fn energies(sim: &Simulation, vel0: &[Vec3], ang0: &[Vec3], x0: &[Vec3], always_
             }
         }
     }
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     let mut elastic = 0.0;
     for k in 0..ix.len() {
         if !ix.real[k] {
@@ -115,7 +115,7 @@ pub fn blow_up(sim: &Simulation) -> Option<String> {
 pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<EngineOutcome, DemparError> {
     let mut sim = build::build(case);
     let interval = record_interval(case);
-    let b = &sim.bodies;
+    let b = sim.bodies();
     // Degrees of freedom moved by a prescribed velocity: their work is the machine's.
     let driven: Vec<(usize, usize, f64)> = (0..b.len())
         .flat_map(|i| (0..3).map(move |c| (i, c)))
@@ -133,19 +133,19 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<EngineOutcome, Dempar
             crate::interrupt::check("our engine ran the hard case")?;
         }
         let record = k == 0 || (k + 1) % interval == 0 || k + 1 == case.steps;
-        let before = if record { Some((sim.bodies.vel.clone(), sim.bodies.ang_vel.clone())) } else { None };
+        let before = if record { Some((sim.bodies().vel.clone(), sim.bodies().ang_vel.clone())) } else { None };
         if k == 0 {
             build::bonding_step(case, &mut sim)?;
         } else {
             sim.step();
         }
         // The work done in this step (x(n) to x(n+1)); the record at x(n) precedes it.
-        let bd = &sim.bodies;
+        let bd = sim.bodies();
         let mut w_step = 0.0;
         for &(i, c, v) in &driven {
             w_step -= bd.force[i].get(c) * v * sim.settings.dt;
         }
-        for l in &sim.loads {
+        for l in sim.loads() {
             for c in 0..3 {
                 if !bd.blocked[l.body].translation(c) {
                     w_step += l.force.get(c) * bd.vel[l.body].get(c) * sim.settings.dt;

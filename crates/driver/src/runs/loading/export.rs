@@ -106,7 +106,7 @@ fn q(a: Quat) -> [f64; 4] {
 
 /// The state of `sim` (spheres only: a window refuses walls), its real interactions in order.
 pub fn window_state(sim: &Simulation, end: u64, bonds_initial: usize, peak: Peak) -> WindowState {
-    let b = &sim.bodies;
+    let b = sim.bodies();
     let scaled = sim.settings.density_scaling.is_some();
     let bodies = (0..b.len())
         .map(|i| BodyState {
@@ -120,7 +120,7 @@ pub fn window_state(sim: &Simulation, end: u64, bonds_initial: usize, peak: Peak
             density_scaling: scaled.then(|| b.density_scaling[i]),
         })
         .collect();
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     let interactions = (0..ix.len())
         .filter(|&k| ix.real[k])
         .map(|k| InteractionState {

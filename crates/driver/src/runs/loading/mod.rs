@@ -116,7 +116,7 @@ pub fn run_rust(
     sim.settings.integrate_orientations = false;
     let probe = Probe::new(lt, &sim, Vec3::from_array(case.gravity));
     let gauge = Gauge::new(lt, &sim);
-    let start_pos = sim.bodies.pos.clone();
+    let start_pos = sim.bodies().pos.clone();
     let mut run = Recorder::new(lt, dir, opts);
     run.gauge = gauge.as_ref().map(|_| format!("{GAUGE_HEADER}\n"));
     let t0 = Instant::now();
@@ -239,7 +239,7 @@ pub fn run_rust(
         write_atomic(&dir.join("trace.csv"), t.as_bytes())?;
     } else {
         // (A window's are not drawn: its records start at the window.)
-        let radius = &sim.bodies.radius;
+        let radius = &sim.bodies().radius;
         write_snapshot(dir, "start", &run.snap_start, &start_pos, radius)?;
         write_snapshot(dir, "peak", &run.snap_peak, &start_pos, radius)?;
         write_snapshot(dir, "post-peak", &snapshot(&sim), &start_pos, radius)?;

@@ -28,8 +28,8 @@ impl Probe<'_> {
             sign: lt.test.sign(),
             y0_top: y_of(sim, lt.top[0]),
             y0_bottom: y_of(sim, lt.bottom[0]),
-            free: (0..sim.bodies.len()).filter(|&i| !sim.bodies.blocked[i].is_all()).collect(),
-            specimen: (0..sim.bodies.len()).filter(|i| !lt.top.contains(i) && !lt.bottom.contains(i)).collect(),
+            free: (0..sim.bodies().len()).filter(|&i| !sim.bodies().blocked[i].is_all()).collect(),
+            specimen: (0..sim.bodies().len()).filter(|i| !lt.top.contains(i) && !lt.bottom.contains(i)).collect(),
             gravity,
         }
     }
@@ -57,13 +57,13 @@ impl Probe<'_> {
 
     /// One curve row.
     pub(super) fn measure(&self, sim: &Simulation, bonds_initial: usize) -> CurveRow {
-        let b = &sim.bodies;
+        let b = sim.bodies();
         let (strain, stress_top, stress_bottom) = self.platens(sim);
         let mut ke = 0.0;
         for &i in &self.specimen {
             ke += 0.5 * b.mass[i] * b.vel[i].squared_norm() + 0.5 * b.inertia[i] * b.ang_vel[i].squared_norm();
         }
-        let ix = &sim.interactions;
+        let ix = sim.interactions();
         let (mut elastic, mut real, mut intact, mut fsum) = (0.0, 0usize, 0usize, 0.0);
         for k in 0..ix.len() {
             if !ix.real[k] {
@@ -95,7 +95,7 @@ impl Probe<'_> {
             stress_top,
             stress_bottom,
             // Over all bodies, walls included (docs/model.md 6.4).
-            coordination: 2.0 * real as f64 / (b.len() + sim.walls.len()) as f64,
+            coordination: 2.0 * real as f64 / (b.len() + sim.walls().len()) as f64,
             bonds_intact: intact as u64,
             bonds_broken: bonds_initial as i64 - intact as i64,
             kinetic_energy: ke,
@@ -123,7 +123,7 @@ impl Gauge {
     /// The bands at the start, or None if either is empty (a specimen thinner than its largest
     /// sphere's three diameters).
     pub(super) fn new(lt: &ResolvedLoading, sim: &Simulation) -> Option<Gauge> {
-        let b = &sim.bodies;
+        let b = sim.bodies();
         let y0: Vec<f64> = b.pos.iter().map(|p| p.y).collect();
         let (mut lo, mut hi, mut hw) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
         for i in 0..b.len() {
@@ -144,7 +144,7 @@ impl Gauge {
 
     /// The strain between the bands (compression positive, as the platens' strain).
     pub(super) fn strain(&self, sim: &Simulation) -> f64 {
-        let u = |i: usize| sim.bodies.pos[i].y - self.y0[i];
+        let u = |i: usize| sim.bodies().pos[i].y - self.y0[i];
         -self.sign * (mean(&self.upper, u) - mean(&self.lower, u)) / self.length
     }
 }
@@ -160,10 +160,10 @@ fn mean(ids: &[usize], f: impl Fn(usize) -> f64) -> f64 {
 
 /// The y coordinate of a platen body: a sphere's centre or a wall's plane.
 pub(super) fn y_of(sim: &Simulation, id: usize) -> f64 {
-    if sim.walls.is_wall(id) {
-        sim.walls.pos[id - sim.walls.first].y
+    if sim.walls().is_wall(id) {
+        sim.walls().pos[id - sim.walls().first].y
     } else {
-        sim.bodies.pos[id].y
+        sim.bodies().pos[id].y
     }
 }
 
@@ -178,7 +178,7 @@ pub(super) fn track(peak: &mut Peak, probe: &Probe, sim: &Simulation) {
 
 /// Cohesive interactions: (id1, id2) -> (contact point, normal).
 pub(super) fn bond_state(sim: &Simulation) -> BTreeMap<(u32, u32), (Vec3, Vec3)> {
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     (0..ix.len())
         .filter(|&k| ix.is_bond(k))
         .map(|k| ((ix.id1[k], ix.id2[k]), (ix.contact_point[k], ix.normal[k])))
@@ -197,9 +197,9 @@ pub(super) fn log_breaks(
         if now.contains_key(pair) {
             continue;
         }
-        let slot = sim.interactions.find(pair.0, pair.1).filter(|&k| sim.interactions.real[k]);
+        let slot = sim.interactions().find(pair.0, pair.1).filter(|&k| sim.interactions().real[k]);
         let (mode, cp, n) = match slot {
-            Some(k) => ("shear", sim.interactions.contact_point[k], sim.interactions.normal[k]),
+            Some(k) => ("shear", sim.interactions().contact_point[k], sim.interactions().normal[k]),
             None => ("tension", *cp0, *n0),
         };
         let v = [cp.x, cp.y, cp.z, n.x, n.y, n.z].map(repr);
@@ -222,20 +222,18 @@ mod tests {
         let g = Gauge::new(lt, &sim).expect("bands");
         let (lo, hi) = case.specimen.as_ref().unwrap().extent();
         let h = hi.y - lo.y;
-        let r_max = sim.bodies.radius.iter().fold(0.0f64, |a, &r| a.max(r));
+        let r_max = sim.bodies().radius.iter().fold(0.0f64, |a, &r| a.max(r));
         for (band, third) in [(&g.lower, 1.0), (&g.upper, 2.0)] {
             assert!(band.len() >= 5, "{band:?}");
             for &i in band {
-                let y = sim.bodies.pos[i].y;
+                let y = sim.bodies().pos[i].y;
                 assert!((y - (lo.y + third * h / 3.0)).abs() <= r_max * (1.0 + 1e-12), "sphere {i} at {y}");
                 assert!(!lt.top.contains(&i) && !lt.bottom.contains(&i));
             }
         }
         assert!(g.strain(&sim).abs() < 1e-300);
         // Shortened by 1e-3 about the bottom: compression, positive.
-        for p in sim.bodies.pos.iter_mut() {
-            p.y = lo.y + (p.y - lo.y) * (1.0 - 1e-3);
-        }
+        sim.move_bodies(|_, p| p.y = lo.y + (p.y - lo.y) * (1.0 - 1e-3));
         assert!((g.strain(&sim) - 1e-3).abs() < 1e-12, "{}", g.strain(&sim));
     }
 }

@@ -20,9 +20,9 @@ pub(super) struct Snapshot {
 }
 
 pub(super) fn snapshot(sim: &Simulation) -> Snapshot {
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     Snapshot {
-        pos: sim.bodies.pos.clone(),
+        pos: sim.bodies().pos.clone(),
         contacts: (0..ix.len())
             .filter(|&k| ix.real[k])
             .map(|k| {
@@ -193,7 +193,7 @@ impl<'a> Recorder<'a> {
             engine_version: format!("dempar-engine {}", crate::ENGINE_VERSION),
             threads: sim.threads() as u32,
             dt: sim.settings.dt,
-            spheres: sim.bodies.len(),
+            spheres: sim.bodies().len(),
             bonds_initial: self.bonds_initial,
             steps: sim.iter(),
             wall_s: self.elapsed(t0),

@@ -26,7 +26,7 @@ fn digest(column: &[Vec3]) -> String {
 
 /// The row of `sim` after its last step.
 pub fn row(sim: &Simulation) -> String {
-    let b = &sim.bodies;
+    let b = sim.bodies();
     let d = [&b.pos, &b.vel, &b.ang_vel, &b.force, &b.torque].map(|c| digest(c));
     format!("{},{}\n", sim.iter(), d.join(","))
 }
@@ -34,7 +34,7 @@ pub fn row(sim: &Simulation) -> String {
 /// dump.csv: every sphere's force, torque, velocity, angular velocity and position after the
 /// last step, each double as its shortest round-trip text (the YADE side writes repr()).
 pub fn dump(sim: &Simulation) -> String {
-    let b = &sim.bodies;
+    let b = sim.bodies();
     let mut s = String::from(DUMP_HEADER);
     s.push('\n');
     for i in 0..b.len() {
@@ -51,7 +51,7 @@ pub fn dump(sim: &Simulation) -> String {
 /// dump_slots.csv: the interaction container after the last step, slot by slot (real or
 /// potential), the order force sums follow.
 pub fn dump_slots(sim: &Simulation) -> String {
-    let ix = &sim.interactions;
+    let ix = sim.interactions();
     let mut s = String::from("slot,id1,id2,real\n");
     for k in 0..ix.len() {
         s.push_str(&format!("{k},{},{},{}\n", ix.id1[k], ix.id2[k], ix.real[k] as u8));

@@ -64,9 +64,63 @@ pub(crate) fn reach_gap<T: Lane>(x1: V3<T>, x2: V3<T>, r1: T, r2: T, detection_f
 /// Rotates a stored tangential vector to the new contact plane: two small-angle steps (docs/model.md 2.2).
 #[inline]
 pub fn rotate_to_new_plane(s: Vec3, ortho: Vec3, twist_axis: Vec3) -> Vec3 {
-    let s = s - s.cross(ortho);
-    s - s.cross(twist_axis)
+    rotated_to_new_plane(s.into(), ortho.into(), twist_axis.into()).into()
 }
+
+// The law's arithmetic, written once for one pair (`T = f64`: `apply_law`) and for four in lanes
+// (`geometry4::law4`), so that the two are the same operations in the same order, bit for bit.
+// What differs is only the control: one pair branches to the plastic slip, the break and the
+// erasure; four lanes keep those that stay elastic, well inside the cap, and leave the others to
+// `apply_law` (see `law4`). The planar law is these formulas with the out-of-plane terms left out
+// (`planar::contact_force`; in lanes it measured slower, docs/notes/2026-12-18-planar-law-lanes.md).
+
+/// `rotate_to_new_plane`, for one vector or four.
+#[inline(always)]
+pub(crate) fn rotated_to_new_plane<T: Lane>(s: V3<T>, ortho: V3<T>, twist_axis: V3<T>) -> V3<T> {
+    let s = s.sub(s.cross(ortho));
+    s.sub(s.cross(twist_axis))
+}
+
+/// The normal force's magnitude before the adhesion's cap (docs/model.md 4.2).
+#[inline(always)]
+pub(crate) fn trial_normal_force<T: Lane>(kn: T, un: T, unp: T) -> T {
+    kn * (un - unp)
+}
+
+/// The trial shear force (docs/model.md 4.3): the stored one `s0` carried into the new contact plane,
+/// less `ks` times the shear increment.
+#[inline(always)]
+pub(crate) fn trial_shear_force<T: Lane>(s0: V3<T>, inc: &Increment<T>, ks: T) -> V3<T> {
+    rotated_to_new_plane(s0, inc.ortho_axis, inc.twist_axis).sub(inc.shear.scaled_by(ks))
+}
+
+/// A `ShearIncrement` of one pair or four.
+#[derive(Clone, Copy)]
+pub(crate) struct Increment<T> {
+    pub(crate) shear: V3<T>,
+    pub(crate) ortho_axis: V3<T>,
+    pub(crate) twist_axis: V3<T>,
+}
+
+impl From<&ShearIncrement> for Increment<f64> {
+    #[inline(always)]
+    fn from(i: &ShearIncrement) -> Self {
+        Increment { shear: i.shear.into(), ortho_axis: i.ortho_axis.into(), twist_axis: i.twist_axis.into() }
+    }
+}
+
+/// The force on body 1 and the torques on bodies 1 and 2 of a contact at `cp` between centres
+/// `x1` and `x2`, from its normal and shear forces (docs/model.md 4.4).
+#[inline(always)]
+pub(crate) fn contact_forces<T: Lane>(normal_force: V3<T>, s: V3<T>, cp: V3<T>, x1: V3<T>, x2: V3<T>) -> [V3<T>; 3] {
+    let f = normal_force.neg().sub(s);
+    [f, cp.sub(x1).cross(f), cp.sub(x2).cross(f).neg()]
+}
+
+/// A shear force whose square is below `INSIDE_CAP` times the cap's square (and the cap's square
+/// above `CAP_SQUARED_MIN`) is inside the cap for certain: see `mohr_coulomb_cap`.
+pub(crate) const INSIDE_CAP: f64 = 1.0 - 1e-12;
+pub(crate) const CAP_SQUARED_MIN: f64 = 1e-290;
 
 /// What the geometry hands the law within one step (ScGeom6D's shearIncrement, orthonormal_axis
 /// and twist_axis). Nothing reads them across steps, so they are not stored per slot.
@@ -217,14 +271,13 @@ pub fn apply_law(
         return LawOutcome::Erase;
     };
     let (n, cp) = (ix.normal[k], ix.contact_point[k]);
-    let s = rotate_to_new_plane(ix.shear_force[k], inc.ortho_axis, inc.twist_axis);
-    let s = s - ix.ks[k] * inc.shear;
+    let s: Vec3 = trial_shear_force::<f64>(ix.shear_force[k].into(), &inc.into(), ix.ks[k]).into();
     let (s, normal_force) = mohr_coulomb_cap(ix, k, fn_, fn_ * n, s, s.squared_norm());
     ix.shear_force[k] = s;
     ix.normal_force[k] = normal_force;
 
-    let f = (-normal_force) - s;
-    let out = ContactForces { force: f, torque1: (cp - p.x1).cross(f), torque2: -(cp - p.x2).cross(f) };
+    let [f, t1, t2] = contact_forces::<f64>(normal_force.into(), s.into(), cp.into(), p.x1.into(), p.x2.into());
+    let out = ContactForces { force: f.into(), torque1: t1.into(), torque2: t2.into() };
     let mut m = None;
     if ix.moment_rotation_law[k] && (!ix.cohesion_broken[k] || law.always_use_moment_law) {
         m = Some(moment(ix, k, p, inc, dt, law.use_incremental_form));
@@ -239,7 +292,7 @@ pub fn apply_law(
 pub(crate) fn normal_law(ix: &mut Slots<'_>, k: usize) -> Option<f64> {
     let un = ix.un[k];
     let kn = ix.kn[k];
-    let fn_ = kn * (un - ix.unp[k]);
+    let fn_ = trial_normal_force(kn, un, ix.unp[k]);
     let normal_adhesion = ix.normal_adhesion[k];
     if -fn_ > normal_adhesion {
         if ix.fragile[k] {
@@ -277,7 +330,7 @@ pub(crate) fn mohr_coulomb_cap(
     // is YADE's without the square root. Near the cap, or for subnormal or NaN values, the norm
     // is taken and compared as YADE does.
     let m2 = max_fs * max_fs;
-    if m2 > 1e-290 && fs_squared < m2 * (1.0 - 1e-12) {
+    if m2 > CAP_SQUARED_MIN && fs_squared < m2 * INSIDE_CAP {
         return (s, normal_force);
     }
     let fs = fs_squared.sqrt();

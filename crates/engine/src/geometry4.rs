@@ -8,7 +8,7 @@
 //! cross products), which four lanes do in a quarter of the instructions. 3D bench, nine
 //! alternating runs each, same digest: median 175.3 -> 186.5 steps/s.
 
-use crate::contact::{ContactForces, ShearIncrement};
+use crate::contact::{self, ContactForces, ShearIncrement};
 use crate::interactions::Slots;
 use crate::lanes::{Wide, V3};
 use crate::scene::Kinematics;
@@ -88,7 +88,8 @@ struct Geometry4<W> {
 /// its common path: not made in this step, no moment law, in compression or within the normal
 /// adhesion, and a shear force well inside a positive Mohr–Coulomb cap (`mohr_coulomb_cap`'s
 /// shortcut). There the law changes nothing but the two forces, and each lane takes
-/// `apply_law`'s operations in its order, so the same bits. Those lanes' forces are stored and
+/// `apply_law`'s operations in its order (the same functions: `contact::trial_normal_force`,
+/// `trial_shear_force`, `contact_forces`), so the same bits. Those lanes' forces are stored and
 /// their bits returned; the others are left untouched, for `apply_law` one by one.
 #[inline(always)]
 fn law4<W: Wide>(
@@ -109,26 +110,24 @@ fn law4<W: Wide>(
     if ok == 0 {
         return 0;
     }
-    let fn_ = W::gather(|l| ix.kn[ks[l]]) * (g.un - W::gather(|l| ix.unp[ks[l]]));
+    let fn_ = contact::trial_normal_force(W::gather(|l| ix.kn[ks[l]]), g.un, W::gather(|l| ix.unp[ks[l]]));
     ok &= (-fn_).le_mask(W::gather(|l| ix.normal_adhesion[ks[l]]));
-    // contact::rotate_to_new_plane, then the shear increment.
     let s0 = V3::<W>::gather(|l| &ix.shear_force[ks[l]]);
-    let s = s0.sub(s0.cross(g.ortho_axis));
-    let s = s.sub(s.cross(g.twist_axis));
-    let s = s.sub(g.shear.scaled_by(W::gather(|l| ix.ks[ks[l]])));
+    let inc = contact::Increment { shear: g.shear, ortho_axis: g.ortho_axis, twist_axis: g.twist_axis };
+    let s = contact::trial_shear_force(s0, &inc, W::gather(|l| ix.ks[ks[l]]));
     let fs_squared = s.dot(s);
     // The cap before `max(0, .)`: where it is positive the max is the cap itself.
     let adhesion = W::gather(|l| ix.shear_adhesion[ks[l]]);
     let max_fs = W::select(adhesion_only, adhesion, adhesion + fn_ * W::gather(|l| ix.tan_friction[ks[l]]));
     let m2 = max_fs * max_fs;
-    ok &= W::splat(0.0).lt_mask(max_fs) & W::splat(1e-290).lt_mask(m2) & fs_squared.lt_mask(m2 * W::splat(1.0 - 1e-12));
+    ok &= W::splat(0.0).lt_mask(max_fs)
+        & W::splat(contact::CAP_SQUARED_MIN).lt_mask(m2)
+        & fs_squared.lt_mask(m2 * W::splat(contact::INSIDE_CAP));
     if ok == 0 {
         return 0;
     }
     let nf = g.n.scaled_by(fn_);
-    let f = nf.neg().sub(s);
-    let t1 = g.contact_point.sub(g.x1).cross(f);
-    let t2 = g.contact_point.sub(g.x2).cross(f).neg();
+    let [f, t1, t2] = contact::contact_forces(nf, s, g.contact_point, g.x1, g.x2);
     let (s, nf, f) = (s.lane_vectors(), nf.lane_vectors(), f.lane_vectors());
     let (t1, t2) = (t1.lane_vectors(), t2.lane_vectors());
     for l in 0..4 {

@@ -452,6 +452,13 @@ impl From<Vec3> for V3<f64> {
     }
 }
 
+impl From<V3<f64>> for Vec3 {
+    #[inline(always)]
+    fn from(v: V3<f64>) -> Self {
+        Vec3::new(v.x, v.y, v.z)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::{Wide, F4};

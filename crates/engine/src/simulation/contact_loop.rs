@@ -429,23 +429,8 @@ fn contact_block<K: LoopKind, W: Wide>(
     if K::PLANAR && walls == 0 {
         events += planar_laws::<K>(w, base, real, bodies, sums, incs);
     } else if walls == 0 {
-        // (Written out rather than through `sphere_law`: the same code as before walls, which
-        // measured a few instructions per contact fewer.)
         for j in set_bits(real) {
-            let k = base + j;
-            // The pair read once, for the law and the sums (read again after the law's stores,
-            // they were loaded and checked a second time).
-            let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
-            let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
-            let outcome = if K::PLANAR {
-                crate::planar::law(&mut w.ix, k, bodies, i1, i2, &incs.planar[j])
-            } else if law_done & (1 << j) != 0 {
-                LawOutcome::Keep(incs.laws[j], None)
-            } else {
-                let p = PairState::gather(bodies, i1, i2, false);
-                contact::apply_law(&mut w.ix, k, &p, &incs.full[j], ctx.dt, &ctx.law)
-            };
-            events += finish::<K>(w, k, i1, i2, was_bond, outcome, sums);
+            events += sphere_law::<K>(w, base + j, j, bodies, sums, ctx, incs, law_done & (1 << j) != 0);
         }
     } else {
         events += mixed_laws::<K>(w, base, real, walls, bodies, sums, wall_sums, ctx, incs, fresh, law_done);
@@ -516,6 +501,8 @@ fn sphere_law<K: LoopKind>(
     incs: &Increments,
     done: bool,
 ) -> usize {
+    // The pair read once, for the law and the sums (read again after the law's stores, they
+    // were loaded and checked a second time).
     let (i1, i2) = (w.ix.id1[k] as usize, w.ix.id2[k] as usize);
     let was_bond = if w.ix.cohesion_broken[k] { 0 } else { WAS_BOND };
     let outcome = if K::PLANAR {

@@ -4,6 +4,8 @@
 
 mod common;
 
+// First in name order, so first to start: the longest test (see its file).
+mod all_ci_cases;
 mod bonds_and_masks;
 mod cli;
 mod closed_form;

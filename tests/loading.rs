@@ -1,7 +1,7 @@
 //! Uniaxial compression and tension of the small specimens (compression also between rigid
 //! walls): each run ends past the peak and writes the full output set, with the same columns from
 //! the same specimen and bonds as YADE's recorded runs, and (as the engines agree bit for bit) the
-//! same numbers. Those recorded runs are YADE's today: tests/references.rs records every CI case
+//! same numbers. Those recorded runs are YADE's today: tests/all_ci_cases.rs records every CI case
 //! again with live YADE and compares the files, so that ours = recorded = live YADE.
 
 use crate::common;
@@ -158,7 +158,7 @@ fn boundary_layers_left_unbonded_within_themselves_keep_only_the_other_bonds() {
     assert_eq!(bonded, kept, "the bonds at the start are the generator's less those within a layer");
 
     // YADE, given the same list, makes the same bonds and gives the same numbers: its recorded
-    // run of this very case (tests/references.rs runs YADE on it again and finds these files).
+    // run of this very case (tests/all_ci_cases.rs runs YADE on it again and finds these files).
     let resolved = dempar::case::load(&repo().join(format!("fixtures/cases/small/{case}.json"))).unwrap();
     let (y, _) = dempar::results::references::recorded(&resolved, &repo().join("fixtures/reference"))
         .expect("the recorded reference is of this very case (its stamp)")

@@ -1,6 +1,7 @@
 //! The contact pass: geometry and law of every real slot of a range, with each contact's forces
 //! added to its bodies (or left for `body_pass` on several threads).
 
+use super::physics::physics_of_range;
 use super::{
     Materials, SlotPhysics, StepContext, BOTH_ENDS, END1, END2, ERASED, EVENT, HAS_MOMENT, IDLE, KEPT, WAS_BOND,
 };
@@ -158,7 +159,9 @@ pub(super) fn add_ends_planar(to: &mut ForceSums<'_>, i1: usize, i2: usize, f: &
 /// One range of slots for the contact pass, with the same range of the step's scratch.
 pub(super) struct ContactWork<'a> {
     pub(super) ix: Slots<'a>,
-    pub(super) fresh: &'a [bool],
+    /// The slots made real in this step (by the physics pass, or by `contact_pass` itself on
+    /// several threads).
+    pub(super) fresh: &'a mut [bool],
     /// On several threads, see `DeferredShares::deferred`; empty on one.
     pub(super) deferred: &'a [u8],
     pub(super) outcome: &'a mut [u8],
@@ -176,7 +179,7 @@ impl<'a> ContactWork<'a> {
             (part(!self.deferred.is_empty()), part(!self.forces.is_empty()), part(!self.moments.is_empty()));
         ContactWork {
             ix: self.ix.sub(start, len),
-            fresh: &self.fresh[start..start + len],
+            fresh: &mut self.fresh[start..start + len],
             deferred: &self.deferred[d],
             outcome: &mut self.outcome[start..start + len],
             forces: &mut self.forces[f],
@@ -186,7 +189,7 @@ impl<'a> ContactWork<'a> {
 
     pub(super) fn split_at(self, mid: usize) -> (Self, Self) {
         let (ix1, ix2) = self.ix.split_at(mid);
-        let (f1, f2) = self.fresh.split_at(mid);
+        let (f1, f2) = self.fresh.split_at_mut(mid);
         let (d1, d2) = self.deferred.split_at(mid);
         let (o1, o2) = self.outcome.split_at_mut(mid);
         let (g1, g2) = self.forces.split_at_mut(mid);
@@ -217,26 +220,39 @@ pub(super) fn contact_pass(
     wall_sums: &mut ForceSums<'_>,
     ctx: &StepContext,
 ) -> usize {
+    // The physics first, where the pass makes it: its own sweep over the range, before the
+    // range's contacts (each slot's physics reads only the start-of-step bodies and its own
+    // slot, so any order gives the same numbers). Made block by block inside the contact loop,
+    // it cost two threads' parts 0.08 ms a step together, against 0.03 ms for the same physics
+    // in its own pass (compression-2d-dmin0.25 intact, 2026-12-25).
+    if let Some((all, detection_factor)) = ctx.physics_here {
+        let m = Materials { all, of_body: bodies.material };
+        let physics = SlotPhysics {
+            bodies,
+            materials: &m,
+            iter: ctx.iter,
+            law: &ctx.law,
+            detection_factor,
+            walls: ctx.walls,
+            planar: ctx.planar,
+        };
+        physics_of_range(&physics, &mut w.ix, w.fresh);
+    }
     // One compiled loop per combination of the choices (`Loop`), so that no branch for an
     // unused stage sits in it. (An empty range may take either loop.) A scene without walls
-    // takes loops that have no wall code at all; the physics made in the pass runs in the
-    // threads' loop, on one thread or several.
-    let physics_here = ctx.physics_here.is_some();
-    let threaded = !w.deferred.is_empty() || physics_here;
+    // takes loops that have no wall code at all.
+    let threaded = !w.deferred.is_empty() || ctx.physics_here.is_some();
     let walls = !ctx.walls.pos.is_empty();
     macro_rules! dispatch {
-        ($($p:literal $h:literal $t:literal $w:literal),*) => {
-            match (ctx.planar, physics_here, threaded, walls) {
-                $(($p, $h, $t, $w) => contact_loop::<Loop<$p, $h, $t, $w>>(w, bodies, sums, wall_sums, ctx),)*
-                (_, true, false, _) => unreachable!("the physics made in the pass takes the threads' loop"),
+        ($($p:literal $t:literal $w:literal),*) => {
+            match (ctx.planar, threaded, walls) {
+                $(($p, $t, $w) => contact_loop::<Loop<$p, $t, $w>>(w, bodies, sums, wall_sums, ctx),)*
             }
         };
     }
     dispatch!(
-        true false false false, true false true false, true true true false,
-        false false false false, false false true false, false true true false,
-        true false false true, true false true true, true true true true,
-        false false false true, false false true true, false true true true
+        true false false, true true false, false false false, false true false,
+        true false true, true true true, false false true, false true true
     )
 }
 
@@ -244,20 +260,17 @@ pub(super) fn contact_pass(
 pub(super) trait LoopKind {
     /// A 2D layer: the planar geometry and law.
     const PLANAR: bool;
-    /// The physics of contacts made in this step computed in the pass (`ctx.physics_here`).
-    const PHYSICS_HERE: bool;
     /// On several threads: a contact with a deferred end leaves its forces in the scratch.
     const THREADED: bool;
     /// The scene has walls: wall slots have their own law and sums.
     const WALLS: bool;
 }
 
-/// The four choices as one type.
-pub(super) struct Loop<const PLANAR: bool, const PHYSICS_HERE: bool, const THREADED: bool, const WALLS: bool>;
+/// The three choices as one type.
+pub(super) struct Loop<const PLANAR: bool, const THREADED: bool, const WALLS: bool>;
 
-impl<const P: bool, const H: bool, const T: bool, const W: bool> LoopKind for Loop<P, H, T, W> {
+impl<const P: bool, const T: bool, const W: bool> LoopKind for Loop<P, T, W> {
     const PLANAR: bool = P;
-    const PHYSICS_HERE: bool = H;
     const THREADED: bool = T;
     const WALLS: bool = W;
 }
@@ -310,7 +323,7 @@ fn contact_loop_body<K: LoopKind, W: Wide>(
     let (fl, ml) = if K::THREADED { (w.forces.len().min(n), w.moments.len().min(n)) } else { (0, 0) };
     let mut w = ContactWork {
         ix: w.ix.same_lengths(),
-        fresh: &w.fresh[..n],
+        fresh: &mut w.fresh[..n],
         deferred: if K::THREADED { &w.deferred[..n] } else { &[] },
         outcome: &mut w.outcome[..n],
         forces: &mut w.forces[..fl],
@@ -353,24 +366,10 @@ fn contact_block<K: LoopKind, W: Wide>(
     incs: &mut Increments,
 ) -> usize {
     let mut events = 0;
-    let mut fresh_here = [false; BLOCK];
-    if let (true, Some((all, detection_factor))) = (K::PHYSICS_HERE, ctx.physics_here) {
-        let m = Materials { all, of_body: bodies.material };
-        let physics = SlotPhysics {
-            bodies,
-            materials: &m,
-            iter: ctx.iter,
-            law: &ctx.law,
-            detection_factor,
-            walls: ctx.walls,
-            planar: ctx.planar,
-        };
-        physics.block::<W>(&mut w.ix, base..base + len, false, || false, |k| fresh_here[k - base] = true);
-    }
     // The block's real slots, and those made real in this step; the wall slots among them
     // (none in a scene without walls).
     let real = mask_of(&w.ix.real[base..base + len]);
-    let fresh = if K::PHYSICS_HERE { mask_of(&fresh_here[..len]) } else { mask_of(&w.fresh[base..base + len]) };
+    let fresh = mask_of(&w.fresh[base..base + len]);
     let walls = if K::WALLS { real & ctx.walls.mask(&w.ix.id1[base..base + len]) } else { 0 };
     let spheres = real & !walls;
     let made_now = spheres & equal_mask(&w.ix.iter_made_real[base..base + len], ctx.iter);

@@ -171,8 +171,9 @@ struct StepContext<'a> {
     /// z is its first body's, which a planar step does not move; the normal's z is +0), and
     /// they are not written again (see `planar::geometry4`).
     planar_z_kept: bool,
-    /// The physics of new contacts and of bonds to assign is made in the contact pass (no
-    /// setCohesionNow latch to count calls in order); otherwise the physics pass made it.
+    /// The physics of new contacts and of bonds to assign is made in the contact pass, by each
+    /// thread for its range (no setCohesionNow latch to count calls in order); otherwise the
+    /// physics pass made it.
     physics_here: Option<(&'a [CohFrictMaterial], f64)>,
     walls: WallView<'a>,
 }
@@ -482,8 +483,8 @@ impl Simulation {
     fn interaction_loop_here(&mut self) -> bool {
         let n = self.interactions.len();
         let threaded = self.threads > 1;
-        // Without the setCohesionNow latch, physics is per slot: on several threads it goes into
-        // the (parallel) contact pass; on one, its own pass keeps the contact loop lean.
+        // Without the setCohesionNow latch, physics is per slot: on several threads each thread
+        // makes its range's (in `contact_pass`); on one, its own pass.
         let physics_here = threaded && !self.cohesion_now.set;
         // (From the start-of-step state, which the physics pass does not change.)
         let planar = self.settings.planar_kernel
@@ -497,8 +498,7 @@ impl Simulation {
             sc.moments.resize(n, Vec3::ZERO);
         }
         if physics_here {
-            // The contact pass's own physics keeps its new contacts per block; `fresh` is not
-            // read, only sliced with the rest.
+            // Each thread's physics writes its range's flags.
             sc.fresh.resize(n, false);
         } else {
             sc.fresh.clear();
@@ -527,7 +527,7 @@ impl Simulation {
         let (fl, ml) = (sc.forces.len().min(n), sc.moments.len().min(n));
         let work = ContactWork {
             ix: self.interactions.slots(),
-            fresh: &sc.fresh,
+            fresh: &mut sc.fresh[..n],
             deferred: if threaded { &sc.shares.deferred[..n] } else { &[] },
             outcome: &mut sc.outcome[..n],
             forces: &mut sc.forces[..fl],

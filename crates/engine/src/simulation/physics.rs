@@ -1,7 +1,7 @@
 //! The physics functor (Ip2_CohFrictMat_CohFrictMat_CohFrictPhys, docs/model.md 3): a pair's stiffnesses,
 //! friction and bond strengths, made when a pair first comes within reach or is bonded, with the
-//! one-iteration setCohesionNow latch. Its own pass when the latch counts calls in order;
-//! otherwise called from the contact pass.
+//! one-iteration setCohesionNow latch. Its own pass when the latch counts calls in order or on
+//! one thread; on several otherwise, each thread's over its range of slots, before its contacts.
 
 use super::contact_loop::{mask_of, set_bits, take4};
 use super::Simulation;
@@ -232,6 +232,35 @@ crate::isa::two_isa_copies! {
     pub(super) fn physics_pass_copies(sim: &mut Simulation, planar: bool) -> () = Simulation::physics_pass_here with lanes;
 }
 
+crate::isa::two_isa_copies! {
+    /// On several threads, without the setCohesionNow latch: the physics of one thread's range
+    /// of slots (`fresh`, its flags, set for the slots made real), before its contacts.
+    pub(super) fn physics_of_range(p: &SlotPhysics<'_>, ix: &mut Slots<'_>, fresh: &mut [bool]) -> () = physics_of_range_here with lanes;
+}
+
+#[inline(always)]
+fn physics_of_range_here<W: Wide>(p: &SlotPhysics<'_>, ix: &mut Slots<'_>, fresh: &mut [bool]) {
+    fresh.fill(false);
+    p.each_block::<W>(ix, false, || false, |k| fresh[k] = true);
+}
+
+impl SlotPhysics<'_> {
+    /// `block` on every block of 64 slots of `ix`, in container order.
+    #[inline(always)]
+    fn each_block<W: Wide>(
+        &self,
+        ix: &mut Slots<'_>,
+        all: bool,
+        mut cohesion_now: impl FnMut() -> bool,
+        mut made_real: impl FnMut(usize),
+    ) {
+        for start in (0..ix.len()).step_by(64) {
+            let end = (start + 64).min(ix.len());
+            self.block::<W>(ix, start..end, all, &mut cohesion_now, &mut made_real);
+        }
+    }
+}
+
 impl Simulation {
     pub(super) fn physics_functor(&mut self, k: usize, p: &PairState, was_real: bool) {
         let cohesion_now = self.cohesion_now.active(self.iter);
@@ -263,9 +292,6 @@ impl Simulation {
             walls: self.walls.view(),
             planar,
         };
-        for start in (0..ix.len()).step_by(64) {
-            let end = (start + 64).min(ix.len());
-            visit.block::<W>(&mut ix, start..end, all, || latch.active(iter), |k| fresh[k] = true);
-        }
+        visit.each_block::<W>(&mut ix, all, || latch.active(iter), |k| fresh[k] = true);
     }
 }

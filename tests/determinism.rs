@@ -57,6 +57,17 @@ fn a_3d_compression_past_its_peak_gives_the_same_bits_on_one_two_and_three_threa
     assert_followed(c, 1100, 3, &one);
 }
 
+#[test]
+fn a_lattice_with_the_moment_law_gives_the_same_bits_on_one_two_and_three_threads() {
+    // Bonds with the moment law (twist and bending): a contact's moment is a share of its own,
+    // and on several threads some contacts' shares, moments with them, are deferred to the
+    // bodies' pass (`LeftShare`).
+    let c = "fixtures/cases/multibody/lattice-45.json";
+    let (one, _) = run(c, 1500, 1);
+    assert_eq!(one, run(c, 1500, 2).0, "two threads");
+    assert_eq!(one, run(c, 1500, 3).0, "three threads");
+}
+
 /// Each slot of the interaction container, potential ones included, in container order.
 fn container(sim: &Simulation) -> Vec<(u32, u32, bool)> {
     let ix = sim.interactions();

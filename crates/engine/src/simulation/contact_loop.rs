@@ -156,6 +156,20 @@ pub(super) fn add_ends_planar(to: &mut ForceSums<'_>, i1: usize, i2: usize, f: &
     }
 }
 
+/// A kept contact with a deferred end (see `DeferredShares`): its forces, for the bodies' pass
+/// (and the walls' sums). Each thread lists its own in container order, so the bodies' pass reads
+/// them in order; left in a slot column instead, they were gathered from it at random (14% of
+/// the real slots of compression-2d-dmin0.25 past its peak on two threads).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct LeftShare {
+    pub(super) i1: u32,
+    pub(super) i2: u32,
+    /// The deferred ends (`END1`, `END2`), with `HAS_MOMENT` when `moment` is the moment law's.
+    pub(super) ends: u8,
+    pub(super) forces: ContactForces,
+    pub(super) moment: Vec3,
+}
+
 /// One range of slots for the contact pass, with the same range of the step's scratch.
 pub(super) struct ContactWork<'a> {
     pub(super) ix: Slots<'a>,
@@ -165,26 +179,32 @@ pub(super) struct ContactWork<'a> {
     /// On several threads, see `DeferredShares::deferred`; empty on one.
     pub(super) deferred: &'a [u8],
     pub(super) outcome: &'a mut [u8],
-    pub(super) forces: &'a mut [ContactForces],
-    pub(super) moments: &'a mut [Vec3],
+    /// On several threads, the thread's list of the contacts with a deferred end; None on one.
+    /// (A split's halves have none: the caller gives each part its own.)
+    pub(super) left: Option<&'a mut Vec<LeftShare>>,
 }
 
 impl<'a> ContactWork<'a> {
-    /// Slots `start..start + len` (indices from 0), with the same range of the threads' scratch
-    /// (`deferred`, `forces`, `moments`) where there is one (on one thread they are empty).
+    /// Slots `start..start + len` (indices from 0), with the same range of `deferred` where
+    /// there is one (on one thread it is empty), and the same list.
     #[inline(always)]
     fn sub(&mut self, start: usize, len: usize) -> ContactWork<'_> {
-        let part = |has: bool| if has { start..start + len } else { 0..0 };
-        let (d, f, m) =
-            (part(!self.deferred.is_empty()), part(!self.forces.is_empty()), part(!self.moments.is_empty()));
+        let d = if self.deferred.is_empty() { 0..0 } else { start..start + len };
         ContactWork {
             ix: self.ix.sub(start, len),
             fresh: &mut self.fresh[start..start + len],
             deferred: &self.deferred[d],
             outcome: &mut self.outcome[start..start + len],
-            forces: &mut self.forces[f],
-            moments: &mut self.moments[m],
+            left: self.left.as_deref_mut(),
         }
+    }
+
+    /// Lists a kept contact's forces for its deferred `ends` (`moment`: the moment law's).
+    #[inline(always)]
+    fn leave(&mut self, i1: usize, i2: usize, ends: u8, forces: ContactForces, moment: Option<Vec3>) {
+        let left = self.left.as_deref_mut().expect("a threads' range has its list of deferred shares");
+        let has = if moment.is_some() { HAS_MOMENT } else { 0 };
+        left.push(LeftShare { i1: i1 as u32, i2: i2 as u32, ends: ends | has, forces, moment: moment.unwrap_or_default() });
     }
 
     pub(super) fn split_at(self, mid: usize) -> (Self, Self) {
@@ -192,11 +212,9 @@ impl<'a> ContactWork<'a> {
         let (f1, f2) = self.fresh.split_at_mut(mid);
         let (d1, d2) = self.deferred.split_at(mid);
         let (o1, o2) = self.outcome.split_at_mut(mid);
-        let (g1, g2) = self.forces.split_at_mut(mid);
-        let (m1, m2) = self.moments.split_at_mut(mid);
         (
-            ContactWork { ix: ix1, fresh: f1, deferred: d1, outcome: o1, forces: g1, moments: m1 },
-            ContactWork { ix: ix2, fresh: f2, deferred: d2, outcome: o2, forces: g2, moments: m2 },
+            ContactWork { ix: ix1, fresh: f1, deferred: d1, outcome: o1, left: None },
+            ContactWork { ix: ix2, fresh: f2, deferred: d2, outcome: o2, left: None },
         )
     }
 }
@@ -207,11 +225,11 @@ impl<'a> ContactWork<'a> {
 ///
 /// Each contact's forces go onto the bodies of `sums` at once, in container order: on one
 /// thread all of them; on several, the ends that are not deferred (see `DeferredShares::deferred`),
-/// while a contact with a deferred end leaves its forces in the scratch for `SlotForces::add_to`.
+/// while a contact with a deferred end is listed (`LeftShare`) for the bodies' pass.
 /// Returns how many slots have an event for `record_events` (erased, or a bond broken in shear).
 #[inline(never)]
 /// `wall_sums`: on one thread the walls' sums (their shares are added at once); on several,
-/// empty: a wall's share is deferred (see `DeferredShares::wall_slots`). Apart from `w`, whose view
+/// empty: a wall's share is deferred (listed, see `LeftShare`). Apart from `w`, whose view
 /// of a block the compiler keeps in registers.
 pub(super) fn contact_pass(
     w: &mut ContactWork<'_>,
@@ -320,14 +338,12 @@ fn contact_loop_body<K: LoopKind, W: Wide>(
     // constant: no index from its masks then needs a check (4-6% on one thread; on two, the
     // contact pass 22% cheaper than indexing each block from its start in the whole range,
     // same bits: compression-2d-dmin0.25 intact, 2026-12-25).
-    let (fl, ml) = if K::THREADED { (w.forces.len().min(n), w.moments.len().min(n)) } else { (0, 0) };
     let mut w = ContactWork {
         ix: w.ix.same_lengths(),
         fresh: &mut w.fresh[..n],
         deferred: if K::THREADED { &w.deferred[..n] } else { &[] },
         outcome: &mut w.outcome[..n],
-        forces: &mut w.forces[..fl],
-        moments: &mut w.moments[..ml],
+        left: w.left.as_deref_mut(),
     };
     for start in (0..n).step_by(BLOCK) {
         let len = BLOCK.min(n - start);
@@ -463,7 +479,7 @@ fn planar_laws<K: LoopKind>(
         };
         // (The flags made only where they are stored: 2 instructions a contact fewer.)
         let event = is_event(erased, was_bond, || w.ix.cohesion_broken[k]);
-        if K::THREADED || event {
+        if event {
             let bond = if was_bond { WAS_BOND } else { 0 };
             w.outcome[k] = bond | if erased { ERASED } else { KEPT } | if event { EVENT } else { 0 };
         }
@@ -478,7 +494,7 @@ fn planar_laws<K: LoopKind>(
             add_ends_planar(sums, i1, i2, &f, BOTH_ENDS & !deferred);
         }
         if deferred != 0 {
-            w.forces[k] = f;
+            w.leave(i1, i2, deferred, f, None);
         }
     }
     events
@@ -576,7 +592,7 @@ fn finish_wall<K: LoopKind>(
                 }
             }
             if deferred != 0 {
-                w.forces[k] = f;
+                w.leave(i1, i2, deferred, f, None);
             }
             if !K::THREADED {
                 add_ends(wall_sums, i1, i2, &f, None, END1);
@@ -608,9 +624,8 @@ fn is_event(erased: bool, was_bond: bool, broken: impl FnOnce() -> bool) -> bool
     erased || (was_bond && broken())
 }
 
-/// Slot k's (bodies `i1`, `i2`) law outcome: its forces onto the bodies (or into the scratch for
-/// the deferred ends), its outcome flags (on one thread only for an event, see
-/// `LoopScratch::outcome`). Returns 1 for an event to record (erased, or a bond broken in shear).
+/// Slot k's (bodies `i1`, `i2`) law outcome: its forces onto the bodies (or listed for the
+/// deferred ends), its outcome flags (only for an event, see `LoopScratch::outcome`). Returns 1 for an event to record (erased, or a bond broken in shear).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn finish<K: LoopKind>(
@@ -634,24 +649,16 @@ fn finish<K: LoopKind>(
                         add_ends(sums, i1, i2, &f, moment, BOTH_ENDS & !deferred);
                     }
                 }
-                match (deferred, moment) {
-                    (0, _) => KEPT,
-                    (_, None) => {
-                        w.forces[k] = f;
-                        KEPT
-                    }
-                    (_, Some(m)) => {
-                        w.forces[k] = f;
-                        w.moments[k] = m;
-                        KEPT | HAS_MOMENT
-                    }
+                if deferred != 0 {
+                    w.leave(i1, i2, deferred, f, moment);
                 }
+                KEPT
             }
             LawOutcome::Erase => ERASED,
         };
     let event = is_event(flags & ERASED != 0, was_bond != 0, || w.ix.cohesion_broken[k]);
-    if K::THREADED || event {
-        w.outcome[k] = flags | if event { EVENT } else { 0 };
+    if event {
+        w.outcome[k] = flags | EVENT;
     }
     event as usize
 }

@@ -12,11 +12,10 @@ mod threads;
 
 pub use bonding::{BondCohesion, BondStart};
 
-use contact_loop::{contact_pass, ContactWork};
+use contact_loop::{contact_pass, ContactWork, LeftShare};
 use physics::{CohesionLatch, Materials, SlotPhysics};
 
 use crate::collide::Collider;
-use crate::contact::ContactForces;
 use crate::density_scaling::{self, StepperState, StiffnessSums};
 use crate::integrate::{BodyRange, Leapfrog};
 use crate::interactions::Interactions;
@@ -116,14 +115,13 @@ pub struct Simulation {
 struct LoopScratch {
     /// Became real in this step's physics pass.
     fresh: Vec<bool>,
-    /// `IDLE`, `KEPT` or `ERASED`, with `WAS_BOND` when it was a bond before the law ran. On
-    /// one thread only a sphere slot with an event for `record_events` has it written (a kept
-    /// slot that did not break reads `IDLE`, as nothing else reads it there).
+    /// `IDLE`, `KEPT` or `ERASED`, with `WAS_BOND` when it was a bond before the law ran. Only
+    /// a sphere slot with an event for `record_events` has it written (a kept slot that did not
+    /// break reads `IDLE`, as nothing else reads it).
     outcome: Vec<u8>,
-    /// The law's forces, valid where the outcome is `KEPT`.
-    forces: Vec<ContactForces>,
-    /// The moment law's moments, valid where the outcome has `HAS_MOMENT`.
-    moments: Vec<Vec3>,
+    /// On several threads, each thread's kept contacts with a deferred end, in container order
+    /// (the threads' ranges ascend, so the lists in turn are too).
+    left: Vec<Vec<LeftShare>>,
     /// On several threads: which contact shares are added by the bodies' pass (`shares`).
     shares: shares::DeferredShares,
     /// On several threads: where the ranges of bodies end (`threads - 1` cuts).
@@ -147,10 +145,9 @@ const IDLE: u8 = 0;
 const KEPT: u8 = 1;
 const ERASED: u8 = 2;
 const WAS_BOND: u8 = 4;
-/// With KEPT: the moment law's moment is in `moments`.
+/// In a `LeftShare`'s ends: its moment is the moment law's.
 const HAS_MOMENT: u8 = 8;
-/// An event for `record_events`: erased, or a bond broken in shear (on several threads every
-/// slot's outcome is written, so the flags alone do not tell).
+/// An event for `record_events`: erased, or a bond broken in shear.
 const EVENT: u8 = 16;
 /// The two ends of a slot, as bits of a mask.
 const END1: u8 = 1;
@@ -493,10 +490,7 @@ impl Simulation {
             && self.walls.in_plane();
         let sc = &mut self.scratch;
         sc.outcome.resize(n, IDLE);
-        if threaded {
-            sc.forces.resize(n, ContactForces::default());
-            sc.moments.resize(n, Vec3::ZERO);
-        }
+        sc.left.resize_with(if threaded { self.threads } else { 0 }, Vec::new);
         if physics_here {
             // Each thread's physics writes its range's flags.
             sc.fresh.resize(n, false);
@@ -524,16 +518,14 @@ impl Simulation {
             walls,
         };
         let sc = &mut self.scratch;
-        let (fl, ml) = (sc.forces.len().min(n), sc.moments.len().min(n));
         let work = ContactWork {
             ix: self.interactions.slots(),
             fresh: &mut sc.fresh[..n],
             deferred: if threaded { &sc.shares.deferred[..n] } else { &[] },
             outcome: &mut sc.outcome[..n],
-            forces: &mut sc.forces[..fl],
-            moments: &mut sc.moments[..ml],
+            left: None,
         };
-        // On several threads the walls' shares are deferred (see `DeferredShares::wall_slots`).
+        // On several threads the walls' shares are deferred (see `add_wall_shares`).
         let mut wall_sums = ForceSums { first: *first, force: wall_force, torque: wall_torque };
         let (kin, sums) = self.bodies.kinematics_and_sums();
         // Thread t: contact range t, with the sums of body range t (see `shares`).
@@ -543,7 +535,11 @@ impl Simulation {
             contact_pass(&mut w, &kin, &mut sums, wall_sums, &ctx)
         };
         let events = if threaded {
-            let slots = split_at_cuts(work, &sc.contact_bounds, ContactWork::split_at);
+            let mut slots = split_at_cuts(work, &sc.contact_bounds, ContactWork::split_at);
+            for (part, list) in slots.iter_mut().zip(sc.left.iter_mut()) {
+                list.clear();
+                part.left = Some(list);
+            }
             let parts: Vec<_> =
                 slots.into_iter().zip(split_at_cuts(sums, &sc.body_bounds, ForceSums::split_at)).collect();
             let count = std::sync::atomic::AtomicUsize::new(0);

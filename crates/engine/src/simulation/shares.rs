@@ -13,16 +13,13 @@
 use super::{END1, END2};
 use crate::interactions::LayoutChange;
 
-/// The deferred ends of each slot and the lists the bodies' pass walks.
+/// The deferred ends of each slot. (The contact pass lists the kept contacts with a deferred
+/// end, `LeftShare`, which the bodies' pass and the walls' sums read.)
 #[derive(Clone, Debug, Default)]
 pub(super) struct DeferredShares {
-    /// Which ends of each slot (`END1`, `END2`) have their share added in `body_pass`.
+    /// Which ends of each slot (`END1`, `END2`) have their share added in `body_pass`. A wall's
+    /// end always is.
     pub(super) deferred: Vec<u8>,
-    /// For each range of bodies, in container order, the slots with a deferred end in it (and
-    /// perhaps some with none, which the bodies' pass skips: left by a removal).
-    pub(super) part_slots: Vec<Vec<u32>>,
-    /// The slots with a wall end, in container order (a wall's share is always deferred).
-    pub(super) wall_slots: Vec<u32>,
     /// Each body's first slot with a deferred end, or a lower bound of it (`usize::MAX`: none).
     first_deferred: Vec<usize>,
     /// One past each body's last slot with a direct end, or an upper bound of it (0: none).
@@ -62,7 +59,6 @@ impl DeferredShares {
         id1: &[u32],
         id2: &[u32],
         nb: usize,
-        threads: usize,
         body_bounds: &[usize],
         contact_bounds: &[usize],
     ) {
@@ -83,21 +79,14 @@ impl DeferredShares {
             }
         }
         self.deferred.clear();
-        self.wall_slots.clear();
-        self.part_slots.resize(threads, Vec::new());
-        self.part_slots.iter_mut().for_each(Vec::clear);
         self.direct_until.clear();
         self.direct_until.resize(nb, 0);
         self.pairs.clear();
         for k in 0..id1.len() {
             let mut d = 0;
             for (end, b) in [(END1, id1[k]), (END2, id2[k])] {
-                if b as usize >= nb {
+                if b as usize >= nb || k >= self.first_deferred[b as usize] {
                     d |= end;
-                    push_once(&mut self.wall_slots, k);
-                } else if k >= self.first_deferred[b as usize] {
-                    d |= end;
-                    push_once(&mut self.part_slots[cuts.owner(b)], k);
                 } else {
                     self.direct_until[b as usize] = k + 1;
                 }
@@ -152,7 +141,6 @@ impl DeferredShares {
         for (end, b) in [(END1, pair[0]), (END2, pair[1])] {
             if b as usize >= nb {
                 d |= end;
-                push_once(&mut self.wall_slots, k);
                 continue;
             }
             let (owner, b) = (cuts.owner(b), b as usize);
@@ -161,7 +149,6 @@ impl DeferredShares {
             } else {
                 d |= end;
                 self.first_deferred[b] = self.first_deferred[b].min(k);
-                push_once(&mut self.part_slots[owner], k);
             }
         }
         self.deferred.push(d);
@@ -177,29 +164,17 @@ impl DeferredShares {
         if at > last {
             return false;
         }
-        // The last slot leaves the lists (it is the last entry of any it is in).
-        for list in self.part_slots.iter_mut().chain(std::iter::once(&mut self.wall_slots)) {
-            if list.last() == Some(&(last as u32)) {
-                list.pop();
-            }
-        }
         let moved = self.pairs.pop().expect("a last slot");
         self.deferred.pop();
         if at == last {
             return true;
         }
         self.pairs[at] = moved;
-        // A wall slot list must hold wall slots only; the body lists may keep `at` (skipped
-        // where it has no deferred end of theirs).
-        if let Ok(i) = self.wall_slots.binary_search(&(at as u32)) {
-            self.wall_slots.remove(i);
-        }
         let range = cuts.range(at);
         let mut d = 0;
         for (end, b) in [(END1, moved[0]), (END2, moved[1])] {
             if b as usize >= nb {
                 d |= end;
-                insert_once(&mut self.wall_slots, at);
                 continue;
             }
             let (owner, b) = (cuts.owner(b), b as usize);
@@ -215,9 +190,8 @@ impl DeferredShares {
                 }
                 for k in at + 1..until {
                     for (e, id) in [(END1, self.pairs[k][0]), (END2, self.pairs[k][1])] {
-                        if id as usize == b && self.deferred[k] & e == 0 {
+                        if id as usize == b {
                             self.deferred[k] |= e;
-                            insert_once(&mut self.part_slots[owner], k);
                         }
                     }
                 }
@@ -225,25 +199,9 @@ impl DeferredShares {
             self.direct_until[b] = self.direct_until[b].min(at);
             self.first_deferred[b] = self.first_deferred[b].min(at);
             d |= end;
-            insert_once(&mut self.part_slots[owner], at);
         }
         self.deferred[at] = d;
         true
-    }
-}
-
-/// Appends slot k to an ascending list unless it is its last entry already (a slot with both
-/// ends in one list).
-fn push_once(list: &mut Vec<u32>, k: usize) {
-    if list.last() != Some(&(k as u32)) {
-        list.push(k as u32);
-    }
-}
-
-/// Inserts slot k into an ascending list, once.
-fn insert_once(list: &mut Vec<u32>, k: usize) {
-    if let Err(i) = list.binary_search(&(k as u32)) {
-        list.insert(i, k as u32);
     }
 }
 
@@ -253,8 +211,8 @@ mod tests {
     use crate::interactions::Interactions;
 
     /// The rule of the module, checked against the container: each share of a body is direct
-    /// only in its owner's contact range and before all its deferred ones; every deferred end
-    /// is in its owner's list, the lists ascend without repeats, the wall list is exact.
+    /// only in its owner's contact range and before all its deferred ones; a wall's end is
+    /// deferred.
     fn check(s: &DeferredShares, ix: &Interactions, nb: usize, cuts: &Cuts<'_>) -> Result<(), String> {
         if s.deferred.len() != ix.len() {
             return Err(format!("{} deferred entries for {} slots", s.deferred.len(), ix.len()));
@@ -272,9 +230,6 @@ mod tests {
                 let owner = cuts.owner(b);
                 if deferred {
                     first_deferred[b as usize].get_or_insert(k);
-                    if s.part_slots[owner].binary_search(&(k as u32)).is_err() {
-                        return Err(format!("slot {k}: body {b}'s deferred end not in its list"));
-                    }
                 } else {
                     if owner != cuts.range(k) {
                         return Err(format!("slot {k}: body {b} direct outside its owner's range"));
@@ -289,16 +244,6 @@ mod tests {
                     return Err(format!("body {b}: direct at slot {d} after deferred at {f}"));
                 }
             }
-        }
-        for list in s.part_slots.iter().chain([&s.wall_slots]) {
-            if list.windows(2).any(|w| w[0] >= w[1]) || list.iter().any(|&k| k as usize >= ix.len()) {
-                return Err(format!("a list not ascending within the slots: {list:?}"));
-            }
-        }
-        let walls: Vec<u32> =
-            (0..ix.len()).filter(|&k| ix.id1[k] as usize >= nb || ix.id2[k] as usize >= nb).map(|k| k as u32).collect();
-        if walls != s.wall_slots {
-            return Err(format!("wall slots {:?}, want {walls:?}", s.wall_slots));
         }
         Ok(())
     }
@@ -341,7 +286,7 @@ mod tests {
             let body_bounds: Vec<usize> = (1..threads).map(|t| t * nb as usize / threads).collect();
             let mut contact_bounds: Vec<usize> = (1..threads).map(|t| t * ix.len() / threads).collect();
             let mut s = DeferredShares::default();
-            s.make(&ix.id1, &ix.id2, nb as usize, threads, &body_bounds, &contact_bounds);
+            s.make(&ix.id1, &ix.id2, nb as usize, &body_bounds, &contact_bounds);
             check(&s, &ix, nb as usize, &Cuts { bodies: &body_bounds, slots: &contact_bounds }).unwrap();
             let mut seen = ix.layout_changes();
             ix.clear_layout_log();
@@ -363,7 +308,7 @@ mod tests {
                 if ok {
                     followed += 1;
                 } else {
-                    s.make(&ix.id1, &ix.id2, nb as usize, threads, &body_bounds, &contact_bounds);
+                    s.make(&ix.id1, &ix.id2, nb as usize, &body_bounds, &contact_bounds);
                 }
                 let cuts = Cuts { bodies: &body_bounds, slots: &contact_bounds };
                 check(&s, &ix, nb as usize, &cuts).unwrap_or_else(|e| panic!("seed {seed}, batch {batch}: {e}"));
@@ -387,7 +332,7 @@ mod tests {
         let (body_bounds, contact_bounds) = (vec![3usize], vec![3usize]);
         let cuts = Cuts { bodies: &body_bounds, slots: &contact_bounds };
         let mut s = DeferredShares::default();
-        s.make(&ix.id1, &ix.id2, 6, 2, &body_bounds, &contact_bounds);
+        s.make(&ix.id1, &ix.id2, 6, &body_bounds, &contact_bounds);
         check(&s, &ix, 6, &cuts).unwrap();
         // Body 4's shares are all direct: slots 3, 4 and 6 are in its owner's range.
         assert_eq!((s.deferred[3], s.deferred[4], s.deferred[6]), (0, 0, END1));
@@ -398,7 +343,6 @@ mod tests {
         assert!(s.follow(&log, &ix.id1, &ix.id2, 6, &body_bounds, &contact_bounds));
         check(&s, &ix, 6, &cuts).unwrap();
         assert_eq!((s.deferred[0], s.deferred[3], s.deferred[4]), (END2, END2, END1));
-        assert_eq!(s.part_slots[1], vec![0, 3, 4]);
         let mut control = s.clone();
         (control.deferred[3], control.deferred[4]) = (0, 0);
         let err = check(&control, &ix, 6, &cuts).unwrap_err();

@@ -1,39 +1,21 @@
 //! The multi-threaded part of a step: how slots and bodies are split between threads, and the
 //! bodies' pass that adds the deferred contact forces and moves each thread's bodies.
 
-use super::contact_loop::add_ends;
-use super::{Simulation, END1, END2, HAS_MOMENT, KEPT};
-use crate::contact::ContactForces;
+use super::contact_loop::{add_ends, LeftShare};
+use super::{Simulation, END1, END2, HAS_MOMENT};
 use crate::integrate::{BodyRange, Leapfrog};
-use crate::math::Vec3;
 use crate::parallel::{run_parts, split_at_cuts};
 use crate::scene::ForceSums;
 
-/// The contact pass's deferred results of a multi-threaded step, to be added onto bodies in
-/// container order.
-pub(super) struct SlotForces<'a> {
-    id1: &'a [u32],
-    id2: &'a [u32],
-    outcome: &'a [u8],
-    deferred: &'a [u8],
-    forces: &'a [ContactForces],
-    moments: &'a [Vec3],
-}
-
-impl SlotForces<'_> {
-    /// Adds the deferred shares of every kept contact of `slots` (in container order) to the
-    /// bodies of `to`.
-    fn add_to(&self, to: &mut ForceSums<'_>, slots: &[u32]) {
-        for &k in slots {
-            let k = k as usize;
-            let o = self.outcome[k];
-            if o & KEPT == 0 {
-                continue;
-            }
-            let (i1, i2) = (self.id1[k] as usize, self.id2[k] as usize);
-            let mine = if to.owns(i1) { END1 } else { 0 } | if to.owns(i2) { END2 } else { 0 };
-            let moment = (o & HAS_MOMENT != 0).then(|| self.moments[k]);
-            add_ends(to, i1, i2, &self.forces[k], moment, self.deferred[k] & mine);
+/// Adds the deferred shares of `lists` (in container order) that fall on the bodies of `to`.
+fn add_left(to: &mut ForceSums<'_>, lists: &[Vec<LeftShare>]) {
+    for s in lists.iter().flatten() {
+        let (i1, i2) = (s.i1 as usize, s.i2 as usize);
+        let mine = if to.owns(i1) { END1 } else { 0 } | if to.owns(i2) { END2 } else { 0 };
+        let ends = s.ends & mine;
+        if ends != 0 {
+            let moment = (s.ends & HAS_MOMENT != 0).then_some(s.moment);
+            add_ends(to, i1, i2, &s.forces, moment, ends);
         }
     }
 }
@@ -45,23 +27,14 @@ impl Simulation {
     /// `integrate`). Returns whether a body left its collider margin.
     #[inline(never)]
     pub(super) fn body_pass(&mut self, integrate: Option<Leapfrog>) -> bool {
-        let n = self.interactions.len();
         let sc = &self.scratch;
-        let slots = SlotForces {
-            id1: &self.interactions.id1,
-            id2: &self.interactions.id2,
-            outcome: &sc.outcome[..n],
-            deferred: &sc.shares.deferred[..n],
-            forces: &sc.forces[..n],
-            moments: &sc.moments[..n],
-        };
+        let lists = &sc.left[..];
         let (loads, collider) = (&self.loads, &self.collider);
         let ranges = split_at_cuts(BodyRange::all(&mut self.bodies), &sc.body_bounds, |r, m| r.split_at(m));
-        let parts: Vec<_> = ranges.into_iter().zip(&sc.shares.part_slots).collect();
         let moved = std::sync::atomic::AtomicBool::new(false);
-        let _ = run_parts(parts, |(mut r, list)| {
+        let _ = run_parts(ranges, |mut r| {
             let mut sums = ForceSums { first: r.first, force: &mut *r.force, torque: &mut *r.torque };
-            slots.add_to(&mut sums, list);
+            add_left(&mut sums, lists);
             for l in loads {
                 if sums.owns(l.body) {
                     sums.force[l.body - sums.first] += l.force;
@@ -78,15 +51,13 @@ impl Simulation {
     }
 
     /// On several threads, after the contact pass: the walls' shares of the kept wall contacts,
-    /// in container order.
+    /// in container order (a wall is a slot's first body, and its share always deferred).
     pub(super) fn add_wall_shares(&mut self) {
-        let (ix, sc, walls) = (&self.interactions, &self.scratch, &mut self.walls);
-        for &k in &sc.shares.wall_slots {
-            let k = k as usize;
-            if sc.outcome[k] & KEPT != 0 {
-                let w = ix.id1[k] as usize - walls.first;
-                walls.force[w] += sc.forces[k].force;
-                walls.torque[w] += sc.forces[k].torque1;
+        let (sc, walls) = (&self.scratch, &mut self.walls);
+        for s in sc.left.iter().flatten() {
+            if let Some(w) = (s.i1 as usize).checked_sub(walls.first) {
+                walls.force[w] += s.forces.force;
+                walls.torque[w] += s.forces.torque1;
             }
         }
     }
@@ -118,7 +89,7 @@ impl Simulation {
             self.make_contact_bounds();
             let (ix, sc) = (&self.interactions, &mut self.scratch);
             body_cuts(&ix.id1, &ix.id2, self.bodies.len(), &sc.contact_bounds, &mut sc.body_bounds);
-            sc.shares.make(&ix.id1, &ix.id2, self.bodies.len(), self.threads, &sc.body_bounds, &sc.contact_bounds);
+            sc.shares.make(&ix.id1, &ix.id2, self.bodies.len(), &sc.body_bounds, &sc.contact_bounds);
             sc.splits_made += 1;
         } else {
             self.scratch.splits_followed += 1;

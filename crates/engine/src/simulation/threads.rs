@@ -88,7 +88,7 @@ impl Simulation {
         if !followed {
             self.make_contact_bounds();
             let (ix, sc) = (&self.interactions, &mut self.scratch);
-            body_cuts(&ix.id1, &ix.id2, self.bodies.len(), &sc.contact_bounds, &mut sc.body_bounds);
+            body_cuts(&ix.id1, &ix.id2, &ix.real, self.bodies.len(), &sc.contact_bounds, &mut sc.body_bounds);
             sc.shares.make(&ix.id1, &ix.id2, self.bodies.len(), &sc.body_bounds, &sc.contact_bounds);
             sc.splits_made += 1;
         } else {
@@ -156,43 +156,59 @@ impl Simulation {
     }
 }
 
-/// Where to cut the bodies into `contact_bounds.len() + 1` ranges so that as few slot ends as
-/// possible fall in a body range other than their slot's contact range: each such end is a
-/// deferred share and a body read from the other core. Equal body counts suit the container
-/// in sweep order, but the contact cuts move with the balancing: with equal counts 45% of the
-/// shares of compression-2d-dmin0.25 on two threads were deferred from about step 90,000 on,
-/// with these cuts 15-23% (measured 2026-12-24). The results do not depend on the cuts. Each
-/// cut minimizes its own count of misplaced ends (a body below it with an end in a later
-/// contact range, or above it with one in an earlier), no lower than the cut before.
-fn body_cuts(id1: &[u32], id2: &[u32], nb: usize, contact_bounds: &[usize], cuts: &mut Vec<usize>) {
+/// Where to cut the bodies into `contact_bounds.len() + 1` ranges so that as few real slot ends
+/// as possible are deferred under `DeferredShares::make`'s rule: body b's shares are deferred
+/// from its first slot (of any kind: a potential one may become real in the pass) outside its
+/// owner's contact range on. Each deferred share is a body read from the other core and a list
+/// entry for the bodies' pass. Equal body counts suit the container in sweep order, but the
+/// contact cuts move with the balancing: with equal counts 45% of the shares of
+/// compression-2d-dmin0.25 on two threads were deferred from about step 90,000 on (measured
+/// 2026-12-24). Only real ends are counted: a potential slot has no forces to share. (Counting
+/// every slot's ends outside its range instead, the potential slots that follow the bonds of a
+/// bonded specimen pulled the cut to body 956 of the 3D bench's 24,707, and 57% of its real
+/// slots were deferred; measured 2026-12-25.) The results do not depend on the cuts. The cuts
+/// are made one after another, each no lower than the one before, the bodies above a cut
+/// counted as owned by the range just above it (exact for two threads).
+fn body_cuts(id1: &[u32], id2: &[u32], real: &[bool], nb: usize, contact_bounds: &[usize], cuts: &mut Vec<usize>) {
     cuts.clear();
-    // ends[b]: body b's slot ends in each contact range (walls, ids from nb, are not counted).
     let parts = contact_bounds.len() + 1;
-    let mut ends = vec![0u32; nb * parts];
-    let mut part = 0;
+    let range_of = |k: usize| contact_bounds.partition_point(|&c| c <= k);
+    // first[b * parts + r]: body b's first slot in contact range r (usize::MAX: none).
+    let mut first = vec![usize::MAX; nb * parts];
     for k in 0..id1.len() {
-        while part < contact_bounds.len() && k >= contact_bounds[part] {
-            part += 1;
+        let r = range_of(k);
+        for b in [id1[k] as usize, id2[k] as usize] {
+            if b < nb && first[b * parts + r] == usize::MAX {
+                first[b * parts + r] = k;
+            }
         }
+    }
+    // from[b * parts + t]: where b's shares start being deferred when range t owns it.
+    let from: Vec<usize> = (0..nb * parts)
+        .map(|i| {
+            let (b, t) = (i / parts, i % parts);
+            (0..parts).filter(|&r| r != t).map(|r| first[b * parts + r]).min().unwrap_or(usize::MAX)
+        })
+        .collect();
+    // deferred[b * parts + t]: b's real ends deferred when range t owns it.
+    let mut deferred = vec![0u32; nb * parts];
+    for k in (0..id1.len()).filter(|&k| real[k]) {
         for b in [id1[k] as usize, id2[k] as usize] {
             if b < nb {
-                ends[b * parts + part] += 1;
+                for t in 0..parts {
+                    deferred[b * parts + t] += (k >= from[b * parts + t]) as u32;
+                }
             }
         }
     }
     let mut low = 0;
     for t in 1..parts {
-        // Cost of cutting at c: ends of bodies < c in ranges >= t, plus ends of bodies >= c in
-        // ranges < t. Start from c = low and move it up one body at a time.
-        let below = |b: usize| ends[b * parts..b * parts + t].iter().sum::<u32>() as i64;
-        let above = |b: usize| ends[b * parts + t..(b + 1) * parts].iter().sum::<u32>() as i64;
-        // Among equal costs (bodies with no slot), the cut nearest an equal count of bodies.
+        // Among equal costs (bodies with no real slot), the cut nearest an equal count of bodies.
         let even = (nb * t / parts).max(low);
         let (mut cost, mut best, mut best_cost) = (0i64, low, 0i64);
         for b in low..nb {
-            // Moving the cut past body b: its ends in ranges >= t become misplaced, those in
-            // ranges < t stop being so.
-            cost += above(b) - below(b);
+            // Moving the cut past body b: range t - 1 owns it instead of range t.
+            cost += deferred[b * parts + t - 1] as i64 - deferred[b * parts + t] as i64;
             if cost < best_cost || (cost == best_cost && (b + 1).abs_diff(even) < best.abs_diff(even)) {
                 (best, best_cost) = (b + 1, cost);
             }
@@ -204,6 +220,8 @@ fn body_cuts(id1: &[u32], id2: &[u32], nb: usize, contact_bounds: &[usize], cuts
 
 #[cfg(test)]
 mod tests {
+    use super::super::shares::DeferredShares;
+    use super::super::{END1, END2};
     use super::body_cuts;
 
     /// Slots 0..4 touch bodies 0..5, slots 4..8 bodies 5..10: with the contact cut at slot 4 the
@@ -213,21 +231,81 @@ mod tests {
         let id1 = [0, 1, 2, 3, 5, 6, 7, 8];
         let id2 = [1, 2, 3, 4, 6, 7, 8, 9];
         let mut cuts = Vec::new();
-        body_cuts(&id1, &id2, 10, &[4], &mut cuts);
+        let real = [true; 8];
+        body_cuts(&id1, &id2, &real, 10, &[4], &mut cuts);
         assert_eq!(cuts, vec![5]);
-        // Moved: slots 0..2 alone in the first range (bodies 0..3), the rest after. Body 2 has
-        // an end in each, so cuts 2 and 3 cost one end each: the tie goes to the one nearer an
-        // equal count.
-        body_cuts(&id1, &id2, 10, &[2], &mut cuts);
+        // Moved: slots 0..2 alone in the first range (bodies 0..3), the rest after. Body 2 has a
+        // slot in each: owned by the first range, its share in slot 2 is deferred; owned by the
+        // second, both (slot 1 comes first, outside its range). So the cut falls at 3.
+        body_cuts(&id1, &id2, &real, 10, &[2], &mut cuts);
         assert_eq!(cuts, vec![3]);
         // No slot at all: equal counts.
-        body_cuts(&[], &[], 10, &[0, 0], &mut cuts);
+        body_cuts(&[], &[], &[], 10, &[0, 0], &mut cuts);
         assert_eq!(cuts, vec![3, 6]);
         // Walls (ids from the bodies' count) are not bodies: any cut from 1 to 9 places bodies
         // 0 and 9 with their slots, and 5 is the equal count.
-        body_cuts(&[10, 10], &[0, 9], 10, &[1], &mut cuts);
+        body_cuts(&[10, 10], &[0, 9], &[true; 2], 10, &[1], &mut cuts);
         assert_eq!(cuts, vec![5]);
-        body_cuts(&[10, 10], &[0, 1], 10, &[1], &mut cuts);
+        body_cuts(&[10, 10], &[0, 1], &[true; 2], 10, &[1], &mut cuts);
         assert_eq!(cuts, vec![1]);
+        // Potential slots have no forces to share: not counted. Bodies 0..5 bonded in slots
+        // 0..4 (range 0), then each body in two potential slots (range 1): counted, they would
+        // put the cut at 0; the real ones alone put it at 5.
+        let (mut a, mut b, mut real) = (id1[..4].to_vec(), id2[..4].to_vec(), vec![true; 4]);
+        for i in 0..10u32 {
+            a.extend([i, i]);
+            b.extend([(i + 1) % 10, (i + 2) % 10]);
+            real.extend([false, false]);
+        }
+        body_cuts(&a, &b, &real, 10, &[4], &mut cuts);
+        assert_eq!(cuts, vec![5]);
+    }
+
+    /// On two threads the cut defers the fewest real shares that `DeferredShares::make` can
+    /// for the contact cut: checked against every cut on random containers (pairs of near
+    /// bodies, a third of them potential, some of them walls).
+    #[test]
+    fn the_body_cut_defers_the_fewest_real_shares() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |m: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x % m
+        };
+        for trial in 0..40 {
+            let nb = 10 + next(50) as usize;
+            let slots = next(4 * nb as u64) as usize;
+            let (mut id1, mut id2, mut real) = (vec![], vec![], vec![]);
+            for _ in 0..slots {
+                let a = next(nb as u64) as u32;
+                let b = if next(10) == 0 { nb as u32 } else { (a + 1 + next(6) as u32).min(nb as u32 - 1) };
+                if a == b {
+                    continue;
+                }
+                let (a, b) = if b as usize >= nb { (b, a) } else { (a, b) };
+                id1.push(a);
+                id2.push(b);
+                real.push(next(3) != 0);
+            }
+            let contact_cut = next(id1.len() as u64 + 1) as usize;
+            let deferred_real = |cut: usize| {
+                let mut s = DeferredShares::default();
+                s.make(&id1, &id2, nb, &[cut], &[contact_cut]);
+                (0..id1.len())
+                    .filter(|&k| real[k])
+                    .map(|k| {
+                        [(END1, id1[k]), (END2, id2[k])]
+                            .iter()
+                            .filter(|(e, b)| (*b as usize) < nb && s.deferred[k] & e != 0)
+                            .count()
+                    })
+                    .sum::<usize>()
+            };
+            let mut cuts = Vec::new();
+            body_cuts(&id1, &id2, &real, nb, &[contact_cut], &mut cuts);
+            let fewest = (0..=nb).map(deferred_real).min().unwrap();
+            assert_eq!(deferred_real(cuts[0]), fewest, "trial {trial}: cut {} of {nb}", cuts[0]);
+        }
     }
 }

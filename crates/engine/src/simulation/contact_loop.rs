@@ -278,7 +278,7 @@ pub(super) fn contact_pass(
 pub(super) trait LoopKind {
     /// A 2D layer: the planar geometry and law.
     const PLANAR: bool;
-    /// On several threads: a contact with a deferred end leaves its forces in the scratch.
+    /// On several threads: a contact with a deferred end is listed for the bodies' pass (`LeftShare`).
     const THREADED: bool;
     /// The scene has walls: wall slots have their own law and sums.
     const WALLS: bool;

@@ -204,7 +204,13 @@ impl<'a> ContactWork<'a> {
     fn leave(&mut self, i1: usize, i2: usize, ends: u8, forces: ContactForces, moment: Option<Vec3>) {
         let left = self.left.as_deref_mut().expect("a threads' range has its list of deferred shares");
         let has = if moment.is_some() { HAS_MOMENT } else { 0 };
-        left.push(LeftShare { i1: i1 as u32, i2: i2 as u32, ends: ends | has, forces, moment: moment.unwrap_or_default() });
+        left.push(LeftShare {
+            i1: i1 as u32,
+            i2: i2 as u32,
+            ends: ends | has,
+            forces,
+            moment: moment.unwrap_or_default(),
+        });
     }
 
     pub(super) fn split_at(self, mid: usize) -> (Self, Self) {

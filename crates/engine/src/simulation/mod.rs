@@ -115,9 +115,9 @@ pub struct Simulation {
 struct LoopScratch {
     /// Became real in this step's physics pass.
     fresh: Vec<bool>,
-    /// `IDLE`, `KEPT` or `ERASED`, with `WAS_BOND` when it was a bond before the law ran. Only
-    /// a sphere slot with an event for `record_events` has it written (a kept slot that did not
-    /// break reads `IDLE`, as nothing else reads it).
+    /// `IDLE`, `KEPT` or `ERASED`, with `WAS_BOND` when it was a bond before the law ran. Written
+    /// for every wall slot, and for a sphere slot only with an event for `record_events` (a kept
+    /// sphere slot that did not break reads `IDLE`, as nothing else reads it).
     outcome: Vec<u8>,
     /// On several threads, each thread's kept contacts with a deferred end, in container order
     /// (the threads' ranges ascend, so the lists in turn are too).

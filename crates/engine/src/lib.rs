@@ -22,6 +22,7 @@ pub mod simulation;
 pub mod specimen;
 pub mod stability;
 pub mod stdsort;
+pub mod team;
 pub mod wall;
 
 pub use material::CohFrictMaterial;

@@ -1,37 +1,86 @@
-//! Splitting a step's work into ranges and running them on the current rayon pool.
+//! Splitting a step's work into ranges and running them side by side (on a `Team`, or else on
+//! the current rayon pool).
 
-/// Runs `f` on each part, in the current thread pool: the last part on this thread, which starts
-/// at once and finds its caches warm from the serial work before. (The last range of slots also
-/// holds most potential pairs: measured here, this order balances the parts, the other order left
-/// the spawned thread 20% behind.) Returns when each part finished, in seconds from the start,
-/// and which of the pool's threads ran a part (bit i: thread i; rayon may run a spawned part on
-/// the calling thread, so this is what ran, not what was asked).
+use crate::team::Team;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+
+/// Runs `f` on each part, on the `Team` installed on this thread or else in the current rayon
+/// pool: the last part on this thread, which starts at once and finds its caches warm from the
+/// serial work before. (The last range of slots also holds most potential pairs: measured here,
+/// this order balances the parts, the other order left the spawned thread 20% behind.) Returns
+/// when each part finished, in seconds from the start, and which threads ran a part (bit i:
+/// thread i; a free thread may take a part meant for another, so this is what ran, not what was
+/// asked).
 pub fn run_parts<T: Send>(mut parts: Vec<T>, f: impl Fn(T) + Sync) -> (Vec<f64>, u64) {
     let start = std::time::Instant::now();
-    let finished: Vec<std::sync::Mutex<f64>> = parts.iter().map(|_| std::sync::Mutex::new(0.0)).collect();
-    let workers = std::sync::atomic::AtomicU64::new(0);
-    let last = parts.pop();
-    let (f, finished_ref, workers_ref) = (&f, &finished, &workers);
-    let done = move |i: usize| {
-        *finished_ref[i].lock().unwrap_or_else(|e| e.into_inner()) = start.elapsed().as_secs_f64();
-        let bit = rayon::current_thread_index().map_or(0, |t| 1u64 << t.min(63));
-        workers_ref.fetch_or(bit, std::sync::atomic::Ordering::Relaxed);
-    };
     let n = parts.len();
-    rayon::scope(|s| {
-        for (i, p) in parts.into_iter().enumerate() {
-            s.spawn(move |_| {
-                f(p);
-                done(i);
+    let finished: Vec<AtomicU64> = (0..n).map(|_| AtomicU64::new(0)).collect();
+    let workers = AtomicU64::new(0);
+    let done = |i: usize, thread: usize| {
+        finished[i].store(start.elapsed().as_secs_f64().to_bits(), Ordering::Relaxed);
+        workers.fetch_or(1u64 << thread.min(63), Ordering::Relaxed);
+    };
+    Team::with_current(|team| match team {
+        Some(team) => {
+            let slots: Vec<Mutex<Option<T>>> = parts.drain(..).map(|p| Mutex::new(Some(p))).collect();
+            team.fork(n, &|i| {
+                let p = lock(&slots[i]).take();
+                if let Some(p) = p {
+                    f(p);
+                    done(i, crate::team::thread_index());
+                }
             });
         }
-        if let Some(p) = last {
-            f(p);
-            done(n);
+        None => {
+            let last = parts.pop();
+            let (f, done) = (&f, &done);
+            let thread = || rayon::current_thread_index().unwrap_or(0);
+            rayon::scope(|s| {
+                for (i, p) in parts.drain(..).enumerate() {
+                    s.spawn(move |_| {
+                        f(p);
+                        done(i, thread());
+                    });
+                }
+                if let Some(p) = last {
+                    f(p);
+                    done(n - 1, thread());
+                }
+            });
         }
     });
-    let finished = finished.into_iter().map(|m| m.into_inner().unwrap_or_else(|e| e.into_inner())).collect();
+    let finished = finished.into_iter().map(|t| f64::from_bits(t.into_inner())).collect();
     (finished, workers.into_inner())
+}
+
+/// `a` and `b` side by side, on the installed `Team` (`b` on this thread) or in rayon's pool.
+pub fn join<A: FnOnce() -> RA + Send, B: FnOnce() -> RB + Send, RA: Send, RB: Send>(a: A, b: B) -> (RA, RB) {
+    Team::with_current(|team| match team {
+        Some(team) => {
+            let (a, b) = (Mutex::new(Some(a)), Mutex::new(Some(b)));
+            let (ra, rb) = (Mutex::new(None), Mutex::new(None));
+            team.fork(2, &|i| {
+                if i == 0 {
+                    let a = lock(&a).take();
+                    *lock(&ra) = a.map(|a| a());
+                } else {
+                    let b = lock(&b).take();
+                    *lock(&rb) = b.map(|b| b());
+                }
+            });
+            (take(ra), take(rb))
+        }
+        None => rayon::join(a, b),
+    })
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn take<R>(m: Mutex<Option<R>>) -> R {
+    m.into_inner().unwrap_or_else(|e| e.into_inner()).expect("each part ran")
 }
 
 /// Splits `whole` into `parts` ranges; `cut(rest, i)` says where to cut `rest` when `i + 1`
@@ -77,6 +126,27 @@ mod tests {
         assert_eq!(finished.len(), 2);
         assert_eq!(workers, 0b11);
         let (_, alone) = pool.install(|| run_parts(vec![0u64], |_| {}));
+        assert_eq!(alone.count_ones(), 1);
+    }
+
+    /// The same on a team, and `join` gives both results, `b`'s from this thread.
+    #[test]
+    fn run_parts_and_join_on_a_team() {
+        let team = Team::new(2).unwrap();
+        let (finished, workers) =
+            team.install(|| run_parts(vec![0u64, 50], |ms| std::thread::sleep(std::time::Duration::from_millis(ms))));
+        assert!(finished[1] >= 0.05 && finished[0] < finished[1], "{finished:?}");
+        assert_eq!(workers, 0b11);
+        let here = std::thread::current().id();
+        let id_after = |ms| {
+            std::thread::sleep(std::time::Duration::from_millis(ms));
+            std::thread::current().id()
+        };
+        let (a, b) = team.install(|| join(|| id_after(0), || id_after(50)));
+        assert_eq!(b, here);
+        assert_ne!(a, here, "the worker took `a` while this thread ran `b`");
+        // No team installed: rayon's pool.
+        let (_, alone) = run_parts(vec![1u64], |_| {});
         assert_eq!(alone.count_ones(), 1);
     }
 

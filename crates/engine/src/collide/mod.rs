@@ -115,7 +115,8 @@ pub struct Collider {
     #[cfg_attr(feature = "serde", serde(skip))]
     tracking: Tracking,
     /// On several threads, where the bodies' ranges of the threads are cut (as the contact
-    /// pass's): each range's boxes are made on a thread of the pool the run is called in.
+    /// pass's): each range's boxes are made on a thread of the team the run is called in
+    /// (`parallel::run_parts`).
     /// Empty on one thread. A work split only: the boxes are the same.
     #[cfg_attr(feature = "serde", serde(skip))]
     pub(crate) body_cuts: Vec<usize>,
@@ -615,7 +616,7 @@ impl Collider {
         let (mut vx, mut vy) = (std::mem::take(&mut self.bounds[0]), std::mem::take(&mut self.bounds[1]));
         let [mut ex, mut ey] = std::mem::take(&mut self.sort_events);
         let this = &*self;
-        rayon::join(|| this.insertion_sort(&mut vx, 0, &mut ex), || this.insertion_sort(&mut vy, 1, &mut ey));
+        crate::parallel::join(|| this.insertion_sort(&mut vx, 0, &mut ex), || this.insertion_sort(&mut vy, 1, &mut ey));
         (self.bounds[0], self.bounds[1]) = (vx, vy);
         self.apply(&mut ex, ix);
         self.apply(&mut ey, ix);
@@ -903,7 +904,7 @@ mod box_split_tests {
     use crate::scene::SphereSpec;
     use crate::wall::WallSpec;
 
-    /// Boxes made in ranges on a pool's threads (`body_cuts`, as on several threads) are the
+    /// Boxes made in ranges on a team's threads (`body_cuts`, as on several threads) are the
     /// boxes made in one pass: every run of a scene whose bodies move leaves the same boxes,
     /// sweep history and container. A range's local index off by its start, or a cut range
     /// left unboxed, would show here.
@@ -925,13 +926,13 @@ mod box_split_tests {
         let mut walls = Walls { first: n, ..Walls::default() };
         walls.push(&WallSpec { position: -0.5, axis: 1, sense: 0, vel: Vec3::ZERO, material: Default::default() });
         let settings = Settings { verlet_dist: 0.05, ..Settings::default() };
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+        let team = crate::team::Team::new(3).unwrap();
         let (mut one, mut split) = (Collider::default(), Collider::default());
         split.body_cuts = vec![17, 40];
         let (mut a, mut b) = (Interactions::default(), Interactions::default());
         for iter in 0..60u64 {
             one.run(&bodies, &walls, &mut a, &settings, iter);
-            pool.install(|| split.run(&bodies, &walls, &mut b, &settings, iter));
+            team.install(|| split.run(&bodies, &walls, &mut b, &settings, iter));
             assert_eq!(
                 format!("{:?}", (&one.boxes, &one.sweep, &one.ref_pos)),
                 format!("{:?}", (&split.boxes, &split.sweep, &split.ref_pos)),

@@ -99,10 +99,11 @@ pub struct Simulation {
     /// integrator (which leaves every out-of-plane component as it was) and nothing has changed
     /// them since (cleared by the mutations of bodies).
     planar_known: bool,
-    /// Worker threads for the contact and integration passes; None: this thread only.
-    pool: Option<rayon::ThreadPool>,
+    /// Worker threads for the collider's, contact and integration passes; None: this thread
+    /// only.
+    team: Option<crate::team::Team>,
     threads: usize,
-    /// The pool's threads that have computed a part of a contact pass (bit i: thread i).
+    /// The team's threads that have computed a part of a contact pass (bit i: thread i).
     workers_seen: u64,
     /// GlobalStiffnessTimeStepper's memory, with density scaling on (`settings.density_scaling`).
     stepper: StepperState,
@@ -196,7 +197,7 @@ impl Simulation {
             track_rotations,
             scratch: LoopScratch::default(),
             planar_known: false,
-            pool: None,
+            team: None,
             threads: 1,
             workers_seen: 0,
             stepper: StepperState::default(),
@@ -304,11 +305,7 @@ impl Simulation {
     /// not depend on it: every slot and every body is computed alone, and the force sums onto
     /// bodies stay in container order on one thread.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), String> {
-        self.pool = if threads <= 1 {
-            None
-        } else {
-            Some(rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?)
-        };
+        self.team = if threads <= 1 { None } else { Some(crate::team::Team::new(threads).map_err(|e| e.to_string())?) };
         self.threads = threads.max(1);
         self.workers_seen = 0;
         Ok(())
@@ -319,9 +316,9 @@ impl Simulation {
     }
 
     /// How many threads have computed a part of a step's contact pass so far: measured, not
-    /// the number asked for (1 on one thread, where there is no pool).
+    /// the number asked for (1 on one thread, where there is no team).
     pub fn threads_seen(&self) -> usize {
-        if self.pool.is_none() {
+        if self.team.is_none() {
             return 1;
         }
         self.workers_seen.count_ones() as usize
@@ -371,17 +368,17 @@ impl Simulation {
         self.run(1);
     }
 
-    /// `steps` steps, the same as calling `step` that many times; on several threads it enters
-    /// the pool once for all of them (entering costs a wake-up of a pool thread each time).
+    /// `steps` steps, the same as calling `step` that many times; on several threads it installs
+    /// the team once for all of them.
     pub fn run(&mut self, steps: u64) {
-        self.in_pool(|s| (0..steps).for_each(|_| s.step_here()));
+        self.with_team(|s| (0..steps).for_each(|_| s.step_here()));
     }
 
     /// `run(steps)` with `observe` shown the state after each step, as a YADE engine placed
     /// after the integrator sees it (this step's forces, the moved bodies). It may only read, so
     /// that the steps inside one run keep what `run` saves between them.
-    pub fn run_observed(&mut self, steps: u64, mut observe: impl FnMut(&Simulation) + Send) {
-        self.in_pool(|s| {
+    pub fn run_observed(&mut self, steps: u64, mut observe: impl FnMut(&Simulation)) {
+        self.with_team(|s| {
             for _ in 0..steps {
                 s.step_here();
                 observe(s);
@@ -389,14 +386,14 @@ impl Simulation {
         });
     }
 
-    /// Runs `f` on a thread of the pool (if any), so that the step's parallel regions start
-    /// from a pool thread that works on its own share instead of waiting for others.
-    fn in_pool(&mut self, f: impl FnOnce(&mut Self) + Send) {
-        match self.pool.take() {
+    /// Runs `f` with the team (if any) installed: this thread forks the step's parallel regions
+    /// to it and works on a share of each itself (`parallel::run_parts`).
+    fn with_team(&mut self, f: impl FnOnce(&mut Self)) {
+        match self.team.take() {
             None => f(self),
-            Some(pool) => {
-                pool.install(|| f(self));
-                self.pool = Some(pool);
+            Some(team) => {
+                team.install(|| f(self));
+                self.team = Some(team);
             }
         }
     }
@@ -468,7 +465,7 @@ impl Simulation {
     /// Public for the benchmarks of the contact kernel; a step calls it between the collider and
     /// the integrator.
     pub fn interaction_loop(&mut self) {
-        self.in_pool(|s| {
+        self.with_team(|s| {
             s.interaction_loop_here();
             if s.threads > 1 {
                 s.body_pass(None);

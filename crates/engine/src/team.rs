@@ -82,13 +82,14 @@ impl Team {
             sleeping: (0..n).map(|_| AtomicBool::new(false)).collect(),
             stop: AtomicBool::new(false),
         });
-        let mut workers = Vec::with_capacity(n);
+        // Built as it goes: should a spawn fail, dropping it stops the workers started.
+        let mut team = Team { shared, workers: Vec::with_capacity(n) };
         for w in 0..n {
-            let sh = Arc::clone(&shared);
+            let sh = Arc::clone(&team.shared);
             let h = std::thread::Builder::new().name(format!("dempar-{}", w + 1)).spawn(move || worker(&sh, w))?;
-            workers.push((h.thread().clone(), h));
+            team.workers.push((h.thread().clone(), h));
         }
-        Ok(Team { shared, workers })
+        Ok(team)
     }
 
     pub fn threads(&self) -> usize {

@@ -133,6 +133,36 @@ pub fn resume<S: for<'de> Deserialize<'de>>(
     Ok(Some(c.recorded))
 }
 
+/// The step of the checkpoint `path`, checked to be of a loading run of `case` as `read_into`
+/// checks it, without building its state (a window reads it whole once, when it starts).
+pub fn step_of(path: &Path, case: &ResolvedCase) -> Result<u64, DemparError> {
+    #[derive(Deserialize)]
+    struct Head {
+        #[serde(default)]
+        case_hash: Option<String>,
+        sim: Step,
+    }
+    #[derive(Deserialize)]
+    struct Step {
+        iter: u64,
+    }
+    let bad = |why: String| DemparError::Input(format!("{}: {why}", path.display()));
+    let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read the checkpoint: {e}")))?;
+    let c: Head = ciborium::from_reader(bytes.as_slice())
+        .map_err(|e| bad(format!("not a checkpoint of a loading run of ours ({e})")))?;
+    check_case(&c.case_hash, case).map_err(bad)?;
+    Ok(c.sim.iter)
+}
+
+/// A checkpoint that names its case's hash must name `case`'s.
+fn check_case(named: &Option<String>, case: &ResolvedCase) -> Result<(), String> {
+    let hash = crate::results::references::case_hash(case);
+    match named.as_ref().filter(|h| **h != hash) {
+        Some(h) => Err(format!("the checkpoint is of another case (hash {h}; {} hashes to {hash})", case.name)),
+        None => Ok(()),
+    }
+}
+
 /// The checkpoint `path` (of a loading run of `case` by any dempar binary) given to `sim`,
 /// built from the case; its recorded part is returned. For a window, which starts from it
 /// without resuming the run it belongs to.
@@ -145,10 +175,7 @@ pub fn read_into<S: for<'de> Deserialize<'de>>(
     let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read the checkpoint: {e}")))?;
     let c: In<S> = ciborium::from_reader(bytes.as_slice())
         .map_err(|e| bad(format!("not a checkpoint of a loading run of ours ({e})")))?;
-    let hash = crate::results::references::case_hash(case);
-    if let Some(h) = c.case_hash.as_ref().filter(|h| **h != hash) {
-        return Err(bad(format!("the checkpoint is of another case (hash {h}; {} hashes to {hash})", case.name)));
-    }
+    check_case(&c.case_hash, case).map_err(bad)?;
     sim.resume(c.sim).map_err(|e| bad(format!("does not fit {}: {e}", case.name)))?;
     Ok(c.recorded)
 }

@@ -9,7 +9,7 @@
 
 use super::loading::{self, WINDOW_STATE, WINDOW_TEMPLATE};
 use super::{checkpoint, RunOptions, WindowRun};
-use crate::case::{build, ResolvedCase};
+use crate::case::ResolvedCase;
 use crate::compare::verdict::WallTimes;
 use crate::error::DemparError;
 use crate::fsutil::{create_dir_all, write_atomic};
@@ -83,13 +83,12 @@ pub fn run_window(
     }
     let at = match (&spec.from, spec.at) {
         (Some(p), at) => {
-            let mut sim = build::build(case);
-            checkpoint::read_into::<serde::de::IgnoredAny>(p, case, &mut sim)?;
+            let step = checkpoint::step_of(p, case)?;
             match at {
-                Some(a) if a != sim.iter() => {
-                    return bad(format!("--at {a}, but the checkpoint {} is at step {}", p.display(), sim.iter()))
+                Some(a) if a != step => {
+                    return bad(format!("--at {a}, but the checkpoint {} is at step {step}", p.display()))
                 }
-                _ => sim.iter(),
+                _ => step,
             }
         }
         (None, Some(a)) => a,

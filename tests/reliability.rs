@@ -205,6 +205,12 @@ fn an_out_holding_a_users_files_is_refused_and_left_as_it_is() {
         .code(2)
         .stderr(predicate::str::contains("thesis.txt"));
     assert_eq!(std::fs::read_dir(&mine).unwrap().count(), 1, "only the user's file");
+    // A user's folder that happens to be named as dempar's specimen cache is the user's too.
+    let theirs = d.path().join("theirs");
+    std::fs::create_dir_all(theirs.join("specimen-cache")).unwrap();
+    write(&theirs.join("specimen-cache"), "photo.jpg", "not a packing");
+    run(&case, "rust", &theirs).assert().code(2).stderr(predicate::str::contains("specimen-cache"));
+    assert_eq!(std::fs::read_to_string(theirs.join("specimen-cache/photo.jpg")).unwrap(), "not a packing");
 
     let cases = d.path().join("cases");
     std::fs::create_dir(&cases).unwrap();

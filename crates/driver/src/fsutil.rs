@@ -104,6 +104,32 @@ const RESULT_MARKS: &[&str] =
 /// staged: a directory holding only it is a new one, not a user's, and a commit keeps it.
 pub const SPECIMEN_CACHE_DIR: &str = "specimen-cache";
 
+/// Whether `name` is a specimen cache entry's (`specimen_cache`: `<12 hex>-<32 hex>.txt`, and
+/// `<12 hex>-<32 hex>.<pid>.tmp` while it is written).
+pub fn is_specimen_cache_entry(name: &str) -> bool {
+    let hex = |s: &str, n: usize| s.len() == n && s.bytes().all(|b| b.is_ascii_hexdigit());
+    let Some((tag, rest)) = name.split_once('-') else { return false };
+    let key = match rest.split_once('.') {
+        Some((key, "txt")) => key,
+        Some((key, tmp)) => match tmp.strip_suffix(".tmp") {
+            Some(pid) if !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()) => key,
+            _ => return false,
+        },
+        None => return false,
+    };
+    hex(tag, 12) && hex(key, 32)
+}
+
+/// A `specimen-cache` directory is dempar's when it holds nothing else than its entries (a
+/// user's folder of that name, or a file, is not).
+fn holds_only_cache_entries(dir: &Path) -> bool {
+    std::fs::read_dir(dir).is_ok_and(|d| {
+        d.flatten().all(|e| {
+            e.file_type().is_ok_and(|t| t.is_file()) && is_specimen_cache_entry(&e.file_name().to_string_lossy())
+        })
+    })
+}
+
 /// Refuses to replace `dir` when it holds anything and is not a result of dempar's (a user's
 /// files would be deleted with it). `StagedDir::begin` checks it; a command that writes into its
 /// output before staging it (the specimen cache) checks it first.
@@ -112,7 +138,7 @@ pub fn refuse_foreign(dir: &Path) -> Result<(), DemparError> {
     let mut names: Vec<String> = entries
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n != SPECIMEN_CACHE_DIR)
+        .filter(|n| n != SPECIMEN_CACHE_DIR || !holds_only_cache_entries(&dir.join(n)))
         .collect();
     if names.is_empty() || names.iter().any(|n| RESULT_MARKS.contains(&n.as_str())) {
         return Ok(());

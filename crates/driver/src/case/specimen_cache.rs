@@ -82,6 +82,11 @@ fn entry(params: &SpecimenParams, remove_overlaps: bool) -> Option<PathBuf> {
     Some(Path::new(&dir).join(format!("{}-{key}.txt", build_tag()?)))
 }
 
+/// The name an entry is written under before it is renamed to `file`.
+fn tmp_of(file: &Path) -> PathBuf {
+    file.with_extension(format!("{}.tmp", std::process::id()))
+}
+
 /// The size and modification time (ns) of the file that is running, once per process. Not its
 /// path: the path of a binary deleted while it runs reads differently afterwards (" (deleted)"),
 /// so a matrix's jobs started from it would not find what it packed; and a Slurm task's copy of
@@ -100,7 +105,7 @@ fn executable_identity() -> Option<&'static str> {
 /// two processes storing the same entry do not write into one file.
 fn store(file: &Path, text: &str) {
     let Some(dir) = file.parent() else { return };
-    let tmp = file.with_extension(format!("{}.tmp", std::process::id()));
+    let tmp = tmp_of(file);
     let ok = std::fs::create_dir_all(dir).is_ok() && std::fs::write(&tmp, text).is_ok();
     if !(ok && std::fs::rename(&tmp, file).is_ok()) {
         let _ = std::fs::remove_file(&tmp);
@@ -184,6 +189,20 @@ fn decode(text: &str) -> Option<(Specimen, PackingStats)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The output directory's check (`fsutil::refuse_foreign`) knows an entry's names, and
+    /// only those, for this cache's own.
+    #[test]
+    fn entry_names_are_the_ones_the_output_check_takes_for_the_cache() {
+        let key: String = (0..16).map(|b| format!("{:02x}", b * 17)).collect();
+        let file = PathBuf::from(format!("{}-{key}.txt", build_tag().expect("this test's executable")));
+        let name = |p: &Path| p.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(crate::fsutil::is_specimen_cache_entry(&name(&file)), "{file:?}");
+        assert!(crate::fsutil::is_specimen_cache_entry(&name(&tmp_of(&file))), "{:?}", tmp_of(&file));
+        for other in ["thesis.txt", "photo.jpg", "0123456789ab-.txt", &name(&file).replace(".txt", ".csv"), "x.1.tmp"] {
+            assert!(!crate::fsutil::is_specimen_cache_entry(other), "{other}");
+        }
+    }
 
     #[test]
     fn an_entry_reads_back_bit_for_bit_and_a_cut_one_not_at_all() {

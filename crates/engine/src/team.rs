@@ -5,8 +5,15 @@
 //! costs 3-5 µs while the other thread is still spinning and 12-17 µs once it has gone to sleep
 //! (a gap of 50 µs or more between regions; measured on this 2-core VM, 2026-12-25, with a
 //! probe of `run_parts` around spinning parts): 5-10% of a 0.3 ms step. Here each worker spins
-//! on a counter for `SPIN` after its last part, so that a fork costs a cache line's round trip,
-//! and then parks, so that an idle simulation costs no CPU.
+//! on the team's state word for `SPIN` after its last part, so that a fork costs a few cache
+//! lines' round trips, and then parks, so that an idle simulation costs no CPU.
+//!
+//! With more threads than cores (three on two, or another process beside), a worker may not be
+//! running when a fork comes. The caller then does not wait for it: the parts go to whoever
+//! takes them, this thread too, and only a worker that entered the job is waited for (see the
+//! state word below). Past `SPIN_ALONE` a waiting thread also yields its core now and then.
+//! (A first team waited for every worker to take note of each job: with a process on the other
+//! core its steps took twice rayon's.)
 
 use std::any::Any;
 use std::cell::Cell;
@@ -16,18 +23,52 @@ use std::sync::{Arc, Mutex};
 use std::thread::{JoinHandle, Thread};
 use std::time::{Duration, Instant};
 
-/// How long a worker spins for the next part before it parks: longer than the serial work
+/// How long a worker waits for the next part before it parks: longer than the serial work
 /// between two regions of a step (the collider's, at most tens of µs), short enough that the
 /// records between runs of steps find it parked.
 const SPIN: Duration = Duration::from_micros(200);
+
+/// How long the calling thread waits for the workers in a job before it parks: a worker still
+/// in a part this long past the caller's own is not running (more threads than cores), and the
+/// core is better given to it or to whatever else waits.
+const CALLER_SPIN: Duration = Duration::from_micros(200);
+
+/// How long a waiting thread spins before it yields its core at every 64th round: with more
+/// threads than cores (three on two, or other processes), the thread it waits for may need
+/// that core.
+const SPIN_ALONE: Duration = Duration::from_micros(20);
+
+/// Waiting by rounds: a spin, and every 64th round past `SPIN_ALONE` a yield. Returns how long
+/// it has waited, read every 64th round (zero between).
+struct Wait {
+    since: Instant,
+    rounds: u32,
+}
+
+impl Wait {
+    fn new() -> Wait {
+        Wait { since: Instant::now(), rounds: 0 }
+    }
+
+    fn round(&mut self) -> Duration {
+        self.rounds = self.rounds.wrapping_add(1);
+        if !self.rounds.is_multiple_of(64) {
+            std::hint::spin_loop();
+            return Duration::ZERO;
+        }
+        let waited = self.since.elapsed();
+        if waited >= SPIN_ALONE {
+            std::thread::yield_now();
+        }
+        waited
+    }
+}
 
 /// One fork: `run(i)` for each part i, taken from `next` by whoever is free.
 struct Job<'a> {
     run: &'a (dyn Fn(usize) + Sync),
     parts: usize,
     next: AtomicUsize,
-    /// Workers that have not yet let go of this job (each reads it once woken).
-    holding: AtomicUsize,
     panic: Mutex<Option<Box<dyn Any + Send>>>,
 }
 
@@ -46,13 +87,30 @@ impl Job<'_> {
     }
 }
 
+// The team's state, one word: the fork's number (from bit 17), whether its job still takes
+// workers (`OPEN`), and how many workers are in it (the low 16 bits). A worker enters a job by
+// one compare-and-swap on the word as it read it, so it enters only the fork it saw, and only
+// while that is open; the caller closes the job once every part is taken and then waits for
+// the workers in it alone. A worker that was not running meanwhile (more threads than cores)
+// is never waited for: the caller has run its parts (as rayon's join runs a job nobody stole).
+const IN_JOB: u64 = (1 << 16) - 1;
+const OPEN: u64 = 1 << 16;
+const FORK: u64 = 1 << 17;
+
+fn fork_of(state: u64) -> u64 {
+    state / FORK
+}
+
 struct Shared {
-    /// Counts the forks: a worker that sees it change takes `job`.
-    epoch: AtomicU64,
+    state: AtomicU64,
+    /// The open fork's job (valid while a worker is in it: the caller waits for them).
     job: AtomicPtr<Job<'static>>,
     /// Per worker: parked or about to park (the caller then unparks it).
     sleeping: Vec<AtomicBool>,
     stop: AtomicBool,
+    /// The calling thread, parked while it waits for the workers in a job.
+    caller_sleeping: AtomicBool,
+    caller: Mutex<Option<Thread>>,
 }
 
 /// `threads - 1` workers and the calling thread, which runs a part of each fork itself.
@@ -76,11 +134,14 @@ pub(crate) fn thread_index() -> usize {
 impl Team {
     pub fn new(threads: usize) -> std::io::Result<Team> {
         let n = threads.saturating_sub(1);
+        assert!((n as u64) < IN_JOB, "{threads} threads: more than a team counts");
         let shared = Arc::new(Shared {
-            epoch: AtomicU64::new(0),
+            state: AtomicU64::new(0),
             job: AtomicPtr::new(std::ptr::null_mut()),
             sleeping: (0..n).map(|_| AtomicBool::new(false)).collect(),
             stop: AtomicBool::new(false),
+            caller_sleeping: AtomicBool::new(false),
+            caller: Mutex::new(None),
         });
         // Built as it goes: should a spawn fail, dropping it stops the workers started.
         let mut team = Team { shared, workers: Vec::with_capacity(n) };
@@ -116,8 +177,8 @@ impl Team {
     }
 
     /// Runs `run(i)` for i in 0..parts, part `parts - 1` on this thread first, the others on
-    /// whichever thread is free; returns once every worker has let go of the job. A panic in a
-    /// part is raised here after that.
+    /// whichever thread is free (this one too); returns once every part has run and no worker
+    /// is in the job. A panic in a part is raised here after that.
     pub(crate) fn fork(&self, parts: usize, run: &(dyn Fn(usize) + Sync)) {
         if parts == 0 {
             return;
@@ -126,35 +187,46 @@ impl Team {
             (0..parts).rev().for_each(run);
             return;
         }
-        let job = Job {
-            run,
-            parts: parts - 1,
-            next: AtomicUsize::new(0),
-            holding: AtomicUsize::new(self.workers.len()),
-            panic: Mutex::new(None),
-        };
-        // Waits for the workers even when this thread's part panics: they read `job`.
-        struct Join<'a, 'j>(&'a Job<'j>);
-        impl Drop for Join<'_, '_> {
+        let job = Job { run, parts: parts - 1, next: AtomicUsize::new(0), panic: Mutex::new(None) };
+        // Closes the job and waits for the workers in it, also when this thread's part panics.
+        struct Join<'a>(&'a Shared);
+        impl Drop for Join<'_> {
             fn drop(&mut self) {
-                while self.0.holding.load(Ordering::Acquire) != 0 {
-                    std::hint::spin_loop();
+                let sh = self.0;
+                let in_job = || sh.state.load(Ordering::SeqCst) & IN_JOB != 0;
+                if sh.state.fetch_and(!OPEN, Ordering::SeqCst) & IN_JOB == 0 {
+                    return;
+                }
+                let mut wait = Wait::new();
+                while in_job() {
+                    if wait.round() < CALLER_SPIN {
+                        continue;
+                    }
+                    // Park; the last worker to leave unparks (`worker`).
+                    *sh.caller.lock().unwrap_or_else(|e| e.into_inner()) = Some(std::thread::current());
+                    sh.caller_sleeping.store(true, Ordering::SeqCst);
+                    while in_job() {
+                        std::thread::park();
+                    }
+                    sh.caller_sleeping.store(false, Ordering::SeqCst);
                 }
             }
         }
         let sh = &*self.shared;
-        // SAFETY: the workers only read `job` between taking it and releasing `holding`, and
-        // `Join` does not let this frame go before every worker has released it.
+        // SAFETY: a worker reads `job` only while it is in it, and `Join` does not let this
+        // frame go while one is.
         let erased = (&job as *const Job<'_>).cast::<Job<'static>>().cast_mut();
         sh.job.store(erased, Ordering::Relaxed);
-        sh.epoch.fetch_add(1, Ordering::SeqCst);
+        // The last fork is closed and empty (its `Join`): no worker writes the word meanwhile.
+        let next = (fork_of(sh.state.load(Ordering::Relaxed)) + 1) * FORK | OPEN;
+        sh.state.store(next, Ordering::SeqCst);
         for (w, (t, _)) in self.workers.iter().enumerate() {
             if sh.sleeping[w].load(Ordering::SeqCst) {
                 t.unpark();
             }
         }
         {
-            let _join = Join(&job);
+            let _join = Join(sh);
             if let Err(p) = catch_unwind(AssertUnwindSafe(|| run(parts - 1))) {
                 job.panic.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(p);
             }
@@ -176,39 +248,56 @@ impl Drop for Team {
     }
 }
 
+/// Enters the open job of fork `seen` (false when it closed or another fork began meanwhile).
+fn enter(sh: &Shared, seen: u64) -> bool {
+    let mut s = sh.state.load(Ordering::Acquire);
+    while fork_of(s) == seen && s & OPEN != 0 {
+        match sh.state.compare_exchange_weak(s, s + 1, Ordering::AcqRel, Ordering::Acquire) {
+            Ok(_) => return true,
+            Err(now) => s = now,
+        }
+    }
+    false
+}
+
 fn worker(sh: &Shared, w: usize) {
     INDEX.with(|i| i.set(w + 1));
     let mut seen = 0u64;
     loop {
-        let since = Instant::now();
-        let mut spins = 0u32;
+        let mut wait = Wait::new();
         loop {
-            let e = sh.epoch.load(Ordering::Acquire);
-            if e != seen {
-                seen = e;
+            let f = fork_of(sh.state.load(Ordering::Acquire));
+            if f != seen {
+                seen = f;
                 break;
             }
             if sh.stop.load(Ordering::Relaxed) {
                 return;
             }
-            spins = spins.wrapping_add(1);
-            if !spins.is_multiple_of(256) || since.elapsed() < SPIN {
-                std::hint::spin_loop();
+            if wait.round() < SPIN {
                 continue;
             }
             // Park unless a fork came meanwhile: either the caller sees `sleeping` and unparks,
-            // or this thread sees the new epoch (both sequentially consistent).
+            // or this thread sees the new fork (both sequentially consistent).
             sh.sleeping[w].store(true, Ordering::SeqCst);
-            while sh.epoch.load(Ordering::SeqCst) == seen && !sh.stop.load(Ordering::SeqCst) {
+            while fork_of(sh.state.load(Ordering::SeqCst)) == seen && !sh.stop.load(Ordering::SeqCst) {
                 std::thread::park();
             }
             sh.sleeping[w].store(false, Ordering::SeqCst);
         }
-        // SAFETY: the caller published the job before the epoch and keeps it alive until
-        // `holding` is released below.
+        if !enter(sh, seen) {
+            continue;
+        }
+        // SAFETY: the caller published the job before its fork and keeps it alive while this
+        // thread is in it (until the count below).
         let job = unsafe { &*sh.job.load(Ordering::Acquire) };
         job.work();
-        job.holding.fetch_sub(1, Ordering::Release);
+        // (`job` may be gone once left: the flag and the handle are the team's.)
+        if sh.state.fetch_sub(1, Ordering::SeqCst) & IN_JOB == 1 && sh.caller_sleeping.load(Ordering::SeqCst) {
+            if let Some(t) = sh.caller.lock().unwrap_or_else(|e| e.into_inner()).as_ref() {
+                t.unpark();
+            }
+        }
     }
 }
 
@@ -260,6 +349,22 @@ mod tests {
             assert_eq!(done.load(Ordering::Relaxed), 1, "the other part finished first");
         }
         assert_eq!(count_parts(&team, 2), vec![1, 1]);
+    }
+
+    /// A worker enters only the fork it saw, only while it is open, and is counted: so a late
+    /// worker (one not running while the caller took every part) neither is waited for nor
+    /// reads a job that is gone.
+    #[test]
+    fn a_worker_enters_only_the_open_fork_it_saw() {
+        let team = Team::new(1).unwrap();
+        let sh = &*team.shared;
+        sh.state.store(3 * FORK | OPEN, Ordering::SeqCst);
+        assert!(!enter(sh, 2), "an earlier fork");
+        assert!(enter(sh, 3) && enter(sh, 3));
+        assert_eq!(sh.state.load(Ordering::SeqCst) & IN_JOB, 2, "both counted");
+        sh.state.fetch_and(!OPEN, Ordering::SeqCst);
+        assert!(!enter(sh, 3), "closed");
+        assert_eq!(sh.state.load(Ordering::SeqCst), 3 * FORK | 2);
     }
 
     /// Both threads take a part when the calling thread's own part keeps it busy.

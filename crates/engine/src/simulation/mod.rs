@@ -127,6 +127,8 @@ struct LoopScratch {
     shares: shares::DeferredShares,
     /// On several threads: where the ranges of bodies end (`threads - 1` cuts).
     body_bounds: Vec<usize>,
+    /// On several threads: `body_cuts`'s columns, kept between splits.
+    body_cut: threads::BodyCutScratch,
     /// On several threads: where the contact pass's ranges of slots end (at `real_shares` of
     /// the real slots).
     contact_bounds: Vec<usize>,

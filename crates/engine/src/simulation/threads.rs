@@ -88,7 +88,15 @@ impl Simulation {
         if !followed {
             self.make_contact_bounds();
             let (ix, sc) = (&self.interactions, &mut self.scratch);
-            body_cuts(&ix.id1, &ix.id2, &ix.real, self.bodies.len(), &sc.contact_bounds, &mut sc.body_bounds);
+            body_cuts(
+                &ix.id1,
+                &ix.id2,
+                &ix.real,
+                self.bodies.len(),
+                &sc.contact_bounds,
+                &mut sc.body_bounds,
+                &mut sc.body_cut,
+            );
             sc.shares.make(&ix.id1, &ix.id2, self.bodies.len(), &sc.body_bounds, &sc.contact_bounds);
             sc.splits_made += 1;
         } else {
@@ -156,6 +164,14 @@ impl Simulation {
     }
 }
 
+/// `body_cuts`'s columns, kept between splits (at 9k bodies they are a few hundred KiB, which a
+/// fresh allocation would map and fault in at each of the dozens of splits in 3000 steps).
+#[derive(Clone, Debug, Default)]
+pub(super) struct BodyCutScratch {
+    first: Vec<usize>,
+    deferred: Vec<u32>,
+}
+
 /// Where to cut the bodies into `contact_bounds.len() + 1` ranges so that as few real slot ends
 /// as possible are deferred under `DeferredShares::make`'s rule: body b's shares are deferred
 /// from its first slot (of any kind: a potential one may become real in the pass) outside its
@@ -169,29 +185,53 @@ impl Simulation {
 /// slots were deferred; measured 2026-12-25.) The results do not depend on the cuts. The cuts
 /// are made one after another, each no lower than the one before, the bodies above a cut
 /// counted as owned by the range just above it (exact for two threads).
-fn body_cuts(id1: &[u32], id2: &[u32], real: &[bool], nb: usize, contact_bounds: &[usize], cuts: &mut Vec<usize>) {
+fn body_cuts(
+    id1: &[u32],
+    id2: &[u32],
+    real: &[bool],
+    nb: usize,
+    contact_bounds: &[usize],
+    cuts: &mut Vec<usize>,
+    scratch: &mut BodyCutScratch,
+) {
     cuts.clear();
     let parts = contact_bounds.len() + 1;
-    let range_of = |k: usize| contact_bounds.partition_point(|&c| c <= k);
+    let BodyCutScratch { first, deferred } = scratch;
     // first[b * parts + r]: body b's first slot in contact range r (usize::MAX: none).
-    let mut first = vec![usize::MAX; nb * parts];
+    first.clear();
+    first.resize(nb * parts, usize::MAX);
+    let mut r = 0;
     for k in 0..id1.len() {
-        let r = range_of(k);
+        while r < contact_bounds.len() && k >= contact_bounds[r] {
+            r += 1;
+        }
         for b in [id1[k] as usize, id2[k] as usize] {
             if b < nb && first[b * parts + r] == usize::MAX {
                 first[b * parts + r] = k;
             }
         }
     }
-    // from[b * parts + t]: where b's shares start being deferred when range t owns it.
-    let from: Vec<usize> = (0..nb * parts)
-        .map(|i| {
-            let (b, t) = (i / parts, i % parts);
-            (0..parts).filter(|&r| r != t).map(|r| first[b * parts + r]).min().unwrap_or(usize::MAX)
-        })
-        .collect();
+    // Then, in place, where b's shares start being deferred when range t owns it: its first
+    // slot in any other range.
+    for body in first.chunks_exact_mut(parts) {
+        // The smallest first slot (and its range) and the next smallest: the smallest outside
+        // range t is the second for t its range, else the first.
+        let (mut m1, mut at, mut m2) = (usize::MAX, usize::MAX, usize::MAX);
+        for (r, &f) in body.iter().enumerate() {
+            if f < m1 {
+                (m2, m1, at) = (m1, f, r);
+            } else if f < m2 {
+                m2 = f;
+            }
+        }
+        for (t, from) in body.iter_mut().enumerate() {
+            *from = if t == at { m2 } else { m1 };
+        }
+    }
+    let from = &*first;
     // deferred[b * parts + t]: b's real ends deferred when range t owns it.
-    let mut deferred = vec![0u32; nb * parts];
+    deferred.clear();
+    deferred.resize(nb * parts, 0);
     for k in (0..id1.len()).filter(|&k| real[k]) {
         for b in [id1[k] as usize, id2[k] as usize] {
             if b < nb {
@@ -222,7 +262,7 @@ fn body_cuts(id1: &[u32], id2: &[u32], real: &[bool], nb: usize, contact_bounds:
 mod tests {
     use super::super::shares::DeferredShares;
     use super::super::{END1, END2};
-    use super::body_cuts;
+    use super::{body_cuts, BodyCutScratch};
 
     /// Slots 0..4 touch bodies 0..5, slots 4..8 bodies 5..10: with the contact cut at slot 4 the
     /// body cut falls at 5 (no misplaced end), not at an equal count.
@@ -230,23 +270,23 @@ mod tests {
     fn the_body_cut_follows_the_contact_cut() {
         let id1 = [0, 1, 2, 3, 5, 6, 7, 8];
         let id2 = [1, 2, 3, 4, 6, 7, 8, 9];
-        let mut cuts = Vec::new();
+        let (mut cuts, mut scratch) = (Vec::new(), BodyCutScratch::default());
         let real = [true; 8];
-        body_cuts(&id1, &id2, &real, 10, &[4], &mut cuts);
+        body_cuts(&id1, &id2, &real, 10, &[4], &mut cuts, &mut scratch);
         assert_eq!(cuts, vec![5]);
         // Moved: slots 0..2 alone in the first range (bodies 0..3), the rest after. Body 2 has a
         // slot in each: owned by the first range, its share in slot 2 is deferred; owned by the
         // second, both (slot 1 comes first, outside its range). So the cut falls at 3.
-        body_cuts(&id1, &id2, &real, 10, &[2], &mut cuts);
+        body_cuts(&id1, &id2, &real, 10, &[2], &mut cuts, &mut scratch);
         assert_eq!(cuts, vec![3]);
         // No slot at all: equal counts.
-        body_cuts(&[], &[], &[], 10, &[0, 0], &mut cuts);
+        body_cuts(&[], &[], &[], 10, &[0, 0], &mut cuts, &mut scratch);
         assert_eq!(cuts, vec![3, 6]);
         // Walls (ids from the bodies' count) are not bodies: any cut from 1 to 9 places bodies
         // 0 and 9 with their slots, and 5 is the equal count.
-        body_cuts(&[10, 10], &[0, 9], &[true; 2], 10, &[1], &mut cuts);
+        body_cuts(&[10, 10], &[0, 9], &[true; 2], 10, &[1], &mut cuts, &mut scratch);
         assert_eq!(cuts, vec![5]);
-        body_cuts(&[10, 10], &[0, 1], &[true; 2], 10, &[1], &mut cuts);
+        body_cuts(&[10, 10], &[0, 1], &[true; 2], 10, &[1], &mut cuts, &mut scratch);
         assert_eq!(cuts, vec![1]);
         // Potential slots have no forces to share: not counted. Bodies 0..5 bonded in slots
         // 0..4 (range 0), then each body in two potential slots (range 1): counted, they would
@@ -257,7 +297,7 @@ mod tests {
             b.extend([(i + 1) % 10, (i + 2) % 10]);
             real.extend([false, false]);
         }
-        body_cuts(&a, &b, &real, 10, &[4], &mut cuts);
+        body_cuts(&a, &b, &real, 10, &[4], &mut cuts, &mut scratch);
         assert_eq!(cuts, vec![5]);
     }
 
@@ -273,6 +313,8 @@ mod tests {
             x ^= x << 17;
             x % m
         };
+        // One scratch for all the trials: what a split leaves there must not change the next.
+        let mut scratch = BodyCutScratch::default();
         for trial in 0..40 {
             let nb = 10 + next(50) as usize;
             let slots = next(4 * nb as u64) as usize;
@@ -303,7 +345,7 @@ mod tests {
                     .sum::<usize>()
             };
             let mut cuts = Vec::new();
-            body_cuts(&id1, &id2, &real, nb, &[contact_cut], &mut cuts);
+            body_cuts(&id1, &id2, &real, nb, &[contact_cut], &mut cuts, &mut scratch);
             let fewest = (0..=nb).map(deferred_real).min().unwrap();
             assert_eq!(deferred_real(cuts[0]), fewest, "trial {trial}: cut {} of {nb}", cuts[0]);
         }

@@ -1,10 +1,11 @@
 //! Our engine alone from a loading run's saved state (`dempar run --save-state-at`), for
 //! profiling a run past its first breaks, where the collider runs often:
-//! `cargo run --release --example step_from_state -- CASE STATE.cbor STEPS [THREADS] [split]`.
+//! `cargo run --release --example step_from_state -- CASE STATE.cbor STEPS [THREADS] [split|threads]`.
 //! Prints the wall and CPU time of the steps, the collider runs and a digest of positions and
 //! velocities (two builds that step alike print the same digest); with `split`, then what a
 //! collider run costs, and the collider's z-sort skip against sorting z at every run, timed in alternating
-//! blocks of 50 steps from the same states (the machine's speed wanders more than that).
+//! blocks of 50 steps from the same states (the machine's speed wanders more than that); with
+//! `threads`, one thread against THREADS in alternating blocks of 100 steps (wall time).
 use dempar_engine::simulation::checkpoint::State;
 use dempar_engine::Simulation;
 
@@ -55,8 +56,10 @@ fn main() {
         println!("threads' split: made {made} times, followed the container {followed} times");
     }
 
-    if args.get(5).map(String::as_str) != Some("split") {
-        return;
+    match args.get(5).map(String::as_str) {
+        Some("split") => {}
+        Some("threads") => return against_one_thread(&case, &start, steps, threads),
+        _ => return,
     }
     // Steps one by one, split by whether the collider runs in them.
     let mut one = dempar::case::build::build(&case);
@@ -112,5 +115,50 @@ fn main() {
         "z sort skipped {:.3} ms/step, z sorted at every run {:.3} ms/step",
         skip / steps as f64,
         always / steps as f64
+    );
+}
+
+/// One thread against `threads`, in blocks of 100 steps in turn, each simulation going on from
+/// where its last block ended (both step alike, so they stay in the same state; no reload, so
+/// the threads' split and its balancing carry on as in a run). The first in each pair of blocks
+/// alternates. Wall time: a VM's speed moves by a quarter over seconds, and blocks 50 ms apart
+/// share it.
+fn against_one_thread(case: &dempar::case::ResolvedCase, start: &[u8], steps: u64, threads: usize) {
+    let (mut one, mut many) = (dempar::case::build::build(case), dempar::case::build::build(case));
+    load(&mut one, start);
+    load(&mut many, start);
+    one.set_threads(1).expect("threads");
+    many.set_threads(threads).expect("threads");
+    let wall_ms = |sim: &mut Simulation, k: u64| {
+        let t = std::time::Instant::now();
+        sim.run(k);
+        t.elapsed().as_secs_f64() * 1e3
+    };
+    let (mut t1, mut tn, mut ratios) = (0.0, 0.0, Vec::new());
+    let mut done = 0;
+    while done < steps {
+        let k = (steps - done).min(100);
+        let (a, b) = if ratios.len() % 2 == 0 {
+            let a = wall_ms(&mut one, k);
+            (a, wall_ms(&mut many, k))
+        } else {
+            let b = wall_ms(&mut many, k);
+            (wall_ms(&mut one, k), b)
+        };
+        let (d1, dn) = (dempar::runs::bench::state_digest(&one), dempar::runs::bench::state_digest(&many));
+        assert_eq!(d1, dn, "one thread and {threads} stepped apart");
+        (t1, tn) = (t1 + a, tn + b);
+        ratios.push(a / b);
+        done += k;
+    }
+    ratios.sort_by(f64::total_cmp);
+    println!(
+        "one thread {:.3} ms/step, {threads} threads {:.3} ms/step: {:.2}x (blocks {:.2}-{:.2}x, median {:.2}x)",
+        t1 / steps as f64,
+        tn / steps as f64,
+        t1 / tn,
+        ratios[0],
+        ratios[ratios.len() - 1],
+        ratios[ratios.len() / 2]
     );
 }

@@ -136,6 +136,7 @@ fn same_seed_same_specimen_files() {
 ///   case. The recorded paper test would only call that reference stale.
 /// - The files `dempar specimen` writes are pinned as sha256, so that a change of their format
 ///   shows as well.
+///
 /// A change here must come with the references made again (`make paper-references`) and these
 /// digests updated, in the same change.
 #[test]

@@ -2,6 +2,10 @@
 //! report. Data flows one way: `case` -> `runs` (ours, and YADE through `yade`) -> `results`
 //! -> `compare` -> `report`; `cli` is the command line over `runs`.
 
+// `!(a > b)` on floats is meant: a NaN takes the branch that YADE's `if (a > b)` leaves it in,
+// or fails a check of the input (a `partial_cmp` would hide which way it goes).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod case;
 pub mod cli;
 pub mod compare;

@@ -490,7 +490,7 @@ fn bench_cmd(
     yade_args: &YadeArgs,
 ) -> Result<Outcome, DemparError> {
     let (cfg, threads) = bench_setup(yade_args, threads, steps)?;
-    if repeat % 2 == 0 || repeat > 99 {
+    if repeat.is_multiple_of(2) || repeat > 99 {
         return Err(DemparError::Input(format!(
             "--repeat {repeat}: expected an odd count of pairs from 1 to 99 (the median is then one pair's)"
         )));

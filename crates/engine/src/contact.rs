@@ -321,7 +321,7 @@ pub(crate) fn mohr_coulomb_cap(
     let tan = ix.tan_friction[k];
     let mut max_fs = ix.shear_adhesion[k];
     if !ix.cohesion_disables_friction[k] || max_fs == 0.0 {
-        max_fs = max_fs + fn_ * tan;
+        max_fs += fn_ * tan;
     }
     max_fs = f64::max(0.0, max_fs);
     // Most contacts are well inside the cap, and there the norm is not needed: when fs^2 is

@@ -193,13 +193,13 @@ impl Leapfrog {
                     let a = if blocked.translation(i) { 0.0 } else { f.get(i) / m + gravity.get(i) };
                     acc.set(i, damped(scaled::<SCALED>(a, s), v.get(i), dt, damping));
                 }
-                v = v + dt * acc;
+                v += dt * acc;
                 let mut ang = Vec3::ZERO;
                 for i in 0..3 {
                     let a = if blocked.rotation(i) { 0.0 } else { t.get(i) / inertia };
                     ang.set(i, damped(scaled::<SCALED>(a, s), w.get(i), dt, damping));
                 }
-                w = w + dt * ang;
+                w += dt * ang;
             }
             let x = x + v * dt;
             (r.pos[b], r.vel[b], r.ang_vel[b]) = (x, v, w);
@@ -256,8 +256,8 @@ impl Leapfrog {
                 r.vel[b] = v;
                 r.ang_vel[b].z = w.z;
             }
-            x.x = x.x + v.x * dt;
-            x.y = x.y + v.y * dt;
+            x.x += v.x * dt;
+            x.y += v.y * dt;
             (r.pos[b].x, r.pos[b].y) = (x.x, x.y);
             moved |= self.moved::<ORIENTATIONS>(r, b, x, w, refs, sweeps);
         }

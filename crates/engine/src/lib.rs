@@ -4,6 +4,10 @@
 //!
 //! The engine has no I/O; the driver crate reads cases and writes results.
 
+// `!(a > b)` on floats is meant: a NaN takes the branch that YADE's `if (a > b)` leaves it in,
+// or fails a check of the input (a `partial_cmp` would hide which way it goes).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod collide;
 pub mod contact;
 pub mod density_scaling;

@@ -218,7 +218,7 @@ impl Team {
         let erased = (&job as *const Job<'_>).cast::<Job<'static>>().cast_mut();
         sh.job.store(erased, Ordering::Relaxed);
         // The last fork is closed and empty (its `Join`): no worker writes the word meanwhile.
-        let next = (fork_of(sh.state.load(Ordering::Relaxed)) + 1) * FORK | OPEN;
+        let next = ((fork_of(sh.state.load(Ordering::Relaxed)) + 1) * FORK) | OPEN;
         sh.state.store(next, Ordering::SeqCst);
         for (w, (t, _)) in self.workers.iter().enumerate() {
             if sh.sleeping[w].load(Ordering::SeqCst) {
@@ -358,13 +358,13 @@ mod tests {
     fn a_worker_enters_only_the_open_fork_it_saw() {
         let team = Team::new(1).unwrap();
         let sh = &*team.shared;
-        sh.state.store(3 * FORK | OPEN, Ordering::SeqCst);
+        sh.state.store((3 * FORK) | OPEN, Ordering::SeqCst);
         assert!(!enter(sh, 2), "an earlier fork");
         assert!(enter(sh, 3) && enter(sh, 3));
         assert_eq!(sh.state.load(Ordering::SeqCst) & IN_JOB, 2, "both counted");
         sh.state.fetch_and(!OPEN, Ordering::SeqCst);
         assert!(!enter(sh, 3), "closed");
-        assert_eq!(sh.state.load(Ordering::SeqCst), 3 * FORK | 2);
+        assert_eq!(sh.state.load(Ordering::SeqCst), (3 * FORK) | 2);
     }
 
     /// Both threads take a part when the calling thread's own part keeps it busy.

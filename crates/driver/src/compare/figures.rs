@@ -7,9 +7,9 @@ use dempar_engine::specimen::Shape;
 use serde::{Deserialize, Serialize};
 
 /// (energy from the peak until the stress is back down to half the peak) / (energy up to the
-/// peak), the areas under the recorded curve. Unlike (strain at half the peak / strain at the peak
-/// - 1) it does not jump when a later hump of a noisy softening branch decides where "half the
-/// peak" is first crossed: a hump adds its area, not its strain. `peak` is the run's peak stress
+/// peak), the areas under the recorded curve. Unlike (strain at half the peak / strain at the
+/// peak, less 1) it does not jump when a later hump of a noisy softening branch decides where
+/// "half the peak" is first crossed: a hump adds its area, not its strain. `peak` is the run's peak stress
 /// (tracked every step, so at or above the largest record: the run's stop rule reads the same
 /// half). `None` when the curve never falls to half the peak after it.
 pub fn energy_ductility(curve: &[CurveRow], peak: f64) -> Option<f64> {

@@ -146,7 +146,7 @@ pub fn paper(cfg: &YadeConfig, req: &Request) -> Result<Paper, DemparError> {
     // all is an error: nothing of YADE's would be in it.
     if want_yade && !cases.is_empty() && sides.iter().all(|s| matches!(s, YadeSideOf::NotRecorded)) {
         let (_, c) = &cases[0];
-        return Err(references::find(c, &req.references).err().expect("not recorded"));
+        return Err(references::find(c, &req.references).expect_err("not recorded"));
     }
     // A case without a whole reference may have YADE windows from our state (`dempar window`).
     let mut windows = std::collections::HashMap::new();

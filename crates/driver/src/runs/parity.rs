@@ -33,7 +33,7 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<Meta, DemparError> {
     let mut unstable = None;
     loop {
         let it = sim.iter();
-        if it % case.output_interval == 0 || it == case.steps || case.output_steps.binary_search(&it).is_ok() {
+        if it.is_multiple_of(case.output_interval) || it == case.steps || case.output_steps.binary_search(&it).is_ok() {
             if let Some(b) = dempar_engine::stability::check_blow_up(&sim) {
                 unstable = Some(b.to_string());
                 break;
@@ -43,7 +43,7 @@ pub fn run_rust(case: &ResolvedCase, dir: &Path) -> Result<Meta, DemparError> {
         if sim.iter() >= case.steps {
             break;
         }
-        if sim.iter() % 256 == 0 {
+        if sim.iter().is_multiple_of(256) {
             crate::interrupt::check("our engine ran the parity trace")?;
         }
         sim.step();

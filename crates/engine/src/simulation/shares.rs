@@ -266,7 +266,7 @@ mod tests {
             let mut ix = Interactions::default();
             let near = |x: &mut u64| {
                 let a = (xorshift(x) % nb as u64) as u32;
-                let b = if xorshift(x) % 16 == 0 {
+                let b = if xorshift(x).is_multiple_of(16) {
                     nb + (xorshift(x) % walls as u64) as u32
                 } else {
                     (a + 1 + (xorshift(x) % 12) as u32).min(nb - 1)
@@ -293,7 +293,7 @@ mod tests {
             let mut followed = 0;
             for batch in 0..300 {
                 for _ in 0..(xorshift(&mut x) % 6) {
-                    if xorshift(&mut x) % 2 == 0 && !ix.is_empty() {
+                    if xorshift(&mut x).is_multiple_of(2) && !ix.is_empty() {
                         ix.swap_remove((xorshift(&mut x) % ix.len() as u64) as usize);
                     } else {
                         let (a, b) = near(&mut x);

@@ -468,8 +468,8 @@ pub fn print_table(sw: &Sweep) {
         sw.case, sw.param, r.yade_version, r.dt_factor, r.steps, r.wall_s, r.peak_stress
     );
     println!(
-        "{:<6} {:>9} {:>9} {:>8} {:>9} {:>12} {:>11} {:>11}  {}",
-        "engine", sw.param, "status", "steps", "wall (s)", "peak (Pa)", "peak err", "curve dist", "front"
+        "{:<6} {:>9} {:>9} {:>8} {:>9} {:>12} {:>11} {:>11}  front",
+        "engine", sw.param, "status", "steps", "wall (s)", "peak (Pa)", "peak err", "curve dist"
     );
     for p in &sw.points {
         let front = match (p.pareto_peak, p.pareto_curve) {

@@ -24,6 +24,8 @@ test:
 	$(CARGO) test --workspace --benches --no-run
 # The API docs build with no broken link.
 	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps --workspace
+# The code is as `cargo fmt` writes it (rustfmt.toml), so that a change's diff is its own.
+	$(CARGO) fmt --all -- --check
 
 ## Make sure YADE is installed (installs Debian's package when run as root).
 yade:

@@ -1,17 +1,18 @@
-//! Splitting a step's work into ranges and running them side by side (on a `Team`, or else on
-//! the current rayon pool).
+//! Splitting a step's work into ranges and running them side by side on a `Team` (one after
+//! another on this thread when none is installed).
 
 use crate::team::Team;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
-/// Runs `f` on each part, on the `Team` installed on this thread or else in the current rayon
-/// pool: the last part on this thread, which starts at once and finds its caches warm from the
-/// serial work before. (The last range of slots also holds most potential pairs: measured here,
-/// this order balances the parts, the other order left the spawned thread 20% behind.) Returns
-/// when each part finished, in seconds from the start, and which threads ran a part (bit i:
-/// thread i; a free thread may take a part meant for another, so this is what ran, not what was
-/// asked).
+/// Runs `f` on each part, on the `Team` installed on this thread (a step on several threads
+/// runs inside `Simulation::with_team`), or else one part after another on this thread. On a
+/// team the last part runs on this thread, which starts at once and finds its caches warm from
+/// the serial work before. (The last range of slots also holds most potential pairs: measured
+/// here, this order balances the parts, the other order left the other thread 20% behind.)
+/// Returns when each part finished, in seconds from the start, and which threads ran a part
+/// (bit i: thread i; a free thread may take a part meant for another, so this is what ran, not
+/// what was asked).
 pub fn run_parts<T: Send>(mut parts: Vec<T>, f: impl Fn(T) + Sync) -> (Vec<f64>, u64) {
     let start = std::time::Instant::now();
     let n = parts.len();
@@ -33,28 +34,18 @@ pub fn run_parts<T: Send>(mut parts: Vec<T>, f: impl Fn(T) + Sync) -> (Vec<f64>,
             });
         }
         None => {
-            let last = parts.pop();
-            let (f, done) = (&f, &done);
-            let thread = || rayon::current_thread_index().unwrap_or(0);
-            rayon::scope(|s| {
-                for (i, p) in parts.drain(..).enumerate() {
-                    s.spawn(move |_| {
-                        f(p);
-                        done(i, thread());
-                    });
-                }
-                if let Some(p) = last {
-                    f(p);
-                    done(n - 1, thread());
-                }
-            });
+            for (i, p) in parts.drain(..).enumerate() {
+                f(p);
+                done(i, 0);
+            }
         }
     });
     let finished = finished.into_iter().map(|t| f64::from_bits(t.into_inner())).collect();
     (finished, workers.into_inner())
 }
 
-/// `a` and `b` side by side, on the installed `Team` (`b` on this thread) or in rayon's pool.
+/// `a` and `b` side by side on the installed `Team` (`b` on this thread), or else one after
+/// the other here.
 pub fn join<A: FnOnce() -> RA + Send, B: FnOnce() -> RB + Send, RA: Send, RB: Send>(a: A, b: B) -> (RA, RB) {
     Team::with_current(|team| match team {
         Some(team) => {
@@ -71,7 +62,7 @@ pub fn join<A: FnOnce() -> RA + Send, B: FnOnce() -> RB + Send, RA: Send, RB: Se
             });
             (take(ra), take(rb))
         }
-        None => rayon::join(a, b),
+        None => (a(), b()),
     })
 }
 
@@ -116,20 +107,19 @@ pub fn split_at_cuts<T>(whole: T, cuts: &[usize], split: impl Fn(T, usize) -> (T
 mod tests {
     use super::*;
 
-    /// Both threads of a two-thread pool run a part when the calling thread is kept busy with
-    /// its own (the last) part; one part runs on one thread.
+    /// Without a team the parts run on this thread, one after another, and it says so.
     #[test]
     fn run_parts_says_which_threads_ran() {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
         let (finished, workers) =
-            pool.install(|| run_parts(vec![0u64, 50], |ms| std::thread::sleep(std::time::Duration::from_millis(ms))));
+            run_parts(vec![0u64, 50], |ms| std::thread::sleep(std::time::Duration::from_millis(ms)));
         assert_eq!(finished.len(), 2);
-        assert_eq!(workers, 0b11);
-        let (_, alone) = pool.install(|| run_parts(vec![0u64], |_| {}));
-        assert_eq!(alone.count_ones(), 1);
+        assert!(finished[0] < finished[1] && finished[1] >= 0.05, "in order, here: {finished:?}");
+        assert_eq!(workers, 0b1, "no team: this thread alone");
+        assert_eq!(join(|| 1, || 2), (1, 2));
     }
 
-    /// The same on a team, and `join` gives both results, `b`'s from this thread.
+    /// On a team of two both threads run a part when the calling thread is kept busy with its
+    /// own (the last) part, and `join` gives both results, `b`'s from this thread.
     #[test]
     fn run_parts_and_join_on_a_team() {
         let team = Team::new(2).unwrap();
@@ -145,9 +135,6 @@ mod tests {
         let (a, b) = team.install(|| join(|| id_after(0), || id_after(50)));
         assert_eq!(b, here);
         assert_ne!(a, here, "the worker took `a` while this thread ran `b`");
-        // No team installed: rayon's pool.
-        let (_, alone) = run_parts(vec![1u64], |_| {});
-        assert_eq!(alone.count_ones(), 1);
     }
 
     #[test]

@@ -164,8 +164,9 @@ impl Simulation {
     }
 }
 
-/// `body_cuts`'s columns, kept between splits (at 9k bodies they are a few hundred KiB, which a
-/// fresh allocation would map and fault in at each of the dozens of splits in 3000 steps).
+/// `body_cuts`'s columns, kept between splits: a few hundred KiB at 9k bodies, and the split is
+/// made again dozens of times in 3000 steps past the peak (no allocation in the step loop; the
+/// speed it gives was within the noise, docs/speed.md).
 #[derive(Clone, Debug, Default)]
 pub(super) struct BodyCutScratch {
     first: Vec<usize>,

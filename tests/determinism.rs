@@ -12,8 +12,9 @@ fn run(case_path: &str, steps: u64, threads: usize) -> (Vec<u64>, usize) {
     run_split(case_path, steps, threads).0
 }
 
-/// `run`, and how often the threads' split was made and followed (`Simulation::thread_splits`).
-fn run_split(case_path: &str, steps: u64, threads: usize) -> ((Vec<u64>, usize), (u64, u64)) {
+/// `run`, how often the threads' split was made and followed (`Simulation::thread_splits`), and
+/// how many threads computed a part of a contact pass (`Simulation::threads_seen`).
+fn run_split(case_path: &str, steps: u64, threads: usize) -> ((Vec<u64>, usize), (u64, u64), usize) {
     let c = case::load(&repo().join(case_path)).unwrap();
     let mut sim: Simulation = case::build::build(&c);
     sim.set_threads(threads).unwrap();
@@ -22,17 +23,18 @@ fn run_split(case_path: &str, steps: u64, threads: usize) -> ((Vec<u64>, usize),
     for _ in 1..steps {
         sim.step();
     }
-    // That many threads computed (not only were asked for).
-    assert_eq!(sim.threads_seen(), threads, "threads that computed a contact pass");
-    (common::state_bits(&sim), sim.thread_splits())
+    (common::state_bits(&sim), sim.thread_splits(), sim.threads_seen())
 }
 
 /// The threads' split was followed through the collider's appends and removals past the peak,
 /// not only made again (as after each balancing of the threads' work).
 fn assert_followed(case_path: &str, steps: u64, threads: usize, one: &[u64]) {
-    let ((bits, _), (made, followed)) = run_split(case_path, steps, threads);
+    let ((bits, _), (made, followed), seen) = run_split(case_path, steps, threads);
     assert_eq!(one, bits, "{threads} threads");
     assert!(made > 0 && followed > 0, "{threads} threads: splits made {made}, followed {followed}");
+    // That many threads computed (not only were asked for): over thousands of steps of these
+    // specimens every worker of the team takes parts.
+    assert_eq!(seen, threads, "threads that computed a contact pass");
 }
 
 #[test]
@@ -62,10 +64,17 @@ fn a_lattice_with_the_moment_law_gives_the_same_bits_on_one_two_and_three_thread
     // Bonds with the moment law (twist and bending): a contact's moment is a share of its own,
     // and on several threads some contacts' shares, moments with them, are deferred to the
     // bodies' pass (`LeftShare`).
+    // The ranges, not the threads, decide which shares are deferred; on 45 spheres a step's
+    // parts take a microsecond or two, and the calling thread may take a part meant for a
+    // worker that was not running yet (the team does not wait for it), so which threads ran
+    // is not asserted here, only that the step was split.
     let c = "fixtures/cases/multibody/lattice-45.json";
     let (one, _) = run(c, 1500, 1);
-    assert_eq!(one, run(c, 1500, 2).0, "two threads");
-    assert_eq!(one, run(c, 1500, 3).0, "three threads");
+    for threads in [2, 3] {
+        let ((bits, _), (made, _), _) = run_split(c, 1500, threads);
+        assert_eq!(one, bits, "{threads} threads");
+        assert!(made > 0, "{threads} threads: the step was split into ranges");
+    }
 }
 
 /// Each slot of the interaction container, potential ones included, in container order.
@@ -236,7 +245,9 @@ fn density_scaling_gives_the_same_bits_on_two_threads_and_resumed_from_its_check
     let c = "fixtures/cases/small/compression-2d-density-scaling.json";
     let (one, breaks) = run(c, 7000, 1);
     assert!(breaks > 10, "the run must include bond failures to test anything ({breaks})");
-    assert_eq!(one, run(c, 7000, 2).0, "two threads");
+    let ((two, _), _, seen) = run_split(c, 7000, 2);
+    assert_eq!(one, two, "two threads");
+    assert_eq!(seen, 2, "threads that computed a contact pass");
     let case = case::load(&repo().join(c)).unwrap();
     let make = || {
         let mut sim = case::build::build(&case);
